@@ -1,0 +1,1 @@
+# Command-line apps; each lands in build/bin.

@@ -1,0 +1,10 @@
+# Warnings and sanitizers shared by every target of the project.
+add_library(hocp_build_flags INTERFACE)
+target_compile_options(hocp_build_flags INTERFACE
+  $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wno-unused-parameter>)
+if(HOCP_SANITIZE)
+  target_compile_options(hocp_build_flags INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer)
+  target_link_options(hocp_build_flags INTERFACE -fsanitize=address,undefined)
+endif()
+# Note: no -march=native. Debian's PCL is built without it and a mismatched Eigen alignment
+# breaks the ABI between our code and libpcl.

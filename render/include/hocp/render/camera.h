@@ -1,0 +1,77 @@
+#pragma once
+// Pinhole camera, poses and images: the plain types every module shares.
+// Units: lengths are metres everywhere in the C++ API (as in PCL). BOP files store
+// millimetres; the BOP readers and writers convert at the file boundary.
+#include <Eigen/Geometry>
+
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace hocp {
+
+/** \brief Error thrown by the module for bad input (files, arguments, data). */
+class Error : public std::runtime_error {
+public:
+  using std::runtime_error::runtime_error;
+};
+
+/** \brief Pinhole intrinsics. A pixel with index (i, j) is sampled at the continuous
+ *  image coordinate (i + pixel_center, j + pixel_center), where a camera-frame point
+ *  projects to u = fx x / z + cx. pixel_center = 0.5 is BOP's convention (its renderer
+ *  reproduces BOP's bbox_obj exactly); 0 is the convention of clouds whose cx is
+ *  (width - 1) / 2, such as PCL's Kinect captures. Rendering and back-projection use the
+ *  same convention, so a rendered depth image back-projects onto the true surface. */
+struct Intrinsics {
+  double fx = 0, fy = 0, cx = 0, cy = 0;
+  int width = 0, height = 0;
+  double pixel_center = 0.5;
+
+  /** \brief The LM-O / Linemod Kinect (640x480). */
+  static Intrinsics linemod();
+  /** \brief Throws hocp::Error naming the field when the intrinsics are unusable. */
+  void validate() const;
+
+  Eigen::Vector2d project(const Eigen::Vector3d& p) const
+  {
+    return {fx * p.x() / p.z() + cx, fy * p.y() / p.z() + cy};
+  }
+  /** \brief The camera-frame point seen at pixel (i, j) with depth z (along the axis). */
+  Eigen::Vector3d backproject(double i, double j, double z) const
+  {
+    return {(i + pixel_center - cx) * z / fx, (j + pixel_center - cy) * z / fy, z};
+  }
+};
+
+/** \brief Rigid transform x_cam = R x_model + t (metres). */
+using Pose = Eigen::Isometry3d;
+
+/** \brief A dense row-major image. */
+template <typename T>
+struct Image {
+  int width = 0, height = 0;
+  std::vector<T> data;
+
+  Image() = default;
+  Image(int w, int h, T fill = T{}) : width(w), height(h), data(std::size_t(w) * h, fill) {}
+  T& operator()(int x, int y) { return data[std::size_t(y) * width + x]; }
+  const T& operator()(int x, int y) const { return data[std::size_t(y) * width + x]; }
+  bool inside(int x, int y) const { return x >= 0 && y >= 0 && x < width && y < height; }
+  bool empty() const { return data.empty(); }
+};
+
+/** \brief Depth along the optical axis in metres; 0 means no measurement. */
+using DepthImage = Image<float>;
+/** \brief Per-pixel instance label: 0 background, otherwise the RenderItem's label. */
+using LabelImage = Image<std::uint16_t>;
+
+/** \brief Axis-aligned pixel box, BOP style: x, y of the top-left pixel, width, height. */
+struct Box {
+  int x = 0, y = 0, width = 0, height = 0;
+  bool empty() const { return width <= 0 || height <= 0; }
+  /** \brief The part of the box inside a w x h image (may be empty). */
+  Box clipped(int w, int h) const;
+};
+
+} // namespace hocp

@@ -1,0 +1,23 @@
+#pragma once
+// Depth images to PCL types. Kept out of the renderer's header so that code which only
+// renders does not compile PCL's point-type headers.
+#include <hocp/render/camera.h>
+
+#include <pcl/point_cloud.h>
+#include <pcl/point_types.h>
+#include <pcl/range_image/range_image_planar.h>
+
+namespace hocp {
+
+/** \brief Organized cloud (width x height), metres, NaN where depth is 0; is_dense false. */
+pcl::PointCloud<pcl::PointXYZ>::Ptr depthToCloud(const DepthImage& depth, const Intrinsics& K);
+
+/** \brief Only the valid points inside `box` (unorganized, dense). */
+pcl::PointCloud<pcl::PointXYZ>::Ptr depthToCloud(const DepthImage& depth, const Intrinsics& K,
+                                                 const Box& box);
+
+/** \brief A pcl::RangeImagePlanar with the same intrinsics. PCL's planar range image
+ *  samples pixels at integer coordinates, so cx, cy are shifted by pixel_center. */
+pcl::RangeImagePlanar::Ptr depthToRangeImagePlanar(const DepthImage& depth, const Intrinsics& K);
+
+} // namespace hocp

@@ -1,0 +1,44 @@
+#pragma once
+// Software z-buffer rasteriser: headless, deterministic, perspective-correct depth.
+#include <hocp/render/camera.h>
+#include <hocp/render/mesh.h>
+
+#include <vector>
+
+namespace hocp {
+
+/** \brief One mesh at one pose in a scene. label is written into the label image. */
+struct RenderItem {
+  const Mesh* mesh = nullptr;
+  Pose pose = Pose::Identity();
+  std::uint16_t label = 1;
+};
+
+/** \brief Renders depth (z along the optical axis, metres) and instance labels.
+ *  Pixels are sampled at their centres as set by Intrinsics::pixel_center. Triangles
+ *  are rendered two-sided and clipped against the near plane. */
+class DepthRenderer {
+public:
+  explicit DepthRenderer(const Intrinsics& K, double near_plane = 0.05);
+
+  const Intrinsics& intrinsics() const { return K_; }
+
+  /** \brief Renders the items; pixels nothing covers get depth 0 and label 0.
+   *  \param[out] labels optional per-pixel label of the nearest item. */
+  void render(const std::vector<RenderItem>& items, DepthImage& depth,
+              LabelImage* labels = nullptr) const;
+
+  /** \brief Convenience: one mesh at one pose. */
+  DepthImage render(const Mesh& mesh, const Pose& pose) const;
+
+private:
+  void rasterize(const RenderItem& item, DepthImage& depth, LabelImage* labels) const;
+  Intrinsics K_;
+  double near_;
+};
+
+/** \brief Smallest box holding every pixel with a nonzero label equal to `label`
+ *  (label 0: every pixel with depth). Empty box if there is none. */
+Box labelBox(const LabelImage& labels, std::uint16_t label);
+
+} // namespace hocp

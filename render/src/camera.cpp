@@ -1,0 +1,50 @@
+#include <hocp/render/camera.h>
+
+#include <algorithm>
+#include <cmath>
+
+namespace hocp {
+
+Intrinsics Intrinsics::linemod()
+{
+  Intrinsics K;
+  K.fx = 572.4114;
+  K.fy = 573.57043;
+  K.cx = 325.2611;
+  K.cy = 242.04899;
+  K.width = 640;
+  K.height = 480;
+  return K;
+}
+
+void Intrinsics::validate() const
+{
+  auto bad = [](const std::string& what) { throw Error("invalid intrinsics: " + what); };
+  if (!(std::isfinite(fx) && std::isfinite(fy) && std::isfinite(cx) && std::isfinite(cy)))
+    bad("fx, fy, cx, cy must be finite");
+  if (fx <= 0 || fy <= 0)
+    bad("focal lengths must be positive (fx " + std::to_string(fx) + ", fy " +
+        std::to_string(fy) + ")");
+  if (width <= 0 || height <= 0 || width > 16384 || height > 16384)
+    bad("image size " + std::to_string(width) + "x" + std::to_string(height) +
+        " is outside 1..16384");
+  if (fx > 100.0 * width || fy > 100.0 * height || fx < 0.01 * width || fy < 0.01 * height)
+    bad("focal length " + std::to_string(fx) + " px is absurd for a " +
+        std::to_string(width) + " px wide image");
+}
+
+Box Box::clipped(int w, int h) const
+{
+  const int x0 = std::max(x, 0), y0 = std::max(y, 0);
+  // Compute the far corner in 64 bits: a huge box must not overflow.
+  const long long x1 = std::min<long long>((long long)x + width, w);
+  const long long y1 = std::min<long long>((long long)y + height, h);
+  Box b;
+  b.x = x0;
+  b.y = y0;
+  b.width = int(std::max<long long>(0, x1 - x0));
+  b.height = int(std::max<long long>(0, y1 - y0));
+  return b;
+}
+
+} // namespace hocp

@@ -1,0 +1,15 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# hocp_add_test(<name> SOURCES ... LIBS ...): one gtest executable in build/bin, run by ctest.
+# HOCP_SHARED_DATA points the tests at ../shared/data (never copied into the repo).
+set(HOCP_SHARED_DATA "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH "The shared data folder")
+function(hocp_add_test name)
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main hocp_build_flags)
+  target_compile_definitions(${name} PRIVATE HOCP_SHARED_DATA="${HOCP_SHARED_DATA}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endfunction()
+
+hocp_add_test(test_render SOURCES test_render.cpp LIBS HoCP::render)

@@ -1,0 +1,270 @@
+// Renderer tests: analytic depth of known solids, silhouettes, occlusion, units, views.
+#include <hocp/render/pcl_conversions.h>
+#include <hocp/render/rasterizer.h>
+#include <hocp/render/view_sphere.h>
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <optional>
+
+using namespace hocp;
+
+namespace {
+
+Pose makePose(const Eigen::Vector3d& axis, double angle, const Eigen::Vector3d& t)
+{
+  Pose T = Pose::Identity();
+  T.linear() = Eigen::AngleAxisd(angle, axis.normalized()).toRotationMatrix();
+  T.translation() = t;
+  return T;
+}
+
+// Exact ray cast against an oriented box (slab method); returns the depth z of the hit.
+std::optional<double> rayBoxDepth(const Intrinsics& K, int i, int j, const Pose& pose,
+                                  const Eigen::Vector3d& half)
+{
+  const Eigen::Vector3d dir_cam = K.backproject(i, j, 1.0); // z = 1 along the ray
+  const Pose inv = pose.inverse();
+  const Eigen::Vector3d o = inv.translation();
+  const Eigen::Vector3d d = inv.linear() * dir_cam;
+  double t0 = 0, t1 = 1e9;
+  for (int a = 0; a < 3; ++a) {
+    if (std::abs(d[a]) < 1e-15) {
+      if (std::abs(o[a]) > half[a])
+        return std::nullopt;
+      continue;
+    }
+    double ta = (-half[a] - o[a]) / d[a], tb = (half[a] - o[a]) / d[a];
+    if (ta > tb)
+      std::swap(ta, tb);
+    t0 = std::max(t0, ta);
+    t1 = std::min(t1, tb);
+  }
+  if (t0 > t1)
+    return std::nullopt;
+  return t0; // dir_cam has z = 1, so the ray parameter is the depth
+}
+
+} // namespace
+
+TEST(Renderer, RotatedBoxMatchesRayCastDepth)
+{
+  const Intrinsics K = Intrinsics::linemod();
+  const Eigen::Vector3d size(0.12, 0.08, 0.1);
+  const Mesh box = makeBox(size.cast<float>());
+  const Pose pose = makePose({1, 2, 0.5}, 0.7, {0.03, -0.02, 0.8});
+  const DepthImage depth = DepthRenderer(K).render(box, pose);
+
+  int both = 0, mismatched_coverage = 0;
+  double max_err = 0;
+  for (int j = 0; j < K.height; ++j)
+    for (int i = 0; i < K.width; ++i) {
+      const auto z = rayBoxDepth(K, i, j, pose, size / 2);
+      const bool rendered = depth(i, j) > 0;
+      if (z && rendered) {
+        ++both;
+        max_err = std::max(max_err, std::abs(*z - depth(i, j)));
+      }
+      else if (z.has_value() != rendered)
+        ++mismatched_coverage;
+    }
+  EXPECT_GT(both, 5000);
+  EXPECT_LT(max_err, 1e-4) << "depth must be sub-millimetre (here: sub-0.1 mm) exact";
+  // Only pixels whose sample point lies within float rounding of an edge may disagree.
+  EXPECT_LE(mismatched_coverage, 4);
+}
+
+TEST(Renderer, SphereSilhouetteAreaMatchesProjection)
+{
+  const Intrinsics K = Intrinsics::linemod();
+  const double r = 0.05, z0 = 0.6;
+  const Mesh sphere = makeUVSphere(float(r), 96, 192);
+  Pose pose = Pose::Identity();
+  // Put the centre on the ray through the principal point so the silhouette is an ellipse.
+  pose.translation() = Eigen::Vector3d(0, 0, z0);
+  const DepthImage depth = DepthRenderer(K).render(sphere, pose);
+  int area = 0;
+  for (float z : depth.data)
+    area += z > 0;
+  const double tan_a = r / std::sqrt(z0 * z0 - r * r);
+  const double expected = M_PI * K.fx * K.fy * tan_a * tan_a;
+  EXPECT_NEAR(area / expected, 1.0, 0.01) << "area " << area << " expected " << expected;
+  // The depth at the centre pixel is the sphere's near point.
+  const int ci = int(std::floor(K.cx)), cj = int(std::floor(K.cy));
+  EXPECT_NEAR(depth(ci, cj), z0 - r, 5e-4);
+}
+
+TEST(Renderer, NearerObjectOccludesAndLabelsFollow)
+{
+  const Intrinsics K = Intrinsics::linemod();
+  const Mesh big = makeBox({0.2f, 0.2f, 0.02f});
+  const Mesh small = makeBox({0.05f, 0.05f, 0.02f});
+  Pose far = Pose::Identity(), near = Pose::Identity();
+  far.translation() = Eigen::Vector3d(0, 0, 1.0);
+  near.translation() = Eigen::Vector3d(0, 0, 0.7);
+  DepthImage depth;
+  LabelImage labels;
+  // Draw order must not matter: the far box is drawn last.
+  DepthRenderer(K).render({{&small, near, 2}, {&big, far, 1}}, depth, &labels);
+  const int ci = int(K.cx), cj = int(K.cy);
+  EXPECT_EQ(labels(ci, cj), 2);
+  EXPECT_NEAR(depth(ci, cj), 0.69, 1e-5);
+  EXPECT_EQ(labels(ci + 40, cj), 1); // 40 px: beyond the small box (~21 px), inside the big (~57)
+  EXPECT_NEAR(depth(ci + 40, cj), 0.99, 1e-5);
+  EXPECT_EQ(labels(5, 5), 0);
+  EXPECT_EQ(depth(5, 5), 0.f);
+  const Box b = labelBox(labels, 2);
+  EXPECT_NEAR(b.width, 0.05 / 0.69 * K.fx, 2.0);
+}
+
+TEST(Renderer, PlaneCrossingTheNearPlaneIsClipped)
+{
+  // A floor that extends behind the camera: the visible part must still render with
+  // the exact plane depth, and nothing behind the camera may appear.
+  const Intrinsics K = Intrinsics::linemod();
+  const Mesh floor = makePlane(20.f, 20.f);
+  // Plane y = 0.3 in the camera frame (below the camera), normal -y.
+  const Pose pose = makePose({1, 0, 0}, M_PI / 2, {0, 0.3, 0});
+  const DepthImage depth = DepthRenderer(K).render(floor, pose);
+  int checked = 0;
+  for (int j = 0; j < K.height; ++j)
+    for (int i = 0; i < K.width; i += 7) {
+      const Eigen::Vector3d ray = K.backproject(i, j, 1.0);
+      if (ray.y() <= 1e-3) {
+        EXPECT_EQ(depth(i, j), 0.f) << "pixel " << i << "," << j << " looks above the floor";
+        continue;
+      }
+      const double z = 0.3 / ray.y();
+      if (z > 9.0)
+        continue; // beyond the plane's extent
+      ASSERT_GT(depth(i, j), 0.f) << i << "," << j;
+      EXPECT_NEAR(depth(i, j), z, 1e-4 * z);
+      ++checked;
+    }
+  EXPECT_GT(checked, 1000);
+}
+
+TEST(Renderer, DepthToCloudAndRangeImageAgree)
+{
+  const Intrinsics K = Intrinsics::linemod();
+  const Mesh box = makeBox({0.3f, 0.3f, 0.01f});
+  Pose pose = Pose::Identity();
+  pose.translation() = Eigen::Vector3d(0, 0, 0.905);
+  const DepthImage depth = DepthRenderer(K).render(box, pose);
+  const auto cloud = depthToCloud(depth, K);
+  ASSERT_EQ(cloud->width, 640u);
+  ASSERT_EQ(cloud->height, 480u);
+  EXPECT_FALSE(cloud->is_dense);
+  EXPECT_TRUE(std::isnan(cloud->at(0, 0).z));
+  const auto& p = cloud->at(320, 240);
+  EXPECT_NEAR(p.z, 0.9, 1e-5);
+  // The point projects back to the centre of its pixel.
+  const Eigen::Vector2d uv = K.project(p.getVector3fMap().cast<double>());
+  EXPECT_NEAR(uv.x(), 320.5, 1e-3);
+  EXPECT_NEAR(uv.y(), 240.5, 1e-3);
+
+  const auto ri = depthToRangeImagePlanar(depth, K);
+  ASSERT_EQ(ri->width, 640u);
+  const auto& q = ri->at(320, 240);
+  EXPECT_NEAR(q.x, p.x, 1e-4);
+  EXPECT_NEAR(q.y, p.y, 1e-4);
+  EXPECT_NEAR(q.z, p.z, 1e-4);
+
+  const Box b{300, 200, 40, 40};
+  EXPECT_EQ(depthToCloud(depth, K, b)->size(), 1600u);
+  EXPECT_EQ(depthToCloud(depth, K, Box{700, 500, 10, 10})->size(), 0u); // outside image
+}
+
+TEST(Renderer, RejectsAbsurdIntrinsics)
+{
+  Intrinsics K = Intrinsics::linemod();
+  K.fx = -1;
+  EXPECT_THROW(DepthRenderer{K}, Error);
+  K = Intrinsics::linemod();
+  K.width = 0;
+  EXPECT_THROW(DepthRenderer{K}, Error);
+  K = Intrinsics::linemod();
+  K.cy = std::nan("");
+  EXPECT_THROW(DepthRenderer{K}, Error);
+}
+
+TEST(Mesh, UnitsAreExplicit)
+{
+  const std::string path = testing::TempDir() + "/hocp_cube_mm.ply";
+  {
+    std::ofstream f(path);
+    f << "ply\nformat ascii 1.0\nelement vertex 8\nproperty float x\nproperty float y\n"
+         "property float z\nelement face 12\nproperty list uchar int vertex_indices\nend_header\n";
+    const Mesh cube = makeBox({100.f, 100.f, 100.f}); // a 10 cm cube written in mm
+    for (const auto& v : cube.vertices)
+      f << v.x() << " " << v.y() << " " << v.z() << "\n";
+    for (const auto& t : cube.triangles)
+      f << "3 " << t[0] << " " << t[1] << " " << t[2] << "\n";
+  }
+  const Mesh autod = loadMesh(path, LengthUnit::Auto);
+  EXPECT_NEAR(autod.bounds().sizes().x(), 0.1, 1e-6);
+  const Mesh mm = loadMesh(path, LengthUnit::Millimetres);
+  EXPECT_NEAR(mm.bounds().sizes().x(), 0.1, 1e-6);
+  const Mesh m = loadMesh(path, LengthUnit::Metres);
+  EXPECT_NEAR(m.bounds().sizes().x(), 100.0, 1e-4);
+  std::remove(path.c_str());
+}
+
+TEST(Mesh, BadFilesGiveClearErrors)
+{
+  EXPECT_THROW(loadMesh("/nonexistent/model.ply"), Error);
+  const std::string path = testing::TempDir() + "/hocp_points_only.ply";
+  {
+    std::ofstream f(path);
+    f << "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+         "property float z\nend_header\n0 0 0\n1 0 0\n0 1 0\n";
+  }
+  try {
+    loadMesh(path);
+    ADD_FAILURE() << "a mesh with no faces must be refused";
+  }
+  catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("no usable triangles"), std::string::npos) << e.what();
+  }
+  std::remove(path.c_str());
+}
+
+TEST(Mesh, LmoModelLoadsInMetresWithItsDiameter)
+{
+  const Mesh ape = loadMesh(std::string(HOCP_SHARED_DATA) + "/lmo/models/obj_000001.ply",
+                            LengthUnit::Millimetres);
+  EXPECT_GT(ape.triangles.size(), 1000u);
+  EXPECT_NEAR(ape.diameter(), 0.102099, 0.102099 * 0.02); // models_info.json
+}
+
+TEST(ViewSphere, CountsAndLookAt)
+{
+  const int expected[] = {12, 42, 162, 642};
+  for (int l = 0; l <= 3; ++l)
+    EXPECT_EQ(icosphereDirections(l).size(), std::size_t(expected[l]));
+  ViewSphereOptions o;
+  o.level = 2;
+  o.min_elevation_deg = 0;
+  o.max_elevation_deg = 90;
+  o.rolls_deg = {-15, 0, 15};
+  o.radii = {0.6, 0.9};
+  const auto views = sampleViewSphere(o);
+  ASSERT_FALSE(views.empty());
+  for (const auto& v : views) {
+    EXPECT_GE(v.direction.z(), -1e-9);
+    const Eigen::Vector3d c = v.object_to_camera * Eigen::Vector3d::Zero();
+    EXPECT_NEAR(c.x(), 0, 1e-9);
+    EXPECT_NEAR(c.y(), 0, 1e-9);
+    EXPECT_NEAR(c.z(), v.radius, 1e-9);
+    const Eigen::Vector3d eye = v.object_to_camera.inverse().translation();
+    EXPECT_NEAR((eye - v.radius * v.direction).norm(), 0, 1e-9);
+    EXPECT_NEAR(v.object_to_camera.linear().determinant(), 1.0, 1e-9);
+  }
+  EXPECT_EQ(views.size() % 6, 0u); // 3 rolls x 2 radii per direction
+  // Without roll, the model's +z points up in the image (-y) for a side view.
+  const Pose side = lookAtPose({1, 0, 0}, 1.0, 0);
+  EXPECT_LT((side.linear() * Eigen::Vector3d::UnitZ()).y(), -0.99);
+}
