@@ -13,3 +13,4 @@ function(hocp_add_test name)
 endfunction()
 
 hocp_add_test(test_render SOURCES test_render.cpp LIBS HoCP::render)
+hocp_add_test(test_bop SOURCES test_bop.cpp LIBS HoCP::eval)

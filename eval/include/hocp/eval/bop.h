@@ -1,0 +1,78 @@
+#pragma once
+// BOP dataset I/O (https://github.com/thodan/bop_toolkit docs/bop_datasets_format.md).
+// Files store millimetres; everything returned here is in metres (see camera.h).
+#include <hocp/render/camera.h>
+
+#include <map>
+#include <string>
+#include <vector>
+
+namespace hocp::bop {
+
+/** \brief One entry of models_info.json. */
+struct ObjectInfo {
+  int id = 0;
+  double diameter = 0;          ///< metres
+  Eigen::Vector3d min{0, 0, 0}; ///< bounding-box corner, metres
+  Eigen::Vector3d size{0, 0, 0};
+  bool symmetric = false;       ///< has symmetries_discrete or symmetries_continuous
+};
+
+/** \brief One annotated instance (scene_gt.json entry). */
+struct GtInstance {
+  int obj_id = 0;
+  Pose pose = Pose::Identity(); ///< model to camera, metres
+};
+
+/** \brief scene_gt_info.json entry of an instance. */
+struct GtInfo {
+  Box bbox_obj, bbox_visib;
+  int px_count_all = 0, px_count_valid = 0, px_count_visib = 0;
+  double visib_fract = 0;
+};
+
+struct Frame {
+  int im_id = 0;
+  Intrinsics K;
+  double depth_scale = 1.0;      ///< depth PNG value * depth_scale = millimetres
+  std::vector<GtInstance> gt;
+  std::vector<GtInfo> info;      ///< same order as gt; empty if scene_gt_info.json is absent
+};
+
+struct Scene {
+  int scene_id = 0;
+  std::string dir;               ///< e.g. <root>/test/000002
+  std::map<int, Frame> frames;   ///< by im_id
+};
+
+/** \brief Reads models_info.json. \throws hocp::Error naming the file and key on bad input. */
+std::map<int, ObjectInfo> readModelsInfo(const std::string& path);
+
+/** \brief Reads scene_camera.json, scene_gt.json and (if present) scene_gt_info.json of a
+ *  scene folder. Frames listed in scene_gt.json without a camera entry are an error. */
+Scene readScene(const std::string& scene_dir, int width = 640, int height = 480);
+
+/** \brief Every scene folder (6-digit name) under <root>/<split>. */
+std::vector<Scene> readSplit(const std::string& root, const std::string& split = "test");
+
+/** \brief Paths inside a scene folder, BOP naming. */
+std::string depthPath(const Scene& scene, int im_id);
+std::string rgbPath(const Scene& scene, int im_id);
+std::string maskPath(const Scene& scene, int im_id, int instance, bool visible_only);
+std::string modelPath(const std::string& models_dir, int obj_id);
+
+/** \brief Writes scene_gt.json, scene_camera.json and scene_gt_info.json (the last only if
+ *  frames carry info), each atomically. */
+void writeScene(const Scene& scene);
+
+/** \brief 16-bit PNG depth: value * depth_scale millimetres; 0 = no depth.
+ *  \throws hocp::Error if the file is missing, not 16-bit single channel, or of
+ *  another size than expected (when expected_width/height > 0). */
+DepthImage readDepthPng(const std::string& path, double depth_scale = 1.0,
+                        int expected_width = 0, int expected_height = 0);
+/** \brief Writes depth (metres) as uint16 millimetres (depth_scale 1), atomically. */
+void writeDepthPng(const std::string& path, const DepthImage& depth);
+/** \brief Writes an 8-bit mask (255 where mask(x, y)), atomically. */
+void writeMaskPng(const std::string& path, const Image<std::uint8_t>& mask);
+
+} // namespace hocp::bop

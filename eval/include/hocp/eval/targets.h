@@ -1,0 +1,50 @@
+#pragma once
+// The benchmark's targets (doc/benchmark.md "Task"): every annotated instance with
+// visib_fract >= 0.1 in the chosen frames, each with a coarse 2D box: bbox_obj enlarged by
+// 10% on each side and shifted by up to 5% of its size, seeded and deterministic per
+// (scene, image, instance).
+#include <hocp/eval/bop.h>
+
+#include <cstdint>
+#include <vector>
+
+namespace hocp::eval {
+
+struct Target {
+  int scene_id = 0, im_id = 0, obj_id = 0;
+  int instance = 0;          ///< index of the instance in scene_gt.json of the frame
+  Pose gt_pose = Pose::Identity();
+  double visib_fract = 0;
+  Box bbox_obj;              ///< BOP's box (may extend past the image)
+  Box box;                   ///< the coarse input box, clipped to the image
+};
+
+struct TargetOptions {
+  std::vector<int> objects;   ///< object ids to keep; empty = all
+  std::vector<int> frames;    ///< image ids to keep; empty = all
+  double min_visib_fract = 0.1;
+  std::size_t max_targets = 0; ///< 0 = no cap; otherwise a deterministic seeded subset
+  std::uint64_t seed = 0;
+  double enlarge = 0.10;       ///< added on each side, fraction of the bbox_obj size
+  double max_shift = 0.05;     ///< maximum shift per axis, fraction of the bbox_obj size
+};
+
+/** \brief Deterministic uniform number in [0, 1) from a seed and three integers
+ *  (splitmix64; the same on every platform and standard library). */
+double hashUniform(std::uint64_t seed, int a, int b, int c, int stream);
+
+/** \brief The coarse box of an instance: bbox_obj grown by `enlarge` * size on each side,
+ *  then shifted by s * size per axis with s uniform in [-max_shift, max_shift] drawn from
+ *  (seed, scene, image, instance); corners rounded outwards. Not clipped. */
+Box coarseBox(const Box& bbox_obj, std::uint64_t seed, int scene_id, int im_id, int instance,
+              double enlarge = 0.10, double max_shift = 0.05);
+
+/** \brief Every target of the scenes that passes the options, ordered by
+ *  (scene, image, instance). Instances without scene_gt_info are an error (their
+ *  visibility is unknown). If max_targets caps the count, the kept subset is the one with
+ *  the smallest hash of (seed, scene, image, instance): stable under reordering and under
+ *  adding frames that do not win. \throws hocp::Error */
+std::vector<Target> selectTargets(const std::vector<bop::Scene>& scenes,
+                                  const TargetOptions& options);
+
+} // namespace hocp::eval
