@@ -14,3 +14,4 @@ endfunction()
 
 hocp_add_test(test_render SOURCES test_render.cpp LIBS HoCP::render)
 hocp_add_test(test_bop SOURCES test_bop.cpp LIBS HoCP::eval)
+hocp_add_test(test_synthetic SOURCES test_synthetic.cpp LIBS HoCP::render)
