@@ -1,0 +1,184 @@
+#include <hocp/ml/mean_shift.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <unordered_map>
+
+namespace hocp::ml {
+
+namespace {
+
+struct CellKey {
+  int x, y, z;
+  bool operator==(const CellKey& o) const { return x == o.x && y == o.y && z == o.z; }
+};
+struct CellHash {
+  std::size_t operator()(const CellKey& k) const
+  {
+    return std::size_t(k.x) * 73856093u ^ std::size_t(k.y) * 19349663u ^ std::size_t(k.z) * 83492791u;
+  }
+};
+
+} // namespace
+
+double rotationAngle(const Eigen::Quaternionf& a, const Eigen::Quaternionf& b)
+{
+  const double d = std::min(1.0, std::abs(double(a.dot(b))));
+  return 2.0 * std::acos(d);
+}
+
+std::vector<TranslationMode> translationModes(const std::vector<Eigen::Vector3f>& votes,
+                                              const std::vector<float>& weights,
+                                              const MeanShiftOptions& o)
+{
+  std::vector<TranslationMode> modes;
+  if (votes.empty() || votes.size() != weights.size() || !(o.sigma > 0))
+    return modes;
+  // Seeds: centres of mass of the heaviest cells of a histogram with cell = sigma.
+  const float cell = float(o.sigma);
+  std::unordered_map<CellKey, std::pair<Eigen::Vector3d, double>, CellHash> cells;
+  for (std::size_t i = 0; i < votes.size(); ++i) {
+    if (!(weights[i] > 0) || !votes[i].allFinite())
+      continue;
+    const CellKey k{int(std::floor(votes[i].x() / cell)), int(std::floor(votes[i].y() / cell)),
+                    int(std::floor(votes[i].z() / cell))};
+    auto& c = cells[k];
+    c.first += weights[i] * votes[i].cast<double>();
+    c.second += weights[i];
+  }
+  if (cells.empty())
+    return modes;
+  std::vector<std::pair<double, Eigen::Vector3d>> seeds;
+  seeds.reserve(cells.size());
+  for (const auto& [k, c] : cells)
+    seeds.emplace_back(c.second, c.first / c.second);
+  const std::size_t n_seeds = std::min<std::size_t>(seeds.size(), std::max(1, o.max_seeds));
+  std::partial_sort(seeds.begin(), seeds.begin() + n_seeds, seeds.end(),
+                    [](const auto& a, const auto& b) { return a.first > b.first; });
+  seeds.resize(n_seeds);
+
+  const double inv2s2 = 1.0 / (2.0 * o.sigma * o.sigma);
+  const double cut2 = std::pow(o.cutoff * o.sigma, 2);
+  std::vector<std::size_t> near;
+  for (const auto& seed : seeds) {
+    Eigen::Vector3d m = seed.second;
+    // Votes that can influence this seed's trajectory: within the cutoff plus a margin.
+    near.clear();
+    const double gather2 = std::pow((o.cutoff + 2.0) * o.sigma, 2);
+    for (std::size_t i = 0; i < votes.size(); ++i)
+      if (weights[i] > 0 && (votes[i].cast<double>() - m).squaredNorm() < gather2)
+        near.push_back(i);
+    double mass = 0;
+    for (int it = 0; it < o.max_iterations; ++it) {
+      Eigen::Vector3d num = Eigen::Vector3d::Zero();
+      double den = 0;
+      for (std::size_t i : near) {
+        const double d2 = (votes[i].cast<double>() - m).squaredNorm();
+        if (d2 > cut2)
+          continue;
+        const double k = weights[i] * std::exp(-d2 * inv2s2);
+        num += k * votes[i].cast<double>();
+        den += k;
+      }
+      mass = den;
+      if (den <= 0)
+        break;
+      const Eigen::Vector3d next = num / den;
+      const double step = (next - m).norm();
+      m = next;
+      if (step < o.tolerance * o.sigma)
+        break;
+    }
+    if (mass <= 0)
+      continue;
+    bool merged = false;
+    for (auto& md : modes)
+      if ((md.position.cast<double>() - m).norm() < o.sigma) {
+        merged = true;
+        if (mass > md.mass) {
+          md.position = m.cast<float>();
+          md.mass = mass;
+        }
+        break;
+      }
+    if (!merged)
+      modes.push_back({m.cast<float>(), mass});
+  }
+  std::sort(modes.begin(), modes.end(), [](const auto& a, const auto& b) { return a.mass > b.mass; });
+  return modes;
+}
+
+std::vector<RotationMode> rotationModes(const std::vector<Eigen::Quaternionf>& votes,
+                                        const std::vector<float>& weights,
+                                        const MeanShiftOptions& o)
+{
+  std::vector<RotationMode> modes;
+  if (votes.empty() || votes.size() != weights.size() || !(o.sigma > 0))
+    return modes;
+  // Seeds: the heaviest votes, skipping any within sigma of a chosen one.
+  std::vector<std::size_t> order(votes.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::size_t a, std::size_t b) { return weights[a] > weights[b]; });
+  std::vector<Eigen::Quaterniond> seeds;
+  for (std::size_t i : order) {
+    if (int(seeds.size()) >= std::max(1, o.max_seeds) || !(weights[i] > 0))
+      break;
+    const Eigen::Quaterniond q = votes[i].cast<double>().normalized();
+    bool close = false;
+    for (const auto& s : seeds)
+      close = close || rotationAngle(s.cast<float>(), q.cast<float>()) < o.sigma;
+    if (!close)
+      seeds.push_back(q);
+  }
+  const double inv2s2 = 1.0 / (2.0 * o.sigma * o.sigma);
+  const double cutoff = o.cutoff * o.sigma;
+  for (const auto& seed : seeds) {
+    Eigen::Quaterniond m = seed;
+    double mass = 0;
+    for (int it = 0; it < o.max_iterations; ++it) {
+      Eigen::Vector4d acc = Eigen::Vector4d::Zero();
+      double den = 0;
+      for (std::size_t i = 0; i < votes.size(); ++i) {
+        if (!(weights[i] > 0))
+          continue;
+        const Eigen::Quaterniond q = votes[i].cast<double>();
+        const double dot = m.coeffs().dot(q.coeffs());
+        const double theta = 2.0 * std::acos(std::min(1.0, std::abs(dot)));
+        if (theta > cutoff)
+          continue;
+        const double k = weights[i] * std::exp(-theta * theta * inv2s2);
+        acc += (dot < 0 ? -k : k) * q.coeffs(); // align signs with the current mean
+        den += k;
+      }
+      mass = den;
+      if (den <= 0 || acc.norm() < 1e-12)
+        break;
+      Eigen::Quaterniond next;
+      next.coeffs() = acc.normalized();
+      const double step = 2.0 * std::acos(std::min(1.0, std::abs(next.coeffs().dot(m.coeffs()))));
+      m = next;
+      if (step < o.tolerance * o.sigma)
+        break;
+    }
+    if (mass <= 0)
+      continue;
+    bool merged = false;
+    for (auto& md : modes)
+      if (rotationAngle(md.rotation, m.cast<float>()) < o.sigma) {
+        merged = true;
+        if (mass > md.mass) {
+          md.rotation = m.cast<float>();
+          md.mass = mass;
+        }
+        break;
+      }
+    if (!merged)
+      modes.push_back({m.cast<float>(), mass});
+  }
+  std::sort(modes.begin(), modes.end(), [](const auto& a, const auto& b) { return a.mass > b.mass; });
+  return modes;
+}
+
+} // namespace hocp::ml
