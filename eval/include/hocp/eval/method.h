@@ -1,0 +1,95 @@
+#pragma once
+// One small interface for every registration method of the benchmark (the baselines here,
+// the iterative Hough forest later): per-object preparation (training, cached) and one
+// estimate per target. Every method receives the same input: the organized depth image,
+// K, the coarse box, the crop cloud (the valid points inside the box, shared by all
+// methods) and the object model. Heavy PCL headers (features, registration) stay in the
+// .cpp files; only point types appear here.
+#include <hocp/render/camera.h>
+#include <hocp/render/mesh.h>
+
+#include <pcl/point_cloud.h>
+#include <pcl/point_types.h>
+
+#include <functional>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace hocp::eval {
+
+/** \brief Everything a method may know about an object. */
+struct ObjectModel {
+  int obj_id = 0;
+  Mesh mesh;                                      ///< metres, model frame
+  pcl::PointCloud<pcl::PointNormal>::Ptr cloud;   ///< surface samples with outward normals
+  double diameter = 0;                            ///< metres (models_info)
+  bool symmetric = false;
+};
+
+/** \brief Builds an ObjectModel: `num_samples` area-uniform surface samples of the mesh
+ *  (seeded, deterministic) with the triangle normals. \throws hocp::Error on an empty mesh
+ *  or a non-positive diameter. */
+ObjectModel makeObjectModel(int obj_id, Mesh mesh, double diameter, bool symmetric = false,
+                            int num_samples = 4000, unsigned seed = 1);
+
+/** \brief The input of one estimate. Pointers are non-owning and must outlive the call. */
+struct MethodInput {
+  const DepthImage* depth = nullptr;  ///< full organized depth image (metres, 0 = none)
+  Intrinsics K;
+  Box box;                            ///< coarse box (clipped to the image)
+  pcl::PointCloud<pcl::PointXYZ>::ConstPtr crop; ///< valid points inside box (metres)
+  const ObjectModel* model = nullptr;
+  const Pose* initial_guess = nullptr; ///< optional; methods may ignore it
+};
+
+struct Hypothesis {
+  Pose pose = Pose::Identity();
+  double score = 0;
+};
+
+struct MethodResult {
+  bool ok = false;
+  Pose pose = Pose::Identity();  ///< model to camera
+  double score = 0;              ///< higher = more confident (comparable within a method)
+  std::vector<Hypothesis> hypotheses; ///< optional top-k, best first (includes pose)
+  double seconds = 0;            ///< wall clock of estimate()
+  std::string error;             ///< why ok is false
+};
+
+/** \brief A registration method. Subclasses implement train() and run(); callers use
+ *  prepare() and estimate(), which cache, time and turn exceptions into ok = false. */
+class RegistrationMethod {
+public:
+  virtual ~RegistrationMethod() = default;
+  virtual std::string name() const = 0;
+
+  /** \brief Per-object training, done once per obj_id (later calls return 0).
+   *  \return seconds spent. \throws whatever train() throws. */
+  double prepare(const ObjectModel& model);
+  bool prepared(int obj_id) const { return trained_.count(obj_id) > 0; }
+
+  /** \brief Never throws: failures (including a missing prepare) give ok = false with
+   *  a reason. seconds is filled in here. */
+  MethodResult estimate(const MethodInput& input);
+
+protected:
+  virtual void train(const ObjectModel& model) = 0;
+  virtual MethodResult run(const MethodInput& input) = 0;
+
+private:
+  std::map<int, double> trained_;
+};
+
+using MethodFactory = std::function<std::unique_ptr<RegistrationMethod>()>;
+
+/** \brief Adds (or replaces) a factory. The built-in baselines are registered on first
+ *  use of the registry: icp, pcl-ppf, pcl-ppf+icp, cv-ppf, cv-ppf+icp, cv-ppf+pcl-icp,
+ *  fpfh-sac+icp. */
+void registerMethod(const std::string& name, MethodFactory factory);
+/** \throws hocp::Error naming the known methods when `name` is unknown. */
+std::unique_ptr<RegistrationMethod> createMethod(const std::string& name);
+std::vector<std::string> methodNames();
+
+} // namespace hocp::eval

@@ -1,0 +1,183 @@
+#include "baselines.h"
+
+#include <hocp/eval/method.h>
+
+#include <chrono>
+#include <mutex>
+#include <random>
+
+namespace hocp::eval {
+
+ObjectModel makeObjectModel(int obj_id, Mesh mesh, double diameter, bool symmetric,
+                            int num_samples, unsigned seed)
+{
+  if (mesh.triangles.empty())
+    throw Error("makeObjectModel: object " + std::to_string(obj_id) + " has an empty mesh");
+  if (!(diameter > 0))
+    throw Error("makeObjectModel: object " + std::to_string(obj_id) +
+                " has a non-positive diameter");
+  ObjectModel m;
+  m.obj_id = obj_id;
+  m.diameter = diameter;
+  m.symmetric = symmetric;
+  // Area-weighted triangle choice, uniform barycentric sample.
+  std::vector<double> cum;
+  cum.reserve(mesh.triangles.size());
+  std::vector<Eigen::Vector3f> normals;
+  normals.reserve(mesh.triangles.size());
+  double total = 0;
+  for (const auto& t : mesh.triangles) {
+    const Eigen::Vector3f a = mesh.vertices[t[0]], b = mesh.vertices[t[1]],
+                          c = mesh.vertices[t[2]];
+    const Eigen::Vector3f n = (b - a).cross(c - a);
+    const double area = 0.5 * double(n.norm());
+    total += std::isfinite(area) ? area : 0.0;
+    cum.push_back(total);
+    normals.push_back(n.norm() > 0 ? Eigen::Vector3f(n.normalized()) : Eigen::Vector3f::Zero());
+  }
+  if (!(total > 0))
+    throw Error("makeObjectModel: object " + std::to_string(obj_id) + " has zero area");
+  std::mt19937 rng(seed);
+  auto uni = [&] { return double(rng() >> 5) * (1.0 / 134217728.0); }; // [0, 1), portable
+  m.cloud = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
+  m.cloud->reserve(std::size_t(num_samples));
+  while (int(m.cloud->size()) < num_samples) {
+    const double r = uni() * total;
+    const std::size_t k =
+        std::min<std::size_t>(std::lower_bound(cum.begin(), cum.end(), r) - cum.begin(),
+                              cum.size() - 1);
+    if (normals[k].isZero())
+      continue;
+    const auto& t = mesh.triangles[k];
+    double u = uni(), v = uni();
+    if (u + v > 1) {
+      u = 1 - u;
+      v = 1 - v;
+    }
+    const Eigen::Vector3f a = mesh.vertices[t[0]], b = mesh.vertices[t[1]],
+                          c = mesh.vertices[t[2]];
+    const Eigen::Vector3f p = a + float(u) * (b - a) + float(v) * (c - a);
+    pcl::PointNormal q;
+    q.x = p.x();
+    q.y = p.y();
+    q.z = p.z();
+    q.normal_x = normals[k].x();
+    q.normal_y = normals[k].y();
+    q.normal_z = normals[k].z();
+    q.curvature = 0;
+    m.cloud->push_back(q);
+  }
+  m.cloud->is_dense = true;
+  m.mesh = std::move(mesh);
+  return m;
+}
+
+double RegistrationMethod::prepare(const ObjectModel& model)
+{
+  if (trained_.count(model.obj_id))
+    return 0;
+  const auto t0 = std::chrono::steady_clock::now();
+  train(model);
+  const double s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  trained_[model.obj_id] = s;
+  return s;
+}
+
+MethodResult RegistrationMethod::estimate(const MethodInput& input)
+{
+  const auto t0 = std::chrono::steady_clock::now();
+  MethodResult r;
+  try {
+    if (!input.model)
+      throw Error("no object model");
+    if (!prepared(input.model->obj_id))
+      throw Error("object " + std::to_string(input.model->obj_id) + " was not prepared");
+    if (!input.crop)
+      throw Error("no crop cloud");
+    r = run(input);
+    if (r.ok && !r.pose.matrix().allFinite()) {
+      r.ok = false;
+      r.error = "non-finite pose";
+    }
+    if (r.ok && r.hypotheses.empty())
+      r.hypotheses.push_back({r.pose, r.score});
+  }
+  catch (const std::exception& e) {
+    r = MethodResult();
+    r.error = e.what();
+  }
+  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return r;
+}
+
+namespace {
+
+struct Registry {
+  std::mutex mutex;
+  std::vector<std::pair<std::string, MethodFactory>> factories;
+};
+
+Registry& registry()
+{
+  static Registry* r = [] {
+    auto* reg = new Registry;
+    using namespace detail;
+    reg->factories = {
+        {"icp", [] { return makeIcpMethod(); }},
+        {"pcl-ppf", [] { return makePclPpfMethod(false); }},
+        {"pcl-ppf+icp", [] { return makePclPpfMethod(true); }},
+        {"cv-ppf", [] { return makeCvPpfMethod(0); }},
+        {"cv-ppf+icp", [] { return makeCvPpfMethod(1); }},
+        {"cv-ppf+pcl-icp", [] { return makeCvPpfMethod(2); }},
+        {"fpfh-sac+icp", [] { return makeFpfhSacMethod(); }},
+    };
+    return reg;
+  }();
+  return *r;
+}
+
+} // namespace
+
+void registerMethod(const std::string& name, MethodFactory factory)
+{
+  auto& reg = registry();
+  std::lock_guard<std::mutex> lock(reg.mutex);
+  for (auto& [n, f] : reg.factories)
+    if (n == name) {
+      f = std::move(factory);
+      return;
+    }
+  reg.factories.emplace_back(name, std::move(factory));
+}
+
+std::unique_ptr<RegistrationMethod> createMethod(const std::string& name)
+{
+  auto& reg = registry();
+  MethodFactory f;
+  {
+    std::lock_guard<std::mutex> lock(reg.mutex);
+    for (auto& [n, g] : reg.factories)
+      if (n == name)
+        f = g;
+  }
+  if (!f) {
+    std::string known;
+    for (const auto& n : methodNames())
+      known += (known.empty() ? "" : ", ") + n;
+    throw Error("unknown method '" + name + "' (known: " + known + ")");
+  }
+  return f();
+}
+
+std::vector<std::string> methodNames()
+{
+  auto& reg = registry();
+  std::lock_guard<std::mutex> lock(reg.mutex);
+  std::vector<std::string> names;
+  for (const auto& [n, f] : reg.factories)
+    names.push_back(n);
+  return names;
+}
+
+} // namespace hocp::eval

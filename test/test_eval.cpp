@@ -1,0 +1,373 @@
+// Evaluation tests: metrics worked out by hand, target boxes, and every baseline family
+// recovering a known pose of a rendered object.
+#include <hocp/eval/method.h>
+#include <hocp/eval/metrics.h>
+#include <hocp/eval/report.h>
+#include <hocp/eval/targets.h>
+#include <hocp/render/pcl_conversions.h>
+#include <hocp/render/rasterizer.h>
+#include <hocp/render/synthetic.h>
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+using namespace hocp;
+using namespace hocp::eval;
+
+namespace {
+
+Pose makePose(const Eigen::Vector3d& axis, double angle, const Eigen::Vector3d& t)
+{
+  Pose T = Pose::Identity();
+  T.linear() = Eigen::AngleAxisd(angle, axis.normalized()).toRotationMatrix();
+  T.translation() = t;
+  return T;
+}
+
+std::vector<Eigen::Vector3f> cylinderPoints(float r, float h, int n_around, int n_up)
+{
+  std::vector<Eigen::Vector3f> pts;
+  for (int k = 0; k < n_up; ++k)
+    for (int i = 0; i < n_around; ++i) {
+      const double a = 2 * M_PI * i / n_around;
+      pts.emplace_back(float(r * std::cos(a)), float(r * std::sin(a)),
+                       float(-h / 2 + h * k / (n_up - 1)));
+    }
+  return pts;
+}
+
+} // namespace
+
+// ---- metrics ------------------------------------------------------------------------------
+
+TEST(Metrics, AddOfPureTranslationIsItsNorm)
+{
+  const std::vector<Eigen::Vector3f> pts{{0, 0, 0}, {0.1f, 0, 0}, {0, 0.2f, 0.05f}, {1, 2, 3}};
+  const Pose gt = makePose({0.3, 1, 0.2}, 0.9, {0.1, 0.2, 0.8});
+  Pose est = gt;
+  est.translation() += Eigen::Vector3d(0.003, -0.004, 0.012); // norm 0.013
+  EXPECT_NEAR(addError(pts, gt, est), 0.013, 1e-9);
+  EXPECT_NEAR(addError(pts, gt, gt), 0.0, 1e-12);
+  // ADI <= ADD always.
+  EXPECT_LE(adiError(pts, gt, est), addError(pts, gt, est) + 1e-9);
+}
+
+TEST(Metrics, AdiOfCylinderRotatedAboutItsAxisIsSmallWhileAddIsLarge)
+{
+  const float r = 0.05f;
+  const ModelPoints model(cylinderPoints(r, 0.1f, 72, 11));
+  const Pose gt = makePose({1, 0, 0}, 0.4, {0, 0, 0.7});
+  // Rotate the model about its own z axis by 2 sampling steps plus half a step.
+  const double angle = 2.5 * 2 * M_PI / 72 + M_PI / 2;
+  Pose est = gt * makePose({0, 0, 1}, angle, {0, 0, 0});
+  const double add = model.add(gt, est), adi = model.adi(gt, est);
+  // ADD: every point moves along a chord 2 r sin(angle / 2).
+  EXPECT_NEAR(add, 2 * r * std::sin(angle / 2), 1e-6);
+  EXPECT_GT(add, 0.5 * r);
+  // ADI: half a sampling step of arc at most.
+  EXPECT_LT(adi, 2 * r * std::sin(0.5 * M_PI / 72) + 1e-6);
+  EXPECT_DOUBLE_EQ(model.error(gt, est, true), adi);
+  EXPECT_DOUBLE_EQ(model.error(gt, est, false), add);
+}
+
+TEST(Metrics, CorrectnessAndRecall)
+{
+  EXPECT_TRUE(isCorrect(0.008, 0.1, 0.08));
+  EXPECT_FALSE(isCorrect(0.0081, 0.1, 0.08));
+  const std::vector<double> errors{0.005, 0.009, 0.011, std::numeric_limits<double>::infinity()};
+  const std::vector<double> diam(4, 0.1);
+  EXPECT_DOUBLE_EQ(recall(errors, diam, 0.10), 0.5);
+  EXPECT_DOUBLE_EQ(recall(errors, diam, 0.08), 0.25);
+  EXPECT_DOUBLE_EQ(recall({}, {}, 0.1), 0.0);
+}
+
+TEST(Metrics, PrCurveAndMaxF1ByHand)
+{
+  // 5 targets; 5 hypotheses, target 4 never hypothesised, target 0 hypothesised twice.
+  //  score  target correct   TP acc   P      R     F1
+  //  0.9    0      yes       1  1     1      0.2   1/3
+  //  0.8    1      no        1  2     1/2    0.2   2/7
+  //  0.7    0      yes(dup)  1  3     1/3    0.2   1/4
+  //  0.6    2      yes       2  4     1/2    0.4   4/9   <- max
+  //  0.5    3      no        2  5     2/5    0.4   2/5
+  const std::vector<ScoredHypothesis> h{
+      {1, 0.8, false}, {3, 0.5, false}, {0, 0.9, true}, {2, 0.6, true}, {0, 0.7, true}};
+  const PrCurve c = prCurve(h, 5);
+  ASSERT_EQ(c.points.size(), 5u);
+  const double P[] = {1, 0.5, 1.0 / 3, 0.5, 0.4}, R[] = {0.2, 0.2, 0.2, 0.4, 0.4},
+               F[] = {1.0 / 3, 2.0 / 7, 0.25, 4.0 / 9, 0.4};
+  for (int i = 0; i < 5; ++i) {
+    EXPECT_NEAR(c.points[i].precision, P[i], 1e-12) << i;
+    EXPECT_NEAR(c.points[i].recall, R[i], 1e-12) << i;
+    EXPECT_NEAR(c.points[i].f1, F[i], 1e-12) << i;
+  }
+  EXPECT_NEAR(c.max_f1, 4.0 / 9, 1e-12);
+  EXPECT_DOUBLE_EQ(c.score_at_max_f1, 0.6);
+  EXPECT_NEAR(c.precision_at_max_f1, 0.5, 1e-12);
+  EXPECT_NEAR(c.recall_at_max_f1, 0.4, 1e-12);
+  EXPECT_EQ(prCurve({}, 3).max_f1, 0.0);
+}
+
+TEST(Metrics, TiedScoresAreAcceptedTogether)
+{
+  const PrCurve c = prCurve({{0, 1.0, true}, {1, 1.0, false}}, 2);
+  ASSERT_EQ(c.points.size(), 1u);
+  EXPECT_DOUBLE_EQ(c.points[0].precision, 0.5);
+  EXPECT_DOUBLE_EQ(c.points[0].recall, 0.5);
+}
+
+TEST(Metrics, VisibilityBinsAndPercentiles)
+{
+  EXPECT_EQ(visibilityBin(0.1), "lt0.5");
+  EXPECT_EQ(visibilityBin(0.4999), "lt0.5");
+  EXPECT_EQ(visibilityBin(0.5), "0.5-0.8");
+  EXPECT_EQ(visibilityBin(0.7999), "0.5-0.8");
+  EXPECT_EQ(visibilityBin(0.8), "ge0.8");
+  EXPECT_EQ(visibilityBin(1.0), "ge0.8");
+  EXPECT_DOUBLE_EQ(median({3, 1, 2}), 2);
+  EXPECT_DOUBLE_EQ(median({4, 1, 2, 3}), 2.5);
+  // numpy.percentile([1..10], 90) = 9.1
+  EXPECT_NEAR(percentile({10, 9, 8, 7, 6, 5, 4, 3, 2, 1}, 90), 9.1, 1e-12);
+  EXPECT_TRUE(std::isnan(percentile({}, 50)));
+}
+
+// ---- targets ------------------------------------------------------------------------------
+
+TEST(Targets, CoarseBoxIsEnlargedAndShiftedWithinBoundsDeterministically)
+{
+  const Box b{100, 200, 80, 60};
+  // No shift: exactly 10% more on each side.
+  const Box e = coarseBox(b, 7, 2, 3, 0, 0.10, 0.0);
+  EXPECT_EQ(e.x, 92);
+  EXPECT_EQ(e.y, 194);
+  EXPECT_EQ(e.width, 96);
+  EXPECT_EQ(e.height, 72);
+  bool any_shift_x = false;
+  for (int inst = 0; inst < 200; ++inst) {
+    const Box c = coarseBox(b, 7, 2, 3, inst);
+    // Centre shifted by at most 5% of the size (+ rounding), size 1.2x (+ rounding).
+    const double cx = c.x + c.width / 2.0 - (b.x + b.width / 2.0);
+    const double cy = c.y + c.height / 2.0 - (b.y + b.height / 2.0);
+    EXPECT_LE(std::abs(cx), 0.05 * b.width + 1.0);
+    EXPECT_LE(std::abs(cy), 0.05 * b.height + 1.0);
+    EXPECT_GE(c.width, 96);
+    EXPECT_LE(c.width, 97);
+    EXPECT_GE(c.height, 72);
+    EXPECT_LE(c.height, 73);
+    any_shift_x |= std::abs(cx) > 1.5;
+    // Deterministic.
+    const Box d = coarseBox(b, 7, 2, 3, inst);
+    EXPECT_EQ(c.x, d.x);
+    EXPECT_EQ(c.y, d.y);
+  }
+  EXPECT_TRUE(any_shift_x);
+  // Other seeds and other instances give other shifts.
+  int differ = 0;
+  for (int inst = 0; inst < 20; ++inst)
+    differ += coarseBox(b, 7, 2, 3, inst).x != coarseBox(b, 8, 2, 3, inst).x;
+  EXPECT_GT(differ, 5);
+}
+
+TEST(Targets, SelectionFiltersVisibilityObjectsFramesAndCaps)
+{
+  bop::Scene s;
+  s.scene_id = 2;
+  for (int im : {3, 8, 12}) {
+    bop::Frame f;
+    f.im_id = im;
+    f.K = Intrinsics::linemod();
+    for (int obj : {1, 5, 8}) {
+      bop::GtInstance g;
+      g.obj_id = obj;
+      f.gt.push_back(g);
+      bop::GtInfo info;
+      info.bbox_obj = Box{600, 100, 100, 50}; // partly outside: gets clipped
+      info.visib_fract = obj == 5 ? 0.05 : 0.1 * obj; // obj 5 invisible
+      f.info.push_back(info);
+    }
+    s.frames[im] = f;
+  }
+  TargetOptions o;
+  auto all = selectTargets({s}, o);
+  EXPECT_EQ(all.size(), 6u); // obj 1 (0.1) and 8 (0.8) in 3 frames
+  for (const auto& t : all) {
+    EXPECT_NE(t.obj_id, 5);
+    EXPECT_LE(t.box.x + t.box.width, 640);
+  }
+  o.objects = {8};
+  o.frames = {3, 12};
+  auto sub = selectTargets({s}, o);
+  ASSERT_EQ(sub.size(), 2u);
+  EXPECT_EQ(sub[0].im_id, 3);
+  EXPECT_EQ(sub[1].im_id, 12);
+  TargetOptions cap;
+  cap.max_targets = 4;
+  cap.seed = 3;
+  auto a = selectTargets({s}, cap), b = selectTargets({s}, cap);
+  ASSERT_EQ(a.size(), 4u);
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].im_id, b[i].im_id);
+    EXPECT_EQ(a[i].instance, b[i].instance);
+  }
+  // Missing scene_gt_info is an error, not a silent empty set.
+  s.frames[3].info.clear();
+  EXPECT_THROW(selectTargets({s}, TargetOptions{}), Error);
+}
+
+// ---- method interface ---------------------------------------------------------------------
+
+TEST(Methods, RegistryKnowsTheBaselinesAndRejectsUnknownNames)
+{
+  const auto names = methodNames();
+  for (const char* n : {"icp", "pcl-ppf", "pcl-ppf+icp", "cv-ppf", "cv-ppf+icp",
+                        "fpfh-sac+icp"}) {
+    EXPECT_NE(std::find(names.begin(), names.end(), n), names.end()) << n;
+    EXPECT_EQ(createMethod(n)->name(), n);
+  }
+  EXPECT_THROW(createMethod("nope"), Error);
+}
+
+TEST(Methods, EstimateNeverThrows)
+{
+  auto m = createMethod("pcl-ppf");
+  MethodInput in; // no model, no crop
+  const MethodResult r = m->estimate(in);
+  EXPECT_FALSE(r.ok);
+  EXPECT_FALSE(r.error.empty());
+}
+
+// ---- baselines recover a known pose -------------------------------------------------------
+
+namespace {
+
+struct Case {
+  std::unique_ptr<ClutteredScene> scene;
+  ObjectModel model;
+  ModelPoints eval_points;
+  Box box;
+  pcl::PointCloud<pcl::PointXYZ>::Ptr crop;
+
+  MethodInput input(const Pose* guess = nullptr) const
+  {
+    MethodInput in;
+    in.depth = &scene->depth;
+    in.K = scene->K;
+    in.box = box;
+    in.crop = crop;
+    in.model = &model;
+    in.initial_guess = guess;
+    return in;
+  }
+  double relError(const MethodResult& r) const
+  {
+    return r.ok ? eval_points.add(scene->object_pose, r.pose) / model.diameter : 1e9;
+  }
+};
+
+std::unique_ptr<Case> makeCase(const Mesh& mesh, int obj_id, double diameter, std::uint64_t seed)
+{
+  auto c = std::make_unique<Case>();
+  ClutteredSceneOptions o;
+  o.seed = seed;
+  o.distractors = 0;
+  o.occluder = false;
+  c->scene = makeClutteredScene(mesh, o);
+  c->model = makeObjectModel(obj_id, mesh, diameter, false, 4000, 1);
+  c->eval_points = ModelPoints(mesh.vertices);
+  c->box = coarseBox(c->scene->object_box, seed, 1, 1, 0)
+               .clipped(c->scene->depth.width, c->scene->depth.height);
+  c->crop = depthToCloud(c->scene->depth, c->scene->K, c->box);
+  return c;
+}
+
+const Case& demoCase()
+{
+  static const std::unique_ptr<Case> c = [] {
+    const Mesh m = makeDemoObject();
+    return makeCase(m, 1, m.diameter(), 3);
+  }();
+  return *c;
+}
+
+const Case* drillerCase()
+{
+  static const std::unique_ptr<Case> c = []() -> std::unique_ptr<Case> {
+    const std::string path = std::string(HOCP_SHARED_DATA) + "/lmo/models/obj_000008.ply";
+    if (!std::filesystem::exists(path))
+      return nullptr;
+    const Mesh m = loadMesh(path, LengthUnit::Millimetres);
+    return makeCase(m, 8, 0.261472, 5);
+  }();
+  return c.get();
+}
+
+MethodResult runMethod(const std::string& name, const Case& c, const Pose* guess = nullptr)
+{
+  auto m = createMethod(name);
+  const double train = m->prepare(c.model);
+  const MethodResult r = m->estimate(c.input(guess));
+  std::printf("[ %s ] crop %zu pts, train %.2f s, estimate %.2f s, ok %d, ADD/diam %.4f %s\n",
+              name.c_str(), c.crop->size(), train, r.seconds, int(r.ok), c.relError(r),
+              r.error.c_str());
+  return r;
+}
+
+} // namespace
+
+TEST(Baselines, IcpFromSmallPerturbationAndFromCentroid)
+{
+  for (const Case* c : {&demoCase(), drillerCase()}) {
+    if (!c)
+      continue;
+    // From a perturbed ground truth: 8 degrees, 1.5 cm.
+    const Pose guess = c->scene->object_pose * makePose({1, -2, 1}, 8.0 / 180 * M_PI,
+                                                        {0.015, -0.01, 0.005});
+    EXPECT_GT(c->eval_points.add(c->scene->object_pose, guess), 0.1 * c->model.diameter);
+    const MethodResult r = runMethod("icp", *c, &guess);
+    ASSERT_TRUE(r.ok) << r.error;
+    EXPECT_LT(c->relError(r), 0.1);
+    EXPECT_GT(r.score, 0.0);
+  }
+}
+
+TEST(Baselines, PclPpfPlusIcpFromScratch)
+{
+  const MethodResult r = runMethod("pcl-ppf+icp", demoCase());
+  ASSERT_TRUE(r.ok) << r.error;
+  EXPECT_LT(demoCase().relError(r), 0.1);
+}
+
+TEST(Baselines, CvPpfPlusIcpFromScratch)
+{
+  const MethodResult r = runMethod("cv-ppf+icp", demoCase());
+  ASSERT_TRUE(r.ok) << r.error;
+  EXPECT_LT(demoCase().relError(r), 0.1);
+}
+
+TEST(Baselines, CvPpfPlusPclIcpFromScratch)
+{
+  const MethodResult r = runMethod("cv-ppf+pcl-icp", demoCase());
+  ASSERT_TRUE(r.ok) << r.error;
+  EXPECT_LT(demoCase().relError(r), 0.1);
+}
+
+TEST(Baselines, FpfhSacPlusIcpFromScratch)
+{
+  const MethodResult r = runMethod("fpfh-sac+icp", demoCase());
+  ASSERT_TRUE(r.ok) << r.error;
+  EXPECT_LT(demoCase().relError(r), 0.1);
+}
+
+TEST(Baselines, AllOnTheDriller)
+{
+  const Case* c = drillerCase();
+  if (!c)
+    GTEST_SKIP() << "no LM-O driller in the shared data";
+  for (const char* n : {"icp", "pcl-ppf", "pcl-ppf+icp", "cv-ppf", "cv-ppf+icp",
+                        "cv-ppf+pcl-icp", "fpfh-sac+icp"})
+    runMethod(n, *c);
+}
