@@ -1,5 +1,5 @@
-# ml: the Hough forest — training samples, split search, trees, leaves, voting, mean shift,
-# versioned persistence.
+# ml: the Hough forest — compact patches, split search, trees, leaves, voting (mean
+# shift), versioned persistence.
 hocp_add_module(ml
-  SOURCES src/mean_shift.cpp src/split_quality.cpp
-  PUBLIC_DEPS Eigen3::Eigen)
+  SOURCES src/mean_shift.cpp src/split_quality.cpp src/patch_store.cpp src/hough_forest.cpp src/forest_io.cpp
+  PUBLIC_DEPS Eigen3::Eigen HoCP::render Threads::Threads)

@@ -1,6 +1,7 @@
 // Hough-forest building blocks: mean shift on votes with outliers, split quality.
 #include <hocp/ml/mean_shift.h>
 #include <hocp/ml/split_quality.h>
+#include <hocp/render/camera.h>
 
 #include <gtest/gtest.h>
 
@@ -124,4 +125,185 @@ TEST(SplitQuality, RotationLogIsTheRelativeAngleAxis)
   Eigen::Quaternionf neg = q;
   neg.coeffs() = -q.coeffs();
   EXPECT_NEAR((rotationLog(m, neg) - r).norm(), 0.0, 1e-5);
+}
+
+// ---- Patch store, forest training, persistence ---------------------------------------
+#include <hocp/ml/forest_io.h>
+#include <hocp/ml/hough_forest.h>
+
+#include <filesystem>
+#include <fstream>
+
+namespace {
+
+// A patch whose members form a flat surface at relative depth z0 across the window,
+// with all members in bins [bin0, bin0 + 8).
+std::vector<MemberRef> flatPatch(int window, int z0, int bin0, std::mt19937& rng)
+{
+  std::vector<MemberRef> m;
+  std::uniform_int_distribution<int> bin(bin0, bin0 + 7);
+  for (int b = -window / 2; b <= window / 2; b += 2)
+    for (int a = -window / 2; a <= window / 2; a += 2)
+      m.push_back({std::int16_t(a), std::int16_t(b), std::int16_t(z0), std::uint16_t(bin(rng))});
+  return m;
+}
+
+// Two classes of patches with different shapes (bins) and different labels.
+TrainingSet twoClassSet(int per_class, std::uint32_t seed)
+{
+  std::mt19937 rng(seed);
+  std::normal_distribution<float> n(0, 0.002f);
+  TrainingSet set{PatchStore(64, 4), {}, {}};
+  const Eigen::Quaternionf qa(Eigen::AngleAxisf(0.3f, Eigen::Vector3f::UnitX()));
+  const Eigen::Quaternionf qb(Eigen::AngleAxisf(-1.2f, Eigen::Vector3f::UnitY()));
+  for (int i = 0; i < 2 * per_class; ++i) {
+    const bool a = i % 2 == 0;
+    const auto m = flatPatch(20, 0, a ? 0 : 40, rng);
+    set.patches.add(m.data(), m.size(), 20);
+    set.offsets.push_back((a ? Eigen::Vector3f(0.05f, 0, 0) : Eigen::Vector3f(-0.05f, 0.02f, 0)) +
+                          Eigen::Vector3f(n(rng), n(rng), n(rng)));
+    set.rotations.push_back(a ? qa : qb);
+  }
+  return set;
+}
+
+} // namespace
+
+TEST(PatchStore, DepthCheckDropsCellsTheTemplateDoesNotExplain)
+{
+  std::mt19937 rng(1);
+  PatchStore store(64, 4);
+  const auto t = flatPatch(20, 0, 0, rng);
+  const int tid = store.add(t.data(), t.size(), 20);
+  EXPECT_EQ(store.memberCount(tid), t.size());
+  EXPECT_FLOAT_EQ(store.distance(tid, store, tid, 2.f), 0.f);
+  // The same surface plus an occluder in front of one corner (far off in depth): the
+  // depth check drops it, so the distance to the template stays small.
+  auto s = t;
+  for (int b = -10; b <= -6; ++b)
+    for (int a = -10; a <= -6; ++a)
+      s.push_back({std::int16_t(a), std::int16_t(b), std::int16_t(-9), 50});
+  const int sid = store.add(s.data(), s.size(), 20);
+  const float with_check = store.distance(sid, store, tid, 2.f);
+  // Without a depth tolerance big enough the occluder's counts would remain: compare with
+  // the plain histogram distance.
+  double plain = 0;
+  for (int k = 0; k < 64; ++k)
+    plain += std::pow(double(store.histogram(sid)[k]) - store.histogram(tid)[k], 2);
+  EXPECT_GT(std::sqrt(plain), 10.0);
+  // Only the occluder's slab is dropped; the surface in the same cells is kept.
+  EXPECT_FLOAT_EQ(with_check, 0.f);
+  // With the occluder at the surface's own depth the check keeps it.
+  auto flush = t;
+  for (int a = -10; a <= -6; ++a)
+    flush.push_back({std::int16_t(a), -10, 0, 50});
+  const int fid = store.add(flush.data(), flush.size(), 20);
+  EXPECT_FLOAT_EQ(store.distance(fid, store, tid, 2.f), std::sqrt(5.f * 5.f));
+  // A template with nothing in common is far away.
+  const auto other = flatPatch(20, 0, 40, rng);
+  const int oid = store.add(other.data(), other.size(), 20);
+  EXPECT_GT(store.distance(tid, store, oid, 2.f), 20.f);
+}
+
+TEST(HoughForest, TrainsSeparatingSplitsAndLeavesVoteForTheirClass)
+{
+  const TrainingSet set = twoClassSet(100, 7);
+  ForestOptions o;
+  o.trees = 2;
+  o.min_leaf = 5;
+  o.templates = 10;
+  o.threads = 1;
+  HoughForest forest;
+  forest.train(set, o);
+  ASSERT_EQ(forest.trees().size(), 2u);
+  std::vector<const Leaf*> leaves;
+  int right_class = 0, total = 0;
+  for (int id = 0; id < int(set.patches.size()); ++id) {
+    forest.leaves(set.patches, id, leaves);
+    ASSERT_EQ(leaves.size(), 2u);
+    for (const Leaf* l : leaves)
+      for (const Vote& v : l->votes) {
+        ++total;
+        right_class += (v.offset.x() > 0) == (set.offsets[id].x() > 0);
+      }
+  }
+  EXPECT_GT(double(right_class) / total, 0.99);
+}
+
+TEST(HoughForest, SameSeedSameForestWhateverTheThreadCount)
+{
+  const TrainingSet set = twoClassSet(80, 9);
+  ForestOptions o;
+  o.trees = 3;
+  o.min_leaf = 4;
+  o.threads = 1;
+  HoughForest a, b;
+  a.train(set, o);
+  o.threads = 3;
+  b.train(set, o);
+  const std::string dir = testing::TempDir();
+  saveForest(dir + "/a.ihf", a, "{}");
+  saveForest(dir + "/b.ihf", b, "{}");
+  auto slurp = [](const std::string& p) {
+    std::ifstream f(p, std::ios::binary);
+    return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  };
+  EXPECT_EQ(slurp(dir + "/a.ihf"), slurp(dir + "/b.ihf"));
+}
+
+TEST(ForestIo, RoundTripIsBitExactAndDamageIsRefused)
+{
+  const TrainingSet set = twoClassSet(60, 3);
+  ForestOptions o;
+  o.trees = 2;
+  o.min_leaf = 4;
+  HoughForest forest;
+  forest.train(set, o);
+  const std::string path = testing::TempDir() + "/round.ihf";
+  const std::string header = R"({"model":"toy","diameter":0.1})";
+  saveForest(path, forest, header);
+  HoughForest back;
+  EXPECT_EQ(loadForest(path, back), header);
+  const std::string again = testing::TempDir() + "/round2.ihf";
+  saveForest(again, back, header);
+  std::ifstream f1(path, std::ios::binary), f2(again, std::ios::binary);
+  const std::string b1((std::istreambuf_iterator<char>(f1)), std::istreambuf_iterator<char>());
+  const std::string b2((std::istreambuf_iterator<char>(f2)), std::istreambuf_iterator<char>());
+  ASSERT_EQ(b1, b2);
+  // Same predictions after the round trip.
+  std::vector<const Leaf*> la, lb;
+  for (int id = 0; id < int(set.patches.size()); id += 7) {
+    forest.leaves(set.patches, id, la);
+    back.leaves(set.patches, id, lb);
+    for (std::size_t k = 0; k < la.size(); ++k)
+      EXPECT_EQ(la[k]->votes.size(), lb[k]->votes.size());
+  }
+
+  auto refused = [&](const std::string& bytes, const std::string& expect) {
+    HoughForest f;
+    try {
+      loadForestFromBytes(bytes, "damaged.ihf", f);
+      ADD_FAILURE() << "accepted: " << expect;
+    }
+    catch (const hocp::Error& e) {
+      EXPECT_NE(std::string(e.what()).find(expect), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("damaged.ihf"), std::string::npos);
+    }
+  };
+  refused("", "truncated");
+  refused("PK\x03\x04 this is a zip file, not a forest", "bad magic");
+  // Truncated anywhere: every prefix is refused.
+  for (std::size_t n = 0; n < b1.size(); n += std::max<std::size_t>(1, b1.size() / 97))
+    refused(b1.substr(0, n), "");
+  // A flipped byte anywhere in the payload fails the checksum.
+  for (std::size_t pos = 20; pos < b1.size() - 8; pos += std::max<std::size_t>(1, b1.size() / 53)) {
+    std::string d = b1;
+    d[pos] ^= 0x5a;
+    refused(d, "checksum");
+  }
+  // A version from the future.
+  std::string future = b1;
+  future[8] = 99;
+  refused(future, "newer");
+  EXPECT_THROW(loadForest("/nonexistent/forest.ihf", back), hocp::Error);
 }
