@@ -34,6 +34,7 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(Threads REQUIRED)
 
 add_subdirectory(render)
+add_subdirectory(features)
 add_subdirectory(ml)
 add_subdirectory(eval)
 

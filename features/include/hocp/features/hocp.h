@@ -1,0 +1,189 @@
+#pragma once
+// Patches and the Histogram of Control Points (method.md section 3). Plain C++ core: the
+// forest's inner loop calls HoCPExtractor::compute with reused buffers (no allocation per
+// patch; the bin of every integer offset is precomputed once per window size).
+#include <hocp/features/ibs.h>
+
+#include <Eigen/Core>
+
+#include <cstdint>
+#include <limits>
+#include <vector>
+
+namespace hocp {
+
+/** \brief d = h_r * h_theta * h_phi. */
+struct HistogramSplit {
+  int h_r = 4, h_theta = 8, h_phi = 8;
+  int dim() const { return h_r * h_theta * h_phi; }
+  /** \brief 128 -> 4 x 4 x 8, 256 -> 4 x 8 x 8, 512 -> 4 x 8 x 16.
+   *  \throws hocp::Error for any other d. */
+  static HistogramSplit forDimension(int d);
+};
+
+enum class WindowMode {
+  PaperLiteral, ///< w = round(g N max(ext_x, ext_y)): the same physical part at every scale
+  Fixed         ///< w = round(g N) at every scale
+};
+enum class DepthRange {
+  Cube,  ///< members with |dz| <= w / 2 (default)
+  Column ///< the whole depth column of the window
+};
+enum class RMaxMode {
+  Fixed,         ///< r_max = w / sqrt(2), larger r in the last shell (default)
+  FarthestMember ///< paper: r_max = distance of the farthest member of the patch
+};
+enum class HistogramWeighting {
+  Count,    ///< raw counts of control points (default; needs no weights)
+  AbsWeight ///< sum of |w_c| (needs weights from a solver)
+};
+
+/** \brief Options of the patches and the histogram. */
+struct HoCPOptions {
+  double g = 0.5; ///< patch size relative to the normalised extent, in (0, 1]
+  int d = 256;    ///< 128, 256 or 512
+  WindowMode window = WindowMode::PaperLiteral;
+  DepthRange depth_range = DepthRange::Cube;
+  RMaxMode r_max = RMaxMode::Fixed;
+  HistogramWeighting weighting = HistogramWeighting::Count;
+  /** Members with |w| above this are left out (needs weights; inf = keep all). */
+  float max_abs_weight = std::numeric_limits<float>::infinity();
+  /** Keep the member list of every patch (offsets and slots) for the depth check. */
+  bool keep_members = true;
+
+  /** \brief Throws hocp::Error naming the bad field. */
+  void validate() const;
+};
+
+/** \brief Window side w (lattice units) for a cloud of normalised extent `extent`. */
+int windowSize(const HoCPOptions& opt, int N, const Eigen::Vector3d& extent);
+
+/** \brief Radii of the fixed mode: r_max = w / sqrt(2), r_min = max(1, r_max / 16). */
+void hocpRadii(int w, double& r_min, double& r_max);
+
+/** \brief Reference bin of an integer offset v = c - c0 (method.md section 3):
+ *  t_r = clamp(floor(h_r ln(max(r, r_min) / r_min) / ln(r_max / r_min)), 0, h_r - 1),
+ *  t_theta = clamp(floor(h_theta (1 + v_z / r) / 2), 0, h_theta - 1),
+ *  t_phi = floor(h_phi (atan2(v_y, v_x) + pi) / (2 pi)) mod h_phi; r = 0 -> (0, h_theta/2, 0);
+ *  bin = (t_r h_theta + t_theta) h_phi + t_phi. If r_max <= r_min every offset is in shell 0. */
+int hocpBin(const Eigen::Vector3i& v, double r_min, double r_max, const HistogramSplit& split);
+
+/** \brief Precomputed bins of every integer offset of a window: (2 half + 1)^2 columns by
+ *  (2 half_z + 1) depths. In the fixed r_max mode it holds full bins; for the farthest-member
+ *  mode it holds the angular part (t_theta h_phi + t_phi) and r^2. */
+class BinTable {
+public:
+  void build(int half, int half_z, const HistogramSplit& split, bool angular_only, int w);
+  int half() const { return half_; }
+  int halfZ() const { return half_z_; }
+  /** \brief Pointer to the entries of column (a, b) at dz = 0 (index with dz in
+   *  [-half_z, half_z]). */
+  const std::uint16_t* bins(int a, int b) const { return &bin_[columnOffset(a, b)]; }
+  const std::int32_t* r2(int a, int b) const { return &r2_[columnOffset(a, b)]; }
+
+private:
+  std::size_t columnOffset(int a, int b) const
+  {
+    return (std::size_t(a + half_) * (2 * half_ + 1) + (b + half_)) * (2 * half_z_ + 1) + half_z_;
+  }
+  int half_ = 0, half_z_ = 0;
+  std::vector<std::uint16_t> bin_;
+  std::vector<std::int32_t> r2_;
+};
+
+/** \brief Position of a member relative to its patch centre: (a, b, z) = c - c0. */
+struct MemberOffset {
+  std::int16_t a, b, z;
+};
+
+/** \brief Descriptors of a set of patches (reusable buffers). */
+struct PatchSet {
+  int d = 0;      ///< histogram dimension
+  int window = 0; ///< w (lattice units)
+  std::size_t n = 0;
+  std::vector<Eigen::Vector3i> centre; ///< c0: the centre snapped to the nearest vertex
+  std::vector<std::uint8_t> valid;     ///< 0: invalid centre (NaN histogram, no members)
+  std::vector<std::uint32_t> member_count;
+  /** Members of patch i: [member_begin[i], member_begin[i+1]) in members / member_slot,
+   *  ordered by column (a, then b) and by z inside a column (only with keep_members). */
+  std::vector<std::uint32_t> member_begin;
+  std::vector<MemberOffset> members;
+  std::vector<std::uint32_t> member_slot; ///< slot in A of each member
+  std::vector<float> histograms;          ///< n x d, row-major
+
+  const float* histogram(std::size_t i) const { return histograms.data() + i * d; }
+  float mass(std::size_t i) const;
+};
+
+/** \brief Computes the patches and their HoCP. Keeps one bin table per window size. */
+class HoCPExtractor {
+public:
+  explicit HoCPExtractor(const HoCPOptions& opt = {});
+  const HoCPOptions& options() const { return opt_; }
+  /** \brief Changes the options (clears the bin tables). \throws hocp::Error if invalid. */
+  void setOptions(const HoCPOptions& opt);
+
+  /** \brief One patch per centre (lattice coordinates; a non-finite centre is invalid:
+   *  NaN histogram). The centre is snapped to the nearest vertex c0; the members are the
+   *  vertices of A with |c - c0|_x,y <= w / 2 and (Cube) |c_z - c0_z| <= w / 2.
+   *  A valid patch with no member has an all-zero histogram. weights (per slot of A) are
+   *  needed for AbsWeight and for max_abs_weight.
+   *  \throws hocp::Error if w < 0 or the weights are needed but missing / of wrong size. */
+  void compute(const ActiveLattice& A, const std::vector<Eigen::Vector3f>& centres, int w,
+               PatchSet& out, const std::vector<float>* weights = nullptr);
+
+  const BinTable& table(int w, int N);
+
+private:
+  HoCPOptions opt_;
+  HistogramSplit split_;
+  struct Entry {
+    int w, N;
+    BinTable table;
+  };
+  std::vector<Entry> cache_;
+};
+
+/** \brief Input indices of the kept points of an organized cloud on the stride grid
+ *  (x % stride == 0 and y % stride == 0). \throws hocp::Error if not organized or stride < 1. */
+void centresByStride(const NormalizedCloud& cloud, int stride, std::vector<int>& pixels);
+
+/** \brief Lattice coordinates of the given input points (NaN where the point was not kept
+ *  or the index is out of range). */
+void centresOfInputs(const NormalizedCloud& cloud, const std::vector<int>& inputs,
+                     std::vector<Eigen::Vector3f>& centres);
+
+/** \brief The whole default descriptor path in one reusable object: normalise -> active
+ *  lattice -> patches -> HoCP. No weight solve. */
+class HoCPComputer {
+public:
+  NormalizationOptions normalization;
+  HoCPOptions hocp;
+
+  /** \brief Patches centred at the given input indices (pixels of an organized crop, or
+   *  point indices of an unorganized one). = prepare + computePrepared. */
+  void compute(const PointsView& points, const std::vector<int>& centre_inputs);
+  /** \brief Patches on the stride grid of the organized crop's kept points. */
+  void computeStride(const PointsView& points, int stride);
+
+  /** \brief Step 1: normalise the crop (throws hocp::Error for bad options / data). */
+  void prepare(const PointsView& points);
+  /** \brief Step 2: active lattice and patches of the prepared crop. */
+  void computePrepared(const std::vector<int>& centre_inputs);
+
+  const NormalizedCloud& cloud() const { return cloud_; }
+  const ActiveLattice& lattice() const { return lattice_; }
+  const PatchSet& patches() const { return patches_; }
+  const std::vector<int>& centreInputs() const { return inputs_; }
+  int window() const { return patches_.window; }
+
+private:
+  NormalizedCloud cloud_;
+  ActiveLattice lattice_;
+  PatchSet patches_;
+  HoCPExtractor extractor_;
+  std::vector<int> inputs_;
+  std::vector<Eigen::Vector3f> centres_;
+};
+
+} // namespace hocp

@@ -1,0 +1,121 @@
+#pragma once
+// pcl::HoCPEstimation: the Histogram of Control Points (Sahin et al., IROS 2016) as a
+// pcl::Feature. A thin wrapper over the plain C++ core in <hocp/features/hocp.h>.
+#include <hocp/features/hocp.h>
+#include <hocp/features/point_types.h>
+
+#include <pcl/features/feature.h>
+#include <pcl/point_types.h>
+
+#include <string>
+
+namespace pcl {
+
+/** \brief HoCPEstimation computes one HoCP descriptor per index of the input cloud.
+ *
+ * The whole input cloud (its finite points, after the optional depth gate) is normalised
+ * into the unit cube (scale s) and described by its active control lattice at resolution
+ * N; each index is a patch centre; the patch is the window of side w = round(g N ext)
+ * around it and its descriptor counts the active control points of the window in
+ * d = PointOutT::descriptorSize() log-polar bins. An index whose point is not finite, was
+ * removed by the depth gate or fell outside the unit cube gets a NaN descriptor and the
+ * output's is_dense is false. No search method or radius is used: the neighbourhood is the
+ * lattice window (setKSearch / setRadiusSearch are ignored).
+ *
+ * Without indices, every point is a centre (one descriptor per point, as in PCL); with
+ * setPatchStride(k > 1) and no indices, the centres are the kept points of an organized
+ * cloud on every k-th row and column, and getIndices() returns them after compute().
+ *
+ * On failure (bad option, empty or all-NaN input, stride on an unorganized cloud) compute()
+ * prints PCL_ERROR, returns an empty output and getLastError() tells why.
+ *
+ * Instantiated in the library for PointXYZ, PointXYZI, PointXYZRGBA and PointNormal; for
+ * other inputs include <hocp/features/impl/hocp_estimation.hpp>.
+ */
+template <typename PointInT, typename PointOutT = pcl::HoCPSignature256>
+class HoCPEstimation : public Feature<PointInT, PointOutT> {
+public:
+  using Ptr = shared_ptr<HoCPEstimation<PointInT, PointOutT>>;
+  using ConstPtr = shared_ptr<const HoCPEstimation<PointInT, PointOutT>>;
+  using Feature<PointInT, PointOutT>::feature_name_;
+  using Feature<PointInT, PointOutT>::getClassName;
+  using Feature<PointInT, PointOutT>::input_;
+  using Feature<PointInT, PointOutT>::indices_;
+  using Feature<PointInT, PointOutT>::fake_indices_;
+  using Feature<PointInT, PointOutT>::surface_;
+  using Feature<PointInT, PointOutT>::fake_surface_;
+  using PointCloudOut = typename Feature<PointInT, PointOutT>::PointCloudOut;
+
+  static constexpr int kDimension = PointOutT::descriptorSize();
+  static_assert(kDimension == 128 || kDimension == 256 || kDimension == 512,
+                "HoCPEstimation: PointOutT must have 128, 256 or 512 bins (pcl::HoCPSignature*)");
+
+  HoCPEstimation();
+
+  /** \brief Set the IBS resolution N (lattice cells per side of the unit cube, >= 2). */
+  void setResolution(int N) { core_.normalization.N = N; }
+  int getResolution() const { return core_.normalization.N; }
+  /** \brief Set the patch size g in (0, 1] (window side relative to the normalised extent). */
+  void setPatchSize(double g) { core_.hocp.g = g; }
+  double getPatchSize() const { return core_.hocp.g; }
+  /** \brief The descriptor dimension d, fixed by PointOutT (128, 256 or 512). */
+  int getDimension() const { return kDimension; }
+  /** \brief Set the scale factor s_i (> 0; 1 at test time, 2^(i/4) in training). */
+  void setScale(double s) { core_.normalization.scale = s; }
+  double getScale() const { return core_.normalization.scale; }
+  /** \brief Set the model diameter Phi (metres) used by the depth gate. */
+  void setModelDiameter(double phi) { core_.normalization.phi = phi; }
+  double getModelDiameter() const { return core_.normalization.phi; }
+  /** \brief Enable the depth gate |z - median z| < Phi (default on; needs the diameter). */
+  void setDepthGate(bool on) { core_.normalization.depth_gate = on; }
+  bool getDepthGate() const { return core_.normalization.depth_gate; }
+  void setCentreMode(hocp::CentreMode m) { core_.normalization.centre = m; }
+  hocp::CentreMode getCentreMode() const { return core_.normalization.centre; }
+  void setWindowMode(hocp::WindowMode m) { core_.hocp.window = m; }
+  hocp::WindowMode getWindowMode() const { return core_.hocp.window; }
+  void setDepthRange(hocp::DepthRange m) { core_.hocp.depth_range = m; }
+  hocp::DepthRange getDepthRange() const { return core_.hocp.depth_range; }
+  void setRMaxMode(hocp::RMaxMode m) { core_.hocp.r_max = m; }
+  hocp::RMaxMode getRMaxMode() const { return core_.hocp.r_max; }
+  /** \brief Keep each patch's member list (see getPatches()); default false here. */
+  void setKeepMembers(bool on) { core_.hocp.keep_members = on; }
+  bool getKeepMembers() const { return core_.hocp.keep_members; }
+  /** \brief Centres on every k-th row and column when no indices are given (k >= 1). */
+  void setPatchStride(int k) { stride_ = k; }
+  int getPatchStride() const { return stride_; }
+
+  /** \brief Why the last compute() failed (empty if it did not). */
+  const std::string& getLastError() const { return last_error_; }
+  /** \brief The core's state after compute(): normalisation, lattice, patches. */
+  const hocp::NormalizedCloud& getNormalizedCloud() const { return core_.cloud(); }
+  const hocp::ActiveLattice& getActiveLattice() const { return core_.lattice(); }
+  const hocp::PatchSet& getPatches() const { return core_.patches(); }
+
+protected:
+  /** \brief Checks the options and the input, normalises it (no search tree is built). */
+  bool initCompute() override;
+  /** \brief One descriptor per index. */
+  void computeFeature(PointCloudOut& output) override;
+
+private:
+  bool fail(const std::string& why);
+  hocp::HoCPComputer core_;
+  int stride_ = 1;
+  std::string last_error_;
+};
+
+} // namespace pcl
+
+#ifdef PCL_NO_PRECOMPILE
+#include <hocp/features/impl/hocp_estimation.hpp>
+#else
+#define HOCP_EXTERN_ESTIMATION(IN)                                                  \
+  extern template class pcl::HoCPEstimation<IN, pcl::HoCPSignature128>;             \
+  extern template class pcl::HoCPEstimation<IN, pcl::HoCPSignature256>;             \
+  extern template class pcl::HoCPEstimation<IN, pcl::HoCPSignature512>;
+HOCP_EXTERN_ESTIMATION(pcl::PointXYZ)
+HOCP_EXTERN_ESTIMATION(pcl::PointXYZI)
+HOCP_EXTERN_ESTIMATION(pcl::PointXYZRGBA)
+HOCP_EXTERN_ESTIMATION(pcl::PointNormal)
+#undef HOCP_EXTERN_ESTIMATION
+#endif

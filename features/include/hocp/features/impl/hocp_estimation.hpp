@@ -1,0 +1,85 @@
+#pragma once
+// Template bodies of pcl::HoCPEstimation.
+#include <hocp/features/hocp_estimation.h>
+
+#include <limits>
+
+template <typename PointInT, typename PointOutT>
+pcl::HoCPEstimation<PointInT, PointOutT>::HoCPEstimation()
+{
+  feature_name_ = "HoCPEstimation";
+  core_.hocp.d = kDimension;
+  core_.hocp.keep_members = false;
+}
+
+template <typename PointInT, typename PointOutT>
+bool pcl::HoCPEstimation<PointInT, PointOutT>::fail(const std::string& why)
+{
+  last_error_ = why;
+  PCL_ERROR("[pcl::%s::compute] %s\n", getClassName().c_str(), why.c_str());
+  return false;
+}
+
+template <typename PointInT, typename PointOutT>
+bool pcl::HoCPEstimation<PointInT, PointOutT>::initCompute()
+{
+  last_error_.clear();
+  // Not Feature::initCompute: HoCP needs no search tree or radius.
+  if (!PCLBase<PointInT>::initCompute()) return fail("init failed (no input cloud?)");
+  if (input_->empty()) {
+    PCLBase<PointInT>::deinitCompute();
+    return fail("the input cloud is empty");
+  }
+  if (!surface_) {
+    fake_surface_ = true;
+    surface_ = input_;
+  }
+  try {
+    core_.hocp.d = kDimension;
+    core_.normalization.validate();
+    core_.hocp.validate();
+    if (stride_ < 1) throw hocp::Error("patch stride " + std::to_string(stride_) + " must be >= 1");
+    const hocp::PointsView view(&(*input_)[0].x, input_->size(), sizeof(PointInT) / sizeof(float),
+                                int(input_->width), int(input_->height));
+    if (fake_indices_ && stride_ > 1 && !view.organized())
+      throw hocp::Error("patch centres by stride need an organized cloud (width x height); got " +
+                        std::to_string(input_->width) + " x " + std::to_string(input_->height));
+    core_.prepare(view);
+    if (fake_indices_ && stride_ > 1) {
+      std::vector<int> pixels;
+      hocp::centresByStride(core_.cloud(), stride_, pixels);
+      indices_->assign(pixels.begin(), pixels.end());
+    }
+  } catch (const hocp::Error& e) {
+    this->deinitCompute();
+    return fail(e.what());
+  }
+  return true;
+}
+
+template <typename PointInT, typename PointOutT>
+void pcl::HoCPEstimation<PointInT, PointOutT>::computeFeature(PointCloudOut& output)
+{
+  try {
+    core_.computePrepared(std::vector<int>(indices_->begin(), indices_->end()));
+  } catch (const hocp::Error& e) {
+    fail(e.what());
+    output.width = output.height = 0;
+    output.clear();
+    return;
+  }
+  const hocp::PatchSet& P = core_.patches();
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  bool dense = true;
+  for (std::size_t i = 0; i < indices_->size(); ++i) {
+    float* h = output[i].histogram;
+    if (!P.valid[i]) {
+      std::fill(h, h + kDimension, nan);
+      dense = false;
+      continue;
+    }
+    std::copy(P.histogram(i), P.histogram(i) + kDimension, h);
+  }
+  output.is_dense = dense;
+}
+
