@@ -153,6 +153,8 @@ std::string datasetConfigJson(const MakeDatasetOptions& o)
                 {"max_axis_deviation_deg", s.table_fit.max_axis_deviation_deg},
                 {"min_height_tolerance_m", s.table_fit.min_height_tolerance},
                 {"max_height_tolerance_m", s.table_fit.max_height_tolerance},
+                {"max_refine_deg", s.table_fit.max_refine_deg},
+                {"min_spread_m", s.table_fit.min_spread},
                 {"height_quantile", s.table_fit.height_quantile}};
   const auto& d = s.distractors;
   j["distractors"] = {{"count", d.count},           {"min_size_m", d.min_size},
@@ -167,6 +169,7 @@ std::string datasetConfigJson(const MakeDatasetOptions& o)
                  {"grazing_dropout", k.grazing_dropout},
                  {"grazing_start_deg", k.grazing_start_deg},
                  {"grazing_full_deg", k.grazing_full_deg},
+                 {"normal_step_px", k.normal_step_px},
                  {"lateral_jitter", k.lateral_jitter},
                  {"lateral_sigma_px", k.lateral_sigma_px},
                  {"edge_jump", k.edge_jump},
@@ -216,6 +219,8 @@ MakeDatasetOptions readDatasetConfig(const std::string& path)
     s.table_fit.max_height_tolerance =
         t.value("max_height_tolerance_m", s.table_fit.max_height_tolerance);
     s.table_fit.height_quantile = t.value("height_quantile", s.table_fit.height_quantile);
+    s.table_fit.max_refine_deg = t.value("max_refine_deg", s.table_fit.max_refine_deg);
+    s.table_fit.min_spread = t.value("min_spread_m", s.table_fit.min_spread);
     const json& d = j.at("distractors");
     auto& D = s.distractors;
     D.count = d.value("count", D.count);
@@ -234,6 +239,7 @@ MakeDatasetOptions readDatasetConfig(const std::string& path)
     K.grazing_dropout = k.value("grazing_dropout", K.grazing_dropout);
     K.grazing_start_deg = k.value("grazing_start_deg", K.grazing_start_deg);
     K.grazing_full_deg = k.value("grazing_full_deg", K.grazing_full_deg);
+    K.normal_step_px = k.value("normal_step_px", K.normal_step_px);
     K.lateral_jitter = k.value("lateral_jitter", K.lateral_jitter);
     K.lateral_sigma_px = k.value("lateral_sigma_px", K.lateral_sigma_px);
     K.edge_jump = k.value("edge_jump", K.edge_jump);

@@ -1,5 +1,7 @@
 #include <hocp/render/scene.h>
 
+#include <Eigen/Eigenvalues>
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -163,32 +165,93 @@ TablePlane fitTablePlane(const std::vector<SceneObject>& objects, const TableFit
   }
   if (normal.dot(centroid) > 0) // the camera (origin) is above the table
     normal = -normal;
-  plane.normal = normal;
+  const Eigen::Vector3d axis_normal = normal;
 
-  // Lowest point of each object along the normal.
+  // Lowest point of each object along the normal (3D point and its height).
   std::vector<double> low(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    const Eigen::Matrix3d R = objects[i].pose.linear();
-    const Eigen::Vector3d t = objects[i].pose.translation();
-    const Eigen::Vector3d nm = R.transpose() * normal; // normal in the model frame
-    double m = std::numeric_limits<double>::infinity();
-    for (const auto& v : objects[i].mesh->vertices)
-      m = std::min(m, nm.dot(v.cast<double>()));
-    low[i] = m + normal.dot(t);
+  std::vector<Eigen::Vector3d> low_pt(n);
+  auto lowest = [&](const Eigen::Vector3d& nrm) {
+    for (std::size_t i = 0; i < n; ++i) {
+      const Eigen::Matrix3d R = objects[i].pose.linear();
+      const Eigen::Vector3d t = objects[i].pose.translation();
+      const Eigen::Vector3d nm = R.transpose() * nrm; // normal in the model frame
+      double m = std::numeric_limits<double>::infinity();
+      Eigen::Vector3d arg = Eigen::Vector3d::Zero();
+      for (const auto& v : objects[i].mesh->vertices) {
+        const double h = nm.dot(v.cast<double>());
+        if (h < m) {
+          m = h;
+          arg = v.cast<double>();
+        }
+      }
+      low[i] = m + nrm.dot(t);
+      low_pt[i] = R * arg + t;
+    }
+  };
+  // Height inliers: up axis not an outlier (a leaning object's corner is no support
+  // point) and lowest point within the robust band around the median.
+  auto classify = [&]() {
+    std::vector<double> cand;
+    for (std::size_t i = 0; i < n; ++i)
+      if (plane.axis_inlier[i])
+        cand.push_back(low[i]);
+    if (cand.empty())
+      cand = low;
+    const double med = median(cand);
+    std::vector<double> dev;
+    for (double h : cand)
+      dev.push_back(std::abs(h - med));
+    const double tol = std::clamp(3.0 * 1.4826 * median(dev), o.min_height_tolerance,
+                                  o.max_height_tolerance);
+    plane.height_inlier.assign(n, false);
+    int count = 0;
+    for (std::size_t i = 0; i < n; ++i)
+      if ((plane.axis_inlier[i] || cand.size() == n) && std::abs(low[i] - med) <= tol) {
+        plane.height_inlier[i] = true;
+        ++count;
+      }
+    if (count == 0) // cannot happen with a median, but stay safe
+      plane.height_inlier.assign(n, true);
+  };
+  // Refine the normal by a least-squares plane through the inliers' lowest points, as long
+  // as they span an area (not collinear) and the result stays near the axes' mean.
+  const double cos_refine = std::cos(o.max_refine_deg * M_PI / 180.0);
+  for (int round = 0; round < 3; ++round) {
+    lowest(normal);
+    classify();
+    if (o.max_refine_deg <= 0)
+      break;
+    std::vector<Eigen::Vector3d> pts;
+    for (std::size_t i = 0; i < n; ++i)
+      if (plane.height_inlier[i])
+        pts.push_back(low_pt[i]);
+    if (pts.size() < 4)
+      break;
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    for (const auto& p : pts)
+      mean += p;
+    mean /= double(pts.size());
+    Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
+    for (const auto& p : pts)
+      C += (p - mean) * (p - mean).transpose();
+    C /= double(pts.size());
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(C);
+    if (es.eigenvalues()[1] < o.min_spread * o.min_spread)
+      break; // nearly collinear support points: keep the axes' normal
+    Eigen::Vector3d fit = es.eigenvectors().col(0);
+    if (fit.dot(axis_normal) < 0)
+      fit = -fit;
+    if (fit.dot(axis_normal) < cos_refine)
+      break;
+    normal = fit;
   }
-  const double med = median(low);
-  std::vector<double> dev(n);
-  for (std::size_t i = 0; i < n; ++i)
-    dev[i] = std::abs(low[i] - med);
-  const double tol = std::clamp(3.0 * 1.4826 * median(dev), o.min_height_tolerance,
-                                o.max_height_tolerance);
-  plane.height_inlier.assign(n, false);
+  lowest(normal);
+  classify();
+  plane.normal = normal;
   std::vector<double> inl;
   for (std::size_t i = 0; i < n; ++i)
-    if (dev[i] <= tol) {
-      plane.height_inlier[i] = true;
+    if (plane.height_inlier[i])
       inl.push_back(low[i]);
-    }
   std::sort(inl.begin(), inl.end());
   const double q = std::clamp(o.height_quantile, 0.0, 1.0);
   const double pos = q * double(inl.size() - 1);

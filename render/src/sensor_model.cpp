@@ -72,6 +72,8 @@ void KinectV1Options::validate() const
   requireNonNegative(shadow_tolerance_px, "shadow_tolerance_px");
   if (!(grazing_start_deg >= 0 && grazing_start_deg < grazing_full_deg && grazing_full_deg <= 90))
     throw Error("KinectV1Options: need 0 <= grazing_start_deg < grazing_full_deg <= 90");
+  if (normal_step_px < 1)
+    throw Error("KinectV1Options: normal_step_px must be >= 1");
   requireNonNegative(lateral_sigma_px, "lateral_sigma_px");
   requirePositive(edge_jump, "edge_jump");
   requireNonNegative(noise_sigma0, "noise_sigma0");
@@ -120,7 +122,8 @@ Image<std::uint8_t> projectorShadowMask(const DepthImage& depth, const Intrinsic
   return mask;
 }
 
-Image<float> viewingAngleDeg(const DepthImage& depth, const Intrinsics& K, double edge_jump)
+Image<float> viewingAngleDeg(const DepthImage& depth, const Intrinsics& K, double edge_jump,
+                             int step_px)
 {
   const float nan = std::numeric_limits<float>::quiet_NaN();
   Image<float> angle(depth.width, depth.height, nan);
@@ -129,8 +132,9 @@ Image<float> viewingAngleDeg(const DepthImage& depth, const Intrinsics& K, doubl
     if (!depth.inside(x, y))
       return false;
     const float zn = depth(x, y);
-    return zn > 0 && std::abs(zn - z) <= edge_jump * z;
+    return zn > 0 && std::abs(zn - z) <= edge_jump * z * step_px;
   };
+  const int st = std::max(1, step_px);
   for (int y = 0; y < H; ++y)
     for (int x = 0; x < W; ++x) {
       const float z = depth(x, y);
@@ -140,8 +144,20 @@ Image<float> viewingAngleDeg(const DepthImage& depth, const Intrinsics& K, doubl
       // One-sided differences towards the neighbour with the smaller depth jump.
       auto tangent = [&](int dx, int dy, Eigen::Vector3d& t) {
         const bool a = ok(x + dx, y + dy, z), b = ok(x - dx, y - dy, z);
-        if (!a && !b)
-          return false;
+        if (!a && !b) {
+          // Both neighbours jump: a steep but continuous surface if depth runs
+          // monotonically through the pixel (then the central difference), else a spike.
+          if (!depth.inside(x + dx, y + dy) || !depth.inside(x - dx, y - dy))
+            return false;
+          const float zp = depth(x + dx, y + dy), zm = depth(x - dx, y - dy);
+          if (!(zp > 0) || !(zm > 0) || !((zp - z) * (z - zm) > 0))
+            return false;
+          const double ratio = std::abs(zp - z) / std::abs(z - zm);
+          if (ratio > 3 || ratio < 1.0 / 3)
+            return false; // an edge next to a slope, not one slope
+          t = 0.5 * (K.backproject(x + dx, y + dy, zp) - K.backproject(x - dx, y - dy, zm));
+          return true;
+        }
         int s = 1;
         if (a && b)
           s = std::abs(depth(x + dx, y + dy) - z) <= std::abs(depth(x - dx, y - dy) - z) ? 1 : -1;
@@ -152,7 +168,7 @@ Image<float> viewingAngleDeg(const DepthImage& depth, const Intrinsics& K, doubl
         return true;
       };
       Eigen::Vector3d tx, ty;
-      if (!tangent(1, 0, tx) || !tangent(0, 1, ty))
+      if (!tangent(st, 0, tx) || !tangent(0, st, ty))
         continue;
       const Eigen::Vector3d n = tx.cross(ty);
       const double nn = n.norm(), pn = p.norm();
@@ -184,7 +200,7 @@ DepthImage applyKinectV1(const DepthImage& clean, const Intrinsics& K, const Kin
       invalid.data[i] |= shadow.data[i];
   }
   if (o.grazing_dropout) {
-    const auto angle = viewingAngleDeg(clean, K, o.edge_jump);
+    const auto angle = viewingAngleDeg(clean, K, o.edge_jump, o.normal_step_px);
     const double span = o.grazing_full_deg - o.grazing_start_deg;
     for (std::size_t i = 0; i < angle.data.size(); ++i) {
       const float a = angle.data[i];

@@ -43,6 +43,11 @@ struct TableFitOptions {
   /// median are outliers (objects standing on something, leaning objects).
   double min_height_tolerance = 0.006;
   double max_height_tolerance = 0.015;
+  /// The normal is then refined by a least-squares plane through the inliers' lowest
+  /// points if they span at least min_spread in two directions and the fit stays within
+  /// max_refine_deg of the axes' mean (0: no refinement).
+  double max_refine_deg = 6;
+  double min_spread = 0.03;
   /// The plane goes through the lowest point among the inliers (0) or their median (0.5),
   /// or any quantile between.
   double height_quantile = 0;
@@ -50,9 +55,12 @@ struct TableFitOptions {
 
 /** \brief Fits the table under the objects. Needs at least one object.
  *  Normal: the mean of the objects' up axes in camera coordinates, recomputed without
- *  the ones deviating more than max_axis_deviation_deg from it (two rounds), flipped to
- *  point towards the camera. Offset: each object's lowest vertex along the normal; the
- *  median and MAD of these, then the chosen quantile of the inliers. */
+ *  the ones deviating more than max_axis_deviation_deg from it, flipped to point towards
+ *  the camera. Support points: each object's lowest vertex along the normal; objects
+ *  whose axis is an outlier or whose lowest point is outside the median +- robust band
+ *  are dropped; the normal is refined by a plane through the remaining support points
+ *  (see max_refine_deg) and the offset is the chosen quantile of their heights. The
+ *  plane is never put at the single lowest point of all objects. */
 TablePlane fitTablePlane(const std::vector<SceneObject>& objects,
                          const TableFitOptions& options = {});
 

@@ -42,8 +42,9 @@ struct KinectV1Options {
 
   /// Missing depth where the surface is seen at a grazing angle.
   bool grazing_dropout = true;
-  double grazing_start_deg = 72;        ///< dropout probability 0 below this angle ...
-  double grazing_full_deg = 84;         ///< ... rising linearly to 1 at this angle
+  double grazing_start_deg = 75;        ///< dropout probability 0 below this angle ...
+  double grazing_full_deg = 88;         ///< ... rising linearly to 1 at this angle
+  int normal_step_px = 2;               ///< normals from neighbours this many pixels away
 
   /// Lateral jitter at depth discontinuities.
   bool lateral_jitter = true;
@@ -58,8 +59,10 @@ struct KinectV1Options {
 
   /// Disparity quantisation: depth step ~ quantisation_coefficient * z^2.
   bool quantisation = true;
-  double quantisation_coefficient = 0.0021; ///< 1/m: step 2.1 mm at 1 m (checked on the
-                                            ///< real PCL scan, see doc/dataset.md)
+  /// 1/m. 0.0029: step 2.9 mm at 1 m, 2 mm at 0.83 m, 11.6 mm at 2 m, measured on the real
+  /// PCL Kinect v1 scan (hocp_check_sensor, doc/dataset.md); the theoretical value for a
+  /// 7.5 cm baseline, f = 580 px and 1/8 px disparity units is 0.0029 too.
+  double quantisation_coefficient = 0.0029;
 
   /// Working range.
   bool range_limits = true;
@@ -88,7 +91,8 @@ Image<std::uint8_t> projectorShadowMask(const DepthImage& depth, const Intrinsic
 
 /** \brief Angle (degrees) between the surface normal estimated from the depth image and
  *  the viewing ray; NaN where it cannot be estimated (no depth or isolated pixel). */
-Image<float> viewingAngleDeg(const DepthImage& depth, const Intrinsics& K, double edge_jump = 0.02);
+Image<float> viewingAngleDeg(const DepthImage& depth, const Intrinsics& K, double edge_jump = 0.02,
+                             int step_px = 1);
 
 /** \brief Applies the sensor model to a clean depth image (metres, 0 = no depth).
  *  Deterministic for a given seed. \throws hocp::Error on bad options or a size mismatch. */

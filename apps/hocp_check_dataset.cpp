@@ -1,0 +1,299 @@
+// hocp_check_dataset: compares a generated dataset with the real sequence it was made from
+// (doc/dataset.md, check b). For the instances of the dataset's frames it prints
+//  - the fraction whose bbox_obj equals BOP's, and whose px_count_all is within 1%;
+//  - Pearson correlation of our visib_fract with BOP's (measured on the real depth) and
+//    the fraction with ours >= BOP - 0.1;
+// for the dataset as generated (its scene_gt_info.json) and for variants re-rendered in
+// memory from its dataset_config.json (plain scene / distractors, with and without the
+// sensor model). Writes overlays of the rendered silhouettes on the real RGB frames.
+#include <hocp/eval/make_dataset.h>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <map>
+#include <string>
+#include <vector>
+
+namespace fs = std::filesystem;
+using namespace hocp;
+
+namespace {
+
+const char* kUsage = "usage: hocp_check_dataset --src BOP_ROOT --dataset DIR --out DIR\n"
+                     "  [--split test] [--no-variants]\n";
+
+[[noreturn]] void fail(const std::string& msg)
+{
+  std::cerr << "hocp_check_dataset: " << msg << "\n" << kUsage;
+  std::exit(2);
+}
+
+struct Pair {
+  bop::GtInfo ours, ref;
+};
+
+struct Stats {
+  int n = 0;
+  double bbox_equal = 0, px_all_1pct = 0, pearson = 0, ours_ge_ref = 0, mean_ours = 0,
+         mean_ref = 0, mean_abs_px_all = 0;
+};
+
+Stats computeStats(const std::vector<Pair>& pairs)
+{
+  Stats s;
+  s.n = int(pairs.size());
+  if (pairs.empty())
+    return s;
+  double sx = 0, sy = 0, sxx = 0, syy = 0, sxy = 0;
+  for (const auto& p : pairs) {
+    const auto& a = p.ours.bbox_obj;
+    const auto& b = p.ref.bbox_obj;
+    if (a.x == b.x && a.y == b.y && a.width == b.width && a.height == b.height)
+      s.bbox_equal += 1;
+    const double rel = p.ref.px_count_all > 0
+                           ? std::abs(double(p.ours.px_count_all - p.ref.px_count_all)) /
+                                 p.ref.px_count_all
+                           : (p.ours.px_count_all == 0 ? 0.0 : 1.0);
+    s.mean_abs_px_all += rel;
+    if (rel <= 0.01)
+      s.px_all_1pct += 1;
+    const double x = p.ours.visib_fract, y = p.ref.visib_fract;
+    if (x >= y - 0.1)
+      s.ours_ge_ref += 1;
+    sx += x;
+    sy += y;
+    sxx += x * x;
+    syy += y * y;
+    sxy += x * y;
+  }
+  const double n = double(pairs.size());
+  s.bbox_equal /= n;
+  s.px_all_1pct /= n;
+  s.ours_ge_ref /= n;
+  s.mean_abs_px_all /= n;
+  s.mean_ours = sx / n;
+  s.mean_ref = sy / n;
+  const double cov = sxy / n - s.mean_ours * s.mean_ref;
+  const double vx = sxx / n - s.mean_ours * s.mean_ours, vy = syy / n - s.mean_ref * s.mean_ref;
+  s.pearson = (vx > 0 && vy > 0) ? cov / std::sqrt(vx * vy) : 0.0;
+  return s;
+}
+
+void printStats(const std::string& name, const Stats& s)
+{
+  std::printf("%-34s %5d  %9.4f  %10.4f  %8.4f  %12.4f  %9.3f  %8.3f  %9.5f\n", name.c_str(),
+              s.n, s.bbox_equal, s.px_all_1pct, s.pearson, s.ours_ge_ref, s.mean_ours,
+              s.mean_ref, s.mean_abs_px_all);
+}
+
+void printHeader()
+{
+  std::printf("%-34s %5s  %9s  %10s  %8s  %12s  %9s  %8s  %9s\n", "variant", "inst", "bbox_eq",
+              "px_all<=1%", "pearson", "ours>=bop-.1", "visib_us", "visib_bop", "|dpx_all|");
+}
+
+/// Instance index in the reference frame of each instance of `ours` (matched by object
+/// id and occurrence), -1 if none.
+std::vector<int> matchInstances(const bop::Frame& ours, const bop::Frame& ref)
+{
+  std::vector<int> out;
+  std::vector<bool> used(ref.gt.size(), false);
+  for (const auto& g : ours.gt) {
+    int best = -1;
+    double best_d = 1e9;
+    for (std::size_t j = 0; j < ref.gt.size(); ++j)
+      if (!used[j] && ref.gt[j].obj_id == g.obj_id) {
+        const double d = (ref.gt[j].pose.translation() - g.pose.translation()).norm();
+        if (d < best_d) {
+          best_d = d;
+          best = int(j);
+        }
+      }
+    if (best >= 0)
+      used[std::size_t(best)] = true;
+    out.push_back(best);
+  }
+  return out;
+}
+
+cv::Vec3b instanceColour(int k)
+{
+  static const cv::Vec3b c[] = {{0, 255, 0},   {255, 0, 0},   {0, 0, 255},   {0, 255, 255},
+                                {255, 0, 255}, {255, 255, 0}, {0, 128, 255}, {255, 128, 0}};
+  return c[k % 8];
+}
+
+} // namespace
+
+int main(int argc, char** argv)
+{
+  std::string src, dataset, out, split = "test";
+  bool variants = true;
+  std::vector<std::string> args(argv + 1, argv + argc);
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    auto value = [&]() -> std::string {
+      if (i + 1 >= args.size())
+        fail(a + " needs a value");
+      return args[++i];
+    };
+    if (a == "-h" || a == "--help") {
+      std::cout << kUsage;
+      return 0;
+    } else if (a == "--src")
+      src = value();
+    else if (a == "--dataset")
+      dataset = value();
+    else if (a == "--out")
+      out = value();
+    else if (a == "--split")
+      split = value();
+    else if (a == "--no-variants")
+      variants = false;
+    else
+      fail("unknown argument '" + a + "'");
+  }
+  if (src.empty() || dataset.empty() || out.empty())
+    fail("--src, --dataset and --out are required");
+
+  try {
+    fs::create_directories(out);
+    const auto ref_scenes = bop::readSplit(src, split);
+    const auto our_scenes = bop::readSplit(dataset, split);
+    std::map<int, const bop::Scene*> ref_by_id;
+    for (const auto& s : ref_scenes)
+      ref_by_id[s.scene_id] = &s;
+
+    dataset::MakeDatasetOptions cfg;
+    const std::string cfg_path = dataset + "/dataset_config.json";
+    const bool have_cfg = fs::exists(cfg_path);
+    if (have_cfg)
+      cfg = dataset::readDatasetConfig(cfg_path);
+    cfg.src = src;
+
+    std::vector<Pair> as_written;
+    struct Variant {
+      std::string name;
+      dataset::MakeDatasetOptions o;
+      std::vector<Pair> pairs;
+    };
+    std::vector<Variant> vars;
+    if (variants) {
+      auto add = [&](const std::string& name, int distractors, bool sensor) {
+        Variant v{name, cfg, {}};
+        v.o.scene.distractors.count = distractors;
+        v.o.sensor = sensor;
+        vars.push_back(v);
+      };
+      const int nd = cfg.scene.distractors.count;
+      add("rendered: plain, no sensor", 0, false);
+      add("rendered: plain, sensor", 0, true);
+      if (nd > 0) {
+        add("rendered: " + std::to_string(nd) + " distractors, no sensor", nd, false);
+        add("rendered: " + std::to_string(nd) + " distractors, sensor", nd, true);
+      }
+    }
+    dataset::MeshMap meshes;
+    if (!vars.empty()) {
+      std::vector<int> ids;
+      for (const auto& s : our_scenes)
+        for (const auto& [im, f] : s.frames)
+          for (const auto& g : s.frames.at(im).gt)
+            ids.push_back(g.obj_id);
+      for (const auto& s : ref_scenes)
+        for (const auto& [im, f] : s.frames)
+          for (const auto& g : f.gt)
+            ids.push_back(g.obj_id);
+      meshes = dataset::loadModels(src + "/models", ids);
+    }
+
+    int overlays = 0;
+    for (const auto& os : our_scenes) {
+      auto it = ref_by_id.find(os.scene_id);
+      if (it == ref_by_id.end())
+        throw Error("scene " + std::to_string(os.scene_id) + " of the dataset is not in " + src);
+      const bop::Scene& rs = *it->second;
+      for (const auto& [im_id, of] : os.frames) {
+        auto rf_it = rs.frames.find(im_id);
+        if (rf_it == rs.frames.end())
+          throw Error("frame " + std::to_string(im_id) + " is not in the source scene");
+        const bop::Frame& rf = rf_it->second;
+        if (rf.info.empty() || of.info.empty())
+          throw Error("frame " + std::to_string(im_id) + ": scene_gt_info.json missing");
+        const std::vector<int> match = matchInstances(of, rf);
+        for (std::size_t i = 0; i < of.gt.size(); ++i)
+          if (match[i] >= 0)
+            as_written.push_back({of.info[i], rf.info[std::size_t(match[i])]});
+
+        // Variants: re-render this frame (same kept objects as the dataset).
+        std::vector<bool> keep(rf.gt.size(), false);
+        for (int m : match)
+          if (m >= 0)
+            keep[std::size_t(m)] = true;
+        for (auto& v : vars) {
+          const auto r = dataset::renderBopFrame(rf, rs.scene_id, meshes, v.o, keep);
+          for (std::size_t k = 0; k < r.instance_index.size(); ++k)
+            v.pairs.push_back({dataset::toGtInfo(r.render.instances[k]),
+                               rf.info[std::size_t(r.instance_index[k])]});
+        }
+
+        // Overlay on the real RGB frame, if there is one.
+        const std::string rgb_path = bop::rgbPath(rs, im_id);
+        if (!fs::exists(rgb_path))
+          continue;
+        cv::Mat rgb = cv::imread(rgb_path, cv::IMREAD_COLOR);
+        if (rgb.empty())
+          throw Error("cannot read '" + rgb_path + "'");
+        cv::Mat vis = rgb.clone();
+        for (std::size_t i = 0; i < of.gt.size(); ++i) {
+          const cv::Mat full = cv::imread(bop::maskPath(os, im_id, int(i), false), cv::IMREAD_GRAYSCALE);
+          const cv::Mat visib = cv::imread(bop::maskPath(os, im_id, int(i), true), cv::IMREAD_GRAYSCALE);
+          if (full.empty() || visib.empty() || full.size() != rgb.size())
+            throw Error("masks of frame " + std::to_string(im_id) + " instance " +
+                        std::to_string(i) + " missing or of the wrong size");
+          const cv::Vec3b c = instanceColour(int(i));
+          for (int y = 0; y < rgb.rows; ++y)
+            for (int x = 0; x < rgb.cols; ++x)
+              if (visib.at<std::uint8_t>(y, x)) {
+                cv::Vec3b& p = vis.at<cv::Vec3b>(y, x);
+                for (int ch = 0; ch < 3; ++ch)
+                  p[ch] = std::uint8_t(0.6 * p[ch] + 0.4 * c[ch]);
+              }
+          std::vector<std::vector<cv::Point>> contours;
+          cv::findContours(full.clone(), contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+          cv::drawContours(vis, contours, -1, cv::Scalar(c[0], c[1], c[2]), 1);
+          const auto& b = of.info[i].bbox_obj;
+          cv::putText(vis, std::to_string(of.gt[i].obj_id), cv::Point(b.x, std::max(10, b.y - 2)),
+                      cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(c[0], c[1], c[2]), 1);
+        }
+        char name[64];
+        std::snprintf(name, sizeof name, "overlay_%06d_%06d.png", os.scene_id, im_id);
+        const std::string path = (fs::path(out) / name).string();
+        if (!cv::imwrite(path, vis))
+          throw Error("cannot write '" + path + "'");
+        std::printf("overlay: %s\n", path.c_str());
+        ++overlays;
+      }
+    }
+    std::printf("\nreference (BOP, real depth): %s; dataset: %s%s\n", src.c_str(), dataset.c_str(),
+                have_cfg ? "" : " (no dataset_config.json: variants use the defaults)");
+    std::printf("benchmark.md reference: bbox_eq >= 0.99, px_all<=1%% ~1, pearson ~0.77, "
+                "ours>=bop-.1 ~0.99\n\n");
+    printHeader();
+    printStats("dataset as written", computeStats(as_written));
+    for (const auto& v : vars)
+      printStats(v.name, computeStats(v.pairs));
+    if (overlays == 0)
+      std::printf("(no RGB frame of the source matches a dataset frame: no overlays)\n");
+  } catch (const std::exception& e) {
+    std::cerr << "hocp_check_dataset: error: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}
