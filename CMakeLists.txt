@@ -37,6 +37,7 @@ add_subdirectory(render)
 add_subdirectory(features)
 add_subdirectory(ml)
 add_subdirectory(eval)
+add_subdirectory(registration)
 
 if(HOCP_BUILD_APPS)
   add_subdirectory(apps)

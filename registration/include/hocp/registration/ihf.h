@@ -1,0 +1,142 @@
+#pragma once
+// The iterative Hough forest (method.md sections 4 and 6): training from rendered views of
+// a mesh, and registration of that object in a depth crop given a coarse 2D box.
+// Plain C++ core: the PCL-facing pcl::IterativeHoughForestRegistration wraps it.
+#include <hocp/features/hocp.h>
+#include <hocp/ml/hough_forest.h>
+#include <hocp/render/mesh.h>
+#include <hocp/render/view_sphere.h>
+
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace hocp {
+
+/** \brief How a forest is trained. Defaults follow method.md. */
+struct IhfTrainingOptions {
+  ViewSphereOptions views = defaultViews();
+  std::vector<double> scales{1.0, 1.189207, 1.414214, 1.681793, 2.0}; ///< s_i = 2^(i/4)
+  int patches_per_view = 100;   ///< random patch centres per view and scale
+  int N = 100;                  ///< IBS resolution
+  HoCPOptions hocp;             ///< g, d, window, depth range, histogram
+  int grid = 8;                 ///< depth-check cells per window side (ml/patch_store.h)
+  ml::ForestOptions forest;
+  Intrinsics camera = Intrinsics::linemod(); ///< camera the views are rendered with
+  std::uint64_t seed = 1;
+
+  /** \brief Level-2 sphere from 10 degrees below the horizon, rolls -45..45 by 15, 0.75 m. */
+  static ViewSphereOptions defaultViews();
+  void validate() const;
+};
+
+/** \brief What the forest knows of its object. */
+struct IhfModelInfo {
+  std::string name;
+  double diameter = 0;                                ///< metres
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();   ///< model frame point the votes aim at
+};
+
+/** \brief A trained forest with its configuration and its object (mesh included, so one
+ *  file is enough to register). Immutable after training/loading: share it read-only
+ *  between estimators and threads. */
+struct IhfModel {
+  ml::HoughForest forest;
+  IhfTrainingOptions options;
+  IhfModelInfo info;
+  Mesh mesh;
+
+  /** \brief Atomic write of a versioned .ihf file. */
+  void save(const std::string& path) const;
+  /** \throws hocp::Error for a missing, foreign, truncated, damaged or future file. */
+  static std::shared_ptr<IhfModel> load(const std::string& path);
+};
+
+/** \brief Training progress: a stage ("views", "trees") with counts. */
+using IhfProgress = std::function<void(const std::string& stage, std::size_t done, std::size_t total,
+                                       const std::string& detail)>;
+
+struct IhfTrainingStats {
+  std::size_t views = 0, patches = 0;
+  double seconds_views = 0, seconds_trees = 0;
+};
+
+/** \brief Renders the views, samples patches with labels and trains the forest.
+ *  \throws hocp::Error for a mesh without faces, bad options, or no usable patches. */
+std::shared_ptr<IhfModel> trainIhf(const Mesh& mesh, const IhfTrainingOptions& options,
+                                   const IhfProgress& progress = {}, IhfTrainingStats* stats = nullptr);
+
+enum class ClutterRemoval {
+  Cumulative, ///< paper: each iteration filters the previous iteration's crop
+  Fresh       ///< each iteration filters the original crop
+};
+
+/** \brief Inference options (method.md section 6). */
+struct IhfOptions {
+  int iterations = 5;          ///< k: refinement iterations after the initial registration
+  double psi1 = 0.97, psi2 = 1.03;
+  ClutterRemoval removal = ClutterRemoval::Cumulative;
+  bool silhouette_mask = false; ///< also keep only the dilated hypothesis silhouette
+  int silhouette_dilation = 6;  ///< pixels
+  bool output_best = false;     ///< output the best-scoring iteration instead of the last
+  int stride = 4;               ///< patch centres every stride pixels
+  bool depth_gate = true;       ///< |D - median| < diameter before normalising
+  double translation_sigma = 0.075; ///< fraction of the diameter
+  double rotation_sigma_deg = 12;
+  int top_k = 5;
+};
+
+struct IhfIteration {
+  Pose pose = Pose::Identity();
+  double score = 0;
+  double seconds = 0;
+  std::size_t pixels = 0;          ///< valid crop pixels this iteration saw
+  std::size_t patches = 0;         ///< valid patches voted
+  std::size_t control_points = 0;  ///< |A| of the normalised crop
+  double object_scale = 0;         ///< max extent of the kept points in the cube (h^k)
+};
+
+struct IhfHypothesis {
+  Pose pose = Pose::Identity();
+  double score = 0;
+};
+
+struct IhfResult {
+  bool ok = false;
+  std::string error;
+  Pose pose = Pose::Identity();     ///< model to camera
+  double score = 0;
+  std::vector<IhfIteration> iterations; ///< [0] initial registration, then refinements
+  std::vector<IhfHypothesis> top;       ///< top-k of the output iteration, best first
+  Image<std::uint8_t> kept;             ///< box-sized mask of the pixels left at the end
+  double seconds = 0;
+};
+
+/** \brief Clutter removal of paper eq. 10: of the box-sized organized points `in`, keeps
+ *  those with gamma psi1 < z < beta psi2, where [gamma, beta] is the depth range of the
+ *  rendered hypothesis (and, with silhouette_mask, inside its dilated silhouette); the rest
+ *  become NaN. \return false (and leaves `out` = `in`) if the hypothesis renders nothing. */
+bool removeClutter(const std::vector<Eigen::Vector3f>& in, const Box& box, const DepthImage& rendered,
+                   const LabelImage& rendered_labels, const IhfOptions& options,
+                   std::vector<Eigen::Vector3f>& out);
+
+/** \brief Registers one object in depth crops. Thread-safe: estimate() is const and
+ *  keeps its buffers local, so one estimator (or one model) serves many threads. */
+class IhfEstimator {
+public:
+  IhfEstimator(std::shared_ptr<const IhfModel> model, const IhfOptions& options = {});
+  const IhfOptions& options() const { return options_; }
+  void setOptions(const IhfOptions& o) { options_ = o; }
+  const IhfModel& model() const { return *model_; }
+
+  /** \brief Registers the object inside `box` of `depth` (metres, 0 = no depth). Never
+   *  throws for bad data: ok = false with the reason. */
+  IhfResult estimate(const DepthImage& depth, const Intrinsics& K, const Box& box) const;
+
+private:
+  std::shared_ptr<const IhfModel> model_;
+  IhfOptions options_;
+};
+
+} // namespace hocp

@@ -1,0 +1,254 @@
+#include <hocp/registration/ihf.h>
+
+#include <hocp/ml/mean_shift.h>
+#include <hocp/render/rasterizer.h>
+
+#include "patches_to_store.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+namespace hocp {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double secondsSince(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+// The training views have the object centre on the optical axis. A target elsewhere in the
+// image is seen along another ray: rotate the votes by the rotation taking +z to that ray.
+Eigen::Matrix3f rayRotation(const Intrinsics& K, const Box& box)
+{
+  const Eigen::Vector3d ray =
+      K.backproject(box.x + 0.5 * box.width - K.pixel_center, box.y + 0.5 * box.height - K.pixel_center, 1.0)
+          .normalized();
+  return Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), ray).toRotationMatrix().cast<float>();
+}
+
+struct Vote {
+  std::vector<Eigen::Vector3f> centres;
+  std::vector<Eigen::Quaternionf> rotations;
+  std::vector<float> weights;
+};
+
+} // namespace
+
+bool removeClutter(const std::vector<Eigen::Vector3f>& in, const Box& box, const DepthImage& rendered,
+                   const LabelImage& rendered_labels, const IhfOptions& o, std::vector<Eigen::Vector3f>& out)
+{
+  out = in;
+  float gamma = std::numeric_limits<float>::infinity(), beta = 0;
+  for (float z : rendered.data)
+    if (z > 0) {
+      gamma = std::min(gamma, z);
+      beta = std::max(beta, z);
+    }
+  if (!(beta > 0) || in.size() != std::size_t(box.width) * box.height)
+    return false;
+  Image<std::uint8_t> sil;
+  if (o.silhouette_mask) {
+    sil = Image<std::uint8_t>(box.width, box.height, 0);
+    const int r = std::max(0, o.silhouette_dilation);
+    for (int y = 0; y < box.height; ++y)
+      for (int x = 0; x < box.width; ++x)
+        if (rendered_labels.inside(box.x + x, box.y + y) && rendered_labels(box.x + x, box.y + y))
+          for (int dy = -r; dy <= r; ++dy)
+            for (int dx = -r; dx <= r; ++dx)
+              if (sil.inside(x + dx, y + dy))
+                sil(x + dx, y + dy) = 1;
+  }
+  const Eigen::Vector3f nan = Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN());
+  for (std::size_t i = 0; i < in.size(); ++i) {
+    const float z = in[i].z();
+    const bool keep = std::isfinite(z) && z > gamma * o.psi1 && z < beta * o.psi2 &&
+                      (!o.silhouette_mask || sil.data[i]);
+    if (!keep)
+      out[i] = nan;
+  }
+  return true;
+}
+
+IhfEstimator::IhfEstimator(std::shared_ptr<const IhfModel> model, const IhfOptions& options)
+  : model_(std::move(model)), options_(options)
+{
+  if (!model_ || model_->forest.empty())
+    throw Error("IhfEstimator: no trained forest");
+}
+
+IhfResult IhfEstimator::estimate(const DepthImage& depth, const Intrinsics& K, const Box& box_in) const
+{
+  const auto t_start = Clock::now();
+  IhfResult res;
+  const IhfModel& m = *model_;
+  const IhfOptions& o = options_;
+  try {
+    K.validate();
+    if (depth.width != K.width || depth.height != K.height)
+      throw Error("depth image is " + std::to_string(depth.width) + "x" + std::to_string(depth.height) +
+                  " but the intrinsics say " + std::to_string(K.width) + "x" + std::to_string(K.height));
+    if (o.iterations < 0 || o.stride < 1 || !(o.psi1 > 0) || !(o.psi2 >= o.psi1))
+      throw Error("invalid IHF options (iterations >= 0, stride >= 1, 0 < psi1 <= psi2)");
+    const Box box = box_in.clipped(depth.width, depth.height);
+    if (box.empty())
+      throw Error("the box " + std::to_string(box_in.x) + "," + std::to_string(box_in.y) + " " +
+                  std::to_string(box_in.width) + "x" + std::to_string(box_in.height) +
+                  " has no pixel inside the " + std::to_string(depth.width) + "x" +
+                  std::to_string(depth.height) + " image");
+    // Depth sanity: the object's diameter is in metres; depth in mm would be 1000x off.
+    double zsum = 0;
+    std::size_t zn = 0;
+    for (int y = box.y; y < box.y + box.height; ++y)
+      for (int x = box.x; x < box.x + box.width; ++x)
+        if (depth(x, y) > 0 && std::isfinite(depth(x, y))) {
+          zsum += depth(x, y);
+          ++zn;
+        }
+    if (zn == 0)
+      throw Error("the box holds no valid depth (empty or all-NaN crop)");
+    if (zsum / zn > 50.0)
+      throw Error("mean depth in the box is " + std::to_string(zsum / zn) +
+                  ": depth must be metres (millimetres given?)");
+
+    const std::vector<Eigen::Vector3f> original = depthToPoints(depth, K, box);
+    std::vector<Eigen::Vector3f> current = original;
+    const Eigen::Matrix3f R_ray = rayRotation(K, box);
+    const Eigen::Quaternionf q_ray(R_ray);
+    const double phi = m.info.diameter;
+    const Eigen::Vector3f c_m = m.info.centre.cast<float>();
+
+    HoCPComputer computer;
+    computer.normalization.N = m.options.N;
+    computer.normalization.scale = 1.0;
+    computer.normalization.depth_gate = o.depth_gate;
+    computer.normalization.phi = phi;
+    computer.hocp = m.options.hocp;
+    computer.hocp.keep_members = true;
+    HoCPExtractor bins(computer.hocp);
+    ml::MeanShiftOptions ts, rs;
+    ts.sigma = o.translation_sigma * phi;
+    ts.max_seeds = 16;
+    rs.sigma = o.rotation_sigma_deg * M_PI / 180.0;
+    rs.max_seeds = 24;
+    const DepthRenderer renderer(K);
+    DepthImage rendered;
+    LabelImage rendered_labels;
+    std::vector<int> ids;
+    std::vector<const ml::Leaf*> leaves;
+    std::vector<std::vector<IhfHypothesis>> tops;
+
+    for (int k = 0; k <= o.iterations; ++k) {
+      const auto t_it = Clock::now();
+      IhfIteration it;
+      for (const auto& p : current)
+        it.pixels += std::isfinite(p.z());
+      if (it.pixels == 0)
+        break; // clutter removal left nothing: keep the previous hypothesis
+      try {
+        computer.computeStride(PointsView::of(current, box.width, box.height), o.stride);
+      }
+      catch (const Error&) {
+        if (k == 0)
+          throw;
+        break;
+      }
+      const PatchSet& patches = computer.patches();
+      it.control_points = computer.lattice().size();
+      it.object_scale = computer.cloud().extent.maxCoeff();
+      ml::PatchStore query(m.forest.templates().dims(), m.forest.templates().grid());
+      detail::addPatchesToStore(patches, bins, m.options.N, query, ids);
+
+      Vote votes;
+      for (std::size_t i = 0; i < ids.size(); ++i) {
+        if (ids[i] < 0)
+          continue;
+        ++it.patches;
+        const Eigen::Vector3f p = current[computer.centreInputs()[i]];
+        m.forest.leaves(query, ids[i], leaves);
+        for (const ml::Leaf* leaf : leaves)
+          for (const ml::Vote& v : leaf->votes) {
+            votes.centres.push_back(p + R_ray * v.offset);
+            votes.rotations.push_back(q_ray * v.rotation);
+            votes.weights.push_back(leaf->weight);
+          }
+      }
+      if (it.patches == 0) {
+        if (k == 0)
+          throw Error("no valid patch in the crop");
+        break;
+      }
+      const auto tmodes = ml::translationModes(votes.centres, votes.weights, ts);
+      if (tmodes.empty()) {
+        if (k == 0)
+          throw Error("the forest cast no vote");
+        break;
+      }
+      // One hypothesis per translation mode (top-k), each with its rotation mode.
+      std::vector<IhfHypothesis> hyps;
+      Vote near;
+      for (std::size_t t = 0; t < tmodes.size() && int(hyps.size()) < std::max(1, o.top_k); ++t) {
+        near.rotations.clear();
+        near.weights.clear();
+        const double r2 = std::pow(2.0 * ts.sigma, 2);
+        for (std::size_t i = 0; i < votes.centres.size(); ++i)
+          if ((votes.centres[i] - tmodes[t].position).squaredNorm() < r2) {
+            near.rotations.push_back(votes.rotations[i]);
+            near.weights.push_back(votes.weights[i]);
+          }
+        const auto rmodes = ml::rotationModes(near.rotations, near.weights, rs);
+        if (rmodes.empty())
+          continue;
+        IhfHypothesis h;
+        const Eigen::Matrix3f R = rmodes[0].rotation.toRotationMatrix();
+        h.pose.linear() = R.cast<double>();
+        h.pose.translation() = (tmodes[t].position - R * c_m).cast<double>();
+        h.score = tmodes[t].mass / double(it.patches);
+        hyps.push_back(h);
+      }
+      if (hyps.empty()) {
+        if (k == 0)
+          throw Error("no rotation mode");
+        break;
+      }
+      it.pose = hyps[0].pose;
+      it.score = hyps[0].score;
+      it.seconds = secondsSince(t_it);
+      res.iterations.push_back(it);
+      tops.push_back(hyps);
+      if (k == o.iterations)
+        break;
+
+      // Clutter removal (paper eq. 10) with the hypothesis rendered by the training renderer.
+      renderer.render({RenderItem{&m.mesh, it.pose, 1}}, rendered, &rendered_labels);
+      std::vector<Eigen::Vector3f> next;
+      if (!removeClutter(o.removal == ClutterRemoval::Fresh ? original : current, box, rendered,
+                         rendered_labels, o, next))
+        break; // the hypothesis is not in view: nothing to filter with
+      current.swap(next);
+    }
+    if (res.iterations.empty())
+      throw Error("no hypothesis");
+    std::size_t out = res.iterations.size() - 1;
+    if (o.output_best)
+      for (std::size_t k = 0; k < res.iterations.size(); ++k)
+        if (res.iterations[k].score > res.iterations[out].score)
+          out = k;
+    res.pose = res.iterations[out].pose;
+    res.score = res.iterations[out].score;
+    res.top = tops[out];
+    res.kept = Image<std::uint8_t>(box.width, box.height, 0);
+    for (std::size_t i = 0; i < current.size(); ++i)
+      res.kept.data[i] = std::isfinite(current[i].z());
+    res.ok = true;
+  }
+  catch (const std::exception& e) {
+    res.ok = false;
+    res.error = e.what();
+  }
+  res.seconds = secondsSince(t_start);
+  return res;
+}
+
+} // namespace hocp

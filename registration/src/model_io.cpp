@@ -1,0 +1,205 @@
+// .ihf files: the ml forest format with a JSON header describing the training and the
+// object, and the mesh as the blob.
+#include <hocp/ml/forest_io.h>
+#include <hocp/registration/ihf.h>
+
+#include <nlohmann/json.hpp>
+
+#include <cstring>
+
+namespace hocp {
+
+namespace {
+
+using nlohmann::json;
+
+std::string meshToBlob(const Mesh& m)
+{
+  std::string b;
+  auto put = [&b](const void* p, std::size_t n) { b.append(static_cast<const char*>(p), n); };
+  const std::uint32_t nv = std::uint32_t(m.vertices.size()), nt = std::uint32_t(m.triangles.size());
+  put(&nv, 4);
+  for (const auto& v : m.vertices)
+    put(v.data(), 12);
+  put(&nt, 4);
+  for (const auto& t : m.triangles)
+    put(t.data(), 12);
+  return b;
+}
+
+Mesh meshFromBlob(const std::string& b, const std::string& path)
+{
+  Mesh m;
+  std::size_t pos = 0;
+  auto get = [&](void* p, std::size_t n) {
+    if (b.size() - pos < n)
+      throw Error("forest file '" + path + "': the model mesh is truncated");
+    std::memcpy(p, b.data() + pos, n);
+    pos += n;
+  };
+  std::uint32_t nv = 0, nt = 0;
+  get(&nv, 4);
+  if (std::uint64_t(nv) * 12 > b.size())
+    throw Error("forest file '" + path + "': the model mesh claims too many vertices");
+  m.vertices.resize(nv);
+  for (auto& v : m.vertices)
+    get(v.data(), 12);
+  get(&nt, 4);
+  if (std::uint64_t(nt) * 12 > b.size())
+    throw Error("forest file '" + path + "': the model mesh claims too many triangles");
+  m.triangles.resize(nt);
+  for (auto& t : m.triangles) {
+    get(t.data(), 12);
+    if (t.minCoeff() < 0 || std::uint32_t(t.maxCoeff()) >= nv)
+      throw Error("forest file '" + path + "': the model mesh has a face with a bad vertex index");
+  }
+  return m;
+}
+
+const char* windowName(WindowMode w) { return w == WindowMode::Fixed ? "fixed" : "paper"; }
+const char* rangeName(DepthRange r) { return r == DepthRange::Column ? "column" : "cube"; }
+const char* rmaxName(RMaxMode r) { return r == RMaxMode::FarthestMember ? "farthest" : "fixed"; }
+const char* weightingName(HistogramWeighting w)
+{
+  return w == HistogramWeighting::AbsWeight ? "abs_weight" : "count";
+}
+
+json toJson(const IhfModel& m)
+{
+  const auto& o = m.options;
+  return {
+      {"format", "hocp-ihf"},
+      {"model", {{"name", m.info.name},
+                 {"diameter_m", m.info.diameter},
+                 {"centre_m", {m.info.centre.x(), m.info.centre.y(), m.info.centre.z()}}}},
+      {"views", {{"level", o.views.level},
+                 {"min_elevation_deg", o.views.min_elevation_deg},
+                 {"max_elevation_deg", o.views.max_elevation_deg},
+                 {"rolls_deg", o.views.rolls_deg},
+                 {"radii_m", o.views.radii}}},
+      {"camera", {{"fx", o.camera.fx}, {"fy", o.camera.fy}, {"cx", o.camera.cx}, {"cy", o.camera.cy},
+                  {"width", o.camera.width}, {"height", o.camera.height},
+                  {"pixel_center", o.camera.pixel_center}}},
+      {"scales", o.scales},
+      {"patches_per_view", o.patches_per_view},
+      {"N", o.N},
+      {"hocp", {{"g", o.hocp.g}, {"d", o.hocp.d}, {"window", windowName(o.hocp.window)},
+                {"depth_range", rangeName(o.hocp.depth_range)}, {"r_max", rmaxName(o.hocp.r_max)},
+                {"weighting", weightingName(o.hocp.weighting)}}},
+      {"grid", o.grid},
+      {"forest", {{"trees", o.forest.trees}, {"max_depth", o.forest.max_depth},
+                  {"min_leaf", o.forest.min_leaf}, {"subset_fraction", o.forest.subset_fraction},
+                  {"templates", o.forest.templates}, {"thresholds", o.forest.thresholds},
+                  {"max_split_samples", o.forest.max_split_samples},
+                  {"depth_eps_cells", o.forest.depth_eps_cells}, {"seed", o.forest.seed}}},
+      {"seed", o.seed}};
+}
+
+template <typename T>
+T field(const json& j, const char* key, const std::string& path)
+{
+  if (!j.is_object() || !j.contains(key))
+    throw Error("forest file '" + path + "': header has no '" + key + "'");
+  try {
+    return j.at(key).get<T>();
+  }
+  catch (const json::exception&) {
+    throw Error("forest file '" + path + "': header field '" + key + "' has the wrong type");
+  }
+}
+
+void fromJson(const json& j, IhfModel& m, const std::string& path)
+{
+  if (field<std::string>(j, "format", path) != "hocp-ihf")
+    throw Error("forest file '" + path + "': not an iterative Hough forest");
+  const json& model = j.at("model");
+  m.info.name = field<std::string>(model, "name", path);
+  m.info.diameter = field<double>(model, "diameter_m", path);
+  const auto c = field<std::vector<double>>(model, "centre_m", path);
+  if (c.size() != 3 || !(m.info.diameter > 0))
+    throw Error("forest file '" + path + "': bad model centre or diameter");
+  m.info.centre = Eigen::Vector3d(c[0], c[1], c[2]);
+  auto& o = m.options;
+  const json& v = j.at("views");
+  o.views.level = field<int>(v, "level", path);
+  o.views.min_elevation_deg = field<double>(v, "min_elevation_deg", path);
+  o.views.max_elevation_deg = field<double>(v, "max_elevation_deg", path);
+  o.views.rolls_deg = field<std::vector<double>>(v, "rolls_deg", path);
+  o.views.radii = field<std::vector<double>>(v, "radii_m", path);
+  const json& cam = j.at("camera");
+  o.camera.fx = field<double>(cam, "fx", path);
+  o.camera.fy = field<double>(cam, "fy", path);
+  o.camera.cx = field<double>(cam, "cx", path);
+  o.camera.cy = field<double>(cam, "cy", path);
+  o.camera.width = field<int>(cam, "width", path);
+  o.camera.height = field<int>(cam, "height", path);
+  o.camera.pixel_center = field<double>(cam, "pixel_center", path);
+  o.scales = field<std::vector<double>>(j, "scales", path);
+  o.patches_per_view = field<int>(j, "patches_per_view", path);
+  o.N = field<int>(j, "N", path);
+  const json& h = j.at("hocp");
+  o.hocp.g = field<double>(h, "g", path);
+  o.hocp.d = field<int>(h, "d", path);
+  o.hocp.window = field<std::string>(h, "window", path) == "fixed" ? WindowMode::Fixed : WindowMode::PaperLiteral;
+  o.hocp.depth_range = field<std::string>(h, "depth_range", path) == "column" ? DepthRange::Column : DepthRange::Cube;
+  o.hocp.r_max = field<std::string>(h, "r_max", path) == "farthest" ? RMaxMode::FarthestMember : RMaxMode::Fixed;
+  o.hocp.weighting = field<std::string>(h, "weighting", path) == "abs_weight" ? HistogramWeighting::AbsWeight
+                                                                             : HistogramWeighting::Count;
+  o.grid = field<int>(j, "grid", path);
+  const json& f = j.at("forest");
+  o.forest.trees = field<int>(f, "trees", path);
+  o.forest.max_depth = field<int>(f, "max_depth", path);
+  o.forest.min_leaf = field<int>(f, "min_leaf", path);
+  o.forest.subset_fraction = field<double>(f, "subset_fraction", path);
+  o.forest.templates = field<int>(f, "templates", path);
+  o.forest.thresholds = field<int>(f, "thresholds", path);
+  o.forest.max_split_samples = field<int>(f, "max_split_samples", path);
+  o.forest.depth_eps_cells = field<float>(f, "depth_eps_cells", path);
+  o.forest.seed = field<std::uint64_t>(f, "seed", path);
+  o.seed = field<std::uint64_t>(j, "seed", path);
+  try {
+    o.validate();
+  }
+  catch (const Error& e) {
+    throw Error("forest file '" + path + "': " + e.what());
+  }
+}
+
+} // namespace
+
+void IhfModel::save(const std::string& path) const
+{
+  ml::saveForest(path, forest, toJson(*this).dump(), meshToBlob(mesh));
+}
+
+std::shared_ptr<IhfModel> IhfModel::load(const std::string& path)
+{
+  auto m = std::make_shared<IhfModel>();
+  std::string blob;
+  const std::string header = ml::loadForest(path, m->forest, &blob);
+  json j;
+  try {
+    j = json::parse(header);
+  }
+  catch (const json::exception&) {
+    throw Error("forest file '" + path + "': the header is not valid JSON");
+  }
+  try {
+    fromJson(j, *m, path);
+  }
+  catch (const json::exception& e) {
+    throw Error("forest file '" + path + "': incomplete header (" + e.what() + ")");
+  }
+  m->mesh = meshFromBlob(blob, path);
+  m->mesh.name = m->info.name;
+  if (m->forest.templates().dims() != m->options.hocp.d || m->forest.templates().grid() != m->options.grid)
+    throw Error("forest file '" + path + "': the trees were built for d = " +
+                std::to_string(m->forest.templates().dims()) + ", grid " +
+                std::to_string(m->forest.templates().grid()) + " but the header says d = " +
+                std::to_string(m->options.hocp.d) + ", grid " + std::to_string(m->options.grid));
+  if (m->forest.empty())
+    throw Error("forest file '" + path + "' holds no trees");
+  return m;
+}
+
+} // namespace hocp

@@ -1,0 +1,141 @@
+#include <hocp/registration/ihf.h>
+
+#include <hocp/render/rasterizer.h>
+
+#include "patches_to_store.h"
+
+#include <chrono>
+#include <random>
+
+namespace hocp {
+
+ViewSphereOptions IhfTrainingOptions::defaultViews()
+{
+  ViewSphereOptions v;
+  v.level = 2;
+  v.min_elevation_deg = -10;
+  v.max_elevation_deg = 90;
+  v.rolls_deg = {-45, -30, -15, 0, 15, 30, 45};
+  v.radii = {0.75};
+  return v;
+}
+
+void IhfTrainingOptions::validate() const
+{
+  if (scales.empty())
+    throw Error("IHF training: no scales");
+  for (double s : scales)
+    if (!(s >= 1.0) || !std::isfinite(s))
+      throw Error("IHF training: scales must be >= 1 (got " + std::to_string(s) + ")");
+  if (patches_per_view < 1)
+    throw Error("IHF training: patches_per_view must be >= 1");
+  if (N < 4 || N > 400)
+    throw Error("IHF training: N = " + std::to_string(N) + " is outside 4..400");
+  if (grid < 1 || grid > 64)
+    throw Error("IHF training: grid must be 1..64");
+  hocp.validate();
+  camera.validate();
+}
+
+std::shared_ptr<IhfModel> trainIhf(const Mesh& mesh, const IhfTrainingOptions& o,
+                                   const IhfProgress& progress, IhfTrainingStats* stats)
+{
+  o.validate();
+  if (countValidTriangles(mesh) == 0)
+    throw Error("IHF training: mesh '" + mesh.name + "' has no usable triangles");
+  const auto t0 = std::chrono::steady_clock::now();
+  auto model = std::make_shared<IhfModel>();
+  model->options = o;
+  model->mesh = mesh;
+  model->info.name = mesh.name;
+  model->info.diameter = mesh.diameter();
+  model->info.centre = mesh.bounds().center().cast<double>();
+  if (model->info.diameter > 5.0)
+    throw Error("IHF training: mesh '" + mesh.name + "' is " + std::to_string(model->info.diameter) +
+                " units across; lengths must be metres (load it with LengthUnit::Millimetres?)");
+
+  ViewSphereOptions vo = o.views;
+  vo.centre = model->info.centre;
+  const auto views = sampleViewSphere(vo);
+  if (views.empty())
+    throw Error("IHF training: the view sphere options give no views");
+
+  const DepthRenderer renderer(o.camera);
+  HoCPComputer computer;
+  computer.normalization.N = o.N;
+  computer.normalization.depth_gate = false; // training views hold only the object
+  computer.hocp = o.hocp;
+  computer.hocp.keep_members = true;
+  HoCPExtractor bins(computer.hocp);
+
+  ml::TrainingSet set{ml::PatchStore(o.hocp.d, o.grid), {}, {}};
+  std::mt19937_64 rng(o.seed);
+  std::vector<int> ids, centres, kept_inputs;
+  DepthImage depth;
+  LabelImage labels;
+  for (std::size_t v = 0; v < views.size(); ++v) {
+    const Pose& T = views[v].object_to_camera;
+    renderer.render({RenderItem{&mesh, T, 1}}, depth, &labels);
+    const Box box = labelBox(labels, 1);
+    if (box.empty())
+      continue;
+    const std::vector<Eigen::Vector3f> pts = depthToPoints(depth, o.camera, box);
+    const Eigen::Vector3f centre_cam = (T * model->info.centre).cast<float>();
+    const Eigen::Quaternionf q(T.linear().cast<float>());
+    for (double s : o.scales) {
+      computer.normalization.scale = s;
+      try {
+        computer.prepare(PointsView::of(pts, box.width, box.height));
+      }
+      catch (const Error&) {
+        continue; // a degenerate view (e.g. seen edge-on): nothing to learn from it
+      }
+      // Random patch centres among the kept points.
+      kept_inputs = computer.cloud().source;
+      std::shuffle(kept_inputs.begin(), kept_inputs.end(), rng);
+      if (int(kept_inputs.size()) > o.patches_per_view)
+        kept_inputs.resize(o.patches_per_view);
+      computer.computePrepared(kept_inputs);
+      detail::addPatchesToStore(computer.patches(), bins, o.N, set.patches, ids);
+      for (std::size_t i = 0; i < ids.size(); ++i) {
+        if (ids[i] < 0)
+          continue;
+        const Eigen::Vector3f p = pts[computer.centreInputs()[i]];
+        set.offsets.push_back(centre_cam - p);
+        set.rotations.push_back(q);
+      }
+    }
+    if (progress)
+      progress("views", v + 1, views.size(), std::to_string(set.patches.size()) + " patches");
+  }
+  if (set.patches.size() < 2)
+    throw Error("IHF training: the views of '" + mesh.name + "' gave no usable patches");
+  const auto t1 = std::chrono::steady_clock::now();
+
+  ml::ForestOptions fo = o.forest;
+  fo.offset_reg = std::pow(0.01 * model->info.diameter, 2);
+  fo.rotation_reg = std::pow(M_PI / 180.0, 2);
+  model->options.forest = fo;
+  std::vector<std::size_t> nodes(fo.trees, 0);
+  model->forest.train(set, fo, [&](int tree, std::size_t n, int depth) {
+    if (!progress)
+      return;
+    nodes[tree] = n;
+    std::size_t total = 0;
+    for (auto k : nodes)
+      total += k;
+    progress("trees", total, 0,
+             "tree " + std::to_string(tree) + ": " + std::to_string(n) + " nodes, depth " +
+                 std::to_string(depth));
+  });
+  const auto t2 = std::chrono::steady_clock::now();
+  if (stats) {
+    stats->views = views.size();
+    stats->patches = set.patches.size();
+    stats->seconds_views = std::chrono::duration<double>(t1 - t0).count();
+    stats->seconds_trees = std::chrono::duration<double>(t2 - t1).count();
+  }
+  return model;
+}
+
+} // namespace hocp
