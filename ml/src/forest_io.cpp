@@ -83,11 +83,14 @@ private:
 
 } // namespace
 
-void saveForest(const std::string& path, const HoughForest& forest, const std::string& header_json)
+void saveForest(const std::string& path, const HoughForest& forest, const std::string& header_json,
+                const std::string& blob)
 {
   Writer w;
   w.put(std::uint32_t(header_json.size()));
   w.putBytes(header_json.data(), header_json.size());
+  w.put(std::uint32_t(blob.size()));
+  w.putBytes(blob.data(), blob.size());
   const PatchStore& t = forest.templates();
   w.put(std::uint32_t(t.dims()));
   w.put(std::uint32_t(t.grid()));
@@ -143,7 +146,8 @@ void saveForest(const std::string& path, const HoughForest& forest, const std::s
   writeStringAtomically(path, file.str());
 }
 
-std::string loadForestFromBytes(const std::string& bytes, const std::string& name, HoughForest& forest)
+std::string loadForestFromBytes(const std::string& bytes, const std::string& name,
+                                HoughForest& forest, std::string* blob)
 {
   Reader head(bytes.data(), bytes.size(), 0, name);
   char magic[8];
@@ -171,6 +175,9 @@ std::string loadForestFromBytes(const std::string& bytes, const std::string& nam
   const auto json_len = r.count("the header", 1);
   std::string header(json_len, '\0');
   r.getBytes(header.data(), json_len, "the header");
+  const auto blob_len = r.count("the model data", 1);
+  std::string blob_data(blob_len, '\0');
+  r.getBytes(blob_data.data(), blob_len, "the model data");
   const auto dims = r.get<std::uint32_t>("d");
   const auto grid = r.get<std::uint32_t>("the grid size");
   if (dims < 1 || dims > 65535 || grid < 1 || grid > 64)
@@ -252,16 +259,18 @@ std::string loadForestFromBytes(const std::string& bytes, const std::string& nam
   forest.mutableTrees() = std::move(trees);
   forest.mutableTemplates() = std::move(templates);
   forest.setDepthEps(eps);
+  if (blob)
+    *blob = std::move(blob_data);
   return header;
 }
 
-std::string loadForest(const std::string& path, HoughForest& forest)
+std::string loadForest(const std::string& path, HoughForest& forest, std::string* blob)
 {
   std::ifstream f(path, std::ios::binary);
   if (!f)
     throw Error("cannot open forest file '" + path + "'");
   const std::string bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-  return loadForestFromBytes(bytes, path, forest);
+  return loadForestFromBytes(bytes, path, forest, blob);
 }
 
 } // namespace hocp::ml

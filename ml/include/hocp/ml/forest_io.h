@@ -4,7 +4,8 @@
 // Layout (little endian): magic "HOCPIHF\0" (8 bytes), u32 format version, u64 payload
 // size, payload, u64 FNV-1a checksum of the payload. The payload starts with a JSON
 // header (u32 length + text: the training configuration, the model's name, diameter and
-// centre, the descriptor settings) followed by the templates and the trees. The loader
+// centre, the descriptor settings), then an opaque blob (u32 length + bytes: the caller's,
+// e.g. the model mesh), then the templates and the trees. The loader
 // checks the magic, the version, every size against the bytes that remain (a header that
 // claims billions of nodes is refused before anything is allocated), every index, and the
 // checksum, and names the file, the offset and what was wrong.
@@ -16,14 +17,17 @@ namespace hocp::ml {
 
 constexpr std::uint32_t kForestFormatVersion = 1;
 
-/** \brief Writes forest + header (any JSON object as text) atomically. */
-void saveForest(const std::string& path, const HoughForest& forest, const std::string& header_json);
+/** \brief Writes forest + header (any JSON object as text) + blob atomically. */
+void saveForest(const std::string& path, const HoughForest& forest, const std::string& header_json,
+                const std::string& blob = {});
 
-/** \brief Loads a forest; returns the header JSON text. \throws hocp::Error */
-std::string loadForest(const std::string& path, HoughForest& forest);
+/** \brief Loads a forest; returns the header JSON text, and the blob if asked.
+ *  \throws hocp::Error */
+std::string loadForest(const std::string& path, HoughForest& forest, std::string* blob = nullptr);
 
 /** \brief The same from bytes in memory (the fuzzer's entry point); `name` is used in
  *  error messages. */
-std::string loadForestFromBytes(const std::string& bytes, const std::string& name, HoughForest& forest);
+std::string loadForestFromBytes(const std::string& bytes, const std::string& name,
+                                HoughForest& forest, std::string* blob = nullptr);
 
 } // namespace hocp::ml
