@@ -519,3 +519,28 @@ TEST(MakeDataset, RenderedVisibilityAgainstTheRealFrames)
     EXPECT_GE(ok, int(f.gt.size()) - 1);
   }
 }
+
+TEST(Scene, TableNeverHidesASunkenObjectPart)
+{
+  // The TableFixture's leaning box sinks 2 cm into the table: with the cut-out it stays
+  // fully visible (nothing else is in front of it); without, the table hides its corner.
+  TableFixture f;
+  const Intrinsics K = Intrinsics::linemod();
+  SceneOptions o;
+  o.distractors.count = 0;
+  const std::vector<SceneObject> lean{f.objects[6]};
+  SceneOptions fit_all = o;
+  ComposedScene with = composeScene(f.objects, K, fit_all);
+  with.objects = lean; // keep the plane fitted from all, render only the leaning box
+  const RenderedFrame a = renderFrame(with, K, nullptr);
+  ASSERT_GT(a.instances[0].px_count_all, 500);
+  EXPECT_EQ(a.instances[0].px_count_visib, a.instances[0].px_count_all);
+  with.table_cutout_depth = 0;
+  const RenderedFrame b = renderFrame(with, K, nullptr);
+  EXPECT_LT(b.instances[0].px_count_visib, b.instances[0].px_count_all);
+  // The table itself is unchanged away from the object.
+  int differ = 0;
+  for (std::size_t i = 0; i < a.clean.data.size(); ++i)
+    differ += a.clean.data[i] != b.clean.data[i];
+  EXPECT_LE(differ, a.instances[0].px_count_all);
+}

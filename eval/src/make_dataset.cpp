@@ -113,6 +113,7 @@ FrameResult renderBopFrame(const bop::Frame& frame, int scene_id, const MeshMap&
       sc.has_table = true;
       sc.table_mesh = makeTableMesh(sc.table, o.scene.table_size);
     }
+    sc.table_cutout_depth = o.scene.table_cutout_depth;
     DistractorOptions d = o.scene.distractors;
     d.seed = frameSeed(o.seed, scene_id, frame.im_id, 0);
     // Distractors avoid every annotated object, kept or not.
@@ -149,6 +150,7 @@ std::string datasetConfigJson(const MakeDatasetOptions& o)
   j["image_size"] = {o.width, o.height};
   j["table"] = {{"enabled", s.table},
                 {"size_m", s.table_size},
+                {"cutout_depth_m", s.table_cutout_depth},
                 {"up_axis", s.table_fit.up_axis},
                 {"max_axis_deviation_deg", s.table_fit.max_axis_deviation_deg},
                 {"min_height_tolerance_m", s.table_fit.min_height_tolerance},
@@ -211,6 +213,7 @@ MakeDatasetOptions readDatasetConfig(const std::string& path)
     auto& s = o.scene;
     s.table = t.value("enabled", s.table);
     s.table_size = t.value("size_m", s.table_size);
+    s.table_cutout_depth = t.value("cutout_depth_m", s.table_cutout_depth);
     s.table_fit.up_axis = t.value("up_axis", s.table_fit.up_axis);
     s.table_fit.max_axis_deviation_deg =
         t.value("max_axis_deviation_deg", s.table_fit.max_axis_deviation_deg);

@@ -415,6 +415,7 @@ ComposedScene composeScene(const std::vector<SceneObject>& objects, const Intrin
     scene.has_table = true;
     scene.table_mesh = makeTableMesh(scene.table, options.table_size);
   }
+  scene.table_cutout_depth = options.table_cutout_depth;
   scene.distractors = placeDistractors(objects, scene.table, K, options.distractors);
   return scene;
 }
@@ -519,7 +520,31 @@ RenderedFrame renderFrame(const ComposedScene& scene, const Intrinsics& K,
 {
   RenderedFrame f;
   DepthRenderer renderer(K);
-  renderer.render(scene.items(), f.clean, &f.labels);
+  const std::vector<RenderItem> items = scene.items();
+  renderer.render(items, f.clean, &f.labels);
+  if (scene.has_table && scene.table_cutout_depth > 0 && !scene.objects.empty()) {
+    // Where the table hides an object point that is at most table_cutout_depth below it,
+    // show the object (see SceneOptions::table_cutout_depth).
+    std::vector<RenderItem> no_table;
+    for (const auto& it : items)
+      if (it.label != ComposedScene::kTableLabel)
+        no_table.push_back(it);
+    DepthImage d2;
+    LabelImage l2;
+    renderer.render(no_table, d2, &l2);
+    const std::uint16_t n = std::uint16_t(scene.objects.size());
+    for (int y = 0; y < K.height; ++y)
+      for (int x = 0; x < K.width; ++x) {
+        const std::uint16_t l = l2(x, y);
+        if (f.labels(x, y) != ComposedScene::kTableLabel || l == 0 || l > n)
+          continue;
+        const double h = scene.table.height(K.backproject(x, y, d2(x, y)));
+        if (h >= -scene.table_cutout_depth) {
+          f.clean(x, y) = d2(x, y);
+          f.labels(x, y) = l;
+        }
+      }
+  }
   f.depth = sensor ? applyKinectV1(f.clean, K, *sensor) : f.clean;
   for (const auto& o : scene.objects) {
     if (!o.mesh)

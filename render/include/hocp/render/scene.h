@@ -104,6 +104,12 @@ bool distractorContains(const Distractor& d, const Eigen::Vector3d& p);
 struct SceneOptions {
   bool table = true;
   double table_size = 2.0;
+  /// The table never hides an annotated object that sinks into it by up to this much
+  /// (metres; 0: off). Some real poses sit a few cm below the fitted plane (the glue in
+  /// frames 417 - 603 of LM-O: 2.5 - 3 cm; the real table was not flat there or the object
+  /// stood lower); where the table covers such an object part, the object is seen, as if
+  /// the table had a hole around it.
+  double table_cutout_depth = 0.05;
   TableFitOptions table_fit;
   DistractorOptions distractors; ///< count 0: no distractors
 };
@@ -115,6 +121,7 @@ struct ComposedScene {
   TablePlane table;
   Mesh table_mesh;
   std::vector<Distractor> distractors;
+  double table_cutout_depth = 0.05; ///< see SceneOptions
 
   /** Render items: objects get labels 1..n (their index + 1), the table kTableLabel,
    *  distractors kDistractorLabel. The items point into this struct. */
