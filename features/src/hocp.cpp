@@ -73,6 +73,23 @@ void BinTable::build(int half, int half_z, const HistogramSplit& split, bool ang
         if (angular_only) r2_[base + z] = a * a + b * b + z * z;
       }
     }
+  seg_of_.resize(n);
+  seg_base_.resize(std::size_t(2 * half + 1) * (2 * half + 1));
+  segs_.clear();
+  for (int a = -half; a <= half; ++a)
+    for (int b = -half; b <= half; ++b) {
+      const std::size_t base = columnOffset(a, b);
+      const std::uint32_t sb = std::uint32_t(segs_.size());
+      seg_base_[std::size_t(a + half) * (2 * half + 1) + (b + half)] = sb;
+      for (int z = -half_z; z <= half_z; ++z) {
+        if (z == -half_z || bin_[base + z] != bin_[base + z - 1])
+          segs_.push_back({std::int16_t(z), std::int16_t(z), bin_[base + z]});
+        segs_.back().hi = std::int16_t(z);
+        const std::uint32_t rel = std::uint32_t(segs_.size()) - 1 - sb;
+        if (rel > 255) throw Error("HoCP: too many bin segments in one window column");
+        seg_of_[base + z] = std::uint8_t(rel);
+      }
+    }
 }
 
 float PatchSet::mass(std::size_t i) const
@@ -103,21 +120,82 @@ const BinTable& HoCPExtractor::table(int w, int N)
   return cache_.back().table;
 }
 
+namespace {
+
+/** The plain path of one patch (counts, fixed r_max): runs of consecutive z in A meet
+ *  segments of equal bins in the table columns; whole overlaps are added at once. Two
+ *  interleaved histograms (by column parity) of d + 4 counters each (the last 4 absorb the
+ *  masked adds). Returns the member count. */
+std::uint32_t plainPatch(const ActiveLattice& A, const BinTable& T, const Eigen::Vector3i& c0, int d,
+                         std::uint32_t* __restrict hc, bool keep, std::vector<MemberRun>& out_runs)
+{
+  const int N = A.N(), D = N + 3, half = T.half(), half_z = T.halfZ();
+  const int x0 = std::max(c0.x() - half, -1), x1 = std::min(c0.x() + half, N + 1);
+  const int y0 = std::max(c0.y() - half, -1), y1 = std::min(c0.y() + half, N + 1);
+  const int zlo = c0.z() - half_z, zhi = c0.z() + half_z, cz = c0.z();
+  const std::uint32_t* __restrict RB = A.runBeginTable();
+  const ActiveLattice::Run* __restrict runs = A.runs().data();
+  const std::uint8_t* __restrict SO = T.segmentOfTable();
+  const std::uint32_t* __restrict SB = T.segmentBaseTable();
+  const BinTable::Segment* __restrict SG = T.segments();
+  const int W = 2 * half + 1, H = 2 * half_z + 1;
+  std::uint32_t count = 0;
+  for (int x = x0; x <= x1; ++x) {
+    const int a = x - c0.x();
+    const std::size_t lat = std::size_t(x + 1) * D + 1;      // + y
+    const std::size_t tcol = std::size_t(a + half) * W + half - c0.y(); // + y
+    for (int y = y0; y <= y1; ++y) {
+      const std::uint32_t rb = RB[lat + y], re = RB[lat + y + 1];
+      if (rb == re) continue;
+      const std::size_t tc = tcol + y;
+      const std::uint8_t* sid = SO + tc * H + half_z;
+      const BinTable::Segment* sg = SG + SB[tc];
+      std::uint32_t* h = hc + (y & 1) * (d + 4);
+      for (std::uint32_t j = rb; j < re; ++j) {
+        const ActiveLattice::Run R = runs[j];
+        const int lo = std::max(int(R.z0), zlo) - cz, hi = std::min(int(R.z1), zhi) - cz;
+        if (lo > hi) continue;
+        // The run meets segments k0 .. k1 of the column (2.6 on average): up to 3 without
+        // branches (their loads independent of each other), the rest in a loop.
+        const int k0 = sid[lo], k1 = sid[hi];
+        for (int q = 0; q < 3; ++q) {
+          const int k = std::min(k0 + q, k1);
+          const BinTable::Segment S = sg[k];
+          const int len = std::min(int(S.hi), hi) - std::max(int(S.lo), lo) + 1;
+          h[k0 + q <= k1 ? int(S.bin) : d + q] += std::uint32_t(len);
+        }
+        for (int k = k0 + 3; k <= k1; ++k) {
+          const BinTable::Segment S = sg[k];
+          h[S.bin] += std::uint32_t(std::min(int(S.hi), hi) - std::max(int(S.lo), lo) + 1);
+        }
+        count += std::uint32_t(hi - lo + 1);
+        if (keep)
+          out_runs.push_back({std::int16_t(a), std::int16_t(y - c0.y()), std::int16_t(lo),
+                              std::uint16_t(hi - lo + 1), R.slot0 + std::uint32_t(lo + cz - R.z0)});
+      }
+    }
+  }
+  return count;
+}
+
+} // namespace
+
 void HoCPExtractor::compute(const ActiveLattice& A, const std::vector<Eigen::Vector3f>& centres, int w,
                             PatchSet& out, const std::vector<float>* weights)
 {
   if (w < 0) throw Error("HoCP: window size w = " + std::to_string(w) + " must be >= 0");
-  const bool need_w = opt_.weighting == HistogramWeighting::AbsWeight || std::isfinite(opt_.max_abs_weight);
-  if (need_w && (!weights || weights->size() != A.size()))
+  const bool filter = std::isfinite(opt_.max_abs_weight);
+  const bool weighted = opt_.weighting == HistogramWeighting::AbsWeight;
+  if ((weighted || filter) && (!weights || weights->size() != A.size()))
     throw Error("HoCP: the |w|-weighted histogram / weight threshold needs one weight per active control point");
   const BinTable& T = table(w, A.N());
   const int d = split_.dim(), N = A.N(), half = T.half(), half_z = T.halfZ();
   const bool keep = opt_.keep_members;
   const bool farthest = opt_.r_max == RMaxMode::FarthestMember;
   const float thr = opt_.max_abs_weight;
-  const bool filter = std::isfinite(thr);
-  const bool weighted = opt_.weighting == HistogramWeighting::AbsWeight;
-  const float* W = weights ? weights->data() : nullptr;
+  // The plain path (counts, fixed r_max) works on runs of consecutive z.
+  const bool plain = !weighted && !filter && !farthest;
+  const float* W = (weighted || filter) ? weights->data() : nullptr;
 
   const std::size_t n = centres.size();
   out.d = d;
@@ -126,23 +204,16 @@ void HoCPExtractor::compute(const ActiveLattice& A, const std::vector<Eigen::Vec
   out.centre.resize(n);
   out.valid.resize(n);
   out.member_count.resize(n);
-  out.member_begin.resize(n + 1);
-  out.members.clear();
-  out.member_slot.clear();
+  out.run_begin.resize(n + 1);
+  out.runs.clear();
   out.histograms.resize(n * std::size_t(d));
-  const auto& Z = A.slotZ();
+  const std::int16_t* Z = A.slotZ().data();
   const float nan = std::numeric_limits<float>::quiet_NaN();
-
-  // Farthest-member mode: the members' angular bins and r^2 are gathered first.
-  struct Pending {
-    std::uint16_t bin;
-    std::int32_t r2;
-    float inc;
-  };
-  thread_local std::vector<Pending> pending;
+  hist_.resize(2 * std::size_t(d + 4));
+  std::uint32_t* hc = hist_.data();
 
   for (std::size_t i = 0; i < n; ++i) {
-    out.member_begin[i] = std::uint32_t(out.members.size());
+    out.run_begin[i] = std::uint32_t(out.runs.size());
     float* hist = out.histograms.data() + i * d;
     const Eigen::Vector3f& cu = centres[i];
     if (!cu.allFinite()) {
@@ -152,26 +223,36 @@ void HoCPExtractor::compute(const ActiveLattice& A, const std::vector<Eigen::Vec
       std::fill(hist, hist + d, nan);
       continue;
     }
-    std::fill(hist, hist + d, 0.f);
     const Eigen::Vector3i c0(int(std::lround(cu.x())), int(std::lround(cu.y())), int(std::lround(cu.z())));
     out.centre[i] = c0;
     out.valid[i] = 1;
+    std::fill(hist, hist + d, 0.f);
+    if (plain) std::fill(hc, hc + 2 * (d + 4), 0u);
     std::uint32_t count = 0;
     const int x0 = std::max(c0.x() - half, -1), x1 = std::min(c0.x() + half, N + 1);
     const int y0 = std::max(c0.y() - half, -1), y1 = std::min(c0.y() + half, N + 1);
-    const int zlo = c0.z() - half_z, zhi = c0.z() + half_z;
-    pending.clear();
+    const int zlo = c0.z() - half_z, zhi = c0.z() + half_z, cz = c0.z();
+    if (plain) {
+      count = plainPatch(A, T, c0, d, hc, keep, out.runs);
+      for (int q = 0; q < d; ++q) hist[q] = float(hc[q] + hc[d + 4 + q]);
+      out.member_count[i] = count;
+      continue;
+    }
+    pending_.clear();
     std::int32_t max_r2 = 0;
-    for (int x = x0; x <= x1; ++x)
+    for (int x = x0; x <= x1; ++x) {
+      const std::int16_t a = std::int16_t(x - c0.x());
       for (int y = y0; y <= y1; ++y) {
+        const std::int16_t b = std::int16_t(y - c0.y());
+        const std::uint16_t* bins = T.bins(a, b);
         std::uint32_t s = A.columnBegin(x, y);
         const std::uint32_t e = A.columnEnd(x, y);
         if (s == e) continue;
         while (s < e && Z[s] < zlo) ++s;
-        const std::uint16_t* bins = T.bins(x - c0.x(), y - c0.y());
-        const std::int32_t* r2 = farthest ? T.r2(x - c0.x(), y - c0.y()) : nullptr;
+        const std::int32_t* r2 = farthest ? T.r2(a, b) : nullptr;
+        std::uint32_t r0 = s, last = s; // current run [r0, last)
         for (; s < e && Z[s] <= zhi; ++s) {
-          const int dz = Z[s] - c0.z();
+          const int dz = Z[s] - cz;
           float inc = 1.f;
           if (W) {
             const float aw = std::abs(W[s]);
@@ -179,39 +260,43 @@ void HoCPExtractor::compute(const ActiveLattice& A, const std::vector<Eigen::Vec
             if (weighted) inc = aw;
           }
           if (farthest) {
-            pending.push_back({bins[dz], r2[dz], inc});
+            pending_.push_back({bins[dz], r2[dz], inc});
             max_r2 = std::max(max_r2, r2[dz]);
           } else {
             hist[bins[dz]] += inc;
           }
           ++count;
           if (keep) {
-            out.members.push_back({std::int16_t(x - c0.x()), std::int16_t(y - c0.y()), std::int16_t(dz)});
-            out.member_slot.push_back(s);
+            if (s != last || (s > r0 && Z[s] != Z[s - 1] + 1)) {
+              if (last > r0) out.runs.push_back({a, b, std::int16_t(Z[r0] - cz), std::uint16_t(last - r0), r0});
+              r0 = s;
+            }
+            last = s + 1;
           }
         }
+        if (keep && last > r0) out.runs.push_back({a, b, std::int16_t(Z[r0] - cz), std::uint16_t(last - r0), r0});
       }
-    if (farthest && !pending.empty()) {
+    }
+    if (farthest && !pending_.empty()) {
       // Shell k starts at r_k = r_min (r_max / r_min)^(k / h_r), r_min = max(1, r_max / 16).
       const double r_max = std::sqrt(double(max_r2)), r_min = std::max(1.0, r_max / 16.0);
       double t2[16];
       const int hr = split_.h_r;
-      for (int k = 1; k < hr; ++k) {
-        const double rk = r_max > r_min ? r_min * std::pow(r_max / r_min, double(k) / hr)
+      for (int q = 1; q < hr; ++q) {
+        const double rk = r_max > r_min ? r_min * std::pow(r_max / r_min, double(q) / hr)
                                         : std::numeric_limits<double>::infinity();
-        t2[k] = rk * rk;
+        t2[q] = rk * rk;
       }
       const int shell_stride = split_.h_theta * split_.h_phi;
-      for (const Pending& p : pending) {
+      for (const Pending& p : pending_) {
         int tr = 0;
         while (tr + 1 < hr && double(p.r2) >= t2[tr + 1]) ++tr;
-        // r = 0 stays in (0, h_theta / 2, 0).
-        hist[(p.r2 == 0 ? 0 : tr * shell_stride) + p.bin] += p.inc;
+        hist[(p.r2 == 0 ? 0 : tr * shell_stride) + p.bin] += p.inc; // r = 0 stays in shell 0
       }
     }
     out.member_count[i] = count;
   }
-  out.member_begin[n] = std::uint32_t(out.members.size());
+  out.run_begin[n] = std::uint32_t(out.runs.size());
 }
 
 void centresByStride(const NormalizedCloud& cloud, int stride, std::vector<int>& pixels)

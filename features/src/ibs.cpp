@@ -134,6 +134,7 @@ void ActiveLattice::reset(int N)
   hi_ = Eigen::Vector3i(-1, -1, -1);
   index_.clear();
   z_.clear();
+  runs_.clear();
 }
 
 void ActiveLattice::build(const std::vector<Eigen::Vector3f>& u, int N)
@@ -193,6 +194,17 @@ void ActiveLattice::finish(const Eigen::Vector3i& lo, const Eigen::Vector3i& hi)
         }
     }
   col_begin_[std::size_t(D) * D] = std::uint32_t(index_.size());
+  runs_.clear();
+  run_begin_.resize(std::size_t(D) * D + 1);
+  for (std::size_t c = 0; c < std::size_t(D) * D; ++c) {
+    run_begin_[c] = std::uint32_t(runs_.size());
+    const std::uint32_t b = col_begin_[c], e = col_begin_[c + 1];
+    for (std::uint32_t s = b; s < e; ++s) {
+      if (s > b && z_[s] == z_[s - 1] + 1) runs_.back().z1 = z_[s];
+      else runs_.push_back({z_[s], z_[s], s});
+    }
+  }
+  run_begin_[std::size_t(D) * D] = std::uint32_t(runs_.size());
 }
 
 long ActiveLattice::slotOf(const Eigen::Vector3i& c) const

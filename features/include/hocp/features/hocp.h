@@ -48,7 +48,7 @@ struct HoCPOptions {
   HistogramWeighting weighting = HistogramWeighting::Count;
   /** Members with |w| above this are left out (needs weights; inf = keep all). */
   float max_abs_weight = std::numeric_limits<float>::infinity();
-  /** Keep the member list of every patch (offsets and slots) for the depth check. */
+  /** Keep the member list of every patch (as column runs) for the depth check. */
   bool keep_members = true;
 
   /** \brief Throws hocp::Error naming the bad field. */
@@ -80,6 +80,23 @@ public:
    *  [-half_z, half_z]). */
   const std::uint16_t* bins(int a, int b) const { return &bin_[columnOffset(a, b)]; }
   const std::int32_t* r2(int a, int b) const { return &r2_[columnOffset(a, b)]; }
+  /** \brief Segments of column (a, b): maximal dz ranges [lo, hi] of one bin. segmentOf
+   *  gives, per dz, the index of its segment relative to segmentBase(a, b). */
+  const std::uint8_t* segmentOf(int a, int b) const { return &seg_of_[columnOffset(a, b)]; }
+  std::uint32_t segmentBase(int a, int b) const
+  {
+    return seg_base_[std::size_t(a + half_) * (2 * half_ + 1) + (b + half_)];
+  }
+  struct Segment {
+    std::int16_t lo, hi;
+    std::uint16_t bin;
+  };
+  const Segment* segments() const { return segs_.data(); }
+  /** \brief Raw tables: column (a, b) starts at ((a + half) (2 half + 1) + (b + half)) *
+   *  (2 half_z + 1) in segmentOfTable() and at (a + half) (2 half + 1) + (b + half) in
+   *  segmentBaseTable(). */
+  const std::uint8_t* segmentOfTable() const { return seg_of_.data(); }
+  const std::uint32_t* segmentBaseTable() const { return seg_base_.data(); }
 
 private:
   std::size_t columnOffset(int a, int b) const
@@ -89,11 +106,18 @@ private:
   int half_ = 0, half_z_ = 0;
   std::vector<std::uint16_t> bin_;
   std::vector<std::int32_t> r2_;
+  std::vector<std::uint8_t> seg_of_;
+  std::vector<std::uint32_t> seg_base_;
+  std::vector<Segment> segs_;
 };
 
-/** \brief Position of a member relative to its patch centre: (a, b, z) = c - c0. */
-struct MemberOffset {
-  std::int16_t a, b, z;
+/** \brief A run of members of one window column: the vertices c0 + (a, b, z0 + k),
+ *  k = 0 .. len - 1, all in A, with slots slot0 + k (the slots of one column are
+ *  consecutive in z). */
+struct MemberRun {
+  std::int16_t a, b, z0;
+  std::uint16_t len;
+  std::uint32_t slot0;
 };
 
 /** \brief Descriptors of a set of patches (reusable buffers). */
@@ -104,15 +128,22 @@ struct PatchSet {
   std::vector<Eigen::Vector3i> centre; ///< c0: the centre snapped to the nearest vertex
   std::vector<std::uint8_t> valid;     ///< 0: invalid centre (NaN histogram, no members)
   std::vector<std::uint32_t> member_count;
-  /** Members of patch i: [member_begin[i], member_begin[i+1]) in members / member_slot,
-   *  ordered by column (a, then b) and by z inside a column (only with keep_members). */
-  std::vector<std::uint32_t> member_begin;
-  std::vector<MemberOffset> members;
-  std::vector<std::uint32_t> member_slot; ///< slot in A of each member
-  std::vector<float> histograms;          ///< n x d, row-major
+  /** Members of patch i (only with keep_members): runs [run_begin[i], run_begin[i+1]),
+   *  ordered by column (a, then b), then by z. */
+  std::vector<std::uint32_t> run_begin;
+  std::vector<MemberRun> runs;
+  std::vector<float> histograms; ///< n x d, row-major
 
   const float* histogram(std::size_t i) const { return histograms.data() + i * d; }
   float mass(std::size_t i) const;
+  /** \brief Calls fn(a, b, z, slot) for every member of patch i (needs keep_members). */
+  template <typename Fn>
+  void forEachMember(std::size_t i, Fn&& fn) const
+  {
+    for (std::uint32_t r = run_begin[i]; r < run_begin[i + 1]; ++r)
+      for (int k = 0; k < runs[r].len; ++k)
+        fn(int(runs[r].a), int(runs[r].b), int(runs[r].z0) + k, runs[r].slot0 + std::uint32_t(k));
+  }
 };
 
 /** \brief Computes the patches and their HoCP. Keeps one bin table per window size. */
@@ -142,6 +173,13 @@ private:
     BinTable table;
   };
   std::vector<Entry> cache_;
+  struct Pending {
+    std::uint16_t bin;
+    std::int32_t r2;
+    float inc;
+  };
+  std::vector<Pending> pending_;   ///< farthest-member mode scratch
+  std::vector<std::uint32_t> hist_; ///< integer counts of the plain path
 };
 
 /** \brief Input indices of the kept points of an organized cloud on the stride grid

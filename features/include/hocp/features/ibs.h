@@ -188,6 +188,18 @@ public:
   std::uint32_t columnEnd(int x, int y) const { return col_begin_[std::size_t(x + 1) * (N_ + 3) + (y + 1) + 1]; }
   /** \brief z vertex coordinate of each slot. */
   const std::vector<std::int16_t>& slotZ() const { return z_; }
+  /** \brief A maximal run of consecutive z in one column: vertices (x, y, z0 .. z1), slots
+   *  slot0 .. slot0 + z1 - z0. */
+  struct Run {
+    std::int16_t z0, z1;
+    std::uint32_t slot0;
+  };
+  /** \brief Runs of column (x, y): [runBegin(x, y), runBegin(x, y + 1)) in runs(), by z. */
+  std::uint32_t runBegin(int x, int y) const { return run_begin_[std::size_t(x + 1) * (N_ + 3) + (y + 1)]; }
+  std::uint32_t runEnd(int x, int y) const { return run_begin_[std::size_t(x + 1) * (N_ + 3) + (y + 1) + 1]; }
+  const std::vector<Run>& runs() const { return runs_; }
+  /** \brief Raw run index: entry (x + 1) (N + 3) + (y + 1) is runBegin(x, y). */
+  const std::uint32_t* runBeginTable() const { return run_begin_.data(); }
 
 private:
   void finish(const Eigen::Vector3i& lo, const Eigen::Vector3i& hi);
@@ -197,6 +209,8 @@ private:
   std::vector<std::uint8_t> grid_;
   std::vector<std::uint32_t> index_;
   std::vector<std::int16_t> z_;
+  std::vector<Run> runs_;
+  std::vector<std::uint32_t> run_begin_;
   std::vector<std::uint32_t> col_begin_;
   Eigen::Vector3i lo_{0, 0, 0}, hi_{-1, -1, -1}; ///< marked region (grid coordinates)
 };

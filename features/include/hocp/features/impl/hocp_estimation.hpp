@@ -39,8 +39,10 @@ bool pcl::HoCPEstimation<PointInT, PointOutT>::initCompute()
     core_.normalization.validate();
     core_.hocp.validate();
     if (stride_ < 1) throw hocp::Error("patch stride " + std::to_string(stride_) + " must be >= 1");
+    // Organized as PCL means it (height > 1).
+    const bool organized = input_->isOrganized();
     const hocp::PointsView view(&(*input_)[0].x, input_->size(), sizeof(PointInT) / sizeof(float),
-                                int(input_->width), int(input_->height));
+                                organized ? int(input_->width) : 0, organized ? int(input_->height) : 0);
     if (fake_indices_ && stride_ > 1 && !view.organized())
       throw hocp::Error("patch centres by stride need an organized cloud (width x height); got " +
                         std::to_string(input_->width) + " x " + std::to_string(input_->height));
