@@ -213,7 +213,9 @@ int main(int argc, char** argv)
       meshes = dataset::loadModels(src + "/models", ids);
     }
 
-    int overlays = 0;
+    int overlays = 0, table_frames = 0;
+    std::vector<double> inlier_gaps, all_gaps;
+    std::map<int, int> height_outliers, axis_outliers;
     for (const auto& os : our_scenes) {
       auto it = ref_by_id.find(os.scene_id);
       if (it == ref_by_id.end())
@@ -236,8 +238,23 @@ int main(int argc, char** argv)
         for (int m : match)
           if (m >= 0)
             keep[std::size_t(m)] = true;
-        for (auto& v : vars) {
+        for (std::size_t vi = 0; vi < vars.size(); ++vi) {
+          auto& v = vars[vi];
           const auto r = dataset::renderBopFrame(rf, rs.scene_id, meshes, v.o, keep);
+          if (vi == 0 && !r.scene.table.gaps.empty()) {
+            const auto& t = r.scene.table;
+            ++table_frames;
+            for (std::size_t k = 0; k < t.gaps.size(); ++k) {
+              const int obj = rf.gt[std::size_t(r.instance_index[k])].obj_id;
+              if (t.height_inlier[k])
+                inlier_gaps.push_back(t.gaps[k]);
+              else
+                ++height_outliers[obj];
+              if (!t.axis_inlier[k])
+                ++axis_outliers[obj];
+              all_gaps.push_back(t.gaps[k]);
+            }
+          }
           for (std::size_t k = 0; k < r.instance_index.size(); ++k)
             v.pairs.push_back({dataset::toGtInfo(r.render.instances[k]),
                                rf.info[std::size_t(r.instance_index[k])]});
@@ -278,6 +295,28 @@ int main(int argc, char** argv)
         if (!cv::imwrite(path, vis))
           throw Error("cannot write '" + path + "'");
         std::printf("overlay: %s\n", path.c_str());
+        {
+          // The generated depth beside it: 0.4 m (white) .. 2 m (black), no depth = red.
+          const DepthImage d = bop::readDepthPng(bop::depthPath(os, im_id), of.depth_scale,
+                                                 rgb.cols, rgb.rows);
+          cv::Mat dv(d.height, d.width, CV_8UC3);
+          for (int y = 0; y < d.height; ++y)
+            for (int x = 0; x < d.width; ++x) {
+              const float z = d(x, y);
+              if (!(z > 0)) {
+                dv.at<cv::Vec3b>(y, x) = cv::Vec3b(0, 0, 200);
+                continue;
+              }
+              const double g = std::clamp(255.0 * (2.0 - z) / 1.6, 0.0, 255.0);
+              dv.at<cv::Vec3b>(y, x) = cv::Vec3b::all(std::uint8_t(g));
+            }
+          char dname[64];
+          std::snprintf(dname, sizeof dname, "depth_%06d_%06d.png", os.scene_id, im_id);
+          const std::string dpath = (fs::path(out) / dname).string();
+          if (!cv::imwrite(dpath, dv))
+            throw Error("cannot write '" + dpath + "'");
+          std::printf("depth:   %s\n", dpath.c_str());
+        }
         ++overlays;
       }
     }
@@ -289,6 +328,22 @@ int main(int argc, char** argv)
     printStats("dataset as written", computeStats(as_written));
     for (const auto& v : vars)
       printStats(v.name, computeStats(v.pairs));
+    if (table_frames > 0) {
+      auto med = [](std::vector<double> v) {
+        std::sort(v.begin(), v.end());
+        return v.empty() ? 0.0 : v[v.size() / 2];
+      };
+      std::printf("\ntable fit over %d frames: median gap of the support objects %.1f mm, "
+                  "median gap of all objects %.1f mm\n",
+                  table_frames, 1e3 * med(inlier_gaps), 1e3 * med(all_gaps));
+      std::printf("  objects dropped from the height fit (obj: frames):");
+      for (const auto& [o, c] : height_outliers)
+        std::printf(" %d: %d", o, c);
+      std::printf("\n  objects dropped from the normal (obj: frames):");
+      for (const auto& [o, c] : axis_outliers)
+        std::printf(" %d: %d", o, c);
+      std::printf("\n");
+    }
     if (overlays == 0)
       std::printf("(no RGB frame of the source matches a dataset frame: no overlays)\n");
   } catch (const std::exception& e) {
