@@ -78,41 +78,85 @@ IhfEstimator::IhfEstimator(std::shared_ptr<const IhfModel> model, const IhfOptio
     throw Error("IhfEstimator: no trained forest");
 }
 
+namespace {
+Box checkedBox(const Box& box_in, int width, int height)
+{
+  const Box box = box_in.clipped(width, height);
+  if (box.empty())
+    throw Error("the box " + std::to_string(box_in.x) + "," + std::to_string(box_in.y) + " " +
+                std::to_string(box_in.width) + "x" + std::to_string(box_in.height) +
+                " has no pixel inside the " + std::to_string(width) + "x" + std::to_string(height) + " image");
+  return box;
+}
+} // namespace
+
 IhfResult IhfEstimator::estimate(const DepthImage& depth, const Intrinsics& K, const Box& box_in) const
+{
+  try {
+    K.validate();
+    if (depth.width != K.width || depth.height != K.height)
+      throw Error("depth image is " + std::to_string(depth.width) + "x" + std::to_string(depth.height) +
+                  " but the intrinsics say " + std::to_string(K.width) + "x" + std::to_string(K.height));
+    const Box box = checkedBox(box_in, depth.width, depth.height);
+    return estimateCrop(depthToPoints(depth, K, box), K, box);
+  }
+  catch (const std::exception& e) {
+    IhfResult res;
+    res.error = e.what();
+    return res;
+  }
+}
+
+IhfResult IhfEstimator::estimate(const PointsView& organized, const Intrinsics& K, const Box& box_in) const
+{
+  try {
+    K.validate();
+    if (!organized.organized() || organized.width != K.width || organized.height != K.height)
+      throw Error("the cloud must be organized with the intrinsics' size " + std::to_string(K.width) +
+                  "x" + std::to_string(K.height) + " (got " + std::to_string(organized.width) + "x" +
+                  std::to_string(organized.height) + ", " + std::to_string(organized.count) + " points)");
+    const Box box = checkedBox(box_in, K.width, K.height);
+    std::vector<Eigen::Vector3f> crop(std::size_t(box.width) * box.height,
+                                      Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN()));
+    for (int y = 0; y < box.height; ++y)
+      for (int x = 0; x < box.width; ++x) {
+        const std::size_t i = std::size_t(box.y + y) * K.width + box.x + x;
+        if (organized.valid(i))
+          crop[std::size_t(y) * box.width + x] = organized[i];
+      }
+    return estimateCrop(std::move(crop), K, box);
+  }
+  catch (const std::exception& e) {
+    IhfResult res;
+    res.error = e.what();
+    return res;
+  }
+}
+
+IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const Intrinsics& K, const Box& box) const
 {
   const auto t_start = Clock::now();
   IhfResult res;
   const IhfModel& m = *model_;
   const IhfOptions& o = options_;
   try {
-    K.validate();
-    if (depth.width != K.width || depth.height != K.height)
-      throw Error("depth image is " + std::to_string(depth.width) + "x" + std::to_string(depth.height) +
-                  " but the intrinsics say " + std::to_string(K.width) + "x" + std::to_string(K.height));
     if (o.iterations < 0 || o.stride < 1 || !(o.psi1 > 0) || !(o.psi2 >= o.psi1))
       throw Error("invalid IHF options (iterations >= 0, stride >= 1, 0 < psi1 <= psi2)");
-    const Box box = box_in.clipped(depth.width, depth.height);
-    if (box.empty())
-      throw Error("the box " + std::to_string(box_in.x) + "," + std::to_string(box_in.y) + " " +
-                  std::to_string(box_in.width) + "x" + std::to_string(box_in.height) +
-                  " has no pixel inside the " + std::to_string(depth.width) + "x" +
-                  std::to_string(depth.height) + " image");
-    // Depth sanity: the object's diameter is in metres; depth in mm would be 1000x off.
+    // Depth sanity: the model is in metres; depth in mm would be 1000x off.
     double zsum = 0;
     std::size_t zn = 0;
-    for (int y = box.y; y < box.y + box.height; ++y)
-      for (int x = box.x; x < box.x + box.width; ++x)
-        if (depth(x, y) > 0 && std::isfinite(depth(x, y))) {
-          zsum += depth(x, y);
-          ++zn;
-        }
+    for (const auto& p : crop)
+      if (std::isfinite(p.z()) && p.z() > 0) {
+        zsum += p.z();
+        ++zn;
+      }
     if (zn == 0)
       throw Error("the box holds no valid depth (empty or all-NaN crop)");
     if (zsum / zn > 50.0)
       throw Error("mean depth in the box is " + std::to_string(zsum / zn) +
                   ": depth must be metres (millimetres given?)");
 
-    const std::vector<Eigen::Vector3f> original = depthToPoints(depth, K, box);
+    const std::vector<Eigen::Vector3f> original = std::move(crop);
     std::vector<Eigen::Vector3f> current = original;
     const Eigen::Matrix3f R_ray = rayRotation(K, box);
     const Eigen::Quaternionf q_ray(R_ray);

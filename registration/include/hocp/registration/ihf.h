@@ -134,7 +134,14 @@ public:
    *  throws for bad data: ok = false with the reason. */
   IhfResult estimate(const DepthImage& depth, const Intrinsics& K, const Box& box) const;
 
+  /** \brief The same for an organized point image of K.width x K.height points (metres,
+   *  NaN = no depth), e.g. a Kinect cloud: only the points inside `box` are used. */
+  IhfResult estimate(const PointsView& organized, const Intrinsics& K, const Box& box) const;
+
 private:
+  /** crop: box-sized organized points (box already clipped and non-empty). */
+  IhfResult estimateCrop(std::vector<Eigen::Vector3f> crop, const Intrinsics& K, const Box& box) const;
+
   std::shared_ptr<const IhfModel> model_;
   IhfOptions options_;
 };

@@ -1,0 +1,78 @@
+#pragma once
+// pcl::IterativeHoughForestRegistration: the iterative Hough forest as a pcl::Registration,
+// so that a pipeline that used ICP or PPF switches with a forest file and one setter:
+//
+//   pcl::IterativeHoughForestRegistration<pcl::PointXYZ, pcl::PointXYZ> ihf;
+//   ihf.loadForest("driller.ihf");
+//   ihf.setInputSource(model_points);     // the object's points (model frame, metres)
+//   ihf.setInputTarget(kinect_cloud);     // organized scene cloud (metres)
+//   ihf.setBox({x, y, w, h});             // the coarse 2D box of the object
+//   ihf.align(aligned);                   // aligned = model points at the found pose
+//   if (ihf.hasConverged()) pose = ihf.getFinalTransformation();
+//
+// Then chain pcl::IterativeClosestPoint with getFinalTransformation() as its guess.
+#include <hocp/registration/ihf.h>
+
+#include <pcl/registration/registration.h>
+
+#include <memory>
+#include <string>
+
+namespace pcl {
+
+template <typename PointSource, typename PointTarget, typename Scalar = float>
+class IterativeHoughForestRegistration : public Registration<PointSource, PointTarget, Scalar> {
+public:
+  using Base = Registration<PointSource, PointTarget, Scalar>;
+  using typename Base::Matrix4;
+  using typename Base::PointCloudSource;
+  using Ptr = shared_ptr<IterativeHoughForestRegistration<PointSource, PointTarget, Scalar>>;
+  using ConstPtr = shared_ptr<const IterativeHoughForestRegistration<PointSource, PointTarget, Scalar>>;
+
+  IterativeHoughForestRegistration() { this->reg_name_ = "IterativeHoughForestRegistration"; }
+
+  /** \brief Uses a trained forest (shared read-only; one forest serves many threads). */
+  void setForest(std::shared_ptr<const hocp::IhfModel> forest) { forest_ = std::move(forest); }
+  /** \brief Loads a .ihf file. \throws hocp::Error if it is missing or damaged. */
+  void loadForest(const std::string& path) { forest_ = hocp::IhfModel::load(path); }
+  std::shared_ptr<const hocp::IhfModel> getForest() const { return forest_; }
+
+  /** \brief The coarse 2D box of the object in the target's image. Without one, the box
+   *  is the projection of the source under the guess given to align(), or else the
+   *  whole image. */
+  void setBox(const hocp::Box& box) { box_ = box; has_box_ = true; }
+  void clearBox() { has_box_ = false; }
+
+  /** \brief Intrinsics of the target. Without them they are fitted to the organized
+   *  target cloud (its points project to their pixels). */
+  void setIntrinsics(const hocp::Intrinsics& K) { K_ = K; has_K_ = true; }
+
+  void setOptions(const hocp::IhfOptions& o) { options_ = o; }
+  const hocp::IhfOptions& getOptions() const { return options_; }
+  void setIterations(int k) { options_.iterations = k; }
+
+  /** \brief Everything of the last align(): per-iteration history, top-k, score, times,
+   *  and the reason when it did not converge. */
+  const hocp::IhfResult& getResult() const { return result_; }
+  double getScore() const { return result_.score; }
+  const std::string& getFailureReason() const { return result_.error; }
+
+protected:
+  void computeTransformation(PointCloudSource& output, const Matrix4& guess) override;
+
+private:
+  std::shared_ptr<const hocp::IhfModel> forest_;
+  hocp::Box box_;
+  bool has_box_ = false;
+  hocp::Intrinsics K_;
+  bool has_K_ = false;
+  hocp::IhfOptions options_;
+  hocp::IhfResult result_;
+};
+
+} // namespace pcl
+
+#include <pcl/point_types.h>
+
+extern template class pcl::IterativeHoughForestRegistration<pcl::PointXYZ, pcl::PointXYZ>;
+extern template class pcl::IterativeHoughForestRegistration<pcl::PointXYZ, pcl::PointXYZRGBA>;

@@ -1,0 +1,128 @@
+// pcl::IterativeHoughForestRegistration as a drop-in pcl::Registration: align(), the
+// guess, failure reporting, and an ICP chained after it.
+#include <hocp/registration/ihf_registration.h>
+#include <hocp/render/pcl_conversions.h>
+#include <hocp/render/synthetic.h>
+
+#include <pcl/registration/icp.h>
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+using namespace hocp;
+
+namespace {
+
+std::shared_ptr<IhfModel> smallForest()
+{
+  IhfTrainingOptions o;
+  o.views.level = 2;
+  o.views.min_elevation_deg = 10;
+  o.views.rolls_deg = {-20, 0, 20};
+  o.views.radii = {0.8};
+  o.scales = {1.0, 1.41};
+  o.patches_per_view = 30;
+  o.N = 48;
+  o.hocp.d = 128;
+  o.forest.max_depth = 16;
+  o.forest.min_leaf = 8;
+  o.forest.templates = 10;
+  return trainIhf(makeDemoObject(), o);
+}
+
+// Area-uniform surface samples of a mesh (model frame).
+pcl::PointCloud<pcl::PointXYZ>::Ptr surfaceSamples(const Mesh& m, int n)
+{
+  std::vector<double> cum;
+  double total = 0;
+  for (const auto& t : m.triangles) {
+    total += 0.5 * (m.vertices[t[1]] - m.vertices[t[0]]).cross(m.vertices[t[2]] - m.vertices[t[0]]).norm();
+    cum.push_back(total);
+  }
+  std::mt19937 rng(1);
+  std::uniform_real_distribution<double> u(0, 1);
+  auto cloud = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
+  for (int i = 0; i < n; ++i) {
+    const auto k = std::lower_bound(cum.begin(), cum.end(), u(rng) * total) - cum.begin();
+    const auto& t = m.triangles[k];
+    double a = u(rng), b = u(rng);
+    if (a + b > 1) {
+      a = 1 - a;
+      b = 1 - b;
+    }
+    const Eigen::Vector3f p = m.vertices[t[0]] + float(a) * (m.vertices[t[1]] - m.vertices[t[0]]) +
+                              float(b) * (m.vertices[t[2]] - m.vertices[t[0]]);
+    cloud->push_back(pcl::PointXYZ(p.x(), p.y(), p.z()));
+  }
+  return cloud;
+}
+
+double translationError(const Eigen::Matrix4f& T, const Pose& gt)
+{
+  return (T.block<3, 1>(0, 3).cast<double>() - gt.translation()).norm();
+}
+
+} // namespace
+
+TEST(PclRegistration, DropInForIcpAndChainsIcpAfterIt)
+{
+  const Mesh object = makeDemoObject();
+  ClutteredSceneOptions so;
+  so.seed = 3;
+  so.table = false;
+  so.distractors = 0;
+  so.occluder = false;
+  const auto scene = makeClutteredScene(object, so);
+  const auto target = depthToCloud(scene->depth, scene->K); // organized, NaN background
+  const auto source = surfaceSamples(object, 3000);
+
+  pcl::IterativeHoughForestRegistration<pcl::PointXYZ, pcl::PointXYZ> ihf;
+  pcl::PointCloud<pcl::PointXYZ> aligned;
+  ihf.setInputSource(source);
+  ihf.setInputTarget(target);
+  // Without a forest: not converged, a reason, no crash.
+  ihf.align(aligned);
+  EXPECT_FALSE(ihf.hasConverged());
+  EXPECT_NE(ihf.getFailureReason().find("no forest"), std::string::npos);
+
+  ihf.setForest(smallForest());
+  ihf.setBox(scene->object_box);
+  ihf.align(aligned);
+  ASSERT_TRUE(ihf.hasConverged()) << ihf.getFailureReason();
+  EXPECT_EQ(aligned.size(), source->size());
+  const Eigen::Matrix4f T = ihf.getFinalTransformation();
+  EXPECT_LT(translationError(T, scene->object_pose), 0.02);
+  EXPECT_EQ(ihf.getResult().iterations.size(), std::size_t(ihf.getOptions().iterations + 1));
+
+  // The user's ICP, started from the forest's pose.
+  pcl::IterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ> icp;
+  pcl::PointCloud<pcl::PointXYZ>::Ptr object_points(new pcl::PointCloud<pcl::PointXYZ>);
+  for (const auto& p : *target)
+    if (std::isfinite(p.z))
+      object_points->push_back(p);
+  // ICP from scene to model (the model's unseen back attracts nothing), then invert.
+  icp.setInputSource(object_points);
+  icp.setInputTarget(source);
+  icp.setMaxCorrespondenceDistance(0.02);
+  icp.setMaximumIterations(50);
+  pcl::PointCloud<pcl::PointXYZ> refined;
+  icp.align(refined, T.inverse());
+  ASSERT_TRUE(icp.hasConverged());
+  const Eigen::Matrix4f T_icp = icp.getFinalTransformation().inverse();
+  EXPECT_LT(translationError(T_icp, scene->object_pose), 0.005);
+
+  // No box: the guess localises the object (its projection is the box).
+  ihf.clearBox();
+  ihf.align(aligned, T);
+  ASSERT_TRUE(ihf.hasConverged()) << ihf.getFailureReason();
+  EXPECT_LT(translationError(ihf.getFinalTransformation(), scene->object_pose), 0.02);
+
+  // An unorganized target is refused with a reason.
+  pcl::PointCloud<pcl::PointXYZ>::Ptr flat(new pcl::PointCloud<pcl::PointXYZ>(*object_points));
+  ihf.setInputTarget(flat);
+  ihf.setBox(scene->object_box);
+  ihf.align(aligned);
+  EXPECT_FALSE(ihf.hasConverged());
+  EXPECT_NE(ihf.getFailureReason().find("organized"), std::string::npos);
+}
