@@ -1,0 +1,135 @@
+// hocp_demo: the README's first command. Needs no downloaded data: it generates an object
+// and a cluttered table scene, then registers the object with every method and prints
+// the pose error and the time of each.
+#include <hocp/eval/method.h>
+#include <hocp/eval/metrics.h>
+#include <hocp/eval/targets.h>
+#include <hocp/render/pcl_conversions.h>
+#include <hocp/render/synthetic.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace {
+
+void usage()
+{
+  std::printf(
+      "usage: hocp_demo [--seed N] [--methods a,b,...] [--distractors N]\n"
+      "  Generates an object and a cluttered scene, registers the object with each method\n"
+      "  and prints pose error (ADD) and time. Methods: %s\n",
+      [] {
+        std::string s;
+        for (const auto& n : hocp::eval::methodNames())
+          s += (s.empty() ? "" : ", ") + n;
+        return s;
+      }()
+          .c_str());
+}
+
+std::vector<std::string> split(const std::string& s)
+{
+  std::vector<std::string> out;
+  std::stringstream ss(s);
+  for (std::string item; std::getline(ss, item, ',');)
+    if (!item.empty())
+      out.push_back(item);
+  return out;
+}
+
+} // namespace
+
+int main(int argc, char** argv)
+{
+  using namespace hocp;
+  ClutteredSceneOptions so;
+  std::vector<std::string> methods = {"icp", "pcl-ppf+icp", "cv-ppf+icp", "fpfh-sac+icp"};
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto value = [&]() -> std::string {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "hocp_demo: %s needs a value\n", a.c_str());
+        std::exit(2);
+      }
+      return argv[++i];
+    };
+    try {
+      if (a == "--seed")
+        so.seed = std::stoull(value());
+      else if (a == "--distractors")
+        so.distractors = std::stoi(value());
+      else if (a == "--methods")
+        methods = split(value());
+      else if (a == "-h" || a == "--help") {
+        usage();
+        return 0;
+      }
+      else {
+        std::fprintf(stderr, "hocp_demo: unknown argument '%s'\n", a.c_str());
+        usage();
+        return 2;
+      }
+    }
+    catch (const std::exception&) {
+      std::fprintf(stderr, "hocp_demo: bad value for %s\n", a.c_str());
+      return 2;
+    }
+  }
+
+  try {
+    const auto t0 = std::chrono::steady_clock::now();
+    const Mesh object = makeDemoObject();
+    const auto scene = makeClutteredScene(object, so);
+    const double diameter = object.diameter();
+    const eval::ObjectModel model = eval::makeObjectModel(1, object, diameter);
+    // The coarse 2D box a detector would give: enlarged and shifted as in the benchmark.
+    const Box box = eval::coarseBox(scene->object_box, so.seed, 0, 0, 0)
+                        .clipped(scene->K.width, scene->K.height);
+    const auto crop = depthToCloud(scene->depth, scene->K, box);
+    std::printf("HoCP demo: generated object '%s' (diameter %.0f mm, %zu triangles)\n",
+                object.name.c_str(), diameter * 1e3, object.triangles.size());
+    std::printf("scene seed %llu: table + %d distractors, object %.0f%% visible at %.2f m,\n"
+                "coarse box %d,%d %dx%d with %zu depth points (object and clutter)\n\n",
+                (unsigned long long)so.seed, so.distractors + (so.occluder ? 1 : 0),
+                100 * scene->visible_fraction, scene->object_pose.translation().norm(), box.x,
+                box.y, box.width, box.height, crop->size());
+
+    std::vector<Eigen::Vector3f> eval_points;
+    for (const auto& p : model.cloud->points)
+      eval_points.emplace_back(p.x, p.y, p.z);
+    std::printf("%-16s %10s %9s %8s %10s %10s\n", "method", "ADD [mm]", "ADD/diam", "correct",
+                "train [s]", "time [ms]");
+    for (const auto& name : methods) {
+      auto method = eval::createMethod(name);
+      const double train_s = method->prepare(model);
+      eval::MethodInput in;
+      in.depth = &scene->depth;
+      in.K = scene->K;
+      in.box = box;
+      in.crop = crop;
+      in.model = &model;
+      const eval::MethodResult r = method->estimate(in);
+      if (!r.ok) {
+        std::printf("%-16s %10s %9s %8s %10.2f %10.1f  (%s)\n", name.c_str(), "-", "-", "no",
+                    train_s, r.seconds * 1e3, r.error.c_str());
+        continue;
+      }
+      const double err = eval::addError(eval_points, scene->object_pose, r.pose);
+      std::printf("%-16s %10.1f %9.3f %8s %10.2f %10.1f\n", name.c_str(), err * 1e3,
+                  err / diameter, eval::isCorrect(err, diameter, 0.10) ? "yes" : "no", train_s,
+                  r.seconds * 1e3);
+    }
+    std::printf("\ncorrect = ADD <= 0.10 x diameter. Total %.1f s.\n",
+                std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  }
+  catch (const std::exception& e) {
+    std::fprintf(stderr, "hocp_demo: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}
