@@ -65,6 +65,33 @@ void BM_LatticeAndDescriptors(benchmark::State& state)
 }
 BENCHMARK(BM_LatticeAndDescriptors)->Arg(0)->Arg(1)->ArgName("keep_members")->Unit(benchmark::kMillisecond);
 
+// Option variants (no member lists): 0 default (d 256, cube, fixed r_max), 1 d = 128,
+// 2 d = 512, 3 whole depth column, 4 farthest-member r_max (per-member path), 5 fixed window.
+void BM_DescriptorOptions(benchmark::State& state)
+{
+  const Crop& c = crop();
+  hocp::HoCPComputer hc;
+  hc.normalization.N = 100;
+  hc.normalization.phi = c.diameter;
+  hc.hocp.keep_members = false;
+  switch (state.range(0)) {
+  case 1: hc.hocp.d = 128; break;
+  case 2: hc.hocp.d = 512; break;
+  case 3: hc.hocp.depth_range = hocp::DepthRange::Column; break;
+  case 4: hc.hocp.r_max = hocp::RMaxMode::FarthestMember; break;
+  case 5: hc.hocp.window = hocp::WindowMode::Fixed; break;
+  default: break;
+  }
+  for (auto _ : state) {
+    hc.computeStride(view(c), 4);
+    benchmark::DoNotOptimize(hc.patches().histograms.data());
+  }
+  double members = 0;
+  for (std::size_t i = 0; i < hc.patches().n; ++i) members += hc.patches().member_count[i];
+  state.counters["members_per_patch"] = members / double(std::max<std::size_t>(1, hc.patches().n));
+}
+BENCHMARK(BM_DescriptorOptions)->DenseRange(0, 5)->ArgName("variant")->Unit(benchmark::kMillisecond);
+
 // The first two steps alone: normalisation (with the depth gate) and the active lattice.
 void BM_NormalizeAndLattice(benchmark::State& state)
 {

@@ -113,6 +113,7 @@ const BinTable& HoCPExtractor::table(int w, int N)
 {
   for (const Entry& e : cache_)
     if (e.w == w && e.N == N) return e.table;
+  if (cache_.size() >= 32) cache_.pop_front();
   cache_.push_back(Entry{w, N, BinTable{}});
   const int half = w / 2;
   const int half_z = opt_.depth_range == DepthRange::Cube ? half : N + 2;

@@ -7,6 +7,7 @@
 #include <Eigen/Core>
 
 #include <cstdint>
+#include <deque>
 #include <limits>
 #include <vector>
 
@@ -163,6 +164,7 @@ public:
   void compute(const ActiveLattice& A, const std::vector<Eigen::Vector3f>& centres, int w,
                PatchSet& out, const std::vector<float>* weights = nullptr);
 
+  /** \brief The bin table of window size w at resolution N (built on first use, cached). */
   const BinTable& table(int w, int N);
 
 private:
@@ -172,7 +174,7 @@ private:
     int w, N;
     BinTable table;
   };
-  std::vector<Entry> cache_;
+  std::deque<Entry> cache_; ///< references stay valid while entries are added; at most 32
   struct Pending {
     std::uint16_t bin;
     std::int32_t r2;
