@@ -123,10 +123,14 @@ const BinTable& HoCPExtractor::table(int w, int N)
 
 namespace {
 
+// Interleaved histogram copies (by window column y): consecutive columns mostly add to
+// the same bins, and one copy would chain every add behind the previous store.
+constexpr int kCopies = 4;
+
 /** The plain path of one patch (counts, fixed r_max): runs of consecutive z in A meet
- *  segments of equal bins in the table columns; whole overlaps are added at once. Two
- *  interleaved histograms (by column parity) of d + 4 counters each (the last 4 absorb the
- *  masked adds). Returns the member count. */
+ *  segments of equal bins in the table columns; whole overlaps are added at once.
+ *  kCopies interleaved histograms (by window column y) of d + 4 counters each (the last 4
+ *  absorb the masked adds). Returns the member count. */
 std::uint32_t plainPatch(const ActiveLattice& A, const BinTable& T, const Eigen::Vector3i& c0, int d,
                          std::uint32_t* __restrict hc, bool keep, std::vector<MemberRun>& out_runs)
 {
@@ -151,7 +155,7 @@ std::uint32_t plainPatch(const ActiveLattice& A, const BinTable& T, const Eigen:
       const std::size_t tc = tcol + y;
       const std::uint8_t* sid = SO + tc * H + half_z;
       const BinTable::Segment* sg = SG + SB[tc];
-      std::uint32_t* h = hc + (y & 1) * (d + 4);
+      std::uint32_t* h = hc + std::size_t(y & (kCopies - 1)) * (d + 4);
       for (std::uint32_t j = rb; j < re; ++j) {
         const ActiveLattice::Run R = runs[j];
         const int lo = std::max(int(R.z0), zlo) - cz, hi = std::min(int(R.z1), zhi) - cz;
@@ -210,7 +214,7 @@ void HoCPExtractor::compute(const ActiveLattice& A, const std::vector<Eigen::Vec
   out.histograms.resize(n * std::size_t(d));
   const std::int16_t* Z = A.slotZ().data();
   const float nan = std::numeric_limits<float>::quiet_NaN();
-  hist_.resize(2 * std::size_t(d + 4));
+  hist_.resize(kCopies * std::size_t(d + 4));
   std::uint32_t* hc = hist_.data();
 
   for (std::size_t i = 0; i < n; ++i) {
@@ -228,14 +232,18 @@ void HoCPExtractor::compute(const ActiveLattice& A, const std::vector<Eigen::Vec
     out.centre[i] = c0;
     out.valid[i] = 1;
     std::fill(hist, hist + d, 0.f);
-    if (plain) std::fill(hc, hc + 2 * (d + 4), 0u);
+    if (plain) std::fill(hc, hc + kCopies * (d + 4), 0u);
     std::uint32_t count = 0;
     const int x0 = std::max(c0.x() - half, -1), x1 = std::min(c0.x() + half, N + 1);
     const int y0 = std::max(c0.y() - half, -1), y1 = std::min(c0.y() + half, N + 1);
     const int zlo = c0.z() - half_z, zhi = c0.z() + half_z, cz = c0.z();
     if (plain) {
       count = plainPatch(A, T, c0, d, hc, keep, out.runs);
-      for (int q = 0; q < d; ++q) hist[q] = float(hc[q] + hc[d + 4 + q]);
+      for (int q = 0; q < d; ++q) {
+        std::uint32_t sum = 0;
+        for (int k = 0; k < kCopies; ++k) sum += hc[std::size_t(k) * (d + 4) + q];
+        hist[q] = float(sum);
+      }
       out.member_count[i] = count;
       continue;
     }
