@@ -1,6 +1,10 @@
 # Command-line apps; each lands in build/bin.
+# The forest as benchmark methods (ihf-k0, ihf, ihf+icp), shared by the demo and the bench.
+add_library(hocp_ihf_methods STATIC ihf_methods.cpp)
+target_link_libraries(hocp_ihf_methods PUBLIC HoCP::eval HoCP::registration PRIVATE hocp_build_flags)
+
 add_executable(hocp_demo hocp_demo.cpp)
-target_link_libraries(hocp_demo PRIVATE HoCP::eval hocp_build_flags)
+target_link_libraries(hocp_demo PRIVATE hocp_ihf_methods hocp_build_flags)
 # Benchmark dataset generator and its checks (doc/dataset.md).
 add_executable(hocp_make_dataset hocp_make_dataset.cpp)
 target_link_libraries(hocp_make_dataset PRIVATE HoCP::eval hocp_build_flags)
@@ -9,3 +13,10 @@ target_link_libraries(hocp_check_sensor PRIVATE HoCP::render pcl_io hocp_build_f
 add_executable(hocp_check_dataset hocp_check_dataset.cpp)
 target_link_libraries(hocp_check_dataset PRIVATE HoCP::eval opencv_core opencv_imgproc
                       opencv_imgcodecs hocp_build_flags)
+# Benchmark runner (doc/benchmark.md): every method on every target, results files.
+add_executable(hocp_bench hocp_bench.cpp)
+target_link_libraries(hocp_bench PRIVATE HoCP::eval hocp_build_flags)
+if(TARGET hocp_ihf_methods)
+  target_link_libraries(hocp_bench PRIVATE hocp_ihf_methods)
+  target_compile_definitions(hocp_bench PRIVATE HOCP_BENCH_WITH_IHF)
+endif()

@@ -1,12 +1,15 @@
 // hocp_demo: the README's first command. Needs no downloaded data: it generates an object
 // and a cluttered table scene, then registers the object with every method and prints
 // the pose error and the time of each.
+#include "ihf_methods.h"
+
 #include <hocp/eval/method.h>
 #include <hocp/eval/metrics.h>
 #include <hocp/eval/targets.h>
 #include <hocp/render/pcl_conversions.h>
 #include <hocp/render/synthetic.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -20,9 +23,10 @@ namespace {
 void usage()
 {
   std::printf(
-      "usage: hocp_demo [--seed N] [--methods a,b,...] [--distractors N]\n"
-      "  Generates an object and a cluttered scene, registers the object with each method\n"
-      "  and prints pose error (ADD) and time. Methods: %s\n",
+      "usage: hocp_demo [--seed N] [--methods a,b,...] [--distractors N] [--no-forest]\n"
+      "  Generates an object and a cluttered scene, trains a small iterative Hough forest on\n"
+      "  the object, registers it with each method and prints pose error (ADD) and time.\n"
+      "  Methods: %s\n",
       [] {
         std::string s;
         for (const auto& n : hocp::eval::methodNames())
@@ -47,8 +51,13 @@ std::vector<std::string> split(const std::string& s)
 int main(int argc, char** argv)
 {
   using namespace hocp;
+  using namespace hocp::apps;
   ClutteredSceneOptions so;
-  std::vector<std::string> methods = {"icp", "pcl-ppf+icp", "cv-ppf+icp", "fpfh-sac+icp"};
+  std::vector<std::string> methods = {"ihf-k0", "ihf", "ihf+icp", "icp", "pcl-ppf+icp", "cv-ppf+icp",
+                                      "fpfh-sac+icp"};
+  bool train_forest = true;
+  auto forests = std::make_shared<ForestSource>();
+  registerIhfMethods(forests);
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto value = [&]() -> std::string {
@@ -65,6 +74,8 @@ int main(int argc, char** argv)
         so.distractors = std::stoi(value());
       else if (a == "--methods")
         methods = split(value());
+      else if (a == "--no-forest")
+        train_forest = false;
       else if (a == "-h" || a == "--help") {
         usage();
         return 0;
@@ -99,6 +110,53 @@ int main(int argc, char** argv)
                 100 * scene->visible_fraction, scene->object_pose.translation().norm(), box.x,
                 box.y, box.width, box.height, crop->size());
 
+    if (train_forest) {
+      // A small forest: the demo's object, views at the scene's distance (the paper trains
+      // at one distance too). Full-size training is hocp_train's job.
+      IhfTrainingOptions to;
+      to.views.level = 2;
+      to.views.min_elevation_deg = 10;
+      to.views.rolls_deg = {-30, -15, 0, 15, 30};
+      to.views.radii = {so.camera_distance};
+      to.scales = {1.0, 1.41, 2.0};
+      to.patches_per_view = 40;
+      to.N = 48;
+      to.hocp.d = 128;
+      to.forest.max_depth = 18;
+      to.forest.min_leaf = 8;
+      to.forest.templates = 12;
+      to.forest.thresholds = 10;
+      IhfTrainingStats stats;
+      const auto t_train = std::chrono::steady_clock::now();
+      std::size_t last_views_pct = 101, last_nodes = 0;
+      auto forest = trainIhf(object, to,
+                             [&](const std::string& stage, std::size_t done, std::size_t total,
+                                 const std::string& detail) {
+                               // A line per 25% of the views and per 5000 tree nodes.
+                               if (stage == "views") {
+                                 const std::size_t pct = 100 * done / std::max<std::size_t>(1, total);
+                                 if (pct / 25 == last_views_pct / 25 && done != total)
+                                   return;
+                                 last_views_pct = pct;
+                                 std::printf("training: views %zu/%zu (%s)\n", done, total, detail.c_str());
+                               }
+                               else if (done >= last_nodes + 5000) {
+                                 last_nodes = done;
+                                 std::printf("training: trees, %zu nodes so far\n", done);
+                               }
+                               std::fflush(stdout);
+                             },
+                             &stats);
+      std::printf("trained a %d-tree forest on %zu views, %zu patches in %.1f s\n\n", to.forest.trees,
+                  stats.views, stats.patches,
+                  std::chrono::duration<double>(std::chrono::steady_clock::now() - t_train).count());
+      forests->add(model.obj_id, forest);
+    }
+    else
+      methods.erase(std::remove_if(methods.begin(), methods.end(),
+                                   [](const std::string& m) { return m.rfind("ihf", 0) == 0; }),
+                    methods.end());
+
     std::vector<Eigen::Vector3f> eval_points;
     for (const auto& p : model.cloud->points)
       eval_points.emplace_back(p.x, p.y, p.z);
@@ -106,7 +164,7 @@ int main(int argc, char** argv)
                 "train [s]", "time [ms]");
     for (const auto& name : methods) {
       auto method = eval::createMethod(name);
-      const double train_s = method->prepare(model);
+      const double train_s = method->prepare(model); // the forest was trained above
       eval::MethodInput in;
       in.depth = &scene->depth;
       in.K = scene->K;

@@ -1,0 +1,93 @@
+#include "ihf_methods.h"
+
+#include <hocp/eval/refine.h>
+
+#include <cstdio>
+#include <filesystem>
+
+namespace hocp::apps {
+
+std::string ForestSource::pathFor(int obj_id) const
+{
+  char name[32];
+  std::snprintf(name, sizeof name, "obj_%06d.ihf", obj_id);
+  return dir_.empty() ? std::string(name) : dir_ + "/" + name;
+}
+
+std::shared_ptr<const IhfModel> ForestSource::get(int obj_id)
+{
+  std::lock_guard<std::mutex> lock(mutex_);
+  auto it = loaded_.find(obj_id);
+  if (it != loaded_.end())
+    return it->second;
+  const std::string path = pathFor(obj_id);
+  if (dir_.empty() || !std::filesystem::exists(path))
+    throw Error("no forest for object " + std::to_string(obj_id) + ": expected " + path +
+                " (train it with hocp_train, pass the folder with --forests)");
+  auto model = IhfModel::load(path);
+  loaded_[obj_id] = model;
+  return model;
+}
+
+namespace {
+
+class IhfMethod : public eval::RegistrationMethod {
+public:
+  IhfMethod(std::string name, int iterations, bool icp, std::shared_ptr<ForestSource> forests)
+    : name_(std::move(name)), iterations_(iterations), icp_(icp), forests_(std::move(forests))
+  {}
+  std::string name() const override { return name_; }
+
+protected:
+  void train(const eval::ObjectModel& model) override
+  {
+    auto forest = forests_->get(model.obj_id);
+    IhfOptions o;
+    o.iterations = iterations_;
+    estimators_[model.obj_id] = std::make_unique<IhfEstimator>(forest, o);
+  }
+
+  eval::MethodResult run(const eval::MethodInput& in) override
+  {
+    eval::MethodResult r;
+    if (!in.depth)
+      throw Error(name_ + " needs the organized depth image");
+    const IhfResult res = estimators_.at(in.model->obj_id)->estimate(*in.depth, in.K, in.box);
+    if (!res.ok) {
+      r.error = res.error;
+      return r;
+    }
+    r.ok = true;
+    r.pose = res.pose;
+    r.score = res.score;
+    for (const auto& h : res.top)
+      r.hypotheses.push_back({h.pose, h.score});
+    if (icp_) {
+      const eval::IcpRefinement ref = eval::refineWithIcp(*in.model, *in.crop, res.pose);
+      r.pose = ref.pose;
+      // Rank by the forest's confidence times the support the refined pose finds.
+      r.score = res.score * (0.5 + ref.score);
+      r.hypotheses.clear();
+      r.hypotheses.push_back({r.pose, r.score});
+    }
+    return r;
+  }
+
+private:
+  std::string name_;
+  int iterations_;
+  bool icp_;
+  std::shared_ptr<ForestSource> forests_;
+  std::map<int, std::unique_ptr<IhfEstimator>> estimators_;
+};
+
+} // namespace
+
+void registerIhfMethods(std::shared_ptr<ForestSource> forests)
+{
+  eval::registerMethod("ihf-k0", [forests] { return std::make_unique<IhfMethod>("ihf-k0", 0, false, forests); });
+  eval::registerMethod("ihf", [forests] { return std::make_unique<IhfMethod>("ihf", 5, false, forests); });
+  eval::registerMethod("ihf+icp", [forests] { return std::make_unique<IhfMethod>("ihf+icp", 5, true, forests); });
+}
+
+} // namespace hocp::apps

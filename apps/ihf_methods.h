@@ -1,0 +1,33 @@
+#pragma once
+// The iterative Hough forest as benchmark methods: ihf-k0 (initial registration only),
+// ihf (k = 5) and ihf+icp, behind the eval::RegistrationMethod interface.
+#include <hocp/eval/method.h>
+#include <hocp/registration/ihf.h>
+
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+
+namespace hocp::apps {
+
+/** \brief Where the methods find their forests: loaded ones by object id, else
+ *  <dir>/obj_XXXXXX.ihf (BOP object id). */
+class ForestSource {
+public:
+  explicit ForestSource(std::string dir = {}) : dir_(std::move(dir)) {}
+  void add(int obj_id, std::shared_ptr<const IhfModel> model) { loaded_[obj_id] = std::move(model); }
+  /** \throws hocp::Error naming the expected file when there is no forest for obj_id. */
+  std::shared_ptr<const IhfModel> get(int obj_id);
+  std::string pathFor(int obj_id) const;
+
+private:
+  std::string dir_;
+  std::map<int, std::shared_ptr<const IhfModel>> loaded_;
+  std::mutex mutex_;
+};
+
+/** \brief Registers ihf-k0, ihf and ihf+icp in the method registry. */
+void registerIhfMethods(std::shared_ptr<ForestSource> forests);
+
+} // namespace hocp::apps
