@@ -73,22 +73,18 @@ void BinTable::build(int half, int half_z, const HistogramSplit& split, bool ang
         if (angular_only) r2_[base + z] = a * a + b * b + z * z;
       }
     }
-  seg_of_.resize(n);
-  seg_base_.resize(std::size_t(2 * half + 1) * (2 * half + 1));
-  segs_.clear();
+  if (2 * half_z + 1 > 2047 || split.dim() > 1024) throw Error("HoCP: window too large for the bin table");
+  seg_at_.resize(n);
   for (int a = -half; a <= half; ++a)
     for (int b = -half; b <= half; ++b) {
       const std::size_t base = columnOffset(a, b);
-      const std::uint32_t sb = std::uint32_t(segs_.size());
-      seg_base_[std::size_t(a + half) * (2 * half + 1) + (b + half)] = sb;
-      for (int z = -half_z; z <= half_z; ++z) {
-        if (z == -half_z || bin_[base + z] != bin_[base + z - 1])
-          segs_.push_back({std::int16_t(z), std::int16_t(z), bin_[base + z]});
-        segs_.back().hi = std::int16_t(z);
-        const std::uint32_t rel = std::uint32_t(segs_.size()) - 1 - sb;
-        if (rel > 255) throw Error("HoCP: too many bin segments in one window column");
-        seg_of_[base + z] = std::uint8_t(rel);
-      }
+      int lo = -half_z;
+      for (int z = -half_z; z <= half_z; ++z)
+        if (z == half_z || bin_[base + z + 1] != bin_[base + z]) {
+          for (int q = lo; q <= z; ++q)
+            seg_at_[base + q] = std::uint32_t(bin_[base + z]) | (std::uint32_t(z - q) << 10) | (std::uint32_t(q - lo) << 21);
+          lo = z + 1;
+        }
     }
 }
 
@@ -130,9 +126,10 @@ constexpr int kCopies = 4;
 /** The plain path of one patch (counts, fixed r_max): runs of consecutive z in A meet
  *  segments of equal bins in the table columns; whole overlaps are added at once.
  *  kCopies interleaved histograms (by window column y) of d + 4 counters each (the last 4
- *  absorb the masked adds). Returns the member count. */
-std::uint32_t plainPatch(const ActiveLattice& A, const BinTable& T, const Eigen::Vector3i& c0, int d,
-                         std::uint32_t* __restrict hc, bool keep, std::vector<MemberRun>& out_runs)
+ *  absorb the masked adds). The member count is the sum of the d real bins. */
+template <bool kKeep>
+void plainPatch(const ActiveLattice& A, const BinTable& T, const Eigen::Vector3i& c0, int d,
+                std::uint32_t* __restrict hc, std::vector<MemberRun>& out_runs)
 {
   const int N = A.N(), D = N + 3, half = T.half(), half_z = T.halfZ();
   const int x0 = std::max(c0.x() - half, -1), x1 = std::min(c0.x() + half, N + 1);
@@ -140,47 +137,47 @@ std::uint32_t plainPatch(const ActiveLattice& A, const BinTable& T, const Eigen:
   const int zlo = c0.z() - half_z, zhi = c0.z() + half_z, cz = c0.z();
   const std::uint32_t* __restrict RB = A.runBeginTable();
   const ActiveLattice::Run* __restrict runs = A.runs().data();
-  const std::uint8_t* __restrict SO = T.segmentOfTable();
-  const std::uint32_t* __restrict SB = T.segmentBaseTable();
-  const BinTable::Segment* __restrict SG = T.segments();
+  const std::uint32_t* __restrict SA = T.segmentTable();
   const int W = 2 * half + 1, H = 2 * half_z + 1;
-  std::uint32_t count = 0;
   for (int x = x0; x <= x1; ++x) {
     const int a = x - c0.x();
-    const std::size_t lat = std::size_t(x + 1) * D + 1;      // + y
+    const std::size_t lat = std::size_t(x + 1) * D + 1;                 // + y
     const std::size_t tcol = std::size_t(a + half) * W + half - c0.y(); // + y
     for (int y = y0; y <= y1; ++y) {
       const std::uint32_t rb = RB[lat + y], re = RB[lat + y + 1];
       if (rb == re) continue;
-      const std::size_t tc = tcol + y;
-      const std::uint8_t* sid = SO + tc * H + half_z;
-      const BinTable::Segment* sg = SG + SB[tc];
+      const std::uint32_t* E = SA + (tcol + y) * H + half_z;
       std::uint32_t* h = hc + std::size_t(y & (kCopies - 1)) * (d + 4);
       for (std::uint32_t j = rb; j < re; ++j) {
         const ActiveLattice::Run R = runs[j];
         const int lo = std::max(int(R.z0), zlo) - cz, hi = std::min(int(R.z1), zhi) - cz;
         if (lo > hi) continue;
-        // The run meets segments k0 .. k1 of the column (2.6 on average): up to 3 without
-        // branches (their loads independent of each other), the rest in a loop.
-        const int k0 = sid[lo], k1 = sid[hi];
-        for (int q = 0; q < 3; ++q) {
-          const int k = std::min(k0 + q, k1);
-          const BinTable::Segment S = sg[k];
-          const int len = std::min(int(S.hi), hi) - std::max(int(S.lo), lo) + 1;
-          h[k0 + q <= k1 ? int(S.bin) : d + q] += std::uint32_t(len);
+        // The segments of the run's two ends are loaded independently; a third (middle)
+        // one without a branch; more in a loop (a run crosses 2.6 segments on average).
+        const std::uint32_t e0 = E[lo], e1 = E[hi];
+        const int e0_hi = lo + BinTable::segmentForward(e0), e1_lo = hi - BinTable::segmentBack(e1);
+        h[BinTable::segmentBin(e0)] += std::uint32_t(std::min(e0_hi, hi) - lo + 1);
+        const bool two = e0_hi < hi;
+        h[two ? BinTable::segmentBin(e1) : d] += std::uint32_t(hi - std::max(e1_lo, lo) + 1);
+        int z = e0_hi + 1;
+        const int zm = std::min(z, hi);
+        const std::uint32_t em = E[zm];
+        const int em_hi = zm + BinTable::segmentForward(em);
+        const bool mid = z < e1_lo;
+        h[mid ? BinTable::segmentBin(em) : d + 1] += std::uint32_t(em_hi - z + 1);
+        z = mid ? em_hi + 1 : z;
+        while (z < e1_lo) {
+          const std::uint32_t e = E[z];
+          const int e_hi = z + BinTable::segmentForward(e);
+          h[BinTable::segmentBin(e)] += std::uint32_t(e_hi - z + 1);
+          z = e_hi + 1;
         }
-        for (int k = k0 + 3; k <= k1; ++k) {
-          const BinTable::Segment S = sg[k];
-          h[S.bin] += std::uint32_t(std::min(int(S.hi), hi) - std::max(int(S.lo), lo) + 1);
-        }
-        count += std::uint32_t(hi - lo + 1);
-        if (keep)
+        if (kKeep)
           out_runs.push_back({std::int16_t(a), std::int16_t(y - c0.y()), std::int16_t(lo),
                               std::uint16_t(hi - lo + 1), R.slot0 + std::uint32_t(lo + cz - R.z0)});
       }
     }
   }
-  return count;
 }
 
 } // namespace
@@ -238,11 +235,13 @@ void HoCPExtractor::compute(const ActiveLattice& A, const std::vector<Eigen::Vec
     const int y0 = std::max(c0.y() - half, -1), y1 = std::min(c0.y() + half, N + 1);
     const int zlo = c0.z() - half_z, zhi = c0.z() + half_z, cz = c0.z();
     if (plain) {
-      count = plainPatch(A, T, c0, d, hc, keep, out.runs);
+      if (keep) plainPatch<true>(A, T, c0, d, hc, out.runs);
+      else plainPatch<false>(A, T, c0, d, hc, out.runs);
       for (int q = 0; q < d; ++q) {
         std::uint32_t sum = 0;
         for (int k = 0; k < kCopies; ++k) sum += hc[std::size_t(k) * (d + 4) + q];
         hist[q] = float(sum);
+        count += sum;
       }
       out.member_count[i] = count;
       continue;

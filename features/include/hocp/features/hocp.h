@@ -81,23 +81,15 @@ public:
    *  [-half_z, half_z]). */
   const std::uint16_t* bins(int a, int b) const { return &bin_[columnOffset(a, b)]; }
   const std::int32_t* r2(int a, int b) const { return &r2_[columnOffset(a, b)]; }
-  /** \brief Segments of column (a, b): maximal dz ranges [lo, hi] of one bin. segmentOf
-   *  gives, per dz, the index of its segment relative to segmentBase(a, b). */
-  const std::uint8_t* segmentOf(int a, int b) const { return &seg_of_[columnOffset(a, b)]; }
-  std::uint32_t segmentBase(int a, int b) const
-  {
-    return seg_base_[std::size_t(a + half_) * (2 * half_ + 1) + (b + half_)];
-  }
-  struct Segment {
-    std::int16_t lo, hi;
-    std::uint16_t bin;
-  };
-  const Segment* segments() const { return segs_.data(); }
-  /** \brief Raw tables: column (a, b) starts at ((a + half) (2 half + 1) + (b + half)) *
-   *  (2 half_z + 1) in segmentOfTable() and at (a + half) (2 half + 1) + (b + half) in
-   *  segmentBaseTable(). */
-  const std::uint8_t* segmentOfTable() const { return seg_of_.data(); }
-  const std::uint32_t* segmentBaseTable() const { return seg_base_.data(); }
+  /** \brief For each dz of column (a, b), its segment (the maximal dz range of one bin)
+   *  packed in 32 bits: bin (bits 0-9), hi - dz (bits 10-20), dz - lo (bits 21-31). Index
+   *  with dz in [-half_z, half_z]. */
+  const std::uint32_t* segmentAt(int a, int b) const { return &seg_at_[columnOffset(a, b)]; }
+  /** \brief Raw table: column (a, b) is at ((a + half)(2 half + 1) + (b + half))(2 half_z + 1). */
+  const std::uint32_t* segmentTable() const { return seg_at_.data(); }
+  static int segmentBin(std::uint32_t e) { return int(e & 0x3FFu); }
+  static int segmentForward(std::uint32_t e) { return int((e >> 10) & 0x7FFu); }
+  static int segmentBack(std::uint32_t e) { return int(e >> 21); }
 
 private:
   std::size_t columnOffset(int a, int b) const
@@ -107,9 +99,7 @@ private:
   int half_ = 0, half_z_ = 0;
   std::vector<std::uint16_t> bin_;
   std::vector<std::int32_t> r2_;
-  std::vector<std::uint8_t> seg_of_;
-  std::vector<std::uint32_t> seg_base_;
-  std::vector<Segment> segs_;
+  std::vector<std::uint32_t> seg_at_;
 };
 
 /** \brief A run of members of one window column: the vertices c0 + (a, b, z0 + k),
