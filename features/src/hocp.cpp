@@ -143,7 +143,8 @@ void plainPatch(const ActiveLattice& A, const BinTable& T, const Eigen::Vector3i
     const int a = x - c0.x();
     const std::size_t lat = std::size_t(x + 1) * D + 1;                 // + y
     const std::size_t tcol = std::size_t(a + half) * W + half - c0.y(); // + y
-    for (int y = y0; y <= y1; ++y) {
+    const int ya = std::max(y0, A.rowMinY(x)), yb = std::min(y1, A.rowMaxY(x));
+    for (int y = ya; y <= yb; ++y) {
       const std::uint32_t rb = RB[lat + y], re = RB[lat + y + 1];
       if (rb == re) continue;
       const std::uint32_t* E = SA + (tcol + y) * H + half_z;

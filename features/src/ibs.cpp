@@ -205,6 +205,17 @@ void ActiveLattice::finish(const Eigen::Vector3i& lo, const Eigen::Vector3i& hi)
     }
   }
   run_begin_[std::size_t(D) * D] = std::uint32_t(runs_.size());
+  row_y_.resize(2 * std::size_t(D));
+  for (int gx = 0; gx < D; ++gx) {
+    int ymin = D, ymax = -2;
+    for (int gy = 0; gy < D; ++gy)
+      if (col_begin_[std::size_t(gx) * D + gy] != col_begin_[std::size_t(gx) * D + gy + 1]) {
+        ymin = std::min(ymin, gy - 1);
+        ymax = std::max(ymax, gy - 1);
+      }
+    row_y_[2 * std::size_t(gx)] = ymin;
+    row_y_[2 * std::size_t(gx) + 1] = ymax;
+  }
 }
 
 long ActiveLattice::slotOf(const Eigen::Vector3i& c) const

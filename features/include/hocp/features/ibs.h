@@ -198,6 +198,9 @@ public:
   std::uint32_t runBegin(int x, int y) const { return run_begin_[std::size_t(x + 1) * (N_ + 3) + (y + 1)]; }
   std::uint32_t runEnd(int x, int y) const { return run_begin_[std::size_t(x + 1) * (N_ + 3) + (y + 1) + 1]; }
   const std::vector<Run>& runs() const { return runs_; }
+  /** \brief Smallest and largest y of a non-empty column in row x (ymin > ymax if none). */
+  int rowMinY(int x) const { return row_y_[2 * std::size_t(x + 1)]; }
+  int rowMaxY(int x) const { return row_y_[2 * std::size_t(x + 1) + 1]; }
   /** \brief Raw run index: entry (x + 1) (N + 3) + (y + 1) is runBegin(x, y). */
   const std::uint32_t* runBeginTable() const { return run_begin_.data(); }
 
@@ -211,6 +214,7 @@ private:
   std::vector<std::int16_t> z_;
   std::vector<Run> runs_;
   std::vector<std::uint32_t> run_begin_;
+  std::vector<int> row_y_;
   std::vector<std::uint32_t> col_begin_;
   Eigen::Vector3i lo_{0, 0, 0}, hi_{-1, -1, -1}; ///< marked region (grid coordinates)
 };
