@@ -185,8 +185,10 @@ TEST(Ihf, ForestFileRoundTripGivesTheSamePose)
   so.occluder = false;
   const auto scene = makeClutteredScene(object, so);
   const IhfResult a = IhfEstimator(demoForest()).estimate(scene->depth, scene->K, scene->object_box);
+  const IhfResult a2 = IhfEstimator(demoForest()).estimate(scene->depth, scene->K, scene->object_box);
   const IhfResult b = IhfEstimator(back).estimate(scene->depth, scene->K, scene->object_box);
   ASSERT_TRUE(a.ok && b.ok);
+  EXPECT_TRUE(a.pose.isApprox(a2.pose, 1e-12)) << "inference is deterministic";
   EXPECT_TRUE(a.pose.isApprox(b.pose, 1e-12));
   // A truncated copy is refused with the file's name.
   std::string bytes;
@@ -197,4 +199,22 @@ TEST(Ihf, ForestFileRoundTripGivesTheSamePose)
   const std::string cut = testing::TempDir() + "/cut.ihf";
   std::ofstream(cut, std::ios::binary) << bytes.substr(0, bytes.size() / 2);
   EXPECT_THROW(IhfModel::load(cut), Error);
+}
+
+TEST(Ihf, TimingBreakdownIsReported)
+{
+  ClutteredSceneOptions so;
+  so.seed = 2;
+  IhfOptions io;
+  io.iterations = 1;
+  IhfResult r;
+  registerScene(so, io, &r);
+  ASSERT_EQ(r.iterations.size(), 2u);
+  for (const auto& it : r.iterations) {
+    std::printf("[ timing ] features %.1f ms, forest %.1f ms, modes %.1f ms, total %.1f ms, %zu patches\n",
+                it.seconds_features * 1e3, it.seconds_forest * 1e3, it.seconds_modes * 1e3, it.seconds * 1e3,
+                it.patches);
+    EXPECT_GT(it.patches, 0u);
+    EXPECT_LE(it.seconds_features + it.seconds_forest + it.seconds_modes, it.seconds + 1e-6);
+  }
 }

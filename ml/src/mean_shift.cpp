@@ -43,7 +43,8 @@ std::vector<TranslationMode> translationModes(const std::vector<Eigen::Vector3f>
       continue;
     const CellKey k{int(std::floor(votes[i].x() / cell)), int(std::floor(votes[i].y() / cell)),
                     int(std::floor(votes[i].z() / cell))};
-    auto& c = cells[k];
+    // Eigen vectors are not zero-initialised: insert an explicit zero.
+    auto& c = cells.try_emplace(k, Eigen::Vector3d::Zero(), 0.0).first->second;
     c.first += weights[i] * votes[i].cast<double>();
     c.second += weights[i];
   }
@@ -132,50 +133,53 @@ std::vector<RotationMode> rotationModes(const std::vector<Eigen::Quaternionf>& v
     if (!close)
       seeds.push_back(q);
   }
+  // theta^2 ~ 8 (1 - |q.m|) (within 1% up to the 3-sigma cutoff for sigma ~ 12 degrees):
+  // no acos in the inner loop, and far votes are skipped by a dot-product test.
   const double inv2s2 = 1.0 / (2.0 * o.sigma * o.sigma);
-  const double cutoff = o.cutoff * o.sigma;
+  const double min_dot = std::cos(std::min(M_PI, o.cutoff * o.sigma) / 2.0);
+  std::vector<Eigen::Vector4d> q(votes.size());
+  for (std::size_t i = 0; i < votes.size(); ++i)
+    q[i] = votes[i].coeffs().cast<double>();
   for (const auto& seed : seeds) {
-    Eigen::Quaterniond m = seed;
+    Eigen::Vector4d m = seed.coeffs();
     double mass = 0;
     for (int it = 0; it < o.max_iterations; ++it) {
       Eigen::Vector4d acc = Eigen::Vector4d::Zero();
       double den = 0;
-      for (std::size_t i = 0; i < votes.size(); ++i) {
-        if (!(weights[i] > 0))
+      for (std::size_t i = 0; i < q.size(); ++i) {
+        const double dot = m.dot(q[i]);
+        const double ad = std::abs(dot);
+        if (ad < min_dot || !(weights[i] > 0))
           continue;
-        const Eigen::Quaterniond q = votes[i].cast<double>();
-        const double dot = m.coeffs().dot(q.coeffs());
-        const double theta = 2.0 * std::acos(std::min(1.0, std::abs(dot)));
-        if (theta > cutoff)
-          continue;
-        const double k = weights[i] * std::exp(-theta * theta * inv2s2);
-        acc += (dot < 0 ? -k : k) * q.coeffs(); // align signs with the current mean
+        const double k = weights[i] * std::exp(-8.0 * (1.0 - ad) * inv2s2);
+        acc += (dot < 0 ? -k : k) * q[i]; // align signs with the current mean
         den += k;
       }
       mass = den;
       if (den <= 0 || acc.norm() < 1e-12)
         break;
-      Eigen::Quaterniond next;
-      next.coeffs() = acc.normalized();
-      const double step = 2.0 * std::acos(std::min(1.0, std::abs(next.coeffs().dot(m.coeffs()))));
+      const Eigen::Vector4d next = acc.normalized();
+      const double step = 2.0 * std::acos(std::min(1.0, std::abs(next.dot(m))));
       m = next;
       if (step < o.tolerance * o.sigma)
         break;
     }
+    Eigen::Quaterniond mq;
+    mq.coeffs() = m;
     if (mass <= 0)
       continue;
     bool merged = false;
     for (auto& md : modes)
-      if (rotationAngle(md.rotation, m.cast<float>()) < o.sigma) {
+      if (rotationAngle(md.rotation, mq.cast<float>()) < o.sigma) {
         merged = true;
         if (mass > md.mass) {
-          md.rotation = m.cast<float>();
+          md.rotation = mq.cast<float>();
           md.mass = mass;
         }
         break;
       }
     if (!merged)
-      modes.push_back({m.cast<float>(), mass});
+      modes.push_back({mq.cast<float>(), mass});
   }
   std::sort(modes.begin(), modes.end(), [](const auto& a, const auto& b) { return a.mass > b.mass; });
   return modes;

@@ -4,7 +4,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <map>
 
 namespace hocp::ml {
 
@@ -38,30 +37,49 @@ int PatchStore::add(const MemberRef* members, std::size_t count, int window)
     window = 1;
   const int G = grid_;
   const int half = window / 2;
-  // Per cell: (slab, bin) -> count, ordered.
-  std::vector<std::map<std::pair<int, int>, std::uint32_t>> bins(std::size_t(G) * G);
+  // Key every member by (cell, slab, bin), sort, and run-length the keys: no per-patch
+  // maps, one buffer reused across calls.
+  thread_local std::vector<std::uint32_t> keys;
+  keys.clear();
+  keys.reserve(count);
   for (std::size_t k = 0; k < count; ++k) {
     const MemberRef& m = members[k];
     if (m.bin >= dims_)
       throw Error("PatchStore: member bin " + std::to_string(m.bin) + " >= d = " + std::to_string(dims_));
     const int ca = std::clamp((m.a + half) * G / (window + 1), 0, G - 1);
     const int cb = std::clamp((m.b + half) * G / (window + 1), 0, G - 1);
-    ++bins[std::size_t(cb) * G + ca][{slabOf(m.z, window), int(m.bin)}];
+    const std::uint32_t cell = std::uint32_t(cb * G + ca);
+    keys.push_back((cell << 21) | (std::uint32_t(slabOf(m.z, window)) << 16) | m.bin);
   }
-  std::vector<Cell> cells(bins.size());
-  std::vector<Entry> entries;
-  for (std::size_t c = 0; c < bins.size(); ++c) {
-    cells[c].begin = std::uint32_t(entries.size());
-    for (const auto& [key, n] : bins[c]) {
-      cells[c].slabs |= 1u << key.first;
-      // Counts above 255 are split over several entries with the same key.
-      for (std::uint32_t left = n; left > 0;) {
-        const std::uint32_t part = std::min<std::uint32_t>(left, 255);
-        entries.push_back({std::uint16_t(key.second), std::uint8_t(key.first), std::uint8_t(part)});
-        left -= part;
-      }
+  std::sort(keys.begin(), keys.end());
+  thread_local std::vector<Cell> cells;
+  thread_local std::vector<Entry> entries;
+  cells.assign(std::size_t(G) * G, Cell{});
+  entries.clear();
+  for (std::size_t k = 0; k < keys.size();) {
+    std::size_t e = k;
+    while (e < keys.size() && keys[e] == keys[k])
+      ++e;
+    const std::uint32_t cell = keys[k] >> 21, slab = (keys[k] >> 16) & 31u, bin = keys[k] & 0xFFFFu;
+    Cell& c = cells[cell];
+    if (c.count == 0)
+      c.begin = std::uint32_t(entries.size());
+    c.slabs |= 1u << slab;
+    // Counts above 255 are split over several entries with the same key.
+    for (std::size_t left = e - k; left > 0;) {
+      const std::size_t part = std::min<std::size_t>(left, 255);
+      entries.push_back({std::uint16_t(bin), std::uint8_t(slab), std::uint8_t(part)});
+      ++c.count;
+      left -= part;
     }
-    cells[c].count = std::uint16_t(entries.size() - cells[c].begin);
+    k = e;
+  }
+  // Empty cells start where the previous cell ended (addRaw checks contiguity).
+  std::uint32_t next = 0;
+  for (Cell& c : cells) {
+    if (c.count == 0)
+      c.begin = next;
+    next = c.begin + c.count;
   }
   addRaw(window, cells, entries);
   return int(window_.size()) - 1;

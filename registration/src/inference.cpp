@@ -175,7 +175,7 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
     ts.sigma = o.translation_sigma * phi;
     ts.max_seeds = 16;
     rs.sigma = o.rotation_sigma_deg * M_PI / 180.0;
-    rs.max_seeds = 24;
+    rs.max_seeds = 12;
     const DepthRenderer renderer(K);
     DepthImage rendered;
     LabelImage rendered_labels;
@@ -198,6 +198,8 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
           throw;
         break;
       }
+      it.seconds_features = secondsSince(t_it);
+      const auto t_forest = Clock::now();
       const PatchSet& patches = computer.patches();
       it.control_points = computer.lattice().size();
       it.object_scale = computer.cloud().extent.maxCoeff();
@@ -223,6 +225,8 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
           throw Error("no valid patch in the crop");
         break;
       }
+      it.seconds_forest = secondsSince(t_forest);
+      const auto t_modes = Clock::now();
       const auto tmodes = ml::translationModes(votes.centres, votes.weights, ts);
       if (tmodes.empty()) {
         if (k == 0)
@@ -241,7 +245,21 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
             near.rotations.push_back(votes.rotations[i]);
             near.weights.push_back(votes.weights[i]);
           }
-        const auto rmodes = ml::rotationModes(near.rotations, near.weights, rs);
+        // Bound the rotation search: an even subsample of at most 4000 votes.
+        if (near.rotations.size() > 4000) {
+          const double step = double(near.rotations.size()) / 4000.0;
+          for (std::size_t j = 0; j < 4000; ++j) {
+            near.rotations[j] = near.rotations[std::size_t(j * step)];
+            near.weights[j] = near.weights[std::size_t(j * step)];
+          }
+          near.rotations.resize(4000);
+          near.weights.resize(4000);
+        }
+        // Secondary hypotheses get fewer seeds: only the best one needs the full search.
+        ml::MeanShiftOptions rst = rs;
+        if (t > 0)
+          rst.max_seeds = 4;
+        const auto rmodes = ml::rotationModes(near.rotations, near.weights, rst);
         if (rmodes.empty())
           continue;
         IhfHypothesis h;
@@ -256,6 +274,7 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
           throw Error("no rotation mode");
         break;
       }
+      it.seconds_modes = secondsSince(t_modes);
       it.pose = hyps[0].pose;
       it.score = hyps[0].score;
       it.seconds = secondsSince(t_it);

@@ -21,8 +21,8 @@ struct MeanShiftOptions {
   double sigma = 0.01;   ///< kernel bandwidth: metres for translation, radians for rotation
   int max_seeds = 12;    ///< seeds: the densest cells of a coarse vote histogram (translation)
                          ///< or the heaviest votes (rotation)
-  int max_iterations = 30;
-  double tolerance = 1e-3; ///< stop when a step is below tolerance * sigma
+  int max_iterations = 20;
+  double tolerance = 1e-2; ///< stop when a step is below tolerance * sigma
   double cutoff = 3.0;     ///< votes beyond cutoff * sigma of a seed are ignored
 };
 

@@ -91,6 +91,7 @@ struct IhfIteration {
   Pose pose = Pose::Identity();
   double score = 0;
   double seconds = 0;
+  double seconds_features = 0, seconds_forest = 0, seconds_modes = 0; ///< breakdown
   std::size_t pixels = 0;          ///< valid crop pixels this iteration saw
   std::size_t patches = 0;         ///< valid patches voted
   std::size_t control_points = 0;  ///< |A| of the normalised crop
