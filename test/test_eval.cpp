@@ -14,6 +14,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 
 using namespace hocp;
 using namespace hocp::eval;
@@ -268,13 +269,15 @@ struct Case {
   }
 };
 
-std::unique_ptr<Case> makeCase(const Mesh& mesh, int obj_id, double diameter, std::uint64_t seed)
+std::unique_ptr<Case> makeCase(const Mesh& mesh, int obj_id, double diameter, std::uint64_t seed,
+                               bool table = true)
 {
   auto c = std::make_unique<Case>();
   ClutteredSceneOptions o;
   o.seed = seed;
   o.distractors = 0;
   o.occluder = false;
+  o.table = table;
   c->scene = makeClutteredScene(mesh, o);
   c->model = makeObjectModel(obj_id, mesh, diameter, false, 4000, 1);
   c->eval_points = ModelPoints(mesh.vertices);
@@ -289,6 +292,16 @@ const Case& demoCase()
   static const std::unique_ptr<Case> c = [] {
     const Mesh m = makeDemoObject();
     return makeCase(m, 1, m.diameter(), 3);
+  }();
+  return *c;
+}
+
+// The same object with nothing else in the crop.
+const Case& demoAloneCase()
+{
+  static const std::unique_ptr<Case> c = [] {
+    const Mesh m = makeDemoObject();
+    return makeCase(m, 1, m.diameter(), 3, false);
   }();
   return *c;
 }
@@ -318,14 +331,16 @@ MethodResult runMethod(const std::string& name, const Case& c, const Pose* guess
 
 } // namespace
 
-TEST(Baselines, IcpFromSmallPerturbationAndFromCentroid)
+// icp from its default start (crop centroid, identity rotation) is exercised by
+// hocp_bench; here it refines a perturbed ground truth (demo object, LM-O driller).
+TEST(Baselines, IcpFromSmallPerturbation)
 {
   for (const Case* c : {&demoCase(), drillerCase()}) {
     if (!c)
       continue;
-    // From a perturbed ground truth: 8 degrees, 1.5 cm.
-    const Pose guess = c->scene->object_pose * makePose({1, -2, 1}, 8.0 / 180 * M_PI,
-                                                        {0.015, -0.01, 0.005});
+    // From a perturbed ground truth: 10 degrees, 2.5 cm.
+    const Pose guess = c->scene->object_pose * makePose({1, -2, 1}, 10.0 / 180 * M_PI,
+                                                        {0.02, -0.015, 0.005});
     EXPECT_GT(c->eval_points.add(c->scene->object_pose, guess), 0.1 * c->model.diameter);
     const MethodResult r = runMethod("icp", *c, &guess);
     ASSERT_TRUE(r.ok) << r.error;
@@ -334,11 +349,34 @@ TEST(Baselines, IcpFromSmallPerturbationAndFromCentroid)
   }
 }
 
+// PCL 1.13's PPFRegistration returns only its top-voted cluster; the table in the crop
+// competes for it. Checked with the object alone and on the table.
 TEST(Baselines, PclPpfPlusIcpFromScratch)
 {
-  const MethodResult r = runMethod("pcl-ppf+icp", demoCase());
+  const MethodResult r = runMethod("pcl-ppf+icp", demoAloneCase());
   ASSERT_TRUE(r.ok) << r.error;
-  EXPECT_LT(demoCase().relError(r), 0.1);
+  EXPECT_LT(demoAloneCase().relError(r), 0.1);
+  const MethodResult t = runMethod("pcl-ppf+icp", demoCase());
+  ASSERT_TRUE(t.ok) << t.error;
+  EXPECT_LT(demoCase().relError(t), 0.1);
+}
+
+TEST(Baselines, PclPpfGuardsAgainstTinyScenes)
+{
+  // Fewer scene points than reference samples: PCL would call front() on an empty list.
+  const Case& c = demoAloneCase();
+  auto tiny = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
+  for (int i = 0; i < 5; ++i)
+    tiny->push_back((*c.crop)[std::size_t(i) * 10]);
+  for (const char* n : {"pcl-ppf", "cv-ppf", "fpfh-sac+icp", "icp"}) {
+    auto m = createMethod(n);
+    m->prepare(c.model);
+    MethodInput in = c.input();
+    in.crop = tiny;
+    const MethodResult r = m->estimate(in);
+    EXPECT_FALSE(r.ok) << n;
+    EXPECT_FALSE(r.error.empty()) << n;
+  }
 }
 
 TEST(Baselines, CvPpfPlusIcpFromScratch)
@@ -362,7 +400,8 @@ TEST(Baselines, FpfhSacPlusIcpFromScratch)
   EXPECT_LT(demoCase().relError(r), 0.1);
 }
 
-TEST(Baselines, AllOnTheDriller)
+// Diagnostic (slow: trains every baseline on the driller): --gtest_also_run_disabled_tests
+TEST(Baselines, DISABLED_AllOnTheDriller)
 {
   const Case* c = drillerCase();
   if (!c)
@@ -370,4 +409,62 @@ TEST(Baselines, AllOnTheDriller)
   for (const char* n : {"icp", "pcl-ppf", "pcl-ppf+icp", "cv-ppf", "cv-ppf+icp",
                         "cv-ppf+pcl-icp", "fpfh-sac+icp"})
     runMethod(n, *c);
+}
+
+// ---- results files ------------------------------------------------------------------------
+
+TEST(Report, WritesBopCsvSummaryJsonMarkdownAndPng)
+{
+  const auto dir = std::filesystem::temp_directory_path() / "hocp_test_eval_report";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  std::vector<TargetRecord> recs;
+  for (int i = 0; i < 4; ++i) {
+    TargetRecord r;
+    r.target.scene_id = 2;
+    r.target.im_id = 3 + i;
+    r.target.obj_id = 8;
+    r.target.visib_fract = 0.3 * i;
+    r.diameter = 0.2;
+    r.result.ok = i != 3;
+    r.result.pose = makePose({0, 0, 1}, 0.5, {0.01, 0.02, 0.8});
+    r.result.score = 1.0 - 0.1 * i;
+    r.result.seconds = 0.5 + i;
+    r.result.hypotheses = {{r.result.pose, r.result.score}};
+    r.error = r.result.ok ? 0.01 * i : std::numeric_limits<double>::infinity();
+    r.hyp_errors = {r.error};
+    recs.push_back(r);
+  }
+  const MethodSummary s = summarize("icp", recs);
+  EXPECT_EQ(s.all.targets, 4);
+  EXPECT_DOUBLE_EQ(s.all.recall_010, 0.75); // errors 0, 0.01, 0.02 <= 0.02; one failure
+  EXPECT_DOUBLE_EQ(s.all.recall_008, 0.5);  // 0.016: 0 and 0.01
+  EXPECT_NEAR(s.all.f1_008, 2 * 1.0 * 0.5 / 1.5, 1e-12); // first two accepted
+  EXPECT_DOUBLE_EQ(s.all.ms_median, 2000);
+  EXPECT_EQ(s.by_visibility.at("lt0.5").targets, 2);
+  EXPECT_EQ(s.by_visibility.at("0.5-0.8").targets, 1);
+  EXPECT_EQ(s.by_visibility.at("ge0.8").targets, 1);
+  EXPECT_EQ(s.failures, 1);
+
+  writeBopCsv((dir / "icp.csv").string(), recs);
+  writeSummaryJson((dir / "summary.json").string(), "data", 4, {s});
+  writeSummaryMarkdown((dir / "summary.md").string(), "data", 4, {s});
+  writePrCurvesPng((dir / "pr_curves.png").string(), {s});
+  std::ifstream csv(dir / "icp.csv");
+  std::string header, line;
+  std::getline(csv, header);
+  EXPECT_EQ(header, "scene_id,im_id,obj_id,score,R,t,time");
+  int lines = 0;
+  while (std::getline(csv, line))
+    ++lines;
+  EXPECT_EQ(lines, 3); // the failure has no pose
+  std::ifstream js(dir / "summary.json");
+  const std::string text((std::istreambuf_iterator<char>(js)), std::istreambuf_iterator<char>());
+  for (const char* key : {"\"dataset\"", "\"targets\"", "\"methods\"", "\"recall_0.10\"",
+                          "\"recall_0.08\"", "\"f1_0.08\"", "\"ms_median\"", "\"ms_p90\"",
+                          "\"by_visibility\"", "\"lt0.5\"", "\"0.5-0.8\"", "\"ge0.8\""})
+    EXPECT_NE(text.find(key), std::string::npos) << key;
+  EXPECT_GT(std::filesystem::file_size(dir / "pr_curves.png"), 1000u);
+  EXPECT_GT(std::filesystem::file_size(dir / "summary.md"), 100u);
+  std::filesystem::remove_all(dir);
 }

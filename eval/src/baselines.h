@@ -31,9 +31,12 @@ struct RefineResult {
 
 /** \brief PCL point-to-point ICP of the crop onto the model surface samples (scene to
  *  model, so that the unseen back of the model attracts nothing), from `initial`, with a
- *  shrinking correspondence distance (relative to the diameter). Crop points farther
- *  than one diameter from the initial model centre are ignored. */
-RefineResult refineIcp(const ObjectModel& model, const CloudXYZ& crop, const Pose& initial);
+ *  correspondence distance halved from `start_distance` (relative to the diameter) down
+ *  to 0.02. Crop points farther than 0.5 + start_distance diameters from the initial
+ *  model centre are ignored. Use a large start (0.25) from a rough guess, a small one
+ *  (0.1) to refine a good pose: a large one lets the table pull a correct pose away. */
+RefineResult refineIcp(const ObjectModel& model, const CloudXYZ& crop, const Pose& initial,
+                       double start_distance = 0.1);
 
 /** \brief Fraction of the crop points (downsampled to 0.01 diameter) within
  *  0.03 diameter of the posed model samples: a score comparable across methods. */

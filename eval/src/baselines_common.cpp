@@ -85,24 +85,35 @@ Eigen::Vector3d modelCentre(const ObjectModel& model)
   return b.center().cast<double>();
 }
 
-RefineResult refineIcp(const ObjectModel& model, const CloudXYZ& crop, const Pose& initial)
+RefineResult refineIcp(const ObjectModel& model, const CloudXYZ& crop, const Pose& initial,
+                       double start_distance)
 {
   RefineResult res;
   res.pose = initial;
   const double d = model.diameter;
-  auto scene = downsample(crop, 0.015 * d);
-  // Scene points in the model frame of the initial pose, gated to one diameter around
-  // the model centre.
+  auto scene = downsample(crop, 0.025 * d);
+  // Scene points in the model frame of the initial pose, gated to the model's bounding
+  // sphere (plus the first correspondence distance) around its centre.
   const Pose inv = initial.inverse();
   const Eigen::Vector3d c = modelCentre(model);
+  const double gate = 0.5 * d + start_distance * d;
   auto src = std::make_shared<CloudXYZ>();
   for (const auto& p : scene->points) {
     const Eigen::Vector3d q = inv * p.getVector3fMap().cast<double>();
-    if ((q - c).norm() <= d)
+    if ((q - c).norm() <= gate)
       src->push_back(pcl::PointXYZ(float(q.x()), float(q.y()), float(q.z())));
   }
   if (src->size() < 10)
     return res;
+  // At most kMaxSource points (every k-th): ICP cost is linear in them.
+  constexpr std::size_t kMaxSource = 1500;
+  if (src->size() > kMaxSource) {
+    auto thin = std::make_shared<CloudXYZ>();
+    const double step = double(src->size()) / double(kMaxSource);
+    for (std::size_t i = 0; i < kMaxSource; ++i)
+      thin->push_back((*src)[std::size_t(double(i) * step)]);
+    src = thin;
+  }
   auto tgt = std::make_shared<CloudXYZ>();
   tgt->reserve(model.cloud->size());
   for (const auto& p : model.cloud->points)
@@ -110,14 +121,14 @@ RefineResult refineIcp(const ObjectModel& model, const CloudXYZ& crop, const Pos
 
   pcl::IterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ> icp;
   icp.setInputTarget(tgt);
+  icp.setInputSource(src);
   Eigen::Matrix4f T = Eigen::Matrix4f::Identity(); // model-frame correction: y = T q
   CloudXYZ aligned;
   bool any = false;
-  for (double rel : {0.25, 0.1, 0.05, 0.025}) {
-    icp.setInputSource(src);
+  for (double rel = start_distance; rel >= 0.02; rel *= 0.5) {
     icp.setMaxCorrespondenceDistance(rel * d);
-    icp.setMaximumIterations(30);
-    icp.setTransformationEpsilon(1e-10);
+    icp.setMaximumIterations(15);
+    icp.setTransformationEpsilon(1e-6 * d * d); // squared translation: (0.001 d)^2
     icp.setEuclideanFitnessEpsilon(1e-12);
     icp.align(aligned, T);
     if (icp.hasConverged()) {
@@ -129,6 +140,7 @@ RefineResult refineIcp(const ObjectModel& model, const CloudXYZ& crop, const Pos
     return res;
   Pose Td = Pose(T.cast<double>());
   res.pose = initial * Td.inverse();
+  res.pose.linear() = Eigen::Quaterniond(res.pose.rotation()).normalized().toRotationMatrix();
   res.converged = true;
   return res;
 }

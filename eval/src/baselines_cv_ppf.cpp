@@ -17,6 +17,7 @@ namespace {
 
 constexpr std::size_t kMinScenePoints = 20;
 constexpr std::size_t kTopK = 3;
+constexpr double kTrainStep = 0.08;
 
 cv::Mat toMat(const CloudPN& c)
 {
@@ -62,8 +63,11 @@ protected:
   void train(const ObjectModel& model) override
   {
     CvModel m;
-    // Sampling 0.05 diameter, distance step 0.05 diameter, 30 angles (OpenCV's defaults).
-    m.detector = std::make_shared<cv::ppf_match_3d::PPF3DDetector>(0.05, 0.05, 30);
+    // OpenCV samples the model on a grid of 1/step cells per bounding-box axis and takes
+    // step * (bbox diagonal) as the distance step. Its hash table makes training grow
+    // much faster than the pair count (demo object, 4000 samples: step 0.1 -> 1 s,
+    // 0.07 -> 28 s, 0.05 -> 248 s), so the step is kTrainStep, not OpenCV's 0.05.
+    m.detector = std::make_shared<cv::ppf_match_3d::PPF3DDetector>(kTrainStep, kTrainStep, 30);
     m.detector->trainModel(toMat(*model.cloud));
     // Clustering: 0.1 diameter and 15 degrees, relative to the object.
     m.detector->setSearchParams(0.1 * model.diameter, 15.0 / 180.0 * CV_PI, false);
@@ -87,8 +91,20 @@ protected:
     }
     const cv::Mat scene_mat = toMat(*scene);
     std::vector<cv::ppf_match_3d::Pose3DPtr> results;
-    // Every 5th point a reference; relativeSceneDistance tiny: keep our sampling.
-    m.detector->match(scene_mat, results, 1.0 / 5.0, 1e-4);
+    // match() re-samples the scene on a grid of 1/rel cells per axis of the scene's
+    // bounding box (a tiny rel allocates a huge grid and throws): choose rel so that the
+    // cells are 0.03 diameter on the longest axis, finer than our 0.05 voxels.
+    Eigen::Vector4f lo, hi;
+    lo.setConstant(1e30f);
+    hi.setConstant(-1e30f);
+    for (const auto& p : scene->points) {
+      lo = lo.cwiseMin(p.getVector4fMap());
+      hi = hi.cwiseMax(p.getVector4fMap());
+    }
+    const double extent = double((hi - lo).head<3>().maxCoeff());
+    const double rel = std::clamp(0.03 * d / std::max(extent, 1e-6), 0.005, 1.0);
+    // Every 5th scene point is a reference point.
+    m.detector->match(scene_mat, results, 1.0 / 5.0, rel);
     if (results.empty()) {
       r.error = "cv-ppf: no pose";
       return r;

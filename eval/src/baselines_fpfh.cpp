@@ -16,7 +16,7 @@ using Features = pcl::PointCloud<pcl::FPFHSignature33>;
 
 constexpr double kLeaf = 0.03;          // of the diameter
 constexpr double kNormalRadius = 0.06;  // of the diameter
-constexpr double kFeatureRadius = 0.15; // of the diameter
+constexpr double kFeatureRadius = 0.25; // of the diameter
 
 Features::Ptr computeFpfh(const CloudPN::Ptr& cloud, double radius)
 {
@@ -69,22 +69,26 @@ protected:
     sac.setSourceFeatures(m.features);
     sac.setInputTarget(scene);
     sac.setTargetFeatures(scene_f);
-    sac.setMaximumIterations(20000);
+    sac.setMaximumIterations(50000);
     sac.setNumberOfSamples(3);
-    sac.setCorrespondenceRandomness(5);
-    sac.setSimilarityThreshold(0.85f);
-    sac.setMaxCorrespondenceDistance(float(1.5 * kLeaf * d));
-    sac.setInlierFraction(0.15f);
+    sac.setCorrespondenceRandomness(3);
+    sac.setSimilarityThreshold(0.9f);
+    sac.setMaxCorrespondenceDistance(float(kLeaf * d));
+    sac.setInlierFraction(0.25f);
     std::srand(12345); // the sampler uses rand(): deterministic per call
     CloudPN aligned;
     sac.align(aligned);
-    if (!sac.hasConverged()) {
-      r.error = "fpfh-sac: no consensus";
+    // hasConverged() is false when the best sample explains less than the inlier
+    // fraction of the model, which occlusion makes common: keep the best sample anyway
+    // (it is refined and scored like any other) unless there was none at all.
+    const Eigen::Matrix4f T = sac.getFinalTransformation();
+    if (!T.allFinite() || T.isIdentity()) {
+      r.error = "fpfh-sac: no valid sample";
       return r;
     }
-    Pose pose(sac.getFinalTransformation().cast<double>());
+    Pose pose(T.cast<double>());
     pose.linear() = Eigen::Quaterniond(pose.rotation()).normalized().toRotationMatrix();
-    const RefineResult ref = refineIcp(model, *in.crop, pose);
+    const RefineResult ref = refineIcp(model, *in.crop, pose, 0.2);
     if (ref.converged)
       pose = ref.pose;
     r.ok = true;

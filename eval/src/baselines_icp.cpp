@@ -31,7 +31,7 @@ protected:
       pcl::compute3DCentroid(crop, c);
       init.translation() = c.head<3>().cast<double>() - modelCentre(*in.model);
     }
-    const RefineResult ref = refineIcp(*in.model, crop, init);
+    const RefineResult ref = refineIcp(*in.model, crop, init, 0.25);
     if (!ref.converged) {
       r.error = "ICP did not converge";
       return r;

@@ -24,6 +24,7 @@ namespace {
 
 constexpr float kAngleStep = float(2.0 * M_PI / 29.0); // 0.216661558 rad, ASan-clean
 constexpr std::size_t kMinScenePoints = 20;
+constexpr std::size_t kMaxModelPoints = 400;
 
 struct PpfModel {
   CloudPN::Ptr cloud;
@@ -40,7 +41,15 @@ protected:
   {
     pcl::console::setVerbosityLevel(pcl::console::L_ERROR); // PPF prints INFO per call
     PpfModel m;
-    m.cloud = downsample(*model.cloud, 0.05 * model.diameter);
+    // 0.05 of the diameter, coarser if that leaves more than kMaxModelPoints (training
+    // grows much faster than the point count: 611 points ~8 s, the LM-O ape at 0.05
+    // ~170 s on this machine).
+    double leaf = 0.05 * model.diameter;
+    m.cloud = downsample(*model.cloud, leaf);
+    while (m.cloud->size() > kMaxModelPoints) {
+      leaf *= 1.15;
+      m.cloud = downsample(*model.cloud, leaf);
+    }
     if (m.cloud->size() < 10)
       throw Error("pcl-ppf: model " + std::to_string(model.obj_id) +
                   " has too few points after downsampling");

@@ -1,0 +1,348 @@
+// hocp_bench: every registration method on every target of a BOP-format dataset, with the
+// results files of doc/benchmark.md ("Results files"): summary.json, <method>.csv (BOP
+// results format), pr_curves.png and summary.md, each written atomically.
+#include <hocp/eval/bop.h>
+#include <hocp/eval/method.h>
+#include <hocp/eval/metrics.h>
+#include <hocp/eval/report.h>
+#include <hocp/eval/targets.h>
+#include <hocp/render/pcl_conversions.h>
+
+#ifdef HOCP_BENCH_WITH_IHF
+#include "ihf_methods.h"
+#endif
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <limits>
+#include <map>
+#include <memory>
+#include <set>
+#include <sstream>
+#include <string>
+#include <vector>
+
+using namespace hocp;
+using namespace hocp::eval;
+namespace fs = std::filesystem;
+
+namespace {
+
+void usage(std::ostream& os)
+{
+  os << "usage: hocp_bench --dataset DIR --out DIR --methods a,b,...\n"
+        "                  [--models DIR] [--models-eval DIR] [--split NAME]\n"
+        "                  [--objects 1,5] [--frames 3,8] [--max-targets N] [--seed N]\n"
+        "                  [--pr-top-k K] [--forests DIR] [--overwrite]\n"
+        "  Runs every method on every target (instances with visib_fract >= 0.1 in the\n"
+        "  chosen frames, coarse box = bbox_obj +10% per side, seeded shift <= 5%) and\n"
+        "  writes DIR/summary.json, DIR/<method>.csv, DIR/pr_curves.png, DIR/summary.md.\n"
+        "  --models       meshes in mm (default DATASET/models); --models-eval: meshes for\n"
+        "                 ADD/ADI (default DATASET/models_eval); models_info.json is read\n"
+        "                 from the models folder\n"
+        "  --split        BOP split folder (default test)\n"
+        "  --pr-top-k     hypotheses per target pooled into the PR curve (default 1)\n"
+        "  --forests DIR  trained forests (obj_XXXXXX.ihf) for the ihf methods\n"
+        "  methods:";
+  for (const auto& n : methodNames())
+    os << ' ' << n;
+#ifdef HOCP_BENCH_WITH_IHF
+  os << " ihf-k0 ihf ihf+icp";
+#endif
+  os << "\n";
+}
+
+struct BadArgs : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+std::vector<std::string> splitList(const std::string& s)
+{
+  std::vector<std::string> out;
+  std::stringstream ss(s);
+  std::string item;
+  while (std::getline(ss, item, ','))
+    if (!item.empty())
+      out.push_back(item);
+  return out;
+}
+
+long long parseInt(const std::string& flag, const std::string& v, long long lo)
+{
+  std::size_t pos = 0;
+  long long x = 0;
+  try {
+    x = std::stoll(v, &pos);
+  }
+  catch (const std::exception&) {
+    pos = 0;
+  }
+  if (pos != v.size() || v.empty() || x < lo)
+    throw BadArgs(flag + ": expected an integer >= " + std::to_string(lo) + ", got '" + v + "'");
+  return x;
+}
+
+std::vector<int> parseIntList(const std::string& flag, const std::string& v)
+{
+  std::vector<int> out;
+  for (const auto& s : splitList(v))
+    out.push_back(int(parseInt(flag, s, 0)));
+  if (out.empty())
+    throw BadArgs(flag + ": expected a comma-separated list of integers, got '" + v + "'");
+  return out;
+}
+
+struct Args {
+  std::string dataset, out, models, models_eval, split = "test", forests;
+  std::vector<std::string> methods;
+  TargetOptions targets;
+  int pr_top_k = 1;
+  bool overwrite = false;
+};
+
+Args parseArgs(int argc, char** argv)
+{
+  Args a;
+  auto value = [&](int& i) -> std::string {
+    if (i + 1 >= argc)
+      throw BadArgs(std::string(argv[i]) + " needs a value");
+    return argv[++i];
+  };
+  for (int i = 1; i < argc; ++i) {
+    const std::string f = argv[i];
+    if (f == "--help" || f == "-h") {
+      usage(std::cout);
+      std::exit(0);
+    }
+    else if (f == "--dataset")
+      a.dataset = value(i);
+    else if (f == "--out")
+      a.out = value(i);
+    else if (f == "--methods")
+      a.methods = splitList(value(i));
+    else if (f == "--models")
+      a.models = value(i);
+    else if (f == "--models-eval")
+      a.models_eval = value(i);
+    else if (f == "--split")
+      a.split = value(i);
+    else if (f == "--objects")
+      a.targets.objects = parseIntList(f, value(i));
+    else if (f == "--frames")
+      a.targets.frames = parseIntList(f, value(i));
+    else if (f == "--max-targets")
+      a.targets.max_targets = std::size_t(parseInt(f, value(i), 1));
+    else if (f == "--seed")
+      a.targets.seed = std::uint64_t(parseInt(f, value(i), 0));
+    else if (f == "--pr-top-k")
+      a.pr_top_k = int(parseInt(f, value(i), 1));
+    else if (f == "--forests")
+      a.forests = value(i);
+    else if (f == "--overwrite")
+      a.overwrite = true;
+    else
+      throw BadArgs("unknown argument '" + f + "'");
+  }
+  if (a.dataset.empty())
+    throw BadArgs("--dataset is required");
+  if (a.out.empty())
+    throw BadArgs("--out is required");
+  if (a.methods.empty())
+    throw BadArgs("--methods is required (a comma-separated list)");
+  if (!fs::is_directory(a.dataset))
+    throw BadArgs("--dataset: '" + a.dataset + "' is not a folder");
+  if (a.models.empty())
+    a.models = a.dataset + "/models";
+  if (a.models_eval.empty())
+    a.models_eval = a.dataset + "/models_eval";
+  std::set<std::string> seen;
+  for (const auto& m : a.methods)
+    if (!seen.insert(m).second)
+      throw BadArgs("--methods: '" + m + "' given twice");
+  return a;
+}
+
+std::string hms(double s)
+{
+  if (!std::isfinite(s) || s < 0)
+    return "?";
+  const long t = long(std::lround(s));
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%ld:%02ld:%02ld", t / 3600, (t / 60) % 60, t % 60);
+  return buf;
+}
+
+struct ObjectData {
+  ObjectModel model;
+  ModelPoints eval_points;
+};
+
+int run(const Args& args)
+{
+  using Clock = std::chrono::steady_clock;
+  const auto t_start = Clock::now();
+
+  // Output folder: refuse to mix results with an earlier run.
+  if (fs::exists(args.out)) {
+    if (!fs::is_directory(args.out))
+      throw Error("--out: '" + args.out + "' exists and is not a folder");
+    if (!fs::is_empty(args.out) && !args.overwrite)
+      throw Error("--out: '" + args.out +
+                  "' is not empty (pass --overwrite to replace its results)");
+  }
+
+  // Methods first: an unknown name fails before any work.
+#ifdef HOCP_BENCH_WITH_IHF
+  apps::registerIhfMethods(std::make_shared<apps::ForestSource>(args.forests));
+#else
+  if (!args.forests.empty())
+    throw Error("--forests: this build has no ihf methods");
+#endif
+  std::vector<std::unique_ptr<RegistrationMethod>> methods;
+  for (const auto& n : args.methods)
+    methods.push_back(createMethod(n));
+
+  const auto info = bop::readModelsInfo(args.models + "/models_info.json");
+  const auto scenes = bop::readSplit(args.dataset, args.split);
+  if (scenes.empty())
+    throw Error("no scenes under '" + args.dataset + "/" + args.split + "'");
+  for (int obj : args.targets.objects)
+    if (!info.count(obj))
+      throw Error("--objects: object " + std::to_string(obj) + " is not in models_info.json");
+  const std::vector<Target> targets = selectTargets(scenes, args.targets);
+  if (targets.empty())
+    throw Error("no targets: no instance with visib_fract >= " +
+                std::to_string(args.targets.min_visib_fract) +
+                " among the chosen objects and frames");
+  std::printf("hocp_bench: %zu scenes, %zu targets, %zu methods\n", scenes.size(),
+              targets.size(), methods.size());
+
+  // Objects.
+  std::map<int, ObjectData> objects;
+  for (const auto& t : targets) {
+    if (objects.count(t.obj_id))
+      continue;
+    const auto it = info.find(t.obj_id);
+    if (it == info.end())
+      throw Error("object " + std::to_string(t.obj_id) + " is not in models_info.json");
+    ObjectData od;
+    od.model = makeObjectModel(t.obj_id,
+                               loadMesh(bop::modelPath(args.models, t.obj_id),
+                                        LengthUnit::Millimetres),
+                               it->second.diameter, it->second.symmetric);
+    od.eval_points = ModelPoints(
+        loadMesh(bop::modelPath(args.models_eval, t.obj_id), LengthUnit::Millimetres).vertices);
+    objects.emplace(t.obj_id, std::move(od));
+  }
+
+  // Depth images and crops, shared by every method.
+  std::map<int, const bop::Scene*> scene_by_id;
+  for (const auto& s : scenes)
+    scene_by_id[s.scene_id] = &s;
+  std::map<std::pair<int, int>, DepthImage> depths;
+  std::vector<pcl::PointCloud<pcl::PointXYZ>::ConstPtr> crops;
+  for (const auto& t : targets) {
+    const auto key = std::make_pair(t.scene_id, t.im_id);
+    const bop::Scene& s = *scene_by_id.at(t.scene_id);
+    const bop::Frame& f = s.frames.at(t.im_id);
+    if (!depths.count(key))
+      depths[key] = bop::readDepthPng(bop::depthPath(s, t.im_id), f.depth_scale, f.K.width,
+                                      f.K.height);
+    crops.push_back(depthToCloud(depths.at(key), f.K, t.box));
+  }
+
+  fs::create_directories(args.out);
+  std::vector<MethodSummary> summaries;
+  for (std::size_t mi = 0; mi < methods.size(); ++mi) {
+    RegistrationMethod& method = *methods[mi];
+    const std::string name = args.methods[mi];
+    std::map<int, double> train_s;
+    for (auto& [id, od] : objects) {
+      std::printf("[%s] preparing object %d ...\n", name.c_str(), id);
+      std::fflush(stdout);
+      train_s[id] = method.prepare(od.model);
+      std::printf("[%s] object %d prepared in %.2f s\n", name.c_str(), id, train_s[id]);
+    }
+    std::vector<TargetRecord> records;
+    const auto t_method = Clock::now();
+    for (std::size_t ti = 0; ti < targets.size(); ++ti) {
+      const Target& t = targets[ti];
+      const ObjectData& od = objects.at(t.obj_id);
+      const bop::Frame& f = scene_by_id.at(t.scene_id)->frames.at(t.im_id);
+      MethodInput in;
+      in.depth = &depths.at({t.scene_id, t.im_id});
+      in.K = f.K;
+      in.box = t.box;
+      in.crop = crops[ti];
+      in.model = &od.model;
+      TargetRecord rec;
+      rec.target = t;
+      rec.diameter = od.model.diameter;
+      rec.result = method.estimate(in);
+      rec.error = rec.result.ok
+                      ? od.eval_points.error(t.gt_pose, rec.result.pose, od.model.symmetric)
+                      : std::numeric_limits<double>::infinity();
+      for (const auto& h : rec.result.hypotheses)
+        rec.hyp_errors.push_back(
+            od.eval_points.error(t.gt_pose, h.pose, od.model.symmetric));
+      const double elapsed =
+          std::chrono::duration<double>(Clock::now() - t_method).count();
+      const double eta = elapsed / double(ti + 1) * double(targets.size() - ti - 1);
+      if (rec.result.ok)
+        std::printf("[%s] %zu/%zu scene %d im %d obj %d: err %.3f diam (%s), %.2f s, "
+                    "ETA %s\n",
+                    name.c_str(), ti + 1, targets.size(), t.scene_id, t.im_id, t.obj_id,
+                    rec.error / rec.diameter,
+                    isCorrect(rec.error, rec.diameter, 0.10) ? "ok" : "wrong",
+                    rec.result.seconds, hms(eta).c_str());
+      else
+        std::printf("[%s] %zu/%zu scene %d im %d obj %d: failed (%s), %.2f s, ETA %s\n",
+                    name.c_str(), ti + 1, targets.size(), t.scene_id, t.im_id, t.obj_id,
+                    rec.result.error.c_str(), rec.result.seconds, hms(eta).c_str());
+      std::fflush(stdout);
+      records.push_back(std::move(rec));
+    }
+    writeBopCsv(args.out + "/" + name + ".csv", records);
+    MethodSummary s = summarize(name, records, args.pr_top_k);
+    s.train_seconds = train_s;
+    std::printf("[%s] recall@0.10 %.3f, recall@0.08 %.3f, F1@0.08 %.3f, median %.0f ms, "
+                "p90 %.0f ms, %d failed\n",
+                name.c_str(), s.all.recall_010, s.all.recall_008, s.all.f1_008,
+                s.all.ms_median, s.all.ms_p90, s.failures);
+    summaries.push_back(std::move(s));
+  }
+
+  writeSummaryJson(args.out + "/summary.json", args.dataset, int(targets.size()), summaries);
+  writeSummaryMarkdown(args.out + "/summary.md", args.dataset, int(targets.size()),
+                       summaries);
+  writePrCurvesPng(args.out + "/pr_curves.png", summaries);
+  std::printf("hocp_bench: wrote %s/{summary.json,summary.md,pr_curves.png,<method>.csv} in %s\n",
+              args.out.c_str(),
+              hms(std::chrono::duration<double>(Clock::now() - t_start).count()).c_str());
+  return 0;
+}
+
+} // namespace
+
+int main(int argc, char** argv)
+{
+  Args args;
+  try {
+    args = parseArgs(argc, argv);
+  }
+  catch (const BadArgs& e) {
+    std::cerr << "hocp_bench: " << e.what() << "\n";
+    usage(std::cerr);
+    return 2;
+  }
+  try {
+    return run(args);
+  }
+  catch (const std::exception& e) {
+    std::cerr << "hocp_bench: error: " << e.what() << "\n";
+    return 1;
+  }
+}
