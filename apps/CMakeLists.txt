@@ -20,3 +20,9 @@ if(TARGET hocp_ihf_methods)
   target_link_libraries(hocp_bench PRIVATE hocp_ihf_methods)
   target_compile_definitions(hocp_bench PRIVATE HOCP_BENCH_WITH_IHF)
 endif()
+# Training and registration with the iterative Hough forest.
+add_executable(hocp_train hocp_train.cpp)
+target_link_libraries(hocp_train PRIVATE HoCP::registration hocp_build_flags)
+add_executable(hocp_register hocp_register.cpp)
+target_link_libraries(hocp_register PRIVATE HoCP::registration HoCP::eval nlohmann_json::nlohmann_json
+                      opencv_core opencv_imgproc opencv_imgcodecs hocp_build_flags)

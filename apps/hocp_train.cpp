@@ -1,0 +1,135 @@
+// hocp_train: trains an iterative Hough forest for one mesh and writes it as a .ihf file.
+#include "cli.h"
+
+#include <hocp/registration/ihf.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+
+namespace {
+
+const char* kUsage =
+    "usage: hocp_train --model MESH --out FOREST.ihf [options]\n"
+    "  --units mm|m|auto     lengths in the mesh file (default auto: > 10 units across = mm)\n"
+    "  --level L             view-sphere subdivisions 0..3 (default 2: 162 directions)\n"
+    "  --elevation MIN,MAX   degrees above the model's x-y plane (default -10,90)\n"
+    "  --rolls A,B,...       in-plane rotations, degrees (default -45,-30,...,45)\n"
+    "  --radii R,...         camera distances in metres (default 0.75)\n"
+    "  --scales S,...        scale-space factors s_i (default 1,1.19,1.41,1.68,2)\n"
+    "  --patches N           patches per view and scale (default 100)\n"
+    "  --N N --g G --d D     IBS resolution, patch size, HoCP size (default 100, 0.5, 256)\n"
+    "  --window paper|fixed  patch window (default paper)\n"
+    "  --trees T --depth D --min-leaf M --templates K --thresholds T\n"
+    "                        forest (default 3, 25, 15, 20, 15)\n"
+    "  --seed S --threads T  (same seed = same forest for any thread count)\n"
+    "  --overwrite           replace an existing output file\n";
+
+} // namespace
+
+int main(int argc, char** argv)
+{
+  using namespace hocp;
+  try {
+    const cli::Args args(argc, argv,
+                         {"--model", "--out", "--units", "--level", "--elevation", "--rolls", "--radii",
+                          "--scales", "--patches", "--N", "--g", "--d", "--window", "--trees", "--depth",
+                          "--min-leaf", "--templates", "--thresholds", "--seed", "--threads"},
+                         {"--overwrite", "--help", "-h"});
+    if (args.has("--help") || args.has("-h")) {
+      std::printf("%s", kUsage);
+      return 0;
+    }
+    const std::string model_path = args.required("--model"), out = args.required("--out");
+    if (std::filesystem::exists(out) && !args.has("--overwrite"))
+      throw std::invalid_argument("'" + out + "' exists (use --overwrite to replace it)");
+    const std::string units = args.str("--units", "auto");
+    if (units != "mm" && units != "m" && units != "auto")
+      throw std::invalid_argument("--units must be mm, m or auto");
+    const Mesh mesh = loadMesh(model_path, units == "mm"  ? LengthUnit::Millimetres
+                                           : units == "m" ? LengthUnit::Metres
+                                                          : LengthUnit::Auto);
+
+    IhfTrainingOptions o;
+    o.views.level = int(args.num("--level", o.views.level));
+    const auto elev = args.list("--elevation", {o.views.min_elevation_deg, o.views.max_elevation_deg});
+    if (elev.size() != 2)
+      throw std::invalid_argument("--elevation takes MIN,MAX");
+    o.views.min_elevation_deg = elev[0];
+    o.views.max_elevation_deg = elev[1];
+    o.views.rolls_deg = args.list("--rolls", o.views.rolls_deg);
+    o.views.radii = args.list("--radii", o.views.radii);
+    o.scales = args.list("--scales", o.scales);
+    o.patches_per_view = int(args.num("--patches", o.patches_per_view));
+    o.N = int(args.num("--N", o.N));
+    o.hocp.g = args.num("--g", o.hocp.g);
+    o.hocp.d = int(args.num("--d", o.hocp.d));
+    const std::string window = args.str("--window", "paper");
+    if (window != "paper" && window != "fixed")
+      throw std::invalid_argument("--window must be paper or fixed");
+    o.hocp.window = window == "fixed" ? WindowMode::Fixed : WindowMode::PaperLiteral;
+    o.forest.trees = int(args.num("--trees", o.forest.trees));
+    o.forest.max_depth = int(args.num("--depth", o.forest.max_depth));
+    o.forest.min_leaf = int(args.num("--min-leaf", o.forest.min_leaf));
+    o.forest.templates = int(args.num("--templates", o.forest.templates));
+    o.forest.thresholds = int(args.num("--thresholds", o.forest.thresholds));
+    o.seed = std::uint64_t(args.num("--seed", double(o.seed)));
+    o.forest.seed = o.seed;
+    o.forest.threads = int(args.num("--threads", 0));
+    for (double r : o.views.radii)
+      if (r > 20)
+        throw std::invalid_argument("--radii are metres: " + std::to_string(r) + " m is not a plausible distance");
+
+    std::printf("hocp_train: '%s', %zu triangles, diameter %.1f mm\n", model_path.c_str(), mesh.triangles.size(),
+                mesh.diameter() * 1e3);
+    const auto t0 = std::chrono::steady_clock::now();
+    std::size_t last_pct = 1000, last_nodes = 0;
+    IhfTrainingStats stats;
+    const auto model = trainIhf(mesh, o,
+                                [&](const std::string& stage, std::size_t done, std::size_t total,
+                                    const std::string& detail) {
+                                  const double t =
+                                      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+                                  if (stage == "views") {
+                                    const std::size_t pct = 100 * done / std::max<std::size_t>(1, total);
+                                    if (pct / 5 == last_pct / 5 && done != total)
+                                      return;
+                                    last_pct = pct;
+                                    const double eta = done ? t / done * (total - done) : 0;
+                                    std::printf("[%6.1f s] views %zu/%zu, %s (ETA %.0f s)\n", t, done, total,
+                                                detail.c_str(), eta);
+                                  }
+                                  else {
+                                    if (done < last_nodes + 2000)
+                                      return;
+                                    last_nodes = done;
+                                    std::printf("[%6.1f s] trees: %zu nodes; %s\n", t, done, detail.c_str());
+                                  }
+                                  std::fflush(stdout);
+                                },
+                                &stats);
+    model->save(out);
+    const double total = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    std::size_t leaves = 0, votes = 0, nodes = 0;
+    for (const auto& t : model->forest.trees()) {
+      nodes += t.nodes.size();
+      leaves += t.leaves.size();
+      for (const auto& l : t.leaves)
+        votes += l.votes.size();
+    }
+    std::printf("wrote '%s' (%.1f MB): %zu views, %zu patches, %zu nodes, %zu leaves, %zu votes;\n"
+                "views %.1f s, trees %.1f s, total %.1f s\n",
+                out.c_str(), std::filesystem::file_size(out) / 1e6, stats.views, stats.patches, nodes, leaves,
+                votes, stats.seconds_views, stats.seconds_trees, total);
+  }
+  catch (const std::invalid_argument& e) {
+    std::fprintf(stderr, "hocp_train: %s\n%s", e.what(), kUsage);
+    return 2;
+  }
+  catch (const std::exception& e) {
+    std::fprintf(stderr, "hocp_train: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}
