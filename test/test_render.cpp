@@ -213,6 +213,20 @@ TEST(Mesh, UnitsAreExplicit)
   std::remove(path.c_str());
 }
 
+TEST(Mesh, LoadsObjFilesToo)
+{
+  const std::string path = testing::TempDir() + "/hocp_tetra.obj";
+  {
+    std::ofstream f(path);
+    f << "v 0 0 0\nv 0.1 0 0\nv 0 0.1 0\nv 0 0 0.1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n";
+  }
+  const Mesh m = loadMesh(path, LengthUnit::Metres);
+  EXPECT_EQ(m.vertices.size(), 4u);
+  EXPECT_EQ(m.triangles.size(), 4u);
+  EXPECT_NEAR(m.bounds().sizes().x(), 0.1, 1e-6);
+  std::remove(path.c_str());
+}
+
 TEST(Mesh, BadFilesGiveClearErrors)
 {
   EXPECT_THROW(loadMesh("/nonexistent/model.ply"), Error);
