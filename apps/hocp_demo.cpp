@@ -113,19 +113,7 @@ int main(int argc, char** argv)
     if (train_forest) {
       // A small forest: the demo's object, views at the scene's distance (the paper trains
       // at one distance too). Full-size training is hocp_train's job.
-      IhfTrainingOptions to;
-      to.views.level = 2;
-      to.views.min_elevation_deg = 10;
-      to.views.rolls_deg = {-30, -15, 0, 15, 30};
-      to.views.radii = {so.camera_distance};
-      to.scales = {1.0, 1.41, 2.0};
-      to.patches_per_view = 40;
-      to.N = 48;
-      to.hocp.d = 128;
-      to.forest.max_depth = 18;
-      to.forest.min_leaf = 8;
-      to.forest.templates = 12;
-      to.forest.thresholds = 10;
+      const IhfTrainingOptions to = IhfTrainingOptions::quick(so.camera_distance);
       IhfTrainingStats stats;
       const auto t_train = std::chrono::steady_clock::now();
       std::size_t last_views_pct = 101, last_nodes = 0;

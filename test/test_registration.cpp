@@ -14,25 +14,7 @@ using namespace hocp;
 
 namespace {
 
-IhfTrainingOptions smallTraining()
-{
-  IhfTrainingOptions o;
-  o.views.level = 2;
-  o.views.min_elevation_deg = 10;
-  o.views.max_elevation_deg = 90;
-  o.views.rolls_deg = {-30, -15, 0, 15, 30};
-  o.views.radii = {0.8};
-  o.scales = {1.0, 1.41, 2.0};
-  o.patches_per_view = 40;
-  o.N = 48;
-  o.hocp.d = 128;
-  o.forest.trees = 3;
-  o.forest.max_depth = 18;
-  o.forest.min_leaf = 8;
-  o.forest.templates = 12;
-  o.forest.thresholds = 10;
-  return o;
-}
+IhfTrainingOptions smallTraining() { return IhfTrainingOptions::quick(0.8); }
 
 // One forest for the whole suite: training is the slow part.
 const std::shared_ptr<IhfModel>& demoForest()

@@ -20,6 +20,24 @@ ViewSphereOptions IhfTrainingOptions::defaultViews()
   return v;
 }
 
+IhfTrainingOptions IhfTrainingOptions::quick(double distance)
+{
+  IhfTrainingOptions o;
+  o.views.level = 2;
+  o.views.min_elevation_deg = 10;
+  o.views.rolls_deg = {-30, -15, 0, 15, 30};
+  o.views.radii = {distance};
+  o.scales = {1.0, 1.41, 2.0};
+  o.patches_per_view = 40;
+  o.N = 48;
+  o.hocp.d = 128;
+  o.forest.max_depth = 18;
+  o.forest.min_leaf = 8;
+  o.forest.templates = 12;
+  o.forest.thresholds = 10;
+  return o;
+}
+
 void IhfTrainingOptions::validate() const
 {
   if (scales.empty())

@@ -28,6 +28,9 @@ struct IhfTrainingOptions {
 
   /** \brief Level-2 sphere from 10 degrees below the horizon, rolls -45..45 by 15, 0.75 m. */
   static ViewSphereOptions defaultViews();
+  /** \brief A small forest that trains in well under a minute (N = 48, d = 128, three
+   *  scales, rolls -30..30, one distance): the demo's and the tests' configuration. */
+  static IhfTrainingOptions quick(double distance);
   void validate() const;
 };
 
