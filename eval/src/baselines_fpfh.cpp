@@ -63,27 +63,35 @@ protected:
       return r;
     }
     auto scene_f = computeFpfh(scene, kFeatureRadius * d);
-    pcl::SampleConsensusPrerejective<pcl::PointNormal, pcl::PointNormal, pcl::FPFHSignature33>
-        sac;
-    sac.setInputSource(m.cloud);
-    sac.setSourceFeatures(m.features);
-    sac.setInputTarget(scene);
-    sac.setTargetFeatures(scene_f);
-    sac.setMaximumIterations(50000);
-    sac.setNumberOfSamples(3);
-    sac.setCorrespondenceRandomness(3);
-    sac.setSimilarityThreshold(0.9f);
-    sac.setMaxCorrespondenceDistance(float(kLeaf * d));
-    sac.setInlierFraction(0.25f);
-    std::srand(12345); // the sampler uses rand(): deterministic per call
-    CloudPN aligned;
-    sac.align(aligned);
-    // hasConverged() is false when the best sample explains less than the inlier
-    // fraction of the model, which occlusion makes common: keep the best sample anyway
-    // (it is refined and scored like any other) unless there was none at all.
-    const Eigen::Matrix4f T = sac.getFinalTransformation();
+    // Inlier fraction 0.25 of the model first; occluded objects often have no sample that
+    // explains that much, then once more at 0.12 (lower from the start lets small, flat
+    // consensus sets such as the table win: measured on the demo object).
+    Eigen::Matrix4f T = Eigen::Matrix4f::Identity();
+    for (float inlier_fraction : {0.25f, 0.12f}) {
+      pcl::SampleConsensusPrerejective<pcl::PointNormal, pcl::PointNormal,
+                                       pcl::FPFHSignature33>
+          sac;
+      sac.setInputSource(m.cloud);
+      sac.setSourceFeatures(m.features);
+      sac.setInputTarget(scene);
+      sac.setTargetFeatures(scene_f);
+      sac.setMaximumIterations(50000);
+      sac.setNumberOfSamples(3);
+      sac.setCorrespondenceRandomness(3);
+      sac.setSimilarityThreshold(0.9f);
+      sac.setMaxCorrespondenceDistance(float(kLeaf * d));
+      sac.setInlierFraction(inlier_fraction);
+      std::srand(12345); // the sampler uses rand(): deterministic per call
+      CloudPN aligned;
+      sac.align(aligned);
+      // Without a sample that explains inlier_fraction of the model, PCL leaves the
+      // identity (hasConverged() false).
+      T = sac.getFinalTransformation();
+      if (sac.hasConverged() && T.allFinite() && !T.isIdentity())
+        break;
+    }
     if (!T.allFinite() || T.isIdentity()) {
-      r.error = "fpfh-sac: no valid sample";
+      r.error = "fpfh-sac: no sample with 0.12 of the model as inliers";
       return r;
     }
     Pose pose(T.cast<double>());
