@@ -205,6 +205,16 @@ int run(const Args& args)
   for (const auto& n : args.methods)
     methods.push_back(createMethod(n));
 
+  // With --overwrite, drop the results of an earlier run (only files this tool writes),
+  // so that no stale <method>.csv sits beside a summary that does not list it.
+  if (args.overwrite && fs::is_directory(args.out)) {
+    std::vector<std::string> ours{"summary.json", "summary.md", "pr_curves.png"};
+    for (const auto& n : methodNames())
+      ours.push_back(n + ".csv");
+    for (const auto& f : ours)
+      fs::remove(fs::path(args.out) / f);
+  }
+
   const auto info = bop::readModelsInfo(args.models + "/models_info.json");
   const auto scenes = bop::readSplit(args.dataset, args.split);
   if (scenes.empty())
