@@ -97,23 +97,13 @@ void saveForest(const std::string& path, const HoughForest& forest, const std::s
   w.put(forest.depthEps());
   w.put(std::uint32_t(t.size()));
   const std::size_t cells = std::size_t(t.grid()) * t.grid();
+  // Templates: window, histogram and cell slab masks (all that the split test reads).
   for (std::size_t k = 0; k < t.size(); ++k) {
-    const auto* c = t.cells(int(k));
-    std::uint32_t n_entries = 0;
-    for (std::size_t i = 0; i < cells; ++i)
-      n_entries += c[i].count;
     w.put(std::int32_t(t.window(int(k))));
-    w.put(n_entries);
-    for (std::size_t i = 0; i < cells; ++i) {
-      w.put(c[i].slabs);
-      w.put(c[i].count);
-    }
+    w.putBytes(t.histogram(int(k)), std::size_t(t.dims()) * sizeof(std::uint16_t));
+    const auto* c = t.cells(int(k));
     for (std::size_t i = 0; i < cells; ++i)
-      for (std::uint32_t e = c[i].begin; e < c[i].begin + c[i].count; ++e) {
-        w.put(t.entries()[e].bin);
-        w.put(t.entries()[e].slab);
-        w.put(t.entries()[e].count);
-      }
+      w.put(c[i].slabs);
   }
   w.put(std::uint32_t(forest.trees().size()));
   for (const Tree& tree : forest.trees()) {
@@ -185,31 +175,16 @@ std::string loadForestFromBytes(const std::string& bytes, const std::string& nam
   const auto eps = r.get<float>("the depth tolerance");
   PatchStore templates{int(dims), int(grid)};
   const std::size_t cells = std::size_t(grid) * grid;
-  const auto n_templates = r.count("templates", 8 + cells * 6);
-  std::vector<PatchStore::Cell> cell_buf(cells);
-  std::vector<PatchStore::Entry> entry_buf;
+  const auto n_templates = r.count("templates", 4 + std::size_t(dims) * 2 + cells * 4);
+  std::vector<std::uint16_t> hist(dims);
+  std::vector<std::uint32_t> slabs(cells);
   for (std::uint32_t k = 0; k < n_templates; ++k) {
     const auto window = r.get<std::int32_t>("a template window");
-    const auto n_entries = r.count("template entries", 0);
-    std::uint32_t begin = 0;
-    for (auto& c : cell_buf) {
-      c.slabs = r.get<std::uint32_t>("a cell");
-      c.count = r.get<std::uint16_t>("a cell");
-      c.begin = begin;
-      begin += c.count;
-    }
-    if (begin != n_entries)
-      r.fail("template " + std::to_string(k) + " has inconsistent cell counts");
-    if (std::uint64_t(n_entries) * 4 > payload_size)
-      r.fail("template " + std::to_string(k) + " claims too many entries");
-    entry_buf.resize(n_entries);
-    for (auto& e : entry_buf) {
-      e.bin = r.get<std::uint16_t>("an entry");
-      e.slab = r.get<std::uint8_t>("an entry");
-      e.count = r.get<std::uint8_t>("an entry");
-    }
-    if (!templates.addRaw(window, cell_buf, entry_buf))
-      r.fail("template " + std::to_string(k) + " is inconsistent (bins >= d, bad slabs or window)");
+    if (window < 1 || window > 100000)
+      r.fail("template " + std::to_string(k) + " has an implausible window " + std::to_string(window));
+    r.getBytes(hist.data(), hist.size() * sizeof(std::uint16_t), "a template histogram");
+    r.getBytes(slabs.data(), slabs.size() * sizeof(std::uint32_t), "template cells");
+    templates.addTemplate(window, hist.data(), slabs.data());
   }
   const auto n_trees = r.count("trees", 12);
   std::vector<Tree> trees(n_trees);

@@ -121,7 +121,7 @@ private:
     }
     if (best_sample < 0 || best.gain <= -1e299)
       return false;
-    best_template = templates_.addCopy(data_.patches, best_sample);
+    best_template = templates_.addTemplateOf(data_.patches, best_sample);
     best_threshold = best.threshold;
     left_count = best.left_count;
     return true;
@@ -208,7 +208,7 @@ void HoughForest::train(const TrainingSet& data, const ForestOptions& o,
   for (int t = 0; t < o.trees; ++t) {
     const int base = int(templates_.size());
     for (std::size_t k = 0; k < local[t].size(); ++k)
-      templates_.addCopy(local[t], int(k));
+      templates_.addTemplateOf(local[t], int(k));
     for (auto& node : trees_[t].nodes)
       if (node.template_id >= 0)
         node.template_id += base;

@@ -135,6 +135,32 @@ int PatchStore::addCopy(const PatchStore& other, int id)
   return int(window_.size()) - 1;
 }
 
+int PatchStore::addTemplateOf(const PatchStore& other, int id)
+{
+  if (other.dims_ != dims_ || other.grid_ != grid_)
+    throw Error("PatchStore::addTemplateOf: stores differ in d or grid");
+  std::vector<std::uint32_t> slabs(std::size_t(grid_) * grid_);
+  const Cell* c = other.cells(id);
+  for (std::size_t k = 0; k < slabs.size(); ++k)
+    slabs[k] = c[k].slabs;
+  return addTemplate(other.window_[id], other.histogram(id), slabs.data());
+}
+
+int PatchStore::addTemplate(int window, const std::uint16_t* histogram, const std::uint32_t* slabs)
+{
+  const std::uint32_t begin = std::uint32_t(entries_.size());
+  for (int k = 0; k < grid_ * grid_; ++k) {
+    Cell c;
+    c.slabs = slabs[k];
+    c.begin = begin;
+    c.count = 0; // a template keeps no entries
+    cells_.push_back(c);
+  }
+  hist_.insert(hist_.end(), histogram, histogram + dims_);
+  window_.push_back(std::max(1, window));
+  return int(window_.size()) - 1;
+}
+
 std::size_t PatchStore::memberCount(int id) const
 {
   std::size_t n = 0;

@@ -38,6 +38,11 @@ public:
   int add(const MemberRef* members, std::size_t count, int window);
   /** \brief Copies patch `id` of `other` (same dims and grid) into this store. */
   int addCopy(const PatchStore& other, int id);
+  /** \brief Copies only what a template needs (histogram, window, cell slab masks):
+   *  distance(s, *this, t) reads nothing else of t. ~0.8 kB instead of several kB. */
+  int addTemplateOf(const PatchStore& other, int id);
+  /** \brief A template from its parts (used by the loader). \return the id. */
+  int addTemplate(int window, const std::uint16_t* histogram, const std::uint32_t* slabs);
 
   /** \brief F(S, T) = || f_Omega(S) - f_T ||_2 with the cell depth check; eps in lattice
    *  cells of T's window. Both stores must have the same dims and grid. */
