@@ -2,7 +2,9 @@
 
 #include <hocp/eval/method.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <mutex>
 #include <random>
 
