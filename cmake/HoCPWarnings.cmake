@@ -4,6 +4,9 @@ target_compile_options(hocp_build_flags INTERFACE
   $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wno-unused-parameter>)
 if(HOCP_SANITIZE)
   target_compile_options(hocp_build_flags INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer)
+  # Under ASan Eigen would switch to its own aligned allocator, which does not match
+  # Debian's libpcl: clouds freed across the boundary then crash. Use malloc's alignment.
+  target_compile_definitions(hocp_build_flags INTERFACE EIGEN_MALLOC_ALREADY_ALIGNED=1)
   target_link_options(hocp_build_flags INTERFACE -fsanitize=address,undefined)
 endif()
 # Note: no -march=native. Debian's PCL is built without it and a mismatched Eigen alignment

@@ -400,17 +400,6 @@ TEST(Baselines, FpfhSacPlusIcpFromScratch)
   EXPECT_LT(demoCase().relError(r), 0.1);
 }
 
-// Diagnostic (slow: trains every baseline on the driller): --gtest_also_run_disabled_tests
-TEST(Baselines, DISABLED_AllOnTheDriller)
-{
-  const Case* c = drillerCase();
-  if (!c)
-    GTEST_SKIP() << "no LM-O driller in the shared data";
-  for (const char* n : {"icp", "pcl-ppf", "pcl-ppf+icp", "cv-ppf", "cv-ppf+icp",
-                        "cv-ppf+pcl-icp", "fpfh-sac+icp"})
-    runMethod(n, *c);
-}
-
 // ---- results files ------------------------------------------------------------------------
 
 TEST(Report, WritesBopCsvSummaryJsonMarkdownAndPng)
