@@ -1,4 +1,5 @@
 #include <hocp/eval/make_dataset.h>
+#include <hocp/eval/targets.h>
 #include <hocp/render/atomic_file.h>
 
 #include <nlohmann/json.hpp>
@@ -21,14 +22,6 @@ namespace fs = std::filesystem;
 using json = nlohmann::json;
 
 namespace {
-
-std::uint64_t mix(std::uint64_t z)
-{
-  z += 0x9e3779b97f4a7c15ull;
-  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
-  z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
-  return z ^ (z >> 31);
-}
 
 bool contains(const std::vector<int>& v, int x)
 {
@@ -62,8 +55,9 @@ void linkTo(const fs::path& link, const fs::path& target)
 
 std::uint64_t frameSeed(std::uint64_t seed, int scene_id, int im_id, int stream)
 {
-  return mix(mix(mix(seed) ^ std::uint64_t(scene_id)) ^ (std::uint64_t(im_id) << 8) ^
-             std::uint64_t(stream));
+  using eval::splitmix64;
+  return splitmix64(splitmix64(splitmix64(seed) ^ std::uint64_t(scene_id)) ^ (std::uint64_t(im_id) << 8) ^
+                    std::uint64_t(stream));
 }
 
 MeshMap loadModels(const std::string& models_dir, const std::vector<int>& obj_ids)

@@ -9,14 +9,6 @@ namespace hocp::eval {
 
 namespace {
 
-std::uint64_t splitmix64(std::uint64_t x)
-{
-  x += 0x9E3779B97F4A7C15ULL;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ULL;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBULL;
-  return x ^ (x >> 31);
-}
-
 std::uint64_t hashKey(std::uint64_t seed, int a, int b, int c, int stream)
 {
   std::uint64_t h = splitmix64(seed);
@@ -26,6 +18,14 @@ std::uint64_t hashKey(std::uint64_t seed, int a, int b, int c, int stream)
 }
 
 } // namespace
+
+std::uint64_t splitmix64(std::uint64_t x)
+{
+  x += 0x9E3779B97F4A7C15ULL;
+  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ULL;
+  x = (x ^ (x >> 27)) * 0x94D049BB133111EBULL;
+  return x ^ (x >> 31);
+}
 
 double hashUniform(std::uint64_t seed, int a, int b, int c, int stream)
 {

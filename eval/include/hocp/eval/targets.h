@@ -29,6 +29,9 @@ struct TargetOptions {
   double max_shift = 0.05;     ///< maximum shift per axis, fraction of the bbox_obj size
 };
 
+/** \brief The splitmix64 finaliser: a well-mixed 64-bit hash of x, the same everywhere. */
+std::uint64_t splitmix64(std::uint64_t x);
+
 /** \brief Deterministic uniform number in [0, 1) from a seed and three integers
  *  (splitmix64; the same on every platform and standard library). */
 double hashUniform(std::uint64_t seed, int a, int b, int c, int stream);
