@@ -169,10 +169,15 @@ TrainingSet twoClassSet(int per_class, std::uint32_t seed)
 
 } // namespace
 
-TEST(PatchStore, DepthCheckDropsCellsTheTemplateDoesNotExplain)
+class PatchStoreGrid : public testing::TestWithParam<int> {};
+
+// Grid 4 (cells of ~5 columns) and 32 (about one cell per column; keys need more bits).
+INSTANTIATE_TEST_SUITE_P(Grids, PatchStoreGrid, testing::Values(4, 32));
+
+TEST_P(PatchStoreGrid, DepthCheckDropsMembersTheTemplateDoesNotExplain)
 {
   std::mt19937 rng(1);
-  PatchStore store(64, 4);
+  PatchStore store(64, GetParam());
   const auto t = flatPatch(20, 0, 0, rng);
   const int tid = store.add(t.data(), t.size(), 20);
   EXPECT_EQ(store.memberCount(tid), t.size());
@@ -193,12 +198,12 @@ TEST(PatchStore, DepthCheckDropsCellsTheTemplateDoesNotExplain)
   EXPECT_GT(std::sqrt(plain), 10.0);
   // Only the occluder's slab is dropped; the surface in the same cells is kept.
   EXPECT_FLOAT_EQ(with_check, 0.f);
-  // With the occluder at the surface's own depth the check keeps it.
+  // Extra members at the surface's own depth, in columns the template occupies, are kept.
   auto flush = t;
-  for (int a = -10; a <= -6; ++a)
+  for (int a = -10; a <= -6; a += 2)
     flush.push_back({std::int16_t(a), -10, 0, 50});
   const int fid = store.add(flush.data(), flush.size(), 20);
-  EXPECT_FLOAT_EQ(store.distance(fid, store, tid, 2.f), std::sqrt(5.f * 5.f));
+  EXPECT_FLOAT_EQ(store.distance(fid, store, tid, 2.f), 3.f); // three counts in bin 50
   // A template with nothing in common is far away.
   const auto other = flatPatch(20, 0, 40, rng);
   const int oid = store.add(other.data(), other.size(), 20);

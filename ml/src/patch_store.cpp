@@ -39,7 +39,7 @@ int PatchStore::add(const MemberRef* members, std::size_t count, int window)
   const int half = window / 2;
   // Key every member by (cell, slab, bin), sort, and run-length the keys: no per-patch
   // maps, one buffer reused across calls.
-  thread_local std::vector<std::uint32_t> keys;
+  thread_local std::vector<std::uint64_t> keys;
   keys.clear();
   keys.reserve(count);
   for (std::size_t k = 0; k < count; ++k) {
@@ -48,10 +48,33 @@ int PatchStore::add(const MemberRef* members, std::size_t count, int window)
       throw Error("PatchStore: member bin " + std::to_string(m.bin) + " >= d = " + std::to_string(dims_));
     const int ca = std::clamp((m.a + half) * G / (window + 1), 0, G - 1);
     const int cb = std::clamp((m.b + half) * G / (window + 1), 0, G - 1);
-    const std::uint32_t cell = std::uint32_t(cb * G + ca);
-    keys.push_back((cell << 21) | (std::uint32_t(slabOf(m.z, window)) << 16) | m.bin);
+    const std::uint64_t cell = std::uint64_t(cb * G + ca);
+    keys.push_back((cell << 21) | (std::uint64_t(slabOf(m.z, window)) << 16) | m.bin);
   }
-  std::sort(keys.begin(), keys.end());
+  // Keys are bin (16 bits), slab (5) and cell (up to 12 for G = 64): 9-bit LSD radix
+  // passes over the used bits (3 for G <= 8) beat std::sort on the ~10^4 members of a
+  // patch at N = 100.
+  {
+    int key_bits = 21;
+    while ((1 << (key_bits - 21)) < G * G)
+      ++key_bits;
+    thread_local std::vector<std::uint64_t> tmp;
+    tmp.resize(keys.size());
+    std::uint64_t* src = keys.data();
+    std::uint64_t* dst = tmp.data();
+    for (int shift = 0; shift < key_bits; shift += 9) {
+      std::uint32_t count[513] = {0};
+      for (std::size_t k = 0; k < keys.size(); ++k)
+        ++count[((src[k] >> shift) & 511u) + 1];
+      for (int b = 0; b < 512; ++b)
+        count[b + 1] += count[b];
+      for (std::size_t k = 0; k < keys.size(); ++k)
+        dst[count[(src[k] >> shift) & 511u]++] = src[k];
+      std::swap(src, dst);
+    }
+    if (src != keys.data())
+      std::copy(src, src + keys.size(), keys.data());
+  }
   thread_local std::vector<Cell> cells;
   thread_local std::vector<Entry> entries;
   cells.assign(std::size_t(G) * G, Cell{});
@@ -60,7 +83,8 @@ int PatchStore::add(const MemberRef* members, std::size_t count, int window)
     std::size_t e = k;
     while (e < keys.size() && keys[e] == keys[k])
       ++e;
-    const std::uint32_t cell = keys[k] >> 21, slab = (keys[k] >> 16) & 31u, bin = keys[k] & 0xFFFFu;
+    const std::uint32_t cell = std::uint32_t(keys[k] >> 21), slab = std::uint32_t(keys[k] >> 16) & 31u,
+                        bin = std::uint32_t(keys[k]) & 0xFFFFu;
     Cell& c = cells[cell];
     if (c.count == 0)
       c.begin = std::uint32_t(entries.size());
