@@ -289,6 +289,20 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
       if (!removeClutter(o.removal == ClutterRemoval::Fresh ? original : current, box, rendered,
                          rendered_labels, o, next))
         break; // the hypothesis is not in view: nothing to filter with
+      // The same crop again gives the same (deterministic) hypothesis: the refinement has
+      // converged, so the remaining iterations repeat this one without recomputing it.
+      bool same = true;
+      for (std::size_t i = 0; i < next.size() && same; ++i)
+        same = std::isfinite(next[i].z()) == std::isfinite(current[i].z());
+      if (same) {
+        while (int(res.iterations.size()) <= o.iterations) {
+          IhfIteration repeat = res.iterations.back();
+          repeat.seconds = repeat.seconds_features = repeat.seconds_forest = repeat.seconds_modes = 0;
+          res.iterations.push_back(repeat);
+          tops.push_back(tops.back());
+        }
+        break;
+      }
       current.swap(next);
     }
     if (res.iterations.empty())
