@@ -16,18 +16,14 @@ namespace {
 
 std::shared_ptr<IhfModel> smallForest()
 {
-  IhfTrainingOptions o;
-  o.views.level = 2;
-  o.views.min_elevation_deg = 10;
+  // The quick configuration, made smaller still: this test needs one good pose only.
+  IhfTrainingOptions o = IhfTrainingOptions::quick(0.8);
   o.views.rolls_deg = {-20, 0, 20};
-  o.views.radii = {0.8};
   o.scales = {1.0, 1.41};
   o.patches_per_view = 30;
-  o.N = 48;
-  o.hocp.d = 128;
   o.forest.max_depth = 16;
-  o.forest.min_leaf = 8;
   o.forest.templates = 10;
+  o.forest.thresholds = 15;
   return trainIhf(makeDemoObject(), o);
 }
 

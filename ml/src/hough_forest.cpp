@@ -41,12 +41,11 @@ public:
       Job job = std::move(stack.back());
       stack.pop_back();
       tree.depth = std::max(tree.depth, job.depth);
-      int left_count = 0;
       float threshold = 0;
       int tmpl = -1;
       std::vector<int> left, right;
       if (int(job.samples.size()) > o_.min_leaf && job.depth < o_.max_depth &&
-          findSplit(job.samples, tmpl, threshold, left_count)) {
+          findSplit(job.samples, tmpl, threshold)) {
         for (int s : job.samples)
           (data_.patches.distance(s, templates_, tmpl, o_.depth_eps_cells) <= threshold ? left : right)
               .push_back(s);
@@ -76,8 +75,7 @@ public:
   PatchStore& templates() { return templates_; }
 
 private:
-  bool findSplit(const std::vector<int>& samples, int& best_template, float& best_threshold,
-                 int& left_count)
+  bool findSplit(const std::vector<int>& samples, int& best_template, float& best_threshold)
   {
     // Score candidates on a bounded random subset of the node's samples.
     std::vector<int> eval = samples;
@@ -123,7 +121,6 @@ private:
       return false;
     best_template = templates_.addTemplateOf(data_.patches, best_sample);
     best_threshold = best.threshold;
-    left_count = best.left_count;
     return true;
   }
 

@@ -143,22 +143,6 @@ bool PatchStore::addRaw(int window, const std::vector<Cell>& cells, const std::v
   return true;
 }
 
-int PatchStore::addCopy(const PatchStore& other, int id)
-{
-  if (other.dims_ != dims_ || other.grid_ != grid_)
-    throw Error("PatchStore::addCopy: stores differ in d or grid");
-  const Cell* src = other.cells(id);
-  std::vector<Cell> cells(src, src + std::size_t(grid_) * grid_);
-  std::vector<Entry> entries;
-  for (auto& c : cells) {
-    const std::uint32_t b = c.begin;
-    c.begin = std::uint32_t(entries.size());
-    entries.insert(entries.end(), other.entries_.begin() + b, other.entries_.begin() + b + c.count);
-  }
-  addRaw(other.window_[id], cells, entries);
-  return int(window_.size()) - 1;
-}
-
 int PatchStore::addTemplateOf(const PatchStore& other, int id)
 {
   if (other.dims_ != dims_ || other.grid_ != grid_)

@@ -36,8 +36,6 @@ public:
   /** \brief Adds a patch with window side `window` (lattice cells) and its members.
    *  \return the patch id. Members outside the window are clamped to its border cells. */
   int add(const MemberRef* members, std::size_t count, int window);
-  /** \brief Copies patch `id` of `other` (same dims and grid) into this store. */
-  int addCopy(const PatchStore& other, int id);
   /** \brief Copies only what a template needs (histogram, window, cell slab masks):
    *  distance(s, *this, t) reads nothing else of t. ~0.8 kB instead of several kB. */
   int addTemplateOf(const PatchStore& other, int id);
