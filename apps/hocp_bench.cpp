@@ -36,7 +36,7 @@ void usage(std::ostream& os)
   os << "usage: hocp_bench --dataset DIR --out DIR --methods a,b,...\n"
         "                  [--models DIR] [--models-eval DIR] [--split NAME]\n"
         "                  [--objects 1,5] [--frames 3,8] [--max-targets N] [--seed N]\n"
-        "                  [--pr-top-k K] [--forests DIR] [--overwrite]\n"
+        "                  [--pr-top-k K] [--forests DIR] [--ihf-options k=v,...] [--overwrite]\n"
         "  Runs every method on every target (instances with visib_fract >= 0.1 in the\n"
         "  chosen frames, coarse box = bbox_obj +10% per side, seeded shift <= 5%) and\n"
         "  writes DIR/summary.json, DIR/<method>.csv, DIR/pr_curves.png, DIR/summary.md.\n"
@@ -46,6 +46,8 @@ void usage(std::ostream& os)
         "  --split        BOP split folder (default test)\n"
         "  --pr-top-k     hypotheses per target pooled into the PR curve (default 1)\n"
         "  --forests DIR  trained forests (obj_XXXXXX.ihf) for the ihf methods\n"
+        "  --ihf-options  inference options of the ihf methods, e.g. stride=6,psi1=0.95\n"
+        "                 (see hocp::setIhfOption; ihf-k0 always uses iterations=0)\n"
         "  methods:";
   for (const auto& n : methodNames())
     os << ' ' << n;
@@ -96,7 +98,7 @@ std::vector<int> parseIntList(const std::string& flag, const std::string& v)
 }
 
 struct Args {
-  std::string dataset, out, models, models_eval, split = "test", forests;
+  std::string dataset, out, models, models_eval, split = "test", forests, ihf_options;
   std::vector<std::string> methods;
   TargetOptions targets;
   int pr_top_k = 1;
@@ -141,6 +143,8 @@ Args parseArgs(int argc, char** argv)
       a.pr_top_k = int(parseInt(f, value(i), 1));
     else if (f == "--forests")
       a.forests = value(i);
+    else if (f == "--ihf-options")
+      a.ihf_options = value(i);
     else if (f == "--overwrite")
       a.overwrite = true;
     else
@@ -196,10 +200,12 @@ int run(const Args& args)
 
   // Methods first: an unknown name fails before any work.
 #ifdef HOCP_BENCH_WITH_IHF
-  apps::registerIhfMethods(std::make_shared<apps::ForestSource>(args.forests));
+  IhfOptions ihf_options;
+  setIhfOptions(ihf_options, args.ihf_options);
+  apps::registerIhfMethods(std::make_shared<apps::ForestSource>(args.forests), ihf_options);
 #else
-  if (!args.forests.empty())
-    throw Error("--forests: this build has no ihf methods");
+  if (!args.forests.empty() || !args.ihf_options.empty())
+    throw Error("--forests/--ihf-options: this build has no ihf methods");
 #endif
   std::vector<std::unique_ptr<RegistrationMethod>> methods;
   for (const auto& n : args.methods)

@@ -21,6 +21,7 @@ const char* kUsage =
     "  --camera CAM          BOP camera.json (fx, fy, cx, cy, width, height) or fx,fy,cx,cy\n"
     "  --depth-scale S       PNG value * S = millimetres (default 1, as in BOP)\n"
     "  --iterations K        refinement iterations (default 5)\n"
+    "  --ihf-options k=v,... other inference options, e.g. stride=6,silhouette_mask=1\n"
     "  --overlay OUT.png     depth image with the pose outline of every iteration\n"
     "  --overwrite           replace an existing overlay\n";
 
@@ -108,7 +109,8 @@ int main(int argc, char** argv)
   using namespace hocp;
   try {
     const cli::Args args(argc, argv,
-                         {"--forest", "--depth", "--camera", "--box", "--depth-scale", "--iterations", "--overlay"},
+                         {"--forest", "--depth", "--camera", "--box", "--depth-scale", "--iterations", "--overlay",
+                          "--ihf-options"},
                          {"--overwrite", "--help", "-h"});
     if (args.has("--help") || args.has("-h")) {
       std::printf("%s", kUsage);
@@ -125,6 +127,7 @@ int main(int argc, char** argv)
       throw std::invalid_argument("--box takes x,y,w,h");
     const Box box{int(b[0]), int(b[1]), int(b[2]), int(b[3])};
     IhfOptions io;
+    setIhfOptions(io, args.str("--ihf-options"));
     io.iterations = int(args.num("--iterations", io.iterations));
     const IhfResult r = IhfEstimator(model, io).estimate(depth, K, box);
     if (!r.ok) {
@@ -134,8 +137,10 @@ int main(int argc, char** argv)
     for (std::size_t k = 0; k < r.iterations.size(); ++k) {
       const auto& it = r.iterations[k];
       const Eigen::Vector3d t = it.pose.translation() * 1e3;
-      std::printf("iteration %zu: t = [%.1f %.1f %.1f] mm, score %.4f, %zu pixels, %zu patches, %.1f ms\n", k,
-                  t.x(), t.y(), t.z(), it.score, it.pixels, it.patches, it.seconds * 1e3);
+      std::printf("iteration %zu: t = [%.1f %.1f %.1f] mm, score %.4f, %zu pixels, %zu patches, %.1f ms"
+                  " (features %.1f, forest %.1f, modes %.1f)\n",
+                  k, t.x(), t.y(), t.z(), it.score, it.pixels, it.patches, it.seconds * 1e3,
+                  it.seconds_features * 1e3, it.seconds_forest * 1e3, it.seconds_modes * 1e3);
     }
     const Eigen::Matrix3d R = r.pose.linear();
     const Eigen::Vector3d t = r.pose.translation() * 1e3;

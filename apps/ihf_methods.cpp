@@ -33,8 +33,8 @@ namespace {
 
 class IhfMethod : public eval::RegistrationMethod {
 public:
-  IhfMethod(std::string name, int iterations, bool icp, std::shared_ptr<ForestSource> forests)
-    : name_(std::move(name)), iterations_(iterations), icp_(icp), forests_(std::move(forests))
+  IhfMethod(std::string name, IhfOptions options, bool icp, std::shared_ptr<ForestSource> forests)
+    : name_(std::move(name)), options_(options), icp_(icp), forests_(std::move(forests))
   {}
   std::string name() const override { return name_; }
 
@@ -42,9 +42,7 @@ protected:
   void train(const eval::ObjectModel& model) override
   {
     auto forest = forests_->get(model.obj_id);
-    IhfOptions o;
-    o.iterations = iterations_;
-    estimators_[model.obj_id] = std::make_unique<IhfEstimator>(forest, o);
+    estimators_[model.obj_id] = std::make_unique<IhfEstimator>(forest, options_);
   }
 
   eval::MethodResult run(const eval::MethodInput& in) override
@@ -75,7 +73,7 @@ protected:
 
 private:
   std::string name_;
-  int iterations_;
+  IhfOptions options_;
   bool icp_;
   std::shared_ptr<ForestSource> forests_;
   std::map<int, std::unique_ptr<IhfEstimator>> estimators_;
@@ -83,11 +81,14 @@ private:
 
 } // namespace
 
-void registerIhfMethods(std::shared_ptr<ForestSource> forests)
+void registerIhfMethods(std::shared_ptr<ForestSource> forests, const IhfOptions& base)
 {
-  eval::registerMethod("ihf-k0", [forests] { return std::make_unique<IhfMethod>("ihf-k0", 0, false, forests); });
-  eval::registerMethod("ihf", [forests] { return std::make_unique<IhfMethod>("ihf", 5, false, forests); });
-  eval::registerMethod("ihf+icp", [forests] { return std::make_unique<IhfMethod>("ihf+icp", 5, true, forests); });
+  IhfOptions k0 = base;
+  k0.iterations = 0;
+  // ihf and ihf+icp keep the base's k (5 unless --ihf-options says otherwise).
+  eval::registerMethod("ihf-k0", [=] { return std::make_unique<IhfMethod>("ihf-k0", k0, false, forests); });
+  eval::registerMethod("ihf", [=] { return std::make_unique<IhfMethod>("ihf", base, false, forests); });
+  eval::registerMethod("ihf+icp", [=] { return std::make_unique<IhfMethod>("ihf+icp", base, true, forests); });
 }
 
 } // namespace hocp::apps

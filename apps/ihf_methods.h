@@ -27,7 +27,8 @@ private:
   std::mutex mutex_;
 };
 
-/** \brief Registers ihf-k0, ihf and ihf+icp in the method registry. */
-void registerIhfMethods(std::shared_ptr<ForestSource> forests);
+/** \brief Registers ihf-k0, ihf and ihf+icp in the method registry. `base` holds the
+ *  inference options they share; each method sets only its iteration count. */
+void registerIhfMethods(std::shared_ptr<ForestSource> forests, const IhfOptions& base = {});
 
 } // namespace hocp::apps

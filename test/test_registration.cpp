@@ -9,6 +9,8 @@
 #include <cstdio>
 #include <fstream>
 #include <iterator>
+#include <limits>
+#include <thread>
 
 using namespace hocp;
 
@@ -198,5 +200,170 @@ TEST(Ihf, TimingBreakdownIsReported)
                 it.patches);
     EXPECT_GT(it.patches, 0u);
     EXPECT_LE(it.seconds_features + it.seconds_forest + it.seconds_modes, it.seconds + 1e-6);
+  }
+}
+
+namespace {
+// ADD of the pose against the truth over the object's vertices, as a fraction of its
+// diameter (the benchmark's correctness measure: correct below 0.1).
+double addFraction(const Pose& est, const Pose& truth)
+{
+  const Mesh object = makeDemoObject();
+  double sum = 0;
+  for (const auto& v : object.vertices)
+    sum += (est * v.cast<double>() - truth * v.cast<double>()).norm();
+  return sum / double(object.vertices.size()) / object.diameter();
+}
+} // namespace
+
+namespace {
+struct ClutterRun {
+  int correct_k0 = 0, correct_k5 = 0;
+  double capped_k0 = 0, capped_k5 = 0; ///< sums of ADD fractions capped at 1
+};
+
+// Registers the object in cluttered scenes of seeds 1..n (k = 5) and checks on the way
+// that clutter removal only ever removes pixels.
+ClutterRun registerClutteredScenes(int n, bool occluder, double occluder_height, const char* tag)
+{
+  const Mesh object = makeDemoObject();
+  ClutterRun run;
+  for (int s = 1; s <= n; ++s) {
+    ClutteredSceneOptions so;
+    so.seed = std::uint64_t(s);
+    so.occluder = occluder;
+    so.occluder_height = occluder_height;
+    const auto scene = makeClutteredScene(object, so);
+    IhfResult r;
+    registerScene(so, IhfOptions{}, &r);
+    if (!r.ok)
+      continue;
+    const double e0 = addFraction(r.iterations.front().pose, scene->object_pose);
+    const double e5 = addFraction(r.pose, scene->object_pose);
+    std::printf("[%s] seed %d (%.0f%% visible): ADD %.3f diam at k = 0, %.3f at k = 5; pixels %zu -> %zu\n",
+                tag, s, 100 * scene->visible_fraction, e0, e5, r.iterations.front().pixels,
+                r.iterations.back().pixels);
+    run.correct_k0 += e0 < 0.1;
+    run.correct_k5 += e5 < 0.1;
+    run.capped_k0 += std::min(e0, 1.0); // one lost scene must not decide the mean
+    run.capped_k5 += std::min(e5, 1.0);
+    for (std::size_t k = 1; k < r.iterations.size(); ++k)
+      EXPECT_LE(r.iterations[k].pixels, r.iterations[k - 1].pixels) << "removal only removes";
+    EXPECT_LT(r.iterations.back().pixels, r.iterations.front().pixels) << "the table in the box was removed";
+  }
+  std::printf("[%s] correct %d/%d at k = 0, %d/%d at k = 5; mean capped ADD %.3f -> %.3f diam\n", tag,
+              run.correct_k0, n, run.correct_k5, n, run.capped_k0 / n, run.capped_k5 / n);
+  return run;
+}
+} // namespace
+
+// Bounds: correct = ADD below 0.1 of the diameter, as in the benchmark. The test forest is
+// small (N = 48, d = 128, 325 views); the LM-O forests are far larger.
+TEST(Ihf, RecoversPosesAmongClutterAndRefinementDoesNotHurt)
+{
+  const int n = 8; // table and five distractors around the object, all of it visible
+  const ClutterRun run = registerClutteredScenes(n, false, 0, "clutter ");
+  EXPECT_GE(run.correct_k5, 5) << "most cluttered scenes are registered";
+  EXPECT_LE(run.capped_k5, run.capped_k0 + 0.02 * n) << "refinement does not make the error worse on average";
+}
+
+TEST(Ihf, RecoversSomePosesBehindAnOccluder)
+{
+  // An occluder hides 0-30% of the object's height (60-85% of it stays visible). The small
+  // forest is weak here (doc/registration.md): the bound is loose and states that.
+  const ClutterRun run = registerClutteredScenes(8, true, 0.15, "occluded");
+  EXPECT_GE(run.correct_k5, 2);
+}
+
+TEST(Ihf, DepthFitHasItsKnownValues)
+{
+  const Intrinsics K = Intrinsics::linemod();
+  const Box box{100, 100, 20, 10};
+  DepthImage rendered(K.width, K.height, 0.f);
+  for (int y = 100; y < 110; ++y)
+    for (int x = 100; x < 110; ++x) // the left half of the box is covered at 1 m
+      rendered(x, y) = 1.0f;
+  std::vector<Eigen::Vector3f> crop(200, Eigen::Vector3f(0, 0, 1.0f));
+  EXPECT_NEAR(depthFit(crop, box, rendered, 0.01), 1.0, 1e-6) << "a perfect fit";
+  for (auto& p : crop)
+    p.z() = 1.005f; // half the tolerance behind: 1 - 0.5^2
+  EXPECT_NEAR(depthFit(crop, box, rendered, 0.01), 0.75, 1e-3);
+  for (auto& p : crop)
+    p.z() = 0.9f; // an occluder in front everywhere: all misses
+  EXPECT_EQ(depthFit(crop, box, rendered, 0.01), 0.0);
+  for (int x = 0; x < 20; ++x) // no depth in the top row: those pixels do not count
+    crop[std::size_t(x)].z() = std::numeric_limits<float>::quiet_NaN();
+  for (int i = 20; i < 200; ++i)
+    crop[std::size_t(i)].z() = 1.0f;
+  EXPECT_NEAR(depthFit(crop, box, rendered, 0.01), 1.0, 1e-6);
+  EXPECT_EQ(depthFit(crop, box, DepthImage(K.width, K.height, 0.f), 0.01), 0.0) << "nothing rendered";
+  EXPECT_EQ(depthFit(std::vector<Eigen::Vector3f>(5), box, rendered, 0.01), 0.0) << "wrong crop size";
+}
+
+TEST(Ihf, VerificationPutsTheBestFittingHypothesisFirst)
+{
+  ClutteredSceneOptions so;
+  so.seed = 3;
+  IhfOptions io;
+  io.iterations = 0;
+  IhfResult r;
+  registerScene(so, io, &r);
+  ASSERT_TRUE(r.ok);
+  ASSERT_FALSE(r.top.empty());
+  EXPECT_DOUBLE_EQ(r.score, r.top.front().fit) << "with verify the score is the fit";
+  for (const auto& h : r.top) {
+    EXPECT_GE(h.fit, 0.0);
+    EXPECT_LE(h.fit, 1.0);
+    if (h.votes == r.top.front().votes) // the strongest centre's rotations, ranked by fit
+      EXPECT_LE(h.fit, r.top.front().fit);
+  }
+  io.verify = false;
+  registerScene(so, io, &r);
+  EXPECT_DOUBLE_EQ(r.score, r.top.front().votes) << "without verify the score is the vote mass";
+}
+
+TEST(Ihf, OptionsByName)
+{
+  IhfOptions o;
+  setIhfOptions(o, "stride=6,psi1=0.95,removal=fresh,silhouette_mask=1,verify=0");
+  EXPECT_EQ(o.stride, 6);
+  EXPECT_DOUBLE_EQ(o.psi1, 0.95);
+  EXPECT_EQ(o.removal, ClutterRemoval::Fresh);
+  EXPECT_TRUE(o.silhouette_mask);
+  EXPECT_FALSE(o.verify);
+  EXPECT_THROW(setIhfOptions(o, "strides=6"), Error);
+  EXPECT_THROW(setIhfOptions(o, "stride=6.5"), Error);
+  EXPECT_THROW(setIhfOptions(o, "psi1=abc"), Error);
+  EXPECT_THROW(setIhfOptions(o, "removal=sometimes"), Error);
+  EXPECT_THROW(setIhfOptions(o, "stride"), Error);
+  setIhfOptions(o, ""); // nothing to change
+  EXPECT_EQ(o.stride, 6);
+}
+
+TEST(Ihf, OneForestSharedByParallelThreadsGivesTheSequentialPoses)
+{
+  const Mesh object = makeDemoObject();
+  std::vector<std::unique_ptr<ClutteredScene>> scenes;
+  for (int s = 1; s <= 4; ++s) {
+    ClutteredSceneOptions so;
+    so.seed = std::uint64_t(s);
+    scenes.push_back(makeClutteredScene(object, so));
+  }
+  IhfOptions io;
+  io.iterations = 2;
+  const IhfEstimator est(demoForest(), io); // one estimator, one forest, shared
+  std::vector<IhfResult> sequential, parallel(scenes.size());
+  for (const auto& sc : scenes)
+    sequential.push_back(est.estimate(sc->depth, sc->K, sc->object_box));
+  std::vector<std::thread> threads;
+  for (std::size_t i = 0; i < scenes.size(); ++i)
+    threads.emplace_back([&, i] { parallel[i] = est.estimate(scenes[i]->depth, scenes[i]->K, scenes[i]->object_box); });
+  for (auto& t : threads)
+    t.join();
+  for (std::size_t i = 0; i < scenes.size(); ++i) {
+    ASSERT_EQ(sequential[i].ok, parallel[i].ok);
+    EXPECT_TRUE(sequential[i].pose.isApprox(parallel[i].pose, 1e-12)) << "scene " << i;
+    EXPECT_EQ(sequential[i].score, parallel[i].score);
+    EXPECT_EQ(sequential[i].iterations.size(), parallel[i].iterations.size());
   }
 }

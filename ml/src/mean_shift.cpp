@@ -59,27 +59,35 @@ std::vector<TranslationMode> translationModes(const std::vector<Eigen::Vector3f>
                     [](const auto& a, const auto& b) { return a.first > b.first; });
   seeds.resize(n_seeds);
 
-  const double inv2s2 = 1.0 / (2.0 * o.sigma * o.sigma);
-  const double cut2 = std::pow(o.cutoff * o.sigma, 2);
-  std::vector<std::size_t> near;
+  // Kernel terms in float (expf): the votes are float and this loop dominates; the sums
+  // stay double.
+  const float inv2s2 = float(1.0 / (2.0 * o.sigma * o.sigma));
+  const float cut2 = float(std::pow(o.cutoff * o.sigma, 2));
+  std::vector<Eigen::Vector3f> near;
+  std::vector<float> near_w;
   for (const auto& seed : seeds) {
     Eigen::Vector3d m = seed.second;
-    // Votes that can influence this seed's trajectory: within the cutoff plus a margin.
+    // Votes that can influence this seed's trajectory: within the cutoff plus a margin,
+    // copied so that the iterations stream through contiguous memory.
     near.clear();
+    near_w.clear();
     const double gather2 = std::pow((o.cutoff + 2.0) * o.sigma, 2);
     for (std::size_t i = 0; i < votes.size(); ++i)
-      if (weights[i] > 0 && (votes[i].cast<double>() - m).squaredNorm() < gather2)
-        near.push_back(i);
+      if (weights[i] > 0 && (votes[i].cast<double>() - m).squaredNorm() < gather2) {
+        near.push_back(votes[i]);
+        near_w.push_back(weights[i]);
+      }
     double mass = 0;
     for (int it = 0; it < o.max_iterations; ++it) {
       Eigen::Vector3d num = Eigen::Vector3d::Zero();
       double den = 0;
-      for (std::size_t i : near) {
-        const double d2 = (votes[i].cast<double>() - m).squaredNorm();
+      const Eigen::Vector3f mf = m.cast<float>();
+      for (std::size_t i = 0; i < near.size(); ++i) {
+        const float d2 = (near[i] - mf).squaredNorm();
         if (d2 > cut2)
           continue;
-        const double k = weights[i] * std::exp(-d2 * inv2s2);
-        num += k * votes[i].cast<double>();
+        const double k = near_w[i] * std::exp(-d2 * inv2s2);
+        num += k * near[i].cast<double>();
         den += k;
       }
       mass = den;
@@ -89,6 +97,12 @@ std::vector<TranslationMode> translationModes(const std::vector<Eigen::Vector3f>
       const double step = (next - m).norm();
       m = next;
       if (step < o.tolerance * o.sigma)
+        break;
+      // A trajectory that reaches a converged mode ends there: stop following it.
+      for (const auto& md : modes)
+        if ((md.position.cast<double>() - m).norm() < 0.25 * o.sigma)
+          mass = -1;
+      if (mass < 0)
         break;
     }
     if (mass <= 0)

@@ -31,79 +31,95 @@ PatchStore::PatchStore(int dims, int grid) : dims_(dims), grid_(grid)
     throw Error("PatchStore: dims must be 1..65535 and grid 1..64");
 }
 
+void PatchStore::clear()
+{
+  window_.clear();
+  cells_.clear();
+  entries_.clear();
+  hist_.clear();
+}
+
 int PatchStore::add(const MemberRef* members, std::size_t count, int window)
+{
+  thread_local std::vector<ColumnRun> runs;
+  runs.resize(count);
+  for (std::size_t k = 0; k < count; ++k)
+    runs[k] = {members[k].a, members[k].b, members[k].z, 1, &members[k].bin};
+  return addRuns(runs.data(), runs.size(), window);
+}
+
+int PatchStore::addRuns(const ColumnRun* runs, std::size_t n_runs, int window)
 {
   if (window < 1)
     window = 1;
   const int G = grid_;
   const int half = window / 2;
-  // Key every member by (cell, slab, bin), sort, and run-length the keys: no per-patch
-  // maps, one buffer reused across calls.
-  thread_local std::vector<std::uint64_t> keys;
-  keys.clear();
-  keys.reserve(count);
-  for (std::size_t k = 0; k < count; ++k) {
-    const MemberRef& m = members[k];
-    if (m.bin >= dims_)
-      throw Error("PatchStore: member bin " + std::to_string(m.bin) + " >= d = " + std::to_string(dims_));
-    const int ca = std::clamp((m.a + half) * G / (window + 1), 0, G - 1);
-    const int cb = std::clamp((m.b + half) * G / (window + 1), 0, G - 1);
-    const std::uint64_t cell = std::uint64_t(cb * G + ca);
-    keys.push_back((cell << 21) | (std::uint64_t(slabOf(m.z, window)) << 16) | m.bin);
-  }
-  // Keys are bin (16 bits), slab (5) and cell (up to 12 for G = 64): 9-bit LSD radix
-  // passes over the used bits (3 for G <= 8) beat std::sort on the ~10^4 members of a
-  // patch at N = 100.
-  {
-    int key_bits = 21;
-    while ((1 << (key_bits - 21)) < G * G)
-      ++key_bits;
-    thread_local std::vector<std::uint64_t> tmp;
-    tmp.resize(keys.size());
-    std::uint64_t* src = keys.data();
-    std::uint64_t* dst = tmp.data();
-    for (int shift = 0; shift < key_bits; shift += 9) {
-      std::uint32_t count[513] = {0};
-      for (std::size_t k = 0; k < keys.size(); ++k)
-        ++count[((src[k] >> shift) & 511u) + 1];
-      for (int b = 0; b < 512; ++b)
-        count[b + 1] += count[b];
-      for (std::size_t k = 0; k < keys.size(); ++k)
-        dst[count[(src[k] >> shift) & 511u]++] = src[k];
-      std::swap(src, dst);
+  // Bucket the members by (cell, slab) with a counting sort, then count bins within each
+  // bucket: two passes over the ~10^4 members of a patch at N = 100 and no comparison
+  // sort. Entry order inside a cell does not matter to distance().
+  const std::size_t n_buckets = std::size_t(G) * G * kSlabs;
+  thread_local std::vector<std::uint32_t> bucket_of, start, bin_count, fill;
+  thread_local std::vector<std::uint16_t> bins_in, bins_sorted, touched;
+  thread_local std::vector<std::uint8_t> slab_of_z; // slab by z + window, same formula as slabOf
+  slab_of_z.resize(2 * std::size_t(window) + 1);
+  for (int z = -window; z <= window; ++z)
+    slab_of_z[std::size_t(z + window)] = std::uint8_t(slabOf(z, window));
+  bucket_of.clear();
+  bins_in.clear();
+  start.assign(n_buckets + 1, 0);
+  for (std::size_t r = 0; r < n_runs; ++r) {
+    const ColumnRun& run = runs[r];
+    const int ca = std::clamp((run.a + half) * G / (window + 1), 0, G - 1);
+    const int cb = std::clamp((run.b + half) * G / (window + 1), 0, G - 1);
+    const std::uint32_t cell_base = std::uint32_t((cb * G + ca) * kSlabs);
+    for (int k = 0; k < run.len; ++k) {
+      const std::uint16_t bin = run.bins[k];
+      if (bin >= dims_)
+        throw Error("PatchStore: member bin " + std::to_string(bin) + " >= d = " + std::to_string(dims_));
+      const int z = run.z0 + k;
+      const int slab = z < -window ? 0 : z > window ? kSlabs - 1 : slab_of_z[std::size_t(z + window)];
+      bucket_of.push_back(cell_base + std::uint32_t(slab));
+      bins_in.push_back(bin);
+      ++start[cell_base + std::uint32_t(slab) + 1];
     }
-    if (src != keys.data())
-      std::copy(src, src + keys.size(), keys.data());
   }
+  const std::size_t count = bins_in.size();
+  for (std::size_t b = 0; b < n_buckets; ++b)
+    start[b + 1] += start[b];
+  bins_sorted.resize(count);
+  fill.assign(start.begin(), start.end() - 1);
+  for (std::size_t k = 0; k < count; ++k)
+    bins_sorted[fill[bucket_of[k]]++] = bins_in[k];
   thread_local std::vector<Cell> cells;
   thread_local std::vector<Entry> entries;
   cells.assign(std::size_t(G) * G, Cell{});
   entries.clear();
-  for (std::size_t k = 0; k < keys.size();) {
-    std::size_t e = k;
-    while (e < keys.size() && keys[e] == keys[k])
-      ++e;
-    const std::uint32_t cell = std::uint32_t(keys[k] >> 21), slab = std::uint32_t(keys[k] >> 16) & 31u,
-                        bin = std::uint32_t(keys[k]) & 0xFFFFu;
-    Cell& c = cells[cell];
-    if (c.count == 0)
-      c.begin = std::uint32_t(entries.size());
-    c.slabs |= 1u << slab;
-    // Counts above 255 are split over several entries with the same key.
-    for (std::size_t left = e - k; left > 0;) {
-      const std::size_t part = std::min<std::size_t>(left, 255);
-      entries.push_back({std::uint16_t(bin), std::uint8_t(slab), std::uint8_t(part)});
-      ++c.count;
-      left -= part;
-    }
-    k = e;
-  }
-  // Empty cells start where the previous cell ended (addRaw checks contiguity).
+  bin_count.assign(std::size_t(dims_), 0);
   std::uint32_t next = 0;
-  for (Cell& c : cells) {
-    if (c.count == 0)
-      c.begin = next;
-    next = c.begin + c.count;
+  for (std::size_t cell = 0; cell < cells.size(); ++cell) {
+    Cell& c = cells[cell];
+    c.begin = next;
+    for (int slab = 0; slab < kSlabs; ++slab) {
+      const std::size_t b = cell * kSlabs + std::size_t(slab);
+      if (start[b] == start[b + 1])
+        continue;
+      c.slabs |= 1u << slab;
+      touched.clear();
+      for (std::uint32_t k = start[b]; k < start[b + 1]; ++k)
+        if (bin_count[bins_sorted[k]]++ == 0)
+          touched.push_back(bins_sorted[k]);
+      for (std::uint16_t bin : touched) {
+        // Counts above 255 are split over several entries with the same key.
+        for (std::uint32_t left = bin_count[bin]; left > 0;) {
+          const std::uint32_t part = std::min<std::uint32_t>(left, 255);
+          entries.push_back({bin, std::uint8_t(slab), std::uint8_t(part)});
+          ++c.count;
+          left -= part;
+        }
+        bin_count[bin] = 0;
+      }
+    }
+    next = c.begin + c.count; // empty cells start where the previous one ended
   }
   addRaw(window, cells, entries);
   return int(window_.size()) - 1;
@@ -181,17 +197,20 @@ std::size_t PatchStore::memberCount(int id) const
 float PatchStore::distance(int s, const PatchStore& templates, int t, float eps_cells) const
 {
   const int d = dims_;
-  thread_local std::vector<float> diff;
-  diff.resize(d);
+  // Counts and dropped counts are integers: exact int arithmetic, which also vectorises.
+  thread_local std::vector<std::int32_t> diff_buffer;
+  diff_buffer.resize(d);
+  std::int32_t* diff = diff_buffer.data();
   const std::uint16_t* hs = histogram(s);
   const std::uint16_t* ht = templates.histogram(t);
   for (int k = 0; k < d; ++k)
-    diff[k] = float(hs[k]) - float(ht[k]);
+    diff[k] = std::int32_t(hs[k]) - std::int32_t(ht[k]);
   const Cell* cs = cells(s);
   const Cell* ct = templates.cells(t);
   // eps in slabs of T's window, rounded up.
   const int k = int(std::ceil(eps_cells * kSlabs / float(templates.window_[t]) - 1e-6f));
   const int n_cells = grid_ * grid_;
+  const Entry* entries = entries_.data();
   for (int c = 0; c < n_cells; ++c) {
     const Cell& a = cs[c];
     if (a.count == 0)
@@ -199,14 +218,15 @@ float PatchStore::distance(int s, const PatchStore& templates, int t, float eps_
     const std::uint32_t allowed = dilate(ct[c].slabs, k);
     if ((a.slabs & ~allowed) == 0)
       continue; // every member of this cell is explained by T
+    // Branch-free: whether an entry is dropped is data-dependent and mispredicts often.
+    const std::uint32_t dropped = ~allowed;
     for (std::uint32_t e = a.begin; e < a.begin + a.count; ++e)
-      if (!((allowed >> entries_[e].slab) & 1u))
-        diff[entries_[e].bin] -= float(entries_[e].count);
+      diff[entries[e].bin] -= std::int32_t(entries[e].count & (0u - ((dropped >> entries[e].slab) & 1u)));
   }
-  double sum = 0;
+  std::int64_t sum = 0;
   for (int k = 0; k < d; ++k)
-    sum += double(diff[k]) * diff[k];
-  return float(std::sqrt(sum));
+    sum += std::int64_t(diff[k]) * diff[k];
+  return float(std::sqrt(double(sum)));
 }
 
 } // namespace hocp::ml

@@ -71,6 +71,29 @@ bool removeClutter(const std::vector<Eigen::Vector3f>& in, const Box& box, const
   return true;
 }
 
+double depthFit(const std::vector<Eigen::Vector3f>& crop, const Box& box, const DepthImage& rendered,
+                double tolerance)
+{
+  if (crop.size() != std::size_t(box.width) * box.height || !(tolerance > 0))
+    return 0;
+  double sum = 0;
+  std::size_t n = 0;
+  for (int y = 0; y < box.height; ++y)
+    for (int x = 0; x < box.width; ++x) {
+      if (!rendered.inside(box.x + x, box.y + y))
+        continue;
+      const float zh = rendered(box.x + x, box.y + y);
+      const float z = crop[std::size_t(y) * box.width + x].z();
+      if (!(zh > 0) || !std::isfinite(z))
+        continue;
+      ++n;
+      const double r = (z - zh) / tolerance;
+      if (std::abs(r) < 1)
+        sum += 1 - r * r;
+    }
+  return n ? sum / double(n) : 0.0;
+}
+
 IhfEstimator::IhfEstimator(std::shared_ptr<const IhfModel> model, const IhfOptions& options)
   : model_(std::move(model)), options_(options)
 {
@@ -182,6 +205,9 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
     std::vector<int> ids;
     std::vector<const ml::Leaf*> leaves;
     std::vector<std::vector<IhfHypothesis>> tops;
+    // Buffers reused by the iterations (their memory stays between them).
+    ml::PatchStore query(m.forest.templates().dims(), m.forest.templates().grid());
+    Vote votes;
 
     for (int k = 0; k <= o.iterations; ++k) {
       const auto t_it = Clock::now();
@@ -203,10 +229,12 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
       const PatchSet& patches = computer.patches();
       it.control_points = computer.lattice().size();
       it.object_scale = computer.cloud().extent.maxCoeff();
-      ml::PatchStore query(m.forest.templates().dims(), m.forest.templates().grid());
+      query.clear();
       detail::addPatchesToStore(patches, bins, m.options.N, query, ids);
 
-      Vote votes;
+      votes.centres.clear();
+      votes.rotations.clear();
+      votes.weights.clear();
       for (std::size_t i = 0; i < ids.size(); ++i) {
         if (ids[i] < 0)
           continue;
@@ -260,19 +288,35 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
         if (t > 0)
           rst.max_seeds = 4;
         const auto rmodes = ml::rotationModes(near.rotations, near.weights, rst);
-        if (rmodes.empty())
-          continue;
-        IhfHypothesis h;
-        const Eigen::Matrix3f R = rmodes[0].rotation.toRotationMatrix();
-        h.pose.linear() = R.cast<double>();
-        h.pose.translation() = (tmodes[t].position - R * c_m).cast<double>();
-        h.score = tmodes[t].mass / double(it.patches);
-        hyps.push_back(h);
+        // With verification the strongest centre also tries its next rotation modes.
+        const std::size_t n_rot = o.verify && t == 0 ? std::size_t(std::max(1, o.verify_rotations)) : 1;
+        for (std::size_t r = 0; r < rmodes.size() && r < n_rot; ++r) {
+          IhfHypothesis h;
+          const Eigen::Matrix3f R = rmodes[r].rotation.toRotationMatrix();
+          h.pose.linear() = R.cast<double>();
+          h.pose.translation() = (tmodes[t].position - R * c_m).cast<double>();
+          h.votes = h.score = tmodes[t].mass / double(it.patches);
+          hyps.push_back(h);
+        }
       }
       if (hyps.empty()) {
         if (k == 0)
           throw Error("no rotation mode");
         break;
+      }
+      if (o.verify) {
+        // Every hypothesis is scored by its fit, but only the rotations of the strongest
+        // centre are re-ranked by it: other centres can fit background (a pose sunk into
+        // the table fits the table) better than a coarse pose fits the object.
+        for (auto& h : hyps) {
+          renderer.render({RenderItem{&m.mesh, h.pose, 1}}, rendered, nullptr);
+          h.score = h.fit = depthFit(original, box, rendered, o.verify_tolerance * phi);
+        }
+        std::size_t n_first = 0;
+        while (n_first < hyps.size() && hyps[n_first].votes == hyps[0].votes)
+          ++n_first;
+        std::stable_sort(hyps.begin(), hyps.begin() + n_first,
+                         [](const auto& a, const auto& b) { return a.fit > b.fit; });
       }
       it.seconds_modes = secondsSince(t_modes);
       it.pose = hyps[0].pose;

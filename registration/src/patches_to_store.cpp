@@ -8,15 +8,16 @@ void addPatchesToStore(const PatchSet& patches, HoCPExtractor& bins, int N, ml::
   ids.assign(patches.n, -1);
   const int w = patches.window;
   const BinTable& table = bins.table(w, N);
-  std::vector<ml::MemberRef> refs;
+  std::vector<ml::ColumnRun> runs;
   for (std::size_t i = 0; i < patches.n; ++i) {
     if (!patches.valid[i])
       continue;
-    refs.clear();
-    patches.forEachMember(i, [&](int a, int b, int z, std::uint32_t) {
-      refs.push_back({std::int16_t(a), std::int16_t(b), std::int16_t(z), table.bins(a, b)[z]});
-    });
-    ids[i] = store.add(refs.data(), refs.size(), w);
+    runs.clear();
+    for (std::uint32_t r = patches.run_begin[i]; r < patches.run_begin[i + 1]; ++r) {
+      const MemberRun& m = patches.runs[r];
+      runs.push_back({m.a, m.b, m.z0, m.len, table.bins(m.a, m.b) + m.z0});
+    }
+    ids[i] = store.addRuns(runs.data(), runs.size(), w);
   }
 }
 

@@ -83,11 +83,11 @@ std::unique_ptr<ClutteredScene> makeClutteredScene(const Mesh& object,
     double ang, rad;
     Mesh m;
     if (occ) {
-      // Between the camera and the object, tall enough to hide about its lower half.
+      // Between the camera and the object, tall enough to hide a lower part of it.
       ang = az + (uni(rng) - 0.5) * 0.4;
       rad = r_obj + 0.03;
       const double obj_h = object.bounds().sizes().z();
-      const double h = rad * std::tan(el) + (0.3 + 0.3 * uni(rng)) * obj_h;
+      const double h = rad * std::tan(el) + (o.occluder_height - 0.15 + 0.3 * uni(rng)) * obj_h;
       m = makeBox({0.03f, float(0.06 + 0.04 * uni(rng)), float(h)});
     }
     else {

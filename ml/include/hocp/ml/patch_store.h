@@ -23,6 +23,13 @@ struct MemberRef {
   std::uint16_t bin = 0;
 };
 
+/** \brief A column of members: offsets (a, b, z0 + k), k = 0 .. len - 1, with bins[k]. */
+struct ColumnRun {
+  std::int16_t a = 0, b = 0, z0 = 0;
+  std::uint16_t len = 0;
+  const std::uint16_t* bins = nullptr;
+};
+
 class PatchStore {
 public:
   PatchStore() = default;
@@ -30,12 +37,16 @@ public:
   PatchStore(int dims, int grid);
 
   int dims() const { return dims_; }
+  /** \brief Removes every patch and keeps the memory for the next ones. */
+  void clear();
   int grid() const { return grid_; }
   std::size_t size() const { return window_.size(); }
 
   /** \brief Adds a patch with window side `window` (lattice cells) and its members.
    *  \return the patch id. Members outside the window are clamped to its border cells. */
   int add(const MemberRef* members, std::size_t count, int window);
+  /** \brief The same from columns of members (what HoCP patches hold): no per-member copy. */
+  int addRuns(const ColumnRun* runs, std::size_t count, int window);
   /** \brief Copies only what a template needs (histogram, window, cell slab masks):
    *  distance(s, *this, t) reads nothing else of t. ~0.8 kB instead of several kB. */
   int addTemplateOf(const PatchStore& other, int id);

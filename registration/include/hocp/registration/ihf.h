@@ -88,7 +88,22 @@ struct IhfOptions {
   double translation_sigma = 0.075; ///< fraction of the diameter
   double rotation_sigma_deg = 12;
   int top_k = 5;
+  /// Not in the paper: rank the hypotheses of every iteration by how well their rendered
+  /// depth fits the crop (depthFit()), so that a view-ambiguous object (a driller seen
+  /// from the front or the back) takes the rotation the depth supports, not the one with
+  /// most votes. The output score is then the fit.
+  bool verify = true;
+  int verify_rotations = 3;       ///< rotation modes of the strongest centre tried
+  double verify_tolerance = 0.2;  ///< depth residual scale, fraction of the diameter
 };
+
+/** \brief Sets one option by name, as the apps' --ihf-options key=value,... take it:
+ *  iterations, psi1, psi2, removal (cumulative|fresh), silhouette_mask (0|1),
+ *  silhouette_dilation, output_best (0|1), stride, depth_gate (0|1), translation_sigma,
+ *  rotation_sigma_deg, top_k, verify (0|1), verify_rotations, verify_tolerance. \throws hocp::Error naming an unknown key or a bad value. */
+void setIhfOption(IhfOptions& options, const std::string& key, const std::string& value);
+/** \brief Applies a comma-separated list of key=value pairs with setIhfOption(). */
+void setIhfOptions(IhfOptions& options, const std::string& list);
 
 struct IhfIteration {
   Pose pose = Pose::Identity();
@@ -103,7 +118,9 @@ struct IhfIteration {
 
 struct IhfHypothesis {
   Pose pose = Pose::Identity();
-  double score = 0;
+  double score = 0; ///< what ranks the hypotheses: fit with verify, else votes
+  double votes = 0; ///< kernel vote mass at the mode / patches (the paper's score)
+  double fit = 0;   ///< depthFit() of the hypothesis (0 without verify)
 };
 
 struct IhfResult {
@@ -124,6 +141,13 @@ struct IhfResult {
 bool removeClutter(const std::vector<Eigen::Vector3f>& in, const Box& box, const DepthImage& rendered,
                    const LabelImage& rendered_labels, const IhfOptions& options,
                    std::vector<Eigen::Vector3f>& out);
+
+/** \brief How well a rendered hypothesis explains a crop, in [0, 1]: over the box pixels
+ *  the hypothesis covers and the crop has depth for, the mean of max(0, 1 - (r / tol)^2)
+ *  with r the depth residual. Occluders in front count as misses. 0 if nothing overlaps.
+ *  \param crop box-sized organized points (NaN = no depth); \param rendered full image. */
+double depthFit(const std::vector<Eigen::Vector3f>& crop, const Box& box, const DepthImage& rendered,
+                double tolerance);
 
 /** \brief Registers one object in depth crops. Thread-safe: estimate() is const and
  *  keeps its buffers local, so one estimator (or one model) serves many threads. */

@@ -21,6 +21,7 @@ struct ClutteredSceneOptions {
   double camera_elevation_deg = 40; ///< camera above the table plane
   int distractors = 5;              ///< solids on the table around the object
   bool occluder = true;             ///< one distractor between camera and object
+  double occluder_height = 0.45;    ///< mean fraction of the object's height it hides (+/- 0.15)
   bool table = true;
 };
 

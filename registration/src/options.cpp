@@ -1,0 +1,95 @@
+#include <hocp/registration/ihf.h>
+
+#include <cmath>
+#include <cstdlib>
+
+namespace hocp {
+
+namespace {
+double number(const std::string& key, const std::string& value)
+{
+  char* end = nullptr;
+  const double v = std::strtod(value.c_str(), &end);
+  if (value.empty() || *end != '\0' || !std::isfinite(v))
+    throw Error("IHF option " + key + ": '" + value + "' is not a number");
+  return v;
+}
+int integer(const std::string& key, const std::string& value)
+{
+  const double v = number(key, value);
+  if (v != double(int(v)))
+    throw Error("IHF option " + key + ": '" + value + "' is not an integer");
+  return int(v);
+}
+bool flag(const std::string& key, const std::string& value)
+{
+  if (value == "1" || value == "true" || value == "on")
+    return true;
+  if (value == "0" || value == "false" || value == "off")
+    return false;
+  throw Error("IHF option " + key + ": '" + value + "' is not 0/1");
+}
+} // namespace
+
+void setIhfOption(IhfOptions& o, const std::string& key, const std::string& value)
+{
+  if (key == "iterations")
+    o.iterations = integer(key, value);
+  else if (key == "psi1")
+    o.psi1 = number(key, value);
+  else if (key == "psi2")
+    o.psi2 = number(key, value);
+  else if (key == "removal") {
+    if (value == "cumulative")
+      o.removal = ClutterRemoval::Cumulative;
+    else if (value == "fresh")
+      o.removal = ClutterRemoval::Fresh;
+    else
+      throw Error("IHF option removal: '" + value + "' is not cumulative or fresh");
+  }
+  else if (key == "silhouette_mask")
+    o.silhouette_mask = flag(key, value);
+  else if (key == "silhouette_dilation")
+    o.silhouette_dilation = integer(key, value);
+  else if (key == "output_best")
+    o.output_best = flag(key, value);
+  else if (key == "stride")
+    o.stride = integer(key, value);
+  else if (key == "depth_gate")
+    o.depth_gate = flag(key, value);
+  else if (key == "translation_sigma")
+    o.translation_sigma = number(key, value);
+  else if (key == "rotation_sigma_deg")
+    o.rotation_sigma_deg = number(key, value);
+  else if (key == "top_k")
+    o.top_k = integer(key, value);
+  else if (key == "verify")
+    o.verify = flag(key, value);
+  else if (key == "verify_rotations")
+    o.verify_rotations = integer(key, value);
+  else if (key == "verify_tolerance")
+    o.verify_tolerance = number(key, value);
+  else
+    throw Error("unknown IHF option '" + key +
+                "' (iterations, psi1, psi2, removal, silhouette_mask, silhouette_dilation, output_best, "
+                "stride, depth_gate, translation_sigma, rotation_sigma_deg, top_k, verify, verify_rotations, "
+                "verify_tolerance)");
+}
+
+void setIhfOptions(IhfOptions& o, const std::string& list)
+{
+  std::size_t begin = 0;
+  while (begin < list.size()) {
+    std::size_t end = list.find(',', begin);
+    if (end == std::string::npos)
+      end = list.size();
+    const std::string item = list.substr(begin, end - begin);
+    const std::size_t eq = item.find('=');
+    if (eq == std::string::npos || eq == 0)
+      throw Error("IHF option '" + item + "' is not key=value");
+    setIhfOption(o, item.substr(0, eq), item.substr(eq + 1));
+    begin = end + 1;
+  }
+}
+
+} // namespace hocp
