@@ -6,6 +6,7 @@
 #include <hocp/eval/metrics.h>
 #include <hocp/eval/report.h>
 #include <hocp/eval/targets.h>
+#include <hocp/render/atomic_file.h>
 #include <hocp/render/pcl_conversions.h>
 
 #ifdef HOCP_BENCH_WITH_IHF
@@ -99,6 +100,7 @@ std::vector<int> parseIntList(const std::string& flag, const std::string& v)
 
 struct Args {
   std::string dataset, out, models, models_eval, split = "test", forests, ihf_options;
+  std::string command_line; ///< as given, saved beside the results
   std::vector<std::string> methods;
   TargetOptions targets;
   int pr_top_k = 1;
@@ -214,7 +216,7 @@ int run(const Args& args)
   // With --overwrite, drop the results of an earlier run (only files this tool writes),
   // so that no stale <method>.csv sits beside a summary that does not list it.
   if (args.overwrite && fs::is_directory(args.out)) {
-    std::vector<std::string> ours{"summary.json", "summary.md", "pr_curves.png"};
+    std::vector<std::string> ours{"summary.json", "summary.md", "pr_curves.png", "command.txt"};
     for (const auto& n : methodNames())
       ours.push_back(n + ".csv");
     for (const auto& f : ours)
@@ -335,7 +337,8 @@ int run(const Args& args)
   writeSummaryMarkdown(args.out + "/summary.md", args.dataset, int(targets.size()),
                        summaries);
   writePrCurvesPng(args.out + "/pr_curves.png", summaries);
-  std::printf("hocp_bench: wrote %s/{summary.json,summary.md,pr_curves.png,<method>.csv} in %s\n",
+  writeStringAtomically(args.out + "/command.txt", args.command_line + "\n"); // how to rerun it
+  std::printf("hocp_bench: wrote %s/{summary.json,summary.md,pr_curves.png,command.txt,<method>.csv} in %s\n",
               args.out.c_str(),
               hms(std::chrono::duration<double>(Clock::now() - t_start).count()).c_str());
   return 0;
@@ -348,6 +351,8 @@ int main(int argc, char** argv)
   Args args;
   try {
     args = parseArgs(argc, argv);
+    for (int i = 0; i < argc; ++i)
+      args.command_line += (i ? " " : "") + std::string(argv[i]);
   }
   catch (const BadArgs& e) {
     std::cerr << "hocp_bench: " << e.what() << "\n";
