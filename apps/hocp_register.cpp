@@ -142,6 +142,13 @@ int main(int argc, char** argv)
                   k, t.x(), t.y(), t.z(), it.score, it.pixels, it.patches, it.seconds * 1e3,
                   it.seconds_features * 1e3, it.seconds_forest * 1e3, it.seconds_modes * 1e3);
     }
+    for (std::size_t i = 0; i < r.top.size(); ++i) {
+      const auto& h = r.top[i];
+      const Eigen::Vector3d t = h.pose.translation() * 1e3;
+      const double angle = Eigen::AngleAxisd(h.pose.linear().transpose() * r.pose.linear()).angle();
+      std::printf("hypothesis %zu: t = [%.1f %.1f %.1f] mm, %.1f deg from the output, votes %.4f, fit %.3f\n", i,
+                  t.x(), t.y(), t.z(), angle * 180 / M_PI, h.votes, h.fit);
+    }
     const Eigen::Matrix3d R = r.pose.linear();
     const Eigen::Vector3d t = r.pose.translation() * 1e3;
     std::printf("pose (model to camera, BOP convention):\nR = %.6f %.6f %.6f %.6f %.6f %.6f %.6f %.6f %.6f\n"

@@ -64,32 +64,45 @@ int PatchStore::addRuns(const ColumnRun* runs, std::size_t n_runs, int window)
   slab_of_z.resize(2 * std::size_t(window) + 1);
   for (int z = -window; z <= window; ++z)
     slab_of_z[std::size_t(z + window)] = std::uint8_t(slabOf(z, window));
-  bucket_of.clear();
-  bins_in.clear();
+  std::size_t count = 0;
+  for (std::size_t r = 0; r < n_runs; ++r)
+    count += runs[r].len;
+  bucket_of.resize(count);
+  bins_in.resize(count);
   start.assign(n_buckets + 1, 0);
+  // Raw pointers: the thread_local vectors would otherwise be re-read in the loops.
+  std::uint32_t* bucket = bucket_of.data();
+  std::uint16_t* bin_of = bins_in.data();
+  std::uint32_t* first = start.data();
+  const std::uint8_t* slab_table = slab_of_z.data();
+  std::size_t k_out = 0;
   for (std::size_t r = 0; r < n_runs; ++r) {
     const ColumnRun& run = runs[r];
     const int ca = std::clamp((run.a + half) * G / (window + 1), 0, G - 1);
     const int cb = std::clamp((run.b + half) * G / (window + 1), 0, G - 1);
     const std::uint32_t cell_base = std::uint32_t((cb * G + ca) * kSlabs);
-    for (int k = 0; k < run.len; ++k) {
+    for (int k = 0; k < run.len; ++k, ++k_out) {
       const std::uint16_t bin = run.bins[k];
       if (bin >= dims_)
         throw Error("PatchStore: member bin " + std::to_string(bin) + " >= d = " + std::to_string(dims_));
       const int z = run.z0 + k;
-      const int slab = z < -window ? 0 : z > window ? kSlabs - 1 : slab_of_z[std::size_t(z + window)];
-      bucket_of.push_back(cell_base + std::uint32_t(slab));
-      bins_in.push_back(bin);
-      ++start[cell_base + std::uint32_t(slab) + 1];
+      const int slab = z < -window ? 0 : z > window ? kSlabs - 1 : slab_table[z + window];
+      const std::uint32_t b = cell_base + std::uint32_t(slab);
+      bucket[k_out] = b;
+      bin_of[k_out] = bin;
+      ++first[b + 1];
     }
   }
-  const std::size_t count = bins_in.size();
   for (std::size_t b = 0; b < n_buckets; ++b)
-    start[b + 1] += start[b];
+    first[b + 1] += first[b];
   bins_sorted.resize(count);
   fill.assign(start.begin(), start.end() - 1);
-  for (std::size_t k = 0; k < count; ++k)
-    bins_sorted[fill[bucket_of[k]]++] = bins_in[k];
+  {
+    std::uint32_t* pos = fill.data();
+    std::uint16_t* sorted = bins_sorted.data();
+    for (std::size_t k = 0; k < count; ++k)
+      sorted[pos[bucket[k]]++] = bin_of[k];
+  }
   thread_local std::vector<Cell> cells;
   thread_local std::vector<Entry> entries;
   cells.assign(std::size_t(G) * G, Cell{});
@@ -105,9 +118,11 @@ int PatchStore::addRuns(const ColumnRun* runs, std::size_t n_runs, int window)
         continue;
       c.slabs |= 1u << slab;
       touched.clear();
-      for (std::uint32_t k = start[b]; k < start[b + 1]; ++k)
-        if (bin_count[bins_sorted[k]]++ == 0)
-          touched.push_back(bins_sorted[k]);
+      std::uint32_t* counts = bin_count.data();
+      const std::uint16_t* sorted = bins_sorted.data();
+      for (std::uint32_t k = first[b]; k < first[b + 1]; ++k)
+        if (counts[sorted[k]]++ == 0)
+          touched.push_back(sorted[k]);
       for (std::uint16_t bin : touched) {
         // Counts above 255 are split over several entries with the same key.
         for (std::uint32_t left = bin_count[bin]; left > 0;) {

@@ -9,6 +9,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <mutex>
 
 namespace hocp {
 
@@ -94,8 +95,36 @@ double depthFit(const std::vector<Eigen::Vector3f>& crop, const Box& box, const 
   return n ? sum / double(n) : 0.0;
 }
 
+struct IhfEstimator::Scratch {
+  HoCPComputer computer;
+  ml::PatchStore query;
+  Vote votes, near;
+  std::vector<int> ids;
+  std::vector<const ml::Leaf*> leaves;
+};
+
+struct IhfEstimator::ScratchPool {
+  std::mutex mutex;
+  std::vector<std::unique_ptr<Scratch>> free;
+
+  std::unique_ptr<Scratch> take()
+  {
+    std::lock_guard<std::mutex> lock(mutex);
+    if (free.empty())
+      return std::make_unique<Scratch>();
+    auto s = std::move(free.back());
+    free.pop_back();
+    return s;
+  }
+  void give(std::unique_ptr<Scratch> s)
+  {
+    std::lock_guard<std::mutex> lock(mutex);
+    free.push_back(std::move(s));
+  }
+};
+
 IhfEstimator::IhfEstimator(std::shared_ptr<const IhfModel> model, const IhfOptions& options)
-  : model_(std::move(model)), options_(options)
+  : model_(std::move(model)), options_(options), pool_(std::make_shared<ScratchPool>())
 {
   if (!model_ || model_->forest.empty())
     throw Error("IhfEstimator: no trained forest");
@@ -186,14 +215,20 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
     const double phi = m.info.diameter;
     const Eigen::Vector3f c_m = m.info.centre.cast<float>();
 
-    HoCPComputer computer;
+    // Working memory from the pool, returned on every exit path.
+    std::unique_ptr<Scratch> scratch = pool_->take();
+    struct GiveBack {
+      ScratchPool& pool;
+      std::unique_ptr<Scratch>& s;
+      ~GiveBack() { pool.give(std::move(s)); }
+    } give_back{*pool_, scratch};
+    HoCPComputer& computer = scratch->computer;
     computer.normalization.N = m.options.N;
     computer.normalization.scale = 1.0;
     computer.normalization.depth_gate = o.depth_gate;
     computer.normalization.phi = phi;
     computer.hocp = m.options.hocp;
     computer.hocp.keep_members = true;
-    HoCPExtractor bins(computer.hocp);
     ml::MeanShiftOptions ts, rs;
     ts.sigma = o.translation_sigma * phi;
     ts.max_seeds = 16;
@@ -202,12 +237,13 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
     const DepthRenderer renderer(K);
     DepthImage rendered;
     LabelImage rendered_labels;
-    std::vector<int> ids;
-    std::vector<const ml::Leaf*> leaves;
+    std::vector<int>& ids = scratch->ids;
+    std::vector<const ml::Leaf*>& leaves = scratch->leaves;
     std::vector<std::vector<IhfHypothesis>> tops;
-    // Buffers reused by the iterations (their memory stays between them).
-    ml::PatchStore query(m.forest.templates().dims(), m.forest.templates().grid());
-    Vote votes;
+    ml::PatchStore& query = scratch->query;
+    if (query.dims() != m.forest.templates().dims() || query.grid() != m.forest.templates().grid())
+      query = ml::PatchStore(m.forest.templates().dims(), m.forest.templates().grid());
+    Vote& votes = scratch->votes;
 
     for (int k = 0; k <= o.iterations; ++k) {
       const auto t_it = Clock::now();
@@ -230,7 +266,7 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
       it.control_points = computer.lattice().size();
       it.object_scale = computer.cloud().extent.maxCoeff();
       query.clear();
-      detail::addPatchesToStore(patches, bins, m.options.N, query, ids);
+      detail::addPatchesToStore(patches, computer.extractor(), m.options.N, query, ids);
 
       votes.centres.clear();
       votes.rotations.clear();
@@ -263,7 +299,7 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
       }
       // One hypothesis per translation mode (top-k), each with its rotation mode.
       std::vector<IhfHypothesis> hyps;
-      Vote near;
+      Vote& near = scratch->near;
       for (std::size_t t = 0; t < tmodes.size() && int(hyps.size()) < std::max(1, o.top_k); ++t) {
         near.rotations.clear();
         near.weights.clear();

@@ -206,6 +206,8 @@ public:
   const PatchSet& patches() const { return patches_; }
   const std::vector<int>& centreInputs() const { return inputs_; }
   int window() const { return patches_.window; }
+  /** \brief The extractor, with the bin tables of every window size seen so far. */
+  HoCPExtractor& extractor() { return extractor_; }
 
 private:
   NormalizedCloud cloud_;

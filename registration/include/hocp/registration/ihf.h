@@ -172,6 +172,11 @@ private:
 
   std::shared_ptr<const IhfModel> model_;
   IhfOptions options_;
+  /// Per-call working memory (HoCP bin tables, patch buffers), pooled so that repeated
+  /// calls do not rebuild it; one scratch per concurrent call keeps estimate() thread-safe.
+  struct Scratch;
+  struct ScratchPool;
+  std::shared_ptr<ScratchPool> pool_;
 };
 
 } // namespace hocp
