@@ -371,10 +371,12 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
         break; // the hypothesis is not in view: nothing to filter with
       // The same crop again gives the same (deterministic) hypothesis: the refinement has
       // converged, so the remaining iterations repeat this one without recomputing it.
-      bool same = true;
-      for (std::size_t i = 0; i < next.size() && same; ++i)
-        same = std::isfinite(next[i].z()) == std::isfinite(current[i].z());
-      if (same) {
+      // With converge_fraction > 0, a crop that changed in fewer than that fraction of its
+      // valid pixels counts as the same.
+      std::size_t changed = 0;
+      for (std::size_t i = 0; i < next.size(); ++i)
+        changed += std::isfinite(next[i].z()) != std::isfinite(current[i].z());
+      if (double(changed) <= o.converge_fraction * double(it.pixels)) {
         while (int(res.iterations.size()) <= o.iterations) {
           IhfIteration repeat = res.iterations.back();
           repeat.seconds = repeat.seconds_features = repeat.seconds_forest = repeat.seconds_modes = 0;

@@ -69,11 +69,13 @@ void setIhfOption(IhfOptions& o, const std::string& key, const std::string& valu
     o.verify_rotations = integer(key, value);
   else if (key == "verify_tolerance")
     o.verify_tolerance = number(key, value);
+  else if (key == "converge_fraction")
+    o.converge_fraction = number(key, value);
   else
     throw Error("unknown IHF option '" + key +
                 "' (iterations, psi1, psi2, removal, silhouette_mask, silhouette_dilation, output_best, "
                 "stride, depth_gate, translation_sigma, rotation_sigma_deg, top_k, verify, verify_rotations, "
-                "verify_tolerance)");
+                "verify_tolerance, converge_fraction)");
 }
 
 void setIhfOptions(IhfOptions& o, const std::string& list)

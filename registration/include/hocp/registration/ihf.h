@@ -88,6 +88,9 @@ struct IhfOptions {
   double translation_sigma = 0.075; ///< fraction of the diameter
   double rotation_sigma_deg = 12;
   int top_k = 5;
+  /// Refinement stops once clutter removal changes at most this fraction of the crop's
+  /// valid pixels (0: only when it changes none; the remaining iterations are copies).
+  double converge_fraction = 0;
   /// Not in the paper: rank the hypotheses of every iteration by how well their rendered
   /// depth fits the crop (depthFit()), so that a view-ambiguous object (a driller seen
   /// from the front or the back) takes the rotation the depth supports, not the one with
@@ -100,7 +103,8 @@ struct IhfOptions {
 /** \brief Sets one option by name, as the apps' --ihf-options key=value,... take it:
  *  iterations, psi1, psi2, removal (cumulative|fresh), silhouette_mask (0|1),
  *  silhouette_dilation, output_best (0|1), stride, depth_gate (0|1), translation_sigma,
- *  rotation_sigma_deg, top_k, verify (0|1), verify_rotations, verify_tolerance. \throws hocp::Error naming an unknown key or a bad value. */
+ *  rotation_sigma_deg, top_k, verify (0|1), verify_rotations, verify_tolerance,
+ *  converge_fraction. \throws hocp::Error naming an unknown key or a bad value. */
 void setIhfOption(IhfOptions& options, const std::string& key, const std::string& value);
 /** \brief Applies a comma-separated list of key=value pairs with setIhfOption(). */
 void setIhfOptions(IhfOptions& options, const std::string& list);
