@@ -173,6 +173,10 @@ std::string loadForestFromBytes(const std::string& bytes, const std::string& nam
   if (dims < 1 || dims > 65535 || grid < 1 || grid > 64)
     r.fail("implausible d = " + std::to_string(dims) + " or grid = " + std::to_string(grid));
   const auto eps = r.get<float>("the depth tolerance");
+  // PatchStore::distance turns eps into a count of depth slabs (an int, and a loop bound):
+  // a NaN, infinite or huge tolerance would overflow it (found by fuzz/fuzz_forest_load).
+  if (!(eps >= 0.f && eps <= 64.f))
+    r.fail("implausible depth tolerance " + std::to_string(eps) + " (expected 0..64 lattice cells)");
   PatchStore templates{int(dims), int(grid)};
   const std::size_t cells = std::size_t(grid) * grid;
   const auto n_templates = r.count("templates", 4 + std::size_t(dims) * 2 + cells * 4);
