@@ -6,9 +6,12 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
+#include <type_traits>
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -30,6 +33,44 @@ json readJson(const std::string& path)
   }
 }
 
+template <typename T>
+struct IsVector : std::false_type {};
+template <typename E>
+struct IsVector<std::vector<E>> : std::true_type {};
+
+// json::get<int>() casts a float or a wider integer without a range check: undefined
+// behaviour for 1e20 (found by fuzz/fuzz_bop_reader). Integers are range-checked here
+// (a float in range is truncated, as get<int>() does), lists element by element.
+template <typename T>
+T as(const json& v, const std::string& what)
+{
+  if constexpr (IsVector<T>::value) {
+    if (!v.is_array())
+      return v.get<T>(); // json's type error
+    T out;
+    out.reserve(v.size());
+    for (const auto& e : v)
+      out.push_back(as<typename T::value_type>(e, what));
+    return out;
+  }
+  else if constexpr (std::is_integral_v<T> && !std::is_same_v<T, bool>) {
+    using L = std::numeric_limits<T>;
+    bool in_range = true;
+    if (v.is_number_unsigned())
+      in_range = v.get<std::uint64_t>() <= std::uint64_t(L::max());
+    else if (v.is_number_integer())
+      in_range = v.get<std::int64_t>() >= std::int64_t(L::min()) && v.get<std::int64_t>() <= std::int64_t(L::max());
+    else if (v.is_number_float())
+      in_range = v.get<double>() > double(L::min()) - 1.0 && v.get<double>() < double(L::max()) + 1.0;
+    if (!in_range)
+      throw Error(what + " holds " + v.dump() + ", out of range for an integer");
+    return v.get<T>();
+  }
+  else {
+    return v.get<T>();
+  }
+}
+
 // Typed access with an error that names the file and the key.
 template <typename T>
 T get(const json& j, const char* key, const std::string& where)
@@ -37,7 +78,7 @@ T get(const json& j, const char* key, const std::string& where)
   if (!j.is_object() || !j.contains(key))
     throw Error(where + ": missing key '" + key + "'");
   try {
-    return j.at(key).get<T>();
+    return as<T>(j.at(key), where + ": key '" + key + "'");
   }
   catch (const json::exception& e) {
     throw Error(where + ": key '" + key + "' has the wrong type: " + e.what());

@@ -5,7 +5,11 @@
 
 #include <nlohmann/json.hpp>
 
+#include <cmath>
+#include <cstdint>
 #include <cstring>
+#include <limits>
+#include <type_traits>
 
 namespace hocp {
 
@@ -95,12 +99,36 @@ json toJson(const IhfModel& m)
       {"seed", o.seed}};
 }
 
+// json::get<int>() (and <float>, <std::uint64_t>) casts without a range check: undefined
+// behaviour for "N": 1e20 (found by fuzz/fuzz_forest_load). Numbers are range-checked here.
+template <typename T>
+void checkRange(const json& v, const char* key, const std::string& path)
+{
+  bool in_range = true;
+  if constexpr (std::is_integral_v<T> && !std::is_same_v<T, bool>) {
+    using L = std::numeric_limits<T>;
+    if (v.is_number_unsigned())
+      in_range = v.get<std::uint64_t>() <= std::uint64_t(L::max());
+    else if (v.is_number_integer())
+      in_range = v.get<std::int64_t>() >= std::int64_t(L::min()) && v.get<std::int64_t>() <= std::int64_t(L::max());
+    else if (v.is_number_float())
+      in_range = v.get<double>() > double(L::min()) - 1.0 && v.get<double>() < double(L::max()) + 1.0;
+  }
+  else if constexpr (std::is_same_v<T, float>) {
+    if (v.is_number_float())
+      in_range = std::abs(v.get<double>()) <= double(std::numeric_limits<float>::max());
+  }
+  if (!in_range)
+    throw Error("forest file '" + path + "': header field '" + key + "' is out of range (" + v.dump() + ")");
+}
+
 template <typename T>
 T field(const json& j, const char* key, const std::string& path)
 {
   if (!j.is_object() || !j.contains(key))
     throw Error("forest file '" + path + "': header has no '" + key + "'");
   try {
+    checkRange<T>(j.at(key), key, path);
     return j.at(key).get<T>();
   }
   catch (const json::exception&) {
