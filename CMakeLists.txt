@@ -18,11 +18,23 @@ option(HOCP_BUILD_TESTS "Build the unit tests" ON)
 option(HOCP_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
 option(HOCP_BUILD_APPS "Build the command-line apps" ON)
 option(HOCP_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+option(HOCP_BUILD_FUZZERS "Build the libFuzzer targets in fuzz/ (clang; instruments every library)" OFF)
 
 list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake)
 include(HoCPWarnings)
 include(GNUInstallDirs)
 include(HoCPModule)
+if(HOCP_BUILD_FUZZERS)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "HOCP_BUILD_FUZZERS needs clang (libFuzzer), not ${CMAKE_CXX_COMPILER_ID}: "
+                        "configure with CC=clang CXX=clang++ (scripts/fuzz.sh does)")
+  endif()
+  # Coverage and sanitizers inside the libraries too; EIGEN_MALLOC_ALREADY_ALIGNED as for
+  # HOCP_SANITIZE (cmake/HoCPWarnings.cmake).
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
+  add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 # PCL 1.13 on Debian has no PCL:: targets; link the plain imported ones (pcl_common, ...)
 # rather than ${PCL_LIBRARIES}, which drags VTK and Qt into every binary.
@@ -49,6 +61,9 @@ endif()
 if(HOCP_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)
   add_subdirectory(bench)
+endif()
+if(HOCP_BUILD_FUZZERS)
+  add_subdirectory(fuzz)
 endif()
 
 # ---- install / export: find_package(HoCP) for users --------------------------------------

@@ -21,3 +21,8 @@ hocp_add_test(test_dataset SOURCES test_dataset.cpp LIBS HoCP::render HoCP::eval
 hocp_add_test(test_registration SOURCES test_registration.cpp LIBS HoCP::registration)
 hocp_add_test(test_features SOURCES test_features.cpp LIBS HoCP::features)
 hocp_add_test(test_pcl_registration SOURCES test_pcl_registration.cpp LIBS HoCP::registration)
+# Replays fuzz/regressions and the fuzz seed corpora through the fuzzers' entry functions.
+hocp_add_test(test_fuzz_regressions SOURCES test_fuzz_regressions.cpp ${PROJECT_SOURCE_DIR}/fuzz/fuzz_entries.cpp
+  LIBS HoCP::registration HoCP::eval)
+target_include_directories(test_fuzz_regressions PRIVATE ${PROJECT_SOURCE_DIR}/fuzz)
+target_compile_definitions(test_fuzz_regressions PRIVATE HOCP_FUZZ_DIR="${PROJECT_SOURCE_DIR}/fuzz")
