@@ -64,6 +64,7 @@ export ASAN_OPTIONS=${ASAN_OPTIONS:-abort_on_error=1:detect_leaks=1:symbolize=1}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-halt_on_error=1:print_stacktrace=1:suppressions=$root/fuzz/ubsan.supp}
 export TMPDIR=$build/tmp
 mkdir -p "$TMPDIR" "$build/logs"
+rm -rf "$TMPDIR"/hocp_fuzz_* # scratch folders a crashed target could not remove
 summary=()
 status=0
 for t in "${targets[@]}"; do
