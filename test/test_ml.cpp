@@ -198,6 +198,11 @@ TEST_P(PatchStoreGrid, DepthCheckDropsMembersTheTemplateDoesNotExplain)
   EXPECT_GT(std::sqrt(plain), 10.0);
   // Only the occluder's slab is dropped; the surface in the same cells is kept.
   EXPECT_FLOAT_EQ(with_check, 0.f);
+  // A tolerance wider than the window explains every member in cells the template
+  // occupies (with G = 4 it occupies them all): the plain distance. The slab mask is then
+  // dilated by 32 or more slabs, which must not shift a 32-bit mask by 32 (a fuzz finding).
+  if (GetParam() == 4)
+    EXPECT_FLOAT_EQ(store.distance(sid, store, tid, 40.f), float(std::sqrt(plain)));
   // Extra members at the surface's own depth, in columns the template occupies, are kept.
   auto flush = t;
   for (int a = -10; a <= -6; a += 2)

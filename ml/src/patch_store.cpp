@@ -18,6 +18,8 @@ inline int slabOf(int z, int window)
 // Occupancy grown by k slabs either way.
 inline std::uint32_t dilate(std::uint32_t m, int k)
 {
+  if (k >= 31) // every slab is within reach (and shifting a 32-bit mask by >= 32 is undefined)
+    return m ? ~0u : 0u;
   std::uint32_t out = m;
   for (int i = 1; i <= k; ++i)
     out |= (m << i) | (m >> i);
