@@ -61,7 +61,19 @@ protected:
     for (const auto& h : res.top)
       r.hypotheses.push_back({h.pose, h.score});
     if (icp_) {
-      const eval::IcpRefinement ref = eval::refineWithIcp(*in.model, *in.crop, res.pose);
+      // ICP sees the pixels the forest kept (clutter removed), not the whole box.
+      pcl::PointCloud<pcl::PointXYZ> kept;
+      for (int y = 0; y < res.kept.height; ++y)
+        for (int x = 0; x < res.kept.width; ++x) {
+          const int u = in.box.x + x, v = in.box.y + y;
+          if (!res.kept(x, y) || !in.depth->inside(u, v) || !((*in.depth)(u, v) > 0))
+            continue;
+          const Eigen::Vector3d p = in.K.backproject(u, v, (*in.depth)(u, v));
+          kept.push_back(pcl::PointXYZ(float(p.x()), float(p.y()), float(p.z())));
+        }
+      // (Too few kept points for ICP: fall back to the box.)
+      const bool use_kept = kept.size() >= 30;
+      const eval::IcpRefinement ref = eval::refineWithIcp(*in.model, use_kept ? kept : *in.crop, res.pose);
       r.pose = ref.pose;
       // Rank by the forest's confidence times the support the refined pose finds.
       r.score = res.score * (0.5 + ref.score);
