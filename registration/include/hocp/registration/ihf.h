@@ -83,7 +83,7 @@ struct IhfOptions {
   bool silhouette_mask = false; ///< also keep only the dilated hypothesis silhouette
   int silhouette_dilation = 6;  ///< pixels
   bool output_best = false;     ///< output the best-scoring iteration instead of the last
-  int stride = 4;               ///< patch centres every stride pixels
+  int stride = 6;               ///< patch centres every stride pixels (6: LM-O, doc/registration.md)
   bool depth_gate = true;       ///< |D - median| < diameter before normalising
   double translation_sigma = 0.075; ///< fraction of the diameter
   double rotation_sigma_deg = 12;
