@@ -235,8 +235,8 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
     rs.sigma = o.rotation_sigma_deg * M_PI / 180.0;
     rs.max_seeds = 12;
     const DepthRenderer renderer(K);
-    DepthImage rendered;
-    LabelImage rendered_labels;
+    DepthImage rendered, fitted;        // fitted: the render of hyps[0] after verification
+    LabelImage rendered_labels, fitted_labels;
     std::vector<int>& ids = scratch->ids;
     std::vector<const ml::Leaf*>& leaves = scratch->leaves;
     std::vector<std::vector<IhfHypothesis>> tops;
@@ -299,6 +299,7 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
       }
       // One hypothesis per translation mode (top-k), each with its rotation mode.
       std::vector<IhfHypothesis> hyps;
+      std::size_t n_first = 0; // hypotheses of the strongest centre (hyps[0, n_first))
       Vote& near = scratch->near;
       for (std::size_t t = 0; t < tmodes.size() && int(hyps.size()) < std::max(1, o.top_k); ++t) {
         near.rotations.clear();
@@ -334,23 +335,31 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
           h.votes = h.score = tmodes[t].mass / double(it.patches);
           hyps.push_back(h);
         }
+        if (n_first == 0) // the first centre that yields a rotation
+          n_first = hyps.size();
       }
       if (hyps.empty()) {
         if (k == 0)
           throw Error("no rotation mode");
         break;
       }
+      bool fitted_is_output = false;
       if (o.verify) {
         // Every hypothesis is scored by its fit, but only the rotations of the strongest
         // centre are re-ranked by it: other centres can fit background (a pose sunk into
-        // the table fits the table) better than a coarse pose fits the object.
-        for (auto& h : hyps) {
-          renderer.render({RenderItem{&m.mesh, h.pose, 1}}, rendered, nullptr);
-          h.score = h.fit = depthFit(original, box, rendered, o.verify_tolerance * phi);
+        // the table fits the table) better than a coarse pose fits the object. The best
+        // of those keeps its render (swapped, not copied) for the clutter removal below.
+        double best_fit = -1;
+        for (std::size_t i = 0; i < hyps.size(); ++i) {
+          renderer.render({RenderItem{&m.mesh, hyps[i].pose, 1}}, rendered, &rendered_labels);
+          hyps[i].score = hyps[i].fit = depthFit(original, box, rendered, o.verify_tolerance * phi);
+          if (i < n_first && hyps[i].fit > best_fit) { // the first best: where stable_sort puts it
+            best_fit = hyps[i].fit;
+            std::swap(rendered, fitted);
+            std::swap(rendered_labels, fitted_labels);
+            fitted_is_output = true;
+          }
         }
-        std::size_t n_first = 0;
-        while (n_first < hyps.size() && hyps[n_first].votes == hyps[0].votes)
-          ++n_first;
         std::stable_sort(hyps.begin(), hyps.begin() + n_first,
                          [](const auto& a, const auto& b) { return a.fit > b.fit; });
       }
@@ -364,10 +373,14 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
         break;
 
       // Clutter removal (paper eq. 10) with the hypothesis rendered by the training renderer.
-      renderer.render({RenderItem{&m.mesh, it.pose, 1}}, rendered, &rendered_labels);
+      if (!fitted_is_output) {
+        renderer.render({RenderItem{&m.mesh, it.pose, 1}}, rendered, &rendered_labels);
+        std::swap(rendered, fitted);
+        std::swap(rendered_labels, fitted_labels);
+      }
       std::vector<Eigen::Vector3f> next;
-      if (!removeClutter(o.removal == ClutterRemoval::Fresh ? original : current, box, rendered,
-                         rendered_labels, o, next))
+      if (!removeClutter(o.removal == ClutterRemoval::Fresh ? original : current, box, fitted,
+                         fitted_labels, o, next))
         break; // the hypothesis is not in view: nothing to filter with
       // The same crop again gives the same (deterministic) hypothesis: the refinement has
       // converged, so the remaining iterations repeat this one without recomputing it.
