@@ -49,31 +49,7 @@ std::string readFile(const std::string& path)
   return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
 }
 
-// Same as forest_io.cpp: the fuzzer wraps payloads so that they pass the checksum.
-std::uint64_t fnv1a(const char* data, std::size_t n)
-{
-  std::uint64_t h = 1469598103934665603ull;
-  for (std::size_t i = 0; i < n; ++i) {
-    h ^= std::uint8_t(data[i]);
-    h *= 1099511628211ull;
-  }
-  return h;
-}
-
 constexpr std::size_t kForestHeaderBytes = 8 + 4 + 8; // magic, version, payload size
-
-std::string wrapPayload(const std::string& payload)
-{
-  std::string f("HOCPIHF\0", 8);
-  const std::uint32_t version = ml::kForestFormatVersion;
-  const std::uint64_t size = payload.size();
-  const std::uint64_t sum = fnv1a(payload.data(), payload.size());
-  f.append(reinterpret_cast<const char*>(&version), 4);
-  f.append(reinterpret_cast<const char*>(&size), 8);
-  f += payload;
-  f.append(reinterpret_cast<const char*>(&sum), 8);
-  return f;
-}
 
 /** Walks every tree with two query patches (one with members, one empty). */
 void exerciseForest(const ml::HoughForest& forest)
@@ -259,7 +235,7 @@ std::string makeSeedForestFile()
 std::string forestFileFromInput(const std::uint8_t* data, std::size_t size)
 {
   const std::string rest = size > 0 ? std::string(reinterpret_cast<const char*>(data) + 1, size - 1) : std::string();
-  return size > 0 && data[0] == 'R' ? rest : wrapPayload(rest);
+  return size > 0 && data[0] == 'R' ? rest : ml::frameForestPayload(rest);
 }
 
 int fuzzForestLoad(const std::uint8_t* data, std::size_t size)

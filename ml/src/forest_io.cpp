@@ -126,14 +126,18 @@ void saveForest(const std::string& path, const HoughForest& forest, const std::s
       }
     }
   }
-  const std::string& payload = w.str();
+  writeStringAtomically(path, frameForestPayload(w.str()));
+}
+
+std::string frameForestPayload(const std::string& payload)
+{
   Writer file;
   file.putBytes(kMagic, 8);
   file.put(kForestFormatVersion);
   file.put(std::uint64_t(payload.size()));
   file.putBytes(payload.data(), payload.size());
   file.put(fnv1a(payload.data(), payload.size()));
-  writeStringAtomically(path, file.str());
+  return file.str();
 }
 
 std::string loadForestFromBytes(const std::string& bytes, const std::string& name,

@@ -25,6 +25,11 @@ void saveForest(const std::string& path, const HoughForest& forest, const std::s
  *  \throws hocp::Error */
 std::string loadForest(const std::string& path, HoughForest& forest, std::string* blob = nullptr);
 
+/** \brief The file bytes around a payload: magic, version, payload size, payload and
+ *  its checksum (what saveForest writes; the fuzzer frames mutated payloads with it so
+ *  that they reach the payload checks). */
+std::string frameForestPayload(const std::string& payload);
+
 /** \brief The same from bytes in memory (the fuzzer's entry point); `name` is used in
  *  error messages. */
 std::string loadForestFromBytes(const std::string& bytes, const std::string& name,
