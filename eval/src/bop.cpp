@@ -1,5 +1,6 @@
 #include <hocp/eval/bop.h>
 #include <hocp/render/atomic_file.h>
+#include <hocp/render/json_range.h>
 
 #include <Eigen/SVD>
 #include <nlohmann/json.hpp>
@@ -38,9 +39,8 @@ struct IsVector : std::false_type {};
 template <typename E>
 struct IsVector<std::vector<E>> : std::true_type {};
 
-// json::get<int>() casts a float or a wider integer without a range check: undefined
-// behaviour for 1e20 (found by fuzz/fuzz_bop_reader). Integers are range-checked here
-// (a float in range is truncated, as get<int>() does), lists element by element.
+// json::get<int>() casts without a range check (found by fuzz/fuzz_bop_reader):
+// integers are range-checked with jsonIntegerFits, lists element by element.
 template <typename T>
 T as(const json& v, const std::string& what)
 {
@@ -54,15 +54,7 @@ T as(const json& v, const std::string& what)
     return out;
   }
   else if constexpr (std::is_integral_v<T> && !std::is_same_v<T, bool>) {
-    using L = std::numeric_limits<T>;
-    bool in_range = true;
-    if (v.is_number_unsigned())
-      in_range = v.get<std::uint64_t>() <= std::uint64_t(L::max());
-    else if (v.is_number_integer())
-      in_range = v.get<std::int64_t>() >= std::int64_t(L::min()) && v.get<std::int64_t>() <= std::int64_t(L::max());
-    else if (v.is_number_float())
-      in_range = v.get<double>() > double(L::min()) - 1.0 && v.get<double>() < double(L::max()) + 1.0;
-    if (!in_range)
+    if (!jsonIntegerFits<T>(v))
       throw Error(what + " holds " + v.dump() + ", out of range for an integer");
     return v.get<T>();
   }

@@ -2,6 +2,7 @@
 // object, and the mesh as the blob.
 #include <hocp/ml/forest_io.h>
 #include <hocp/registration/ihf.h>
+#include <hocp/render/json_range.h>
 
 #include <nlohmann/json.hpp>
 
@@ -106,13 +107,7 @@ void checkRange(const json& v, const char* key, const std::string& path)
 {
   bool in_range = true;
   if constexpr (std::is_integral_v<T> && !std::is_same_v<T, bool>) {
-    using L = std::numeric_limits<T>;
-    if (v.is_number_unsigned())
-      in_range = v.get<std::uint64_t>() <= std::uint64_t(L::max());
-    else if (v.is_number_integer())
-      in_range = v.get<std::int64_t>() >= std::int64_t(L::min()) && v.get<std::int64_t>() <= std::int64_t(L::max());
-    else if (v.is_number_float())
-      in_range = v.get<double>() > double(L::min()) - 1.0 && v.get<double>() < double(L::max()) + 1.0;
+    in_range = jsonIntegerFits<T>(v);
   }
   else if constexpr (std::is_same_v<T, float>) {
     if (v.is_number_float())
