@@ -2,6 +2,7 @@
 
 #include <hocp/eval/refine.h>
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 
@@ -62,15 +63,12 @@ protected:
       r.hypotheses.push_back({h.pose, h.score});
     if (icp_) {
       // ICP sees the pixels the forest kept (clutter removed), not the whole box.
+      // res.kept is a mask over the box, as depthToPoints' points are.
+      const std::vector<Eigen::Vector3f> box_points = depthToPoints(*in.depth, in.K, in.box);
       pcl::PointCloud<pcl::PointXYZ> kept;
-      for (int y = 0; y < res.kept.height; ++y)
-        for (int x = 0; x < res.kept.width; ++x) {
-          const int u = in.box.x + x, v = in.box.y + y;
-          if (!res.kept(x, y) || !in.depth->inside(u, v) || !((*in.depth)(u, v) > 0))
-            continue;
-          const Eigen::Vector3d p = in.K.backproject(u, v, (*in.depth)(u, v));
-          kept.push_back(pcl::PointXYZ(float(p.x()), float(p.y()), float(p.z())));
-        }
+      for (std::size_t i = 0; i < box_points.size() && i < res.kept.data.size(); ++i)
+        if (res.kept.data[i] && std::isfinite(box_points[i].z()))
+          kept.push_back(pcl::PointXYZ(box_points[i].x(), box_points[i].y(), box_points[i].z()));
       // (Too few kept points for ICP: fall back to the box.)
       const bool use_kept = kept.size() >= 30;
       const eval::IcpRefinement ref = eval::refineWithIcp(*in.model, use_kept ? kept : *in.crop, res.pose);
