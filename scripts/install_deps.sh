@@ -1,10 +1,17 @@
 #!/usr/bin/env bash
 # Installs the Debian 12 packages the project builds with. Needs root (or sudo).
+#   --experiments  also what scripts/experiments.sh needs (python3 with matplotlib)
 set -euo pipefail
+# xvfb, xauth and the Mesa drivers let hocp_view take screenshots without a display
+# (its test runs under xvfb-run); doxygen builds the API pages (the doc target).
 PKGS=(cmake ninja-build g++ pkg-config git
       libpcl-dev libeigen3-dev libflann-dev libboost-dev libvtk9-dev
       libopencv-dev libopencv-contrib-dev nlohmann-json3-dev
-      libgtest-dev libgmock-dev libbenchmark-dev)
+      libgtest-dev libgmock-dev libbenchmark-dev
+      xvfb xauth libgl1-mesa-dri doxygen)
+if [ "${1:-}" = "--experiments" ]; then
+  PKGS+=(python3 python3-numpy python3-matplotlib)
+fi
 missing=()
 for p in "${PKGS[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
