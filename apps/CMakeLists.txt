@@ -26,3 +26,7 @@ target_link_libraries(hocp_train PRIVATE HoCP::registration hocp_build_flags)
 add_executable(hocp_register hocp_register.cpp)
 target_link_libraries(hocp_register PRIVATE HoCP::registration HoCP::eval nlohmann_json::nlohmann_json
                       opencv_core opencv_imgproc opencv_imgcodecs hocp_build_flags)
+# The VTK viewer (PCLVisualizer) lives apart: only it pulls in pcl_visualization.
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/viewer/CMakeLists.txt)
+  add_subdirectory(viewer)
+endif()
