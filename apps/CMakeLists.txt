@@ -26,6 +26,11 @@ target_link_libraries(hocp_train PRIVATE HoCP::registration hocp_build_flags)
 add_executable(hocp_register hocp_register.cpp)
 target_link_libraries(hocp_register PRIVATE HoCP::registration HoCP::eval nlohmann_json::nlohmann_json
                       opencv_core opencv_imgproc opencv_imgcodecs hocp_build_flags)
+# Recovering a known pose from perturbed starts (ICP, PPF, IHF), e.g. on a real scan.
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/hocp_recover.cpp)
+  add_executable(hocp_recover hocp_recover.cpp)
+  target_link_libraries(hocp_recover PRIVATE hocp_ihf_methods hocp_build_flags)
+endif()
 # The VTK viewer (PCLVisualizer) lives apart: only it pulls in pcl_visualization.
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/viewer/CMakeLists.txt)
   add_subdirectory(viewer)

@@ -26,3 +26,11 @@ hocp_add_test(test_fuzz_regressions SOURCES test_fuzz_regressions.cpp ${PROJECT_
   LIBS HoCP::registration HoCP::eval)
 target_include_directories(test_fuzz_regressions PRIVATE ${PROJECT_SOURCE_DIR}/fuzz)
 target_compile_definitions(test_fuzz_regressions PRIVATE HOCP_FUZZ_DIR="${PROJECT_SOURCE_DIR}/fuzz")
+
+# Tests that land with work in progress: registered once their sources exist.
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_cloud_model.cpp)
+  hocp_add_test(test_cloud_model SOURCES test_cloud_model.cpp LIBS HoCP::registration)
+endif()
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/apps/CMakeLists.txt)
+  add_subdirectory(apps)
+endif()
