@@ -9,6 +9,8 @@
 #include <string>
 #include <vector>
 
+/** \brief HoCP: the iterative Hough forest with the Histogram of Control Points (Sahin et
+ *  al., IROS 2016). Lengths are metres throughout; poses map model to camera frame. */
 namespace hocp {
 
 /** \brief Error thrown by the module for bad input (files, arguments, data). */
@@ -24,15 +26,20 @@ public:
  *  (width - 1) / 2, such as PCL's Kinect captures. Rendering and back-projection use the
  *  same convention, so a rendered depth image back-projects onto the true surface. */
 struct Intrinsics {
-  double fx = 0, fy = 0, cx = 0, cy = 0;
-  int width = 0, height = 0;
-  double pixel_center = 0.5;
+  ///@{
+  double fx = 0, fy = 0, cx = 0, cy = 0; ///< focal lengths and principal point (pixels)
+  ///@}
+  ///@{
+  int width = 0, height = 0; ///< image size (pixels)
+  ///@}
+  double pixel_center = 0.5; ///< where pixel (i, j) is sampled: (i, j) + pixel_center
 
   /** \brief The LM-O / Linemod Kinect (640x480). */
   static Intrinsics linemod();
   /** \brief Throws hocp::Error naming the field when the intrinsics are unusable. */
   void validate() const;
 
+  /** \brief Image coordinates (u, v) of the camera-frame point p (z > 0). */
   Eigen::Vector2d project(const Eigen::Vector3d& p) const
   {
     return {fx * p.x() / p.z() + cx, fy * p.y() / p.z() + cy};
@@ -50,14 +57,21 @@ using Pose = Eigen::Isometry3d;
 /** \brief A dense row-major image. */
 template <typename T>
 struct Image {
-  int width = 0, height = 0;
-  std::vector<T> data;
+  ///@{
+  int width = 0, height = 0; ///< size in pixels
+  ///@}
+  std::vector<T> data; ///< width x height values, row by row
 
   Image() = default;
+  /** \brief A w x h image with every pixel set to fill. */
   Image(int w, int h, T fill = T{}) : width(w), height(h), data(std::size_t(w) * h, fill) {}
+  /** \brief Pixel (x, y): column x, row y (not bounds-checked). */
   T& operator()(int x, int y) { return data[std::size_t(y) * width + x]; }
+  /** \brief Pixel (x, y): column x, row y (not bounds-checked). */
   const T& operator()(int x, int y) const { return data[std::size_t(y) * width + x]; }
+  /** \brief Whether (x, y) is a pixel of the image. */
   bool inside(int x, int y) const { return x >= 0 && y >= 0 && x < width && y < height; }
+  /** \brief No pixels. */
   bool empty() const { return data.empty(); }
 };
 
@@ -68,7 +82,10 @@ using LabelImage = Image<std::uint16_t>;
 
 /** \brief Axis-aligned pixel box, BOP style: x, y of the top-left pixel, width, height. */
 struct Box {
-  int x = 0, y = 0, width = 0, height = 0;
+  ///@{
+  int x = 0, y = 0, width = 0, height = 0; ///< top-left pixel and size (pixels)
+  ///@}
+  /** \brief No pixel: width or height <= 0. */
   bool empty() const { return width <= 0 || height <= 0; }
   /** \brief The part of the box inside a w x h image (may be empty). */
   Box clipped(int w, int h) const;

@@ -15,16 +15,19 @@ namespace hocp {
 
 /** \brief A triangle mesh in metres. */
 struct Mesh {
-  std::vector<Eigen::Vector3f> vertices;
-  std::vector<Eigen::Vector3i> triangles;
-  std::string name;
+  std::vector<Eigen::Vector3f> vertices;  ///< metres
+  std::vector<Eigen::Vector3i> triangles; ///< three indices into vertices each
+  std::string name;                       ///< e.g. the file's stem
 
+  /** \brief Axis-aligned bounding box of the vertices. */
   Eigen::AlignedBox3f bounds() const;
-  /** \brief Largest distance between two vertices (exact, O(n^2) over the convex-hull-free
-   *  vertex set is avoided: computed on at most 4000 evenly chosen vertices plus the
-   *  bounding-box extreme vertices). */
+  /** \brief Largest distance between two vertices (metres; 0 for no vertex). Exact up
+   *  to about 4000 vertices; larger meshes use an even subsample of 4000 plus the
+   *  vertices extreme along x, y and z, which can only underestimate slightly. */
   double diameter() const;
+  /** \brief Applies T to every vertex. */
   void transform(const Eigen::Affine3f& T);
+  /** \brief Adds the vertices and triangles of `other` (indices shifted). */
   void append(const Mesh& other);
 };
 
@@ -49,8 +52,11 @@ std::size_t countValidTriangles(const Mesh& mesh);
 
 // Simple closed solids, centred at the origin (metres). Used by tests, the demo and the
 // benchmark's distractors.
+/** \brief A box with side lengths `size` along x, y, z. */
 Mesh makeBox(const Eigen::Vector3f& size);
+/** \brief A latitude-longitude sphere. */
 Mesh makeUVSphere(float radius, int stacks = 32, int slices = 64);
+/** \brief A closed cylinder along z (at least 3 slices). */
 Mesh makeCylinder(float radius, float height, int slices = 48);
 /** \brief A rectangle in the z = 0 plane, normal +z. */
 Mesh makePlane(float size_x, float size_y);

@@ -9,9 +9,9 @@ namespace hocp {
 
 /** \brief One mesh at one pose in a scene. label is written into the label image. */
 struct RenderItem {
-  const Mesh* mesh = nullptr;
-  Pose pose = Pose::Identity();
-  std::uint16_t label = 1;
+  const Mesh* mesh = nullptr;    ///< not owned; must outlive the render call
+  Pose pose = Pose::Identity();  ///< model to camera
+  std::uint16_t label = 1;       ///< written where this item is the nearest surface
 };
 
 /** \brief Renders depth (z along the optical axis, metres) and instance labels.
@@ -19,11 +19,16 @@ struct RenderItem {
  *  are rendered two-sided and clipped against the near plane. */
 class DepthRenderer {
 public:
+  /** \brief A renderer for camera K; nothing nearer than near_plane (metres) is drawn.
+   *  \throws hocp::Error for invalid intrinsics or a near plane <= 0. */
   explicit DepthRenderer(const Intrinsics& K, double near_plane = 0.05);
 
+  /** \brief The camera this renderer draws with. */
   const Intrinsics& intrinsics() const { return K_; }
 
   /** \brief Renders the items; pixels nothing covers get depth 0 and label 0.
+   *  \param items meshes and their poses (items without a mesh are skipped)
+   *  \param[out] depth resized to the image and overwritten
    *  \param[out] labels optional per-pixel label of the nearest item. */
   void render(const std::vector<RenderItem>& items, DepthImage& depth,
               LabelImage* labels = nullptr) const;

@@ -32,8 +32,11 @@
 
 namespace hocp {
 
+/** \brief Parameters of the Kinect v1 model (see the file comment for the parts and
+ *  their order). doc/dataset.md gives the source of each default and how the model
+ *  compares with the real LM-O frames. */
 struct KinectV1Options {
-  std::uint64_t seed = 1;
+  std::uint64_t seed = 1; ///< every random draw is a hash of (seed, part, pixel)
 
   /// Projector shadow (see the file comment).
   bool projector_shadow = true;
@@ -53,9 +56,9 @@ struct KinectV1Options {
 
   /// Axial noise, sigma(z) = noise_sigma0 + noise_sigma2 * (z - noise_z0)^2 (metres).
   bool axial_noise = true;
-  double noise_sigma0 = 0.0012;
+  double noise_sigma0 = 0.0012;         ///< metres, sigma at noise_z0
   double noise_sigma2 = 0.0019;         ///< metres per metre^2
-  double noise_z0 = 0.4;
+  double noise_z0 = 0.4;                ///< metres
 
   /// Disparity quantisation: depth step ~ quantisation_coefficient * z^2.
   bool quantisation = true;
@@ -66,11 +69,13 @@ struct KinectV1Options {
 
   /// Working range.
   bool range_limits = true;
-  double min_depth = 0.4, max_depth = 4.0;
+  ///@{
+  double min_depth = 0.4, max_depth = 4.0; ///< metres; no depth outside
+  ///@}
 
   /// Independent random missing pixels.
   bool random_dropout = true;
-  double dropout_probability = 0.003;
+  double dropout_probability = 0.003;   ///< per pixel
 
   /** \brief All parts off: applyKinectV1 returns its input unchanged. */
   static KinectV1Options none();

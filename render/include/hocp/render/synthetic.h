@@ -15,24 +15,25 @@ namespace hocp {
  *  model frame has its origin at the bounding-box centre and +z up (it stands on z_min). */
 Mesh makeDemoObject();
 
+/** \brief How makeClutteredScene() builds its scene. */
 struct ClutteredSceneOptions {
-  std::uint64_t seed = 1;
+  std::uint64_t seed = 1;           ///< the same seed gives the same scene
   double camera_distance = 0.8;     ///< metres, camera to the object
   double camera_elevation_deg = 40; ///< camera above the table plane
   int distractors = 5;              ///< solids on the table around the object
   bool occluder = true;             ///< one distractor between camera and object
   double occluder_height = 0.45;    ///< mean fraction of the object's height it hides (+/- 0.15)
-  bool table = true;
+  bool table = true;                ///< false: the object floats alone (no table)
 };
 
 /** \brief A table, the object standing on it at a random yaw, and distractors. */
 struct ClutteredScene {
-  Intrinsics K;
+  Intrinsics K;                    ///< the camera (Intrinsics::linemod())
   Pose object_pose;                ///< model to camera (ground truth)
   std::vector<Mesh> meshes;        ///< [0] object, then table and distractors
   std::vector<RenderItem> items;   ///< label 1 = object, 2 = table, 3.. = distractors
   DepthImage depth;                ///< clean render of the whole scene
-  LabelImage labels;
+  LabelImage labels;               ///< the items' labels of the clean render
   Box object_box;                  ///< bbox of the object's full silhouette (alone)
   double visible_fraction = 0;     ///< visible / full silhouette pixels
 };
