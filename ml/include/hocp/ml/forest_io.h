@@ -15,6 +15,7 @@
 
 namespace hocp::ml {
 
+/** \brief The format version saveForest() writes and the only one loadForest() reads. */
 constexpr std::uint32_t kForestFormatVersion = 1;
 
 /** \brief Writes forest + header (any JSON object as text) + blob atomically. */

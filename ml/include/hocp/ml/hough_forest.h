@@ -10,11 +10,14 @@
 #include <string>
 #include <vector>
 
+/** \brief The Hough forest: compact patches, split search, training, mean shift and
+ *  forest files. */
 namespace hocp::ml {
 
+/** \brief Forest training parameters (method.md section 5, doc/registration.md). */
 struct ForestOptions {
-  int trees = 3;
-  int max_depth = 25;
+  int trees = 3;                  ///< trees, each on its own random subset
+  int max_depth = 25;             ///< a node at this depth becomes a leaf
   int min_leaf = 15;              ///< a node with <= min_leaf samples becomes a leaf
   double subset_fraction = 0.6;   ///< random subset of the patches per tree
   int templates = 20;             ///< candidate templates per node
@@ -23,44 +26,52 @@ struct ForestOptions {
   float depth_eps_cells = 2.f;    ///< depth-check tolerance (lattice cells)
   double offset_reg = 1e-6;       ///< (0.01 Phi)^2, metres^2: set from the diameter
   double rotation_reg = 3.05e-4;  ///< (1 degree)^2 in rad^2
-  std::uint64_t seed = 1;
+  std::uint64_t seed = 1;         ///< tree i uses a seed derived from this and i
   int threads = 0;                ///< 0 = all cores; the forest is the same for any count
 };
 
 /** \brief Labelled training patches: patches[i] has offset[i] (object centre minus the
  *  patch centre point, camera frame, metres) and rotation[i] (model to camera). */
 struct TrainingSet {
-  PatchStore patches;
-  std::vector<Eigen::Vector3f> offsets;
-  std::vector<Eigen::Quaternionf> rotations;
+  PatchStore patches;                        ///< the samples
+  std::vector<Eigen::Vector3f> offsets;      ///< one per patch (metres)
+  std::vector<Eigen::Quaternionf> rotations; ///< one per patch
 };
 
+/** \brief What one training patch stored in a leaf says about the object. */
 struct Vote {
-  Eigen::Vector3f offset = Eigen::Vector3f::Zero();
-  Eigen::Quaternionf rotation = Eigen::Quaternionf::Identity();
+  Eigen::Vector3f offset = Eigen::Vector3f::Zero();            ///< object centre minus patch centre (metres)
+  Eigen::Quaternionf rotation = Eigen::Quaternionf::Identity(); ///< model to camera
 };
 
+/** \brief A split or a leaf of a tree. */
 struct TreeNode {
+  ///@{
   std::int32_t left = -1, right = -1; ///< children; -1 for a leaf
+  ///@}
   std::int32_t template_id = -1;      ///< into the forest's template store
   float threshold = 0;                ///< go left iff F(S, T) <= threshold
   std::int32_t leaf = -1;             ///< into the tree's leaves, for a leaf node
 };
 
+/** \brief The votes of the training patches that reached a leaf. */
 struct Leaf {
-  std::vector<Vote> votes;
+  std::vector<Vote> votes; ///< one per training patch
   float weight = 0; ///< per vote: 1 / (leaf size * trees)
 };
 
+/** \brief One tree of the forest. */
 struct Tree {
   std::vector<TreeNode> nodes; ///< nodes[0] is the root
-  std::vector<Leaf> leaves;
-  int depth = 0;
+  std::vector<Leaf> leaves;    ///< indexed by TreeNode::leaf
+  int depth = 0;               ///< deepest leaf
 };
 
 /** \brief Progress of training: tree index, nodes so far, current depth. */
 using TrainingProgress = std::function<void(int tree, std::size_t nodes, int depth)>;
 
+/** \brief Trees whose splits are template tests F(S, T) <= threshold on compact patches
+ *  (PatchStore::distance()) and whose leaves hold votes. Saved and loaded by forest_io.h. */
 class HoughForest {
 public:
   HoughForest() = default;
@@ -73,14 +84,21 @@ public:
   /** \brief The leaf reached in each tree by patch `id` of `query` (same d and grid). */
   void leaves(const PatchStore& query, int id, std::vector<const Leaf*>& out) const;
 
+  /** \brief The trained trees. */
   const std::vector<Tree>& trees() const { return trees_; }
+  /** \brief The split templates the nodes' template_id index. */
   const PatchStore& templates() const { return templates_; }
+  /** \brief Depth-check tolerance of the split tests (lattice cells). */
   float depthEps() const { return eps_; }
+  /** \brief No tree: not trained or loaded. */
   bool empty() const { return trees_.empty(); }
 
   // Persistence is in forest_io.h; these give it access.
+  /** \brief Write access for the loader (forest_io.h). */
   std::vector<Tree>& mutableTrees() { return trees_; }
+  /** \brief Write access for the loader (forest_io.h). */
   PatchStore& mutableTemplates() { return templates_; }
+  /** \brief Set by the loader (forest_io.h). */
   void setDepthEps(float eps) { eps_ = eps; }
 
 private:

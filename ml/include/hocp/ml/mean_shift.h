@@ -7,21 +7,24 @@
 
 namespace hocp::ml {
 
+/** \brief A mode of the object-centre votes. */
 struct TranslationMode {
-  Eigen::Vector3f position = Eigen::Vector3f::Zero();
+  Eigen::Vector3f position = Eigen::Vector3f::Zero(); ///< metres
   double mass = 0; ///< kernel-weighted vote mass at the mode
 };
 
+/** \brief A mode of the rotation votes. */
 struct RotationMode {
-  Eigen::Quaternionf rotation = Eigen::Quaternionf::Identity();
-  double mass = 0;
+  Eigen::Quaternionf rotation = Eigen::Quaternionf::Identity(); ///< unit quaternion
+  double mass = 0; ///< kernel-weighted vote mass at the mode
 };
 
+/** \brief Mean-shift parameters (translationModes(), rotationModes()). */
 struct MeanShiftOptions {
   double sigma = 0.01;   ///< kernel bandwidth: metres for translation, radians for rotation
   int max_seeds = 12;    ///< seeds: the densest cells of a coarse vote histogram (translation)
                          ///< or the heaviest votes (rotation)
-  int max_iterations = 20;
+  int max_iterations = 20; ///< per seed
   double tolerance = 1e-2; ///< stop when a step is below tolerance * sigma
   double cutoff = 3.0;     ///< votes beyond cutoff * sigma of a seed are ignored
 };

@@ -19,27 +19,36 @@ namespace hocp::ml {
 /** \brief One control point of a patch: offset (a, b, z) from the patch centre vertex in
  *  lattice cells (x, y across the window, z along depth) and its histogram bin. */
 struct MemberRef {
-  std::int16_t a = 0, b = 0, z = 0;
-  std::uint16_t bin = 0;
+  ///@{
+  std::int16_t a = 0, b = 0, z = 0; ///< offset from the centre vertex (lattice cells)
+  ///@}
+  std::uint16_t bin = 0; ///< HoCP histogram bin
 };
 
 /** \brief A column of members: offsets (a, b, z0 + k), k = 0 .. len - 1, with bins[k]. */
 struct ColumnRun {
-  std::int16_t a = 0, b = 0, z0 = 0;
-  std::uint16_t len = 0;
-  const std::uint16_t* bins = nullptr;
+  ///@{
+  std::int16_t a = 0, b = 0, z0 = 0; ///< offset of the first member (lattice cells)
+  ///@}
+  std::uint16_t len = 0;               ///< members in the run
+  const std::uint16_t* bins = nullptr; ///< len bins, not owned
 };
 
+/** \brief Compact patches (see the file comment): the forest's training samples, its
+ *  templates, and the query patches of inference. */
 class PatchStore {
 public:
   PatchStore() = default;
   /** \param dims histogram size d; \param grid cells per window side G (1..64). */
   PatchStore(int dims, int grid);
 
+  /** \brief Histogram size d. */
   int dims() const { return dims_; }
   /** \brief Removes every patch and keeps the memory for the next ones. */
   void clear();
+  /** \brief Cells per window side G. */
   int grid() const { return grid_; }
+  /** \brief Number of patches. */
   std::size_t size() const { return window_.size(); }
 
   /** \brief Adds a patch with window side `window` (lattice cells) and its members.
@@ -59,21 +68,29 @@ public:
 
   /** \brief Raw histogram counts of a patch (d values). */
   const std::uint16_t* histogram(int id) const { return &hist_[std::size_t(id) * dims_]; }
+  /** \brief Window side of a patch (lattice cells). */
   int window(int id) const { return window_[id]; }
+  /** \brief Number of members (control points) of a patch. */
   std::size_t memberCount(int id) const;
 
   // Raw access for persistence.
+  /** \brief One of the G x G window cells of a patch. */
   struct Cell {
     std::uint32_t slabs = 0; ///< bit k set: a member in depth slab k
     std::uint32_t begin = 0; ///< first entry
     std::uint16_t count = 0; ///< entries
   };
+  /** \brief Members of one cell in one depth slab and one bin. */
   struct Entry {
-    std::uint16_t bin = 0;
-    std::uint8_t slab = 0, count = 0;
+    std::uint16_t bin = 0;  ///< histogram bin
+    ///@{
+    std::uint8_t slab = 0, count = 0; ///< depth slab (0..kSlabs-1) and member count
+    ///@}
   };
-  static constexpr int kSlabs = 32;
+  static constexpr int kSlabs = 32; ///< depth slabs per window side
+  /** \brief The grid x grid cells of a patch, row by row. */
   const Cell* cells(int id) const { return &cells_[std::size_t(id) * grid_ * grid_]; }
+  /** \brief Entries of every patch; Cell::begin and Cell::count index them. */
   const std::vector<Entry>& entries() const { return entries_; }
   /** \brief Rebuilds a patch from stored cells and entries (used by the loader; checks
    *  every index). \return false if the data is inconsistent. */

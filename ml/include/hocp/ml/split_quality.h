@@ -11,16 +11,18 @@ namespace hocp::ml {
 
 /** \brief Running first and second moments of 3-vectors. */
 struct Moments3 {
-  double n = 0;
-  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-  Eigen::Matrix3d outer = Eigen::Matrix3d::Zero();
+  double n = 0;                                     ///< count
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();    ///< sum of v
+  Eigen::Matrix3d outer = Eigen::Matrix3d::Zero();  ///< sum of v v^T
 
+  /** \brief Adds one vector. */
   void add(const Eigen::Vector3d& v)
   {
     n += 1;
     sum += v;
     outer += v * v.transpose();
   }
+  /** \brief The moments of the set difference (o a subset of this). */
   Moments3 operator-(const Moments3& o) const { return {n - o.n, sum - o.sum, outer - o.outer}; }
   /** \brief log det of the covariance plus reg * I (reg keeps tiny sets finite). */
   double logDetCovariance(double reg) const;
@@ -34,10 +36,11 @@ Eigen::Quaternionf meanRotation(const std::vector<Eigen::Quaternionf>& q,
 /** \brief Angle-axis vector (radians) of mean^-1 * q, the shortest way round. */
 Eigen::Vector3d rotationLog(const Eigen::Quaternionf& mean, const Eigen::Quaternionf& q);
 
+/** \brief The best threshold of one template (bestThreshold()). */
 struct SplitScore {
   double gain = -1e300; ///< information gain; -inf-ish if no threshold was valid
   float threshold = 0;  ///< go left iff response <= threshold
-  int left_count = 0;
+  int left_count = 0;   ///< samples going left at that threshold
 };
 
 /** \brief The best threshold among `thresholds` for samples with the given responses.
