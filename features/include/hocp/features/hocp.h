@@ -15,25 +15,32 @@ namespace hocp {
 
 /** \brief d = h_r * h_theta * h_phi. */
 struct HistogramSplit {
-  int h_r = 4, h_theta = 8, h_phi = 8;
+  ///@{
+  int h_r = 4, h_theta = 8, h_phi = 8; ///< radial shells, polar and azimuthal sectors
+  ///@}
+  /** \brief d = h_r h_theta h_phi. */
   int dim() const { return h_r * h_theta * h_phi; }
   /** \brief 128 -> 4 x 4 x 8, 256 -> 4 x 8 x 8, 512 -> 4 x 8 x 16.
    *  \throws hocp::Error for any other d. */
   static HistogramSplit forDimension(int d);
 };
 
+/** \brief How the window side w follows the scale. */
 enum class WindowMode {
   PaperLiteral, ///< w = round(g N max(ext_x, ext_y)): the same physical part at every scale
   Fixed         ///< w = round(g N) at every scale
 };
+/** \brief Which members of the window's columns a patch keeps. */
 enum class DepthRange {
   Cube,  ///< members with |dz| <= w / 2 (default)
   Column ///< the whole depth column of the window
 };
+/** \brief The outer radius of the log-polar shells. */
 enum class RMaxMode {
   Fixed,         ///< r_max = w / sqrt(2), larger r in the last shell (default)
   FarthestMember ///< paper: r_max = distance of the farthest member of the patch
 };
+/** \brief What a member adds to its bin. */
 enum class HistogramWeighting {
   Count,    ///< raw counts of control points (default; needs no weights)
   AbsWeight ///< sum of |w_c| (needs weights from a solver)
@@ -43,10 +50,10 @@ enum class HistogramWeighting {
 struct HoCPOptions {
   double g = 0.5; ///< patch size relative to the normalised extent, in (0, 1]
   int d = 256;    ///< 128, 256 or 512
-  WindowMode window = WindowMode::PaperLiteral;
-  DepthRange depth_range = DepthRange::Cube;
-  RMaxMode r_max = RMaxMode::Fixed;
-  HistogramWeighting weighting = HistogramWeighting::Count;
+  WindowMode window = WindowMode::PaperLiteral;             ///< window side rule
+  DepthRange depth_range = DepthRange::Cube;                ///< members kept along depth
+  RMaxMode r_max = RMaxMode::Fixed;                         ///< outer shell radius rule
+  HistogramWeighting weighting = HistogramWeighting::Count; ///< bin increments
   /** Members with |w| above this are left out (needs weights; inf = keep all). */
   float max_abs_weight = std::numeric_limits<float>::infinity();
   /** Keep the member list of every patch (as column runs) for the depth check. */
@@ -74,12 +81,19 @@ int hocpBin(const Eigen::Vector3i& v, double r_min, double r_max, const Histogra
  *  mode it holds the angular part (t_theta h_phi + t_phi) and r^2. */
 class BinTable {
 public:
+  /** \brief Fills the table with the bins of `split` for columns |a|, |b| <= half and
+   *  depths |dz| <= half_z of a window of side w (which sets the radii); angular_only
+   *  stores the farthest-member layout (angular part and r^2) instead of full bins.
+   *  \throws hocp::Error if the window is too large for the packed segments. */
   void build(int half, int half_z, const HistogramSplit& split, bool angular_only, int w);
+  /** \brief Half side of the table's columns. */
   int half() const { return half_; }
+  /** \brief Half extent along depth. */
   int halfZ() const { return half_z_; }
   /** \brief Pointer to the entries of column (a, b) at dz = 0 (index with dz in
    *  [-half_z, half_z]). */
   const std::uint16_t* bins(int a, int b) const { return &bin_[columnOffset(a, b)]; }
+  /** \brief Squared offset lengths of column (a, b) at dz = 0 (angular_only tables). */
   const std::int32_t* r2(int a, int b) const { return &r2_[columnOffset(a, b)]; }
   /** \brief For each dz of column (a, b), its segment (the maximal dz range of one bin)
    *  packed in 32 bits: bin (bits 0-9), hi - dz (bits 10-20), dz - lo (bits 21-31). Index
@@ -87,8 +101,11 @@ public:
   const std::uint32_t* segmentAt(int a, int b) const { return &seg_at_[columnOffset(a, b)]; }
   /** \brief Raw table: column (a, b) is at ((a + half)(2 half + 1) + (b + half))(2 half_z + 1). */
   const std::uint32_t* segmentTable() const { return seg_at_.data(); }
+  /** \brief The bin of a segmentAt() entry. */
   static int segmentBin(std::uint32_t e) { return int(e & 0x3FFu); }
+  /** \brief hi - dz of a segmentAt() entry: depths left in the segment above dz. */
   static int segmentForward(std::uint32_t e) { return int((e >> 10) & 0x7FFu); }
+  /** \brief dz - lo of a segmentAt() entry: depths of the segment below dz. */
   static int segmentBack(std::uint32_t e) { return int(e >> 21); }
 
 private:
@@ -106,26 +123,30 @@ private:
  *  k = 0 .. len - 1, all in A, with slots slot0 + k (the slots of one column are
  *  consecutive in z). */
 struct MemberRun {
-  std::int16_t a, b, z0;
-  std::uint16_t len;
-  std::uint32_t slot0;
+  ///@{
+  std::int16_t a, b, z0; ///< column offset from c0 and first depth (lattice cells)
+  ///@}
+  std::uint16_t len;   ///< members in the run
+  std::uint32_t slot0; ///< slot in A of the first member
 };
 
 /** \brief Descriptors of a set of patches (reusable buffers). */
 struct PatchSet {
   int d = 0;      ///< histogram dimension
   int window = 0; ///< w (lattice units)
-  std::size_t n = 0;
+  std::size_t n = 0;   ///< number of patches
   std::vector<Eigen::Vector3i> centre; ///< c0: the centre snapped to the nearest vertex
   std::vector<std::uint8_t> valid;     ///< 0: invalid centre (NaN histogram, no members)
-  std::vector<std::uint32_t> member_count;
+  std::vector<std::uint32_t> member_count; ///< members of each patch
   /** Members of patch i (only with keep_members): runs [run_begin[i], run_begin[i+1]),
    *  ordered by column (a, then b), then by z. */
   std::vector<std::uint32_t> run_begin;
-  std::vector<MemberRun> runs;
+  std::vector<MemberRun> runs;   ///< see run_begin
   std::vector<float> histograms; ///< n x d, row-major
 
+  /** \brief The d bins of patch i. */
   const float* histogram(std::size_t i) const { return histograms.data() + i * d; }
+  /** \brief Sum of the bins of patch i. */
   float mass(std::size_t i) const;
   /** \brief Calls fn(a, b, z, slot) for every member of patch i (needs keep_members). */
   template <typename Fn>
@@ -140,7 +161,9 @@ struct PatchSet {
 /** \brief Computes the patches and their HoCP. Keeps one bin table per window size. */
 class HoCPExtractor {
 public:
+  /** \brief \throws hocp::Error if the options are invalid. */
   explicit HoCPExtractor(const HoCPOptions& opt = {});
+  /** \brief The current options. */
   const HoCPOptions& options() const { return opt_; }
   /** \brief Changes the options (clears the bin tables). \throws hocp::Error if invalid. */
   void setOptions(const HoCPOptions& opt);
@@ -187,8 +210,8 @@ void centresOfInputs(const NormalizedCloud& cloud, const std::vector<int>& input
  *  lattice -> patches -> HoCP. No weight solve. */
 class HoCPComputer {
 public:
-  NormalizationOptions normalization;
-  HoCPOptions hocp;
+  NormalizationOptions normalization; ///< N, scale, centring and depth gate
+  HoCPOptions hocp;                   ///< patch size, d and the histogram
 
   /** \brief Patches centred at the given input indices (pixels of an organized crop, or
    *  point indices of an unorganized one). = prepare + computePrepared. */
@@ -201,10 +224,15 @@ public:
   /** \brief Step 2: active lattice and patches of the prepared crop. */
   void computePrepared(const std::vector<int>& centre_inputs);
 
+  /** \brief The normalised crop of the last prepare(). */
   const NormalizedCloud& cloud() const { return cloud_; }
+  /** \brief The active lattice of the last computePrepared(). */
   const ActiveLattice& lattice() const { return lattice_; }
+  /** \brief The patches and their descriptors. */
   const PatchSet& patches() const { return patches_; }
+  /** \brief Input index of each patch centre. */
   const std::vector<int>& centreInputs() const { return inputs_; }
+  /** \brief Window side w of the last patches (lattice cells). */
   int window() const { return patches_.window; }
   /** \brief The extractor, with the bin tables of every window size seen so far. */
   HoCPExtractor& extractor() { return extractor_; }

@@ -35,8 +35,8 @@ namespace pcl {
 template <typename PointInT, typename PointOutT = pcl::HoCPSignature256>
 class HoCPEstimation : public Feature<PointInT, PointOutT> {
 public:
-  using Ptr = shared_ptr<HoCPEstimation<PointInT, PointOutT>>;
-  using ConstPtr = shared_ptr<const HoCPEstimation<PointInT, PointOutT>>;
+  using Ptr = shared_ptr<HoCPEstimation<PointInT, PointOutT>>;            ///< shared pointer
+  using ConstPtr = shared_ptr<const HoCPEstimation<PointInT, PointOutT>>; ///< shared pointer to const
   using Feature<PointInT, PointOutT>::feature_name_;
   using Feature<PointInT, PointOutT>::getClassName;
   using Feature<PointInT, PointOutT>::input_;
@@ -44,9 +44,9 @@ public:
   using Feature<PointInT, PointOutT>::fake_indices_;
   using Feature<PointInT, PointOutT>::surface_;
   using Feature<PointInT, PointOutT>::fake_surface_;
-  using PointCloudOut = typename Feature<PointInT, PointOutT>::PointCloudOut;
+  using PointCloudOut = typename Feature<PointInT, PointOutT>::PointCloudOut; ///< the descriptors
 
-  static constexpr int kDimension = PointOutT::descriptorSize();
+  static constexpr int kDimension = PointOutT::descriptorSize(); ///< d
   static_assert(kDimension == 128 || kDimension == 256 || kDimension == 512,
                 "HoCPEstimation: PointOutT must have 128, 256 or 512 bins (pcl::HoCPSignature*)");
 
@@ -54,41 +54,58 @@ public:
 
   /** \brief Set the IBS resolution N (lattice cells per side of the unit cube, >= 2). */
   void setResolution(int N) { core_.normalization.N = N; }
+  /** \brief The IBS resolution N. */
   int getResolution() const { return core_.normalization.N; }
   /** \brief Set the patch size g in (0, 1] (window side relative to the normalised extent). */
   void setPatchSize(double g) { core_.hocp.g = g; }
+  /** \brief The patch size g. */
   double getPatchSize() const { return core_.hocp.g; }
   /** \brief The descriptor dimension d, fixed by PointOutT (128, 256 or 512). */
   int getDimension() const { return kDimension; }
   /** \brief Set the scale factor s_i (> 0; 1 at test time, 2^(i/4) in training). */
   void setScale(double s) { core_.normalization.scale = s; }
+  /** \brief The scale factor s_i. */
   double getScale() const { return core_.normalization.scale; }
   /** \brief Set the model diameter Phi (metres) used by the depth gate. */
   void setModelDiameter(double phi) { core_.normalization.phi = phi; }
+  /** \brief The model diameter Phi (metres). */
   double getModelDiameter() const { return core_.normalization.phi; }
   /** \brief Enable the depth gate |z - median z| < Phi (default on; needs the diameter). */
   void setDepthGate(bool on) { core_.normalization.depth_gate = on; }
+  /** \brief Whether the depth gate is on. */
   bool getDepthGate() const { return core_.normalization.depth_gate; }
+  /** \brief Set how the points are centred before scaling (default: their mean). */
   void setCentreMode(hocp::CentreMode m) { core_.normalization.centre = m; }
+  /** \brief How the points are centred. */
   hocp::CentreMode getCentreMode() const { return core_.normalization.centre; }
+  /** \brief Set how the window side follows the scale (default: the paper's). */
   void setWindowMode(hocp::WindowMode m) { core_.hocp.window = m; }
+  /** \brief How the window side follows the scale. */
   hocp::WindowMode getWindowMode() const { return core_.hocp.window; }
+  /** \brief Set which depths of the window a patch keeps (default: a cube). */
   void setDepthRange(hocp::DepthRange m) { core_.hocp.depth_range = m; }
+  /** \brief Which depths of the window a patch keeps. */
   hocp::DepthRange getDepthRange() const { return core_.hocp.depth_range; }
+  /** \brief Set the outer shell radius rule (default: fixed w / sqrt(2)). */
   void setRMaxMode(hocp::RMaxMode m) { core_.hocp.r_max = m; }
+  /** \brief The outer shell radius rule. */
   hocp::RMaxMode getRMaxMode() const { return core_.hocp.r_max; }
   /** \brief Keep each patch's member list (see getPatches()); default false here. */
   void setKeepMembers(bool on) { core_.hocp.keep_members = on; }
+  /** \brief Whether member lists are kept. */
   bool getKeepMembers() const { return core_.hocp.keep_members; }
   /** \brief Centres on every k-th row and column when no indices are given (k >= 1). */
   void setPatchStride(int k) { stride_ = k; }
+  /** \brief The patch stride k. */
   int getPatchStride() const { return stride_; }
 
   /** \brief Why the last compute() failed (empty if it did not). */
   const std::string& getLastError() const { return last_error_; }
   /** \brief The core's state after compute(): normalisation, lattice, patches. */
   const hocp::NormalizedCloud& getNormalizedCloud() const { return core_.cloud(); }
+  /** \brief The active control lattice after compute(). */
   const hocp::ActiveLattice& getActiveLattice() const { return core_.lattice(); }
+  /** \brief The patches after compute() (members only with setKeepMembers(true)). */
   const hocp::PatchSet& getPatches() const { return core_.patches(); }
 
 protected:

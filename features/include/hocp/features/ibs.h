@@ -27,12 +27,15 @@ namespace hocp {
  *  data = &cloud[0].x, stride = sizeof(PointT) / sizeof(float)). Organized when
  *  width * height == count (row-major). */
 struct PointsView {
-  const float* data = nullptr;
-  std::size_t count = 0;
+  const float* data = nullptr; ///< x of point 0; not owned
+  std::size_t count = 0;       ///< number of points
   std::size_t stride = 3; ///< in floats
-  int width = 0, height = 0;
+  ///@{
+  int width = 0, height = 0; ///< image size of an organized set (0: unorganized)
+  ///@}
 
   PointsView() = default;
+  /** \brief n points of s floats each from d; w x h if organized. */
   PointsView(const float* d, std::size_t n, std::size_t s, int w = 0, int h = 0)
       : data(d), count(n), stride(s), width(w), height(h) {}
   /** \brief View of a vector of Eigen::Vector3f (unorganized unless w, h given). */
@@ -40,7 +43,9 @@ struct PointsView {
   {
     return {pts.empty() ? nullptr : pts[0].data(), pts.size(), 3, w, h};
   }
+  /** \brief width x height == count. */
   bool organized() const { return width > 0 && height > 0 && std::size_t(width) * height == count; }
+  /** \brief Point i (organized: pixel (i % width, i / width)). */
   Eigen::Vector3f operator[](std::size_t i) const
   {
     const float* p = data + i * stride;
@@ -59,6 +64,7 @@ struct PointsView {
 std::vector<Eigen::Vector3f> depthToPoints(const DepthImage& depth, const Intrinsics& K,
                                            Box box = {});
 
+/** \brief What the normalisation subtracts before scaling. */
 enum class CentreMode {
   Mean,     ///< paper eq. 1: subtract the mean of the points (default)
   BoxMiddle ///< subtract the middle of the bounding box (no point is ever dropped at s >= 1)
@@ -68,7 +74,7 @@ enum class CentreMode {
 struct NormalizationOptions {
   int N = 100;         ///< IBS resolution (lattice cells per unit-cube side), >= 2
   double scale = 1.0;  ///< s_i (> 0); s > 1 shrinks the object inside the cube
-  CentreMode centre = CentreMode::Mean;
+  CentreMode centre = CentreMode::Mean; ///< what is subtracted
   /** Test-time depth gate: keep only points with |z - median(z)| < phi. Needs phi > 0. */
   bool depth_gate = true;
   double phi = 0.0;    ///< model diameter in metres (for the depth gate)
@@ -79,16 +85,18 @@ struct NormalizationOptions {
 
 /** \brief The similarity transform of a normalisation: X (metres) <-> u (lattice units). */
 struct Normalization {
-  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero(); ///< subtracted point (metres)
   double alpha = 1.0; ///< max extent of the points (metres)
   double scale = 1.0; ///< s_i
-  int N = 100;
+  int N = 100;        ///< lattice resolution
 
   double cellSize() const { return scale * alpha / N; } ///< metres per lattice unit
+  /** \brief Lattice coordinates of a camera-frame point X (metres). */
   Eigen::Vector3d toLattice(const Eigen::Vector3d& X) const
   {
     return N * ((X - centre) / (scale * alpha) + Eigen::Vector3d::Constant(0.5));
   }
+  /** \brief Camera-frame point (metres) of lattice coordinates u. */
   Eigen::Vector3d fromLattice(const Eigen::Vector3d& u) const
   {
     return (u / N - Eigen::Vector3d::Constant(0.5)) * (scale * alpha) + centre;
@@ -98,7 +106,7 @@ struct Normalization {
 /** \brief The kept points of a crop in lattice coordinates. Reuse one object across calls:
  *  its buffers keep their capacity. */
 struct NormalizedCloud {
-  Normalization norm;
+  Normalization norm;             ///< metres <-> lattice
   std::vector<Eigen::Vector3f> u; ///< lattice coordinates of the kept points, in [0, N)^3
   std::vector<int> source;        ///< index in the input of each kept point
   /** For an organized input: index into u of each input point, -1 if not kept. */
@@ -109,7 +117,9 @@ struct NormalizedCloud {
   double depth_median = 0;   ///< median z of the valid points (metres)
   /** Extent of the kept points in unit-cube units (1 on the largest axis at s = 1). */
   Eigen::Vector3d extent = Eigen::Vector3d::Zero();
+  ///@{
   int width = 0, height = 0; ///< of the input when organized, else 0
+  ///@}
 
   std::vector<float> scratch_; ///< internal (median)
 };
@@ -153,28 +163,36 @@ public:
    *  Used for hand-built configurations. \throws hocp::Error for a vertex out of range. */
   void buildFromVertices(const std::vector<Eigen::Vector3i>& vertices, int N);
 
+  /** \brief The lattice resolution. */
   int N() const { return N_; }
+  /** \brief Vertices per side, N + 3 (coordinates -1 .. N + 1). */
   int dim() const { return N_ + 3; }
+  /** \brief |A|: number of active vertices (slots). */
   std::size_t size() const { return index_.size(); }
+  /** \brief No active vertex. */
   bool empty() const { return index_.empty(); }
 
   /** \brief Sorted linear indices of the active vertices; slot s has index indices()[s]. */
   const std::vector<std::uint32_t>& indices() const { return index_; }
+  /** \brief Linear index of vertex c (see the file comment). */
   std::uint32_t linearIndex(const Eigen::Vector3i& c) const
   {
     const int D = N_ + 3;
     return std::uint32_t(((c.x() + 1) * D + (c.y() + 1)) * D + (c.z() + 1));
   }
+  /** \brief The vertex of a slot. */
   Eigen::Vector3i vertex(std::size_t slot) const
   {
     const int D = N_ + 3;
     const std::uint32_t i = index_[slot];
     return {int(i / (D * D)) - 1, int((i / D) % D) - 1, int(i % D) - 1};
   }
+  /** \brief c is a control vertex of the lattice: every coordinate in -1 .. N + 1. */
   bool inRange(const Eigen::Vector3i& c) const
   {
     return c.minCoeff() >= -1 && c.maxCoeff() <= N_ + 1;
   }
+  /** \brief c is in A. */
   bool contains(const Eigen::Vector3i& c) const
   {
     return inRange(c) && grid_[linearIndex(c)] != 0;
@@ -185,21 +203,27 @@ public:
   /** \brief Slots [columnBegin(x, y), columnBegin(x, y + 1)) hold column (x, y), sorted
    *  by z; x, y are vertex coordinates in [-1, N+1]. */
   std::uint32_t columnBegin(int x, int y) const { return col_begin_[std::size_t(x + 1) * (N_ + 3) + (y + 1)]; }
+  /** \brief One past the last slot of column (x, y). */
   std::uint32_t columnEnd(int x, int y) const { return col_begin_[std::size_t(x + 1) * (N_ + 3) + (y + 1) + 1]; }
   /** \brief z vertex coordinate of each slot. */
   const std::vector<std::int16_t>& slotZ() const { return z_; }
   /** \brief A maximal run of consecutive z in one column: vertices (x, y, z0 .. z1), slots
    *  slot0 .. slot0 + z1 - z0. */
   struct Run {
-    std::int16_t z0, z1;
-    std::uint32_t slot0;
+    ///@{
+    std::int16_t z0, z1; ///< first and last z of the run
+    ///@}
+    std::uint32_t slot0; ///< slot of (x, y, z0)
   };
   /** \brief Runs of column (x, y): [runBegin(x, y), runBegin(x, y + 1)) in runs(), by z. */
   std::uint32_t runBegin(int x, int y) const { return run_begin_[std::size_t(x + 1) * (N_ + 3) + (y + 1)]; }
+  /** \brief One past the last run of column (x, y). */
   std::uint32_t runEnd(int x, int y) const { return run_begin_[std::size_t(x + 1) * (N_ + 3) + (y + 1) + 1]; }
+  /** \brief Every run, column by column. */
   const std::vector<Run>& runs() const { return runs_; }
   /** \brief Smallest and largest y of a non-empty column in row x (ymin > ymax if none). */
   int rowMinY(int x) const { return row_y_[2 * std::size_t(x + 1)]; }
+  /** \brief See rowMinY(). */
   int rowMaxY(int x) const { return row_y_[2 * std::size_t(x + 1) + 1]; }
   /** \brief Raw run index: entry (x + 1) (N + 3) + (y + 1) is runBegin(x, y). */
   const std::uint32_t* runBeginTable() const { return run_begin_.data(); }
@@ -239,7 +263,7 @@ struct FitOptions {
   double delta = 1.0;      ///< offset of the +/- constraint points along the normal (cells)
   double lambda = 1.0;     ///< thin-plate weight (least squares only)
   double tolerance = 1e-6; ///< LSCG relative tolerance
-  int max_iterations = 2000;
+  int max_iterations = 2000; ///< LSCG iteration cap
   int mba_levels = 0;      ///< multilevel: number of levels (0 = as many as N allows, <= 4)
   /** Least squares only: initial guess (weights per slot), e.g. the multilevel result. */
   const std::vector<float>* initial_guess = nullptr;
@@ -250,10 +274,10 @@ struct FitResult {
   std::vector<float> weights; ///< one per slot of A
   double rms_error = 0;       ///< RMS of f - t over all constraint points
   double surface_rms = 0;     ///< RMS of f at the data points (target 0)
-  std::size_t constraints = 0;
+  std::size_t constraints = 0; ///< constraint points: 3 per finite point with a normal, else 1
   int iterations = 0;         ///< LSCG iterations (least squares) or levels (multilevel)
   double solver_error = 0;    ///< LSCG's estimated relative error
-  double seconds = 0;
+  double seconds = 0;         ///< wall clock of the fit
 };
 
 /** \brief Least-squares fit of the weights (method.md section 2): the "3L" constraints

@@ -11,7 +11,8 @@ namespace pcl {
 #define HOCP_DEFINE_SIGNATURE(D)                                                          \
   /** \brief HoCP descriptor, d = D raw control-point counts (NaN for invalid centres). */ \
   struct HoCPSignature##D {                                                                \
-    float histogram[D] = {0.f};                                                            \
+    float histogram[D] = {0.f}; /**< the d bins */                                         \
+    /** \brief d, as PCL's feature point types report it. */                              \
     static constexpr int descriptorSize() { return D; }                                    \
     inline constexpr HoCPSignature##D() = default;                                         \
     friend std::ostream& operator<<(std::ostream& os, const HoCPSignature##D& p)          \
