@@ -7,41 +7,49 @@
 #include <string>
 #include <vector>
 
+/** \brief BOP dataset files: models_info, scene_gt, scene_camera, scene_gt_info and the
+ *  depth and mask PNGs. Metres in memory, millimetres in the files. */
 namespace hocp::bop {
 
 /** \brief One entry of models_info.json. */
 struct ObjectInfo {
-  int id = 0;
+  int id = 0;                   ///< BOP object id
   double diameter = 0;          ///< metres
   Eigen::Vector3d min{0, 0, 0}; ///< bounding-box corner, metres
-  Eigen::Vector3d size{0, 0, 0};
+  Eigen::Vector3d size{0, 0, 0}; ///< bounding-box size, metres
   bool symmetric = false;       ///< has symmetries_discrete or symmetries_continuous
 };
 
 /** \brief One annotated instance (scene_gt.json entry). */
 struct GtInstance {
-  int obj_id = 0;
+  int obj_id = 0;               ///< BOP object id
   Pose pose = Pose::Identity(); ///< model to camera, metres
 };
 
 /** \brief scene_gt_info.json entry of an instance. */
 struct GtInfo {
-  Box bbox_obj, bbox_visib;
-  int px_count_all = 0, px_count_valid = 0, px_count_visib = 0;
-  double visib_fract = 0;
+  ///@{
+  Box bbox_obj, bbox_visib; ///< whole and visible silhouette (see hocp::InstanceStats)
+  ///@}
+  ///@{
+  int px_count_all = 0, px_count_valid = 0, px_count_visib = 0; ///< BOP's pixel counts
+  ///@}
+  double visib_fract = 0; ///< visible fraction of the silhouette
 };
 
+/** \brief One image of a scene: camera and annotations. */
 struct Frame {
-  int im_id = 0;
-  Intrinsics K;
+  int im_id = 0;                 ///< BOP image id
+  Intrinsics K;                  ///< from scene_camera.json
   double depth_scale = 1.0;      ///< depth PNG value * depth_scale = millimetres
-  std::vector<GtInstance> gt;
+  std::vector<GtInstance> gt;    ///< scene_gt.json entries, in file order
   std::vector<GtInfo> info;      ///< same order as gt; empty if scene_gt_info.json is absent
 };
 
+/** \brief One scene folder and its frames. */
 struct Scene {
-  int scene_id = 0;
-  std::string dir;               ///< e.g. <root>/test/000002
+  int scene_id = 0;              ///< BOP scene id (the folder name)
+  std::string dir;               ///< e.g. `root/test/000002`
   std::map<int, Frame> frames;   ///< by im_id
 };
 
@@ -52,13 +60,16 @@ std::map<int, ObjectInfo> readModelsInfo(const std::string& path);
  *  scene folder. Frames listed in scene_gt.json without a camera entry are an error. */
 Scene readScene(const std::string& scene_dir, int width = 640, int height = 480);
 
-/** \brief Every scene folder (6-digit name) under <root>/<split>. */
+/** \brief Every scene folder (6-digit name) under `root/split`, read with readScene(). */
 std::vector<Scene> readSplit(const std::string& root, const std::string& split = "test");
 
-/** \brief Paths inside a scene folder, BOP naming. */
+/** \brief `dir/depth/IIIIII.png`: the paths inside a scene folder follow BOP's naming. */
 std::string depthPath(const Scene& scene, int im_id);
+/** \brief `dir/rgb/IIIIII.png`. */
 std::string rgbPath(const Scene& scene, int im_id);
+/** \brief `dir/mask/IIIIII_NNNNNN.png`, or under mask_visib/ if visible_only. */
 std::string maskPath(const Scene& scene, int im_id, int instance, bool visible_only);
+/** \brief `models_dir/obj_OOOOOO.ply`. */
 std::string modelPath(const std::string& models_dir, int obj_id);
 
 /** \brief Writes scene_gt.json, scene_camera.json and scene_gt_info.json (the last only if

@@ -14,12 +14,14 @@
 #include <string>
 #include <vector>
 
+/** \brief The benchmark dataset generator (hocp_make_dataset). */
 namespace hocp::dataset {
 
+/** \brief What makeDataset() renders and where it writes. */
 struct MakeDatasetOptions {
-  std::string src;               ///< BOP dataset root (models/, <split>/<scene>/...)
+  std::string src;               ///< BOP dataset root (`models/`, `split/scene/...`)
   std::string out;               ///< output dataset root
-  std::string split = "test";
+  std::string split = "test";    ///< the BOP split read and written
   std::vector<int> scenes;       ///< scene ids; empty = every scene of the split
   std::vector<int> frames;       ///< image ids; empty = every frame
   /// Object ids rendered and annotated; empty = all. The table is always fitted from all
@@ -28,11 +30,13 @@ struct MakeDatasetOptions {
   bool sensor = true;            ///< apply the Kinect v1 model (false: clean depth)
   KinectV1Options kinect;        ///< seed is replaced per frame (see frameSeed)
   SceneOptions scene;            ///< table and distractors; distractor seed per frame
-  std::uint64_t seed = 1;
+  std::uint64_t seed = 1;        ///< dataset seed (frameSeed() derives the frames' seeds)
   double visib_delta = 0.015;    ///< BOP calc_gt_info delta (metres)
-  bool overwrite = false;
-  int threads = 2;
-  int width = 640, height = 480;
+  bool overwrite = false;        ///< allow a non-empty output folder (see makeDataset())
+  int threads = 2;               ///< frames rendered in parallel
+  ///@{
+  int width = 640, height = 480; ///< image size
+  ///@}
 };
 
 /** \brief Seed of one frame's randomness (distractors: stream 0, sensor: stream 1). */
@@ -40,16 +44,19 @@ std::uint64_t frameSeed(std::uint64_t seed, int scene_id, int im_id, int stream)
 
 /** \brief Loaded object meshes (metres) by object id. */
 using MeshMap = std::map<int, std::shared_ptr<const Mesh>>;
+/** \brief Loads `models_dir/obj_OOOOOO.ply` (millimetres) of each id.
+ *  \throws hocp::Error naming a missing or unreadable model. */
 MeshMap loadModels(const std::string& models_dir, const std::vector<int>& obj_ids);
 
 /** \brief One frame composed and rendered as the generator does it. keep[i] says whether
  *  instance i of frame.gt is rendered (empty: all). The result's objects / instances are
  *  the kept ones, in order. */
 struct FrameResult {
-  ComposedScene scene;
-  RenderedFrame render;
+  ComposedScene scene;   ///< what was rendered
+  RenderedFrame render;  ///< depth, labels and per-instance statistics
   std::vector<int> instance_index; ///< index in frame.gt of each kept instance
 };
+/** \brief Composes and renders one BOP frame as makeDataset() does (see FrameResult). */
 FrameResult renderBopFrame(const bop::Frame& frame, int scene_id, const MeshMap& meshes,
                            const MakeDatasetOptions& options,
                            const std::vector<bool>& keep = {});
@@ -57,9 +64,12 @@ FrameResult renderBopFrame(const bop::Frame& frame, int scene_id, const MeshMap&
 /** \brief GtInfo from the renderer's statistics. */
 bop::GtInfo toGtInfo(const InstanceStats& s);
 
+/** \brief What makeDataset() wrote. */
 struct MakeDatasetSummary {
-  int frames = 0, instances = 0, distractors = 0;
-  double seconds = 0;
+  ///@{
+  int frames = 0, instances = 0, distractors = 0; ///< totals over the dataset
+  ///@}
+  double seconds = 0; ///< wall clock
 };
 
 /** \brief Progress callback: frames done, total, seconds since start. */
@@ -67,14 +77,15 @@ using Progress = std::function<void(int done, int total, double seconds)>;
 
 /** \brief Generates the dataset. Refuses a non-empty output folder unless
  *  options.overwrite (then only the scene folders it writes, the model links and
- *  dataset_config.json are replaced). Writes <out>/<split>/<scene>/{depth,mask,
- *  mask_visib}/ PNGs, scene_gt.json, scene_camera.json, scene_gt_info.json, links
- *  <out>/models and <out>/models_eval (and camera.json) to the source, and
- *  <out>/dataset_config.json with every option. \throws hocp::Error */
+ *  dataset_config.json are replaced). Writes `out/split/scene/{depth,mask,mask_visib}/`
+ *  PNGs, scene_gt.json, scene_camera.json, scene_gt_info.json, links `out/models` and
+ *  `out/models_eval` (and camera.json) to the source, and `out/dataset_config.json`
+ *  with every option. \throws hocp::Error */
 MakeDatasetSummary makeDataset(const MakeDatasetOptions& options, const Progress& progress = {});
 
-/** \brief dataset_config.json as written by makeDataset, and read back. */
+/** \brief dataset_config.json as written by makeDataset(). */
 std::string datasetConfigJson(const MakeDatasetOptions& options);
+/** \brief Reads a dataset_config.json back into options. \throws hocp::Error */
 MakeDatasetOptions readDatasetConfig(const std::string& path);
 
 } // namespace hocp::dataset

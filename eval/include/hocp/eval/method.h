@@ -17,15 +17,16 @@
 #include <string>
 #include <vector>
 
+/** \brief The benchmark: methods, metrics, targets and reports (hocp_bench). */
 namespace hocp::eval {
 
 /** \brief Everything a method may know about an object. */
 struct ObjectModel {
-  int obj_id = 0;
+  int obj_id = 0;                                 ///< BOP object id
   Mesh mesh;                                      ///< metres, model frame
   pcl::PointCloud<pcl::PointNormal>::Ptr cloud;   ///< surface samples with outward normals
   double diameter = 0;                            ///< metres (models_info)
-  bool symmetric = false;
+  bool symmetric = false;                         ///< scored with ADI instead of ADD
 };
 
 /** \brief Builds an ObjectModel: `num_samples` area-uniform surface samples of the mesh
@@ -37,20 +38,22 @@ ObjectModel makeObjectModel(int obj_id, Mesh mesh, double diameter, bool symmetr
 /** \brief The input of one estimate. Pointers are non-owning and must outlive the call. */
 struct MethodInput {
   const DepthImage* depth = nullptr;  ///< full organized depth image (metres, 0 = none)
-  Intrinsics K;
+  Intrinsics K;                       ///< of the depth image
   Box box;                            ///< coarse box (clipped to the image)
   pcl::PointCloud<pcl::PointXYZ>::ConstPtr crop; ///< valid points inside box (metres)
-  const ObjectModel* model = nullptr;
+  const ObjectModel* model = nullptr; ///< the object to find
   const Pose* initial_guess = nullptr; ///< optional; methods may ignore it
 };
 
+/** \brief One pose hypothesis with its score. */
 struct Hypothesis {
-  Pose pose = Pose::Identity();
-  double score = 0;
+  Pose pose = Pose::Identity(); ///< model to camera
+  double score = 0;             ///< higher = more confident
 };
 
+/** \brief The output of RegistrationMethod::estimate(). */
 struct MethodResult {
-  bool ok = false;
+  bool ok = false;               ///< a pose was found
   Pose pose = Pose::Identity();  ///< model to camera
   double score = 0;              ///< higher = more confident (comparable within a method)
   std::vector<Hypothesis> hypotheses; ///< optional top-k, best first (includes pose)
@@ -63,11 +66,13 @@ struct MethodResult {
 class RegistrationMethod {
 public:
   virtual ~RegistrationMethod() = default;
+  /** \brief The name the registry knows it by (e.g. "pcl-ppf+icp"). */
   virtual std::string name() const = 0;
 
   /** \brief Per-object training, done once per obj_id (later calls return 0).
    *  \return seconds spent. \throws whatever train() throws. */
   double prepare(const ObjectModel& model);
+  /** \brief Whether prepare() has run for this object. */
   bool prepared(int obj_id) const { return trained_.count(obj_id) > 0; }
 
   /** \brief Never throws: failures (including a missing prepare) give ok = false with
@@ -75,13 +80,16 @@ public:
   MethodResult estimate(const MethodInput& input);
 
 protected:
+  /** \brief Per-object preparation (model descriptors, a forest, ...). May throw. */
   virtual void train(const ObjectModel& model) = 0;
+  /** \brief One estimate; may throw (estimate() turns it into ok = false). */
   virtual MethodResult run(const MethodInput& input) = 0;
 
 private:
   std::map<int, double> trained_;
 };
 
+/** \brief Makes a fresh method object. */
 using MethodFactory = std::function<std::unique_ptr<RegistrationMethod>()>;
 
 /** \brief Adds (or replaces) a factory. The built-in baselines are registered on first
@@ -90,6 +98,7 @@ using MethodFactory = std::function<std::unique_ptr<RegistrationMethod>()>;
 void registerMethod(const std::string& name, MethodFactory factory);
 /** \throws hocp::Error naming the known methods when `name` is unknown. */
 std::unique_ptr<RegistrationMethod> createMethod(const std::string& name);
+/** \brief The registered names: the built-in ones, then the added ones, in order. */
 std::vector<std::string> methodNames();
 
 } // namespace hocp::eval

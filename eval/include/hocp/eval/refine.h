@@ -5,9 +5,10 @@
 
 namespace hocp::eval {
 
+/** \brief The outcome of refineWithIcp(). */
 struct IcpRefinement {
-  Pose pose = Pose::Identity();
-  bool converged = false;
+  Pose pose = Pose::Identity(); ///< refined model-to-camera pose
+  bool converged = false;       ///< PCL's hasConverged()
   double score = 0; ///< fraction of crop points supported by the posed model
 };
 

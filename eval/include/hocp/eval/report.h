@@ -14,23 +14,29 @@ namespace hocp::eval {
 
 /** \brief One method's outcome on one target, with its pose errors (metres). */
 struct TargetRecord {
-  Target target;
-  MethodResult result;
-  double diameter = 0;
+  Target target;         ///< the target and its ground truth
+  MethodResult result;   ///< what the method returned
+  double diameter = 0;   ///< of the object (metres)
   double error = 0;                  ///< of result.pose; +inf when !result.ok
   std::vector<double> hyp_errors;    ///< one per result.hypotheses
 };
 
+/** \brief Benchmark statistics of a set of targets (computeStats()). */
 struct Stats {
-  int targets = 0;
-  double recall_010 = 0, recall_008 = 0, f1_008 = 0;
-  double ms_median = 0, ms_p90 = 0;  ///< NaN without targets
+  int targets = 0;  ///< number of targets
+  ///@{
+  double recall_010 = 0, recall_008 = 0, f1_008 = 0; ///< recall at 0.10 and 0.08 diameter, best F1 at 0.08
+  ///@}
+  ///@{
+  double ms_median = 0, ms_p90 = 0;  ///< time per target, milliseconds; NaN without targets
+  ///@}
   PrCurve pr;                        ///< at 0.08 diameter
 };
 
+/** \brief One method's statistics overall and by visibility (summarize()). */
 struct MethodSummary {
-  std::string name;
-  Stats all;
+  std::string name;  ///< the method's name
+  Stats all;         ///< over every target
   std::map<std::string, Stats> by_visibility; ///< keys of visibilityBinNames()
   std::map<int, double> train_seconds;        ///< per object
   int failures = 0;                           ///< targets with ok = false
@@ -39,6 +45,7 @@ struct MethodSummary {
 /** \brief Statistics of a set of records. The PR curve pools the first `pr_top_k`
  *  hypotheses of each target (1 = the returned pose only). */
 Stats computeStats(const std::vector<TargetRecord>& records, int pr_top_k = 1);
+/** \brief computeStats() over all records and per visibility bin, with the failures. */
 MethodSummary summarize(const std::string& name, const std::vector<TargetRecord>& records,
                         int pr_top_k = 1);
 

@@ -10,21 +10,25 @@
 
 namespace hocp::eval {
 
+/** \brief One benchmark target: an annotated instance and its coarse box. */
 struct Target {
-  int scene_id = 0, im_id = 0, obj_id = 0;
+  ///@{
+  int scene_id = 0, im_id = 0, obj_id = 0; ///< BOP scene, image and object ids
+  ///@}
   int instance = 0;          ///< index of the instance in scene_gt.json of the frame
-  Pose gt_pose = Pose::Identity();
-  double visib_fract = 0;
+  Pose gt_pose = Pose::Identity(); ///< ground truth, model to camera
+  double visib_fract = 0;          ///< from scene_gt_info.json
   Box bbox_obj;              ///< BOP's box (may extend past the image)
   Box box;                   ///< the coarse input box, clipped to the image
 };
 
+/** \brief Which targets selectTargets() keeps and how their boxes are made. */
 struct TargetOptions {
   std::vector<int> objects;   ///< object ids to keep; empty = all
   std::vector<int> frames;    ///< image ids to keep; empty = all
-  double min_visib_fract = 0.1;
+  double min_visib_fract = 0.1; ///< instances less visible are skipped
   std::size_t max_targets = 0; ///< 0 = no cap; otherwise a deterministic seeded subset
-  std::uint64_t seed = 0;
+  std::uint64_t seed = 0;      ///< seeds the subset and the box shifts
   double enlarge = 0.10;       ///< added on each side, fraction of the bbox_obj size
   double max_shift = 0.05;     ///< maximum shift per axis, fraction of the bbox_obj size
 };
