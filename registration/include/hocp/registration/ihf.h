@@ -16,27 +16,28 @@ namespace hocp {
 
 /** \brief How a forest is trained. Defaults follow method.md. */
 struct IhfTrainingOptions {
-  ViewSphereOptions views = defaultViews();
+  ViewSphereOptions views = defaultViews(); ///< camera poses the views are rendered from
   std::vector<double> scales{1.0, 1.189207, 1.414214, 1.681793, 2.0}; ///< s_i = 2^(i/4)
   int patches_per_view = 100;   ///< random patch centres per view and scale
   int N = 100;                  ///< IBS resolution
   HoCPOptions hocp;             ///< g, d, window, depth range, histogram
   int grid = 8;                 ///< depth-check cells per window side (ml/patch_store.h)
-  ml::ForestOptions forest;
+  ml::ForestOptions forest;     ///< trees, depth, split search, threads
   Intrinsics camera = Intrinsics::linemod(); ///< camera the views are rendered with
-  std::uint64_t seed = 1;
+  std::uint64_t seed = 1;       ///< patch sampling and forest seed: same seed, same file
 
   /** \brief Level-2 sphere from 10 degrees below the horizon, rolls -45..45 by 15, 0.75 m. */
   static ViewSphereOptions defaultViews();
   /** \brief A small forest that trains in well under a minute (N = 48, d = 128, three
    *  scales, rolls -30..30, one distance): the demo's and the tests' configuration. */
   static IhfTrainingOptions quick(double distance);
+  /** \brief \throws hocp::Error naming the first unusable option. */
   void validate() const;
 };
 
 /** \brief What the forest knows of its object. */
 struct IhfModelInfo {
-  std::string name;
+  std::string name;                                   ///< the object's (mesh) name
   double diameter = 0;                                ///< metres
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();   ///< model frame point the votes aim at
 };
@@ -45,10 +46,10 @@ struct IhfModelInfo {
  *  file is enough to register). Immutable after training/loading: share it read-only
  *  between estimators and threads. */
 struct IhfModel {
-  ml::HoughForest forest;
-  IhfTrainingOptions options;
-  IhfModelInfo info;
-  Mesh mesh;
+  ml::HoughForest forest;      ///< the trees
+  IhfTrainingOptions options;  ///< how it was trained
+  IhfModelInfo info;           ///< diameter and vote centre of the object
+  Mesh mesh;                   ///< the object (training renders it, so does verification)
 
   /** \brief Atomic write of a versioned .ihf file. */
   void save(const std::string& path) const;
@@ -60,9 +61,14 @@ struct IhfModel {
 using IhfProgress = std::function<void(const std::string& stage, std::size_t done, std::size_t total,
                                        const std::string& detail)>;
 
+/** \brief What trainIhf() did. */
 struct IhfTrainingStats {
-  std::size_t views = 0, patches = 0;
-  double seconds_views = 0, seconds_trees = 0;
+  ///@{
+  std::size_t views = 0, patches = 0; ///< views rendered and patches sampled
+  ///@}
+  ///@{
+  double seconds_views = 0, seconds_trees = 0; ///< wall clock of the two stages
+  ///@}
 };
 
 /** \brief Renders the views, samples patches with labels and trains the forest.
@@ -70,6 +76,7 @@ struct IhfTrainingStats {
 std::shared_ptr<IhfModel> trainIhf(const Mesh& mesh, const IhfTrainingOptions& options,
                                    const IhfProgress& progress = {}, IhfTrainingStats* stats = nullptr);
 
+/** \brief Which crop each refinement iteration filters (paper eq. 10). */
 enum class ClutterRemoval {
   Cumulative, ///< paper: each iteration filters the previous iteration's crop
   Fresh       ///< each iteration filters the original crop
@@ -78,16 +85,18 @@ enum class ClutterRemoval {
 /** \brief Inference options (method.md section 6). */
 struct IhfOptions {
   int iterations = 5;          ///< k: refinement iterations after the initial registration
-  double psi1 = 0.97, psi2 = 1.03;
-  ClutterRemoval removal = ClutterRemoval::Cumulative;
+  ///@{
+  double psi1 = 0.97, psi2 = 1.03; ///< clutter removal keeps gamma psi1 < z < beta psi2 (eq. 10)
+  ///@}
+  ClutterRemoval removal = ClutterRemoval::Cumulative; ///< cumulative (paper) or fresh
   bool silhouette_mask = false; ///< also keep only the dilated hypothesis silhouette
   int silhouette_dilation = 6;  ///< pixels
   bool output_best = false;     ///< output the best-scoring iteration instead of the last
   int stride = 6;               ///< patch centres every stride pixels (6: LM-O, doc/registration.md)
   bool depth_gate = true;       ///< |D - median| < diameter before normalising
   double translation_sigma = 0.075; ///< fraction of the diameter
-  double rotation_sigma_deg = 12;
-  int top_k = 5;
+  double rotation_sigma_deg = 12;   ///< rotation mean-shift bandwidth (degrees)
+  int top_k = 5;                    ///< hypotheses kept (centre modes, best first)
   /// Refinement stops once clutter removal changes at most this fraction of the crop's
   /// valid pixels (0: only when it changes none; the remaining iterations are copies).
   double converge_fraction = 0;
@@ -109,33 +118,39 @@ void setIhfOption(IhfOptions& options, const std::string& key, const std::string
 /** \brief Applies a comma-separated list of key=value pairs with setIhfOption(). */
 void setIhfOptions(IhfOptions& options, const std::string& list);
 
+/** \brief One iteration of IhfEstimator::estimate(): the initial registration or a
+ *  refinement after clutter removal. */
 struct IhfIteration {
-  Pose pose = Pose::Identity();
-  double score = 0;
-  double seconds = 0;
+  Pose pose = Pose::Identity(); ///< best hypothesis, model to camera
+  double score = 0;             ///< its score (IhfHypothesis::score)
+  double seconds = 0;           ///< wall clock of the iteration
+  ///@{
   double seconds_features = 0, seconds_forest = 0, seconds_modes = 0; ///< breakdown
+  ///@}
   std::size_t pixels = 0;          ///< valid crop pixels this iteration saw
   std::size_t patches = 0;         ///< valid patches voted
   std::size_t control_points = 0;  ///< |A| of the normalised crop
   double object_scale = 0;         ///< max extent of the kept points in the cube (h^k)
 };
 
+/** \brief A pose hypothesis of one iteration. */
 struct IhfHypothesis {
-  Pose pose = Pose::Identity();
+  Pose pose = Pose::Identity(); ///< model to camera
   double score = 0; ///< what ranks the hypotheses: fit with verify, else votes
   double votes = 0; ///< kernel vote mass at the mode / patches (the paper's score)
   double fit = 0;   ///< depthFit() of the hypothesis (0 without verify)
 };
 
+/** \brief The output of IhfEstimator::estimate(). */
 struct IhfResult {
-  bool ok = false;
-  std::string error;
+  bool ok = false;                  ///< a pose was found
+  std::string error;                ///< why not, when ok is false
   Pose pose = Pose::Identity();     ///< model to camera
-  double score = 0;
+  double score = 0;                 ///< of the output iteration
   std::vector<IhfIteration> iterations; ///< [0] initial registration, then refinements
   std::vector<IhfHypothesis> top;       ///< top-k of the output iteration, best first
   Image<std::uint8_t> kept;             ///< box-sized mask of the pixels left at the end
-  double seconds = 0;
+  double seconds = 0;                   ///< wall clock of estimate()
 };
 
 /** \brief Clutter removal of paper eq. 10: of the box-sized organized points `in`, keeps
@@ -149,7 +164,10 @@ bool removeClutter(const std::vector<Eigen::Vector3f>& in, const Box& box, const
 /** \brief How well a rendered hypothesis explains a crop, in [0, 1]: over the box pixels
  *  the hypothesis covers and the crop has depth for, the mean of max(0, 1 - (r / tol)^2)
  *  with r the depth residual. Occluders in front count as misses. 0 if nothing overlaps.
- *  \param crop box-sized organized points (NaN = no depth); \param rendered full image. */
+ *  \param crop box-sized organized points (NaN = no depth)
+ *  \param box the crop's box in the image
+ *  \param rendered the hypothesis rendered on the full image (0 = not covered)
+ *  \param tolerance scale of the depth residual r (metres) */
 double depthFit(const std::vector<Eigen::Vector3f>& crop, const Box& box, const DepthImage& rendered,
                 double tolerance);
 
@@ -157,9 +175,14 @@ double depthFit(const std::vector<Eigen::Vector3f>& crop, const Box& box, const 
  *  keeps its buffers local, so one estimator (or one model) serves many threads. */
 class IhfEstimator {
 public:
+  /** \brief An estimator for one trained forest (shared, read-only).
+   *  \throws hocp::Error if model is null or its forest is empty. */
   IhfEstimator(std::shared_ptr<const IhfModel> model, const IhfOptions& options = {});
+  /** \brief The inference options. */
   const IhfOptions& options() const { return options_; }
+  /** \brief Changes the inference options (not while estimate() runs). */
   void setOptions(const IhfOptions& o) { options_ = o; }
+  /** \brief The forest and its object. */
   const IhfModel& model() const { return *model_; }
 
   /** \brief Registers the object inside `box` of `depth` (metres, 0 = no depth). Never

@@ -20,14 +20,27 @@
 
 namespace pcl {
 
+/** \brief The iterative Hough forest (Sahin et al., IROS 2016) as a pcl::Registration.
+ *
+ * The source is the object's points in the model frame (only used for the output cloud
+ * and for the box from a guess); the target is an organized scene cloud in metres. align()
+ * registers the forest's object in the target inside a coarse 2D box (setBox(), or the
+ * projection of the source under the guess, or else the whole image) and sets
+ * getFinalTransformation() to the model-to-camera pose. It never throws for bad data:
+ * hasConverged() is false and getFailureReason() says why (no forest, an unorganized
+ * target, an empty crop, ...). A thin wrapper over hocp::IhfEstimator.
+ *
+ * Instantiated in the library for the point types (PointXYZ, PointXYZ) and (PointXYZ,
+ * PointXYZRGBA); for others include `hocp/registration/impl/ihf_registration.hpp`.
+ */
 template <typename PointSource, typename PointTarget, typename Scalar = float>
 class IterativeHoughForestRegistration : public Registration<PointSource, PointTarget, Scalar> {
 public:
-  using Base = Registration<PointSource, PointTarget, Scalar>;
+  using Base = Registration<PointSource, PointTarget, Scalar>; ///< pcl::Registration
   using typename Base::Matrix4;
   using typename Base::PointCloudSource;
-  using Ptr = shared_ptr<IterativeHoughForestRegistration<PointSource, PointTarget, Scalar>>;
-  using ConstPtr = shared_ptr<const IterativeHoughForestRegistration<PointSource, PointTarget, Scalar>>;
+  using Ptr = shared_ptr<IterativeHoughForestRegistration<PointSource, PointTarget, Scalar>>; ///< shared pointer
+  using ConstPtr = shared_ptr<const IterativeHoughForestRegistration<PointSource, PointTarget, Scalar>>; ///< shared pointer to const
 
   IterativeHoughForestRegistration() { this->reg_name_ = "IterativeHoughForestRegistration"; }
 
@@ -35,29 +48,37 @@ public:
   void setForest(std::shared_ptr<const hocp::IhfModel> forest) { forest_ = std::move(forest); }
   /** \brief Loads a .ihf file. \throws hocp::Error if it is missing or damaged. */
   void loadForest(const std::string& path) { forest_ = hocp::IhfModel::load(path); }
+  /** \brief The forest in use (null before setForest() / loadForest()). */
   std::shared_ptr<const hocp::IhfModel> getForest() const { return forest_; }
 
   /** \brief The coarse 2D box of the object in the target's image. Without one, the box
    *  is the projection of the source under the guess given to align(), or else the
    *  whole image. */
   void setBox(const hocp::Box& box) { box_ = box; has_box_ = true; }
+  /** \brief Forgets the box set by setBox(). */
   void clearBox() { has_box_ = false; }
 
   /** \brief Intrinsics of the target. Without them they are fitted to the organized
    *  target cloud (its points project to their pixels). */
   void setIntrinsics(const hocp::Intrinsics& K) { K_ = K; has_K_ = true; }
 
+  /** \brief Inference options (k, psi, stride, verification, ...). */
   void setOptions(const hocp::IhfOptions& o) { options_ = o; }
+  /** \brief The inference options. */
   const hocp::IhfOptions& getOptions() const { return options_; }
+  /** \brief Set k, the refinement iterations after the initial registration. */
   void setIterations(int k) { options_.iterations = k; }
 
   /** \brief Everything of the last align(): per-iteration history, top-k, score, times,
    *  and the reason when it did not converge. */
   const hocp::IhfResult& getResult() const { return result_; }
+  /** \brief The forest's score of the last align() (not PCL's fitness score). */
   double getScore() const { return result_.score; }
+  /** \brief Why the last align() did not converge (empty if it did). */
   const std::string& getFailureReason() const { return result_.error; }
 
 protected:
+  /** \brief Runs the estimator on the target; see the class description. */
   void computeTransformation(PointCloudSource& output, const Matrix4& guess) override;
 
 private:
