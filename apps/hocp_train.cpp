@@ -1,4 +1,5 @@
-// hocp_train: trains an iterative Hough forest for one mesh and writes it as a .ihf file.
+// hocp_train: trains an iterative Hough forest for one mesh (or point-cloud model) and
+// writes it as a .ihf file.
 #include "cli.h"
 
 #include <hocp/registration/ihf.h>
@@ -12,7 +13,13 @@ namespace {
 
 const char* kUsage =
     "usage: hocp_train --model MESH --out FOREST.ihf [options]\n"
-    "  --units mm|m|auto     lengths in the mesh file (default auto: > 10 units across = mm)\n"
+    "       hocp_train --cloud-model CLOUD.pcd|ply --out FOREST.ihf [options]\n"
+    "  --cloud-model FILE    train from a point cloud (a scan) instead of a mesh\n"
+    "                        (doc/cloud_models.md)\n"
+    "  --units mm|m|auto     lengths in the model file (default auto: > 10 units across = mm)\n"
+    "  --view-cone X,Y,Z,DEG only views within DEG degrees of the direction X,Y,Z (model\n"
+    "                        frame, from the object to the camera), e.g. the side a partial\n"
+    "                        scan was taken from; widen --elevation if it excludes them\n"
     "  --level L             view-sphere subdivisions 0..3 (default 2: 162 directions)\n"
     "  --elevation MIN,MAX   degrees above the model's x-y plane (default -10,90)\n"
     "  --rolls A,B,...       in-plane rotations, degrees (default -45,-30,...,45)\n"
@@ -35,21 +42,30 @@ int main(int argc, char** argv)
     const cli::Args args(argc, argv,
                          {"--model", "--out", "--units", "--level", "--elevation", "--rolls", "--radii",
                           "--scales", "--patches", "--N", "--g", "--d", "--window", "--trees", "--depth",
-                          "--min-leaf", "--templates", "--thresholds", "--seed", "--threads"},
+                          "--min-leaf", "--templates", "--thresholds", "--seed", "--threads", "--cloud-model",
+                          "--view-cone"},
                          {"--overwrite", "--help", "-h"});
     if (args.has("--help") || args.has("-h")) {
       std::printf("%s", kUsage);
       return 0;
     }
-    const std::string model_path = args.required("--model"), out = args.required("--out");
+    if (args.has("--model") == args.has("--cloud-model"))
+      throw std::invalid_argument("give exactly one of --model MESH and --cloud-model CLOUD");
+    const bool from_cloud = args.has("--cloud-model");
+    const std::string model_path = from_cloud ? args.required("--cloud-model") : args.required("--model");
+    const std::string out = args.required("--out");
     if (std::filesystem::exists(out) && !args.has("--overwrite"))
       throw std::invalid_argument("'" + out + "' exists (use --overwrite to replace it)");
     const std::string units = args.str("--units", "auto");
     if (units != "mm" && units != "m" && units != "auto")
       throw std::invalid_argument("--units must be mm, m or auto");
-    const Mesh mesh = loadMesh(model_path, units == "mm"  ? LengthUnit::Millimetres
-                                           : units == "m" ? LengthUnit::Metres
-                                                          : LengthUnit::Auto);
+    const LengthUnit unit = units == "mm" ? LengthUnit::Millimetres : units == "m" ? LengthUnit::Metres : LengthUnit::Auto;
+    Mesh mesh;
+    PointCloudModel cloud;
+    if (from_cloud)
+      cloud = loadPointCloudModel(model_path, unit);
+    else
+      mesh = loadMesh(model_path, unit);
 
     IhfTrainingOptions o;
     o.views.level = int(args.num("--level", o.views.level));
@@ -80,35 +96,45 @@ int main(int argc, char** argv)
     for (double r : o.views.radii)
       if (r > 20)
         throw std::invalid_argument("--radii are metres: " + std::to_string(r) + " m is not a plausible distance");
+    if (args.has("--view-cone")) {
+      const auto c = args.list("--view-cone", {});
+      if (c.size() != 4)
+        throw std::invalid_argument("--view-cone takes AXIS_X,AXIS_Y,AXIS_Z,DEG");
+      o.view_cone_axis = Eigen::Vector3d(c[0], c[1], c[2]);
+      o.view_cone_deg = c[3];
+      if (!(o.view_cone_axis.norm() > 0) || !(c[3] > 0 && c[3] <= 180))
+        throw std::invalid_argument("--view-cone: the axis must be non-zero and DEG in (0, 180]");
+    }
 
-    std::printf("hocp_train: '%s', %zu triangles, diameter %.1f mm\n", model_path.c_str(), mesh.triangles.size(),
-                mesh.diameter() * 1e3);
+    if (from_cloud)
+      std::printf("hocp_train: '%s', point cloud of %zu points (spacing %.2f mm), diameter %.1f mm\n",
+                  model_path.c_str(), cloud.points.size(), cloud.spacing * 1e3, cloud.diameter() * 1e3);
+    else
+      std::printf("hocp_train: '%s', %zu triangles, diameter %.1f mm\n", model_path.c_str(), mesh.triangles.size(),
+                  mesh.diameter() * 1e3);
     const auto t0 = std::chrono::steady_clock::now();
     std::size_t last_pct = 1000, last_nodes = 0;
     IhfTrainingStats stats;
-    const auto model = trainIhf(mesh, o,
-                                [&](const std::string& stage, std::size_t done, std::size_t total,
-                                    const std::string& detail) {
-                                  const double t =
-                                      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-                                  if (stage == "views") {
-                                    const std::size_t pct = 100 * done / std::max<std::size_t>(1, total);
-                                    if (pct / 5 == last_pct / 5 && done != total)
-                                      return;
-                                    last_pct = pct;
-                                    const double eta = done ? t / done * (total - done) : 0;
-                                    std::printf("[%6.1f s] views %zu/%zu, %s (ETA %.0f s)\n", t, done, total,
-                                                detail.c_str(), eta);
-                                  }
-                                  else {
-                                    if (done < last_nodes + 2000)
-                                      return;
-                                    last_nodes = done;
-                                    std::printf("[%6.1f s] trees: %zu nodes; %s\n", t, done, detail.c_str());
-                                  }
-                                  std::fflush(stdout);
-                                },
-                                &stats);
+    const IhfProgress report = [&](const std::string& stage, std::size_t done, std::size_t total,
+                                   const std::string& detail) {
+      const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      if (stage == "views") {
+        const std::size_t pct = 100 * done / std::max<std::size_t>(1, total);
+        if (pct / 5 == last_pct / 5 && done != total)
+          return;
+        last_pct = pct;
+        const double eta = done ? t / done * (total - done) : 0;
+        std::printf("[%6.1f s] views %zu/%zu, %s (ETA %.0f s)\n", t, done, total, detail.c_str(), eta);
+      }
+      else {
+        if (done < last_nodes + 2000)
+          return;
+        last_nodes = done;
+        std::printf("[%6.1f s] trees: %zu nodes; %s\n", t, done, detail.c_str());
+      }
+      std::fflush(stdout);
+    };
+    const auto model = from_cloud ? trainIhf(cloud, o, report, &stats) : trainIhf(mesh, o, report, &stats);
     model->save(out);
     const double total = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     std::size_t leaves = 0, votes = 0, nodes = 0;

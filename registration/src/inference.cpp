@@ -234,7 +234,8 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
     ts.max_seeds = 16;
     rs.sigma = o.rotation_sigma_deg * M_PI / 180.0;
     rs.max_seeds = 12;
-    const DepthRenderer renderer(K);
+    // Hypotheses are rendered as the training views were (mesh or point cloud).
+    const std::unique_ptr<ObjectRenderer> renderer = m.renderer(K);
     DepthImage rendered, fitted;        // fitted: the render of hyps[0] after verification
     LabelImage rendered_labels, fitted_labels;
     std::vector<int>& ids = scratch->ids;
@@ -351,7 +352,7 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
         // of those keeps its render (swapped, not copied) for the clutter removal below.
         double best_fit = -1;
         for (std::size_t i = 0; i < hyps.size(); ++i) {
-          renderer.render({RenderItem{&m.mesh, hyps[i].pose, 1}}, rendered, &rendered_labels);
+          renderer->render(hyps[i].pose, rendered, &rendered_labels);
           hyps[i].score = hyps[i].fit = depthFit(original, box, rendered, o.verify_tolerance * phi);
           if (i < n_first && hyps[i].fit > best_fit) { // the first best: where stable_sort puts it
             best_fit = hyps[i].fit;
@@ -374,7 +375,7 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
 
       // Clutter removal (paper eq. 10) with the hypothesis rendered by the training renderer.
       if (!fitted_is_output) {
-        renderer.render({RenderItem{&m.mesh, it.pose, 1}}, rendered, &rendered_labels);
+        renderer->render(it.pose, rendered, &rendered_labels);
         std::swap(rendered, fitted);
         std::swap(rendered_labels, fitted_labels);
       }

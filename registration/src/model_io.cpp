@@ -1,5 +1,5 @@
 // .ihf files: the ml forest format with a JSON header describing the training and the
-// object, and the mesh as the blob.
+// object, and the mesh (or the point-cloud model's points) as the blob.
 #include <hocp/ml/forest_io.h>
 #include <hocp/registration/ihf.h>
 #include <hocp/render/json_range.h>
@@ -69,19 +69,33 @@ const char* weightingName(HistogramWeighting w)
   return w == HistogramWeighting::AbsWeight ? "abs_weight" : "count";
 }
 
+// A forest trained from a point cloud says so in its format name: readers from before
+// point-cloud models refuse it ("not an iterative Hough forest") instead of loading a mesh
+// without faces and rendering nothing. Mesh forests keep "hocp-ihf", so old files load.
+constexpr const char* kFormatMesh = "hocp-ihf";
+constexpr const char* kFormatCloud = "hocp-ihf-cloud";
+
 json toJson(const IhfModel& m)
 {
   const auto& o = m.options;
+  json model = {{"name", m.info.name},
+                {"diameter_m", m.info.diameter},
+                {"centre_m", {m.info.centre.x(), m.info.centre.y(), m.info.centre.z()}}};
+  if (m.fromCloud())
+    model["point_spacing_m"] = m.cloud.spacing;
+  json views = {{"level", o.views.level},
+                {"min_elevation_deg", o.views.min_elevation_deg},
+                {"max_elevation_deg", o.views.max_elevation_deg},
+                {"rolls_deg", o.views.rolls_deg},
+                {"radii_m", o.views.radii}};
+  if (o.view_cone_deg < 180) { // absent: every view (and files from before the cone)
+    views["cone_axis"] = {o.view_cone_axis.x(), o.view_cone_axis.y(), o.view_cone_axis.z()};
+    views["cone_deg"] = o.view_cone_deg;
+  }
   return {
-      {"format", "hocp-ihf"},
-      {"model", {{"name", m.info.name},
-                 {"diameter_m", m.info.diameter},
-                 {"centre_m", {m.info.centre.x(), m.info.centre.y(), m.info.centre.z()}}}},
-      {"views", {{"level", o.views.level},
-                 {"min_elevation_deg", o.views.min_elevation_deg},
-                 {"max_elevation_deg", o.views.max_elevation_deg},
-                 {"rolls_deg", o.views.rolls_deg},
-                 {"radii_m", o.views.radii}}},
+      {"format", m.fromCloud() ? kFormatCloud : kFormatMesh},
+      {"model", model},
+      {"views", views},
       {"camera", {{"fx", o.camera.fx}, {"fy", o.camera.fy}, {"cx", o.camera.cx}, {"cy", o.camera.cy},
                   {"width", o.camera.width}, {"height", o.camera.height},
                   {"pixel_center", o.camera.pixel_center}}},
@@ -131,11 +145,19 @@ T field(const json& j, const char* key, const std::string& path)
   }
 }
 
-void fromJson(const json& j, IhfModel& m, const std::string& path)
+// Returns true for a point-cloud model (the blob then holds its points).
+bool fromJson(const json& j, IhfModel& m, const std::string& path)
 {
-  if (field<std::string>(j, "format", path) != "hocp-ihf")
+  const std::string format = field<std::string>(j, "format", path);
+  if (format != kFormatMesh && format != kFormatCloud)
     throw Error("forest file '" + path + "': not an iterative Hough forest");
+  const bool cloud = format == kFormatCloud;
   const json& model = j.at("model");
+  if (cloud) {
+    m.cloud.spacing = field<double>(model, "point_spacing_m", path);
+    if (!(m.cloud.spacing > 0) || !std::isfinite(m.cloud.spacing))
+      throw Error("forest file '" + path + "': bad point spacing of the point-cloud model");
+  }
   m.info.name = field<std::string>(model, "name", path);
   m.info.diameter = field<double>(model, "diameter_m", path);
   const auto c = field<std::vector<double>>(model, "centre_m", path);
@@ -149,6 +171,13 @@ void fromJson(const json& j, IhfModel& m, const std::string& path)
   o.views.max_elevation_deg = field<double>(v, "max_elevation_deg", path);
   o.views.rolls_deg = field<std::vector<double>>(v, "rolls_deg", path);
   o.views.radii = field<std::vector<double>>(v, "radii_m", path);
+  if (v.contains("cone_deg")) {
+    o.view_cone_deg = field<double>(v, "cone_deg", path);
+    const auto a = field<std::vector<double>>(v, "cone_axis", path);
+    if (a.size() != 3)
+      throw Error("forest file '" + path + "': the view cone's axis needs 3 numbers");
+    o.view_cone_axis = Eigen::Vector3d(a[0], a[1], a[2]);
+  }
   const json& cam = j.at("camera");
   o.camera.fx = field<double>(cam, "fx", path);
   o.camera.fy = field<double>(cam, "fy", path);
@@ -186,13 +215,17 @@ void fromJson(const json& j, IhfModel& m, const std::string& path)
   catch (const Error& e) {
     throw Error("forest file '" + path + "': " + e.what());
   }
+  return cloud;
 }
 
 } // namespace
 
 void IhfModel::save(const std::string& path) const
 {
-  ml::saveForest(path, forest, toJson(*this).dump(), meshToBlob(mesh));
+  Mesh points; // a point-cloud model is stored as the vertices of a mesh without faces
+  if (fromCloud())
+    points.vertices = cloud.points;
+  ml::saveForest(path, forest, toJson(*this).dump(), meshToBlob(fromCloud() ? points : mesh));
 }
 
 std::shared_ptr<IhfModel> IhfModel::load(const std::string& path)
@@ -207,14 +240,30 @@ std::shared_ptr<IhfModel> IhfModel::load(const std::string& path)
   catch (const json::exception&) {
     throw Error("forest file '" + path + "': the header is not valid JSON");
   }
+  bool cloud = false;
   try {
-    fromJson(j, *m, path);
+    cloud = fromJson(j, *m, path);
   }
   catch (const json::exception& e) {
     throw Error("forest file '" + path + "': incomplete header (" + e.what() + ")");
   }
   m->mesh = meshFromBlob(blob, path);
   m->mesh.name = m->info.name;
+  if (cloud) {
+    // The points travel as the vertices of a mesh without faces.
+    if (!m->mesh.triangles.empty())
+      throw Error("forest file '" + path + "': a point-cloud model with faces");
+    m->cloud.points = std::move(m->mesh.vertices);
+    m->cloud.name = m->info.name;
+    m->mesh = Mesh{};
+    m->mesh.name = m->info.name;
+    try {
+      m->cloud.validate();
+    }
+    catch (const Error& e) {
+      throw Error("forest file '" + path + "': " + e.what());
+    }
+  }
   if (m->forest.templates().dims() != m->options.hocp.d || m->forest.templates().grid() != m->options.grid)
     throw Error("forest file '" + path + "': the trees were built for d = " +
                 std::to_string(m->forest.templates().dims()) + ", grid " +

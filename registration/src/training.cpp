@@ -4,7 +4,9 @@
 
 #include "patches_to_store.h"
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <random>
 
 namespace hocp {
@@ -53,32 +55,46 @@ void IhfTrainingOptions::validate() const
     throw Error("IHF training: grid must be 1..64");
   hocp.validate();
   camera.validate();
+  if (!(view_cone_deg > 0 && view_cone_deg <= 180))
+    throw Error("IHF training: the view cone's half-angle must be in (0, 180] degrees (got " +
+                std::to_string(view_cone_deg) + ")");
+  if (!view_cone_axis.allFinite() || !(view_cone_axis.norm() > 0))
+    throw Error("IHF training: the view cone's axis must be a finite, non-zero direction");
 }
 
-std::shared_ptr<IhfModel> trainIhf(const Mesh& mesh, const IhfTrainingOptions& o,
-                                   const IhfProgress& progress, IhfTrainingStats* stats)
+std::unique_ptr<ObjectRenderer> IhfModel::renderer(const Intrinsics& K) const
 {
-  o.validate();
-  if (countValidTriangles(mesh) == 0)
-    throw Error("IHF training: mesh '" + mesh.name + "' has no usable triangles");
-  const auto t0 = std::chrono::steady_clock::now();
-  auto model = std::make_shared<IhfModel>();
-  model->options = o;
-  model->mesh = mesh;
-  model->info.name = mesh.name;
-  model->info.diameter = mesh.diameter();
-  model->info.centre = mesh.bounds().center().cast<double>();
-  if (model->info.diameter > 5.0)
-    throw Error("IHF training: mesh '" + mesh.name + "' is " + std::to_string(model->info.diameter) +
-                " units across; lengths must be metres (load it with LengthUnit::Millimetres?)");
+  if (fromCloud())
+    return std::make_unique<CloudRenderer>(cloud, K);
+  return std::make_unique<MeshObjectRenderer>(mesh, K);
+}
 
+namespace {
+
+// Everything after the object is known: views, patches, trees. `model` holds the object
+// (mesh or cloud) and its info; its renderer draws the views.
+void trainFromViews(IhfModel& model, const IhfTrainingOptions& o, const IhfProgress& progress,
+                    IhfTrainingStats* stats, std::chrono::steady_clock::time_point t0)
+{
+  const std::string& name = model.info.name;
   ViewSphereOptions vo = o.views;
-  vo.centre = model->info.centre;
-  const auto views = sampleViewSphere(vo);
+  vo.centre = model.info.centre;
+  std::vector<ViewPose> views = sampleViewSphere(vo);
   if (views.empty())
     throw Error("IHF training: the view sphere options give no views");
+  if (o.view_cone_deg < 180) {
+    const Eigen::Vector3d axis = o.view_cone_axis.normalized();
+    const double cos_max = std::cos(o.view_cone_deg * M_PI / 180.0);
+    views.erase(std::remove_if(views.begin(), views.end(),
+                               [&](const ViewPose& v) { return v.direction.dot(axis) < cos_max; }),
+                views.end());
+    if (views.empty())
+      throw Error("IHF training: no view of the sphere lies within " + std::to_string(o.view_cone_deg) +
+                  " degrees of the view cone's axis (widen the cone, the elevation range or the level)");
+  }
 
-  const DepthRenderer renderer(o.camera);
+  const std::unique_ptr<ObjectRenderer> renderer = model.renderer(o.camera);
+
   HoCPComputer computer;
   computer.normalization.N = o.N;
   computer.normalization.depth_gate = false; // training views hold only the object
@@ -93,12 +109,12 @@ std::shared_ptr<IhfModel> trainIhf(const Mesh& mesh, const IhfTrainingOptions& o
   LabelImage labels;
   for (std::size_t v = 0; v < views.size(); ++v) {
     const Pose& T = views[v].object_to_camera;
-    renderer.render({RenderItem{&mesh, T, 1}}, depth, &labels);
+    renderer->render(T, depth, &labels);
     const Box box = labelBox(labels, 1);
     if (box.empty())
       continue;
     const std::vector<Eigen::Vector3f> pts = depthToPoints(depth, o.camera, box);
-    const Eigen::Vector3f centre_cam = (T * model->info.centre).cast<float>();
+    const Eigen::Vector3f centre_cam = (T * model.info.centre).cast<float>();
     const Eigen::Quaternionf q(T.linear().cast<float>());
     for (double s : o.scales) {
       computer.normalization.scale = s;
@@ -127,15 +143,15 @@ std::shared_ptr<IhfModel> trainIhf(const Mesh& mesh, const IhfTrainingOptions& o
       progress("views", v + 1, views.size(), std::to_string(set.patches.size()) + " patches");
   }
   if (set.patches.size() < 2)
-    throw Error("IHF training: the views of '" + mesh.name + "' gave no usable patches");
+    throw Error("IHF training: the views of '" + name + "' gave no usable patches");
   const auto t1 = std::chrono::steady_clock::now();
 
   ml::ForestOptions fo = o.forest;
-  fo.offset_reg = std::pow(0.01 * model->info.diameter, 2);
+  fo.offset_reg = std::pow(0.01 * model.info.diameter, 2);
   fo.rotation_reg = std::pow(M_PI / 180.0, 2);
-  model->options.forest = fo;
+  model.options.forest = fo;
   std::vector<std::size_t> nodes(fo.trees, 0);
-  model->forest.train(set, fo, [&](int tree, std::size_t n, int depth) {
+  model.forest.train(set, fo, [&](int tree, std::size_t n, int depth) {
     if (!progress)
       return;
     nodes[tree] = n;
@@ -153,6 +169,46 @@ std::shared_ptr<IhfModel> trainIhf(const Mesh& mesh, const IhfTrainingOptions& o
     stats->seconds_views = std::chrono::duration<double>(t1 - t0).count();
     stats->seconds_trees = std::chrono::duration<double>(t2 - t1).count();
   }
+}
+
+} // namespace
+
+std::shared_ptr<IhfModel> trainIhf(const Mesh& mesh, const IhfTrainingOptions& o,
+                                   const IhfProgress& progress, IhfTrainingStats* stats)
+{
+  o.validate();
+  if (countValidTriangles(mesh) == 0)
+    throw Error("IHF training: mesh '" + mesh.name + "' has no usable triangles");
+  const auto t0 = std::chrono::steady_clock::now();
+  auto model = std::make_shared<IhfModel>();
+  model->options = o;
+  model->mesh = mesh;
+  model->info.name = mesh.name;
+  model->info.diameter = mesh.diameter();
+  model->info.centre = mesh.bounds().center().cast<double>();
+  if (model->info.diameter > 5.0)
+    throw Error("IHF training: mesh '" + mesh.name + "' is " + std::to_string(model->info.diameter) +
+                " units across; lengths must be metres (load it with LengthUnit::Millimetres?)");
+  trainFromViews(*model, o, progress, stats, t0);
+  return model;
+}
+
+std::shared_ptr<IhfModel> trainIhf(const PointCloudModel& cloud, const IhfTrainingOptions& o,
+                                   const IhfProgress& progress, IhfTrainingStats* stats)
+{
+  o.validate();
+  cloud.validate(); // too few or non-finite points, no spacing
+  const auto t0 = std::chrono::steady_clock::now();
+  auto model = std::make_shared<IhfModel>();
+  model->options = o;
+  model->cloud = cloud;
+  model->info.name = cloud.name;
+  model->info.diameter = cloud.diameter();
+  model->info.centre = cloud.bounds().center().cast<double>();
+  if (model->info.diameter > 5.0)
+    throw Error("IHF training: point cloud '" + cloud.name + "' is " + std::to_string(model->info.diameter) +
+                " units across; lengths must be metres (load it with LengthUnit::Millimetres?)");
+  trainFromViews(*model, o, progress, stats, t0);
   return model;
 }
 

@@ -1,9 +1,11 @@
 #pragma once
 // The iterative Hough forest (method.md sections 4 and 6): training from rendered views of
-// a mesh, and registration of that object in a depth crop given a coarse 2D box.
+// a mesh or of a point-cloud model (doc/cloud_models.md), and registration of that object
+// in a depth crop given a coarse 2D box.
 // Plain C++ core: the PCL-facing pcl::IterativeHoughForestRegistration wraps it.
 #include <hocp/features/hocp.h>
 #include <hocp/ml/hough_forest.h>
+#include <hocp/render/cloud_renderer.h>
 #include <hocp/render/mesh.h>
 #include <hocp/render/view_sphere.h>
 
@@ -25,6 +27,11 @@ struct IhfTrainingOptions {
   ml::ForestOptions forest;     ///< trees, depth, split search, threads
   Intrinsics camera = Intrinsics::linemod(); ///< camera the views are rendered with
   std::uint64_t seed = 1;       ///< patch sampling and forest seed: same seed, same file
+  /// Only the views whose direction (model frame, from the centre to the camera) is within
+  /// view_cone_deg of view_cone_axis are rendered: a partial scan is only valid near the
+  /// side it was scanned from. 180 (the default) keeps every view.
+  Eigen::Vector3d view_cone_axis = Eigen::Vector3d::UnitZ();
+  double view_cone_deg = 180;
 
   /** \brief Level-2 sphere from 10 degrees below the horizon, rolls -45..45 by 15, 0.75 m. */
   static ViewSphereOptions defaultViews();
@@ -42,14 +49,20 @@ struct IhfModelInfo {
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();   ///< model frame point the votes aim at
 };
 
-/** \brief A trained forest with its configuration and its object (mesh included, so one
- *  file is enough to register). Immutable after training/loading: share it read-only
- *  between estimators and threads. */
+/** \brief A trained forest with its configuration and its object (mesh or point cloud
+ *  included, so one file is enough to register). Immutable after training/loading: share
+ *  it read-only between estimators and threads. */
 struct IhfModel {
   ml::HoughForest forest;      ///< the trees
   IhfTrainingOptions options;  ///< how it was trained
   IhfModelInfo info;           ///< diameter and vote centre of the object
-  Mesh mesh;                   ///< the object (training renders it, so does verification)
+  Mesh mesh;             ///< the object, when trained from a mesh
+  PointCloudModel cloud; ///< the object, when trained from a point cloud (mesh is then empty)
+
+  bool fromCloud() const { return !cloud.empty(); }
+  /** \brief The renderer training used (CloudRenderer or the mesh's DepthRenderer), for
+   *  camera K; inference renders its hypotheses with it. It points into this model. */
+  std::unique_ptr<ObjectRenderer> renderer(const Intrinsics& K) const;
 
   /** \brief Atomic write of a versioned .ihf file. */
   void save(const std::string& path) const;
@@ -74,6 +87,15 @@ struct IhfTrainingStats {
 /** \brief Renders the views, samples patches with labels and trains the forest.
  *  \throws hocp::Error for a mesh without faces, bad options, or no usable patches. */
 std::shared_ptr<IhfModel> trainIhf(const Mesh& mesh, const IhfTrainingOptions& options,
+                                   const IhfProgress& progress = {}, IhfTrainingStats* stats = nullptr);
+
+/** \brief The same from a point-cloud model (e.g. a scan, loadPointCloudModel()): views are
+ *  rendered with CloudRenderer, and the model keeps the cloud so that inference renders
+ *  its hypotheses the same way. For a partial scan, restrict the views with
+ *  IhfTrainingOptions::view_cone_axis / view_cone_deg to the scanned side.
+ *  \throws hocp::Error for too few or non-finite points, a cloud more than 5 units across
+ *  (millimetres where metres are expected), bad options, or no usable patches. */
+std::shared_ptr<IhfModel> trainIhf(const PointCloudModel& cloud, const IhfTrainingOptions& options,
                                    const IhfProgress& progress = {}, IhfTrainingStats* stats = nullptr);
 
 /** \brief Which crop each refinement iteration filters (paper eq. 10). */

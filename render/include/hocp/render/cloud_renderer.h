@@ -1,0 +1,107 @@
+#pragma once
+// "Render this object at this pose", for an object given as a triangle mesh or as a point
+// cloud (a scan). Training and inference render through ObjectRenderer and do not care
+// which of the two the object is. PCL stays in the .cpp (pcl::RangeImagePlanar).
+#include <hocp/render/mesh.h>
+#include <hocp/render/rasterizer.h>
+
+#include <Eigen/Core>
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace hocp {
+
+/** \brief Renders one object at a pose: depth (z along the optical axis, metres, 0 where
+ *  the object is not) and label 1 on the object's pixels, full images of intrinsics(). */
+class ObjectRenderer {
+public:
+  virtual ~ObjectRenderer() = default;
+  virtual const Intrinsics& intrinsics() const = 0;
+  /** \param[out] labels optional; 1 on the object, 0 elsewhere. */
+  virtual void render(const Pose& pose, DepthImage& depth, LabelImage* labels = nullptr) const = 0;
+};
+
+/** \brief The mesh path: DepthRenderer on one mesh. The mesh must outlive the renderer. */
+class MeshObjectRenderer final : public ObjectRenderer {
+public:
+  MeshObjectRenderer(const Mesh& mesh, const Intrinsics& K) : mesh_(&mesh), renderer_(K) {}
+  const Intrinsics& intrinsics() const override { return renderer_.intrinsics(); }
+  void render(const Pose& pose, DepthImage& depth, LabelImage* labels = nullptr) const override
+  {
+    renderer_.render({RenderItem{mesh_, pose, 1}}, depth, labels);
+  }
+
+private:
+  const Mesh* mesh_;
+  DepthRenderer renderer_;
+};
+
+/** \brief An object given as points (model frame, metres), e.g. a scan. */
+struct PointCloudModel {
+  std::vector<Eigen::Vector3f> points; ///< finite points only
+  /** Typical distance between neighbouring points (median nearest-neighbour distance),
+   *  metres: sets how far each point is splatted when rendered. */
+  double spacing = 0;
+  std::string name;
+
+  /** Fewer points than this cannot stand for a surface (validate() refuses them). */
+  static constexpr std::size_t kMinPoints = 100;
+
+  bool empty() const { return points.empty(); }
+  Eigen::AlignedBox3f bounds() const;
+  /** \brief Largest distance between two points (as Mesh::diameter() on the points). */
+  double diameter() const;
+  /** \throws hocp::Error naming the model: fewer than kMinPoints points, a non-finite
+   *  point, or a spacing that is not positive and finite. */
+  void validate() const;
+};
+
+/** \brief Median distance of (at most 2000 evenly chosen) points to their nearest other,
+ *  non-coincident point. 0 if there is none. */
+double estimatePointSpacing(const std::vector<Eigen::Vector3f>& points);
+
+/** \brief Keeps the finite points, scales them (0.001 for millimetres) and estimates the
+ *  spacing. \throws hocp::Error naming `name` if fewer than kMinPoints finite points are
+ *  left (an all-NaN cloud says so). */
+PointCloudModel makePointCloudModel(const std::vector<Eigen::Vector3f>& points, const std::string& name,
+                                    double scale = 1.0);
+
+/** \brief Loads a .pcd or .ply point cloud with PCL (x, y, z; faces of a PLY are ignored).
+ *  LengthUnit::Auto takes a bounding-box diagonal over 10 units as millimetres (as
+ *  loadMesh does). \throws hocp::Error for a missing or unreadable file, another
+ *  extension, or too few finite points. */
+PointCloudModel loadPointCloudModel(const std::string& path, LengthUnit unit = LengthUnit::Auto);
+
+/** \brief The point-cloud path. Projection and z-buffer are pcl::RangeImagePlanar's
+ *  (createFromPointCloudWithFixedSize on the window the posed points project to, with the
+ *  principal point shifted as depthToRangeImagePlanar does, so both use the same pixel
+ *  convention). A point cloud has gaps between its points that widen as it comes closer to
+ *  the camera, and through which farther points would show. Holes are filled by splatting
+ *  the z-buffered points: each covers a disc of radius 0.75 spacing (just over spacing /
+ *  sqrt 2, which closes a square grid of that spacing) at its depth; the nearest disc per
+ *  pixel marks the visible surface, and the discs within a tolerance of it are blended, so
+ *  points of the far side seen through the gaps are hidden. The silhouette grows by about
+ *  the disc radius, gaps wider than the spacing (real holes in a scan) stay open, and
+ *  surfaces seen at grazing angles come out somewhat nearer than they are (see the .cpp).
+ *  Thread-safe: render() is const and keeps its buffers local. The model must outlive
+ *  the renderer. */
+class CloudRenderer final : public ObjectRenderer {
+public:
+  /** \throws hocp::Error if the model fails validate() or the intrinsics are unusable. */
+  CloudRenderer(const PointCloudModel& model, const Intrinsics& K, double near_plane = 0.05);
+  const Intrinsics& intrinsics() const override { return K_; }
+  void render(const Pose& pose, DepthImage& depth, LabelImage* labels = nullptr) const override;
+
+  /** Disc radius of a point, in units of the model's spacing. */
+  static constexpr double kSplatRadius = 0.75;
+
+private:
+  const PointCloudModel* model_;
+  Intrinsics K_;
+  double near_;
+};
+
+} // namespace hocp
