@@ -17,6 +17,7 @@ set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib)
 option(HOCP_BUILD_TESTS "Build the unit tests" ON)
 option(HOCP_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
 option(HOCP_BUILD_APPS "Build the command-line apps" ON)
+option(HOCP_BUILD_EXAMPLES "Build the tutorial's programs in examples/ (doc/tutorial.md)" ON)
 option(HOCP_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 option(HOCP_BUILD_FUZZERS "Build the libFuzzer targets in fuzz/ (clang; instruments every library)" OFF)
 
@@ -64,6 +65,48 @@ if(HOCP_BUILD_BENCHMARKS)
 endif()
 if(HOCP_BUILD_FUZZERS)
   add_subdirectory(fuzz)
+endif()
+# After the tests: the examples register theirs when HOCP_BUILD_TESTS is on.
+if(HOCP_BUILD_EXAMPLES)
+  add_subdirectory(examples)
+endif()
+
+# ---- API pages (doc/Doxyfile.in) ----------------------------------------------------------
+# `ninja doc` writes build/doc/html: the public headers and doc/*.md. The doxygen_check test
+# runs doxygen on the public headers, the main page and the tutorial with every warning an
+# error, so an undocumented or wrongly documented public class, function or member fails.
+find_package(Doxygen QUIET)
+set(HOCP_DOXYGEN_HEADERS
+  "${PROJECT_SOURCE_DIR}/render/include ${PROJECT_SOURCE_DIR}/features/include \
+${PROJECT_SOURCE_DIR}/ml/include ${PROJECT_SOURCE_DIR}/registration/include \
+${PROJECT_SOURCE_DIR}/eval/include")
+if(DOXYGEN_FOUND)
+  set(HOCP_DOXYGEN_INPUT "${HOCP_DOXYGEN_HEADERS} ${PROJECT_SOURCE_DIR}/doc")
+  set(HOCP_DOXYGEN_OUTPUT "${PROJECT_BINARY_DIR}/doc")
+  set(HOCP_DOXYGEN_WARN_AS_ERROR NO)
+  set(HOCP_DOXYGEN_WARN_LOGFILE "")
+  set(HOCP_DOXYGEN_HTML YES)
+  configure_file(doc/Doxyfile.in ${PROJECT_BINARY_DIR}/doc/Doxyfile @ONLY)
+  add_custom_target(doc COMMAND Doxygen::doxygen ${PROJECT_BINARY_DIR}/doc/Doxyfile
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+    COMMENT "API pages: ${PROJECT_BINARY_DIR}/doc/html/index.html" VERBATIM)
+endif()
+if(HOCP_BUILD_TESTS)
+  if(DOXYGEN_FOUND)
+    set(HOCP_DOXYGEN_INPUT
+      "${HOCP_DOXYGEN_HEADERS} ${PROJECT_SOURCE_DIR}/doc/api.md ${PROJECT_SOURCE_DIR}/doc/tutorial.md")
+    set(HOCP_DOXYGEN_OUTPUT "${PROJECT_BINARY_DIR}/doc-check")
+    set(HOCP_DOXYGEN_WARN_AS_ERROR FAIL_ON_WARNINGS)
+    set(HOCP_DOXYGEN_WARN_LOGFILE "")
+    configure_file(doc/Doxyfile.in ${PROJECT_BINARY_DIR}/doc-check/Doxyfile @ONLY)
+    add_test(NAME doxygen_check COMMAND Doxygen::doxygen ${PROJECT_BINARY_DIR}/doc-check/Doxyfile
+      WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  else()
+    # Not skipped silently: scripts/install_deps.sh installs doxygen.
+    add_test(NAME doxygen_check COMMAND ${CMAKE_COMMAND} -E echo
+      "doxygen_check: doxygen was not found when configuring (apt-get install doxygen)")
+    set_tests_properties(doxygen_check PROPERTIES FAIL_REGULAR_EXPRESSION "not found")
+  endif()
 endif()
 
 # ---- install / export: find_package(HoCP) for users --------------------------------------
