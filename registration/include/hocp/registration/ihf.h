@@ -31,7 +31,7 @@ struct IhfTrainingOptions {
   /// view_cone_deg of view_cone_axis are rendered: a partial scan is only valid near the
   /// side it was scanned from. 180 (the default) keeps every view.
   Eigen::Vector3d view_cone_axis = Eigen::Vector3d::UnitZ();
-  double view_cone_deg = 180;
+  double view_cone_deg = 180; ///< half-angle of the view cone (degrees), see view_cone_axis
 
   /** \brief Level-2 sphere from 10 degrees below the horizon, rolls -45..45 by 15, 0.75 m. */
   static ViewSphereOptions defaultViews();
@@ -59,6 +59,7 @@ struct IhfModel {
   Mesh mesh;             ///< the object, when trained from a mesh
   PointCloudModel cloud; ///< the object, when trained from a point cloud (mesh is then empty)
 
+  /** \brief Trained from a point cloud (cloud holds the object, mesh is empty). */
   bool fromCloud() const { return !cloud.empty(); }
   /** \brief The renderer training used (CloudRenderer or the mesh's DepthRenderer), for
    *  camera K; inference renders its hypotheses with it. It points into this model. */

@@ -19,14 +19,20 @@ namespace hocp {
 class ObjectRenderer {
 public:
   virtual ~ObjectRenderer() = default;
+  /** \brief The camera the images are rendered for. */
   virtual const Intrinsics& intrinsics() const = 0;
-  /** \param[out] labels optional; 1 on the object, 0 elsewhere. */
+  /** \brief Renders the object at `pose`.
+   *  \param pose model to camera
+   *  \param[out] depth the full image, overwritten
+   *  \param[out] labels optional; 1 on the object, 0 elsewhere. */
   virtual void render(const Pose& pose, DepthImage& depth, LabelImage* labels = nullptr) const = 0;
 };
 
 /** \brief The mesh path: DepthRenderer on one mesh. The mesh must outlive the renderer. */
 class MeshObjectRenderer final : public ObjectRenderer {
 public:
+  /** \brief Renders `mesh` (not copied) for camera K. \throws hocp::Error for unusable
+   *  intrinsics. */
   MeshObjectRenderer(const Mesh& mesh, const Intrinsics& K) : mesh_(&mesh), renderer_(K) {}
   const Intrinsics& intrinsics() const override { return renderer_.intrinsics(); }
   void render(const Pose& pose, DepthImage& depth, LabelImage* labels = nullptr) const override
@@ -45,12 +51,14 @@ struct PointCloudModel {
   /** Typical distance between neighbouring points (median nearest-neighbour distance),
    *  metres: sets how far each point is splatted when rendered. */
   double spacing = 0;
-  std::string name;
+  std::string name;  ///< e.g. the file's stem
 
   /** Fewer points than this cannot stand for a surface (validate() refuses them). */
   static constexpr std::size_t kMinPoints = 100;
 
+  /** \brief No points. */
   bool empty() const { return points.empty(); }
+  /** \brief Axis-aligned bounding box of the points. */
   Eigen::AlignedBox3f bounds() const;
   /** \brief Largest distance between two points (as Mesh::diameter() on the points). */
   double diameter() const;
