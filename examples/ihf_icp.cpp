@@ -114,7 +114,7 @@ int main(int argc, char** argv)
 
     // 2. ICP on the scene points the forest kept (its clutter removal), from scene to
     // model: the model's unseen back then attracts nothing. Invert the result. The
-    // forest's pose is within about a centimetre: a tight correspondence distance keeps
+    // forest's pose is close (here within 1 cm): a tight correspondence distance keeps
     // the table under the object from pulling the model into it.
     const hocp::Image<std::uint8_t>& kept = ihf.getResult().kept; // box-sized mask
     if (kept.width != box.width || kept.height != box.height)
