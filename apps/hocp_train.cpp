@@ -28,6 +28,8 @@ const char* kUsage =
     "  --patches N           patches per view and scale (default 100)\n"
     "  --N N --g G --d D     IBS resolution, patch size, HoCP size (default 100, 0.5, 256)\n"
     "  --window paper|fixed  patch window (default paper)\n"
+    "  --max-abs-weight T    leave out control points with |w| > T (cells; fits IBS weights)\n"
+    "  --solver fast|exact   weight solver when weights are needed (default fast: multilevel)\n"
     "  --trees T --depth D --min-leaf M --templates K --thresholds T\n"
     "                        forest (default 3, 25, 15, 20, 15)\n"
     "  --seed S --threads T  (same seed = same forest for any thread count)\n"
@@ -41,7 +43,7 @@ int main(int argc, char** argv)
   try {
     const cli::Args args(argc, argv,
                          {"--model", "--out", "--units", "--level", "--elevation", "--rolls", "--radii",
-                          "--scales", "--patches", "--N", "--g", "--d", "--window", "--trees", "--depth",
+                          "--scales", "--patches", "--N", "--g", "--d", "--window", "--max-abs-weight", "--solver", "--trees", "--depth",
                           "--min-leaf", "--templates", "--thresholds", "--seed", "--threads", "--cloud-model",
                           "--view-cone"},
                          {"--overwrite", "--help", "-h"});
@@ -85,6 +87,12 @@ int main(int argc, char** argv)
     if (window != "paper" && window != "fixed")
       throw std::invalid_argument("--window must be paper or fixed");
     o.hocp.window = window == "fixed" ? WindowMode::Fixed : WindowMode::PaperLiteral;
+    if (args.has("--max-abs-weight"))
+      o.hocp.max_abs_weight = float(args.num("--max-abs-weight", 0));
+    const std::string solver = args.str("--solver", "fast");
+    if (solver != "fast" && solver != "exact")
+      throw std::invalid_argument("--solver must be fast or exact");
+    o.hocp.solver = solver == "exact" ? WeightSolver::LeastSquares : WeightSolver::Multilevel;
     o.forest.trees = int(args.num("--trees", o.forest.trees));
     o.forest.max_depth = int(args.num("--depth", o.forest.max_depth));
     o.forest.min_leaf = int(args.num("--min-leaf", o.forest.min_leaf));

@@ -10,7 +10,7 @@ PKGS=(cmake ninja-build g++ pkg-config git
       libgtest-dev libgmock-dev libbenchmark-dev
       xvfb xauth libgl1-mesa-dri doxygen)
 if [ "${1:-}" = "--experiments" ]; then
-  PKGS+=(python3 python3-numpy python3-matplotlib)
+  PKGS+=(python3 python3-numpy python3-matplotlib time)
 fi
 missing=()
 for p in "${PKGS[@]}"; do

@@ -328,6 +328,60 @@ TEST(ActiveLattice, NeighbourhoodsAndIndices)
   EXPECT_THROW(A.buildFromVertices({Eigen::Vector3i(12, 0, 0)}, 10), Error);
 }
 
+TEST(HoCPComputer, WeightThresholdFitsWeightsAndLeavesOutFarControlPoints)
+{
+  const Mesh obj = compoundObject();
+  const std::vector<Eigen::Vector3f> pts =
+      renderPoints(obj, makePose(Eigen::Vector3d(1, 0.3, 0), 2.4, Eigen::Vector3d(0.01, 0.0, 0.75)));
+  const PointsView view = organizedView(pts);
+  std::vector<int> centres;
+  for (std::size_t i = 0; i < pts.size(); ++i)
+    if (pts[i].allFinite() && (i % 16) == 0) centres.push_back(int(i));
+  ASSERT_GT(centres.size(), 50u);
+  auto totalMass = [](const PatchSet& p) {
+    double m = 0;
+    for (std::size_t k = 0; k < p.n; ++k)
+      if (p.valid[k]) m += p.mass(k);
+    return m;
+  };
+  for (WeightSolver solver : {WeightSolver::Multilevel, WeightSolver::LeastSquares}) {
+    HoCPComputer counts, thresholded;
+    for (HoCPComputer* hc : {&counts, &thresholded}) {
+      hc->normalization.N = 32; // small: the exact solver is ~50x slower than the fast one
+      hc->normalization.phi = obj.diameter();
+      hc->hocp.solver = solver;
+    }
+    thresholded.hocp.max_abs_weight = 0.5f;
+    counts.compute(view, centres);
+    thresholded.compute(view, centres);
+    EXPECT_TRUE(counts.fit().weights.empty()) << "the count histogram needs no weight solve";
+    ASSERT_EQ(thresholded.fit().weights.size(), thresholded.lattice().size());
+    // Control points far from the zero set (|w| > 0.5 cell) exist on any crop: the outer
+    // shell of the active lattice is ~2 cells from the surface.
+    std::size_t far = 0;
+    for (float w : thresholded.fit().weights) far += std::abs(w) > 0.5f;
+    EXPECT_GT(far, thresholded.lattice().size() / 10);
+    EXPECT_LT(totalMass(thresholded.patches()), 0.95 * totalMass(counts.patches()));
+    EXPECT_GT(totalMass(thresholded.patches()), 0.0);
+  }
+  // The |w| histogram carries the weights, not counts.
+  HoCPComputer weighted;
+  weighted.normalization.N = 32;
+  weighted.normalization.phi = obj.diameter();
+  weighted.hocp.weighting = HistogramWeighting::AbsWeight;
+  weighted.compute(view, centres);
+  std::size_t fractional = 0;
+  for (float v : weighted.patches().histograms) fractional += std::isfinite(v) && v != std::floor(v);
+  EXPECT_GT(fractional, 0u);
+  // Weights need the pixel neighbours for the normals: an unorganized cloud is refused.
+  std::vector<Eigen::Vector3f> finite;
+  for (const auto& p : pts)
+    if (p.allFinite()) finite.push_back(p);
+  HoCPComputer unorganized;
+  unorganized.hocp.max_abs_weight = 0.5f;
+  EXPECT_THROW(unorganized.compute(PointsView::of(finite), {0, 1, 2}), Error);
+}
+
 TEST(ScaleSpace, MoreControlPointsAndMassAtSmallerScale)
 {
   const Mesh obj = compoundObject();

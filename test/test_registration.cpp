@@ -322,6 +322,22 @@ TEST(Ihf, VerificationPutsTheBestFittingHypothesisFirst)
   EXPECT_DOUBLE_EQ(r.score, r.top.front().votes) << "without verify the score is the vote mass";
 }
 
+TEST(Ihf, ForestFileKeepsTheWeightOptions)
+{
+  IhfModel m = *demoForest();
+  ASSERT_FALSE(m.options.hocp.needsWeights());
+  const std::string plain = testing::TempDir() + "/plain.ihf";
+  m.save(plain);
+  EXPECT_FALSE(IhfModel::load(plain)->options.hocp.needsWeights()) << "no threshold stays no threshold";
+  m.options.hocp.max_abs_weight = 1.25f;
+  m.options.hocp.solver = WeightSolver::LeastSquares;
+  const std::string path = testing::TempDir() + "/weights.ihf";
+  m.save(path);
+  const auto back = IhfModel::load(path);
+  EXPECT_FLOAT_EQ(back->options.hocp.max_abs_weight, 1.25f);
+  EXPECT_EQ(back->options.hocp.solver, WeightSolver::LeastSquares);
+}
+
 TEST(Ihf, OptionsByName)
 {
   IhfOptions o;
@@ -338,6 +354,12 @@ TEST(Ihf, OptionsByName)
   EXPECT_THROW(setIhfOptions(o, "stride"), Error);
   setIhfOptions(o, ""); // nothing to change
   EXPECT_EQ(o.stride, 6);
+  EXPECT_FALSE(o.solver.has_value()) << "by default the solver the forest was trained with";
+  setIhfOptions(o, "solver=exact");
+  EXPECT_EQ(o.solver, WeightSolver::LeastSquares);
+  setIhfOptions(o, "solver=trained");
+  EXPECT_FALSE(o.solver.has_value());
+  EXPECT_THROW(setIhfOptions(o, "solver=slow"), Error);
 }
 
 TEST(Ihf, OneForestSharedByParallelThreadsGivesTheSequentialPoses)

@@ -341,7 +341,16 @@ void centresOfInputs(const NormalizedCloud& cloud, const std::vector<int>& input
   }
 }
 
-void HoCPComputer::prepare(const PointsView& points) { normalize(points, normalization, cloud_); }
+void HoCPComputer::prepare(const PointsView& points)
+{
+  normalize(points, normalization, cloud_);
+  if (hocp.needsWeights()) {
+    if (!points.organized())
+      throw Error("HoCP: the |w| histogram / weight threshold needs an organized cloud (the normals of the "
+                  "weight fit come from pixel neighbours)");
+    estimateOrganizedNormals(points, cloud_, normals_);
+  }
+}
 
 void HoCPComputer::computePrepared(const std::vector<int>& centre_inputs)
 {
@@ -353,7 +362,15 @@ void HoCPComputer::computePrepared(const std::vector<int>& centre_inputs)
       cur.keep_members != hocp.keep_members)
     extractor_.setOptions(hocp);
   centresOfInputs(cloud_, inputs_, centres_);
-  extractor_.compute(lattice_, centres_, windowSize(hocp, normalization.N, cloud_.extent), patches_);
+  const std::vector<float>* weights = nullptr;
+  if (hocp.needsWeights()) {
+    if (normals_.size() != cloud_.u.size())
+      throw Error("HoCP: weights are needed but prepare() saw options without them");
+    fit_ = hocp.solver == WeightSolver::LeastSquares ? fitLeastSquares(lattice_, cloud_.u, normals_)
+                                                     : fitMultilevel(lattice_, cloud_.u, normals_);
+    weights = &fit_.weights;
+  }
+  extractor_.compute(lattice_, centres_, windowSize(hocp, normalization.N, cloud_.extent), patches_, weights);
 }
 
 void HoCPComputer::compute(const PointsView& points, const std::vector<int>& centre_inputs)

@@ -229,6 +229,8 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
     computer.normalization.phi = phi;
     computer.hocp = m.options.hocp;
     computer.hocp.keep_members = true;
+    if (o.solver)
+      computer.hocp.solver = *o.solver;
     ml::MeanShiftOptions ts, rs;
     ts.sigma = o.translation_sigma * phi;
     ts.max_seeds = 16;

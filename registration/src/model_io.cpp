@@ -104,7 +104,11 @@ json toJson(const IhfModel& m)
       {"N", o.N},
       {"hocp", {{"g", o.hocp.g}, {"d", o.hocp.d}, {"window", windowName(o.hocp.window)},
                 {"depth_range", rangeName(o.hocp.depth_range)}, {"r_max", rmaxName(o.hocp.r_max)},
-                {"weighting", weightingName(o.hocp.weighting)}}},
+                {"weighting", weightingName(o.hocp.weighting)},
+                // JSON has no infinity: a threshold is written only when there is one.
+                {"max_abs_weight", o.hocp.needsWeights() && std::isfinite(o.hocp.max_abs_weight)
+                                       ? json(o.hocp.max_abs_weight) : json(nullptr)},
+                {"solver", o.hocp.solver == WeightSolver::LeastSquares ? "least_squares" : "multilevel"}}},
       {"grid", o.grid},
       {"forest", {{"trees", o.forest.trees}, {"max_depth", o.forest.max_depth},
                   {"min_leaf", o.forest.min_leaf}, {"subset_fraction", o.forest.subset_fraction},
@@ -197,6 +201,15 @@ bool fromJson(const json& j, IhfModel& m, const std::string& path)
   o.hocp.r_max = field<std::string>(h, "r_max", path) == "farthest" ? RMaxMode::FarthestMember : RMaxMode::Fixed;
   o.hocp.weighting = field<std::string>(h, "weighting", path) == "abs_weight" ? HistogramWeighting::AbsWeight
                                                                              : HistogramWeighting::Count;
+  // Optional (files written before the weight options existed have neither).
+  if (h.contains("max_abs_weight") && !h.at("max_abs_weight").is_null()) {
+    o.hocp.max_abs_weight = field<float>(h, "max_abs_weight", path);
+    if (!(o.hocp.max_abs_weight > 0))
+      throw Error("forest '" + path + "': max_abs_weight must be > 0");
+  }
+  if (h.contains("solver"))
+    o.hocp.solver = field<std::string>(h, "solver", path) == "least_squares" ? WeightSolver::LeastSquares
+                                                                            : WeightSolver::Multilevel;
   o.grid = field<int>(j, "grid", path);
   const json& f = j.at("forest");
   o.forest.trees = field<int>(f, "trees", path);

@@ -71,11 +71,19 @@ void setIhfOption(IhfOptions& o, const std::string& key, const std::string& valu
     o.verify_tolerance = number(key, value);
   else if (key == "converge_fraction")
     o.converge_fraction = number(key, value);
+  else if (key == "solver") {
+    if (value == "trained")
+      o.solver.reset();
+    else if (value == "fast" || value == "exact")
+      o.solver = value == "exact" ? WeightSolver::LeastSquares : WeightSolver::Multilevel;
+    else
+      throw Error("IHF option solver: '" + value + "' is not trained, fast or exact");
+  }
   else
     throw Error("unknown IHF option '" + key +
                 "' (iterations, psi1, psi2, removal, silhouette_mask, silhouette_dilation, output_best, "
                 "stride, depth_gate, translation_sigma, rotation_sigma_deg, top_k, verify, verify_rotations, "
-                "verify_tolerance, converge_fraction)");
+                "verify_tolerance, converge_fraction, solver)");
 }
 
 void setIhfOptions(IhfOptions& o, const std::string& list)

@@ -46,6 +46,12 @@ enum class HistogramWeighting {
   AbsWeight ///< sum of |w_c| (needs weights from a solver)
 };
 
+/** \brief Which solver fits the IBS weights when the descriptor needs them. */
+enum class WeightSolver {
+  Multilevel,  ///< fitMultilevel(): fast, linear in the points (default)
+  LeastSquares ///< fitLeastSquares(): the exact 3L + thin-plate fit, ~50x slower
+};
+
 /** \brief Options of the patches and the histogram. */
 struct HoCPOptions {
   double g = 0.5; ///< patch size relative to the normalised extent, in (0, 1]
@@ -56,11 +62,18 @@ struct HoCPOptions {
   HistogramWeighting weighting = HistogramWeighting::Count; ///< bin increments
   /** Members with |w| above this are left out (needs weights; inf = keep all). */
   float max_abs_weight = std::numeric_limits<float>::infinity();
+  /** Solver of the weights, used only when needsWeights(). */
+  WeightSolver solver = WeightSolver::Multilevel;
   /** Keep the member list of every patch (as column runs) for the depth check. */
   bool keep_members = true;
 
   /** \brief Throws hocp::Error naming the bad field. */
   void validate() const;
+  /** \brief True if the histogram needs IBS weights (|w| weighting or a threshold). */
+  bool needsWeights() const
+  {
+    return weighting == HistogramWeighting::AbsWeight || max_abs_weight < std::numeric_limits<float>::infinity();
+  }
 };
 
 /** \brief Window side w (lattice units) for a cloud of normalised extent `extent`. */
@@ -206,8 +219,10 @@ void centresByStride(const NormalizedCloud& cloud, int stride, std::vector<int>&
 void centresOfInputs(const NormalizedCloud& cloud, const std::vector<int>& inputs,
                      std::vector<Eigen::Vector3f>& centres);
 
-/** \brief The whole default descriptor path in one reusable object: normalise -> active
- *  lattice -> patches -> HoCP. No weight solve. */
+/** \brief The whole descriptor path in one reusable object: normalise -> active lattice ->
+ *  patches -> HoCP. The default (count) histogram solves no weights; when
+ *  hocp.needsWeights() the weights are fitted with hocp.solver on every crop, which needs
+ *  an organized input (for the normals). */
 class HoCPComputer {
 public:
   NormalizationOptions normalization; ///< N, scale, centring and depth gate
@@ -236,6 +251,8 @@ public:
   int window() const { return patches_.window; }
   /** \brief The extractor, with the bin tables of every window size seen so far. */
   HoCPExtractor& extractor() { return extractor_; }
+  /** \brief The last weight fit (empty unless hocp.needsWeights()). */
+  const FitResult& fit() const { return fit_; }
 
 private:
   NormalizedCloud cloud_;
@@ -244,6 +261,8 @@ private:
   HoCPExtractor extractor_;
   std::vector<int> inputs_;
   std::vector<Eigen::Vector3f> centres_;
+  std::vector<Eigen::Vector3f> normals_; // of the kept points, only when weights are needed
+  FitResult fit_;
 };
 
 } // namespace hocp

@@ -11,6 +11,7 @@
 
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -130,13 +131,17 @@ struct IhfOptions {
   bool verify = true;
   int verify_rotations = 3;       ///< rotation modes of the strongest centre tried
   double verify_tolerance = 0.2;  ///< depth residual scale, fraction of the diameter
+  /// Weight solver at test time for a forest whose descriptor needs weights (none: the one
+  /// it was trained with). Lets the exact solver be measured against the fast one.
+  std::optional<WeightSolver> solver;
 };
 
 /** \brief Sets one option by name, as the apps' --ihf-options key=value,... take it:
  *  iterations, psi1, psi2, removal (cumulative|fresh), silhouette_mask (0|1),
  *  silhouette_dilation, output_best (0|1), stride, depth_gate (0|1), translation_sigma,
  *  rotation_sigma_deg, top_k, verify (0|1), verify_rotations, verify_tolerance,
- *  converge_fraction. \throws hocp::Error naming an unknown key or a bad value. */
+ *  converge_fraction, solver (trained|fast|exact). \throws hocp::Error naming an unknown key
+ *  or a bad value. */
 void setIhfOption(IhfOptions& options, const std::string& key, const std::string& value);
 /** \brief Applies a comma-separated list of key=value pairs with setIhfOption(). */
 void setIhfOptions(IhfOptions& options, const std::string& list);
