@@ -474,7 +474,8 @@ int main(int argc, char** argv)
       pullForward("truth", *in.gt, 0.05);
 
     if (!offscreen) {
-      std::printf("window: mouse to turn, r to reset the view, q to quit\n");
+      std::printf("window: the sensor's view; mouse to turn, q to quit, h for PCLVisualizer's keys\n");
+      std::fflush(stdout);
       viewer.spin();
       return 0;
     }
