@@ -3,6 +3,11 @@
 add_library(hocp_ihf_methods STATIC ihf_methods.cpp)
 target_link_libraries(hocp_ihf_methods PUBLIC HoCP::eval HoCP::registration PRIVATE hocp_build_flags)
 
+# Pose overlays (and the camera argument) shared by hocp_register, hocp_compare and hocp_bench.
+add_library(hocp_app_overlay STATIC overlay.cpp)
+target_link_libraries(hocp_app_overlay PUBLIC HoCP::render PRIVATE nlohmann_json::nlohmann_json
+                      opencv_core opencv_imgproc opencv_imgcodecs hocp_build_flags)
+
 add_executable(hocp_demo hocp_demo.cpp)
 target_link_libraries(hocp_demo PRIVATE hocp_ihf_methods hocp_build_flags)
 # Benchmark dataset generator and its checks (doc/dataset.md).
@@ -15,7 +20,7 @@ target_link_libraries(hocp_check_dataset PRIVATE HoCP::eval opencv_core opencv_i
                       opencv_imgcodecs hocp_build_flags)
 # Benchmark runner (doc/benchmark.md): every method on every target, results files.
 add_executable(hocp_bench hocp_bench.cpp)
-target_link_libraries(hocp_bench PRIVATE HoCP::eval hocp_build_flags)
+target_link_libraries(hocp_bench PRIVATE HoCP::eval hocp_app_overlay hocp_build_flags)
 if(TARGET hocp_ihf_methods)
   target_link_libraries(hocp_bench PRIVATE hocp_ihf_methods)
   target_compile_definitions(hocp_bench PRIVATE HOCP_BENCH_WITH_IHF)
@@ -24,8 +29,7 @@ endif()
 add_executable(hocp_train hocp_train.cpp)
 target_link_libraries(hocp_train PRIVATE HoCP::registration hocp_build_flags)
 add_executable(hocp_register hocp_register.cpp)
-target_link_libraries(hocp_register PRIVATE HoCP::registration HoCP::eval nlohmann_json::nlohmann_json
-                      opencv_core opencv_imgproc opencv_imgcodecs hocp_build_flags)
+target_link_libraries(hocp_register PRIVATE HoCP::registration HoCP::eval hocp_app_overlay hocp_build_flags)
 # Recovering a known pose from perturbed starts (ICP, PPF, IHF), e.g. on a real scan.
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/hocp_recover.cpp)
   add_executable(hocp_recover hocp_recover.cpp)

@@ -9,6 +9,8 @@
 #include <hocp/render/atomic_file.h>
 #include <hocp/render/pcl_conversions.h>
 
+#include "overlay.h"
+
 #ifdef HOCP_BENCH_WITH_IHF
 #include "ihf_methods.h"
 #endif
@@ -37,7 +39,8 @@ void usage(std::ostream& os)
   os << "usage: hocp_bench --dataset DIR --out DIR --methods a,b,...\n"
         "                  [--models DIR] [--models-eval DIR] [--split NAME]\n"
         "                  [--objects 1,5] [--frames 3,8] [--max-targets N] [--seed N]\n"
-        "                  [--pr-top-k K] [--forests DIR] [--ihf-options k=v,...] [--overwrite]\n"
+        "                  [--pr-top-k K] [--forests DIR] [--ihf-options k=v,...] [--overlays N]\n"
+        "                  [--overwrite]\n"
         "  Runs every method on every target (instances with visib_fract >= 0.1 in the\n"
         "  chosen frames, coarse box = bbox_obj +10% per side, seeded shift <= 5%) and\n"
         "  writes DIR/summary.json, DIR/<method>.csv, DIR/pr_curves.png, DIR/summary.md.\n"
@@ -49,6 +52,9 @@ void usage(std::ostream& os)
         "  --forests DIR  trained forests (obj_XXXXXX.ihf) for the ihf methods\n"
         "  --ihf-options  inference options of the ihf methods, e.g. stride=6,psi1=0.95\n"
         "                 (see hocp::setIhfOption; ihf-k0 always uses iterations=0)\n"
+        "  --overlays N   also DIR/overlays/<method>_scene<S>_im<I>_obj<O>.png for the first N\n"
+        "                 targets of each method: ground truth white, the pose in colour,\n"
+        "                 the error in the title (default 0: none)\n"
         "  methods:";
   for (const auto& n : methodNames())
     os << ' ' << n;
@@ -104,6 +110,7 @@ struct Args {
   std::vector<std::string> methods;
   TargetOptions targets;
   int pr_top_k = 1;
+  std::size_t overlays = 0; ///< targets per method drawn under out/overlays
   bool overwrite = false;
 };
 
@@ -147,6 +154,8 @@ Args parseArgs(int argc, char** argv)
       a.forests = value(i);
     else if (f == "--ihf-options")
       a.ihf_options = value(i);
+    else if (f == "--overlays")
+      a.overlays = std::size_t(parseInt(f, value(i), 0));
     else if (f == "--overwrite")
       a.overwrite = true;
     else
@@ -221,6 +230,16 @@ int run(const Args& args)
       ours.push_back(n + ".csv");
     for (const auto& f : ours)
       fs::remove(fs::path(args.out) / f);
+    const fs::path ov = fs::path(args.out) / "overlays";
+    if (fs::is_directory(ov))
+      for (const auto& e : fs::directory_iterator(ov)) {
+        const std::string n = e.path().filename().string();
+        for (const auto& m : methodNames())
+          if (n.rfind(m + "_scene", 0) == 0 && e.path().extension() == ".png") {
+            fs::remove(e.path());
+            break;
+          }
+      }
   }
 
   const auto info = bop::readModelsInfo(args.models + "/models_info.json");
@@ -273,6 +292,8 @@ int run(const Args& args)
   }
 
   fs::create_directories(args.out);
+  if (args.overlays > 0)
+    fs::create_directories(fs::path(args.out) / "overlays");
   std::vector<MethodSummary> summaries;
   for (std::size_t mi = 0; mi < methods.size(); ++mi) {
     RegistrationMethod& method = *methods[mi];
@@ -285,6 +306,7 @@ int run(const Args& args)
       std::printf("[%s] object %d prepared in %.2f s\n", name.c_str(), id, train_s[id]);
     }
     std::vector<TargetRecord> records;
+    std::set<std::string> overlay_names;
     const auto t_method = Clock::now();
     for (std::size_t ti = 0; ti < targets.size(); ++ti) {
       const Target& t = targets[ti];
@@ -321,6 +343,30 @@ int run(const Args& args)
                     name.c_str(), ti + 1, targets.size(), t.scene_id, t.im_id, t.obj_id,
                     rec.result.error.c_str(), rec.result.seconds, hms(eta).c_str());
       std::fflush(stdout);
+      if (ti < args.overlays) {
+        apps::Overlay o;
+        o.box = t.box;
+        o.ground_truth = t.gt_pose;
+        char title[512];
+        if (rec.result.ok) {
+          o.poses.push_back({rec.result.pose, name, apps::overlayColour(mi), 2});
+          std::snprintf(title, sizeof title, "%s scene %d im %d obj %d: err %.3f diam (%s), score %.3f, %.0f ms",
+                        name.c_str(), t.scene_id, t.im_id, t.obj_id, rec.error / rec.diameter,
+                        isCorrect(rec.error, rec.diameter, 0.10) ? "ok" : "wrong", rec.result.score,
+                        rec.result.seconds * 1e3);
+        }
+        else
+          std::snprintf(title, sizeof title, "%s scene %d im %d obj %d: failed (%s)", name.c_str(), t.scene_id,
+                        t.im_id, t.obj_id, rec.result.error.c_str());
+        o.title = title;
+        std::string file = name + "_scene" + std::to_string(t.scene_id) + "_im" + std::to_string(t.im_id) +
+                           "_obj" + std::to_string(t.obj_id);
+        if (!overlay_names.insert(file).second) // a second instance of the object in the frame
+          file += "_inst" + std::to_string(t.instance);
+        file += ".png";
+        apps::writeOverlayPng((fs::path(args.out) / "overlays" / file).string(), *in.depth, f.K,
+                              apps::objectSilhouette(od.model.mesh, f.K), o);
+      }
       records.push_back(std::move(rec));
     }
     writeBopCsv(args.out + "/" + name + ".csv", records);
@@ -338,6 +384,9 @@ int run(const Args& args)
                        summaries);
   writePrCurvesPng(args.out + "/pr_curves.png", summaries);
   writeStringAtomically(args.out + "/command.txt", args.command_line + "\n"); // how to rerun it
+  if (args.overlays > 0)
+    std::printf("hocp_bench: overlays of the first %zu targets per method in %s/overlays\n", args.overlays,
+                args.out.c_str());
   std::printf("hocp_bench: wrote %s/{summary.json,summary.md,pr_curves.png,command.txt,<method>.csv} in %s\n",
               args.out.c_str(),
               hms(std::chrono::duration<double>(Clock::now() - t_start).count()).c_str());

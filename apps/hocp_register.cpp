@@ -1,18 +1,15 @@
 // hocp_register: registers a trained object in one depth image given a coarse 2D box;
 // prints the pose (and each iteration's) and can write an overlay PNG.
 #include "cli.h"
+#include "overlay.h"
 
 #include <hocp/eval/bop.h>
 #include <hocp/registration/ihf.h>
-#include <hocp/render/rasterizer.h>
-
-#include <nlohmann/json.hpp>
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
 
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
+#include <string>
+#include <vector>
 
 namespace {
 
@@ -22,85 +19,9 @@ const char* kUsage =
     "  --depth-scale S       PNG value * S = millimetres (default 1, as in BOP)\n"
     "  --iterations K        refinement iterations (default 5)\n"
     "  --ihf-options k=v,... other inference options, e.g. stride=6,silhouette_mask=1\n"
-    "  --overlay OUT.png     depth image with the pose outline of every iteration\n"
-    "  --overwrite           replace an existing overlay\n";
-
-hocp::Intrinsics readCamera(const std::string& spec, int width, int height)
-{
-  hocp::Intrinsics K;
-  K.width = width;
-  K.height = height;
-  if (std::filesystem::exists(spec)) {
-    std::ifstream f(spec);
-    nlohmann::json j;
-    try {
-      j = nlohmann::json::parse(f);
-      K.fx = j.at("fx").get<double>();
-      K.fy = j.at("fy").get<double>();
-      K.cx = j.at("cx").get<double>();
-      K.cy = j.at("cy").get<double>();
-      if (j.contains("width") && (j.at("width").get<int>() != width || j.at("height").get<int>() != height))
-        throw hocp::Error("camera '" + spec + "' is for " + std::to_string(j.at("width").get<int>()) + "x" +
-                          std::to_string(j.at("height").get<int>()) + " images, the depth image is " +
-                          std::to_string(width) + "x" + std::to_string(height));
-    }
-    catch (const nlohmann::json::exception& e) {
-      throw hocp::Error("camera file '" + spec + "': " + e.what());
-    }
-  }
-  else {
-    std::vector<double> v;
-    std::stringstream ss(spec);
-    for (std::string item; std::getline(ss, item, ',');)
-      v.push_back(hocp::cli::Args::parseNumber("--camera", item));
-    if (v.size() != 4)
-      throw std::invalid_argument("--camera: '" + spec + "' is neither a file nor fx,fy,cx,cy");
-    K.fx = v[0];
-    K.fy = v[1];
-    K.cx = v[2];
-    K.cy = v[3];
-  }
-  K.validate();
-  return K;
-}
-
-void writeOverlay(const std::string& path, const hocp::DepthImage& depth, const hocp::Intrinsics& K,
-                  const hocp::Box& box, const hocp::IhfModel& model, const hocp::IhfResult& r)
-{
-  float zmin = 1e9f, zmax = 0;
-  for (float z : depth.data)
-    if (z > 0) {
-      zmin = std::min(zmin, z);
-      zmax = std::max(zmax, z);
-    }
-  cv::Mat gray(depth.height, depth.width, CV_8UC1, cv::Scalar(0));
-  for (int y = 0; y < depth.height; ++y)
-    for (int x = 0; x < depth.width; ++x)
-      if (depth(x, y) > 0)
-        gray.at<std::uint8_t>(y, x) = std::uint8_t(230 - 200 * (depth(x, y) - zmin) / std::max(1e-6f, zmax - zmin));
-  cv::Mat img;
-  cv::cvtColor(gray, img, cv::COLOR_GRAY2BGR);
-  cv::rectangle(img, cv::Rect(box.x, box.y, box.width, box.height), cv::Scalar(255, 255, 0), 1);
-  const hocp::DepthRenderer renderer(K);
-  for (std::size_t k = 0; k < r.iterations.size(); ++k) {
-    hocp::DepthImage d;
-    hocp::LabelImage labels;
-    renderer.render({hocp::RenderItem{&model.mesh, r.iterations[k].pose, 1}}, d, &labels);
-    cv::Mat mask(depth.height, depth.width, CV_16UC1, labels.data.data());
-    cv::Mat bin = mask > 0;
-    std::vector<std::vector<cv::Point>> contours;
-    cv::findContours(bin, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
-    const bool last = k + 1 == r.iterations.size();
-    const double f = r.iterations.size() > 1 ? double(k) / (r.iterations.size() - 1) : 1.0;
-    const cv::Scalar colour = last ? cv::Scalar(0, 255, 0) : cv::Scalar(0, 80 + 100 * f, 255);
-    cv::drawContours(img, contours, -1, colour, last ? 2 : 1);
-  }
-  cv::putText(img, "orange: iterations, green: output", {8, 20}, cv::FONT_HERSHEY_SIMPLEX, 0.5, {255, 255, 255});
-  const std::string tmp = path + ".tmp.png";
-  if (!cv::imwrite(tmp, img))
-    throw hocp::Error("cannot write '" + path + "'");
-  std::filesystem::rename(tmp, path);
-}
+    "  --overlay OUT.png     depth image with the pose outline of every iteration (legend k0, k1, ...)\n"
+    "  --overlay-each PREFIX one overlay per iteration: PREFIX_k0.png, PREFIX_k1.png, ...\n"
+    "  --overwrite           replace existing overlays\n";
 
 } // namespace
 
@@ -110,25 +31,36 @@ int main(int argc, char** argv)
   try {
     const cli::Args args(argc, argv,
                          {"--forest", "--depth", "--camera", "--box", "--depth-scale", "--iterations", "--overlay",
-                          "--ihf-options"},
+                          "--overlay-each", "--ihf-options"},
                          {"--overwrite", "--help", "-h"});
     if (args.has("--help") || args.has("-h")) {
       std::printf("%s", kUsage);
       return 0;
     }
-    const std::string overlay = args.str("--overlay");
-    if (!overlay.empty() && std::filesystem::exists(overlay) && !args.has("--overwrite"))
-      throw std::invalid_argument("'" + overlay + "' exists (use --overwrite to replace it)");
+    IhfOptions io;
+    setIhfOptions(io, args.str("--ihf-options"));
+    io.iterations = int(args.num("--iterations", io.iterations));
+    if (io.iterations < 0)
+      throw std::invalid_argument("--iterations must be >= 0");
+    // Every overlay this run would write, checked before any work.
+    const std::string overlay = args.str("--overlay"), each = args.str("--overlay-each");
+    std::vector<std::string> outputs;
+    if (!overlay.empty())
+      outputs.push_back(overlay);
+    auto eachPath = [&](std::size_t k) { return each + "_k" + std::to_string(k) + ".png"; };
+    if (!each.empty())
+      for (int k = 0; k <= io.iterations; ++k)
+        outputs.push_back(eachPath(std::size_t(k)));
+    for (const auto& o : outputs)
+      if (std::filesystem::exists(o) && !args.has("--overwrite"))
+        throw std::invalid_argument("'" + o + "' exists (use --overwrite to replace it)");
     const auto model = IhfModel::load(args.required("--forest"));
     const DepthImage depth = bop::readDepthPng(args.required("--depth"), args.num("--depth-scale", 1.0));
-    const Intrinsics K = readCamera(args.required("--camera"), depth.width, depth.height);
+    const Intrinsics K = apps::readCameraArg(args.required("--camera"), depth.width, depth.height);
     const auto b = args.list("--box", {});
     if (b.size() != 4)
       throw std::invalid_argument("--box takes x,y,w,h");
     const Box box{int(b[0]), int(b[1]), int(b[2]), int(b[3])};
-    IhfOptions io;
-    setIhfOptions(io, args.str("--ihf-options"));
-    io.iterations = int(args.num("--iterations", io.iterations));
     const IhfResult r = IhfEstimator(model, io).estimate(depth, K, box);
     if (!r.ok) {
       std::fprintf(stderr, "hocp_register: no pose: %s\n", r.error.c_str());
@@ -155,9 +87,35 @@ int main(int argc, char** argv)
                 "t = %.3f %.3f %.3f (mm)\nscore %.4f, %.1f ms\n",
                 R(0, 0), R(0, 1), R(0, 2), R(1, 0), R(1, 1), R(1, 2), R(2, 0), R(2, 1), R(2, 2), t.x(), t.y(),
                 t.z(), r.score, r.seconds * 1e3);
-    if (!overlay.empty()) {
-      writeOverlay(overlay, depth, K, box.clipped(depth.width, depth.height), *model, r);
-      std::printf("overlay: %s\n", overlay.c_str());
+    if (!overlay.empty() || !each.empty()) {
+      const auto silhouette = apps::rendererSilhouette(model->renderer(K)); // mesh or point cloud
+      apps::Overlay o;
+      o.box = box.clipped(depth.width, depth.height);
+      const std::size_t n = r.iterations.size();
+      for (std::size_t k = 0; k < n; ++k) {
+        const bool last = k + 1 == n;
+        o.poses.push_back({r.iterations[k].pose, "k" + std::to_string(k) + (last ? " (output)" : ""),
+                           apps::overlayColour(k), last ? 2 : 1});
+      }
+      if (!overlay.empty()) {
+        char title[128];
+        std::snprintf(title, sizeof title, "hocp_register: %zu iterations, output score %.4f", n, r.score);
+        o.title = title;
+        apps::writeOverlayPng(overlay, depth, K, silhouette, o);
+        std::printf("overlay: %s\n", overlay.c_str());
+      }
+      for (std::size_t k = 0; k < n && !each.empty(); ++k) {
+        apps::Overlay one;
+        one.box = o.box;
+        one.poses = {o.poses[k]};
+        one.poses[0].thickness = 2;
+        char title[128];
+        std::snprintf(title, sizeof title, "iteration k = %zu: score %.4f, %zu pixels kept", k,
+                      r.iterations[k].score, r.iterations[k].pixels);
+        one.title = title;
+        apps::writeOverlayPng(eachPath(k), depth, K, silhouette, one);
+        std::printf("overlay: %s\n", eachPath(k).c_str());
+      }
     }
   }
   catch (const std::invalid_argument& e) {

@@ -1,0 +1,71 @@
+#pragma once
+// Pose overlays shared by hocp_register, hocp_compare and hocp_bench: the depth image in
+// grey, the box, the model silhouette outline of each pose in its own colour with a legend,
+// optionally the ground truth outline (white) and a title strip. The PNG has the depth
+// image's size and is written atomically. OpenCV stays in overlay.cpp.
+#include <hocp/render/camera.h>
+#include <hocp/render/cloud_renderer.h>
+#include <hocp/render/mesh.h>
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace hocp::apps {
+
+struct Rgb {
+  std::uint8_t r = 0, g = 0, b = 0;
+};
+
+/** \brief Colour i of a palette of distinct colours (none white, none the box's cyan);
+ *  cycles after 10. */
+Rgb overlayColour(std::size_t i);
+
+/** \brief Fills `labels` (the image size of K) with 1 where the object covers a pixel at
+ *  `pose`, 0 elsewhere. */
+using Silhouette = std::function<void(const Pose& pose, LabelImage& labels)>;
+
+/** \brief The silhouette `renderer` renders (a mesh, or a point cloud by CloudRenderer;
+ *  e.g. IhfModel::renderer()). What the renderer points into must outlive the result. */
+Silhouette rendererSilhouette(std::shared_ptr<const ObjectRenderer> renderer);
+/** \brief A mesh with triangles, rendered (the mesh must outlive the result); a mesh of
+ *  vertices only (a point-cloud model as eval::ObjectModel holds it), splatted by
+ *  CloudRenderer (the points are copied). */
+Silhouette objectSilhouette(const Mesh& mesh, const Intrinsics& K);
+
+struct OverlayPose {
+  Pose pose = Pose::Identity();
+  std::string label; ///< legend text (iteration, method name)
+  Rgb colour;
+  int thickness = 1;
+};
+
+struct Overlay {
+  std::string title;                ///< one line in a dark strip at the top (empty: none)
+  std::optional<Box> box;           ///< cyan rectangle
+  std::optional<Pose> ground_truth; ///< white outline, legend "ground truth"
+  std::vector<OverlayPose> poses;   ///< drawn in order, later ones on top
+};
+
+/** \brief The overlay as an 8-bit BGR image (row-major, 3 bytes per pixel) of the depth
+ *  image's size. \throws hocp::Error if the depth image and K differ in size. */
+std::vector<std::uint8_t> renderOverlay(const DepthImage& depth, const Intrinsics& K, const Silhouette& silhouette,
+                                        const Overlay& overlay);
+
+/** \brief renderOverlay() written as a PNG under a temporary name and renamed to `path`.
+ *  \throws hocp::Error naming the path when it cannot be written. */
+void writeOverlayPng(const std::string& path, const DepthImage& depth, const Intrinsics& K,
+                     const Silhouette& silhouette, const Overlay& overlay);
+
+// The camera argument of the apps that take a user's depth image (hocp_register,
+// hocp_compare), kept here because both link this library.
+
+/** \brief Intrinsics from `spec`: a BOP camera.json (fx, fy, cx, cy; width and height, if
+ *  present, must match) or "fx,fy,cx,cy". \throws hocp::Error for a bad file and
+ *  std::invalid_argument for a spec that is neither. */
+Intrinsics readCameraArg(const std::string& spec, int width, int height);
+
+} // namespace hocp::apps
