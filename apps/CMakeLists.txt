@@ -30,6 +30,10 @@ add_executable(hocp_train hocp_train.cpp)
 target_link_libraries(hocp_train PRIVATE HoCP::registration hocp_build_flags)
 add_executable(hocp_register hocp_register.cpp)
 target_link_libraries(hocp_register PRIVATE HoCP::registration HoCP::eval hocp_app_overlay hocp_build_flags)
+# One user's scene and model: every method that can run, side by side, with overlays.
+add_executable(hocp_compare hocp_compare.cpp)
+target_link_libraries(hocp_compare PRIVATE hocp_ihf_methods hocp_app_overlay pcl_io pcl_features
+                      hocp_build_flags)
 # Recovering a known pose from perturbed starts (ICP, PPF, IHF), e.g. on a real scan.
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/hocp_recover.cpp)
   add_executable(hocp_recover hocp_recover.cpp)
