@@ -1,0 +1,493 @@
+// The apps run as a user runs them: hocp_compare, hocp_register --overlay-each and
+// hocp_bench --overlays on data this program generates (`test_apps --make-data DIR`, the
+// ctest fixture apps_data): a generated object standing unoccluded on a table, its depth
+// PNG, camera.json, mesh PLY (mm) and ground truth, the scene as organized PCDs, a tiny
+// forest and a two-frame BOP dataset. The real Kinect scene of ../shared/data/pcl_milk
+// checks the PCD path with a point-cloud model.
+#include "overlay.h"
+
+#include <hocp/eval/bop.h>
+#include <hocp/eval/targets.h>
+#include <hocp/registration/ihf.h>
+#include <hocp/render/pcl_conversions.h>
+#include <hocp/render/synthetic.h>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+#include <pcl/io/pcd_io.h>
+
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace fs = std::filesystem;
+using namespace hocp;
+
+namespace {
+
+const fs::path kData = HOCP_APPS_TEST_DATA;
+const std::string kCompare = HOCP_COMPARE_EXE, kRegister = HOCP_REGISTER_EXE, kBench = HOCP_BENCH_EXE;
+
+// The scene every synthetic test uses: seed, no occluder, three distractors on the table.
+constexpr std::uint64_t kSceneSeed = 3;
+
+std::unique_ptr<ClutteredScene> makeScene(const Mesh& object, std::uint64_t seed)
+{
+  ClutteredSceneOptions o;
+  o.seed = seed;
+  o.occluder = false;
+  o.distractors = 3;
+  return makeClutteredScene(object, o);
+}
+
+void writeText(const fs::path& p, const std::string& s)
+{
+  std::ofstream f(p);
+  f << s;
+  if (!f)
+    throw Error("cannot write " + p.string());
+}
+
+std::string readText(const fs::path& p)
+{
+  std::ifstream f(p, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+}
+
+/** ASCII PLY in millimetres, as BOP stores its models. */
+void writePlyMm(const fs::path& p, const Mesh& m)
+{
+  std::ostringstream s;
+  s << "ply\nformat ascii 1.0\nelement vertex " << m.vertices.size()
+    << "\nproperty float x\nproperty float y\nproperty float z\nelement face " << m.triangles.size()
+    << "\nproperty list uchar int vertex_indices\nend_header\n";
+  for (const auto& v : m.vertices)
+    s << v.x() * 1e3f << ' ' << v.y() * 1e3f << ' ' << v.z() * 1e3f << '\n';
+  for (const auto& t : m.triangles)
+    s << "3 " << t[0] << ' ' << t[1] << ' ' << t[2] << '\n';
+  writeText(p, s.str());
+}
+
+std::string cameraJson(const Intrinsics& K)
+{
+  std::ostringstream s;
+  s.precision(10);
+  s << "{\"fx\": " << K.fx << ", \"fy\": " << K.fy << ", \"cx\": " << K.cx << ", \"cy\": " << K.cy
+    << ", \"width\": " << K.width << ", \"height\": " << K.height << ", \"depth_scale\": 1.0}";
+  return s.str();
+}
+
+std::string boxArg(const Box& b)
+{
+  return std::to_string(b.x) + "," + std::to_string(b.y) + "," + std::to_string(b.width) + "," +
+         std::to_string(b.height);
+}
+
+int makeData(const fs::path& dir)
+{
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const Mesh object = makeDemoObject();
+  const auto scene = makeScene(object, kSceneSeed);
+  const Intrinsics& K = scene->K;
+  bop::writeDepthPng((dir / "depth.png").string(), scene->depth);
+  writeText(dir / "camera.json", cameraJson(K));
+  writePlyMm(dir / "object_mm.ply", object);
+  // Ground truth as a 4x4 matrix, translation in millimetres.
+  {
+    Eigen::Matrix4d T = scene->object_pose.matrix();
+    T.block<3, 1>(0, 3) *= 1e3;
+    std::ostringstream s;
+    s.precision(12);
+    s << T << "\n";
+    writeText(dir / "gt_mm.txt", s.str());
+  }
+  // The coarse box a detector would give, as the benchmark makes it.
+  writeText(dir / "box.txt", boxArg(eval::coarseBox(scene->object_box, 1, 0, 0, 0).clipped(K.width, K.height)));
+  // The scene as organized clouds (metres and millimetres) and one unorganized crop.
+  auto cloud = depthToCloud(scene->depth, K);
+  pcl::io::savePCDFileBinary((dir / "scene_m.pcd").string(), *cloud);
+  for (auto& p : cloud->points)
+    p.getVector3fMap() *= 1e3f;
+  pcl::io::savePCDFileBinary((dir / "scene_mm.pcd").string(), *cloud);
+  pcl::io::savePCDFileBinary((dir / "unorganized.pcd").string(), *depthToCloud(scene->depth, K, scene->object_box));
+
+  // A tiny forest: registration quality does not matter here, only that it runs.
+  IhfTrainingOptions to = IhfTrainingOptions::quick(0.8);
+  to.views.level = 1;
+  to.views.rolls_deg = {0};
+  to.scales = {1.0};
+  to.forest.trees = 1;
+  to.forest.max_depth = 12;
+  trainIhf(object, to)->save((dir / "forest.ihf").string());
+
+  // A BOP dataset of two frames (scene 1, images 0 and 1) of the object on a table.
+  const fs::path bopdir = dir / "bop";
+  fs::create_directories(bopdir / "models");
+  fs::create_directories(bopdir / "test/000001/depth");
+  writePlyMm(bopdir / "models/obj_000001.ply", object);
+  const auto b = object.bounds();
+  std::ostringstream info;
+  info << "{\"1\": {\"diameter\": " << object.diameter() * 1e3 << ", \"min_x\": " << b.min().x() * 1e3
+       << ", \"min_y\": " << b.min().y() * 1e3 << ", \"min_z\": " << b.min().z() * 1e3
+       << ", \"size_x\": " << b.sizes().x() * 1e3 << ", \"size_y\": " << b.sizes().y() * 1e3
+       << ", \"size_z\": " << b.sizes().z() * 1e3 << "}}";
+  writeText(bopdir / "models/models_info.json", info.str());
+  fs::create_directories(bopdir / "models_eval");
+  fs::copy_file(bopdir / "models/obj_000001.ply", bopdir / "models_eval/obj_000001.ply");
+  bop::Scene bs;
+  bs.scene_id = 1;
+  bs.dir = (bopdir / "test/000001").string();
+  for (int im = 0; im < 2; ++im) {
+    const auto s = makeScene(object, kSceneSeed + 10 + im);
+    bop::Frame f;
+    f.im_id = im;
+    f.K = s->K;
+    f.gt.push_back({1, s->object_pose});
+    bop::GtInfo gi;
+    gi.bbox_obj = gi.bbox_visib = s->object_box;
+    gi.visib_fract = s->visible_fraction;
+    gi.px_count_all = gi.px_count_valid = gi.px_count_visib = s->object_box.width * s->object_box.height;
+    f.info.push_back(gi);
+    bs.frames[im] = f;
+    bop::writeDepthPng(bop::depthPath(bs, im), s->depth);
+  }
+  bop::writeScene(bs);
+  std::printf("test data in %s\n", dir.c_str());
+  return 0;
+}
+
+// ---------------------------------------------------------------------------------------------
+
+struct AppRun {
+  int rc = -1;
+  std::string out; ///< stdout and stderr
+};
+
+std::string quote(const std::string& s) { return "'" + s + "'"; }
+
+AppRun run(const std::string& exe, const std::vector<std::string>& args)
+{
+  std::string cmd = quote(exe);
+  for (const auto& a : args)
+    cmd += " " + quote(a);
+  cmd += " 2>&1";
+  AppRun r;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p)
+    return r;
+  char buf[4096];
+  for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, p)) > 0;)
+    r.out.append(buf, n);
+  const int st = pclose(p);
+  r.rc = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  return r;
+}
+
+/** A fresh output folder for one test. */
+fs::path outDir(const std::string& name)
+{
+  const fs::path d = kData / "out" / name;
+  fs::remove_all(d);
+  fs::create_directories(d.parent_path());
+  return d;
+}
+
+std::string box() { return readText(kData / "box.txt"); }
+
+/** The table row of `method`: its whitespace-separated fields, empty if there is none. */
+std::vector<std::string> tableRow(const std::string& out, const std::string& method)
+{
+  std::istringstream lines(out);
+  for (std::string line; std::getline(lines, line);) {
+    std::istringstream f(line);
+    std::vector<std::string> tok;
+    for (std::string t; f >> t;)
+      tok.push_back(t);
+    if (tok.size() >= 2 && tok[0] == method && (tok[1] == "yes" || tok[1] == "no"))
+      return tok;
+  }
+  return {};
+}
+
+void expectPng(const fs::path& p, int width, int height)
+{
+  ASSERT_TRUE(fs::exists(p)) << p;
+  const cv::Mat img = cv::imread(p.string(), cv::IMREAD_UNCHANGED);
+  ASSERT_FALSE(img.empty()) << p << " is not a readable PNG";
+  EXPECT_EQ(img.cols, width) << p;
+  EXPECT_EQ(img.rows, height) << p;
+  EXPECT_EQ(img.channels(), 3) << p;
+}
+
+/** Centroid of the pixels of one exact BGR colour inside `roi` (away from the legend and the
+ *  title); their count in n. */
+cv::Point2d colourCentroid(const cv::Mat& img, const cv::Rect& roi, const cv::Vec3b& bgr, int& n)
+{
+  double sx = 0, sy = 0;
+  n = 0;
+  const cv::Rect r = roi & cv::Rect(0, 0, img.cols, img.rows);
+  for (int y = r.y; y < r.y + r.height; ++y)
+    for (int x = r.x; x < r.x + r.width; ++x)
+      if (img.at<cv::Vec3b>(y, x) == bgr) {
+        sx += x;
+        sy += y;
+        ++n;
+      }
+  return n ? cv::Point2d(sx / n, sy / n) : cv::Point2d(-1, -1);
+}
+
+// ---------------------------------------------------------------------------------------------
+
+TEST(Compare, SyntheticDepthImageEveryMethodWithForestAndOverlays)
+{
+  const fs::path out = outDir("compare_png");
+  // Every default method but cv-ppf (its training alone takes ~15 s on one core).
+  const std::vector<std::string> methods{"icp", "pcl-ppf", "pcl-ppf+icp", "fpfh-sac+icp", "ihf-k0", "ihf",
+                                         "ihf+icp"};
+  std::string list;
+  for (const auto& m : methods)
+    list += (list.empty() ? "" : ",") + m;
+  const AppRun r = run(kCompare, {"--depth", (kData / "depth.png").string(), "--camera", (kData / "camera.json").string(),
+                               "--model", (kData / "object_mm.ply").string(), "--units", "mm", "--box", box(),
+                               "--forest", (kData / "forest.ihf").string(), "--gt-file",
+                               (kData / "gt_mm.txt").string(), "--methods", list, "--out", out.string()});
+  ASSERT_EQ(r.rc, 0) << r.out;
+  int correct = 0;
+  std::string best;
+  double best_err = 1e9;
+  for (const auto& m : methods) {
+    const auto row = tableRow(r.out, m);
+    ASSERT_FALSE(row.empty()) << "no table row for " << m << "\n" << r.out;
+    if (row[1] != "yes")
+      continue;
+    // ... ADD mm, ADD/diam, correct@0.10 are the last three columns.
+    ASSERT_GE(row.size(), 4u);
+    const double rel = std::stod(row[row.size() - 2]);
+    EXPECT_EQ(row.back() == "yes", rel <= 0.10) << m << ": the correct flag disagrees with ADD/diam\n" << r.out;
+    if (rel < 0.10)
+      ++correct;
+    if (rel < best_err) {
+      best_err = rel;
+      best = m;
+    }
+  }
+  // The object stands unoccluded: at least one method must find it.
+  EXPECT_GE(correct, 1) << r.out;
+  for (const auto& m : methods)
+    expectPng(out / (m + ".png"), 640, 480);
+  expectPng(out / "all.png", 640, 480);
+
+  // The best method's outline lies on the ground truth's (white) in its overlay.
+  const std::size_t bi = std::size_t(std::find(methods.begin(), methods.end(), best) - methods.begin());
+  const cv::Mat img = cv::imread((out / (best + ".png")).string());
+  ASSERT_FALSE(img.empty());
+  const apps::Rgb c = apps::overlayColour(bi); // the colour of the bi-th method
+  int bx, by, bw, bh;
+  ASSERT_EQ(std::sscanf(box().c_str(), "%d,%d,%d,%d", &bx, &by, &bw, &bh), 4);
+  const cv::Rect roi(bx - 20, by - 20, bw + 40, bh + 40); // the object is in its box
+  int n_white = 0, n_est = 0;
+  const cv::Point2d cw = colourCentroid(img, roi, {255, 255, 255}, n_white);
+  const cv::Point2d ce = colourCentroid(img, roi, {c.b, c.g, c.r}, n_est);
+  ASSERT_GT(n_white, 50) << "no ground-truth outline in " << best << ".png";
+  ASSERT_GT(n_est, 50) << "no outline in the colour of " << best;
+  EXPECT_LT(cv::norm(cw - ce), 15.0) << best << ": outline centroid " << ce << ", ground truth " << cw;
+}
+
+TEST(Compare, MillimetrePcdIsRefusedThenConverted)
+{
+  const fs::path out = outDir("compare_mm");
+  const std::string cam = [] {
+    const Intrinsics K = Intrinsics::linemod();
+    return std::to_string(K.fx) + "," + std::to_string(K.fy) + "," + std::to_string(K.cx) + "," + std::to_string(K.cy);
+  }();
+  const std::vector<std::string> common{"--scene", (kData / "scene_mm.pcd").string(), "--camera", cam, "--model",
+                                        (kData / "object_mm.ply").string(), "--box", box(), "--methods", "icp"};
+  const AppRun bad = run(kCompare, common);
+  EXPECT_NE(bad.rc, 0) << bad.out;
+  EXPECT_NE(bad.out.find("millimetres"), std::string::npos) << bad.out;
+  EXPECT_NE(bad.out.find("--scene-units mm"), std::string::npos) << bad.out;
+
+  std::vector<std::string> args = common;
+  args.insert(args.end(), {"--scene-units", "mm"});
+  const AppRun good = run(kCompare, args);
+  ASSERT_EQ(good.rc, 0) << good.out;
+  // The camera stands 0.8 m from the object: the converted median depth is near that.
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(good.out, m, std::regex("median depth ([0-9.]+) m"))) << good.out;
+  EXPECT_GT(std::stod(m[1]), 0.5);
+  EXPECT_LT(std::stod(m[1]), 1.5);
+  EXPECT_FALSE(tableRow(good.out, "icp").empty()) << good.out;
+}
+
+TEST(Compare, BadInputsGiveClearErrors)
+{
+  const std::vector<std::string> scene{"--depth", (kData / "depth.png").string(), "--camera",
+                                       (kData / "camera.json").string()};
+  auto with = [&](std::vector<std::string> extra) {
+    std::vector<std::string> a = scene;
+    a.insert(a.end(), extra.begin(), extra.end());
+    return run(kCompare, a);
+  };
+  const std::string model = (kData / "object_mm.ply").string();
+
+  AppRun r = with({"--model", (kData / "no_such_model.ply").string(), "--box", box()});
+  EXPECT_NE(r.rc, 0);
+  EXPECT_NE(r.out.find("no_such_model.ply' does not exist"), std::string::npos) << r.out;
+
+  r = with({"--model", model, "--box", "700,500,40,40"});
+  EXPECT_NE(r.rc, 0);
+  EXPECT_NE(r.out.find("outside the 640x480 image"), std::string::npos) << r.out;
+
+  r = with({"--model", model, "--box", "10,10,0,40"});
+  EXPECT_NE(r.rc, 0);
+  EXPECT_NE(r.out.find("is empty"), std::string::npos) << r.out;
+
+  r = with({"--model", model});
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.out.find("--box is required"), std::string::npos) << r.out;
+
+  r = with({"--model", model, "--box", box(), "--methods", "ihf"});
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_NE(r.out.find("ihf needs --forest"), std::string::npos) << r.out;
+
+  r = with({"--model", model, "--box", box(), "--methods", "no-such-method"});
+  EXPECT_NE(r.rc, 0);
+  EXPECT_NE(r.out.find("no-such-method"), std::string::npos) << r.out;
+
+  r = run(kCompare, {"--scene", (kData / "unorganized.pcd").string(), "--model", model, "--box", box()});
+  EXPECT_NE(r.rc, 0);
+  EXPECT_NE(r.out.find("is not organized"), std::string::npos) << r.out;
+
+  r = with({"--model", model, "--box", box(), "--gt", "1,0,0,0,1,0,0,0,2,0,0,800"});
+  EXPECT_NE(r.rc, 0);
+  EXPECT_NE(r.out.find("not a rotation"), std::string::npos) << r.out;
+}
+
+TEST(Compare, ExistingOverlayIsKeptWithoutOverwrite)
+{
+  const fs::path out = outDir("compare_overwrite");
+  fs::create_directories(out);
+  writeText(out / "icp.png", "the user's file");
+  const std::vector<std::string> args{"--depth", (kData / "depth.png").string(), "--camera",
+                                      (kData / "camera.json").string(), "--model", (kData / "object_mm.ply").string(),
+                                      "--box", box(), "--methods", "icp", "--out", out.string()};
+  const AppRun r = run(kCompare, args);
+  EXPECT_NE(r.rc, 0);
+  EXPECT_NE(r.out.find("exists (use --overwrite"), std::string::npos) << r.out;
+  EXPECT_EQ(readText(out / "icp.png"), "the user's file");
+  EXPECT_FALSE(fs::exists(out / "all.png")) << "refused runs write nothing";
+
+  std::vector<std::string> again = args;
+  again.push_back("--overwrite");
+  const AppRun ok = run(kCompare, again);
+  ASSERT_EQ(ok.rc, 0) << ok.out;
+  expectPng(out / "icp.png", 640, 480);
+  expectPng(out / "all.png", 640, 480);
+  for (const auto& e : fs::directory_iterator(out))
+    EXPECT_EQ(e.path().string().find(".tmp"), std::string::npos) << "temporary file left: " << e.path();
+}
+
+TEST(Compare, RealKinectCloudWithAScanModel)
+{
+  // PCL's milk carton scene and the carton scan in its own frame, with the pose given in
+  // ../shared/data/pcl_milk/SOURCE.md (x_scene = R x_model + t, metres).
+  const fs::path milk = fs::path(HOCP_SHARED_DATA) / "pcl_milk";
+  ASSERT_TRUE(fs::exists(milk / "milk_cartoon_all_small_clorox.pcd")) << "missing shared data " << milk;
+  // The box: the carton's scene points (milk.pcd is an exact crop of the scene) projected
+  // with the cloud's intrinsics, grown by 10% per side.
+  pcl::PointCloud<pcl::PointXYZ> crop;
+  ASSERT_EQ(pcl::io::loadPCDFile((milk / "milk.pcd").string(), crop), 0);
+  double x0 = 1e9, y0 = 1e9, x1 = -1e9, y1 = -1e9;
+  for (const auto& p : crop) {
+    const double u = 525 * p.x / p.z + 319.5, v = 525 * p.y / p.z + 239.5;
+    x0 = std::min(x0, u), x1 = std::max(x1, u), y0 = std::min(y0, v), y1 = std::max(y1, v);
+  }
+  const double mx = 0.1 * (x1 - x0), my = 0.1 * (y1 - y0);
+  const Box b{int(x0 - mx), int(y0 - my), int(x1 - x0 + 2 * mx), int(y1 - y0 + 2 * my)};
+  const fs::path out = outDir("compare_milk");
+  const AppRun r = run(kCompare,
+                    {"--scene", (milk / "milk_cartoon_all_small_clorox.pcd").string(), "--model",
+                     (milk / "milk_model_frame.pcd").string(), "--box", boxArg(b), "--gt",
+                     "0.9688794141,-0.1197122098,0.2166602590,-0.1168268333,-0.9928086356,-0.0261247812,"
+                     "0.2182296314,0.0000000307,-0.9758974475,-0.1589655619,-0.2124980821,0.0421253694",
+                     "--methods", "pcl-ppf+icp", "--out", out.string()});
+  ASSERT_EQ(r.rc, 0) << r.out;
+  EXPECT_NE(r.out.find("(point cloud)"), std::string::npos) << r.out;
+  const auto row = tableRow(r.out, "pcl-ppf+icp");
+  ASSERT_FALSE(row.empty()) << r.out;
+  ASSERT_EQ(row[1], "yes") << r.out;
+  EXPECT_LT(std::stod(row[row.size() - 2]), 0.10) << r.out;
+  EXPECT_EQ(row.back(), "yes");
+  expectPng(out / "pcl-ppf+icp.png", 640, 480);
+  expectPng(out / "all.png", 640, 480);
+}
+
+TEST(Register, OverlayEachWritesOnePngPerIteration)
+{
+  const fs::path out = outDir("register");
+  fs::create_directories(out);
+  const std::vector<std::string> args{"--forest", (kData / "forest.ihf").string(), "--depth",
+                                      (kData / "depth.png").string(), "--camera", (kData / "camera.json").string(),
+                                      "--box", box(), "--iterations", "2", "--overlay-each",
+                                      (out / "it").string(), "--overlay", (out / "all.png").string()};
+  const AppRun r = run(kRegister, args);
+  ASSERT_EQ(r.rc, 0) << r.out;
+  for (int k = 0; k <= 2; ++k)
+    expectPng(out / ("it_k" + std::to_string(k) + ".png"), 640, 480);
+  EXPECT_FALSE(fs::exists(out / "it_k3.png"));
+  expectPng(out / "all.png", 640, 480);
+
+  // Again without --overwrite: refused before any work, the files stay as they were.
+  const std::string before = readText(out / "it_k1.png");
+  const AppRun again = run(kRegister, args);
+  EXPECT_EQ(again.rc, 2) << again.out;
+  EXPECT_NE(again.out.find("exists (use --overwrite"), std::string::npos) << again.out;
+  EXPECT_EQ(readText(out / "it_k1.png"), before);
+}
+
+TEST(Bench, OverlaysForTheFirstTargetsOfEachMethod)
+{
+  const fs::path out = outDir("bench");
+  const AppRun r = run(kBench, {"--dataset", (kData / "bop").string(), "--out", out.string(), "--methods",
+                             "icp,pcl-ppf+icp", "--overlays", "1"});
+  ASSERT_EQ(r.rc, 0) << r.out;
+  for (const char* f : {"summary.json", "summary.md", "pr_curves.png", "command.txt", "icp.csv", "pcl-ppf+icp.csv"})
+    EXPECT_TRUE(fs::exists(out / f)) << f;
+  std::vector<std::string> names;
+  for (const auto& e : fs::directory_iterator(out / "overlays"))
+    names.push_back(e.path().filename().string());
+  std::sort(names.begin(), names.end());
+  ASSERT_EQ(names, (std::vector<std::string>{"icp_scene1_im0_obj1.png", "pcl-ppf+icp_scene1_im0_obj1.png"}));
+  expectPng(out / "overlays" / names[0], 640, 480);
+
+  // Without --overlays: the same results files and no overlays folder.
+  const fs::path plain = outDir("bench_plain");
+  const AppRun p = run(kBench, {"--dataset", (kData / "bop").string(), "--out", plain.string(), "--methods", "icp"});
+  ASSERT_EQ(p.rc, 0) << p.out;
+  EXPECT_TRUE(fs::exists(plain / "summary.json"));
+  EXPECT_FALSE(fs::exists(plain / "overlays"));
+}
+
+} // namespace
+
+int main(int argc, char** argv)
+{
+  if (argc == 3 && std::string(argv[1]) == "--make-data") {
+    try {
+      return makeData(argv[2]);
+    }
+    catch (const std::exception& e) {
+      std::fprintf(stderr, "test_apps --make-data: %s\n", e.what());
+      return 1;
+    }
+  }
+  ::testing::InitGoogleTest(&argc, argv);
+  return RUN_ALL_TESTS();
+}
