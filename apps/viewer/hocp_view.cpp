@@ -160,7 +160,7 @@ Inputs demoInputs(std::uint64_t seed)
   return in;
 }
 
-/** Area-uniform samples of the model surface (model frame); the vertices if it has no faces. */
+/** Area-uniform samples of a mesh surface (model frame); its vertices if it has no faces. */
 std::vector<Eigen::Vector3f> surfaceSamples(const Mesh& m, std::size_t n, std::uint32_t seed)
 {
   std::vector<double> cum;
@@ -188,6 +188,21 @@ std::vector<Eigen::Vector3f> surfaceSamples(const Mesh& m, std::size_t n, std::u
                   b * (m.vertices[t[2]] - m.vertices[t[0]]));
   }
   return out;
+}
+
+/** n points of the object (model frame): surface samples of its mesh, or a random subset
+ *  of its points when the forest was trained from a point cloud. */
+std::vector<Eigen::Vector3f> modelSamples(const IhfModel& model, std::size_t n, std::uint32_t seed)
+{
+  if (!model.fromCloud())
+    return surfaceSamples(model.mesh, n, seed);
+  std::vector<Eigen::Vector3f> pts = model.cloud.points;
+  if (pts.size() > n) {
+    std::mt19937 rng(seed);
+    std::shuffle(pts.begin(), pts.end(), rng);
+    pts.resize(n);
+  }
+  return pts;
 }
 
 pcl::PointCloud<pcl::PointXYZRGB>::Ptr placed(const std::vector<Eigen::Vector3f>& model, const Pose& pose,
@@ -359,15 +374,32 @@ int main(int argc, char** argv)
       for (std::size_t k = 0; k < r.iterations.size(); ++k)
         if (r.iterations[k].score > r.iterations[out].score)
           out = k;
+    const Eigen::Vector3d c = in.model->info.centre;
     for (std::size_t k = 0; k < r.iterations.size(); ++k) {
       const auto& it = r.iterations[k];
       const Eigen::Vector3d t = it.pose.translation() * 1e3;
       std::printf("k=%zu: t = [%.1f %.1f %.1f] mm, score %.4f, %zu pixels", k, t.x(), t.y(), t.z(), it.score,
                   it.pixels);
-      if (in.gt)
-        std::printf(", %.1f mm / %.1f deg from the truth",
-                    (it.pose.translation() - in.gt->translation()).norm() * 1e3, angleDeg(it.pose, *in.gt));
+      if (in.gt) // centre distance: the model frame's origin may lie far from the object
+        std::printf(", centre %.1f mm / %.1f deg from the truth",
+                    (it.pose * c - *in.gt * c).norm() * 1e3, angleDeg(it.pose, *in.gt));
       std::printf("%s\n", k == out ? " (output)" : "");
+    }
+    if (in.gt) { // to check a box against the truth
+      double x0 = 1e9, y0 = 1e9, x1 = -1e9, y1 = -1e9;
+      for (const auto& p : modelSamples(*in.model, 5000, 4)) {
+        const Eigen::Vector3d q = *in.gt * p.cast<double>();
+        if (!(q.z() > 0))
+          continue;
+        const Eigen::Vector2d uv = K.project(q);
+        x0 = std::min(x0, uv.x() - K.pixel_center);
+        y0 = std::min(y0, uv.y() - K.pixel_center);
+        x1 = std::max(x1, uv.x() - K.pixel_center);
+        y1 = std::max(y1, uv.y() - K.pixel_center);
+      }
+      if (x1 >= x0)
+        std::printf("the truth projects into the box %d,%d,%d,%d (x,y,w,h)\n", int(std::floor(x0)), int(std::floor(y0)),
+                    int(std::floor(x1) - std::floor(x0)) + 1, int(std::floor(y1) - std::floor(y0)) + 1);
     }
 
     // The scene, grey by depth (nearer is brighter); the removed clutter of the box in magenta.
@@ -432,7 +464,7 @@ int main(int argc, char** argv)
       const double z = std::max(0.05, (pose * in.model->info.centre).z());
       const double d_px = in.model->info.diameter * K.fy * scale / z;
       const double n = std::clamp(0.25 * d_px * d_px / (size * size), 300.0, 50000.0);
-      return surfaceSamples(in.model->mesh, std::size_t(n), seed);
+      return modelSamples(*in.model, std::size_t(n), seed);
     };
     if (in.gt) {
       addCloud(viewer, placed(samples(*in.gt, scene_size, 2), *in.gt, kTruth), "truth", scene_size);
