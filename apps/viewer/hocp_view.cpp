@@ -335,6 +335,9 @@ int main(int argc, char** argv)
         throw std::invalid_argument("--box takes x,y,w,h with w, h >= 1");
       box = Box{int(b[0]), int(b[1]), int(b[2]), int(b[3])};
     }
+    const double depth_scale = args.num("--depth-scale", 1.0);
+    if (!(depth_scale > 0) || !std::isfinite(depth_scale))
+      throw std::invalid_argument("--depth-scale must be a positive number (PNG value * S = millimetres)");
     const double seed = args.num("--seed", 2);
     if (seed < 0 || seed != std::floor(seed))
       throw std::invalid_argument("--seed takes a whole number >= 0");
@@ -347,7 +350,7 @@ int main(int argc, char** argv)
       in.model = IhfModel::load(args.str("--forest"));
       in.box = box;
       if (args.has("--depth")) {
-        DepthImage depth = bop::readDepthPng(args.str("--depth"), args.num("--depth-scale", 1.0));
+        DepthImage depth = bop::readDepthPng(args.str("--depth"), depth_scale);
         in.scene.K = apps::readCamera(args.str("--camera"), depth.width, depth.height);
         in.scene.points = depthToPoints(depth, in.scene.K);
         in.scene.depth = std::move(depth);

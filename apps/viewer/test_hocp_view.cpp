@@ -300,6 +300,7 @@ TEST(HocpView, BadInputIsRefusedWithAReasonAndNoOutput)
       {d.depth.args + " --gt " + quoted((d.dir / "camera.json").string()) + to, 2, "camera.json"},
       {d.depth.args + " --gt " + quoted((d.dir / "no_gt.txt").string()) + to, 2, "no file"},
       {d.depth.args + " --size 10x10" + to, 2, "--size"},
+      {d.depth.args + " --depth-scale -1" + to, 2, "--depth-scale"},
       {d.depth.args + " --screenshot " + quoted((d.dir / "x.jpg").string()), 2, ".png"},
       {d.depth.args + " --screenshot " + quoted((d.dir / "no/such/dir/x.png").string()), 2, "no folder"},
       {"--forest " + quoted((d.dir / "missing.ihf").string()) + depth + camera + box + to, 1, "missing.ihf"},
