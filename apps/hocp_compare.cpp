@@ -71,6 +71,13 @@ std::string lowerExtension(const std::string& path)
   return e;
 }
 
+std::string fixed(double v, int decimals)
+{
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*f", decimals, v);
+  return buf;
+}
+
 void requireFile(const std::string& what, const std::string& path)
 {
   if (!fs::exists(path))
@@ -176,7 +183,7 @@ SceneData loadPcdScene(const cli::Args& args)
   if (mz == 0)
     throw Error("scene '" + path + "' has no valid point (every z is NaN or <= 0)");
   if (mz > 20)
-    throw Error("scene '" + path + "': the median depth is " + std::to_string(mz) +
+    throw Error("scene '" + path + "': the median depth is " + fixed(mz, 1) +
                 ", more than 20 m away: the cloud is probably in millimetres. Pass --scene-units mm to convert it");
   if (args.has("--camera"))
     s.K = apps::readCameraArg(args.str("--camera"), w, h);
@@ -223,9 +230,8 @@ SceneData loadPngScene(const cli::Args& args)
   if (mz == 0)
     throw Error("depth image '" + path + "' has no depth (every pixel is 0)");
   if (mz > 20)
-    throw Error("depth image '" + path + "': the median depth is " + std::to_string(mz) +
-                " m with --depth-scale " + std::to_string(scale) + " (PNG value * scale = millimetres): check "
-                "the scale");
+    throw Error("depth image '" + path + "': the median depth is " + fixed(mz, 1) + " m with --depth-scale " +
+                args.str("--depth-scale", "1") + " (PNG value * scale = millimetres): check the scale");
   return s;
 }
 
@@ -399,13 +405,6 @@ Box parseBox(const cli::Args& args, const Intrinsics& K)
   if (c.x != box.x || c.y != box.y || c.width != box.width || c.height != box.height)
     std::printf("note: --box %s clipped to the image: %d,%d,%d,%d\n", given.c_str(), c.x, c.y, c.width, c.height);
   return c;
-}
-
-std::string fixed(double v, int decimals)
-{
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.*f", decimals, v);
-  return buf;
 }
 
 int run(const cli::Args& args)
