@@ -46,6 +46,11 @@ find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs surface_matchin
 find_package(nlohmann_json 3 REQUIRED)
 find_package(Threads REQUIRED)
 
+# Before any add_subdirectory: apps/ registers tests too (the viewer's).
+if(HOCP_BUILD_TESTS)
+  enable_testing()
+endif()
+
 add_subdirectory(render)
 add_subdirectory(features)
 add_subdirectory(ml)
@@ -56,7 +61,6 @@ if(HOCP_BUILD_APPS)
   add_subdirectory(apps)
 endif()
 if(HOCP_BUILD_TESTS)
-  enable_testing()
   add_subdirectory(test)
 endif()
 if(HOCP_BUILD_BENCHMARKS)

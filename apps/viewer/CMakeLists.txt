@@ -19,10 +19,6 @@ else()
 endif()
 
 if(HOCP_BUILD_TESTS)
-  # apps/ is added before the root's enable_testing(): enable it here and in apps/ (the
-  # parent scope) so that ctest from the build folder finds this test like the others.
-  enable_testing()
-  set(CMAKE_TESTING_ENABLED ON PARENT_SCOPE)
   find_program(HOCP_XVFB_RUN xvfb-run)
   if(TARGET hocp_view AND HOCP_XVFB_RUN)
     find_package(GTest REQUIRED)
