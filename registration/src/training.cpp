@@ -208,6 +208,9 @@ std::shared_ptr<IhfModel> trainIhf(const PointCloudModel& cloud, const IhfTraini
   if (model->info.diameter > 5.0)
     throw Error("IHF training: point cloud '" + cloud.name + "' is " + std::to_string(model->info.diameter) +
                 " units across; lengths must be metres (load it with LengthUnit::Millimetres?)");
+  if (model->info.diameter < 0.001)
+    throw Error("IHF training: point cloud '" + cloud.name + "' is " + std::to_string(model->info.diameter) +
+                " units across; lengths must be metres (metres read as millimetres?)");
   trainFromViews(*model, o, progress, stats, t0);
   return model;
 }

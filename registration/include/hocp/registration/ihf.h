@@ -96,7 +96,8 @@ std::shared_ptr<IhfModel> trainIhf(const Mesh& mesh, const IhfTrainingOptions& o
  *  its hypotheses the same way. For a partial scan, restrict the views with
  *  IhfTrainingOptions::view_cone_axis / view_cone_deg to the scanned side.
  *  \throws hocp::Error for too few or non-finite points, a cloud more than 5 units across
- *  (millimetres where metres are expected), bad options, or no usable patches. */
+ *  (millimetres where metres are expected) or under 1 mm, bad options, an empty view
+ *  cone, or no usable patches. */
 std::shared_ptr<IhfModel> trainIhf(const PointCloudModel& cloud, const IhfTrainingOptions& options,
                                    const IhfProgress& progress = {}, IhfTrainingStats* stats = nullptr);
 
