@@ -1,0 +1,174 @@
+#!/usr/bin/env bash
+# Reruns every experiment of doc/results.md and writes its tables and figures.
+#
+#   bash scripts/experiments.sh [WORK_DIR]     (default /tmp/hocp_experiments)
+#
+# Stages (each skips what WORK_DIR already holds, so an interrupted run resumes):
+#   1. the LM-O dev dataset (hocp_make_dataset)
+#   2. the interclass forests: all eight objects at the library's training defaults
+#   3. the intraclass study forests: two objects, one forest per option value, at the
+#      study protocol (three in-plane rolls instead of seven; everything else default)
+#   4. the study benches (ihf-k0, ihf) and the inference-option benches on the base forest
+#   5. the interclass benchmark: every method of hocp_bench on all eight objects
+#   6. the real-scan experiment (scripts/milk_experiment.sh)
+#   7. scripts/make_results.py: WORK_DIR/results_tables.md and doc/figures/results_*.png
+# Environment: HOCP_BIN (binaries; default: build with scripts/build.sh and use build/bin),
+# HOCP_JOBS (parallel training/bench jobs, default 2), HOCP_FORESTS (a folder of
+# obj_XXXXXX.ihf trained at the defaults, to reuse instead of stage 2).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+ROOT=$PWD
+WORK=${1:-/tmp/hocp_experiments}
+JOBS=${HOCP_JOBS:-2}
+DATA=${HOCP_DATA:-$ROOT/../shared/data}
+mkdir -p "$WORK"
+WORK=$(cd "$WORK" && pwd)
+
+if [ -z "${HOCP_BIN:-}" ]; then
+  bash scripts/install_deps.sh --experiments
+  bash scripts/build.sh
+  HOCP_BIN=$ROOT/build/bin
+else
+  bash scripts/install_deps.sh --experiments
+fi
+BIN=$HOCP_BIN
+export BIN WORK DATA
+log() { echo "[experiments $(date +%H:%M:%S)] $*"; }
+
+# The two study objects (doc/results.md says why): ape, the smallest, and driller, the largest.
+STUDY_OBJECTS=(1 8)
+ALL_OBJECTS=(1 5 6 8 9 10 11 12)
+STUDY_TRAIN="--rolls -30,0,30"
+
+# Study configurations: name and the hocp_train options that differ from the base.
+STUDY_CONFIGS=(
+  "base|"
+  "g_1-5|--g 0.2"
+  "g_1-4|--g 0.25"
+  "g_1-3|--g 0.3333"
+  "g_2-3|--g 0.6667"
+  "g_3-4|--g 0.75"
+  "N80_d128|--N 80 --d 128"
+  "N80_d256|--N 80 --d 256"
+  "N80_d512|--N 80 --d 512"
+  "N100_d128|--N 100 --d 128"
+  "N100_d512|--N 100 --d 512"
+  "window_fixed|--window fixed"
+  "weights_thr_1|--max-abs-weight 1.0"
+  "radii_3|--radii 0.75,1.0,1.25"
+)
+# Inference options measured on the base forest (name and --ihf-options).
+OPTION_CONFIGS=(
+  "k1|iterations=1"
+  "k3|iterations=3"
+  "fresh|removal=fresh"
+  "psi_095_105|psi1=0.95,psi2=1.05"
+  "psi_099_101|psi1=0.99,psi2=1.01"
+  "psi_090_110|psi1=0.90,psi2=1.10"
+  "no_depth_gate|depth_gate=0"
+  "output_best|output_best=1"
+  "silhouette|silhouette_mask=1"
+  "no_verify|verify=0"
+  "stride_4|stride=4"
+)
+
+# 1. Dataset.
+if [ ! -f "$WORK/lmo_dev/dataset_config.json" ]; then
+  log "rendering the LM-O dev dataset"
+  "$BIN/hocp_make_dataset" --src "$DATA/lmo" --out "$WORK/lmo_dev"
+fi
+
+train_one() { # out model-id extra-args...
+  local out=$1 obj=$2; shift 2
+  [ -f "$out" ] && return 0
+  mkdir -p "$(dirname "$out")"
+  local id; id=$(printf "%06d" "$obj")
+  # /usr/bin/time -v (package time) records the peak memory of training.
+  local timer=(); [ -x /usr/bin/time ] && timer=(/usr/bin/time -v)
+  "${timer[@]}" "$BIN/hocp_train" --model "$DATA/lmo/models/obj_$id.ply" --units mm --threads 1 \
+      --out "$out" "$@" > "$out.log" 2>&1 || { echo "training $out failed: see $out.log"; return 1; }
+  tail -n 3 "$out.log" | sed "s|^|[$(basename "$(dirname "$out")")/obj $obj] |"
+}
+export -f train_one
+
+# 2 + 3. Forests, trained JOBS at a time.
+FORESTS=${HOCP_FORESTS:-$WORK/forests}
+jobs_file=$WORK/train_jobs.txt
+: > "$jobs_file"
+for obj in "${ALL_OBJECTS[@]}"; do
+  echo "$FORESTS/obj_$(printf %06d "$obj").ihf $obj" >> "$jobs_file"
+done
+for cfg in "${STUDY_CONFIGS[@]}"; do
+  name=${cfg%%|*}; args=${cfg#*|}
+  for obj in "${STUDY_OBJECTS[@]}"; do
+    echo "$WORK/study/$name/obj_$(printf %06d "$obj").ihf $obj $STUDY_TRAIN $args" >> "$jobs_file"
+  done
+done
+todo=$(while read -r out _; do [ -f "$out" ] || echo x; done < "$jobs_file" | wc -l)
+log "training: $todo of $(wc -l < "$jobs_file") forests to train, $JOBS at a time"
+# (xargs -L joins a line that ends in a blank to the next one: strip trailing blanks.)
+sed -i 's/[[:space:]]*$//' "$jobs_file"
+# shellcheck disable=SC2016
+xargs -P "$JOBS" -L 1 bash -c 'train_one "$@"' _ < "$jobs_file"
+
+bench() { # out-dir forests objects methods [ihf-options]
+  local out=$1 forests=$2 objects=$3 methods=$4 opts=${5:-}
+  [ -f "$out/summary.json" ] && return 0
+  # Another run of this script (or a hand-started bench) on the same folder holds the lock.
+  if ! mkdir "$out.lock" 2>/dev/null; then
+    echo "[bench] $out: skipped, $out.lock exists (another run is writing it; remove the lock if none is)"
+    return 0
+  fi
+  local extra=()
+  [ -n "$opts" ] && extra=(--ihf-options "$opts")
+  "$BIN/hocp_bench" --dataset "$WORK/lmo_dev" --forests "$forests" --objects "$objects" \
+      --methods "$methods" --out "$out" --overwrite "${extra[@]}" > "$out.log" 2>&1 \
+      || { echo "bench $out failed: see $out.log"; rmdir "$out.lock"; return 1; }
+  rmdir "$out.lock"
+  echo "[bench] $out done"
+}
+export -f bench
+
+# 4. Study and option benches.
+study_objs=$(IFS=,; echo "${STUDY_OBJECTS[*]}")
+bench_file=$WORK/bench_jobs.txt
+: > "$bench_file"
+for cfg in "${STUDY_CONFIGS[@]}"; do
+  name=${cfg%%|*}
+  echo "$WORK/study/$name/bench $WORK/study/$name $study_objs ihf-k0,ihf" >> "$bench_file"
+done
+for cfg in "${OPTION_CONFIGS[@]}"; do
+  name=${cfg%%|*}; opts=${cfg#*|}
+  echo "$WORK/options/$name $WORK/study/base $study_objs ihf $opts" >> "$bench_file"
+done
+# The exact weight solver at test time, on the forest whose descriptor needs weights (k = 0
+# only: the exact solver takes seconds per crop). Compare with that forest's own ihf-k0.
+echo "$WORK/options/solver_exact $WORK/study/weights_thr_1 $study_objs ihf-k0 solver=exact" >> "$bench_file"
+mkdir -p "$WORK/options"
+log "study and option benches"
+# shellcheck disable=SC2016
+xargs -P "$JOBS" -L 1 bash -c 'bench "$@"' _ < "$bench_file"
+
+# 5. Interclass: every method on all eight objects, one bench per method (JOBS at a time;
+# each bench is single-threaded, so the times per target stay one-core times).
+all_objs=$(IFS=,; echo "${ALL_OBJECTS[*]}")
+: > "$bench_file"
+mkdir -p "$WORK/interclass"
+for m in icp pcl-ppf pcl-ppf+icp cv-ppf cv-ppf+icp cv-ppf+pcl-icp fpfh-sac+icp ihf-k0 ihf ihf+icp; do
+  echo "$WORK/interclass/$m $FORESTS $all_objs $m" >> "$bench_file"
+done
+log "interclass benchmark (every method, all objects)"
+# shellcheck disable=SC2016
+xargs -P "$JOBS" -L 1 bash -c 'bench "$@"' _ < "$bench_file"
+
+# 6. Real scan.
+if [ -f scripts/milk_experiment.sh ] && [ ! -f "$WORK/milk/milk_results.md" ]; then
+  log "real-scan experiment (pcl_milk)"
+  HOCP_BIN=$BIN bash scripts/milk_experiment.sh "$WORK/milk"
+fi
+
+# 7. Tables and figures.
+log "tables and figures"
+PY=python3; [ -x /usr/bin/python3 ] && PY=/usr/bin/python3 # Debian's, with matplotlib
+"$PY" scripts/make_results.py "$WORK" --figures doc/figures
+log "done: $WORK/results_tables.md"
