@@ -37,7 +37,7 @@ target_link_libraries(hocp_compare PRIVATE hocp_ihf_methods hocp_app_overlay pcl
 # Recovering a known pose from perturbed starts (ICP, PPF, IHF), e.g. on a real scan.
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/hocp_recover.cpp)
   add_executable(hocp_recover hocp_recover.cpp)
-  target_link_libraries(hocp_recover PRIVATE hocp_ihf_methods hocp_build_flags)
+  target_link_libraries(hocp_recover PRIVATE hocp_ihf_methods pcl_io pcl_features hocp_build_flags)
 endif()
 # The VTK viewer (PCLVisualizer) lives apart: only it pulls in pcl_visualization.
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/viewer/CMakeLists.txt)

@@ -1,0 +1,570 @@
+// hocp_recover: how well ICP, PPF and the iterative Hough forest recover a known pose of an
+// object in one scene from perturbed starting poses (doc/cloud_models.md). Each trial
+// perturbs the known pose by a rotation about a random axis through the object's centre
+// and a translation in a random direction; ICP starts from the perturbed pose, PPF and the
+// forest only see the coarse box the perturbed pose projects to. Prints a markdown table
+// (method x perturbation level: success rate, median ADD, median time).
+#include "cli.h"
+#include "ihf_methods.h"
+
+#include <hocp/eval/bop.h>
+#include <hocp/eval/metrics.h>
+#include <hocp/eval/refine.h>
+#include <hocp/registration/ihf.h>
+#include <hocp/registration/impl/ihf_registration.hpp> // hocp::detail::fitIntrinsics
+#include <hocp/render/atomic_file.h>
+#include <hocp/render/cloud_renderer.h>
+#include <hocp/render/pcl_conversions.h>
+
+#include <nlohmann/json.hpp>
+#include <pcl/features/normal_3d.h>
+#include <pcl/io/pcd_io.h>
+#include <pcl/search/kdtree.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <random>
+#include <sstream>
+
+namespace {
+
+const char* kUsage =
+    "usage: hocp_recover (--scene SCENE.pcd | --depth D.png --camera CAM)\n"
+    "                    (--cloud-model M.pcd|ply | --model MESH) --gt POSE [options]\n"
+    "  --scene FILE.pcd      organized cloud, metres, camera frame (a Kinect capture)\n"
+    "  --depth FILE.png      16-bit depth PNG (value * --depth-scale = mm) with --camera\n"
+    "  --camera CAM          BOP camera.json or fx,fy,cx,cy; with --scene optional (fitted\n"
+    "                        to the organized points) and in PCL's pixel convention\n"
+    "  --depth-scale S       (default 1)\n"
+    "  --cloud-model FILE    the object as a point cloud (e.g. a scan), model frame\n"
+    "  --model MESH          the object as a mesh\n"
+    "  --units mm|m|auto     lengths in the model file (default auto)\n"
+    "  --gt POSE             the known model-to-camera pose: 12 numbers R11,R12,...,R33,tx,ty,tz\n"
+    "                        (rotation row by row, translation in metres) or a file with a\n"
+    "                        4x4 matrix (row by row, metres)\n"
+    "  --forest F.ihf        a forest of this object: adds ihf and ihf+icp\n"
+    "  --methods A,B,...     default icp,pcl-ppf,pcl-ppf+icp,ihf,ihf+icp (ihf* need --forest)\n"
+    "  --rotations A,...     rotation perturbations, degrees (default 5,10,20,30,45)\n"
+    "  --translations T,...  translation perturbations, mm (default 10,20,40)\n"
+    "  --trials T            trials per (rotation, translation) level (default 10)\n"
+    "  --seed S              (default 1)\n"
+    "  --threshold Z         correct = ADD below Z * diameter (default 0.10)\n"
+    "  --viewpoint X,Y,Z     a cloud model's normals point towards this model-frame point\n"
+    "                        (default: the camera at --gt, the side a scan was taken from)\n"
+    "  --ihf-options k=v,... inference options of ihf and ihf+icp\n"
+    "  --out FILE.md         also write the report (atomically)\n"
+    "  --overwrite           replace an existing --out file\n";
+
+using hocp::Error;
+
+std::vector<double> numbersOf(const std::string& text)
+{
+  std::string s = text;
+  std::replace(s.begin(), s.end(), ',', ' ');
+  std::replace(s.begin(), s.end(), ';', ' ');
+  std::replace(s.begin(), s.end(), '[', ' ');
+  std::replace(s.begin(), s.end(), ']', ' ');
+  std::stringstream ss(s);
+  std::vector<double> v;
+  for (std::string item; ss >> item;)
+    v.push_back(hocp::cli::Args::parseNumber("--gt", item));
+  return v;
+}
+
+hocp::Pose parsePose(const std::string& spec)
+{
+  std::vector<double> v;
+  std::string what = "--gt";
+  if (std::filesystem::exists(spec)) {
+    std::ifstream f(spec);
+    std::stringstream ss;
+    ss << f.rdbuf();
+    v = numbersOf(ss.str());
+    what = "--gt file '" + spec + "'";
+  }
+  else
+    v = numbersOf(spec);
+  Eigen::Matrix3d R;
+  Eigen::Vector3d t;
+  if (v.size() == 16) {
+    if (std::abs(v[12]) > 1e-9 || std::abs(v[13]) > 1e-9 || std::abs(v[14]) > 1e-9 || std::abs(v[15] - 1) > 1e-9)
+      throw std::invalid_argument(what + ": the last row of a 4x4 pose must be 0 0 0 1");
+    R << v[0], v[1], v[2], v[4], v[5], v[6], v[8], v[9], v[10];
+    t << v[3], v[7], v[11];
+  }
+  else if (v.size() == 12) {
+    R << v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8];
+    t << v[9], v[10], v[11];
+  }
+  else
+    throw std::invalid_argument(what + ": expected 12 numbers (R row by row, t) or a 4x4 matrix, got " +
+                                std::to_string(v.size()) + " numbers");
+  if (!R.allFinite() || !t.allFinite() || (R.transpose() * R - Eigen::Matrix3d::Identity()).norm() > 1e-4 ||
+      R.determinant() < 0)
+    throw std::invalid_argument(what + ": the rotation is not orthonormal with determinant +1");
+  if (t.norm() > 20)
+    throw std::invalid_argument(what + ": the translation is " + std::to_string(t.norm()) +
+                                " from the camera; it must be metres");
+  hocp::Pose P = hocp::Pose::Identity();
+  P.linear() = Eigen::Quaterniond(R).normalized().toRotationMatrix();
+  P.translation() = t;
+  return P;
+}
+
+hocp::Intrinsics cameraFromSpec(const std::string& spec, int width, int height, double pixel_center)
+{
+  hocp::Intrinsics K;
+  K.width = width;
+  K.height = height;
+  K.pixel_center = pixel_center;
+  if (std::filesystem::exists(spec)) {
+    try {
+      std::ifstream f(spec);
+      const nlohmann::json j = nlohmann::json::parse(f);
+      K.fx = j.at("fx").get<double>();
+      K.fy = j.at("fy").get<double>();
+      K.cx = j.at("cx").get<double>();
+      K.cy = j.at("cy").get<double>();
+    }
+    catch (const nlohmann::json::exception& e) {
+      throw Error("camera file '" + spec + "': " + e.what());
+    }
+  }
+  else {
+    std::vector<double> v;
+    std::stringstream ss(spec);
+    for (std::string item; std::getline(ss, item, ',');)
+      v.push_back(hocp::cli::Args::parseNumber("--camera", item));
+    if (v.size() != 4)
+      throw std::invalid_argument("--camera: '" + spec + "' is neither a file nor fx,fy,cx,cy");
+    K.fx = v[0];
+    K.fy = v[1];
+    K.cx = v[2];
+    K.cy = v[3];
+  }
+  K.validate();
+  return K;
+}
+
+struct SceneInput {
+  hocp::DepthImage depth;
+  hocp::Intrinsics K;
+};
+
+SceneInput loadScene(const hocp::cli::Args& args)
+{
+  SceneInput s;
+  if (args.has("--scene") == args.has("--depth"))
+    throw std::invalid_argument("give exactly one of --scene CLOUD.pcd and --depth DEPTH.png");
+  if (args.has("--scene")) {
+    const std::string path = args.required("--scene");
+    if (!std::ifstream(path).good())
+      throw Error("cannot open scene '" + path + "'");
+    pcl::PointCloud<pcl::PointXYZ> cloud;
+    if (pcl::io::loadPCDFile(path, cloud) < 0)
+      throw Error("scene '" + path + "' could not be read as a PCD file");
+    if (cloud.height <= 1 || cloud.width <= 1)
+      throw Error("scene '" + path + "' is not organized (" + std::to_string(cloud.width) + " x " +
+                  std::to_string(cloud.height) + "): an image-shaped cloud is needed");
+    s.depth = hocp::DepthImage(int(cloud.width), int(cloud.height), 0.f);
+    std::vector<Eigen::Vector3f> pts(cloud.size());
+    double zsum = 0;
+    std::size_t n = 0;
+    for (std::size_t i = 0; i < cloud.size(); ++i) {
+      const auto& p = cloud[i];
+      pts[i] = Eigen::Vector3f(p.x, p.y, p.z);
+      if (std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z) && p.z > 0) {
+        s.depth.data[i] = p.z;
+        zsum += p.z;
+        ++n;
+      }
+      else
+        pts[i].setConstant(std::numeric_limits<float>::quiet_NaN());
+    }
+    if (n == 0)
+      throw Error("scene '" + path + "' has no valid point");
+    if (zsum / n > 50)
+      throw Error("scene '" + path + "': mean depth " + std::to_string(zsum / n) + ": points must be metres");
+    if (args.has("--camera"))
+      s.K = cameraFromSpec(args.str("--camera"), s.depth.width, s.depth.height, 0.0);
+    else
+      s.K = hocp::detail::fitIntrinsics(pts, s.depth.width, s.depth.height);
+  }
+  else {
+    s.depth = hocp::bop::readDepthPng(args.required("--depth"), args.num("--depth-scale", 1.0));
+    s.K = cameraFromSpec(args.required("--camera"), s.depth.width, s.depth.height, 0.5);
+  }
+  return s;
+}
+
+// The object for the methods: ADD points, diameter, and eval's ObjectModel (surface
+// points with normals; for a cloud, its mesh holds the points as vertices so that the
+// baselines find its bounding box).
+struct Object {
+  std::string name;
+  std::vector<Eigen::Vector3f> points; ///< for ADD and the box
+  double diameter = 0;
+  hocp::eval::ObjectModel model;
+};
+
+Object loadObject(const hocp::cli::Args& args, const hocp::Pose& gt)
+{
+  if (args.has("--cloud-model") == args.has("--model"))
+    throw std::invalid_argument("give exactly one of --cloud-model CLOUD and --model MESH");
+  const std::string units = args.str("--units", "auto");
+  if (units != "mm" && units != "m" && units != "auto")
+    throw std::invalid_argument("--units must be mm, m or auto");
+  const hocp::LengthUnit unit = units == "mm"  ? hocp::LengthUnit::Millimetres
+                                : units == "m" ? hocp::LengthUnit::Metres
+                                               : hocp::LengthUnit::Auto;
+  Object o;
+  if (args.has("--model")) {
+    hocp::Mesh mesh = hocp::loadMesh(args.required("--model"), unit);
+    o.name = args.required("--model");
+    o.points = mesh.vertices;
+    o.diameter = mesh.diameter();
+    o.model = hocp::eval::makeObjectModel(0, std::move(mesh), o.diameter);
+  }
+  else {
+    const hocp::PointCloudModel cloud = hocp::loadPointCloudModel(args.required("--cloud-model"), unit);
+    o.name = args.required("--cloud-model");
+    o.points = cloud.points;
+    o.diameter = cloud.diameter();
+    o.model.obj_id = 0;
+    o.model.diameter = o.diameter;
+    o.model.mesh.vertices = cloud.points;
+    o.model.mesh.name = o.name;
+    // Normals over 0.05 of the diameter (as the scene's in the baselines), pointing to the
+    // side the scan was taken from: a partial scan's outward side.
+    Eigen::Vector3d vp = gt.inverse().translation();
+    if (args.has("--viewpoint")) {
+      const auto v = args.list("--viewpoint", {});
+      if (v.size() != 3)
+        throw std::invalid_argument("--viewpoint takes X,Y,Z");
+      vp = Eigen::Vector3d(v[0], v[1], v[2]);
+    }
+    auto xyz = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
+    for (const auto& p : cloud.points)
+      xyz->push_back(pcl::PointXYZ(p.x(), p.y(), p.z()));
+    pcl::NormalEstimation<pcl::PointXYZ, pcl::Normal> ne;
+    ne.setInputCloud(xyz);
+    ne.setSearchMethod(std::make_shared<pcl::search::KdTree<pcl::PointXYZ>>());
+    ne.setRadiusSearch(0.05 * o.diameter);
+    ne.setViewPoint(float(vp.x()), float(vp.y()), float(vp.z()));
+    pcl::PointCloud<pcl::Normal> normals;
+    ne.compute(normals);
+    o.model.cloud = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
+    for (std::size_t i = 0; i < xyz->size(); ++i) {
+      const auto& n = normals[i];
+      if (!std::isfinite(n.normal_x) || !std::isfinite(n.normal_y) || !std::isfinite(n.normal_z))
+        continue;
+      pcl::PointNormal q;
+      q.x = (*xyz)[i].x;
+      q.y = (*xyz)[i].y;
+      q.z = (*xyz)[i].z;
+      q.normal_x = n.normal_x;
+      q.normal_y = n.normal_y;
+      q.normal_z = n.normal_z;
+      q.curvature = n.curvature;
+      o.model.cloud->push_back(q);
+    }
+    o.model.cloud->is_dense = true;
+    if (o.model.cloud->size() < 10)
+      throw Error("point-cloud model '" + o.name + "': fewer than 10 points have a normal");
+  }
+  if (o.diameter > 5)
+    throw Error("model '" + o.name + "' is " + std::to_string(o.diameter) +
+                " units across: lengths must be metres (use --units mm)");
+  return o;
+}
+
+// The projected bounding box of `points` at pose P, grown by `grow` of its size per side,
+// clipped to the image (empty if nothing is in front of the camera or in view).
+hocp::Box projectedBox(const std::vector<Eigen::Vector3f>& points, const hocp::Pose& P, const hocp::Intrinsics& K,
+                       double grow)
+{
+  double u0 = 1e300, v0 = 1e300, u1 = -1e300, v1 = -1e300;
+  for (const auto& p : points) {
+    const Eigen::Vector3d q = P * p.cast<double>();
+    if (!(q.z() > 0.05))
+      return {};
+    const Eigen::Vector2d uv = K.project(q);
+    u0 = std::min(u0, uv.x() - K.pixel_center);
+    u1 = std::max(u1, uv.x() - K.pixel_center);
+    v0 = std::min(v0, uv.y() - K.pixel_center);
+    v1 = std::max(v1, uv.y() - K.pixel_center);
+  }
+  if (!(u1 >= u0))
+    return {};
+  const double gx = grow * (u1 - u0), gy = grow * (v1 - v0);
+  const int x0 = int(std::floor(u0 - gx)), y0 = int(std::floor(v0 - gy));
+  const int x1 = int(std::ceil(u1 + gx)), y1 = int(std::ceil(v1 + gy));
+  return hocp::Box{x0, y0, x1 - x0 + 1, y1 - y0 + 1}.clipped(K.width, K.height);
+}
+
+Eigen::Vector3d randomDirection(std::mt19937_64& rng)
+{
+  std::normal_distribution<double> n(0, 1);
+  for (;;) {
+    const Eigen::Vector3d v(n(rng), n(rng), n(rng));
+    if (v.norm() > 1e-6)
+      return v.normalized();
+  }
+}
+
+struct Level {
+  double rotation_deg = 0, translation_mm = 0;
+};
+
+struct Cell {
+  std::vector<double> add;     ///< metres, +inf = no pose
+  std::vector<double> seconds; ///< of estimate()
+  int correct = 0;
+};
+
+std::string fmt(const char* f, double v)
+{
+  char b[64];
+  std::snprintf(b, sizeof b, f, v);
+  return b;
+}
+
+std::string cellText(const Cell& c)
+{
+  const double add = hocp::eval::median(c.add);
+  const double ms = hocp::eval::median(c.seconds) * 1e3;
+  return std::to_string(c.correct) + "/" + std::to_string(c.add.size()) + ", " +
+         (std::isfinite(add) ? fmt("%.1f", add * 1e3) : std::string("-")) + " mm, " + fmt("%.0f", ms) + " ms";
+}
+
+} // namespace
+
+int main(int argc, char** argv)
+{
+  using namespace hocp;
+  try {
+    const cli::Args args(argc, argv,
+                         {"--scene", "--depth", "--camera", "--depth-scale", "--cloud-model", "--model", "--units",
+                          "--gt", "--forest", "--methods", "--rotations", "--translations", "--trials", "--seed",
+                          "--threshold", "--viewpoint", "--ihf-options", "--out"},
+                         {"--overwrite", "--help", "-h"});
+    if (args.has("--help") || args.has("-h")) {
+      std::printf("%s", kUsage);
+      return 0;
+    }
+    const std::string out = args.str("--out");
+    if (!out.empty() && std::filesystem::exists(out) && !args.has("--overwrite"))
+      throw std::invalid_argument("'" + out + "' exists (use --overwrite to replace it)");
+    const int trials = int(args.num("--trials", 10));
+    if (trials < 1 || trials > 100000)
+      throw std::invalid_argument("--trials must be 1..100000");
+    const double seed = args.num("--seed", 1);
+    if (!(seed >= 0) || seed != std::floor(seed))
+      throw std::invalid_argument("--seed must be a non-negative integer");
+    const double z = args.num("--threshold", 0.10);
+    if (!(z > 0 && z < 10))
+      throw std::invalid_argument("--threshold must be a positive fraction of the diameter");
+    const auto rotations = args.list("--rotations", {5, 10, 20, 30, 45});
+    const auto translations = args.list("--translations", {10, 20, 40});
+    for (double r : rotations)
+      if (!(r >= 0 && r <= 180))
+        throw std::invalid_argument("--rotations are degrees in 0..180");
+    for (double t : translations)
+      if (!(t >= 0 && t <= 10000))
+        throw std::invalid_argument("--translations are millimetres in 0..10000");
+
+    const Pose gt = parsePose(args.required("--gt"));
+    const SceneInput scene = loadScene(args);
+    const Object obj = loadObject(args, gt);
+    const Box gt_box = projectedBox(obj.points, gt, scene.K, 0.0);
+    if (gt_box.empty())
+      throw Error("the model at --gt does not project into the scene's image: wrong pose or units?");
+
+    // Methods.
+    std::vector<std::string> methods;
+    {
+      std::stringstream ss(args.str("--methods", "icp,pcl-ppf,pcl-ppf+icp,ihf,ihf+icp"));
+      for (std::string m; std::getline(ss, m, ',');)
+        if (!m.empty())
+          methods.push_back(m);
+    }
+    if (methods.empty())
+      throw std::invalid_argument("--methods is empty");
+    std::shared_ptr<const IhfModel> forest;
+    if (args.has("--forest")) {
+      forest = IhfModel::load(args.required("--forest"));
+      if (std::abs(forest->info.diameter - obj.diameter) > 0.05 * obj.diameter)
+        std::fprintf(stderr,
+                     "hocp_recover: warning: the forest's object is %.1f mm across, the model %.1f mm: "
+                     "is it the forest of this model?\n",
+                     forest->info.diameter * 1e3, obj.diameter * 1e3);
+      auto source = std::make_shared<apps::ForestSource>();
+      source->add(0, forest);
+      IhfOptions io;
+      setIhfOptions(io, args.str("--ihf-options"));
+      apps::registerIhfMethods(source, io);
+    }
+    // With pcl-ppf also run, pcl-ppf+icp is its pose refined by the ICP that method uses
+    // (eval::refineWithIcp): PPF is deterministic, so this is what pcl-ppf+icp computes,
+    // without a second PPF search (seconds each on this scene).
+    const bool ppf_derived = std::count(methods.begin(), methods.end(), "pcl-ppf") &&
+                             std::count(methods.begin(), methods.end(), "pcl-ppf+icp");
+    std::vector<std::unique_ptr<eval::RegistrationMethod>> impl; // null: derived
+    std::vector<std::string> skipped;
+    std::vector<double> train_seconds;
+    for (auto it = methods.begin(); it != methods.end();) {
+      if (it->rfind("ihf", 0) == 0 && !forest) {
+        skipped.push_back(*it);
+        it = methods.erase(it);
+        continue;
+      }
+      impl.push_back(ppf_derived && *it == "pcl-ppf+icp" ? nullptr : eval::createMethod(*it));
+      ++it;
+    }
+    const std::size_t ppf_index =
+        std::size_t(std::find(methods.begin(), methods.end(), "pcl-ppf") - methods.begin());
+    if (!skipped.empty())
+      std::fprintf(stderr, "hocp_recover: no --forest: leaving out the forest methods\n");
+    if (methods.empty())
+      throw std::invalid_argument("no method left to run (the forest methods need --forest)");
+    for (std::size_t m = 0; m < impl.size(); ++m) {
+      std::fprintf(stderr, "hocp_recover: preparing %s\n", methods[m].c_str());
+      train_seconds.push_back(impl[m] ? impl[m]->prepare(obj.model) : 0.0);
+    }
+    if (ppf_derived)
+      train_seconds[std::size_t(std::find(methods.begin(), methods.end(), "pcl-ppf+icp") - methods.begin())] =
+          train_seconds[ppf_index];
+
+    // Trials.
+    std::vector<Level> levels;
+    for (double r : rotations)
+      for (double t : translations)
+        levels.push_back({r, t});
+    const eval::ModelPoints add_points(obj.points);
+    const Eigen::Vector3d centre = obj.model.mesh.bounds().center().cast<double>();
+    std::mt19937_64 rng{std::uint64_t(seed)};
+    std::vector<std::vector<Cell>> cells(levels.size(), std::vector<Cell>(methods.size()));
+    std::vector<Cell> start(levels.size()), totals(methods.size());
+    const double threshold = z * obj.diameter;
+    for (std::size_t l = 0; l < levels.size(); ++l) {
+      for (int k = 0; k < trials; ++k) {
+        // Rotation about a random axis through the object's centre, then a translation in
+        // a random direction (camera frame).
+        const Eigen::Vector3d axis = randomDirection(rng), dir = randomDirection(rng);
+        const Eigen::Matrix3d dR = Eigen::AngleAxisd(levels[l].rotation_deg * M_PI / 180, axis).toRotationMatrix();
+        const Eigen::Vector3d c_cam = gt * centre;
+        Pose P = Pose::Identity();
+        P.linear() = dR * gt.linear();
+        P.translation() = dR * (gt.translation() - c_cam) + c_cam + dir * levels[l].translation_mm * 1e-3;
+        const double start_add = add_points.add(gt, P);
+        start[l].add.push_back(start_add);
+        start[l].seconds.push_back(0);
+        start[l].correct += start_add < threshold;
+
+        const Box box = projectedBox(obj.points, P, scene.K, 0.10);
+        const auto crop = depthToCloud(scene.depth, scene.K, box);
+        std::vector<eval::MethodResult> results(impl.size());
+        // Derived methods after the ones they refine.
+        std::vector<std::size_t> order;
+        for (std::size_t m = 0; m < impl.size(); ++m)
+          if (impl[m])
+            order.push_back(m);
+        for (std::size_t m = 0; m < impl.size(); ++m)
+          if (!impl[m])
+            order.push_back(m);
+        for (const std::size_t m : order) {
+          eval::MethodInput in;
+          in.depth = &scene.depth;
+          in.K = scene.K;
+          in.box = box;
+          in.crop = crop;
+          in.model = &obj.model;
+          in.initial_guess = methods[m] == "icp" ? &P : nullptr; // the others ignore a start
+          eval::MethodResult& r = results[m];
+          if (box.empty())
+            r.error = "the perturbed pose projects outside the image";
+          else if (impl[m])
+            r = impl[m]->estimate(in);
+          else {
+            r = results[ppf_index];
+            if (r.ok) {
+              const auto t0 = std::chrono::steady_clock::now();
+              r.pose = eval::refineWithIcp(obj.model, *crop, r.pose).pose;
+              r.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+            }
+          }
+          const double add = r.ok ? add_points.add(gt, r.pose) : std::numeric_limits<double>::infinity();
+          for (Cell* c : {&cells[l][m], &totals[m]}) {
+            c->add.push_back(add);
+            c->seconds.push_back(r.seconds);
+            c->correct += add < threshold;
+          }
+        }
+      }
+      std::fprintf(stderr, "hocp_recover: level %zu/%zu (%.0f deg, %.0f mm) done\n", l + 1, levels.size(),
+                   levels[l].rotation_deg, levels[l].translation_mm);
+    }
+
+    // Report.
+    std::ostringstream md;
+    md << "Scene: `" << (args.has("--scene") ? args.str("--scene") : args.str("--depth")) << "` (" << scene.K.width
+       << "x" << scene.K.height << ", fx " << fmt("%.1f", scene.K.fx) << ", fy " << fmt("%.1f", scene.K.fy)
+       << ", cx " << fmt("%.1f", scene.K.cx) << ", cy " << fmt("%.1f", scene.K.cy) << ")  \n"
+       << "Model: `" << obj.name << "` (" << obj.points.size() << " points, diameter "
+       << fmt("%.1f", obj.diameter * 1e3) << " mm); correct = ADD below " << fmt("%.2f", z) << " diameter ("
+       << fmt("%.1f", threshold * 1e3) << " mm) over the model's points  \n";
+    if (forest)
+      md << "Forest: `" << args.str("--forest") << "` (" << (forest->fromCloud() ? "point-cloud" : "mesh")
+         << " model)  \n";
+    md << "Trials: " << trials << " per level, seed " << std::uint64_t(seed)
+       << "; perturbation = rotation by the level's angle about a random axis through the object's centre, "
+          "then translation by the level's distance in a random direction. icp starts from the perturbed pose; "
+          "the other methods ignore it and see the box the model projects to at the perturbed pose, +10% "
+          "per side. Cells: correct/trials, median ADD (- when most trials fail), median time.";
+    if (ppf_derived)
+      md << " pcl-ppf+icp is pcl-ppf's pose refined by the ICP of that method (its time includes the PPF run).";
+    md << "\n\n";
+    md << "| rotation | translation | start |";
+    for (const auto& m : methods)
+      md << " " << m << " |";
+    md << "\n|---|---|---|";
+    for (std::size_t m = 0; m < methods.size(); ++m)
+      md << "---|";
+    md << "\n";
+    for (std::size_t l = 0; l < levels.size(); ++l) {
+      md << "| " << fmt("%g", levels[l].rotation_deg) << " deg | " << fmt("%g", levels[l].translation_mm)
+         << " mm | " << start[l].correct << "/" << trials << ", " << fmt("%.1f", eval::median(start[l].add) * 1e3)
+         << " mm |";
+      for (std::size_t m = 0; m < methods.size(); ++m)
+        md << " " << cellText(cells[l][m]) << " |";
+      md << "\n";
+    }
+    md << "| all | | |";
+    for (std::size_t m = 0; m < methods.size(); ++m)
+      md << " **" << cellText(totals[m]) << "** |";
+    md << "\n\nPreparation (training) per method:";
+    for (std::size_t m = 0; m < methods.size(); ++m)
+      md << " " << methods[m] << " " << fmt("%.1f", train_seconds[m]) << " s" << (m + 1 < methods.size() ? "," : ".");
+    md << "\n";
+    const std::string text = md.str();
+    std::printf("%s", text.c_str());
+    if (!out.empty()) {
+      writeStringAtomically(out, text);
+      std::fprintf(stderr, "hocp_recover: wrote '%s'\n", out.c_str());
+    }
+  }
+  catch (const std::invalid_argument& e) {
+    std::fprintf(stderr, "hocp_recover: %s\n%s", e.what(), kUsage);
+    return 2;
+  }
+  catch (const std::exception& e) {
+    std::fprintf(stderr, "hocp_recover: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}
