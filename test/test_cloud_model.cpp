@@ -158,9 +158,9 @@ TEST(CloudRenderer, MatchesTheMeshRendererOnADenseSampleOfTheMesh)
       ASSERT_GT(mesh_px, 500u);
       const double iou = double(both) / double(either), agree5 = double(within5) / double(both),
                    agree3 = double(facing3) / double(facing);
-      std::printf("[ render ] %.1f m, view %zu: %zu mesh pixels, IoU %.3f, %.1f%% of common pixels within 5 mm, "
-                  "%.1f%% of facing ones within 3 mm\n",
-                  distance, d, mesh_px, iou, 100 * agree5, 100 * agree3);
+      std::printf("[ render ] %.1f m, view %zu: %zu mesh pixels (%.1f%% covered), IoU %.3f, %.1f%% of common pixels "
+                  "within 5 mm, %.1f%% of facing ones within 3 mm\n",
+                  distance, d, mesh_px, 100.0 * double(both) / double(mesh_px), iou, 100 * agree5, 100 * agree3);
       EXPECT_GT(iou, 0.8) << "distance " << distance << ", view " << d;
       EXPECT_GT(agree5, 0.85) << "distance " << distance << ", view " << d;
       EXPECT_GT(agree3, 0.95) << "distance " << distance << ", view " << d;
@@ -211,6 +211,49 @@ TEST(CloudRenderer, PlaneFacingTheCameraHasItsDepthAndItsProjectedSize)
   T.translation() = Eigen::Vector3d(3, 0, 0.5);
   CloudRenderer(plane, K).render(T, depth, &labels);
   EXPECT_EQ(labelBox(labels, 1).width, 0);
+}
+
+TEST(CloudRenderer, RealScanRenderedAtItsKnownPoseCoversItsPixelsInTheKinectFrame)
+{
+  // ../shared/data/pcl_milk (SOURCE.md): the carton scan in its own frame with its known
+  // pose in the scene, and milk.pcd, the carton's own pixels cut out of that scene.
+  const std::string dir = std::string(HOCP_SHARED_DATA) + "/pcl_milk/";
+  ASSERT_TRUE(std::filesystem::exists(dir + "milk_model_frame.pcd")) << dir << " is missing";
+  const PointCloudModel model = loadPointCloudModel(dir + "milk_model_frame.pcd", LengthUnit::Metres);
+  const PointCloudModel crop = loadPointCloudModel(dir + "milk.pcd", LengthUnit::Metres);
+  Intrinsics K; // the Kinect's, in PCL's pixel convention
+  K.fx = K.fy = 525;
+  K.cx = 319.5;
+  K.cy = 239.5;
+  K.width = 640;
+  K.height = 480;
+  K.pixel_center = 0;
+  Pose T = Pose::Identity();
+  T.linear() << 0.9688794141, -0.1197122098, 0.2166602590, -0.1168268333, -0.9928086356, -0.0261247812,
+      0.2182296314, 0.0000000307, -0.9758974475;
+  T.translation() << -0.1589655619, -0.2124980821, 0.0421253694;
+  DepthImage rendered, scan(K.width, K.height, 0.f);
+  LabelImage labels;
+  CloudRenderer(model, K).render(T, rendered, &labels);
+  for (const auto& p : crop.points) { // camera-frame points onto their pixels
+    const Eigen::Vector2d uv = K.project(p.cast<double>());
+    const int x = int(std::lround(uv.x())), y = int(std::lround(uv.y()));
+    if (scan.inside(x, y))
+      scan(x, y) = p.z();
+  }
+  std::size_t both = 0, either = 0, close = 0;
+  for (std::size_t i = 0; i < scan.data.size(); ++i) {
+    const bool a = scan.data[i] > 0, b = rendered.data[i] > 0;
+    either += a || b;
+    both += a && b;
+    close += a && b && std::abs(scan.data[i] - rendered.data[i]) < 0.003f;
+  }
+  const double iou = double(both) / double(either), agree = double(close) / double(both);
+  std::printf("[ milk   ] IoU %.3f with the scan's own pixels, %.1f%% of common pixels within 3 mm\n", iou,
+              100 * agree);
+  // The two files are not the same subset of the scene (12575 and 13704 points).
+  EXPECT_GT(iou, 0.8);
+  EXPECT_GT(agree, 0.95);
 }
 
 TEST(CloudModel, ForestTrainedFromTheCloudRegistersTheObjectAmongClutter)
