@@ -327,6 +327,15 @@ struct Cell {
   int correct = 0;
 };
 
+double boxIoU(const hocp::Box& a, const hocp::Box& b)
+{
+  const int x0 = std::max(a.x, b.x), y0 = std::max(a.y, b.y);
+  const int x1 = std::min(a.x + a.width, b.x + b.width), y1 = std::min(a.y + a.height, b.y + b.height);
+  const double inter = double(std::max(0, x1 - x0)) * std::max(0, y1 - y0);
+  const double uni = double(a.width) * a.height + double(b.width) * b.height - inter;
+  return uni > 0 ? inter / uni : 0.0;
+}
+
 std::string fmt(const char* f, double v)
 {
   char b[64];
@@ -450,6 +459,8 @@ int main(int argc, char** argv)
     std::mt19937_64 rng{std::uint64_t(seed)};
     std::vector<std::vector<Cell>> cells(levels.size(), std::vector<Cell>(methods.size()));
     std::vector<Cell> start(levels.size()), totals(methods.size());
+    std::vector<std::vector<double>> box_iou(levels.size()); // perturbed box vs the true one
+    const Box true_box = projectedBox(obj.points, gt, scene.K, 0.10);
     const double threshold = z * obj.diameter;
     for (std::size_t l = 0; l < levels.size(); ++l) {
       for (int k = 0; k < trials; ++k) {
@@ -467,6 +478,7 @@ int main(int argc, char** argv)
         start[l].correct += start_add < threshold;
 
         const Box box = projectedBox(obj.points, P, scene.K, 0.10);
+        box_iou[l].push_back(boxIoU(box, true_box));
         const auto crop = depthToCloud(scene.depth, scene.K, box);
         std::vector<eval::MethodResult> results(impl.size());
         // Derived methods after the ones they refine.
@@ -525,7 +537,8 @@ int main(int argc, char** argv)
        << "; perturbation = rotation by the level's angle about a random axis through the object's centre, "
           "then translation by the level's distance in a random direction. icp starts from the perturbed pose; "
           "the other methods ignore it and see the box the model projects to at the perturbed pose, +10% "
-          "per side. Cells: correct/trials, median ADD (- when most trials fail), median time.";
+          "per side. Cells: correct/trials, median ADD (- when most trials fail), median time; the start column "
+          "also has the median IoU of that box with the box of the known pose.";
     if (ppf_derived)
       md << " pcl-ppf+icp is pcl-ppf's pose refined by the ICP of that method (its time includes the PPF run).";
     md << "\n\n";
@@ -539,7 +552,7 @@ int main(int argc, char** argv)
     for (std::size_t l = 0; l < levels.size(); ++l) {
       md << "| " << fmt("%g", levels[l].rotation_deg) << " deg | " << fmt("%g", levels[l].translation_mm)
          << " mm | " << start[l].correct << "/" << trials << ", " << fmt("%.1f", eval::median(start[l].add) * 1e3)
-         << " mm |";
+         << " mm, box IoU " << fmt("%.2f", eval::median(box_iou[l])) << " |";
       for (std::size_t m = 0; m < methods.size(); ++m)
         md << " " << cellText(cells[l][m]) << " |";
       md << "\n";

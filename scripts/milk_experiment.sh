@@ -10,7 +10,8 @@
 # WORK_DIR/milk_results.md. Environment: HOCP_BIN (binaries; default: build with
 # scripts/build.sh and use build/bin), HOCP_DATA (default ../shared/data), HOCP_TRIALS
 # (trials per perturbation level, default 10), HOCP_THREADS (training threads, default 0 =
-# all cores). About 10 min of training and 5 min of trials on this 2-core machine.
+# all cores). On this 2-core machine: ~6 min of CPU to train, ~13 min of CPU for the trials
+# (the default levels, then rotations of 60..180 degrees with 40 and 80 mm).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$PWD
@@ -40,8 +41,27 @@ if [ ! -f "$WORK/milk.ihf" ]; then
   "$HOCP_BIN/hocp_train" --cloud-model "$MILK/milk_model_frame.pcd" --units m --view-cone "$CONE" \
     --level 3 --elevation -90,90 --rolls "$ROLLS" --threads "$THREADS" --out "$WORK/milk.ihf" | tee "$WORK/train.log"
 fi
+recover() { # out seed extra-args...
+  local out=$1 seed=$2
+  shift 2
+  "$HOCP_BIN/hocp_recover" --scene "$MILK/milk_cartoon_all_small_clorox.pcd" \
+    --cloud-model "$MILK/milk_model_frame.pcd" --units m --gt "$GT" --forest "$WORK/milk.ihf" \
+    --trials "$TRIALS" --seed "$seed" --out "$out" --overwrite "$@"
+}
 echo "== recovering the known pose from perturbed starts ($TRIALS trials per level)"
-"$HOCP_BIN/hocp_recover" --scene "$MILK/milk_cartoon_all_small_clorox.pcd" \
-  --cloud-model "$MILK/milk_model_frame.pcd" --units m --gt "$GT" --forest "$WORK/milk.ihf" \
-  --trials "$TRIALS" --seed 1 --out "$WORK/milk_results.md" --overwrite
+recover "$WORK/recover_default.md" 1
+echo "== the same from larger perturbations (beyond the default set)"
+recover "$WORK/recover_large.md" 2 --rotations 60,90,135,180 --translations 40,80
+{
+  echo "# pcl_milk: recovering the known pose (scripts/milk_experiment.sh)"
+  echo
+  echo "## Default perturbations"
+  echo
+  cat "$WORK/recover_default.md"
+  echo
+  echo "## Larger perturbations"
+  echo
+  cat "$WORK/recover_large.md"
+} > "$WORK/milk_results.md.tmp"
+mv "$WORK/milk_results.md.tmp" "$WORK/milk_results.md"
 echo "results: $WORK/milk_results.md"
