@@ -341,6 +341,9 @@ TEST(CloudModel, BadCloudsGiveClearErrors)
   raw.points[7].x() = std::numeric_limits<float>::quiet_NaN();
   raw.spacing = 0.002;
   EXPECT_NE(errorOf([&] { trainIhf(raw, IhfTrainingOptions::quick(0.8)); }).find("non-finite"), std::string::npos);
+  raw.points = good;
+  raw.spacing = 10; // wider than the object (e.g. a damaged file)
+  EXPECT_NE(errorOf([&] { CloudRenderer(raw, Intrinsics::linemod()); }).find("exceeds"), std::string::npos);
   // A view cone that no view of the sphere falls in (quick() starts 10 degrees above the
   // horizon; the cone points straight down).
   IhfTrainingOptions o = IhfTrainingOptions::quick(0.8);

@@ -42,6 +42,10 @@ void PointCloudModel::validate() const
       throw Error(what + " has a non-finite point");
   if (!(spacing > 0) || !std::isfinite(spacing))
     throw Error(what + ": point spacing " + std::to_string(spacing) + " is not positive (all points coincide?)");
+  const double extent = bounds().diagonal().norm();
+  if (spacing > extent)
+    throw Error(what + ": point spacing " + std::to_string(spacing) + " exceeds the model's extent " +
+                std::to_string(extent));
 }
 
 double estimatePointSpacing(const std::vector<Eigen::Vector3f>& points)
@@ -181,7 +185,11 @@ void CloudRenderer::render(const Pose& pose, DepthImage& depth, LabelImage* labe
   }
   int x0 = 0, y0 = 0, x1 = K_.width - 1, y1 = K_.height - 1;
   if (all_in_front) {
-    const double pad = kSplatRadius * m.spacing * std::max(K_.fx, K_.fy) / zmin + 2;
+    const double pad = std::min(kSplatRadius * m.spacing * std::max(K_.fx, K_.fy) / zmin + 2, 1e5);
+    u0 = std::max(u0, -1e6);
+    v0 = std::max(v0, -1e6);
+    u1 = std::min(u1, 1e6);
+    v1 = std::min(v1, 1e6);
     if (u1 + pad < 0 || v1 + pad < 0 || u0 - pad > K_.width || v0 - pad > K_.height)
       return; // entirely outside the image
     x0 = std::max(0, int(std::floor(u0 - K_.pixel_center - pad)));
@@ -232,7 +240,8 @@ void CloudRenderer::render(const Pose& pose, DepthImage& depth, LabelImage* labe
   std::vector<float> nearest(zbuf.size(), 0.f);
   std::vector<float> acc_w(zbuf.size(), 0.f), acc_z(zbuf.size(), 0.f);
   auto forDisc = [&](int x, int y, float z, auto&& f) {
-    const double rx = rho * K_.fx / z + 0.5, ry = rho * K_.fy / z + 0.5;
+    // (Bounded so that a degenerate model cannot overflow the loop bounds.)
+    const double rx = std::min(rho * K_.fx / z + 0.5, 4096.0), ry = std::min(rho * K_.fy / z + 0.5, 4096.0);
     const int ix = int(rx), iy = int(ry);
     for (int oy = -iy; oy <= iy; ++oy) {
       const int py = y + oy;
