@@ -116,7 +116,9 @@ struct IhfOptions {
   ClutterRemoval removal = ClutterRemoval::Cumulative; ///< cumulative (paper) or fresh
   bool silhouette_mask = false; ///< also keep only the dilated hypothesis silhouette
   int silhouette_dilation = 6;  ///< pixels
-  bool output_best = false;     ///< output the best-scoring iteration instead of the last
+  /// Output the best-scoring iteration (default: it won on LM-O, doc/results.md); false
+  /// outputs the last one, as the paper does.
+  bool output_best = true;
   int stride = 6;               ///< patch centres every stride pixels (6: LM-O, doc/registration.md)
   bool depth_gate = true;       ///< |D - median| < diameter before normalising
   double translation_sigma = 0.075; ///< fraction of the diameter
