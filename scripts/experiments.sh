@@ -11,7 +11,8 @@
 #   4. the study benches (ihf-k0, ihf) and the inference-option benches on the base forest
 #   5. the interclass benchmark: every method of hocp_bench on all eight objects
 #   6. the real-scan experiment (scripts/milk_experiment.sh)
-#   7. scripts/make_results.py: WORK_DIR/results_tables.md and doc/figures/results_*.png
+#   7. scripts/make_results.py: WORK_DIR/results_tables.md, doc/figures/results_*.png, and
+#      the generated tables of doc/results.md
 # Environment: HOCP_BIN (binaries; default: build with scripts/build.sh and use build/bin),
 # HOCP_JOBS (parallel training/bench jobs, default 2), HOCP_FORESTS (a folder of
 # obj_XXXXXX.ihf trained at the defaults, to reuse instead of stage 2).
@@ -55,8 +56,9 @@ STUDY_CONFIGS=(
   "N100_d512|--N 100 --d 512"
   "window_fixed|--window fixed"
   "weights_thr_1|--max-abs-weight 1.0"
-  "radii_3|--radii 0.75,1.0,1.25"
 )
+# Three training distances cost three times the training: trained after the other benches.
+LATE_CONFIGS=("radii_3|--radii 0.75,1.0,1.25")
 # Inference options measured on the base forest (name and --ihf-options).
 OPTION_CONFIGS=(
   "k1|iterations=1"
@@ -111,8 +113,9 @@ sed -i 's/[[:space:]]*$//' "$jobs_file"
 # shellcheck disable=SC2016
 xargs -P "$JOBS" -L 1 bash -c 'train_one "$@"' _ < "$jobs_file"
 
-bench() { # out-dir forests objects methods [ihf-options]
-  local out=$1 forests=$2 objects=$3 methods=$4 opts=${5:-}
+bench() { # out-dir forests objects methods [ihf-options|-] [overlays]
+  local out=$1 forests=$2 objects=$3 methods=$4 opts=${5:-} overlays=${6:-0}
+  [ "$opts" = "-" ] && opts=
   [ -f "$out/summary.json" ] && return 0
   # Another run of this script (or a hand-started bench) on the same folder holds the lock.
   if ! mkdir "$out.lock" 2>/dev/null; then
@@ -121,6 +124,7 @@ bench() { # out-dir forests objects methods [ihf-options]
   fi
   local extra=()
   [ -n "$opts" ] && extra=(--ihf-options "$opts")
+  [ "$overlays" != 0 ] && extra+=(--overlays "$overlays")
   "$BIN/hocp_bench" --dataset "$WORK/lmo_dev" --forests "$forests" --objects "$objects" \
       --methods "$methods" --out "$out" --overwrite "${extra[@]}" > "$out.log" 2>&1 \
       || { echo "bench $out failed: see $out.log"; rmdir "$out.lock"; return 1; }
@@ -149,13 +153,30 @@ log "study and option benches"
 # shellcheck disable=SC2016
 xargs -P "$JOBS" -L 1 bash -c 'bench "$@"' _ < "$bench_file"
 
+# 4b. The expensive study configurations, then their benches.
+: > "$jobs_file"
+: > "$bench_file"
+for cfg in "${LATE_CONFIGS[@]}"; do
+  name=${cfg%%|*}; args=${cfg#*|}
+  for obj in "${STUDY_OBJECTS[@]}"; do
+    echo "$WORK/study/$name/obj_$(printf %06d "$obj").ihf $obj $STUDY_TRAIN $args" >> "$jobs_file"
+  done
+  echo "$WORK/study/$name/bench $WORK/study/$name $study_objs ihf-k0,ihf" >> "$bench_file"
+done
+log "training the late study forests"
+# shellcheck disable=SC2016
+xargs -P "$JOBS" -L 1 bash -c 'train_one "$@"' _ < "$jobs_file"
+# shellcheck disable=SC2016
+xargs -P "$JOBS" -L 1 bash -c 'bench "$@"' _ < "$bench_file"
+
 # 5. Interclass: every method on all eight objects, one bench per method (JOBS at a time;
 # each bench is single-threaded, so the times per target stay one-core times).
 all_objs=$(IFS=,; echo "${ALL_OBJECTS[*]}")
 : > "$bench_file"
 mkdir -p "$WORK/interclass"
-for m in icp pcl-ppf pcl-ppf+icp cv-ppf cv-ppf+icp cv-ppf+pcl-icp fpfh-sac+icp ihf-k0 ihf ihf+icp; do
-  echo "$WORK/interclass/$m $FORESTS $all_objs $m" >> "$bench_file"
+for m in ihf-k0 ihf ihf+icp icp pcl-ppf pcl-ppf+icp cv-ppf cv-ppf+icp cv-ppf+pcl-icp fpfh-sac+icp; do
+  # The report shows the pose outlines of the first targets of the forest methods.
+  case $m in ihf*) echo "$WORK/interclass/$m $FORESTS $all_objs $m - 6" ;; *) echo "$WORK/interclass/$m $FORESTS $all_objs $m" ;; esac >> "$bench_file"
 done
 log "interclass benchmark (every method, all objects)"
 # shellcheck disable=SC2016
@@ -170,5 +191,5 @@ fi
 # 7. Tables and figures.
 log "tables and figures"
 PY=python3; [ -x /usr/bin/python3 ] && PY=/usr/bin/python3 # Debian's, with matplotlib
-"$PY" scripts/make_results.py "$WORK" --figures doc/figures
+"$PY" scripts/make_results.py "$WORK" --figures doc/figures --report doc/results.md
 log "done: $WORK/results_tables.md"

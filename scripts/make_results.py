@@ -146,6 +146,7 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("work")
     ap.add_argument("--figures", default=None)
+    ap.add_argument("--report", default=None, help="markdown file with generated blocks to fill (doc/results.md)")
     a = ap.parse_args()
     work = os.path.abspath(a.work)
     figs = a.figures or os.path.join(work, "figures")
@@ -157,6 +158,8 @@ def main():
               ("1/2", "study/base/bench"), ("2/3", "study/g_2-3/bench"), ("3/4", "study/g_3-4/bench")]
     g_paper = {"1/5": .59, "1/4": .61, "1/3": .65, "1/2": .71, "2/3": .63, "3/4": .65}
     table, curves = study_table(work, g_rows, g_paper, "g")
+    blocks = {}  # generated blocks of doc/results.md, by name
+    blocks["patch_size"] = table
     out += ["## Patch size g (ihf, k = 5)", "", table, ""]
     plot_study(curves, "Patch size g: PR curves of ihf (k = 5), study protocol",
                os.path.join(figs, "results_patch_size.png"))
@@ -167,6 +170,7 @@ def main():
     nd_paper = {"80 & 128": .71, "80 & 256": .74, "80 & 512": .74, "100 & 128": .69,
                 "100 & 256": .75, "100 & 512": .74}
     table, curves = study_table(work, nd_rows, nd_paper, "N & d")
+    blocks["n_d"] = table
     out += ["## IBS resolution N and descriptor size d (ihf, k = 5)", "", table, ""]
     plot_study(curves, "N & d: PR curves of ihf (k = 5), study protocol",
                os.path.join(figs, "results_n_d.png"))
@@ -181,6 +185,7 @@ def main():
         k_lines.append(tbl.splitlines()[2] if len(tbl.splitlines()) > 2 else "")
         k_curves["k = " + label] = c.get(label, {})
         header = tbl.splitlines()[:2]
+    blocks["iterations"] = "\n".join(header + k_lines)
     out += ["## Iterations k", ""] + header + k_lines + [""]
     plot_study(k_curves, "Iterations k: PR curves, study protocol", os.path.join(figs, "results_iterations.png"))
 
@@ -197,13 +202,15 @@ def main():
                 ("silhouette mask", "options/silhouette"),
                 ("no verification (paper score)", "options/no_verify"),
                 ("stride 4", "options/stride_4")]
-    opt_rows.insert(3, ("control points with |w| > 1 cell left out (fast solver; training option)",
+    opt_rows.insert(3, ("control points with abs(w) > 1 cell left out (fast solver; training option)",
                         "study/weights_thr_1/bench"))
     table, _ = study_table(work, opt_rows, {}, "option (ihf, k = 5)")
+    blocks["options"] = table
     out += ["## Open options", "", table, ""]
     solver_rows = [("fast (multilevel) weights at test time", "study/weights_thr_1/bench"),
                    ("exact (least-squares) weights at test time", "options/solver_exact")]
-    table, _ = study_table(work, solver_rows, {}, "weight solver (ihf-k0, |w| <= 1 forest)", "ihf-k0")
+    table, _ = study_table(work, solver_rows, {}, "weight solver (ihf-k0, abs(w) <= 1 forest)", "ihf-k0")
+    blocks["solver"] = table
     out += ["## Weight solver", "", table, ""]
 
     # Interclass: every method, all objects.
@@ -246,11 +253,14 @@ def main():
         fig.tight_layout()
         fig.savefig(os.path.join(figs, "results_interclass.png"), dpi=90)
         plt.close(fig)
+        blocks["interclass"] = "\n".join(lines)
+        blocks["interclass_objects"] = "\n".join(per_obj)
         out += ["## Interclass: every method, all eight objects", "", *lines, "",
                 "Per object, recall_0.10:", "", *per_obj, ""]
 
     milk = os.path.join(work, "milk", "milk_results.md")
     if os.path.exists(milk):
+        blocks["milk"] = open(milk).read().strip()
         out += ["## Real scan (pcl_milk)", "", open(milk).read(), ""]
 
     path = os.path.join(work, "results_tables.md")
@@ -258,6 +268,23 @@ def main():
         f.write("\n".join(out) + "\n")
     os.replace(path + ".tmp", path)
     print("wrote", path, "and", figs + "/results_*.png")
+    if a.report:
+        fill_report(a.report, blocks)
+
+
+def fill_report(path, blocks):
+    """Replaces each <!-- BEGIN generated:NAME --> ... <!-- END generated:NAME --> block of
+    the report with the table of that name (blocks without data are left as they are)."""
+    text = open(path).read()
+    for name, body in blocks.items():
+        pat = re.compile(r"(<!-- BEGIN generated:%s -->\n).*?(<!-- END generated:%s -->)" % (name, name), re.S)
+        text, n = pat.subn(lambda m: m.group(1) + body + "\n" + m.group(2), text)
+        if n == 0:
+            print(f"note: {path} has no block generated:{name}")
+    with open(path + ".tmp", "w") as f:
+        f.write(text)
+    os.replace(path + ".tmp", path)
+    print("filled", path)
 
 
 if __name__ == "__main__":
