@@ -10,7 +10,7 @@
 # WORK_DIR/milk_results.md. Environment: HOCP_BIN (binaries; default: build with
 # scripts/build.sh and use build/bin), HOCP_DATA (default ../shared/data), HOCP_TRIALS
 # (trials per perturbation level, default 10), HOCP_THREADS (training threads, default 0 =
-# all cores). On this 2-core machine: ~6 min of CPU to train, ~13 min of CPU for the trials
+# all cores). On this 2-core machine: ~6 min of CPU to train, ~15 min of CPU for the trials
 # (the default levels, then rotations of 60..180 degrees with 40 and 80 mm).
 set -euo pipefail
 cd "$(dirname "$0")/.."

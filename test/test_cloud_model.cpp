@@ -131,8 +131,8 @@ TEST(CloudRenderer, MatchesTheMeshRendererOnADenseSampleOfTheMesh)
       for (int r = 0; r < 2; ++r)
         renderers[r]->render(T, depth[r], &labels[r]);
       // Common pixels; "facing" ones are those where the mesh's depth changes by less than
-      // 1.5 mm per pixel per 0.4 m of distance (surfaces within ~60 degrees of facing the
-      // camera); steeper ones are seen at grazing angles.
+      // 1.5 mm per pixel per 0.4 m of distance (a pixel is 0.7 mm wide at 0.4 m: surfaces within
+      // ~65 degrees of facing the camera); steeper ones are seen at grazing angles.
       const double steep = 0.0015 * distance / 0.4;
       std::size_t both = 0, either = 0, mesh_px = 0, within5 = 0, facing = 0, facing3 = 0;
       for (int y = 0; y < K.height; ++y)
