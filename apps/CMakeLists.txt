@@ -3,9 +3,13 @@
 add_library(hocp_ihf_methods STATIC ihf_methods.cpp)
 target_link_libraries(hocp_ihf_methods PUBLIC HoCP::eval HoCP::registration PRIVATE hocp_build_flags)
 
-# Pose overlays (and the camera argument) shared by hocp_register, hocp_compare and hocp_bench.
+# The --camera and --gt readers, shared by the apps that take a user's scene.
+add_library(hocp_app_inputs STATIC inputs.cpp)
+target_link_libraries(hocp_app_inputs PUBLIC HoCP::render PRIVATE nlohmann_json::nlohmann_json hocp_build_flags)
+
+# Pose overlays shared by hocp_register, hocp_compare and hocp_bench.
 add_library(hocp_app_overlay STATIC overlay.cpp)
-target_link_libraries(hocp_app_overlay PUBLIC HoCP::render PRIVATE nlohmann_json::nlohmann_json
+target_link_libraries(hocp_app_overlay PUBLIC HoCP::render PRIVATE
                       opencv_core opencv_imgproc opencv_imgcodecs hocp_build_flags)
 
 add_executable(hocp_demo hocp_demo.cpp)
@@ -27,19 +31,16 @@ if(TARGET hocp_ihf_methods)
 endif()
 # Training and registration with the iterative Hough forest.
 add_executable(hocp_train hocp_train.cpp)
-target_link_libraries(hocp_train PRIVATE HoCP::registration hocp_build_flags)
+target_link_libraries(hocp_train PRIVATE HoCP::registration hocp_app_inputs hocp_build_flags)
 add_executable(hocp_register hocp_register.cpp)
-target_link_libraries(hocp_register PRIVATE HoCP::registration HoCP::eval hocp_app_overlay hocp_build_flags)
+target_link_libraries(hocp_register PRIVATE HoCP::registration HoCP::eval hocp_app_overlay hocp_app_inputs
+                      hocp_build_flags)
 # One user's scene and model: every method that can run, side by side, with overlays.
 add_executable(hocp_compare hocp_compare.cpp)
-target_link_libraries(hocp_compare PRIVATE hocp_ihf_methods hocp_app_overlay pcl_io pcl_features
+target_link_libraries(hocp_compare PRIVATE hocp_ihf_methods hocp_app_overlay hocp_app_inputs pcl_io
                       hocp_build_flags)
 # Recovering a known pose from perturbed starts (ICP, PPF, IHF), e.g. on a real scan.
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/hocp_recover.cpp)
-  add_executable(hocp_recover hocp_recover.cpp)
-  target_link_libraries(hocp_recover PRIVATE hocp_ihf_methods pcl_io pcl_features hocp_build_flags)
-endif()
+add_executable(hocp_recover hocp_recover.cpp)
+target_link_libraries(hocp_recover PRIVATE hocp_ihf_methods hocp_app_inputs pcl_io hocp_build_flags)
 # The VTK viewer (PCLVisualizer) lives apart: only it pulls in pcl_visualization.
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/viewer/CMakeLists.txt)
-  add_subdirectory(viewer)
-endif()
+add_subdirectory(viewer)

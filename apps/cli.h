@@ -60,6 +60,17 @@ public:
     return out;
   }
 
+  /** \brief The non-empty items of a comma-separated list ("a,,b" gives a, b). */
+  static std::vector<std::string> splitList(const std::string& s)
+  {
+    std::vector<std::string> out;
+    std::stringstream ss(s);
+    for (std::string item; std::getline(ss, item, ',');)
+      if (!item.empty())
+        out.push_back(item);
+    return out;
+  }
+
   static double parseNumber(const std::string& key, const std::string& s)
   {
     try {

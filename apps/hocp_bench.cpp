@@ -9,6 +9,7 @@
 #include <hocp/render/atomic_file.h>
 #include <hocp/render/pcl_conversions.h>
 
+#include "cli.h"
 #include "overlay.h"
 
 #ifdef HOCP_BENCH_WITH_IHF
@@ -68,17 +69,6 @@ struct BadArgs : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-std::vector<std::string> splitList(const std::string& s)
-{
-  std::vector<std::string> out;
-  std::stringstream ss(s);
-  std::string item;
-  while (std::getline(ss, item, ','))
-    if (!item.empty())
-      out.push_back(item);
-  return out;
-}
-
 long long parseInt(const std::string& flag, const std::string& v, long long lo)
 {
   std::size_t pos = 0;
@@ -97,7 +87,7 @@ long long parseInt(const std::string& flag, const std::string& v, long long lo)
 std::vector<int> parseIntList(const std::string& flag, const std::string& v)
 {
   std::vector<int> out;
-  for (const auto& s : splitList(v))
+  for (const auto& s : cli::Args::splitList(v))
     out.push_back(int(parseInt(flag, s, 0)));
   if (out.empty())
     throw BadArgs(flag + ": expected a comma-separated list of integers, got '" + v + "'");
@@ -133,7 +123,7 @@ Args parseArgs(int argc, char** argv)
     else if (f == "--out")
       a.out = value(i);
     else if (f == "--methods")
-      a.methods = splitList(value(i));
+      a.methods = cli::Args::splitList(value(i));
     else if (f == "--models")
       a.models = value(i);
     else if (f == "--models-eval")

@@ -3,6 +3,7 @@
 // the benchmark's (eval/method.h, ihf_methods.h): nothing is re-implemented here.
 #include "cli.h"
 #include "ihf_methods.h"
+#include "inputs.h"
 #include "overlay.h"
 
 #include <hocp/eval/bop.h>
@@ -11,10 +12,7 @@
 #include <hocp/render/cloud_renderer.h>
 #include <hocp/render/pcl_conversions.h>
 
-#include <pcl/common/centroid.h>
-#include <pcl/features/normal_3d.h>
 #include <pcl/io/pcd_io.h>
-#include <pcl/search/kdtree.h>
 
 #include <algorithm>
 #include <cctype>
@@ -53,16 +51,6 @@ const char* kUsage =
     "                       --forest, ihf-k0,ihf,ihf+icp\n"
     "  --out DIR            overlays: DIR/<method>.png (ground truth white) and DIR/all.png\n"
     "  --overwrite          replace existing overlays\n";
-
-std::vector<std::string> splitList(const std::string& s)
-{
-  std::vector<std::string> out;
-  std::stringstream ss(s);
-  for (std::string item; std::getline(ss, item, ',');)
-    if (!item.empty())
-      out.push_back(item);
-  return out;
-}
 
 std::string lowerExtension(const std::string& path)
 {
@@ -256,60 +244,12 @@ bool plyHasFaces(const std::string& path)
   return false;
 }
 
-LengthUnit parseUnits(const std::string& u)
-{
-  if (u == "mm")
-    return LengthUnit::Millimetres;
-  if (u == "m")
-    return LengthUnit::Metres;
-  if (u == "auto")
-    return LengthUnit::Auto;
-  throw std::invalid_argument("--units must be mm, m or auto");
-}
-
 eval::ObjectModel loadCloudModel(const std::string& path, LengthUnit unit, bool symmetric)
 {
-  const PointCloudModel cloud = loadPointCloudModel(path, unit);
-  eval::ObjectModel m;
-  m.obj_id = 1;
-  m.symmetric = symmetric;
-  m.diameter = cloud.diameter();
-  if (!(m.diameter > 0))
-    throw Error("model '" + path + "': every point is the same point");
-  // The baselines take the bounding box from the mesh: its vertices are the points.
-  m.mesh.vertices = cloud.points;
-  m.mesh.name = cloud.name.empty() ? fs::path(path).stem().string() : cloud.name;
-  // Normals over 0.05 of the diameter (as the baselines' scene normals), turned away from
-  // the centroid: a scan has no inside to say which side is out.
-  auto xyz = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
-  for (const auto& v : cloud.points)
-    xyz->push_back(pcl::PointXYZ(v.x(), v.y(), v.z()));
-  pcl::NormalEstimation<pcl::PointXYZ, pcl::Normal> ne;
-  ne.setInputCloud(xyz);
-  ne.setSearchMethod(std::make_shared<pcl::search::KdTree<pcl::PointXYZ>>());
-  ne.setRadiusSearch(0.05 * m.diameter);
-  pcl::PointCloud<pcl::Normal> normals;
-  ne.compute(normals);
-  Eigen::Vector4f c;
-  pcl::compute3DCentroid(*xyz, c);
-  m.cloud = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
-  for (std::size_t i = 0; i < xyz->size(); ++i) {
-    Eigen::Vector3f n = normals[i].getNormalVector3fMap();
-    if (!n.allFinite())
-      continue;
-    const Eigen::Vector3f p = (*xyz)[i].getVector3fMap();
-    if (n.dot(p - c.head<3>()) < 0)
-      n = -n;
-    pcl::PointNormal q;
-    q.getVector3fMap() = p;
-    q.getNormalVector3fMap() = n;
-    q.curvature = normals[i].curvature;
-    m.cloud->push_back(q);
-  }
-  if (m.cloud->size() < PointCloudModel::kMinPoints)
-    throw Error("model '" + path + "': too few points with a surface normal (" + std::to_string(m.cloud->size()) +
-                ")");
-  return m;
+  PointCloudModel cloud = loadPointCloudModel(path, unit);
+  if (cloud.name.empty())
+    cloud.name = fs::path(path).stem().string();
+  return eval::makeObjectModel(1, cloud, symmetric);
 }
 
 eval::ObjectModel loadModel(const std::string& path, LengthUnit unit, bool symmetric)
@@ -418,7 +358,7 @@ int run(const cli::Args& args)
     throw std::invalid_argument("--box is required");
   const std::string out = args.str("--out");
   const bool has_forest = args.has("--forest");
-  std::vector<std::string> methods = splitList(args.str("--methods"));
+  std::vector<std::string> methods = cli::Args::splitList(args.str("--methods"));
   if (methods.empty()) {
     methods = {"icp", "pcl-ppf", "pcl-ppf+icp", "cv-ppf", "fpfh-sac+icp"};
     if (has_forest)
@@ -449,7 +389,7 @@ int run(const cli::Args& args)
   const std::optional<Pose> gt =
       args.has("--gt") || args.has("--gt-file") ? std::optional<Pose>(parseGroundTruth(args)) : std::nullopt;
   const eval::ObjectModel model =
-      loadModel(args.str("--model"), parseUnits(args.str("--units", "auto")), args.has("--symmetric"));
+      loadModel(args.str("--model"), apps::parseUnitsArg(args.str("--units", "auto")), args.has("--symmetric"));
 
   // Methods: unknown names fail here, before any training.
   IhfOptions io;

@@ -1,6 +1,7 @@
 // hocp_demo: the README's first command. Needs no downloaded data: it generates an object
 // and a cluttered table scene, then registers the object with every method and prints
 // the pose error and the time of each.
+#include "cli.h"
 #include "ihf_methods.h"
 
 #include <hocp/eval/method.h>
@@ -36,16 +37,6 @@ void usage()
           .c_str());
 }
 
-std::vector<std::string> split(const std::string& s)
-{
-  std::vector<std::string> out;
-  std::stringstream ss(s);
-  for (std::string item; std::getline(ss, item, ',');)
-    if (!item.empty())
-      out.push_back(item);
-  return out;
-}
-
 } // namespace
 
 int main(int argc, char** argv)
@@ -74,7 +65,7 @@ int main(int argc, char** argv)
       else if (a == "--distractors")
         so.distractors = std::stoi(value());
       else if (a == "--methods")
-        methods = split(value());
+        methods = hocp::cli::Args::splitList(value());
       else if (a == "--no-forest")
         train_forest = false;
       else if (a == "-h" || a == "--help") {

@@ -6,6 +6,7 @@
 // (method x perturbation level: success rate, median ADD, median time).
 #include "cli.h"
 #include "ihf_methods.h"
+#include "inputs.h"
 
 #include <hocp/eval/bop.h>
 #include <hocp/eval/metrics.h>
@@ -16,10 +17,7 @@
 #include <hocp/render/cloud_renderer.h>
 #include <hocp/render/pcl_conversions.h>
 
-#include <nlohmann/json.hpp>
-#include <pcl/features/normal_3d.h>
 #include <pcl/io/pcd_io.h>
-#include <pcl/search/kdtree.h>
 
 #include <algorithm>
 #include <chrono>
@@ -62,95 +60,6 @@ const char* kUsage =
 
 using hocp::Error;
 
-std::vector<double> numbersOf(const std::string& text)
-{
-  std::string s = text;
-  std::replace(s.begin(), s.end(), ',', ' ');
-  std::replace(s.begin(), s.end(), ';', ' ');
-  std::replace(s.begin(), s.end(), '[', ' ');
-  std::replace(s.begin(), s.end(), ']', ' ');
-  std::stringstream ss(s);
-  std::vector<double> v;
-  for (std::string item; ss >> item;)
-    v.push_back(hocp::cli::Args::parseNumber("--gt", item));
-  return v;
-}
-
-hocp::Pose parsePose(const std::string& spec)
-{
-  std::vector<double> v;
-  std::string what = "--gt";
-  if (std::filesystem::exists(spec)) {
-    std::ifstream f(spec);
-    std::stringstream ss;
-    ss << f.rdbuf();
-    v = numbersOf(ss.str());
-    what = "--gt file '" + spec + "'";
-  }
-  else
-    v = numbersOf(spec);
-  Eigen::Matrix3d R;
-  Eigen::Vector3d t;
-  if (v.size() == 16) {
-    if (std::abs(v[12]) > 1e-9 || std::abs(v[13]) > 1e-9 || std::abs(v[14]) > 1e-9 || std::abs(v[15] - 1) > 1e-9)
-      throw std::invalid_argument(what + ": the last row of a 4x4 pose must be 0 0 0 1");
-    R << v[0], v[1], v[2], v[4], v[5], v[6], v[8], v[9], v[10];
-    t << v[3], v[7], v[11];
-  }
-  else if (v.size() == 12) {
-    R << v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8];
-    t << v[9], v[10], v[11];
-  }
-  else
-    throw std::invalid_argument(what + ": expected 12 numbers (R row by row, t) or a 4x4 matrix, got " +
-                                std::to_string(v.size()) + " numbers");
-  if (!R.allFinite() || !t.allFinite() || (R.transpose() * R - Eigen::Matrix3d::Identity()).norm() > 1e-4 ||
-      R.determinant() < 0)
-    throw std::invalid_argument(what + ": the rotation is not orthonormal with determinant +1");
-  if (t.norm() > 20)
-    throw std::invalid_argument(what + ": the translation is " + std::to_string(t.norm()) +
-                                " from the camera; it must be metres");
-  hocp::Pose P = hocp::Pose::Identity();
-  P.linear() = Eigen::Quaterniond(R).normalized().toRotationMatrix();
-  P.translation() = t;
-  return P;
-}
-
-hocp::Intrinsics cameraFromSpec(const std::string& spec, int width, int height, double pixel_center)
-{
-  hocp::Intrinsics K;
-  K.width = width;
-  K.height = height;
-  K.pixel_center = pixel_center;
-  if (std::filesystem::exists(spec)) {
-    try {
-      std::ifstream f(spec);
-      const nlohmann::json j = nlohmann::json::parse(f);
-      K.fx = j.at("fx").get<double>();
-      K.fy = j.at("fy").get<double>();
-      K.cx = j.at("cx").get<double>();
-      K.cy = j.at("cy").get<double>();
-    }
-    catch (const nlohmann::json::exception& e) {
-      throw Error("camera file '" + spec + "': " + e.what());
-    }
-  }
-  else {
-    std::vector<double> v;
-    std::stringstream ss(spec);
-    for (std::string item; std::getline(ss, item, ',');)
-      v.push_back(hocp::cli::Args::parseNumber("--camera", item));
-    if (v.size() != 4)
-      throw std::invalid_argument("--camera: '" + spec + "' is neither a file nor fx,fy,cx,cy");
-    K.fx = v[0];
-    K.fy = v[1];
-    K.cx = v[2];
-    K.cy = v[3];
-  }
-  K.validate();
-  return K;
-}
-
 struct SceneInput {
   hocp::DepthImage depth;
   hocp::Intrinsics K;
@@ -191,13 +100,13 @@ SceneInput loadScene(const hocp::cli::Args& args)
     if (zsum / n > 50)
       throw Error("scene '" + path + "': mean depth " + std::to_string(zsum / n) + ": points must be metres");
     if (args.has("--camera"))
-      s.K = cameraFromSpec(args.str("--camera"), s.depth.width, s.depth.height, 0.0);
+      s.K = hocp::apps::readCameraArg(args.str("--camera"), s.depth.width, s.depth.height, 0.0);
     else
       s.K = hocp::detail::fitIntrinsics(pts, s.depth.width, s.depth.height);
   }
   else {
     s.depth = hocp::bop::readDepthPng(args.required("--depth"), args.num("--depth-scale", 1.0));
-    s.K = cameraFromSpec(args.required("--camera"), s.depth.width, s.depth.height, 0.5);
+    s.K = hocp::apps::readCameraArg(args.required("--camera"), s.depth.width, s.depth.height, 0.5);
   }
   return s;
 }
@@ -216,12 +125,7 @@ Object loadObject(const hocp::cli::Args& args, const hocp::Pose& gt)
 {
   if (args.has("--cloud-model") == args.has("--model"))
     throw std::invalid_argument("give exactly one of --cloud-model CLOUD and --model MESH");
-  const std::string units = args.str("--units", "auto");
-  if (units != "mm" && units != "m" && units != "auto")
-    throw std::invalid_argument("--units must be mm, m or auto");
-  const hocp::LengthUnit unit = units == "mm"  ? hocp::LengthUnit::Millimetres
-                                : units == "m" ? hocp::LengthUnit::Metres
-                                               : hocp::LengthUnit::Auto;
+  const hocp::LengthUnit unit = hocp::apps::parseUnitsArg(args.str("--units", "auto"));
   Object o;
   if (args.has("--model")) {
     hocp::Mesh mesh = hocp::loadMesh(args.required("--model"), unit);
@@ -235,47 +139,15 @@ Object loadObject(const hocp::cli::Args& args, const hocp::Pose& gt)
     o.name = args.required("--cloud-model");
     o.points = cloud.points;
     o.diameter = cloud.diameter();
-    o.model.obj_id = 0;
-    o.model.diameter = o.diameter;
-    o.model.mesh.vertices = cloud.points;
-    o.model.mesh.name = o.name;
-    // Normals over 0.05 of the diameter (as the scene's in the baselines), pointing to the
-    // side the scan was taken from: a partial scan's outward side.
-    Eigen::Vector3d vp = gt.inverse().translation();
+    // The normals point to the side the scan was taken from: a partial scan's outward side.
+    Eigen::Vector3f vp = gt.inverse().translation().cast<float>();
     if (args.has("--viewpoint")) {
       const auto v = args.list("--viewpoint", {});
       if (v.size() != 3)
         throw std::invalid_argument("--viewpoint takes X,Y,Z");
-      vp = Eigen::Vector3d(v[0], v[1], v[2]);
+      vp = Eigen::Vector3f(float(v[0]), float(v[1]), float(v[2]));
     }
-    auto xyz = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
-    for (const auto& p : cloud.points)
-      xyz->push_back(pcl::PointXYZ(p.x(), p.y(), p.z()));
-    pcl::NormalEstimation<pcl::PointXYZ, pcl::Normal> ne;
-    ne.setInputCloud(xyz);
-    ne.setSearchMethod(std::make_shared<pcl::search::KdTree<pcl::PointXYZ>>());
-    ne.setRadiusSearch(0.05 * o.diameter);
-    ne.setViewPoint(float(vp.x()), float(vp.y()), float(vp.z()));
-    pcl::PointCloud<pcl::Normal> normals;
-    ne.compute(normals);
-    o.model.cloud = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
-    for (std::size_t i = 0; i < xyz->size(); ++i) {
-      const auto& n = normals[i];
-      if (!std::isfinite(n.normal_x) || !std::isfinite(n.normal_y) || !std::isfinite(n.normal_z))
-        continue;
-      pcl::PointNormal q;
-      q.x = (*xyz)[i].x;
-      q.y = (*xyz)[i].y;
-      q.z = (*xyz)[i].z;
-      q.normal_x = n.normal_x;
-      q.normal_y = n.normal_y;
-      q.normal_z = n.normal_z;
-      q.curvature = n.curvature;
-      o.model.cloud->push_back(q);
-    }
-    o.model.cloud->is_dense = true;
-    if (o.model.cloud->size() < 10)
-      throw Error("point-cloud model '" + o.name + "': fewer than 10 points have a normal");
+    o.model = hocp::eval::makeObjectModel(0, cloud, false, &vp);
   }
   if (o.diameter > 5)
     throw Error("model '" + o.name + "' is " + std::to_string(o.diameter) +
@@ -387,7 +259,7 @@ int main(int argc, char** argv)
       if (!(t >= 0 && t <= 10000))
         throw std::invalid_argument("--translations are millimetres in 0..10000");
 
-    const Pose gt = parsePose(args.required("--gt"));
+    const Pose gt = hocp::apps::parsePoseArg("--gt", args.required("--gt"));
     const SceneInput scene = loadScene(args);
     const Object obj = loadObject(args, gt);
     const Box gt_box = projectedBox(obj.points, gt, scene.K, 0.0);

@@ -1,6 +1,7 @@
 // hocp_register: registers a trained object in one depth image given a coarse 2D box;
 // prints the pose (and each iteration's) and can write an overlay PNG.
 #include "cli.h"
+#include "inputs.h"
 #include "overlay.h"
 
 #include <hocp/eval/bop.h>

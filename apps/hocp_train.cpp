@@ -1,6 +1,7 @@
 // hocp_train: trains an iterative Hough forest for one mesh (or point-cloud model) and
 // writes it as a .ihf file.
 #include "cli.h"
+#include "inputs.h"
 
 #include <hocp/registration/ihf.h>
 
@@ -58,10 +59,7 @@ int main(int argc, char** argv)
     const std::string out = args.required("--out");
     if (std::filesystem::exists(out) && !args.has("--overwrite"))
       throw std::invalid_argument("'" + out + "' exists (use --overwrite to replace it)");
-    const std::string units = args.str("--units", "auto");
-    if (units != "mm" && units != "m" && units != "auto")
-      throw std::invalid_argument("--units must be mm, m or auto");
-    const LengthUnit unit = units == "mm" ? LengthUnit::Millimetres : units == "m" ? LengthUnit::Metres : LengthUnit::Auto;
+    const LengthUnit unit = apps::parseUnitsArg(args.str("--units", "auto"));
     Mesh mesh;
     PointCloudModel cloud;
     if (from_cloud)

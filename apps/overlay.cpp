@@ -1,19 +1,13 @@
 #include "overlay.h"
 
-#include "cli.h"
-
 #include <hocp/render/atomic_file.h>
 #include <hocp/render/rasterizer.h>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
-#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <cmath>
-#include <filesystem>
-#include <fstream>
-#include <sstream>
 
 namespace hocp::apps {
 
@@ -164,46 +158,6 @@ void writeOverlayPng(const std::string& path, const DepthImage& depth, const Int
   catch (const std::exception& e) {
     throw Error("cannot write the overlay '" + path + "': " + e.what());
   }
-}
-
-Intrinsics readCameraArg(const std::string& spec, int width, int height)
-{
-  Intrinsics K;
-  K.width = width;
-  K.height = height;
-  if (std::filesystem::exists(spec)) {
-    std::ifstream f(spec);
-    try {
-      const nlohmann::json j = nlohmann::json::parse(f);
-      K.fx = j.at("fx").get<double>();
-      K.fy = j.at("fy").get<double>();
-      K.cx = j.at("cx").get<double>();
-      K.cy = j.at("cy").get<double>();
-      if (j.contains("width") && (j.at("width").get<int>() != width || j.at("height").get<int>() != height))
-        throw Error("camera '" + spec + "' is for " + std::to_string(j.at("width").get<int>()) + "x" +
-                    std::to_string(j.at("height").get<int>()) + " images, the depth image is " +
-                    std::to_string(width) + "x" + std::to_string(height));
-    }
-    catch (const nlohmann::json::exception& e) {
-      throw Error("camera file '" + spec + "': " + e.what());
-    }
-  }
-  else {
-    if (spec.find(',') == std::string::npos)
-      throw Error("camera file '" + spec + "' does not exist (or give --camera fx,fy,cx,cy)");
-    std::vector<double> v;
-    std::stringstream ss(spec);
-    for (std::string item; std::getline(ss, item, ',');)
-      v.push_back(cli::Args::parseNumber("--camera", item));
-    if (v.size() != 4)
-      throw std::invalid_argument("--camera: '" + spec + "' is neither a file nor fx,fy,cx,cy");
-    K.fx = v[0];
-    K.fy = v[1];
-    K.cx = v[2];
-    K.cy = v[3];
-  }
-  K.validate();
-  return K;
 }
 
 } // namespace hocp::apps

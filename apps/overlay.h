@@ -60,12 +60,4 @@ std::vector<std::uint8_t> renderOverlay(const DepthImage& depth, const Intrinsic
 void writeOverlayPng(const std::string& path, const DepthImage& depth, const Intrinsics& K,
                      const Silhouette& silhouette, const Overlay& overlay);
 
-// The camera argument of the apps that take a user's depth image (hocp_register,
-// hocp_compare), kept here because both link this library.
-
-/** \brief Intrinsics from `spec`: a BOP camera.json (fx, fy, cx, cy; width and height, if
- *  present, must match) or "fx,fy,cx,cy". \throws hocp::Error for a bad file and
- *  std::invalid_argument for a spec that is neither. */
-Intrinsics readCameraArg(const std::string& spec, int width, int height);
-
 } // namespace hocp::apps

@@ -9,7 +9,7 @@ if(NOT PCL_VISUALIZATION_FOUND OR NOT TARGET pcl_visualization OR NOT X11_FOUND)
 else()
   add_executable(hocp_view hocp_view.cpp)
   target_include_directories(hocp_view PRIVATE ${PCL_INCLUDE_DIRS})
-  target_link_libraries(hocp_view PRIVATE HoCP::registration HoCP::eval pcl_visualization pcl_io pcl_common
+  target_link_libraries(hocp_view PRIVATE HoCP::registration HoCP::eval hocp_app_inputs pcl_visualization pcl_io pcl_common
                         ${VTK_LIBRARIES} X11::X11 nlohmann_json::nlohmann_json opencv_core opencv_imgcodecs
                         hocp_build_flags)
   # VTK 9 registers its OpenGL and font back ends through module auto-initialisation.

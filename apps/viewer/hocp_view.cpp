@@ -133,7 +133,7 @@ Scene readPcdScene(const std::string& path, const std::string& camera)
     throw Error("--scene '" + path + "': median depth " + std::to_string(z[z.size() / 2]) +
                 "; the cloud must be in metres, not millimetres");
   const int w = int(cloud.width), h = int(cloud.height);
-  s.K = camera.empty() ? hocp::detail::fitIntrinsics(s.points, w, h) : apps::readCamera(camera, w, h);
+  s.K = camera.empty() ? hocp::detail::fitIntrinsics(s.points, w, h) : apps::readCameraArg(camera, w, h, 0.0);
   return s;
 }
 
@@ -327,7 +327,7 @@ int main(int argc, char** argv)
       throw std::invalid_argument("--iterations must be 0..100");
     std::optional<Pose> gt;
     if (args.has("--gt"))
-      gt = apps::parsePose("--gt", args.str("--gt"));
+      gt = apps::parsePoseArg("--gt", args.str("--gt"));
     Box box;
     if (!demo) {
       const auto b = args.list("--box", {});
@@ -351,7 +351,7 @@ int main(int argc, char** argv)
       in.box = box;
       if (args.has("--depth")) {
         DepthImage depth = bop::readDepthPng(args.str("--depth"), depth_scale);
-        in.scene.K = apps::readCamera(args.str("--camera"), depth.width, depth.height);
+        in.scene.K = apps::readCameraArg(args.str("--camera"), depth.width, depth.height);
         in.scene.points = depthToPoints(depth, in.scene.K);
         in.scene.depth = std::move(depth);
       }

@@ -2,6 +2,10 @@
 
 #include <hocp/eval/method.h>
 
+#include <pcl/common/centroid.h>
+#include <pcl/features/normal_3d.h>
+#include <pcl/search/kdtree.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -71,6 +75,49 @@ ObjectModel makeObjectModel(int obj_id, Mesh mesh, double diameter, bool symmetr
   }
   m.cloud->is_dense = true;
   m.mesh = std::move(mesh);
+  return m;
+}
+
+ObjectModel makeObjectModel(int obj_id, const PointCloudModel& cloud, bool symmetric, const Eigen::Vector3f* viewpoint)
+{
+  const std::string name = "point-cloud model '" + cloud.name + "'";
+  ObjectModel m;
+  m.obj_id = obj_id;
+  m.symmetric = symmetric;
+  m.diameter = cloud.diameter();
+  if (!(m.diameter > 0))
+    throw Error(name + ": every point is the same point");
+  m.mesh.vertices = cloud.points;
+  m.mesh.name = cloud.name;
+  auto xyz = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
+  for (const auto& v : cloud.points)
+    xyz->push_back(pcl::PointXYZ(v.x(), v.y(), v.z()));
+  pcl::NormalEstimation<pcl::PointXYZ, pcl::Normal> ne;
+  ne.setInputCloud(xyz);
+  ne.setSearchMethod(std::make_shared<pcl::search::KdTree<pcl::PointXYZ>>());
+  ne.setRadiusSearch(0.05 * m.diameter);
+  pcl::PointCloud<pcl::Normal> normals;
+  ne.compute(normals);
+  Eigen::Vector4f centroid;
+  pcl::compute3DCentroid(*xyz, centroid);
+  m.cloud = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
+  for (std::size_t i = 0; i < xyz->size(); ++i) {
+    Eigen::Vector3f n = normals[i].getNormalVector3fMap();
+    if (!n.allFinite())
+      continue;
+    const Eigen::Vector3f p = (*xyz)[i].getVector3fMap();
+    const bool flip = viewpoint ? n.dot(*viewpoint - p) < 0 : n.dot(p - centroid.head<3>()) < 0;
+    if (flip)
+      n = -n;
+    pcl::PointNormal q;
+    q.getVector3fMap() = p;
+    q.getNormalVector3fMap() = n;
+    q.curvature = normals[i].curvature;
+    m.cloud->push_back(q);
+  }
+  m.cloud->is_dense = true;
+  if (m.cloud->size() < PointCloudModel::kMinPoints)
+    throw Error(name + ": too few points with a surface normal (" + std::to_string(m.cloud->size()) + ")");
   return m;
 }
 

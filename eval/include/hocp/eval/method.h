@@ -6,6 +6,7 @@
 // methods) and the object model. Heavy PCL headers (features, registration) stay in the
 // .cpp files; only point types appear here.
 #include <hocp/render/camera.h>
+#include <hocp/render/cloud_renderer.h>
 #include <hocp/render/mesh.h>
 
 #include <pcl/point_cloud.h>
@@ -34,6 +35,16 @@ struct ObjectModel {
  *  or a non-positive diameter. */
 ObjectModel makeObjectModel(int obj_id, Mesh mesh, double diameter, bool symmetric = false,
                             int num_samples = 4000, unsigned seed = 1);
+
+/** \brief Builds an ObjectModel from a point-cloud model (a scan): its points with normals
+ *  estimated over 0.05 of the diameter (as the baselines' scene normals) and its points as
+ *  the vertices of a face-less mesh (the baselines take the bounding box from it). A scan
+ *  has no inside to say which side is out: the normals point towards `viewpoint` (model
+ *  frame; the side the scan was taken from) when given, else away from the centroid.
+ *  \throws hocp::Error naming the model when every point is the same point or fewer than
+ *  PointCloudModel::kMinPoints points have a normal. */
+ObjectModel makeObjectModel(int obj_id, const PointCloudModel& cloud, bool symmetric = false,
+                            const Eigen::Vector3f* viewpoint = nullptr);
 
 /** \brief The input of one estimate. Pointers are non-owning and must outlive the call. */
 struct MethodInput {

@@ -1,0 +1,29 @@
+#pragma once
+// Readers of the command-line arguments the apps share: the camera (--camera) and a
+// model-to-camera pose (--gt). No PCL, VTK or OpenCV headers: any app can link them.
+#include <hocp/render/camera.h>
+#include <hocp/render/mesh.h>
+
+#include <string>
+
+namespace hocp::apps {
+
+/** \brief The intrinsics of `--camera`: a BOP camera.json (fx, fy, cx, cy and optionally
+ *  width, height, which must then match) or "fx,fy,cx,cy", for images of width x height.
+ *  \param pixel_center 0.5 for depth images (BOP), 0 for clouds whose pixel (u, v) is at
+ *  u, v (PCL's organized clouds).
+ *  \throws hocp::Error, std::invalid_argument naming the spec and what is wrong. */
+Intrinsics readCameraArg(const std::string& spec, int width, int height, double pixel_center = 0.5);
+
+/** \brief A model-to-camera pose from 12 numbers "R00,R01,...,R22,tx,ty,tz" (R row-major)
+ *  or 16 numbers of a 4x4 matrix (last row 0 0 0 1), given inline or in a text file
+ *  (separated by commas, semicolons, brackets or blanks); t in metres. R must be a rotation
+ *  to 1e-3 (it is re-orthonormalised); |t| over 20 m is refused as millimetres.
+ *  \throws std::invalid_argument naming `key` (and the file) and what is wrong. */
+Pose parsePoseArg(const std::string& key, const std::string& spec);
+
+/** \brief The length unit of `--units`: "mm", "m" or "auto" (guessed from the model's size).
+ *  \throws std::invalid_argument for anything else. */
+LengthUnit parseUnitsArg(const std::string& value);
+
+} // namespace hocp::apps
