@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 namespace hocp {
 
@@ -31,6 +32,37 @@ void Intrinsics::validate() const
   if (fx > 100.0 * width || fy > 100.0 * height || fx < 0.01 * width || fy < 0.01 * height)
     bad("focal length " + std::to_string(fx) + " px is absurd for a " +
         std::to_string(width) + " px wide image");
+  // A principal point beyond one image size from the image is no camera's (cropped or not).
+  if (cx < -width || cx > 2.0 * width || cy < -height || cy > 2.0 * height)
+    bad("principal point (" + std::to_string(cx) + ", " + std::to_string(cy) + ") lies far outside the " +
+        std::to_string(width) + "x" + std::to_string(height) + " image");
+}
+
+double medianValidDepth(const DepthImage& depth)
+{
+  std::vector<float> z;
+  z.reserve(depth.data.size());
+  for (float v : depth.data)
+    if (std::isfinite(v) && v > 0)
+      z.push_back(v);
+  if (z.empty())
+    return 0;
+  std::nth_element(z.begin(), z.begin() + z.size() / 2, z.end());
+  return z[z.size() / 2];
+}
+
+void checkDepthUnits(double median_depth_m, const std::string& what)
+{
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.4g", median_depth_m);
+  if (median_depth_m > 20)
+    throw Error(what + ": the median depth is " + buf +
+                " m, more than 20 m away: the depth is probably millimetres given as metres "
+                "(or its depth scale is 1000x too large)");
+  if (median_depth_m > 0 && median_depth_m < 0.05)
+    throw Error(what + ": the median depth is " + buf +
+                " m, nearer than 5 cm: the depth is probably metres stored where millimetres were "
+                "expected (or its depth scale is 1000x too small)");
 }
 
 Box Box::clipped(int w, int h) const

@@ -1,4 +1,5 @@
 #include <hocp/render/cloud_renderer.h>
+#include <hocp/render/pcl_conversions.h>
 
 #include <pcl/io/pcd_io.h>
 #include <pcl/io/ply_io.h>
@@ -108,8 +109,10 @@ PointCloudModel loadPointCloudModel(const std::string& path, LengthUnit unit)
   std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
   pcl::PointCloud<pcl::PointXYZ> cloud;
   int rc = -1;
-  if (ext == ".pcd")
-    rc = pcl::io::loadPCDFile(path, cloud);
+  if (ext == ".pcd") {
+    cloud = loadPcdXyz(path, "point-cloud file");
+    rc = 0;
+  }
   else if (ext == ".ply")
     rc = pcl::io::loadPLYFile(path, cloud);
   else

@@ -1,5 +1,8 @@
 #include <hocp/render/pcl_conversions.h>
 
+#include <pcl/io/pcd_io.h>
+
+#include <filesystem>
 #include <limits>
 
 namespace hocp {
@@ -51,6 +54,41 @@ pcl::RangeImagePlanar::Ptr depthToRangeImagePlanar(const DepthImage& depth, cons
                     float(K.cx - K.pixel_center), float(K.cy - K.pixel_center), float(K.fx),
                     float(K.fy));
   return ri;
+}
+
+pcl::PointCloud<pcl::PointXYZ> loadPcdXyz(const std::string& path, const std::string& what)
+{
+  const std::string name = what + " '" + path + "'";
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec))
+    throw Error(name + ": no such file");
+  const auto bytes = std::filesystem::file_size(path, ec);
+  pcl::PCLPointCloud2 header;
+  Eigen::Vector4f origin;
+  Eigen::Quaternionf orientation;
+  int version = 0, data_type = 0;
+  unsigned int data_idx = 0;
+  if (ec || pcl::PCDReader().readHeader(path, header, origin, orientation, version, data_type, data_idx) < 0)
+    throw Error(name + ": not a PCD file (its header cannot be read)");
+  bool xyz[3] = {false, false, false};
+  for (const auto& f : header.fields)
+    for (int i = 0; i < 3; ++i)
+      xyz[i] = xyz[i] || f.name == std::string(1, char('x' + i));
+  if (!xyz[0] || !xyz[1] || !xyz[2])
+    throw Error(name + ": the PCD file has no x, y and z fields");
+  const std::uint64_t points = std::uint64_t(header.width) * header.height;
+  if (points == 0)
+    throw Error(name + ": the PCD file holds no points");
+  // Every point takes at least a byte (ASCII "0\n" per field), binary ones point_step bytes
+  // (compressed ones are checked by PCL against their stored sizes).
+  const std::uint64_t least = data_type == 1 ? points * header.point_step : data_type == 0 ? points : 0;
+  if (least > bytes)
+    throw Error(name + ": the header claims " + std::to_string(points) + " points, more than the " +
+                std::to_string(bytes) + "-byte file holds");
+  pcl::PointCloud<pcl::PointXYZ> cloud;
+  if (pcl::io::loadPCDFile(path, cloud) < 0)
+    throw Error(name + ": the PCD file is damaged (its points cannot be read)");
+  return cloud;
 }
 
 } // namespace hocp

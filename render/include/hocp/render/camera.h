@@ -91,4 +91,15 @@ struct Box {
   Box clipped(int w, int h) const;
 };
 
+/** \brief The median of the valid depths (finite, > 0) of `depth`, metres; 0 when none is. */
+double medianValidDepth(const DepthImage& depth);
+
+/** \brief Depth that is most likely in the wrong unit is refused, naming `what` and the unit
+ *  it probably is: a median over 20 m is millimetres given as metres (or a depth scale 1000x
+ *  too large); one under 0.05 m is metres stored where millimetres were expected (or a
+ *  depth scale 1000x too small). No depth sensor measures either. A median of 0 (no valid
+ *  depth) passes: the caller reports an empty input in its own words.
+ *  \throws hocp::Error */
+void checkDepthUnits(double median_depth_m, const std::string& what);
+
 } // namespace hocp

@@ -20,4 +20,10 @@ pcl::PointCloud<pcl::PointXYZ>::Ptr depthToCloud(const DepthImage& depth, const 
  *  samples pixels at integer coordinates, so cx, cy are shifted by pixel_center. */
 pcl::RangeImagePlanar::Ptr depthToRangeImagePlanar(const DepthImage& depth, const Intrinsics& K);
 
+/** \brief The x, y, z points of a PCD file, organized as stored. The header is read and
+ *  checked first (PCL's loader can crash on a file that is not a PCD, and allocates what a
+ *  header claims): the file must exist, be a PCD with x, y and z fields, and hold no more
+ *  points than its size allows. \throws hocp::Error naming `what` and `path`. */
+pcl::PointCloud<pcl::PointXYZ> loadPcdXyz(const std::string& path, const std::string& what);
+
 } // namespace hocp
