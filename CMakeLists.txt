@@ -19,6 +19,7 @@ option(HOCP_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
 option(HOCP_BUILD_APPS "Build the command-line apps" ON)
 option(HOCP_BUILD_EXAMPLES "Build the tutorial's programs in examples/ (doc/tutorial.md)" ON)
 option(HOCP_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+option(HOCP_TSAN "Build with ThreadSanitizer (not together with HOCP_SANITIZE)" OFF)
 option(HOCP_BUILD_FUZZERS "Build the libFuzzer targets in fuzz/ (clang; instruments every library)" OFF)
 
 list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake)

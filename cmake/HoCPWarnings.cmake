@@ -2,12 +2,23 @@
 add_library(hocp_build_flags INTERFACE)
 target_compile_options(hocp_build_flags INTERFACE
   $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wno-unused-parameter>)
+if(HOCP_SANITIZE AND HOCP_TSAN)
+  message(FATAL_ERROR "HOCP_SANITIZE (ASan + UBSan) and HOCP_TSAN cannot share a build: "
+                      "configure one build directory for each (scripts/sanitize.sh does)")
+endif()
 if(HOCP_SANITIZE)
-  target_compile_options(hocp_build_flags INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer)
+  # -fno-sanitize-recover: a UBSan report fails the test instead of scrolling past.
+  target_compile_options(hocp_build_flags INTERFACE -fsanitize=address,undefined
+                         -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
   # Under ASan Eigen would switch to its own aligned allocator, which does not match
   # Debian's libpcl: clouds freed across the boundary then crash. Use malloc's alignment.
   target_compile_definitions(hocp_build_flags INTERFACE EIGEN_MALLOC_ALREADY_ALIGNED=1)
   target_link_options(hocp_build_flags INTERFACE -fsanitize=address,undefined)
+endif()
+if(HOCP_TSAN)
+  target_compile_options(hocp_build_flags INTERFACE -fsanitize=thread -fno-omit-frame-pointer)
+  target_compile_definitions(hocp_build_flags INTERFACE EIGEN_MALLOC_ALREADY_ALIGNED=1)
+  target_link_options(hocp_build_flags INTERFACE -fsanitize=thread)
 endif()
 # Note: no -march=native. Debian's PCL is built without it and a mismatched Eigen alignment
 # breaks the ABI between our code and libpcl.

@@ -9,7 +9,14 @@ function(hocp_add_test name)
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main hocp_build_flags)
   target_compile_definitions(${name} PRIVATE HOCP_SHARED_DATA="${HOCP_SHARED_DATA}")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  if(HOCP_SANITIZE OR HOCP_TSAN)
+    # Sanitizer builds run each executable as one test: the forests the tests share are
+    # trained once per process (static fixtures), not once per test case.
+    add_test(NAME ${name} COMMAND ${name})
+    set_tests_properties(${name} PROPERTIES TIMEOUT 1800)
+  else()
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  endif()
 endfunction()
 
 hocp_add_test(test_render SOURCES test_render.cpp LIBS HoCP::render)
@@ -27,10 +34,5 @@ hocp_add_test(test_fuzz_regressions SOURCES test_fuzz_regressions.cpp ${PROJECT_
 target_include_directories(test_fuzz_regressions PRIVATE ${PROJECT_SOURCE_DIR}/fuzz)
 target_compile_definitions(test_fuzz_regressions PRIVATE HOCP_FUZZ_DIR="${PROJECT_SOURCE_DIR}/fuzz")
 
-# Tests that land with work in progress: registered once their sources exist.
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_cloud_model.cpp)
-  hocp_add_test(test_cloud_model SOURCES test_cloud_model.cpp LIBS HoCP::registration)
-endif()
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/apps/CMakeLists.txt)
-  add_subdirectory(apps)
-endif()
+hocp_add_test(test_cloud_model SOURCES test_cloud_model.cpp LIBS HoCP::registration)
+add_subdirectory(apps)

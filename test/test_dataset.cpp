@@ -414,8 +414,8 @@ TEST(Distractors, StandOnTheTableAndNeverIntersectObjects)
 
 TEST(MakeDataset, TwoRealFramesMatchBopBoxes)
 {
-  if (!fs::exists(kLmo + "/test/000002/scene_gt.json"))
-    GTEST_SKIP() << "no LM-O data at " << kLmo;
+  ASSERT_TRUE(fs::exists(kLmo + "/test/000002/scene_gt.json"))
+      << "no LM-O data at " << kLmo << " (the shared data folder; see HOCP_SHARED_DATA)";
   const fs::path out = fs::path(testing::TempDir()) / "hocp_test_dataset";
   fs::remove_all(out);
   dataset::MakeDatasetOptions o;
@@ -482,10 +482,43 @@ TEST(MakeDataset, TwoRealFramesMatchBopBoxes)
   fs::remove_all(out);
 }
 
+TEST(MakeDataset, SameSeedSameFilesWhateverTheThreadCount)
+{
+  ASSERT_TRUE(fs::exists(kLmo + "/test/000002/scene_gt.json"))
+      << "no LM-O data at " << kLmo << " (the shared data folder; see HOCP_SHARED_DATA)";
+  auto slurp = [](const fs::path& p) {
+    std::ifstream f(p, std::ios::binary);
+    return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  };
+  std::vector<fs::path> outs;
+  for (int threads : {1, 3}) {
+    const fs::path out = fs::path(testing::TempDir()) / ("hocp_test_dataset_threads" + std::to_string(threads));
+    fs::remove_all(out);
+    dataset::MakeDatasetOptions o;
+    o.src = kLmo;
+    o.out = out.string();
+    o.frames = {3, 8, 17};
+    o.seed = 11;
+    o.threads = threads;
+    dataset::makeDataset(o);
+    outs.push_back(out);
+  }
+  // Every frame's noise and distractors come from the seed and the frame, not the thread.
+  for (const char* f : {"test/000002/depth/000003.png", "test/000002/depth/000008.png",
+                        "test/000002/depth/000017.png", "test/000002/scene_gt.json",
+                        "test/000002/scene_gt_info.json"}) {
+    const std::string a = slurp(outs[0] / f);
+    EXPECT_FALSE(a.empty()) << f;
+    EXPECT_TRUE(a == slurp(outs[1] / f)) << f << " differs between 1 and 3 threads";
+  }
+  for (const auto& out : outs)
+    fs::remove_all(out);
+}
+
 TEST(MakeDataset, RenderedVisibilityAgainstTheRealFrames)
 {
-  if (!fs::exists(kLmo + "/test/000002/scene_gt.json"))
-    GTEST_SKIP() << "no LM-O data at " << kLmo;
+  ASSERT_TRUE(fs::exists(kLmo + "/test/000002/scene_gt.json"))
+      << "no LM-O data at " << kLmo << " (the shared data folder; see HOCP_SHARED_DATA)";
   const bop::Scene ref = bop::readScene(kLmo + "/test/000002");
   std::vector<int> ids;
   for (const auto& g : ref.frames.at(3).gt)
