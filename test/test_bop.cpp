@@ -5,6 +5,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <functional>
 
 using namespace hocp;
 namespace fs = std::filesystem;
@@ -134,4 +135,132 @@ TEST(Bop, BadFilesNameTheProblem)
   EXPECT_THROW(bop::readModelsInfo(dir + "/nothing.json"), Error);
   writeText(dir + "/models_info.json", "{\"x1\": {\"diameter\": 5}}");
   EXPECT_THROW(bop::readModelsInfo(dir + "/models_info.json"), Error);
+}
+
+namespace {
+
+/** A one-frame scene folder `dir/000001` (640x480 camera) whose depth PNG is written by
+ *  the caller; returns the scene as readScene gives it. */
+bop::Scene oneFrameScene(const std::string& root)
+{
+  const std::string dir = root + "/000001";
+  fs::create_directories(dir + "/depth");
+  writeText(dir + "/scene_camera.json", "{\"0\": {\"cam_K\": [572,0,320,0,572,240,0,0,1]}}");
+  writeText(dir + "/scene_gt.json",
+            "{\"0\": [{\"obj_id\": 1, \"cam_R_m2c\": [1,0,0,0,1,0,0,0,1], \"cam_t_m2c\": [0,0,800]}]}");
+  return bop::readScene(dir);
+}
+
+std::string errorOf(const std::function<void()>& f)
+{
+  try {
+    f();
+  }
+  catch (const Error& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+bool has(const std::string& msg, const std::string& part)
+{
+  return msg.find(part) != std::string::npos;
+}
+
+/** The first 33 bytes of a PNG: signature and IHDR (what checkDepthFiles reads). */
+void writePngHeader(const std::string& path, std::uint32_t w, std::uint32_t h, int bit_depth, int colour)
+{
+  std::string b("\x89PNG\r\n\x1a\n\0\0\0\x0dIHDR", 16);
+  for (std::uint32_t v : {w, h})
+    for (int k = 3; k >= 0; --k)
+      b.push_back(char((v >> (8 * k)) & 0xff));
+  b += std::string{char(bit_depth), char(colour), 0, 0, 0, 0, 0, 0, 0};
+  writeText(path, b);
+}
+
+} // namespace
+
+TEST(Bop, DepthFilesAreCheckedAgainstTheSceneAndCamera)
+{
+  const bop::Scene scene = oneFrameScene(scratchDir("depth_files"));
+  const std::string png = bop::depthPath(scene, 0);
+  const std::string entry = "scene_gt.json [0]";
+
+  // The image listed in scene_gt.json has no depth PNG.
+  std::string msg = errorOf([&] { bop::checkDepthFiles(scene); });
+  EXPECT_TRUE(has(msg, entry) && has(msg, png) && has(msg, "does not exist")) << msg;
+  msg = errorOf([&] { bop::readFrameDepth(scene, 0); });
+  EXPECT_TRUE(has(msg, entry) && has(msg, "does not exist")) << msg;
+
+  // 8-bit grey (a mask) and 8-bit RGB: the type is read from the header and named.
+  bop::writeMaskPng(png, Image<std::uint8_t>(640, 480, 1));
+  msg = errorOf([&] { bop::checkDepthFiles(scene); });
+  EXPECT_TRUE(has(msg, png) && has(msg, "16-bit single-channel") && has(msg, "8-bit grey")) << msg;
+  writePngHeader(png, 640, 480, 8, 2);
+  msg = errorOf([&] { bop::checkDepthFiles(scene); });
+  EXPECT_TRUE(has(msg, "8-bit RGB")) << msg;
+
+  // 16-bit, but not the camera's 640x480.
+  bop::writeDepthPng(png, DepthImage(320, 240, 0.8f));
+  msg = errorOf([&] { bop::checkDepthFiles(scene); });
+  EXPECT_TRUE(has(msg, png) && has(msg, "320x240") && has(msg, "640x480")) << msg;
+  writePngHeader(png, 0xffffffffu, 480, 16, 0); // a header claiming 4 billion columns
+  msg = errorOf([&] { bop::checkDepthFiles(scene); });
+  EXPECT_TRUE(has(msg, png) && has(msg, "claims a size")) << msg;
+
+  // Not a PNG at all.
+  writeText(png, "{\"not\": \"a png\"}");
+  msg = errorOf([&] { bop::checkDepthFiles(scene); });
+  EXPECT_TRUE(has(msg, png) && has(msg, "not a PNG")) << msg;
+
+  // A right one passes and reads back in metres; an image the scene does not list is named.
+  bop::writeDepthPng(png, DepthImage(640, 480, 0.8f));
+  EXPECT_NO_THROW(bop::checkDepthFiles(scene));
+  const DepthImage d = bop::readFrameDepth(scene, 0);
+  ASSERT_EQ(d.width, 640);
+  EXPECT_FLOAT_EQ(d(10, 10), 0.8f);
+  msg = errorOf([&] { bop::checkDepthFiles(scene, {7}); });
+  EXPECT_TRUE(has(msg, "scene_gt.json") && has(msg, "no image 7")) << msg;
+}
+
+TEST(Bop, ModelDiameterInAnotherUnitIsNamed)
+{
+  // models_info says 170 mm; the mesh read as millimetres measures:
+  EXPECT_NO_THROW(bop::checkModelDiameter("obj_000001.ply", 0.17, "models_info.json", 0.17));
+  EXPECT_NO_THROW(bop::checkModelDiameter("obj_000001.ply", 0.17 * 1.9, "models_info.json", 0.17));
+  EXPECT_NO_THROW(bop::checkModelDiameter("obj_000001.ply", 0.17 * 0.55, "models_info.json", 0.17));
+  // 0.17 "mm": a file in metres.
+  std::string msg = errorOf([] { bop::checkModelDiameter("m/obj_000001.ply", 0.17e-3, "m/models_info.json", 0.17); });
+  EXPECT_TRUE(has(msg, "m/obj_000001.ply") && has(msg, "m/models_info.json") && has(msg, "metres")) << msg;
+  EXPECT_FALSE(has(msg, "centimetres")) << msg;
+  // 17 "mm": centimetres.
+  msg = errorOf([] { bop::checkModelDiameter("obj_000001.ply", 0.017, "models_info.json", 0.17); });
+  EXPECT_TRUE(has(msg, "centimetres")) << msg;
+  // 170 m: micrometres, or a models_info.json in metres.
+  msg = errorOf([] { bop::checkModelDiameter("obj_000001.ply", 170.0, "models_info.json", 0.17); });
+  EXPECT_TRUE(has(msg, "micrometres")) << msg;
+  // Three times too big is no unit: another object.
+  msg = errorOf([] { bop::checkModelDiameter("obj_000001.ply", 0.51, "models_info.json", 0.17); });
+  EXPECT_TRUE(has(msg, "not look like the same object")) << msg;
+}
+
+TEST(Bop, MalformedAndIncompleteSceneFilesNameFileAndKey)
+{
+  const std::string root = scratchDir("scene_keys");
+  oneFrameScene(root);
+  const std::string dir = root + "/000001";
+  const std::string gt = dir + "/scene_gt.json";
+  writeText(gt, "{\"0\": [{\"obj_id\": 1, \"cam_R_m2c\": [1,0,0,0,1,0,0,0,1]");
+  std::string msg = errorOf([&] { bop::readScene(dir); });
+  EXPECT_TRUE(has(msg, gt) && has(msg, "not valid JSON")) << msg;
+  writeText(gt, "{\"0\": [{\"obj_id\": 1, \"cam_R_m2c\": [1,0,0,0,1,0,0,0,1]}]}");
+  msg = errorOf([&] { bop::readScene(dir); });
+  EXPECT_TRUE(has(msg, gt + " [0]") && has(msg, "missing key 'cam_t_m2c'")) << msg;
+  writeText(gt, "{\"0\": [{\"obj_id\": \"one\", \"cam_R_m2c\": [1,0,0,0,1,0,0,0,1], \"cam_t_m2c\": [0,0,1]}]}");
+  msg = errorOf([&] { bop::readScene(dir); });
+  EXPECT_TRUE(has(msg, gt + " [0]") && has(msg, "'obj_id'") && has(msg, "wrong type")) << msg;
+  writeText(dir + "/scene_camera.json", "{\"0\": {\"depth_scale\": 1}}");
+  writeText(gt, "{\"0\": []}");
+  msg = errorOf([&] { bop::readScene(dir); });
+  EXPECT_TRUE(has(msg, "scene_camera.json [0]") && has(msg, "missing key 'cam_K'")) << msg;
 }

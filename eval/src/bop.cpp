@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <algorithm>
 #include <limits>
 #include <type_traits>
 
@@ -327,6 +328,123 @@ DepthImage readDepthPng(const std::string& path, double depth_scale, int expecte
       d(x, y) = float(row[x] * to_m);
   }
   return d;
+}
+
+namespace {
+
+struct PngHeader {
+  int width = 0, height = 0, bit_depth = 0, colour_type = -1;
+};
+
+// The IHDR chunk, which the PNG format puts first: size and pixel type without decoding.
+PngHeader readPngHeader(const std::string& path, const std::string& what)
+{
+  std::ifstream f(path, std::ios::binary);
+  if (!f)
+    throw Error(what + " '" + path + "' cannot be opened");
+  unsigned char b[26] = {};
+  f.read(reinterpret_cast<char*>(b), sizeof b);
+  static const unsigned char sig[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+  if (f.gcount() != std::streamsize(sizeof b) || !std::equal(sig, sig + 8, b) ||
+      std::string(reinterpret_cast<char*>(b + 12), 4) != "IHDR")
+    throw Error(what + " '" + path + "' is not a PNG file");
+  auto be32 = [&](int o) {
+    return (std::uint32_t(b[o]) << 24) | (std::uint32_t(b[o + 1]) << 16) |
+           (std::uint32_t(b[o + 2]) << 8) | std::uint32_t(b[o + 3]);
+  };
+  PngHeader h;
+  const std::uint32_t w = be32(16), hh = be32(20);
+  if (w == 0 || hh == 0 || w > 1u << 16 || hh > 1u << 16)
+    throw Error(what + " '" + path + "' claims a size of " + std::to_string(w) + "x" +
+                std::to_string(hh));
+  h.width = int(w);
+  h.height = int(hh);
+  h.bit_depth = b[24];
+  h.colour_type = b[25];
+  return h;
+}
+
+std::string listedBy(const Scene& scene, int im_id)
+{
+  return scene.dir + "/scene_gt.json [" + std::to_string(im_id) + "]";
+}
+
+} // namespace
+
+void checkDepthFiles(const Scene& scene, const std::vector<int>& im_ids)
+{
+  std::vector<int> ids = im_ids;
+  if (ids.empty())
+    for (const auto& [id, f] : scene.frames)
+      ids.push_back(id);
+  for (int id : ids) {
+    const auto it = scene.frames.find(id);
+    if (it == scene.frames.end())
+      throw Error(scene.dir + "/scene_gt.json: no image " + std::to_string(id));
+    const Frame& f = it->second;
+    const std::string path = depthPath(scene, id);
+    const std::string what = listedBy(scene, id) + ": depth image";
+    if (!fs::exists(path))
+      throw Error(what + " '" + path + "' does not exist");
+    const PngHeader h = readPngHeader(path, what);
+    if (h.bit_depth != 16 || h.colour_type != 0) {
+      const char* kind = h.colour_type == 0   ? "grey"
+                         : h.colour_type == 2 ? "RGB"
+                         : h.colour_type == 3 ? "palette"
+                         : h.colour_type == 4 ? "grey+alpha"
+                         : h.colour_type == 6 ? "RGBA"
+                                              : "unknown";
+      throw Error(what + " '" + path + "' must be 16-bit single-channel (BOP depth), got " +
+                  std::to_string(h.bit_depth) + "-bit " + kind);
+    }
+    if (h.width != f.K.width || h.height != f.K.height)
+      throw Error(what + " '" + path + "' is " + std::to_string(h.width) + "x" +
+                  std::to_string(h.height) + ", the camera says " + std::to_string(f.K.width) +
+                  "x" + std::to_string(f.K.height));
+  }
+}
+
+DepthImage readFrameDepth(const Scene& scene, int im_id)
+{
+  const auto it = scene.frames.find(im_id);
+  if (it == scene.frames.end())
+    throw Error(scene.dir + "/scene_gt.json: no image " + std::to_string(im_id));
+  checkDepthFiles(scene, {im_id});
+  const Frame& f = it->second;
+  try {
+    return readDepthPng(depthPath(scene, im_id), f.depth_scale, f.K.width, f.K.height);
+  }
+  catch (const Error& e) {
+    throw Error(listedBy(scene, im_id) + ": " + e.what());
+  }
+}
+
+void checkModelDiameter(const std::string& model_path, double mesh_diameter,
+                        const std::string& info_path, double info_diameter)
+{
+  if (!(info_diameter > 0) || !std::isfinite(mesh_diameter))
+    throw Error("'" + model_path + "': cannot compare its diameter with " + info_path);
+  const double ratio = mesh_diameter / info_diameter;
+  if (ratio >= 0.5 && ratio <= 2.0)
+    return;
+  // The unit the file would be in if models_info.json is right (files are read as mm).
+  std::string unit;
+  const double l = std::log10(ratio);
+  if (std::abs(l + 3) < 0.5)
+    unit = "it looks like it is in metres";
+  else if (std::abs(l + 2) < 0.5)
+    unit = "it looks like it is in decimetres";
+  else if (std::abs(l + 1) < 0.5)
+    unit = "it looks like it is in centimetres";
+  else if (std::abs(l - 3) < 0.5)
+    unit = "it looks like it is in micrometres (or models_info.json gives metres)";
+  else
+    unit = "it does not look like the same object in another unit";
+  char buf[256];
+  std::snprintf(buf, sizeof buf, "read as millimetres its diameter is %.4g mm, %s says %.4g mm (ratio %.3g)",
+                mesh_diameter * 1e3, info_path.c_str(), info_diameter * 1e3, ratio);
+  throw Error("model '" + model_path + "': " + buf + "; " + unit +
+              ", but BOP models are in millimetres");
 }
 
 void writeDepthPng(const std::string& path, const DepthImage& depth)

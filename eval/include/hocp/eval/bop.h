@@ -81,6 +81,22 @@ void writeScene(const Scene& scene);
  *  another size than expected (when expected_width/height > 0). */
 DepthImage readDepthPng(const std::string& path, double depth_scale = 1.0,
                         int expected_width = 0, int expected_height = 0);
+/** \brief Checks, from the PNG headers only, that every frame of the scene has its depth
+ *  PNG and that it is 16-bit single-channel of the camera's width x height (frame.K).
+ *  im_ids: the frames to check (empty: all).
+ *  \throws hocp::Error naming the scene_gt.json entry, the file and what is wrong. */
+void checkDepthFiles(const Scene& scene, const std::vector<int>& im_ids = {});
+
+/** \brief The depth of one frame (readDepthPng with the frame's depth_scale and camera
+ *  size); the error names the scene_gt.json entry that lists the image. */
+DepthImage readFrameDepth(const Scene& scene, int im_id);
+
+/** \brief Refuses a model whose loaded diameter (metres, read as millimetres) is not within
+ *  0.5..2 times models_info.json's, naming the model file and the unit it looks like
+ *  (metres, centimetres, ...). \throws hocp::Error */
+void checkModelDiameter(const std::string& model_path, double mesh_diameter,
+                        const std::string& info_path, double info_diameter);
+
 /** \brief Writes depth (metres) as uint16 millimetres (depth_scale 1), atomically. */
 void writeDepthPng(const std::string& path, const DepthImage& depth);
 /** \brief Writes an 8-bit mask (255 where mask(x, y)), atomically. */
