@@ -131,6 +131,7 @@ TEST(SplitQuality, RotationLogIsTheRelativeAngleAxis)
 #include <hocp/ml/forest_io.h>
 #include <hocp/ml/hough_forest.h>
 
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 
@@ -316,4 +317,212 @@ TEST(ForestIo, RoundTripIsBitExactAndDamageIsRefused)
   future[8] = 99;
   refused(future, "newer");
   EXPECT_THROW(loadForest("/nonexistent/forest.ihf", back), hocp::Error);
+}
+
+TEST(HoughForest, QueryPatchesOfAnotherSizeAreRefused)
+{
+  const TrainingSet set = twoClassSet(40, 5);
+  ForestOptions o;
+  o.trees = 2;
+  o.min_leaf = 4;
+  HoughForest forest;
+  forest.train(set, o);
+  std::mt19937 rng(2);
+  std::vector<const Leaf*> leaves;
+  for (const auto& [dims, grid] : {std::pair{128, 4}, std::pair{64, 8}, std::pair{32, 2}}) {
+    PatchStore query(dims, grid); // the forest's templates are d = 64, grid 4
+    const auto m = flatPatch(20, 0, 0, rng);
+    const int id = query.add(m.data(), m.size(), 20);
+    try {
+      forest.leaves(query, id, leaves);
+      ADD_FAILURE() << "a query of d = " << dims << ", grid " << grid << " was scored";
+    }
+    catch (const hocp::Error& e) {
+      const std::string what = e.what();
+      EXPECT_NE(what.find("d = " + std::to_string(dims) + ", grid " + std::to_string(grid)), std::string::npos)
+          << what;
+      EXPECT_NE(what.find("d = 64, grid 4"), std::string::npos) << what;
+    }
+  }
+  // A patch id the query store does not hold.
+  EXPECT_THROW(forest.leaves(set.patches, int(set.patches.size()), leaves), hocp::Error);
+  EXPECT_THROW(forest.leaves(set.patches, -1, leaves), hocp::Error);
+  forest.leaves(set.patches, 0, leaves); // the right size still works
+  EXPECT_EQ(leaves.size(), 2u);
+}
+
+namespace {
+// Forest payload writer for hand-made files (layout in ml/forest_io.h).
+struct PayloadWriter {
+  std::string bytes;
+  template <typename T>
+  PayloadWriter& put(T v)
+  {
+    bytes.append(reinterpret_cast<const char*>(&v), sizeof v);
+    return *this;
+  }
+  PayloadWriter& text(const std::string& s)
+  {
+    put(std::uint32_t(s.size()));
+    bytes += s;
+    return *this;
+  }
+};
+
+// Refused with a hocp::Error naming the file and containing one of `expect`.
+void expectRefused(const std::string& file_bytes, std::initializer_list<const char*> expect,
+                   const std::string& what)
+{
+  HoughForest f;
+  try {
+    loadForestFromBytes(file_bytes, "damaged.ihf", f);
+    ADD_FAILURE() << "accepted: " << what;
+  }
+  catch (const hocp::Error& e) {
+    const std::string msg = e.what();
+    bool found = false;
+    for (const char* x : expect)
+      found = found || msg.find(x) != std::string::npos;
+    EXPECT_TRUE(found) << what << ": " << msg;
+    EXPECT_NE(msg.find("damaged.ihf"), std::string::npos) << msg;
+  }
+}
+
+// Byte offsets of every section boundary of a forest payload: after each count, string,
+// template, node list, leaf and vote (the reader's own walk over the documented layout).
+std::vector<std::size_t> sectionBoundaries(const std::string& p)
+{
+  std::size_t pos = 0;
+  std::vector<std::size_t> at;
+  auto u32 = [&] {
+    std::uint32_t v;
+    std::memcpy(&v, p.data() + pos, 4);
+    pos += 4;
+    at.push_back(pos);
+    return v;
+  };
+  auto skip = [&](std::size_t n) {
+    pos += n;
+    at.push_back(pos);
+  };
+  skip(u32());            // header
+  skip(u32());            // blob
+  const auto dims = u32();
+  const auto grid = u32();
+  skip(4);                // eps
+  const auto n_templates = u32();
+  for (std::uint32_t k = 0; k < n_templates; ++k)
+    skip(4 + std::size_t(dims) * 2 + std::size_t(grid) * grid * 4);
+  const auto n_trees = u32();
+  for (std::uint32_t t = 0; t < n_trees; ++t) {
+    skip(4);              // depth
+    skip(std::size_t(u32()) * 20);
+    const auto n_leaves = u32();
+    for (std::uint32_t l = 0; l < n_leaves; ++l) {
+      skip(4);            // weight
+      const auto n_votes = u32();
+      for (std::uint32_t v = 0; v < n_votes; ++v)
+        skip(28);
+    }
+  }
+  return at;
+}
+} // namespace
+
+TEST(ForestIo, HugeCountsAreRefusedBeforeAllocating)
+{
+  const std::uint32_t huge = 0xFFFFFFFFu;
+  // Bytes after the huge count: enough for the sections before it to pass their own size
+  // checks, far too few for the count.
+  const std::string pad(64, '\0');
+  auto start = [] { // header, blob, d = 8, grid 1, eps 2
+    PayloadWriter w;
+    w.text("{}").text("").put(std::uint32_t(8)).put(std::uint32_t(1)).put(2.f);
+    return w;
+  };
+  auto node = [](PayloadWriter& w, int left, int right, int tmpl, int leaf) {
+    w.put(std::int32_t(left)).put(std::int32_t(right)).put(std::int32_t(tmpl)).put(0.f).put(std::int32_t(leaf));
+  };
+  // A well-formed file of the same shape loads: the hand-made layout is the real one.
+  {
+    PayloadWriter w = start();
+    w.put(std::uint32_t(0)).put(std::uint32_t(1)).put(std::int32_t(0)).put(std::uint32_t(1));
+    node(w, -1, -1, -1, 0);
+    w.put(std::uint32_t(1)).put(1.f).put(std::uint32_t(1));
+    for (float x : {0.01f, 0.f, 0.f, 0.f, 0.f, 0.f, 1.f})
+      w.put(x);
+    HoughForest f;
+    loadForestFromBytes(frameForestPayload(w.bytes), "good.ihf", f);
+    ASSERT_EQ(f.trees().size(), 1u);
+    ASSERT_EQ(f.trees()[0].leaves.size(), 1u);
+    EXPECT_EQ(f.trees()[0].leaves[0].votes.size(), 1u);
+  }
+  {
+    PayloadWriter w;
+    w.put(huge);
+    expectRefused(frameForestPayload(w.bytes + pad), {"the header claims 4294967295 entries, more than the file holds"},
+                  "a header of 4 GB");
+  }
+  {
+    PayloadWriter w = start();
+    w.put(huge);
+    expectRefused(frameForestPayload(w.bytes + pad), {"templates claims 4294967295"}, "4G templates");
+  }
+  {
+    PayloadWriter w = start();
+    w.put(std::uint32_t(0)).put(huge);
+    expectRefused(frameForestPayload(w.bytes + pad), {"trees claims 4294967295"}, "4G trees");
+  }
+  {
+    PayloadWriter w = start();
+    w.put(std::uint32_t(0)).put(std::uint32_t(1)).put(std::int32_t(0)).put(huge);
+    expectRefused(frameForestPayload(w.bytes + pad), {"nodes claims 4294967295"}, "4G nodes");
+  }
+  {
+    PayloadWriter w = start();
+    w.put(std::uint32_t(0)).put(std::uint32_t(1)).put(std::int32_t(0)).put(std::uint32_t(1));
+    node(w, -1, -1, -1, 0);
+    w.put(huge);
+    expectRefused(frameForestPayload(w.bytes + pad), {"leaves claims 4294967295"}, "4G leaves");
+  }
+  {
+    PayloadWriter w = start();
+    w.put(std::uint32_t(0)).put(std::uint32_t(1)).put(std::int32_t(0)).put(std::uint32_t(1));
+    node(w, -1, -1, -1, 0);
+    w.put(std::uint32_t(1)).put(1.f).put(huge);
+    expectRefused(frameForestPayload(w.bytes + pad), {"votes claims 4294967295"}, "4G votes");
+  }
+}
+
+TEST(ForestIo, TruncationAtEverySectionBoundaryIsRefused)
+{
+  const TrainingSet set = twoClassSet(40, 11);
+  ForestOptions o;
+  o.trees = 2;
+  o.min_leaf = 6;
+  HoughForest forest;
+  forest.train(set, o);
+  const std::string path = testing::TempDir() + "/sections.ihf";
+  saveForest(path, forest, R"({"model":"toy"})", "blob bytes");
+  std::ifstream in(path, std::ios::binary);
+  const std::string file((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::size_t frame = 8 + 4 + 8;
+  ASSERT_GT(file.size(), frame + 8);
+  const std::string payload = file.substr(frame, file.size() - frame - 8);
+  ASSERT_EQ(frameForestPayload(payload), file) << "re-framing the payload gives the file back";
+  const auto cuts = sectionBoundaries(payload);
+  ASSERT_EQ(cuts.back(), payload.size()) << "the walk covers the whole payload";
+  ASSERT_GT(cuts.size(), 20u);
+  // Each cut (at a boundary, and one byte either side) is re-framed so that it passes
+  // the checksum and reaches the section readers.
+  for (std::size_t c : cuts)
+    for (std::size_t n : {c - 1, c, c + 1}) {
+      if (n >= payload.size())
+        continue;
+      expectRefused(frameForestPayload(payload.substr(0, n)), {"truncated", "more than the file holds"},
+                    "payload cut at byte " + std::to_string(n) + " of " + std::to_string(payload.size()));
+    }
+  expectRefused(frameForestPayload(payload + '\0'), {"unexpected bytes after the last tree"}, "one byte too many");
+  HoughForest back;
+  EXPECT_EQ(loadForestFromBytes(frameForestPayload(payload), "whole.ihf", back), R"({"model":"toy"})");
 }

@@ -216,6 +216,15 @@ void HoughForest::train(const TrainingSet& data, const ForestOptions& o,
 void HoughForest::leaves(const PatchStore& query, int id, std::vector<const Leaf*>& out) const
 {
   out.clear();
+  // distance() indexes both histograms with the query's d and both cell grids with its G:
+  // a store of another size would read out of bounds, so it is refused here.
+  if (query.dims() != templates_.dims() || query.grid() != templates_.grid())
+    throw Error("HoughForest::leaves: the query patches have d = " + std::to_string(query.dims()) +
+                ", grid " + std::to_string(query.grid()) + " but the forest was trained for d = " +
+                std::to_string(templates_.dims()) + ", grid " + std::to_string(templates_.grid()));
+  if (id < 0 || std::size_t(id) >= query.size())
+    throw Error("HoughForest::leaves: patch " + std::to_string(id) + " is not in the query store (" +
+                std::to_string(query.size()) + " patches)");
   for (const Tree& tree : trees_) {
     int node = 0;
     while (tree.nodes[node].leaf < 0) {

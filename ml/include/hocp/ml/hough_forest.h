@@ -81,7 +81,8 @@ public:
   void train(const TrainingSet& data, const ForestOptions& options,
              const TrainingProgress& progress = {});
 
-  /** \brief The leaf reached in each tree by patch `id` of `query` (same d and grid). */
+  /** \brief The leaf reached in each tree by patch `id` of `query`.
+   *  \throws hocp::Error if `query` has another d or grid than the templates, or no patch `id`. */
   void leaves(const PatchStore& query, int id, std::vector<const Leaf*>& out) const;
 
   /** \brief The trained trees. */
