@@ -246,6 +246,173 @@ TEST(Mesh, BadFilesGiveClearErrors)
   std::remove(path.c_str());
 }
 
+namespace {
+// An ASCII PLY with the given vertex lines and triangles.
+std::string writePly(const std::string& name, const std::vector<std::string>& vertices,
+                     const std::vector<Eigen::Vector3i>& faces)
+{
+  const std::string path = testing::TempDir() + "/" + name;
+  std::ofstream f(path);
+  f << "ply\nformat ascii 1.0\nelement vertex " << vertices.size()
+    << "\nproperty float x\nproperty float y\nproperty float z\nelement face " << faces.size()
+    << "\nproperty list uchar int vertex_indices\nend_header\n";
+  for (const auto& v : vertices)
+    f << v << "\n";
+  for (const auto& t : faces)
+    f << "3 " << t[0] << " " << t[1] << " " << t[2] << "\n";
+  return path;
+}
+const std::vector<std::string> kTetra = {"0 0 0", "0.1 0 0", "0 0.1 0", "0 0 0.1"};
+const std::vector<Eigen::Vector3i> kTetraFaces = {{0, 2, 1}, {0, 1, 3}, {0, 3, 2}, {1, 2, 3}};
+} // namespace
+
+TEST(Mesh, NonFiniteVerticesUsedByFacesAreRefused)
+{
+  auto verts = kTetra;
+  verts.push_back("0.05 nan 0.05"); // vertex 4, used by one face below
+  auto faces = kTetraFaces;
+  faces.emplace_back(1, 4, 2);
+  const std::string path = writePly("hocp_nan_vertex.ply", verts, faces);
+  try {
+    const Mesh m = loadMesh(path, LengthUnit::Metres);
+    ADD_FAILURE() << "a face on a NaN vertex was accepted (" << m.triangles.size() << " faces)";
+  }
+  catch (const Error& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find(path), std::string::npos) << what;
+    EXPECT_NE(what.find("vertex 4"), std::string::npos) << what;
+    EXPECT_NE(what.find("not finite"), std::string::npos) << what;
+  }
+  // The same NaN vertex with no face on it is harmless: the mesh loads.
+  const std::string unused = writePly("hocp_nan_unused.ply", verts, kTetraFaces);
+  const Mesh m = loadMesh(unused, LengthUnit::Metres);
+  EXPECT_EQ(m.triangles.size(), 4u);
+  EXPECT_NEAR(m.bounds().sizes().x(), 0.1, 1e-6);
+  EXPECT_TRUE(std::isfinite(m.diameter()));
+  std::remove(path.c_str());
+  std::remove(unused.c_str());
+}
+
+TEST(Mesh, ZeroAreaFacesAreDropped)
+{
+  auto verts = kTetra;
+  verts.push_back("0.05 0 0"); // vertex 4: on the edge 0-1, so face (0, 4, 1) is a sliver of area 0
+  auto faces = kTetraFaces;
+  faces.emplace_back(0, 4, 1);
+  faces.emplace_back(2, 2, 3); // a repeated index
+  const std::string path = writePly("hocp_zero_area.ply", verts, faces);
+  const Mesh m = loadMesh(path, LengthUnit::Metres);
+  ASSERT_EQ(m.triangles.size(), 4u) << "only the four tetrahedron faces remain";
+  EXPECT_EQ(countValidTriangles(m), 4u);
+  for (const auto& t : m.triangles)
+    EXPECT_GT((m.vertices[t[1]] - m.vertices[t[0]]).cross(m.vertices[t[2]] - m.vertices[t[0]]).norm(), 0.f);
+  // Only zero-area faces: nothing is left, and the error says why.
+  const std::string flat = writePly("hocp_all_zero_area.ply", verts, {{0, 4, 1}, {2, 2, 3}});
+  try {
+    loadMesh(flat, LengthUnit::Metres);
+    ADD_FAILURE() << "a mesh of zero-area faces was accepted";
+  }
+  catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("no usable triangles"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find(flat), std::string::npos) << e.what();
+  }
+  std::remove(path.c_str());
+  std::remove(flat.c_str());
+}
+
+TEST(Camera, DepthUnitsAreCheckedBothWays)
+{
+  EXPECT_NO_THROW(checkDepthUnits(0.8, "scene.png")) << "a metric depth passes";
+  EXPECT_NO_THROW(checkDepthUnits(0.3, "scene.png"));
+  EXPECT_NO_THROW(checkDepthUnits(6.0, "scene.png"));
+  EXPECT_NO_THROW(checkDepthUnits(0.0, "scene.png")) << "no depth is the caller's to report";
+  auto refused = [](double z, const std::string& expect) {
+    try {
+      checkDepthUnits(z, "scene.png");
+      ADD_FAILURE() << z << " m passed";
+    }
+    catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("scene.png"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find(expect), std::string::npos) << e.what();
+    }
+  };
+  refused(800.0, "millimetres given as metres");       // 0.8 m in mm, read as metres
+  refused(0.0008, "metres stored where millimetres"); // 0.8 m in metres, read as mm
+  // medianValidDepth ignores holes and NaN, and is not moved by a few outliers.
+  DepthImage d(10, 10, 0.f);
+  EXPECT_EQ(medianValidDepth(d), 0.0);
+  for (int i = 0; i < 50; ++i)
+    d.data[std::size_t(i)] = 0.8f;
+  d.data[50] = std::nanf("");
+  d.data[51] = 900.f;
+  EXPECT_FLOAT_EQ(float(medianValidDepth(d)), 0.8f);
+}
+
+TEST(Camera, PrincipalPointFarOutsideTheImageIsRefused)
+{
+  Intrinsics K = Intrinsics::linemod();
+  EXPECT_NO_THROW(K.validate());
+  for (double cx : {1e9, -1e9, 3.0 * K.width}) {
+    K = Intrinsics::linemod();
+    K.cx = cx;
+    try {
+      K.validate();
+      ADD_FAILURE() << "cx = " << cx << " was accepted";
+    }
+    catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("principal point"), std::string::npos) << e.what();
+    }
+  }
+  K = Intrinsics::linemod();
+  K.cy = 1e9;
+  EXPECT_THROW(K.validate(), Error);
+  EXPECT_THROW(DepthRenderer{K}, Error);
+  K = Intrinsics::linemod();
+  K.cx = -10; // a crop's principal point can lie a little outside the image
+  EXPECT_NO_THROW(K.validate());
+}
+
+TEST(Pcd, LoadPcdXyzChecksTheFileFirst)
+{
+  const std::string dir = testing::TempDir();
+  auto refused = [](const std::string& path, const std::string& expect) {
+    try {
+      loadPcdXyz(path, "--scene");
+      ADD_FAILURE() << path << " was loaded";
+    }
+    catch (const Error& e) {
+      const std::string what = e.what();
+      EXPECT_NE(what.find(path), std::string::npos) << what;
+      EXPECT_NE(what.find("--scene"), std::string::npos) << what;
+      EXPECT_NE(what.find(expect), std::string::npos) << what;
+    }
+  };
+  refused(dir + "/hocp_missing.pcd", "no such file");
+  const std::string json = dir + "/hocp_not_a_cloud.pcd";
+  std::ofstream(json) << "{\"fx\": 572.4, \"fy\": 573.6, \"cx\": 325.3, \"cy\": 242.0}\n";
+  refused(json, "not a PCD file");
+  const std::string huge = dir + "/hocp_huge.pcd";
+  std::ofstream(huge) << "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n"
+                         "WIDTH 1000000000\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 1000000000\n"
+                         "DATA binary\n0123456789ab";
+  refused(huge, "claims 1000000000 points");
+  const std::string no_z = dir + "/hocp_no_z.pcd";
+  std::ofstream(no_z) << "# .PCD v0.7\nVERSION 0.7\nFIELDS x y\nSIZE 4 4\nTYPE F F\nCOUNT 1 1\n"
+                         "WIDTH 2\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 2\nDATA ascii\n0 0\n1 1\n";
+  refused(no_z, "no x, y and z");
+  const std::string good = dir + "/hocp_good.pcd";
+  std::ofstream(good) << "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n"
+                         "WIDTH 3\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 3\nDATA ascii\n"
+                         "0.1 0.2 0.8\n-0.1 0 0.9\n0 0.05 1.25\n";
+  const auto cloud = loadPcdXyz(good, "--scene");
+  ASSERT_EQ(cloud.size(), 3u);
+  EXPECT_FLOAT_EQ(cloud[0].z, 0.8f);
+  EXPECT_FLOAT_EQ(cloud[1].x, -0.1f);
+  EXPECT_FLOAT_EQ(cloud[2].z, 1.25f);
+  for (const std::string& p : {json, huge, no_z, good})
+    std::remove(p.c_str());
+}
+
 TEST(Mesh, LmoModelLoadsInMetresWithItsDiameter)
 {
   const Mesh ape = loadMesh(std::string(HOCP_SHARED_DATA) + "/lmo/models/obj_000001.ply",

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 
 namespace hocp {
@@ -31,13 +32,20 @@ double Mesh::diameter() const
   for (std::size_t i = 0; i < n; i += step)
     if (vertices[i].allFinite())
       pts.push_back(vertices[i]);
+  // Extremes over the finite vertices only (a NaN compares false and would stick).
   for (int axis = 0; axis < 3; ++axis) {
-    auto [lo, hi] = std::minmax_element(vertices.begin(), vertices.end(),
-                                        [axis](const auto& a, const auto& b) {
-                                          return a[axis] < b[axis];
-                                        });
-    pts.push_back(*lo);
-    pts.push_back(*hi);
+    const Eigen::Vector3f *lo = nullptr, *hi = nullptr;
+    for (const auto& v : vertices)
+      if (v.allFinite()) {
+        if (!lo || v[axis] < (*lo)[axis])
+          lo = &v;
+        if (!hi || v[axis] > (*hi)[axis])
+          hi = &v;
+      }
+    if (lo) {
+      pts.push_back(*lo);
+      pts.push_back(*hi);
+    }
   }
   double best = 0;
   for (std::size_t i = 0; i < pts.size(); ++i)
@@ -105,10 +113,30 @@ Mesh loadMesh(const std::string& path, LengthUnit unit)
   Mesh mesh = meshFromPolygonMesh(pm, 1.0, path);
   if (mesh.vertices.empty())
     throw Error("mesh file '" + path + "' has no vertices");
-  if (countValidTriangles(mesh) == 0)
+  // A face on a non-finite vertex is damage (it would poison bounds, diameter and every
+  // render): refused. A zero-area face draws nothing and gives no normal: dropped.
+  std::vector<Eigen::Vector3i> kept;
+  kept.reserve(mesh.triangles.size());
+  for (std::size_t f = 0; f < mesh.triangles.size(); ++f) {
+    const Eigen::Vector3i& t = mesh.triangles[f];
+    for (int k = 0; k < 3; ++k) {
+      const Eigen::Vector3f& v = mesh.vertices[std::size_t(t[k])];
+      if (!v.allFinite()) {
+        char xyz[96];
+        std::snprintf(xyz, sizeof xyz, "(%g, %g, %g)", v.x(), v.y(), v.z());
+        throw Error("mesh file '" + path + "': vertex " + std::to_string(t[k]) + " " + xyz +
+                    " is not finite but face " + std::to_string(f) + " uses it");
+      }
+    }
+    const auto &a = mesh.vertices[t[0]], &b = mesh.vertices[t[1]], &c = mesh.vertices[t[2]];
+    if ((b - a).cross(c - a).norm() > 0)
+      kept.push_back(t);
+  }
+  const std::size_t n_faces = mesh.triangles.size();
+  mesh.triangles.swap(kept);
+  if (mesh.triangles.empty())
     throw Error("mesh file '" + path + "' has no usable triangles (" +
-                std::to_string(mesh.triangles.size()) +
-                " faces, none finite and non-degenerate); a point cloud is not a mesh");
+                std::to_string(n_faces) + " faces, none with a non-zero area); a point cloud is not a mesh");
   double scale = 1.0;
   if (unit == LengthUnit::Millimetres)
     scale = 1e-3;

@@ -2,7 +2,11 @@
 
 #include <pcl/io/pcd_io.h>
 
+#include <algorithm>
 #include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <vector>
 #include <limits>
 
 namespace hocp {
@@ -56,6 +60,53 @@ pcl::RangeImagePlanar::Ptr depthToRangeImagePlanar(const DepthImage& depth, cons
   return ri;
 }
 
+namespace {
+// PCL's readHeader itself allocates what the header claims (points x point step, zeroed):
+// a 100-byte file claiming 10^9 points costs 12 GB. So the header text is read here first,
+// and its counts are checked against the file size before PCL sees it.
+void checkPcdHeaderText(const std::string& path, std::uint64_t bytes, const std::string& name)
+{
+  std::ifstream f(path, std::ios::binary);
+  std::string line, data;
+  double width = 0, height = 1, points = 0, step = 0;
+  std::vector<double> sizes, counts;
+  std::size_t read = 0;
+  while (data.empty() && read < 65536 && std::getline(f, line)) {
+    read += line.size() + 1;
+    std::istringstream ls(line);
+    std::string key;
+    if (!(ls >> key) || key[0] == '#')
+      continue;
+    if (key == "SIZE" || key == "COUNT") {
+      auto& list = key == "SIZE" ? sizes : counts;
+      list.clear();
+      for (double v; ls >> v;)
+        list.push_back(v);
+    }
+    else if (key == "WIDTH")
+      ls >> width;
+    else if (key == "HEIGHT")
+      ls >> height;
+    else if (key == "POINTS")
+      ls >> points;
+    else if (key == "DATA")
+      ls >> data;
+    else if (key != "VERSION" && key != "FIELDS" && key != "TYPE" && key != "VIEWPOINT")
+      throw Error(name + ": not a PCD file ('" + key.substr(0, 24) + "' in its header)");
+  }
+  if (data.empty())
+    throw Error(name + ": not a PCD file (no DATA line in its header)");
+  for (std::size_t i = 0; i < sizes.size(); ++i)
+    step += sizes[i] * (i < counts.size() ? counts[i] : 1.0);
+  const double n = std::max(points, width * height);
+  // ASCII: at least a byte per point; binary: the point step; LZF compresses by 100x at most.
+  const double least = data == "ascii" ? n : data == "binary" ? n * step : n * step / 100;
+  if (!(least <= double(bytes)))
+    throw Error(name + ": the header claims " + std::to_string(std::uint64_t(std::min(n, 1e19))) +
+                " points, more than the " + std::to_string(bytes) + "-byte file holds");
+}
+} // namespace
+
 pcl::PointCloud<pcl::PointXYZ> loadPcdXyz(const std::string& path, const std::string& what)
 {
   const std::string name = what + " '" + path + "'";
@@ -68,6 +119,8 @@ pcl::PointCloud<pcl::PointXYZ> loadPcdXyz(const std::string& path, const std::st
   Eigen::Quaternionf orientation;
   int version = 0, data_type = 0;
   unsigned int data_idx = 0;
+  if (!ec)
+    checkPcdHeaderText(path, bytes, name);
   if (ec || pcl::PCDReader().readHeader(path, header, origin, orientation, version, data_type, data_idx) < 0)
     throw Error(name + ": not a PCD file (its header cannot be read)");
   bool xyz[3] = {false, false, false};

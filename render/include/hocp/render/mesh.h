@@ -21,7 +21,7 @@ struct Mesh {
 
   /** \brief Axis-aligned bounding box of the vertices. */
   Eigen::AlignedBox3f bounds() const;
-  /** \brief Largest distance between two vertices (metres; 0 for no vertex). Exact up
+  /** \brief Largest distance between two finite vertices (metres; 0 for none). Exact up
    *  to about 4000 vertices; larger meshes use an even subsample of 4000 plus the
    *  vertices extreme along x, y and z, which can only underestimate slightly. */
   double diameter() const;
@@ -40,8 +40,11 @@ enum class LengthUnit {
 };
 
 /** \brief Loads a mesh with PCL (any format pcl::io::loadPolygonFile reads: PLY, OBJ,
- *  VTK, STL), triangulating polygons by fans and converting to metres.
- *  \throws hocp::Error if the file is missing, unreadable or has no usable faces. */
+ *  VTK, STL), triangulating polygons by fans and converting to metres. Faces of zero
+ *  area (repeated or collinear vertices) are dropped; vertices no face uses are kept as
+ *  they are.
+ *  \throws hocp::Error if the file is missing, unreadable, has no face of non-zero area,
+ *  or a face uses a non-finite vertex (the message names the file and the vertex). */
 Mesh loadMesh(const std::string& path, LengthUnit unit = LengthUnit::Auto);
 
 /** \brief Converts a PCL mesh; scale multiplies every coordinate (0.001 for mm files). */
