@@ -144,12 +144,187 @@ TEST(Ihf, BadInputGivesAReasonNotACrash)
   DepthImage mm(K.width, K.height, 800.f); // millimetres instead of metres
   r = est.estimate(mm, K, Box{100, 100, 50, 50});
   EXPECT_FALSE(r.ok);
-  EXPECT_NE(r.error.find("metres"), std::string::npos) << r.error;
+  EXPECT_NE(r.error.find("millimetres given as metres"), std::string::npos) << r.error;
+  // The reverse: 0.8 m stored as 0.8 "mm" and read with a millimetre scale (0.0008 m).
+  DepthImage tiny(K.width, K.height, 0.0008f);
+  r = est.estimate(tiny, K, Box{100, 100, 50, 50});
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.error.find("metres stored where millimetres were expected"), std::string::npos) << r.error;
+  // The median decides: a few far outliers (flying pixels) do not refuse metric depth...
+  DepthImage outliers(K.width, K.height, 0.8f);
+  for (int x = 100; x < 110; ++x)
+    outliers(x, 100) = 5000.f;
+  r = est.estimate(outliers, K, Box{100, 100, 50, 50});
+  EXPECT_EQ(r.error.find("metres"), std::string::npos) << r.error;
   r = est.estimate(mm, K, Box{700, 500, 50, 50}); // outside the image
   EXPECT_FALSE(r.ok);
   EXPECT_NE(r.error.find("no pixel inside"), std::string::npos) << r.error;
+  for (const Box& empty_box : {Box{100, 100, 0, 50}, Box{100, 100, 50, 0}, Box{100, 100, -5, 50}}) {
+    r = est.estimate(DepthImage(K.width, K.height, 0.8f), K, empty_box);
+    EXPECT_FALSE(r.ok);
+    EXPECT_NE(r.error.find("is empty (" + std::to_string(empty_box.width) + " x " +
+                           std::to_string(empty_box.height) + ")"),
+              std::string::npos)
+        << r.error;
+    EXPECT_EQ(r.error.find("no pixel inside"), std::string::npos) << r.error;
+  }
   r = est.estimate(DepthImage(10, 10, 0.5f), K, Box{0, 0, 5, 5}); // wrong size
   EXPECT_FALSE(r.ok);
+}
+
+TEST(Ihf, DegenerateCropsGiveAReasonOrAFinitePose)
+{
+  const IhfEstimator est(demoForest());
+  const Intrinsics K = Intrinsics::linemod();
+  const DepthImage flat(K.width, K.height, 0.8f); // a wall facing the camera
+  // A one-pixel-wide box: its points lie on a line.
+  IhfResult r = est.estimate(flat, K, Box{300, 200, 1, 80});
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.error.find("on a line"), std::string::npos) << r.error;
+  // One point repeated over the whole box (an organized cloud).
+  std::vector<Eigen::Vector3f> same(std::size_t(K.width) * K.height,
+                                    Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN()));
+  for (int y = 200; y < 260; ++y)
+    for (int x = 300; x < 360; ++x)
+      same[std::size_t(y) * K.width + x] = Eigen::Vector3f(0.01f, -0.02f, 0.8f);
+  r = est.estimate(PointsView::of(same, K.width, K.height), K, Box{300, 200, 60, 60});
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.error.find("at one point"), std::string::npos) << r.error;
+  // Points on a 3D line across the box (not a pixel column).
+  for (int y = 200; y < 260; ++y)
+    for (int x = 300; x < 360; ++x) {
+      const float s = float((y - 200) * 60 + (x - 300)) / 3600.f;
+      same[std::size_t(y) * K.width + x] = Eigen::Vector3f(-0.05f + 0.1f * s, 0.02f * s, 0.75f + 0.1f * s);
+    }
+  r = est.estimate(PointsView::of(same, K.width, K.height), K, Box{300, 200, 60, 60});
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.error.find("on a line"), std::string::npos) << r.error;
+  // A plane (fronto-parallel, then tilted): a finite pose or a reason, never NaN.
+  DepthImage tilted(K.width, K.height, 0.f);
+  for (int y = 0; y < K.height; ++y)
+    for (int x = 0; x < K.width; ++x)
+      tilted(x, y) = 0.7f + 0.0004f * float(x);
+  for (const DepthImage* plane : {&flat, static_cast<const DepthImage*>(&tilted)}) {
+    r = est.estimate(*plane, K, Box{260, 180, 120, 120});
+    std::printf("[ plane  ] %s\n", r.ok ? "a finite pose" : r.error.c_str());
+    if (r.ok) {
+      EXPECT_TRUE(r.pose.matrix().allFinite());
+      EXPECT_TRUE(std::isfinite(r.score));
+    }
+    else
+      EXPECT_FALSE(r.error.empty());
+  }
+}
+
+TEST(Ihf, BoxPartlyOutsideTheImageIsClippedAndStillRegisters)
+{
+  // A clean scene turned about the camera centre so that the object sits near the left
+  // edge of the image (same appearance along its new ray); the box then reaches past it.
+  const Mesh object = makeDemoObject();
+  ClutteredSceneOptions so;
+  so.seed = 2;
+  so.table = false;
+  so.distractors = 0;
+  so.occluder = false;
+  const auto scene = makeClutteredScene(object, so);
+  const Intrinsics& K = scene->K;
+  const Eigen::Vector3d c = scene->object_pose.translation();
+  const Eigen::Vector3d target = K.backproject(75 - K.pixel_center, K.project(c).y() - K.pixel_center, 1.0);
+  Pose turn = Pose::Identity();
+  turn.linear() = Eigen::Quaterniond::FromTwoVectors(c, target).toRotationMatrix();
+  const Pose truth = turn * scene->object_pose;
+  DepthImage depth;
+  LabelImage labels;
+  DepthRenderer(K).render({RenderItem{&object, truth, 1}}, depth, &labels);
+  int x0 = K.width, x1 = -1, y0 = K.height, y1 = -1;
+  for (int y = 0; y < K.height; ++y)
+    for (int x = 0; x < K.width; ++x)
+      if (labels(x, y)) {
+        x0 = std::min(x0, x);
+        x1 = std::max(x1, x);
+        y0 = std::min(y0, y);
+        y1 = std::max(y1, y);
+      }
+  ASSERT_GT(x0, 0) << "the object itself is wholly in view";
+  ASSERT_LT(x0, 40);
+  const int m = (y1 - y0) / 10;
+  const Box box{x0 - 60, y0 - m, x1 - x0 + 60 + m, y1 - y0 + 2 * m};
+  ASSERT_LT(box.x, 0);
+  const IhfResult r = IhfEstimator(demoForest()).estimate(depth, K, box);
+  ASSERT_TRUE(r.ok) << r.error;
+  std::printf("[ clip   ] box x %d..%d clipped at 0: rotation %.1f deg, translation %.1f mm\n", box.x,
+              box.x + box.width, rotationErrorDeg(r.pose, truth), (r.pose.translation() - truth.translation()).norm() * 1e3);
+  EXPECT_LT((r.pose.translation() - truth.translation()).norm(), 0.03);
+  EXPECT_LT(rotationErrorDeg(r.pose, truth), 20.0);
+  EXPECT_EQ(r.kept.width, box.clipped(K.width, K.height).width) << "the mask is of the clipped box";
+}
+
+TEST(Ihf, ForestForAnotherDescriptorSizeIsRefused)
+{
+  IhfModel other = *demoForest();
+  ASSERT_EQ(other.forest.templates().dims(), 128);
+  other.options.hocp.d = 256; // the configuration says 256, the trees hold 128 bins
+  try {
+    IhfEstimator est(std::make_shared<const IhfModel>(other));
+    ADD_FAILURE() << "an estimator over a forest of another d was built";
+  }
+  catch (const Error& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("d = 128"), std::string::npos) << what;
+    EXPECT_NE(what.find("d = 256"), std::string::npos) << what;
+  }
+  other.options.hocp.d = 128;
+  other.options.grid = 4;
+  try {
+    IhfEstimator est(std::make_shared<const IhfModel>(other));
+    ADD_FAILURE() << "an estimator over a forest of another grid was built";
+  }
+  catch (const Error& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("grid 8"), std::string::npos) << what;
+    EXPECT_NE(what.find("grid 4"), std::string::npos) << what;
+  }
+  // A file whose header says another d than its trees.
+  other.options.grid = 8;
+  other.options.hocp.d = 256;
+  const std::string path = testing::TempDir() + "/other_d.ihf";
+  other.save(path);
+  try {
+    IhfModel::load(path);
+    ADD_FAILURE() << "a file whose header disagrees with its trees was loaded";
+  }
+  catch (const Error& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find(path), std::string::npos) << what;
+    EXPECT_NE(what.find("d = 128"), std::string::npos) << what;
+    EXPECT_NE(what.find("d = 256"), std::string::npos) << what;
+  }
+  std::remove(path.c_str());
+}
+
+TEST(Ihf, TrainingRefusesAMeshInTheWrongUnit)
+{
+  IhfTrainingOptions o = smallTraining();
+  Mesh mm = makeDemoObject(); // ~16 cm, given in millimetres as if metres
+  for (auto& v : mm.vertices)
+    v *= 1000.f;
+  mm.name = "demo_mm";
+  Mesh tiny = makeDemoObject(); // a metres file read as millimetres: 0.16 mm across
+  for (auto& v : tiny.vertices)
+    v *= 0.001f;
+  tiny.name = "demo_tiny";
+  for (const Mesh* mesh : {&mm, &tiny}) {
+    try {
+      trainIhf(*mesh, o);
+      ADD_FAILURE() << mesh->name << " was trained";
+    }
+    catch (const Error& e) {
+      const std::string what = e.what();
+      EXPECT_NE(what.find(mesh->name), std::string::npos) << what;
+      EXPECT_NE(what.find("metres"), std::string::npos) << what;
+      EXPECT_NE(what.find(mesh == &mm ? "Millimetres" : "loaded as millimetres"), std::string::npos) << what;
+    }
+  }
 }
 
 TEST(Ihf, ForestFileRoundTripGivesTheSamePose)

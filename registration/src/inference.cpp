@@ -5,6 +5,8 @@
 
 #include "patches_to_store.h"
 
+#include <Eigen/Eigenvalues>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -128,11 +130,21 @@ IhfEstimator::IhfEstimator(std::shared_ptr<const IhfModel> model, const IhfOptio
 {
   if (!model_ || model_->forest.empty())
     throw Error("IhfEstimator: no trained forest");
+  // The crop's descriptors are computed with options.hocp.d bins and compared on the
+  // forest's template grid: a forest built for another size cannot score them.
+  const ml::PatchStore& t = model_->forest.templates();
+  if (t.dims() != model_->options.hocp.d || t.grid() != model_->options.grid)
+    throw Error("IhfEstimator: the forest was trained for d = " + std::to_string(t.dims()) + ", grid " +
+                std::to_string(t.grid()) + " but the model is configured for d = " +
+                std::to_string(model_->options.hocp.d) + ", grid " + std::to_string(model_->options.grid));
 }
 
 namespace {
 Box checkedBox(const Box& box_in, int width, int height)
 {
+  if (box_in.width <= 0 || box_in.height <= 0)
+    throw Error("the box " + std::to_string(box_in.x) + "," + std::to_string(box_in.y) + " is empty (" +
+                std::to_string(box_in.width) + " x " + std::to_string(box_in.height) + ")");
   const Box box = box_in.clipped(width, height);
   if (box.empty())
     throw Error("the box " + std::to_string(box_in.x) + "," + std::to_string(box_in.y) + " " +
@@ -194,19 +206,39 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
   try {
     if (o.iterations < 0 || o.stride < 1 || !(o.psi1 > 0) || !(o.psi2 >= o.psi1))
       throw Error("invalid IHF options (iterations >= 0, stride >= 1, 0 < psi1 <= psi2)");
-    // Depth sanity: the model is in metres; depth in mm would be 1000x off.
-    double zsum = 0;
-    std::size_t zn = 0;
+    // Depth sanity: the model is in metres; depth in the wrong unit is 1000x off either
+    // way (millimetres given as metres, or metres stored where millimetres were expected).
+    std::vector<float> z;
+    z.reserve(crop.size());
     for (const auto& p : crop)
-      if (std::isfinite(p.z()) && p.z() > 0) {
-        zsum += p.z();
-        ++zn;
-      }
-    if (zn == 0)
+      if (std::isfinite(p.z()) && p.z() > 0)
+        z.push_back(p.z());
+    if (z.empty())
       throw Error("the box holds no valid depth (empty or all-NaN crop)");
-    if (zsum / zn > 50.0)
-      throw Error("mean depth in the box is " + std::to_string(zsum / zn) +
-                  ": depth must be metres (millimetres given?)");
+    std::nth_element(z.begin(), z.begin() + z.size() / 2, z.end());
+    checkDepthUnits(z[z.size() / 2], "the depth in the box");
+    // Points on a line (a one-pixel-wide box) or at one point hold no surface to describe:
+    // refuse them by the second principal spread, relative to the object's size.
+    {
+      Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+      for (const auto& p : crop)
+        if (std::isfinite(p.z()) && p.z() > 0)
+          mean += p.cast<double>();
+      mean /= double(z.size());
+      Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+      for (const auto& p : crop)
+        if (std::isfinite(p.z()) && p.z() > 0) {
+          const Eigen::Vector3d d = p.cast<double>() - mean;
+          cov += d * d.transpose();
+        }
+      cov /= double(z.size());
+      const Eigen::Vector3d ev = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(cov, Eigen::EigenvaluesOnly)
+                                     .eigenvalues(); // ascending
+      const double spread = std::sqrt(std::max(0.0, ev[1]));
+      if (!ev.allFinite() || !(spread >= 0.005 * m.info.diameter))
+        throw Error("the " + std::to_string(z.size()) + " points in the box lie on a line or at one point (" +
+                    std::to_string(spread * 1e3) + " mm across it): no surface to register");
+    }
 
     const std::vector<Eigen::Vector3f> original = std::move(crop);
     std::vector<Eigen::Vector3f> current = original;
@@ -410,6 +442,8 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
       for (std::size_t k = 0; k < res.iterations.size(); ++k)
         if (res.iterations[k].score > res.iterations[out].score)
           out = k;
+    if (!res.iterations[out].pose.matrix().allFinite())
+      throw Error("the pose is not finite (degenerate crop)");
     res.pose = res.iterations[out].pose;
     res.score = res.iterations[out].score;
     res.top = tops[out];

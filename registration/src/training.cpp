@@ -186,9 +186,13 @@ std::shared_ptr<IhfModel> trainIhf(const Mesh& mesh, const IhfTrainingOptions& o
   model->info.name = mesh.name;
   model->info.diameter = mesh.diameter();
   model->info.centre = mesh.bounds().center().cast<double>();
+  // The same plausible range as for a point cloud: 1 mm .. 5 m across.
   if (model->info.diameter > 5.0)
     throw Error("IHF training: mesh '" + mesh.name + "' is " + std::to_string(model->info.diameter) +
                 " units across; lengths must be metres (load it with LengthUnit::Millimetres?)");
+  if (!(model->info.diameter >= 0.001))
+    throw Error("IHF training: mesh '" + mesh.name + "' is " + std::to_string(model->info.diameter) +
+                " units across; lengths must be metres (a file in metres loaded as millimetres?)");
   trainFromViews(*model, o, progress, stats, t0);
   return model;
 }

@@ -87,7 +87,8 @@ struct IhfTrainingStats {
 };
 
 /** \brief Renders the views, samples patches with labels and trains the forest.
- *  \throws hocp::Error for a mesh without faces, bad options, or no usable patches. */
+ *  \throws hocp::Error for a mesh without faces, a mesh more than 5 units across
+ *  (millimetres where metres are expected) or under 1 mm, bad options, or no usable patches. */
 std::shared_ptr<IhfModel> trainIhf(const Mesh& mesh, const IhfTrainingOptions& options,
                                    const IhfProgress& progress = {}, IhfTrainingStats* stats = nullptr);
 
@@ -207,7 +208,8 @@ double depthFit(const std::vector<Eigen::Vector3f>& crop, const Box& box, const 
 class IhfEstimator {
 public:
   /** \brief An estimator for one trained forest (shared, read-only).
-   *  \throws hocp::Error if model is null or its forest is empty. */
+   *  \throws hocp::Error if model is null, its forest is empty, or the forest was built for
+   *  another descriptor size d or grid than model->options says. */
   IhfEstimator(std::shared_ptr<const IhfModel> model, const IhfOptions& options = {});
   /** \brief The inference options. */
   const IhfOptions& options() const { return options_; }
@@ -217,7 +219,9 @@ public:
   const IhfModel& model() const { return *model_; }
 
   /** \brief Registers the object inside `box` of `depth` (metres, 0 = no depth). Never
-   *  throws for bad data: ok = false with the reason. */
+   *  throws for bad data: ok = false with the reason (an empty box, a box wholly outside
+   *  the image, no valid depth, depth in the wrong unit, points on a line or at one point).
+   *  A box partly outside the image is clipped to it. */
   IhfResult estimate(const DepthImage& depth, const Intrinsics& K, const Box& box) const;
 
   /** \brief The same for an organized point image of K.width x K.height points (metres,
