@@ -515,6 +515,68 @@ TEST(MakeDataset, SameSeedSameFilesWhateverTheThreadCount)
     fs::remove_all(out);
 }
 
+TEST(MakeDataset, AFailedRunKeepsTheOldDatasetAndLeavesNoPartialScene)
+{
+  ASSERT_TRUE(fs::exists(kLmo + "/test/000002/scene_gt.json"))
+      << "no LM-O data at " << kLmo << " (the shared data folder; see HOCP_SHARED_DATA)";
+  auto slurp = [](const fs::path& p) {
+    std::ifstream f(p, std::ios::binary);
+    return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  };
+  const fs::path out = fs::path(testing::TempDir()) / "hocp_test_dataset_failed";
+  fs::remove_all(out);
+  dataset::MakeDatasetOptions o;
+  o.src = kLmo;
+  o.out = out.string();
+  o.frames = {3};
+  o.sensor = false;
+  o.scene.distractors.count = 0;
+  o.threads = 1;
+  dataset::makeDataset(o);
+  const fs::path scene = out / "test/000002";
+  const std::vector<fs::path> old_files{scene / "scene_gt.json", scene / "scene_gt_info.json",
+                                        scene / "depth/000003.png", out / "dataset_config.json"};
+  std::vector<std::string> old_bytes;
+  for (const auto& f : old_files)
+    old_bytes.push_back(slurp(f));
+  ASSERT_FALSE(old_bytes[2].empty());
+
+  // A run that fails after its first frame (the progress callback throws): the old scene is
+  // as it was, nothing of the new one is under a real name, no staging folder is left.
+  o.overwrite = true;
+  o.frames = {3, 8};
+  o.seed = 5;
+  auto fail_after_one = [](int done, int, double) {
+    if (done == 1)
+      throw Error("stopped on purpose");
+  };
+  EXPECT_THROW(dataset::makeDataset(o, fail_after_one), Error);
+  for (std::size_t i = 0; i < old_files.size(); ++i)
+    EXPECT_TRUE(slurp(old_files[i]) == old_bytes[i]) << old_files[i] << " changed by a failed run";
+  EXPECT_FALSE(fs::exists(scene / "depth/000008.png"));
+  EXPECT_FALSE(fs::exists(out / ".hocp_make_dataset.partial"));
+  EXPECT_EQ(bop::readScene(scene.string()).frames.size(), 1u);
+
+  // Into a folder that did not exist: a failure leaves no folder.
+  const fs::path fresh = fs::path(testing::TempDir()) / "hocp_test_dataset_failed_fresh";
+  fs::remove_all(fresh);
+  dataset::MakeDatasetOptions f = o;
+  f.out = fresh.string();
+  f.overwrite = false;
+  EXPECT_THROW(dataset::makeDataset(f, fail_after_one), Error);
+  EXPECT_FALSE(fs::exists(fresh));
+
+  // A run that succeeds replaces the scene as a whole: frame 3 of the old one is gone.
+  o.frames = {8};
+  dataset::makeDataset(o);
+  EXPECT_FALSE(fs::exists(scene / "depth/000003.png"));
+  EXPECT_TRUE(fs::exists(scene / "depth/000008.png"));
+  EXPECT_EQ(bop::readScene(scene.string()).frames.count(8), 1u);
+  EXPECT_FALSE(fs::exists(out / ".hocp_make_dataset.partial"));
+  EXPECT_FALSE(slurp(out / "dataset_config.json") == old_bytes[3]);
+  fs::remove_all(out);
+}
+
 TEST(MakeDataset, RenderedVisibilityAgainstTheRealFrames)
 {
   ASSERT_TRUE(fs::exists(kLmo + "/test/000002/scene_gt.json"))

@@ -63,13 +63,25 @@ std::uint64_t frameSeed(std::uint64_t seed, int scene_id, int im_id, int stream)
 MeshMap loadModels(const std::string& models_dir, const std::vector<int>& obj_ids)
 {
   MeshMap out;
+  // The unit is forced to millimetres (BOP's): the diameters in models_info.json catch a
+  // model stored in another unit.
+  const std::string info_path = models_dir + "/models_info.json";
+  std::map<int, bop::ObjectInfo> info;
+  if (fs::exists(info_path))
+    info = bop::readModelsInfo(info_path);
   for (int id : obj_ids) {
     if (out.count(id))
       continue;
     const std::string path = bop::modelPath(models_dir, id);
     if (!fs::exists(path))
-      throw Error("model of object " + std::to_string(id) + " not found: '" + path + "'");
+      throw Error("object " + std::to_string(id) + " has no model: '" + path + "' does not exist");
     auto m = std::make_shared<Mesh>(loadMesh(path, LengthUnit::Millimetres));
+    if (!info.empty()) {
+      const auto it = info.find(id);
+      if (it == info.end())
+        throw Error("object " + std::to_string(id) + " is not in " + info_path);
+      bop::checkModelDiameter(path, m->diameter(), info_path, it->second.diameter);
+    }
     m->name = "obj_" + name6(id);
     out[id] = m;
   }
@@ -329,14 +341,31 @@ MakeDatasetSummary makeDataset(const MakeDatasetOptions& o, const Progress& prog
   const MeshMap meshes =
       loadModels(models_dir.string(), std::vector<int>(obj_ids.begin(), obj_ids.end()));
 
-  // Output folders.
+  // Output folders. Scenes are rendered into a staging folder inside `out` (the same file
+  // system, so a rename moves them) and swapped in once every frame is written: a failed
+  // run leaves the old dataset as it was and no half-written scene under a real name.
+  const bool out_existed = fs::exists(out);
+  const fs::path staging = out / ".hocp_make_dataset.partial";
+  fs::create_directories(out);
+  fs::remove_all(staging); // left by a killed run
+  struct Cleanup {
+    fs::path staging, out;
+    bool remove_out = false, done = false;
+    ~Cleanup()
+    {
+      if (done)
+        return;
+      std::error_code ec;
+      fs::remove_all(staging, ec);
+      if (remove_out && fs::is_empty(out, ec))
+        fs::remove(out, ec);
+    }
+  } cleanup{staging, out, !out_existed};
   std::vector<bop::Scene> out_scenes(scenes.size());
   for (std::size_t s = 0; s < scenes.size(); ++s) {
     bop::Scene& os = out_scenes[s];
     os.scene_id = scenes[s].scene_id;
-    os.dir = (out / o.split / name6(os.scene_id)).string();
-    if (o.overwrite && fs::exists(os.dir))
-      fs::remove_all(os.dir);
+    os.dir = (staging / o.split / name6(os.scene_id)).string();
     for (const char* sub : {"depth", "mask", "mask_visib"})
       fs::create_directories(fs::path(os.dir) / sub);
   }
@@ -410,6 +439,16 @@ MakeDatasetSummary makeDataset(const MakeDatasetOptions& o, const Progress& prog
   summary.frames = int(jobs.size());
   for (const auto& s : out_scenes)
     bop::writeScene(s);
+  // Every scene is complete: swap them in (an old scene is moved aside, then removed).
+  for (const auto& s : out_scenes) {
+    const fs::path final_dir = out / o.split / name6(s.scene_id);
+    fs::create_directories(final_dir.parent_path());
+    if (fs::exists(final_dir) || fs::is_symlink(final_dir))
+      fs::rename(final_dir, staging / ("old_" + name6(s.scene_id)));
+    fs::rename(s.dir, final_dir);
+  }
+  fs::remove_all(staging);
+  cleanup.done = true;
 
   // A complete BOP dataset: models linked from the source.
   linkTo(out / "models", models_dir);

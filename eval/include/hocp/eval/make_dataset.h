@@ -44,7 +44,9 @@ std::uint64_t frameSeed(std::uint64_t seed, int scene_id, int im_id, int stream)
 
 /** \brief Loaded object meshes (metres) by object id. */
 using MeshMap = std::map<int, std::shared_ptr<const Mesh>>;
-/** \brief Loads `models_dir/obj_OOOOOO.ply` (millimetres) of each id.
+/** \brief Loads `models_dir/obj_OOOOOO.ply` (millimetres) of each id; if
+ *  `models_dir/models_info.json` exists, each id must be in it and each diameter within
+ *  0.5..2 times its diameter (bop::checkModelDiameter).
  *  \throws hocp::Error naming a missing or unreadable model. */
 MeshMap loadModels(const std::string& models_dir, const std::vector<int>& obj_ids);
 
@@ -80,7 +82,10 @@ using Progress = std::function<void(int done, int total, double seconds)>;
  *  dataset_config.json are replaced). Writes `out/split/scene/{depth,mask,mask_visib}/`
  *  PNGs, scene_gt.json, scene_camera.json, scene_gt_info.json, links `out/models` and
  *  `out/models_eval` (and camera.json) to the source, and `out/dataset_config.json`
- *  with every option. \throws hocp::Error */
+ *  with every option. Scenes are rendered into `out/.hocp_make_dataset.partial/` and
+ *  moved to their real names only when every frame is written, so a run that fails (or
+ *  whose progress callback throws) leaves no partial scene and the old dataset intact.
+ *  \throws hocp::Error */
 MakeDatasetSummary makeDataset(const MakeDatasetOptions& options, const Progress& progress = {});
 
 /** \brief dataset_config.json as written by makeDataset(). */
