@@ -185,6 +185,88 @@ struct ObjectData {
   ModelPoints eval_points;
 };
 
+// The files this tool writes in --out, and overlays/<method>_scene*.png.
+bool isOurResult(const fs::path& p, bool in_overlays)
+{
+  const std::string n = p.filename().string();
+  if (in_overlays) {
+    if (p.extension() != ".png")
+      return false;
+    for (const auto& m : methodNames())
+      if (n.rfind(m + "_scene", 0) == 0)
+        return true;
+    for (const char* m : {"ihf-k0", "ihf", "ihf+icp"})
+      if (n.rfind(std::string(m) + "_scene", 0) == 0)
+        return true;
+    return false;
+  }
+  if (n == "summary.json" || n == "summary.md" || n == "pr_curves.png" || n == "command.txt")
+    return true;
+  if (p.extension() != ".csv")
+    return false;
+  const std::string stem = p.stem().string();
+  for (const auto& m : methodNames())
+    if (stem == m)
+      return true;
+  return stem == "ihf-k0" || stem == "ihf" || stem == "ihf+icp";
+}
+
+/** A folder inside --out that collects a run's results; commit() moves them to their
+ *  real names, the destructor removes what was not committed (and an --out it created). */
+class Staging {
+public:
+  explicit Staging(const std::string& out) : out_(out)
+  {
+    created_out_ = !fs::exists(out_);
+    fs::create_directories(out_);
+    dir_ = out_ / ".hocp_bench.partial";
+    fs::remove_all(dir_); // left by a killed run
+    fs::create_directories(dir_);
+  }
+  ~Staging()
+  {
+    std::error_code ec;
+    fs::remove_all(dir_, ec);
+    if (!committed_ && created_out_ && fs::is_empty(out_, ec))
+      fs::remove(out_, ec);
+  }
+  const fs::path& dir() const { return dir_; }
+
+  /** Removes the results of an earlier run (only files this tool writes, so that no stale
+   *  <method>.csv sits beside a summary that does not list it), then moves the new ones in. */
+  void commit(bool overwrite)
+  {
+    const fs::path ov = out_ / "overlays";
+    if (overwrite) {
+      for (const auto& e : fs::directory_iterator(out_))
+        if (e.is_regular_file() && isOurResult(e.path(), false))
+          fs::remove(e.path());
+      if (fs::is_directory(ov))
+        for (const auto& e : fs::directory_iterator(ov))
+          if (e.is_regular_file() && isOurResult(e.path(), true))
+            fs::remove(e.path());
+    }
+    if (fs::is_directory(dir_ / "overlays")) {
+      fs::create_directories(ov);
+      for (const auto& e : fs::directory_iterator(dir_ / "overlays"))
+        fs::rename(e.path(), ov / e.path().filename());
+    }
+    // summary.json last: a reader that sees it sees the whole set.
+    std::vector<fs::path> files;
+    for (const auto& e : fs::directory_iterator(dir_))
+      if (e.is_regular_file() && e.path().filename() != "summary.json")
+        files.push_back(e.path());
+    files.push_back(dir_ / "summary.json");
+    for (const auto& f : files)
+      fs::rename(f, out_ / f.filename());
+    committed_ = true;
+  }
+
+private:
+  fs::path out_, dir_;
+  bool created_out_ = false, committed_ = false;
+};
+
 int run(const Args& args)
 {
   using Clock = std::chrono::steady_clock;
@@ -212,33 +294,14 @@ int run(const Args& args)
   for (const auto& n : args.methods)
     methods.push_back(createMethod(n));
 
-  // With --overwrite, drop the results of an earlier run (only files this tool writes),
-  // so that no stale <method>.csv sits beside a summary that does not list it.
-  if (args.overwrite && fs::is_directory(args.out)) {
-    std::vector<std::string> ours{"summary.json", "summary.md", "pr_curves.png", "command.txt"};
-    for (const auto& n : methodNames())
-      ours.push_back(n + ".csv");
-    for (const auto& f : ours)
-      fs::remove(fs::path(args.out) / f);
-    const fs::path ov = fs::path(args.out) / "overlays";
-    if (fs::is_directory(ov))
-      for (const auto& e : fs::directory_iterator(ov)) {
-        const std::string n = e.path().filename().string();
-        for (const auto& m : methodNames())
-          if (n.rfind(m + "_scene", 0) == 0 && e.path().extension() == ".png") {
-            fs::remove(e.path());
-            break;
-          }
-      }
-  }
-
-  const auto info = bop::readModelsInfo(args.models + "/models_info.json");
+  const std::string info_path = args.models + "/models_info.json";
+  const auto info = bop::readModelsInfo(info_path);
   const auto scenes = bop::readSplit(args.dataset, args.split);
   if (scenes.empty())
     throw Error("no scenes under '" + args.dataset + "/" + args.split + "'");
   for (int obj : args.targets.objects)
     if (!info.count(obj))
-      throw Error("--objects: object " + std::to_string(obj) + " is not in models_info.json");
+      throw Error("--objects: object " + std::to_string(obj) + " is not in " + info_path);
   const std::vector<Target> targets = selectTargets(scenes, args.targets);
   if (targets.empty())
     throw Error("no targets: no instance with visib_fract >= " +
@@ -247,54 +310,82 @@ int run(const Args& args)
   std::printf("hocp_bench: %zu scenes, %zu targets, %zu methods\n", scenes.size(),
               targets.size(), methods.size());
 
-  // Objects.
+  // Every input is read and checked before any work and before anything is written:
+  // depth images and model files first (cheap), then the meshes, then every method is
+  // prepared (forests loaded, PPF models trained).
+  std::map<int, const bop::Scene*> scene_by_id;
+  for (const auto& s : scenes)
+    scene_by_id[s.scene_id] = &s;
+  for (const auto& t : targets) {
+    if (!info.count(t.obj_id))
+      throw Error("object " + std::to_string(t.obj_id) + " (" + scene_by_id.at(t.scene_id)->dir +
+                  "/scene_gt.json [" + std::to_string(t.im_id) + "]) is not in " + info_path);
+    for (const std::string& dir : {args.models, args.models_eval}) {
+      const std::string path = bop::modelPath(dir, t.obj_id);
+      if (!fs::exists(path))
+        throw Error("object " + std::to_string(t.obj_id) + " (" + scene_by_id.at(t.scene_id)->dir +
+                    "/scene_gt.json [" + std::to_string(t.im_id) + "]) has no model: '" + path +
+                    "' does not exist");
+    }
+  }
+  std::map<std::pair<int, int>, DepthImage> depths;
+  for (const auto& t : targets) {
+    const auto key = std::make_pair(t.scene_id, t.im_id);
+    if (!depths.count(key))
+      depths[key] = bop::readFrameDepth(*scene_by_id.at(t.scene_id), t.im_id);
+  }
+
+  // Objects. Meshes are read as millimetres (BOP's unit); the models_info.json diameters
+  // catch a model stored in another unit.
   std::map<int, ObjectData> objects;
   for (const auto& t : targets) {
     if (objects.count(t.obj_id))
       continue;
-    const auto it = info.find(t.obj_id);
-    if (it == info.end())
-      throw Error("object " + std::to_string(t.obj_id) + " is not in models_info.json");
+    const bop::ObjectInfo& oi = info.at(t.obj_id);
+    const std::string model_path = bop::modelPath(args.models, t.obj_id);
+    const std::string eval_path = bop::modelPath(args.models_eval, t.obj_id);
+    Mesh mesh = loadMesh(model_path, LengthUnit::Millimetres);
+    bop::checkModelDiameter(model_path, mesh.diameter(), info_path, oi.diameter);
+    Mesh eval_mesh = loadMesh(eval_path, LengthUnit::Millimetres);
+    bop::checkModelDiameter(eval_path, eval_mesh.diameter(), info_path, oi.diameter);
     ObjectData od;
-    od.model = makeObjectModel(t.obj_id,
-                               loadMesh(bop::modelPath(args.models, t.obj_id),
-                                        LengthUnit::Millimetres),
-                               it->second.diameter, it->second.symmetric);
-    od.eval_points = ModelPoints(
-        loadMesh(bop::modelPath(args.models_eval, t.obj_id), LengthUnit::Millimetres).vertices);
+    od.model = makeObjectModel(t.obj_id, std::move(mesh), oi.diameter, oi.symmetric);
+    od.eval_points = ModelPoints(eval_mesh.vertices);
     objects.emplace(t.obj_id, std::move(od));
   }
 
-  // Depth images and crops, shared by every method.
-  std::map<int, const bop::Scene*> scene_by_id;
-  for (const auto& s : scenes)
-    scene_by_id[s.scene_id] = &s;
-  std::map<std::pair<int, int>, DepthImage> depths;
+  // Crops, shared by every method.
   std::vector<pcl::PointCloud<pcl::PointXYZ>::ConstPtr> crops;
   for (const auto& t : targets) {
-    const auto key = std::make_pair(t.scene_id, t.im_id);
-    const bop::Scene& s = *scene_by_id.at(t.scene_id);
-    const bop::Frame& f = s.frames.at(t.im_id);
-    if (!depths.count(key))
-      depths[key] = bop::readDepthPng(bop::depthPath(s, t.im_id), f.depth_scale, f.K.width,
-                                      f.K.height);
-    crops.push_back(depthToCloud(depths.at(key), f.K, t.box));
+    const bop::Frame& f = scene_by_id.at(t.scene_id)->frames.at(t.im_id);
+    crops.push_back(depthToCloud(depths.at({t.scene_id, t.im_id}), f.K, t.box));
   }
 
-  fs::create_directories(args.out);
+  std::vector<std::map<int, double>> train_seconds(methods.size());
+  for (std::size_t mi = 0; mi < methods.size(); ++mi)
+    for (auto& [id, od] : objects) {
+      const std::string& name = args.methods[mi];
+      std::printf("[%s] preparing object %d ...\n", name.c_str(), id);
+      std::fflush(stdout);
+      try {
+        train_seconds[mi][id] = methods[mi]->prepare(od.model);
+      }
+      catch (const std::exception& e) {
+        throw Error("method " + name + ", object " + std::to_string(id) + ": " + e.what());
+      }
+      std::printf("[%s] object %d prepared in %.2f s\n", name.c_str(), id, train_seconds[mi][id]);
+    }
+
+  // Results go to a staging folder inside --out and are moved to their real names only
+  // when the run is complete: a failing run leaves the results of an earlier one intact.
+  Staging staging(args.out);
+  const fs::path stage = staging.dir();
   if (args.overlays > 0)
-    fs::create_directories(fs::path(args.out) / "overlays");
+    fs::create_directories(stage / "overlays");
   std::vector<MethodSummary> summaries;
   for (std::size_t mi = 0; mi < methods.size(); ++mi) {
     RegistrationMethod& method = *methods[mi];
     const std::string name = args.methods[mi];
-    std::map<int, double> train_s;
-    for (auto& [id, od] : objects) {
-      std::printf("[%s] preparing object %d ...\n", name.c_str(), id);
-      std::fflush(stdout);
-      train_s[id] = method.prepare(od.model);
-      std::printf("[%s] object %d prepared in %.2f s\n", name.c_str(), id, train_s[id]);
-    }
     std::vector<TargetRecord> records;
     std::set<std::string> overlay_names;
     const auto t_method = Clock::now();
@@ -354,14 +445,14 @@ int run(const Args& args)
         if (!overlay_names.insert(file).second) // a second instance of the object in the frame
           file += "_inst" + std::to_string(t.instance);
         file += ".png";
-        apps::writeOverlayPng((fs::path(args.out) / "overlays" / file).string(), *in.depth, f.K,
+        apps::writeOverlayPng((stage / "overlays" / file).string(), *in.depth, f.K,
                               apps::objectSilhouette(od.model.mesh, f.K), o);
       }
       records.push_back(std::move(rec));
     }
-    writeBopCsv(args.out + "/" + name + ".csv", records);
+    writeBopCsv((stage / (name + ".csv")).string(), records);
     MethodSummary s = summarize(name, records, args.pr_top_k);
-    s.train_seconds = train_s;
+    s.train_seconds = train_seconds[mi];
     std::printf("[%s] recall@0.10 %.3f, recall@0.08 %.3f, F1@0.08 %.3f, median %.0f ms, "
                 "p90 %.0f ms, %d failed\n",
                 name.c_str(), s.all.recall_010, s.all.recall_008, s.all.f1_008,
@@ -369,11 +460,12 @@ int run(const Args& args)
     summaries.push_back(std::move(s));
   }
 
-  writeSummaryJson(args.out + "/summary.json", args.dataset, int(targets.size()), summaries);
-  writeSummaryMarkdown(args.out + "/summary.md", args.dataset, int(targets.size()),
+  writeSummaryJson((stage / "summary.json").string(), args.dataset, int(targets.size()), summaries);
+  writeSummaryMarkdown((stage / "summary.md").string(), args.dataset, int(targets.size()),
                        summaries);
-  writePrCurvesPng(args.out + "/pr_curves.png", summaries);
-  writeStringAtomically(args.out + "/command.txt", args.command_line + "\n"); // how to rerun it
+  writePrCurvesPng((stage / "pr_curves.png").string(), summaries);
+  writeStringAtomically((stage / "command.txt").string(), args.command_line + "\n"); // how to rerun it
+  staging.commit(args.overwrite);
   if (args.overlays > 0)
     std::printf("hocp_bench: overlays of the first %zu targets per method in %s/overlays\n", args.overlays,
                 args.out.c_str());
