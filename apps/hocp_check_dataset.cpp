@@ -7,6 +7,7 @@
 // memory from its dataset_config.json (plain scene / distractors, with and without the
 // sensor model). Writes overlays of the rendered silhouettes on the real RGB frames.
 #include <hocp/eval/make_dataset.h>
+#include <hocp/render/atomic_file.h>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -26,7 +27,10 @@ using namespace hocp;
 namespace {
 
 const char* kUsage = "usage: hocp_check_dataset --src BOP_ROOT --dataset DIR --out DIR\n"
-                     "  [--split test] [--no-variants]\n";
+                     "  [--split test] [--no-variants] [--overwrite]\n"
+                     "  Writes DIR/overlay_S_I.png and DIR/depth_S_I.png for each dataset frame\n"
+                     "  whose source frame has an RGB image; existing ones are replaced only\n"
+                     "  with --overwrite.\n";
 
 [[noreturn]] void fail(const std::string& msg)
 {
@@ -122,6 +126,21 @@ std::vector<int> matchInstances(const bop::Frame& ours, const bop::Frame& ref)
   return out;
 }
 
+std::string frameFile(const char* prefix, int scene_id, int im_id)
+{
+  char name[64];
+  std::snprintf(name, sizeof name, "%s_%06d_%06d.png", prefix, scene_id, im_id);
+  return name;
+}
+
+void writePng(const std::string& path, const cv::Mat& image)
+{
+  std::vector<unsigned char> png;
+  if (!cv::imencode(".png", image, png))
+    throw Error("cannot encode '" + path + "'");
+  writeStringAtomically(path, std::string(png.begin(), png.end()));
+}
+
 cv::Vec3b instanceColour(int k)
 {
   static const cv::Vec3b c[] = {{0, 255, 0},   {255, 0, 0},   {0, 0, 255},   {0, 255, 255},
@@ -134,7 +153,7 @@ cv::Vec3b instanceColour(int k)
 int main(int argc, char** argv)
 {
   std::string src, dataset, out, split = "test";
-  bool variants = true;
+  bool variants = true, overwrite = false;
   std::vector<std::string> args(argv + 1, argv + argc);
   for (std::size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
@@ -156,6 +175,8 @@ int main(int argc, char** argv)
       split = value();
     else if (a == "--no-variants")
       variants = false;
+    else if (a == "--overwrite")
+      overwrite = true;
     else
       fail("unknown argument '" + a + "'");
   }
@@ -163,12 +184,38 @@ int main(int argc, char** argv)
     fail("--src, --dataset and --out are required");
 
   try {
-    fs::create_directories(out);
+    if (fs::exists(out) && !fs::is_directory(out))
+      throw Error("--out: '" + out + "' exists and is not a folder");
     const auto ref_scenes = bop::readSplit(src, split);
     const auto our_scenes = bop::readSplit(dataset, split);
     std::map<int, const bop::Scene*> ref_by_id;
     for (const auto& s : ref_scenes)
       ref_by_id[s.scene_id] = &s;
+
+    // Before any work: the dataset's depth PNGs (type and size, from their headers), and
+    // the outputs, which are not replaced without --overwrite.
+    for (const auto& os : our_scenes)
+      bop::checkDepthFiles(os);
+    for (const auto& os : our_scenes) {
+      const auto it = ref_by_id.find(os.scene_id);
+      if (it == ref_by_id.end())
+        continue; // refused below
+      for (const auto& [im_id, of] : os.frames) {
+        if (!it->second->frames.count(im_id) || !fs::exists(bop::rgbPath(*it->second, im_id)))
+          continue;
+        for (std::size_t i = 0; i < of.gt.size(); ++i)
+          for (bool visible : {false, true})
+            if (!fs::exists(bop::maskPath(os, im_id, int(i), visible)))
+              throw Error(os.dir + "/scene_gt.json [" + std::to_string(im_id) + "]: instance " +
+                          std::to_string(i) + " has no mask '" +
+                          bop::maskPath(os, im_id, int(i), visible) + "'");
+        for (const char* prefix : {"overlay", "depth"}) {
+          const fs::path p = fs::path(out) / frameFile(prefix, os.scene_id, im_id);
+          if (fs::exists(p) && !overwrite)
+            throw Error("'" + p.string() + "' exists (pass --overwrite to replace it)");
+        }
+      }
+    }
 
     dataset::MakeDatasetOptions cfg;
     const std::string cfg_path = dataset + "/dataset_config.json";
@@ -213,6 +260,7 @@ int main(int argc, char** argv)
       meshes = dataset::loadModels(src + "/models", ids);
     }
 
+    fs::create_directories(out);
     int overlays = 0, table_frames = 0;
     std::vector<double> inlier_gaps, all_gaps;
     std::map<int, int> height_outliers, axis_outliers;
@@ -289,16 +337,12 @@ int main(int argc, char** argv)
           cv::putText(vis, std::to_string(of.gt[i].obj_id), cv::Point(b.x, std::max(10, b.y - 2)),
                       cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(c[0], c[1], c[2]), 1);
         }
-        char name[64];
-        std::snprintf(name, sizeof name, "overlay_%06d_%06d.png", os.scene_id, im_id);
-        const std::string path = (fs::path(out) / name).string();
-        if (!cv::imwrite(path, vis))
-          throw Error("cannot write '" + path + "'");
+        const std::string path = (fs::path(out) / frameFile("overlay", os.scene_id, im_id)).string();
+        writePng(path, vis);
         std::printf("overlay: %s\n", path.c_str());
         {
           // The generated depth beside it: 0.4 m (white) .. 2 m (black), no depth = red.
-          const DepthImage d = bop::readDepthPng(bop::depthPath(os, im_id), of.depth_scale,
-                                                 rgb.cols, rgb.rows);
+          const DepthImage d = bop::readFrameDepth(os, im_id);
           cv::Mat dv(d.height, d.width, CV_8UC3);
           for (int y = 0; y < d.height; ++y)
             for (int x = 0; x < d.width; ++x) {
@@ -310,11 +354,8 @@ int main(int argc, char** argv)
               const double g = std::clamp(255.0 * (2.0 - z) / 1.6, 0.0, 255.0);
               dv.at<cv::Vec3b>(y, x) = cv::Vec3b::all(std::uint8_t(g));
             }
-          char dname[64];
-          std::snprintf(dname, sizeof dname, "depth_%06d_%06d.png", os.scene_id, im_id);
-          const std::string dpath = (fs::path(out) / dname).string();
-          if (!cv::imwrite(dpath, dv))
-            throw Error("cannot write '" + dpath + "'");
+          const std::string dpath = (fs::path(out) / frameFile("depth", os.scene_id, im_id)).string();
+          writePng(dpath, dv);
           std::printf("depth:   %s\n", dpath.c_str());
         }
         ++overlays;
