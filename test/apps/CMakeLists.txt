@@ -32,8 +32,6 @@ add_test(NAME apps_make_data COMMAND test_apps --make-data ${HOCP_APPS_TEST_DATA
 set_tests_properties(apps_make_data PROPERTIES FIXTURES_SETUP apps_data TIMEOUT 300)
 gtest_discover_tests(test_apps DISCOVERY_TIMEOUT 60 PROPERTIES FIXTURES_REQUIRED apps_data TIMEOUT 300)
 
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_dataset_apps.cpp)
-  hocp_add_app_test(test_dataset_apps)
-  target_link_libraries(test_dataset_apps PRIVATE GTest::gtest_main)
-  gtest_discover_tests(test_dataset_apps DISCOVERY_TIMEOUT 60 PROPERTIES FIXTURES_REQUIRED apps_data TIMEOUT 300)
-endif()
+hocp_add_app_test(test_dataset_apps)
+target_link_libraries(test_dataset_apps PRIVATE GTest::gtest_main)
+gtest_discover_tests(test_dataset_apps DISCOVERY_TIMEOUT 60 PROPERTIES FIXTURES_REQUIRED apps_data TIMEOUT 300)

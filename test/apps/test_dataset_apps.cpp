@@ -1,0 +1,435 @@
+// The apps that take a BOP dataset (hocp_bench, hocp_make_dataset, hocp_check_dataset), run
+// as a user runs them on damaged copies of the two-frame dataset `test_apps --make-data`
+// writes (fixture apps_data, folder bop/): each damage is refused with a non-zero exit, a
+// message naming the file and what is wrong, and no output under the real names; a failing
+// run leaves the results of an earlier one intact; existing outputs are not replaced
+// without --overwrite.
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+
+#include <sys/wait.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+const fs::path kData = HOCP_APPS_TEST_DATA;
+const std::string kBench = HOCP_BENCH_EXE, kMake = HOCP_MAKE_DATASET_EXE,
+                  kCheck = HOCP_CHECK_DATASET_EXE;
+
+struct AppRun {
+  int rc = -1;
+  std::string out; ///< stdout and stderr
+};
+
+std::string quote(const std::string& s) { return "'" + s + "'"; }
+
+AppRun run(const std::string& exe, const std::vector<std::string>& args)
+{
+  std::string cmd = quote(exe);
+  for (const auto& a : args)
+    cmd += " " + quote(a);
+  cmd += " 2>&1";
+  AppRun r;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p)
+    return r;
+  char buf[4096];
+  for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, p)) > 0;)
+    r.out.append(buf, n);
+  const int st = pclose(p);
+  r.rc = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  return r;
+}
+
+std::string readText(const fs::path& p)
+{
+  std::ifstream f(p, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+}
+
+void writeText(const fs::path& p, const std::string& s)
+{
+  std::ofstream f(p, std::ios::binary);
+  f << s;
+  ASSERT_TRUE(bool(f)) << "cannot write " << p;
+}
+
+/** A fresh, not yet existing path under the test's temporary folder. */
+fs::path scratch(const std::string& name)
+{
+  const fs::path d = fs::path(testing::TempDir()) / "hocp_dataset_apps" / name;
+  fs::remove_all(d);
+  fs::create_directories(d.parent_path());
+  return d;
+}
+
+/** A copy of the fixture dataset (or of `from`). */
+fs::path copyDataset(const std::string& name, const fs::path& from = kData / "bop")
+{
+  const fs::path d = scratch(name);
+  fs::copy(from, d, fs::copy_options::recursive | fs::copy_options::copy_symlinks);
+  return d;
+}
+
+const std::string kScene = "test/000001";
+
+void replaceInFile(const fs::path& p, const std::string& from, const std::string& to)
+{
+  std::string s = readText(p);
+  const auto pos = s.find(from);
+  ASSERT_NE(pos, std::string::npos) << from << " not in " << p;
+  s.replace(pos, from.size(), to);
+  writeText(p, s);
+}
+
+/** The fixture's ASCII PLY (millimetres) rewritten in metres. */
+void plyToMetres(const fs::path& p)
+{
+  std::istringstream in(readText(p));
+  std::ostringstream out;
+  std::string line;
+  long vertices = 0;
+  while (std::getline(in, line)) {
+    out << line << '\n';
+    if (line.rfind("element vertex ", 0) == 0)
+      vertices = std::stol(line.substr(15));
+    if (line == "end_header")
+      break;
+  }
+  ASSERT_GT(vertices, 0);
+  for (long i = 0; i < vertices && std::getline(in, line); ++i) {
+    std::istringstream v(line);
+    double x, y, z;
+    v >> x >> y >> z;
+    out << x * 1e-3 << ' ' << y * 1e-3 << ' ' << z * 1e-3 << '\n';
+  }
+  while (std::getline(in, line))
+    out << line << '\n';
+  writeText(p, out.str());
+}
+
+/** One damage of a dataset folder and the parts its error message must contain. */
+struct Damage {
+  std::string name;
+  std::function<void(const fs::path& root)> apply;
+  std::vector<std::string> message; ///< each must occur in the app's output
+};
+
+Damage malformedSceneGt()
+{
+  return {"malformed scene_gt.json",
+          [](const fs::path& root) {
+            const fs::path p = root / kScene / "scene_gt.json";
+            std::string s = readText(p);
+            writeText(p, s.substr(0, s.size() / 2));
+          },
+          {"000001/scene_gt.json", "not valid JSON"}};
+}
+
+Damage missingKey()
+{
+  return {"missing key",
+          [](const fs::path& root) { replaceInFile(root / kScene / "scene_gt.json", "cam_t_m2c", "cam_t"); },
+          {"000001/scene_gt.json [0]", "missing key 'cam_t_m2c'"}};
+}
+
+Damage objectWithoutModel()
+{
+  return {"obj id without obj_N.ply",
+          [](const fs::path& root) { fs::remove(root / "models/obj_000001.ply"); },
+          {"models/obj_000001.ply", "does not exist"}};
+}
+
+Damage modelInMetres()
+{
+  return {"model in metres",
+          [](const fs::path& root) { plyToMetres(root / "models/obj_000001.ply"); },
+          {"models/obj_000001.ply", "models_info.json", "in metres"}};
+}
+
+Damage imageWithoutDepth()
+{
+  return {"image without depth PNG",
+          [](const fs::path& root) { fs::remove(root / kScene / "depth/000001.png"); },
+          {"scene_gt.json [1]", "depth/000001.png", "does not exist"}};
+}
+
+Damage eightBitDepth()
+{
+  return {"8-bit depth PNG",
+          [](const fs::path& root) {
+            cv::imwrite((root / kScene / "depth/000000.png").string(), cv::Mat(480, 640, CV_8UC1, cv::Scalar(90)));
+          },
+          {"depth/000000.png", "16-bit single-channel", "8-bit grey"}};
+}
+
+Damage threeChannelDepth()
+{
+  return {"3-channel depth PNG",
+          [](const fs::path& root) {
+            cv::imwrite((root / kScene / "depth/000000.png").string(),
+                        cv::Mat(480, 640, CV_8UC3, cv::Scalar(90, 90, 90)));
+          },
+          {"depth/000000.png", "16-bit single-channel", "8-bit RGB"}};
+}
+
+Damage wrongSizeDepth()
+{
+  return {"depth of the wrong size",
+          [](const fs::path& root) {
+            cv::imwrite((root / kScene / "depth/000001.png").string(),
+                        cv::Mat(240, 320, CV_16UC1, cv::Scalar(800)));
+          },
+          {"depth/000001.png", "320x240", "640x480"}};
+}
+
+std::vector<Damage> jsonAndModelDamages()
+{
+  return {malformedSceneGt(), missingKey(), objectWithoutModel(), modelInMetres()};
+}
+
+std::vector<Damage> depthDamages()
+{
+  return {imageWithoutDepth(), eightBitDepth(), threeChannelDepth(), wrongSizeDepth()};
+}
+
+void expectMessage(const AppRun& r, const Damage& d)
+{
+  EXPECT_NE(r.rc, 0) << d.name << ":\n" << r.out;
+  EXPECT_NE(r.rc, -1) << d.name << ": the app did not exit normally:\n" << r.out;
+  for (const auto& part : d.message)
+    EXPECT_NE(r.out.find(part), std::string::npos)
+        << d.name << ": the message does not say '" << part << "':\n" << r.out;
+}
+
+/** Every file under dir (relative paths), to compare folders before and after a run. */
+std::vector<std::pair<std::string, std::string>> snapshot(const fs::path& dir)
+{
+  std::vector<std::pair<std::string, std::string>> out;
+  for (const auto& e : fs::recursive_directory_iterator(dir))
+    if (e.is_regular_file() && !e.is_symlink())
+      out.emplace_back(fs::relative(e.path(), dir).string(), readText(e.path()));
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+void expectNoTemporaries(const fs::path& dir)
+{
+  for (const auto& e : fs::recursive_directory_iterator(dir)) {
+    const std::string n = e.path().filename().string();
+    EXPECT_EQ(n.find(".tmp"), std::string::npos) << e.path();
+    EXPECT_EQ(n.find(".partial"), std::string::npos) << e.path();
+  }
+}
+
+/** The fixture with an RGB image per frame: hocp_check_dataset's source. */
+fs::path sourceWithRgb(const std::string& name)
+{
+  const fs::path src = copyDataset(name);
+  fs::create_directories(src / kScene / "rgb");
+  for (const char* im : {"000000.png", "000001.png"})
+    cv::imwrite((src / kScene / "rgb" / im).string(), cv::Mat(480, 640, CV_8UC3, cv::Scalar(40, 80, 120)));
+  return src;
+}
+
+/** hocp_make_dataset's clean, plain render of `src` into a fresh folder. */
+fs::path makeDataset(const fs::path& src, const std::string& name)
+{
+  const fs::path out = scratch(name);
+  const AppRun r = run(kMake, {"--src", src.string(), "--out", out.string(), "--distractors", "0",
+                               "--no-sensor", "--threads", "1", "--quiet"});
+  EXPECT_EQ(r.rc, 0) << r.out;
+  return out;
+}
+
+} // namespace
+
+TEST(BenchApp, DamagedDatasetsAreRefusedWithTheFileAndNoResults)
+{
+  std::vector<Damage> cases = jsonAndModelDamages();
+  for (auto& d : depthDamages())
+    cases.push_back(d);
+  // models_eval holds the meshes of the error metric: a wrong unit there is named as well.
+  cases.push_back({"eval model in metres",
+                   [](const fs::path& root) { plyToMetres(root / "models_eval/obj_000001.ply"); },
+                   {"models_eval/obj_000001.ply", "in metres"}});
+  for (std::size_t i = 0; i < cases.size(); ++i) {
+    const Damage& d = cases[i];
+    const fs::path data = copyDataset("bench_case" + std::to_string(i));
+    d.apply(data);
+    const fs::path out = scratch("bench_case_out" + std::to_string(i));
+    const AppRun r = run(kBench, {"--dataset", data.string(), "--out", out.string(), "--methods", "icp"});
+    expectMessage(r, d);
+    EXPECT_FALSE(fs::exists(out)) << d.name << ": a failed run left " << out;
+  }
+}
+
+TEST(BenchApp, AFailingSecondMethodLeavesTheOldResultsIntact)
+{
+  const fs::path data = kData / "bop";
+  const fs::path out = scratch("bench_keep");
+  AppRun r = run(kBench, {"--dataset", data.string(), "--out", out.string(), "--methods", "icp"});
+  ASSERT_EQ(r.rc, 0) << r.out;
+  ASSERT_TRUE(fs::exists(out / "summary.json"));
+  ASSERT_TRUE(fs::exists(out / "icp.csv"));
+  const auto before = snapshot(out);
+
+  // Without --overwrite the folder is refused.
+  r = run(kBench, {"--dataset", data.string(), "--out", out.string(), "--methods", "icp"});
+  EXPECT_NE(r.rc, 0) << r.out;
+  EXPECT_NE(r.out.find("--overwrite"), std::string::npos) << r.out;
+  EXPECT_TRUE(snapshot(out) == before);
+
+  // The second method's forest is damaged (cut in half): the run fails naming it, before
+  // writing anything, and the old results are as they were.
+  const fs::path forests = scratch("bench_keep_forests");
+  fs::create_directories(forests);
+  const std::string forest = readText(kData / "forest.ihf");
+  ASSERT_GT(forest.size(), 100u);
+  writeText(forests / "obj_000001.ihf", forest.substr(0, forest.size() / 2));
+  r = run(kBench, {"--dataset", data.string(), "--out", out.string(), "--methods", "icp,ihf", "--forests",
+                   forests.string(), "--overwrite", "--overlays", "1"});
+  EXPECT_NE(r.rc, 0) << r.out;
+  EXPECT_NE(r.out.find("obj_000001.ihf"), std::string::npos) << r.out;
+  EXPECT_TRUE(snapshot(out) == before) << "a failed run changed the results of the earlier one";
+  EXPECT_FALSE(fs::exists(out / "ihf.csv"));
+  EXPECT_FALSE(fs::exists(out / "overlays"));
+  expectNoTemporaries(out);
+
+  // With a good forest the new set replaces the old one whole.
+  writeText(forests / "obj_000001.ihf", forest);
+  r = run(kBench, {"--dataset", data.string(), "--out", out.string(), "--methods", "icp,ihf", "--forests",
+                   forests.string(), "--overwrite", "--overlays", "1"});
+  ASSERT_EQ(r.rc, 0) << r.out;
+  EXPECT_TRUE(fs::exists(out / "ihf.csv"));
+  EXPECT_TRUE(fs::exists(out / "icp.csv"));
+  EXPECT_TRUE(fs::exists(out / "overlays/ihf_scene1_im0_obj1.png"));
+  EXPECT_NE(readText(out / "summary.json").find("\"ihf\""), std::string::npos);
+  EXPECT_NE(readText(out / "command.txt").find("icp,ihf"), std::string::npos);
+  expectNoTemporaries(out);
+}
+
+TEST(MakeDatasetApp, DamagedSourcesAreRefusedWithTheFileAndNoDataset)
+{
+  // hocp_make_dataset reads the source's annotations and models, not its depth images.
+  const std::vector<Damage> cases = jsonAndModelDamages();
+  for (std::size_t i = 0; i < cases.size(); ++i) {
+    const Damage& d = cases[i];
+    const fs::path src = copyDataset("make_case" + std::to_string(i));
+    d.apply(src);
+    const fs::path out = scratch("make_case_out" + std::to_string(i));
+    const AppRun r = run(kMake, {"--src", src.string(), "--out", out.string(), "--distractors", "0",
+                                 "--no-sensor", "--threads", "1", "--quiet"});
+    expectMessage(r, d);
+    EXPECT_FALSE(fs::exists(out)) << d.name << ": a failed run left " << out;
+  }
+}
+
+TEST(MakeDatasetApp, AFailedOverwriteKeepsTheOldDataset)
+{
+  const fs::path src = copyDataset("make_keep_src");
+  const fs::path out = makeDataset(src, "make_keep");
+  ASSERT_TRUE(fs::exists(out / kScene / "depth/000001.png"));
+  ASSERT_TRUE(fs::exists(out / kScene / "mask_visib/000000_000000.png"));
+  const auto before = snapshot(out);
+
+  // Without --overwrite: refused.
+  AppRun r = run(kMake, {"--src", src.string(), "--out", out.string(), "--quiet"});
+  EXPECT_NE(r.rc, 0) << r.out;
+  EXPECT_NE(r.out.find("--overwrite"), std::string::npos) << r.out;
+  EXPECT_TRUE(snapshot(out) == before);
+
+  // The source's model is now in metres: --overwrite fails and the old dataset stays.
+  plyToMetres(src / "models/obj_000001.ply");
+  r = run(kMake, {"--src", src.string(), "--out", out.string(), "--overwrite", "--quiet"});
+  EXPECT_NE(r.rc, 0) << r.out;
+  EXPECT_NE(r.out.find("in metres"), std::string::npos) << r.out;
+  EXPECT_TRUE(snapshot(out) == before) << "a failed run changed the old dataset";
+  expectNoTemporaries(out);
+}
+
+TEST(CheckDatasetApp, DamagedInputsAreRefusedWithTheFileAndNoOutput)
+{
+  const fs::path good_src = sourceWithRgb("check_good_src");
+  const fs::path good_dataset = makeDataset(good_src, "check_good_dataset");
+  // Annotations and models are read from the source, depth images from the dataset.
+  struct Case {
+    Damage damage;
+    bool in_source;
+  };
+  std::vector<Case> cases;
+  for (auto& d : jsonAndModelDamages())
+    cases.push_back({d, true});
+  for (auto& d : depthDamages())
+    cases.push_back({d, false});
+  for (std::size_t i = 0; i < cases.size(); ++i) {
+    const Damage& d = cases[i].damage;
+    fs::path src = good_src, data = good_dataset;
+    if (cases[i].in_source)
+      src = copyDataset("check_case_src" + std::to_string(i), good_src);
+    else
+      data = copyDataset("check_case_data" + std::to_string(i), good_dataset);
+    d.apply(cases[i].in_source ? src : data);
+    const fs::path out = scratch("check_case_out" + std::to_string(i));
+    const AppRun r = run(kCheck, {"--src", src.string(), "--dataset", data.string(), "--out", out.string()});
+    expectMessage(r, d);
+    EXPECT_FALSE(fs::exists(out)) << d.name << ": a failed run left " << out;
+  }
+}
+
+TEST(CheckDatasetApp, RefusesToOverwriteItsOutputsWithoutOverwrite)
+{
+  const fs::path src = sourceWithRgb("check_ow_src");
+  const fs::path data = makeDataset(src, "check_ow_dataset");
+  const fs::path out = scratch("check_ow_out");
+  AppRun r = run(kCheck, {"--src", src.string(), "--dataset", data.string(), "--out", out.string(),
+                          "--no-variants"});
+  ASSERT_EQ(r.rc, 0) << r.out;
+  const fs::path overlay = out / "overlay_000001_000000.png", depth = out / "depth_000001_000001.png";
+  for (const fs::path& p : {overlay, depth}) {
+    const cv::Mat m = cv::imread(p.string(), cv::IMREAD_UNCHANGED);
+    ASSERT_FALSE(m.empty()) << p;
+    EXPECT_EQ(m.cols, 640);
+    EXPECT_EQ(m.rows, 480);
+    EXPECT_EQ(m.channels(), 3);
+  }
+  // The depth view shows the rendered object and table in grey, not only "no depth" red.
+  {
+    const cv::Mat m = cv::imread(depth.string(), cv::IMREAD_COLOR);
+    int grey = 0;
+    for (int y = 0; y < m.rows; ++y)
+      for (int x = 0; x < m.cols; ++x) {
+        const cv::Vec3b p = m.at<cv::Vec3b>(y, x);
+        grey += p[0] == p[1] && p[1] == p[2];
+      }
+    EXPECT_GT(grey, 640 * 480 / 4);
+  }
+  expectNoTemporaries(out);
+
+  // A second run is refused before any work, naming the file, and changes nothing.
+  writeText(overlay, "an earlier overlay");
+  const auto before = snapshot(out);
+  r = run(kCheck, {"--src", src.string(), "--dataset", data.string(), "--out", out.string(), "--no-variants"});
+  EXPECT_NE(r.rc, 0) << r.out;
+  EXPECT_NE(r.out.find("overlay_000001_000000.png"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("--overwrite"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("reference (BOP"), std::string::npos) << "it ran before refusing:\n" << r.out;
+  EXPECT_TRUE(snapshot(out) == before);
+
+  // With --overwrite it replaces them.
+  r = run(kCheck, {"--src", src.string(), "--dataset", data.string(), "--out", out.string(), "--no-variants",
+                   "--overwrite"});
+  ASSERT_EQ(r.rc, 0) << r.out;
+  EXPECT_FALSE(cv::imread(overlay.string(), cv::IMREAD_COLOR).empty());
+  expectNoTemporaries(out);
+}
