@@ -56,6 +56,8 @@ void usage(std::ostream& os)
         "  --overlays N   also DIR/overlays/<method>_scene<S>_im<I>_obj<O>.png for the first N\n"
         "                 targets of each method: ground truth white, the pose in colour,\n"
         "                 the error in the title (default 0: none)\n"
+        "  --overwrite    replace the results of an earlier run in DIR (they are removed\n"
+        "                 only once the new run has succeeded; nothing else is touched)\n"
         "  methods:";
   for (const auto& n : methodNames())
     os << ' ' << n;
