@@ -352,7 +352,7 @@ TEST(Camera, PrincipalPointFarOutsideTheImageIsRefused)
 {
   Intrinsics K = Intrinsics::linemod();
   EXPECT_NO_THROW(K.validate());
-  for (double cx : {1e9, -1e9, 3.0 * K.width}) {
+  for (double cx : {1e9, -1e9, 1e6}) {
     K = Intrinsics::linemod();
     K.cx = cx;
     try {
@@ -368,7 +368,11 @@ TEST(Camera, PrincipalPointFarOutsideTheImageIsRefused)
   EXPECT_THROW(K.validate(), Error);
   EXPECT_THROW(DepthRenderer{K}, Error);
   K = Intrinsics::linemod();
-  K.cx = -10; // a crop's principal point can lie a little outside the image
+  // A 39x50 crop near the image's corner keeps the image's principal point, far outside it.
+  K.cx = -300;
+  K.cy = 400;
+  K.width = 39;
+  K.height = 50;
   EXPECT_NO_THROW(K.validate());
 }
 

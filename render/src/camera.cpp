@@ -18,6 +18,10 @@ Intrinsics Intrinsics::linemod()
   return K;
 }
 
+namespace {
+constexpr double kMaxPrincipalPoint = 65536;
+}
+
 void Intrinsics::validate() const
 {
   auto bad = [](const std::string& what) { throw Error("invalid intrinsics: " + what); };
@@ -32,10 +36,11 @@ void Intrinsics::validate() const
   if (fx > 100.0 * width || fy > 100.0 * height || fx < 0.01 * width || fy < 0.01 * height)
     bad("focal length " + std::to_string(fx) + " px is absurd for a " +
         std::to_string(width) + " px wide image");
-  // A principal point beyond one image size from the image is no camera's (cropped or not).
-  if (cx < -width || cx > 2.0 * width || cy < -height || cy > 2.0 * height)
-    bad("principal point (" + std::to_string(cx) + ", " + std::to_string(cy) + ") lies far outside the " +
-        std::to_string(width) + "x" + std::to_string(height) + " image");
+  // A crop of an image keeps the image's principal point, which may then lie far outside the
+  // crop: only a point beyond any sensor's image (4 x 16384 px) is absurd.
+  if (std::abs(cx) > kMaxPrincipalPoint || std::abs(cy) > kMaxPrincipalPoint)
+    bad("principal point (" + std::to_string(cx) + ", " + std::to_string(cy) + ") lies more than " +
+        std::to_string(int(kMaxPrincipalPoint)) + " px from the image");
 }
 
 double medianValidDepth(const DepthImage& depth)

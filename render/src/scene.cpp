@@ -453,17 +453,6 @@ ObjectRender renderObjectAlone(const Mesh& mesh, const Pose& pose, const Intrins
   }
   if (i0 > i1 || j0 > j1)
     return r;
-  // Intrinsics::validate refuses a principal point more than one window size outside the
-  // window: a small object far from the image centre gets its window widened towards it
-  // (background only, the object's pixels are the same).
-  if (K.cx < i0)
-    i0 = std::min(i0, int(std::floor((i1 + 1 + K.cx) / 2)));
-  else if (K.cx > i1)
-    i1 = std::max(i1, int(std::ceil(i0 + (K.cx - i0) / 2)));
-  if (K.cy < j0)
-    j0 = std::min(j0, int(std::floor((j1 + 1 + K.cy) / 2)));
-  else if (K.cy > j1)
-    j1 = std::max(j1, int(std::ceil(j0 + (K.cy - j0) / 2)));
   Intrinsics Kc = K;
   Kc.cx = K.cx - i0;
   Kc.cy = K.cy - j0;
