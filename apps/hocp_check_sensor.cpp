@@ -5,10 +5,10 @@
 // and the result is compared with the real scan: valid-pixel fractions overall and near
 // depth discontinuities, the side of the missing-depth bands next to foreground edges
 // (projector shadow), and the depth step versus depth (distinct depth values).
+#include <hocp/render/pcl_conversions.h>
 #include <hocp/render/rasterizer.h>
 #include <hocp/render/sensor_model.h>
 
-#include <pcl/io/pcd_io.h>
 #include <pcl/point_types.h>
 
 #include <algorithm>
@@ -213,12 +213,15 @@ int main(int argc, char** argv)
   }
 
   pcl::PointCloud<pcl::PointXYZ> cloud;
-  if (pcl::io::loadPCDFile(pcd, cloud) != 0) {
-    std::cerr << "hocp_check_sensor: cannot read '" << pcd << "'\n";
+  try {
+    cloud = loadPcdXyz(pcd, "--pcd"); // checks the header first: PCL can crash on a foreign file
+  } catch (const std::exception& e) {
+    std::cerr << "hocp_check_sensor: " << e.what() << "\n";
     return 1;
   }
   if (cloud.width != 640 || cloud.height != 480) {
-    std::cerr << "hocp_check_sensor: '" << pcd << "' is not an organized 640x480 cloud\n";
+    std::cerr << "hocp_check_sensor: --pcd '" << pcd << "' is not an organized 640x480 cloud (it is "
+              << cloud.width << "x" << cloud.height << ")\n";
     return 1;
   }
   try {
@@ -239,6 +242,10 @@ int main(int argc, char** argv)
         if (std::isfinite(p.z) && p.z > 0)
           real(x, y) = p.z;
       }
+    const double median_z = medianValidDepth(real);
+    if (median_z == 0)
+      throw Error("--pcd '" + pcd + "' has no valid point (every z is NaN or <= 0)");
+    checkDepthUnits(median_z, "--pcd '" + pcd + "'"); // the sensor model works in metres
     const Mesh mesh = meshFromDepth(real, K);
     const DepthImage clean = DepthRenderer(K).render(mesh, Pose::Identity());
     const DepthImage sim = applyKinectV1(clean, K, opt);

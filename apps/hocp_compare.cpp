@@ -12,8 +12,6 @@
 #include <hocp/render/cloud_renderer.h>
 #include <hocp/render/pcl_conversions.h>
 
-#include <pcl/io/pcd_io.h>
-
 #include <algorithm>
 #include <cctype>
 #include <cmath>
@@ -83,15 +81,6 @@ struct SceneData {
   pcl::PointCloud<pcl::PointXYZ>::Ptr organized; ///< the PCD's points (null for a PNG)
 };
 
-double medianDepth(const DepthImage& depth)
-{
-  std::vector<double> z;
-  for (float v : depth.data)
-    if (v > 0 && std::isfinite(v))
-      z.push_back(v);
-  return z.empty() ? 0 : eval::median(z);
-}
-
 /** Median distance (pixels) between the pixel of each valid point and where K projects it. */
 double reprojectionError(const pcl::PointCloud<pcl::PointXYZ>& cloud, const Intrinsics& K)
 {
@@ -141,9 +130,8 @@ SceneData loadPcdScene(const cli::Args& args)
   requireFile("scene", path);
   if (lowerExtension(path) != ".pcd")
     throw Error("scene '" + path + "': --scene takes an organized .pcd (use --depth for a depth PNG)");
-  auto cloud = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
-  if (pcl::io::loadPCDFile(path, *cloud) < 0 || cloud->empty())
-    throw Error("scene '" + path + "': not a readable PCD with x, y, z points");
+  // The guarded loader: PCL's own can crash on a file that is not a PCD.
+  auto cloud = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>(loadPcdXyz(path, "scene"));
   if (cloud->height <= 1 || !cloud->isOrganized())
     throw Error("scene '" + path + "' is not organized (" + std::to_string(cloud->width) + " x " +
                 std::to_string(cloud->height) +
@@ -167,12 +155,16 @@ SceneData loadPcdScene(const cli::Args& args)
       if (std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z) && p.z > 0)
         s.depth(x, y) = p.z;
     }
-  const double mz = medianDepth(s.depth);
+  const double mz = medianValidDepth(s.depth);
   if (mz == 0)
     throw Error("scene '" + path + "' has no valid point (every z is NaN or <= 0)");
-  if (mz > 20)
-    throw Error("scene '" + path + "': the median depth is " + fixed(mz, 1) +
-                ", more than 20 m away: the cloud is probably in millimetres. Pass --scene-units mm to convert it");
+  try {
+    checkDepthUnits(mz, "scene '" + path + "' (--scene-units " + units + ")");
+  }
+  catch (const Error& e) {
+    throw Error(std::string(e.what()) + (mz > 20 ? ". Pass --scene-units mm to convert it"
+                                                 : units == "mm" ? ". Drop --scene-units mm if it is in metres" : ""));
+  }
   if (args.has("--camera"))
     s.K = apps::readCameraArg(args.str("--camera"), w, h);
   else {
@@ -214,12 +206,11 @@ SceneData loadPngScene(const cli::Args& args)
     throw std::invalid_argument("--depth-scale must be positive");
   s.depth = bop::readDepthPng(path, scale);
   s.K = apps::readCameraArg(args.str("--camera"), s.depth.width, s.depth.height);
-  const double mz = medianDepth(s.depth);
+  const double mz = medianValidDepth(s.depth);
   if (mz == 0)
     throw Error("depth image '" + path + "' has no depth (every pixel is 0)");
-  if (mz > 20)
-    throw Error("depth image '" + path + "': the median depth is " + fixed(mz, 1) + " m with --depth-scale " +
-                args.str("--depth-scale", "1") + " (PNG value * scale = millimetres): check the scale");
+  checkDepthUnits(mz, "depth image '" + path + "' with --depth-scale " + args.str("--depth-scale", "1") +
+                          " (PNG value * scale = millimetres)");
   return s;
 }
 
@@ -249,6 +240,7 @@ eval::ObjectModel loadCloudModel(const std::string& path, LengthUnit unit, bool 
   PointCloudModel cloud = loadPointCloudModel(path, unit);
   if (cloud.name.empty())
     cloud.name = fs::path(path).stem().string();
+  apps::checkModelDiameter(cloud.diameter(), "model '" + path + "'");
   return eval::makeObjectModel(1, cloud, symmetric);
 }
 
@@ -260,6 +252,7 @@ eval::ObjectModel loadModel(const std::string& path, LengthUnit unit, bool symme
     return loadCloudModel(path, unit, symmetric);
   Mesh mesh = loadMesh(path, unit);
   const double d = mesh.diameter();
+  apps::checkModelDiameter(d, "model '" + path + "'");
   return eval::makeObjectModel(1, std::move(mesh), d, symmetric);
 }
 
@@ -314,9 +307,15 @@ Pose parseGroundTruth(const cli::Args& args)
   const std::string units = args.str("--gt-units", "auto");
   if (units != "mm" && units != "m" && units != "auto")
     throw std::invalid_argument("--gt-units must be mm, m or auto");
+  if (units == "m" && t.norm() > 20)
+    throw Error(what + ": t is " + fixed(t.norm(), 1) + " m from the camera with --gt-units m: it is probably "
+                "millimetres (give --gt-units mm or auto)");
   const bool mm = units == "mm" || (units == "auto" && t.norm() > 20);
   if (mm)
     t *= 1e-3;
+  if (units == "mm" && t.norm() < 0.05)
+    throw Error(what + ": t is " + fixed(t.norm() * 1e3, 2) + " mm from the camera with --gt-units mm: it is "
+                "probably metres (give --gt-units m or auto)");
   Pose gt = Pose::Identity();
   gt.linear() = Eigen::Quaterniond(R).normalized().toRotationMatrix(); // re-orthonormalised
   gt.translation() = t;
@@ -429,7 +428,7 @@ int run(const cli::Args& args)
 
   std::printf("hocp_compare: scene %dx%d (median depth %.3f m), box %d,%d %dx%d with %zu points;\n"
               "model '%s': %zu points, diameter %.1f mm%s\n",
-              scene.K.width, scene.K.height, medianDepth(scene.depth), box.x, box.y, box.width, box.height,
+              scene.K.width, scene.K.height, medianValidDepth(scene.depth), box.x, box.y, box.width, box.height,
               crop->size(), model.mesh.name.c_str(), model.cloud->size(), model.diameter * 1e3,
               model.mesh.triangles.empty() ? " (point cloud)" : "");
   if (gt) {

@@ -17,14 +17,11 @@
 #include <hocp/render/cloud_renderer.h>
 #include <hocp/render/pcl_conversions.h>
 
-#include <pcl/io/pcd_io.h>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <limits>
 #include <random>
 #include <sstream>
@@ -72,40 +69,41 @@ SceneInput loadScene(const hocp::cli::Args& args)
     throw std::invalid_argument("give exactly one of --scene CLOUD.pcd and --depth DEPTH.png");
   if (args.has("--scene")) {
     const std::string path = args.required("--scene");
-    if (!std::ifstream(path).good())
-      throw Error("cannot open scene '" + path + "'");
-    pcl::PointCloud<pcl::PointXYZ> cloud;
-    if (pcl::io::loadPCDFile(path, cloud) < 0)
-      throw Error("scene '" + path + "' could not be read as a PCD file");
+    // The guarded loader: PCL's own can crash on a file that is not a PCD.
+    const pcl::PointCloud<pcl::PointXYZ> cloud = hocp::loadPcdXyz(path, "scene");
     if (cloud.height <= 1 || cloud.width <= 1)
       throw Error("scene '" + path + "' is not organized (" + std::to_string(cloud.width) + " x " +
                   std::to_string(cloud.height) + "): an image-shaped cloud is needed");
     s.depth = hocp::DepthImage(int(cloud.width), int(cloud.height), 0.f);
     std::vector<Eigen::Vector3f> pts(cloud.size());
-    double zsum = 0;
-    std::size_t n = 0;
     for (std::size_t i = 0; i < cloud.size(); ++i) {
       const auto& p = cloud[i];
       pts[i] = Eigen::Vector3f(p.x, p.y, p.z);
-      if (std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z) && p.z > 0) {
+      if (std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z) && p.z > 0)
         s.depth.data[i] = p.z;
-        zsum += p.z;
-        ++n;
-      }
       else
         pts[i].setConstant(std::numeric_limits<float>::quiet_NaN());
     }
-    if (n == 0)
-      throw Error("scene '" + path + "' has no valid point");
-    if (zsum / n > 50)
-      throw Error("scene '" + path + "': mean depth " + std::to_string(zsum / n) + ": points must be metres");
+    const double median_z = hocp::medianValidDepth(s.depth);
+    if (median_z == 0)
+      throw Error("scene '" + path + "' has no valid point (every z is NaN or <= 0)");
+    hocp::checkDepthUnits(median_z, "scene '" + path + "' (points must be metres)");
     if (args.has("--camera"))
       s.K = hocp::apps::readCameraArg(args.str("--camera"), s.depth.width, s.depth.height, 0.0);
     else
       s.K = hocp::detail::fitIntrinsics(pts, s.depth.width, s.depth.height);
   }
   else {
-    s.depth = hocp::bop::readDepthPng(args.required("--depth"), args.num("--depth-scale", 1.0));
+    const std::string path = args.required("--depth");
+    const double scale = args.num("--depth-scale", 1.0);
+    if (!(scale > 0) || !std::isfinite(scale))
+      throw std::invalid_argument("--depth-scale must be a positive number (PNG value * S = millimetres)");
+    s.depth = hocp::bop::readDepthPng(path, scale);
+    const double median_z = hocp::medianValidDepth(s.depth);
+    if (median_z == 0)
+      throw Error("depth image '" + path + "' has no depth (every pixel is 0)");
+    hocp::checkDepthUnits(median_z, "depth image '" + path + "' with --depth-scale " + args.str("--depth-scale", "1") +
+                                        " (PNG value * scale = millimetres)");
     s.K = hocp::apps::readCameraArg(args.required("--camera"), s.depth.width, s.depth.height, 0.5);
   }
   return s;
@@ -149,9 +147,7 @@ Object loadObject(const hocp::cli::Args& args, const hocp::Pose& gt)
     }
     o.model = hocp::eval::makeObjectModel(0, cloud, false, &vp);
   }
-  if (o.diameter > 5)
-    throw Error("model '" + o.name + "' is " + std::to_string(o.diameter) +
-                " units across: lengths must be metres (use --units mm)");
+  hocp::apps::checkModelDiameter(o.diameter, "model '" + o.name + "'");
   return o;
 }
 
@@ -238,9 +234,17 @@ int main(int argc, char** argv)
       std::printf("%s", kUsage);
       return 0;
     }
+    // The report's file, checked before the trials (minutes to hours).
     const std::string out = args.str("--out");
-    if (!out.empty() && std::filesystem::exists(out) && !args.has("--overwrite"))
-      throw std::invalid_argument("'" + out + "' exists (use --overwrite to replace it)");
+    if (!out.empty()) {
+      const std::filesystem::path dir = std::filesystem::path(out).parent_path();
+      if (std::filesystem::is_directory(out))
+        throw std::invalid_argument("--out '" + out + "' is a folder; give a file name (e.g. report.md)");
+      if (std::filesystem::exists(out) && !args.has("--overwrite"))
+        throw std::invalid_argument("'" + out + "' exists (use --overwrite to replace it)");
+      if (!dir.empty() && !std::filesystem::is_directory(dir))
+        throw std::invalid_argument("--out '" + out + "': no folder '" + dir.string() + "'");
+    }
     const int trials = int(args.num("--trials", 10));
     if (trials < 1 || trials > 100000)
       throw std::invalid_argument("--trials must be 1..100000");

@@ -7,6 +7,7 @@
 #include <hocp/eval/bop.h>
 #include <hocp/registration/ihf.h>
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <string>
@@ -17,7 +18,9 @@ namespace {
 const char* kUsage =
     "usage: hocp_register --forest F.ihf --depth D.png --camera CAM --box x,y,w,h [options]\n"
     "  --camera CAM          BOP camera.json (fx, fy, cx, cy, width, height) or fx,fy,cx,cy\n"
-    "  --depth-scale S       PNG value * S = millimetres (default 1, as in BOP)\n"
+    "  --box x,y,w,h         coarse 2D box of the object (pixels; w, h >= 1, at least partly in the image)\n"
+    "  --depth-scale S       PNG value * S = millimetres (default 1, as in BOP; depth whose median\n"
+    "                        is beyond 20 m or nearer than 5 cm is refused as the wrong unit)\n"
     "  --iterations K        refinement iterations (default 5)\n"
     "  --ihf-options k=v,... other inference options, e.g. stride=6,silhouette_mask=1\n"
     "  --overlay OUT.png     depth image with the pose outline of every iteration (legend k0, k1, ...)\n"
@@ -55,13 +58,32 @@ int main(int argc, char** argv)
     for (const auto& o : outputs)
       if (std::filesystem::exists(o) && !args.has("--overwrite"))
         throw std::invalid_argument("'" + o + "' exists (use --overwrite to replace it)");
-    const auto model = IhfModel::load(args.required("--forest"));
-    const DepthImage depth = bop::readDepthPng(args.required("--depth"), args.num("--depth-scale", 1.0));
-    const Intrinsics K = apps::readCameraArg(args.required("--camera"), depth.width, depth.height);
+    // The cheap checks first: the box, then the depth and camera, then the forest.
     const auto b = args.list("--box", {});
     if (b.size() != 4)
       throw std::invalid_argument("--box takes x,y,w,h");
+    for (double v : b)
+      if (v != std::floor(v) || std::abs(v) > 1e6)
+        throw std::invalid_argument("--box takes whole pixels x,y,w,h");
     const Box box{int(b[0]), int(b[1]), int(b[2]), int(b[3])};
+    const std::string given = args.str("--box");
+    if (box.empty())
+      throw std::invalid_argument("--box " + given + " is empty: w and h must be >= 1");
+    const double depth_scale = args.num("--depth-scale", 1.0);
+    if (!(depth_scale > 0) || !std::isfinite(depth_scale))
+      throw std::invalid_argument("--depth-scale must be a positive number (PNG value * S = millimetres)");
+    const std::string depth_path = args.required("--depth");
+    const DepthImage depth = bop::readDepthPng(depth_path, depth_scale);
+    const double median_z = medianValidDepth(depth);
+    if (median_z == 0)
+      throw Error("depth image '" + depth_path + "' has no depth (every pixel is 0)");
+    checkDepthUnits(median_z, "depth image '" + depth_path + "' with --depth-scale " + args.str("--depth-scale", "1") +
+                                  " (PNG value * scale = millimetres)");
+    const Intrinsics K = apps::readCameraArg(args.required("--camera"), depth.width, depth.height);
+    if (box.clipped(depth.width, depth.height).empty())
+      throw Error("--box " + given + " lies outside the " + std::to_string(depth.width) + "x" +
+                  std::to_string(depth.height) + " depth image '" + depth_path + "'");
+    const auto model = IhfModel::load(args.required("--forest"));
     const IhfResult r = IhfEstimator(model, io).estimate(depth, K, box);
     if (!r.ok) {
       std::fprintf(stderr, "hocp_register: no pose: %s\n", r.error.c_str());

@@ -10,6 +10,8 @@
 #include <cstdio>
 #include <filesystem>
 
+#include <unistd.h>
+
 namespace {
 
 const char* kUsage =
@@ -34,7 +36,8 @@ const char* kUsage =
     "  --trees T --depth D --min-leaf M --templates K --thresholds T\n"
     "                        forest (default 3, 25, 15, 20, 15)\n"
     "  --seed S --threads T  (same seed = same forest for any thread count)\n"
-    "  --overwrite           replace an existing output file\n";
+    "  --overwrite           replace an existing output file (the output's folder must exist and\n"
+    "                        be writable; this is checked before training)\n";
 
 } // namespace
 
@@ -56,9 +59,20 @@ int main(int argc, char** argv)
       throw std::invalid_argument("give exactly one of --model MESH and --cloud-model CLOUD");
     const bool from_cloud = args.has("--cloud-model");
     const std::string model_path = from_cloud ? args.required("--cloud-model") : args.required("--model");
+    // The output is checked before training, which can take hours.
     const std::string out = args.required("--out");
-    if (std::filesystem::exists(out) && !args.has("--overwrite"))
-      throw std::invalid_argument("'" + out + "' exists (use --overwrite to replace it)");
+    {
+      namespace fs = std::filesystem;
+      const fs::path dir = fs::path(out).parent_path();
+      if (fs::is_directory(out))
+        throw std::invalid_argument("--out '" + out + "' is a folder; give a file name (e.g. object.ihf)");
+      if (fs::exists(out) && !args.has("--overwrite"))
+        throw std::invalid_argument("'" + out + "' exists (use --overwrite to replace it)");
+      if (!dir.empty() && !fs::is_directory(dir))
+        throw std::invalid_argument("--out '" + out + "': no folder '" + dir.string() + "'");
+      if (::access(dir.empty() ? "." : dir.c_str(), W_OK) != 0)
+        throw Error("--out '" + out + "': the folder '" + (dir.empty() ? "." : dir.string()) + "' is not writable");
+    }
     const LengthUnit unit = apps::parseUnitsArg(args.str("--units", "auto"));
     Mesh mesh;
     PointCloudModel cloud;
@@ -66,6 +80,7 @@ int main(int argc, char** argv)
       cloud = loadPointCloudModel(model_path, unit);
     else
       mesh = loadMesh(model_path, unit);
+    apps::checkModelDiameter(from_cloud ? cloud.diameter() : mesh.diameter(), "model '" + model_path + "'");
 
     IhfTrainingOptions o;
     o.views.level = int(args.num("--level", o.views.level));

@@ -7,6 +7,7 @@
 #include <Eigen/Geometry>
 
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -55,7 +56,12 @@ Intrinsics readCameraArg(const std::string& spec, int width, int height, double 
     K.cx = v[2];
     K.cy = v[3];
   }
-  K.validate();
+  try {
+    K.validate();
+  }
+  catch (const Error& e) { // name the argument: "invalid intrinsics" alone does not say which
+    throw Error("--camera '" + spec + "': " + e.what());
+  }
   return K;
 }
 
@@ -115,6 +121,18 @@ LengthUnit parseUnitsArg(const std::string& value)
   if (value == "auto")
     return LengthUnit::Auto;
   throw std::invalid_argument("--units must be mm, m or auto, not '" + value + "'");
+}
+
+void checkModelDiameter(double diameter_m, const std::string& what)
+{
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.4g", diameter_m * 1e3);
+  if (diameter_m < 0.005)
+    throw Error(what + " is " + buf + " mm across: it is probably in metres, read as millimetres (give --units m "
+                "or auto)");
+  if (diameter_m > 5)
+    throw Error(what + " is " + buf + " mm across: it is probably in millimetres, read as metres (give --units mm "
+                "or auto)");
 }
 
 } // namespace hocp::apps

@@ -9,9 +9,9 @@
 #include <hocp/registration/ihf.h>
 #include <hocp/registration/impl/ihf_registration.hpp> // hocp::detail::fitIntrinsics
 #include <hocp/render/atomic_file.h>
+#include <hocp/render/pcl_conversions.h>
 #include <hocp/render/synthetic.h>
 
-#include <pcl/io/pcd_io.h>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 #include <pcl/visualization/pcl_visualizer.h>
@@ -98,20 +98,8 @@ void checkDisplay()
 
 Scene readPcdScene(const std::string& path, const std::string& camera)
 {
-  if (!std::filesystem::is_regular_file(path))
-    throw Error("--scene '" + path + "': no such file");
-  // The header first: PCL's loader can crash on a file that is not a PCD at all.
-  pcl::PCLPointCloud2 header;
-  bool xyz[3] = {false, false, false};
-  if (pcl::PCDReader().readHeader(path, header) >= 0)
-    for (const auto& f : header.fields)
-      for (int i = 0; i < 3; ++i)
-        xyz[i] = xyz[i] || f.name == std::string(1, char('x' + i));
-  if (!xyz[0] || !xyz[1] || !xyz[2] || std::size_t(header.width) * header.height == 0)
-    throw Error("--scene '" + path + "': not a PCD file with x, y, z fields and points");
-  pcl::PointCloud<pcl::PointXYZ> cloud;
-  if (pcl::io::loadPCDFile(path, cloud) < 0)
-    throw Error("--scene '" + path + "': not a readable PCD file");
+  // The guarded loader: PCL's own can crash on a file that is not a PCD at all.
+  const pcl::PointCloud<pcl::PointXYZ> cloud = loadPcdXyz(path, "--scene");
   if (!cloud.isOrganized() || cloud.width < 2)
     throw Error("--scene '" + path + "' is not an organized cloud (" + std::to_string(cloud.width) + "x" +
                 std::to_string(cloud.height) + "): hocp_view needs the sensor's width x height layout");
@@ -127,11 +115,9 @@ Scene readPcdScene(const std::string& path, const std::string& camera)
       s.points[i].setConstant(std::numeric_limits<float>::quiet_NaN());
   }
   if (z.empty())
-    throw Error("--scene '" + path + "' has no valid point");
+    throw Error("--scene '" + path + "' has no valid point (every z is NaN or <= 0)");
   std::nth_element(z.begin(), z.begin() + z.size() / 2, z.end());
-  if (z[z.size() / 2] > 20)
-    throw Error("--scene '" + path + "': median depth " + std::to_string(z[z.size() / 2]) +
-                "; the cloud must be in metres, not millimetres");
+  checkDepthUnits(z[z.size() / 2], "--scene '" + path + "' (points must be metres)");
   const int w = int(cloud.width), h = int(cloud.height);
   s.K = camera.empty() ? hocp::detail::fitIntrinsics(s.points, w, h) : apps::readCameraArg(camera, w, h, 0.0);
   return s;
@@ -333,6 +319,9 @@ int main(int argc, char** argv)
       const auto b = args.list("--box", {});
       if (b.size() != 4 || b[2] < 1 || b[3] < 1)
         throw std::invalid_argument("--box takes x,y,w,h with w, h >= 1");
+      for (double v : b)
+        if (v != std::floor(v) || std::abs(v) > 1e6)
+          throw std::invalid_argument("--box takes whole pixels x,y,w,h");
       box = Box{int(b[0]), int(b[1]), int(b[2]), int(b[3])};
     }
     const double depth_scale = args.num("--depth-scale", 1.0);
@@ -350,13 +339,22 @@ int main(int argc, char** argv)
       in.model = IhfModel::load(args.str("--forest"));
       in.box = box;
       if (args.has("--depth")) {
-        DepthImage depth = bop::readDepthPng(args.str("--depth"), depth_scale);
+        const std::string path = args.str("--depth");
+        DepthImage depth = bop::readDepthPng(path, depth_scale);
+        const double median_z = medianValidDepth(depth);
+        if (median_z == 0)
+          throw Error("--depth '" + path + "' has no depth (every pixel is 0)");
+        checkDepthUnits(median_z, "--depth '" + path + "' with --depth-scale " + args.str("--depth-scale", "1") +
+                                      " (PNG value * scale = millimetres)");
         in.scene.K = apps::readCameraArg(args.str("--camera"), depth.width, depth.height);
         in.scene.points = depthToPoints(depth, in.scene.K);
         in.scene.depth = std::move(depth);
       }
       else
         in.scene = readPcdScene(args.str("--scene"), args.str("--camera"));
+      if (in.box.clipped(in.scene.K.width, in.scene.K.height).empty())
+        throw Error("--box " + args.str("--box") + " lies outside the " + std::to_string(in.scene.K.width) + "x" +
+                    std::to_string(in.scene.K.height) + " scene");
     }
     if (gt)
       in.gt = gt;
