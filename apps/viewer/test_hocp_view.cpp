@@ -17,6 +17,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -24,6 +25,8 @@
 #include <iterator>
 #include <memory>
 #include <sstream>
+#include <string>
+#include <vector>
 
 using namespace hocp;
 namespace fs = std::filesystem;
@@ -71,6 +74,54 @@ struct Data {
 };
 
 const fs::path* g_data_dir = nullptr;
+
+void writeText(const fs::path& p, const std::string& text) { std::ofstream(p, std::ios::binary) << text; }
+
+/** The bad inputs of the refusal table, each wrong in one way, next to the good ones:
+ *  scenes (no points, NaN only, JSON named .pcd, millimetres, all-zero depth, metres stored
+ *  as millimetres), cameras (cut short, no cx and cy, fx -1, cx 1e9), forests (JSON, half a
+ *  file, one byte flipped, format version 2). */
+void writeBadInputs(const Data& d, const DepthImage& depth, const Intrinsics& K)
+{
+  const fs::path& dir = d.dir;
+  writeText(dir / "empty.pcd", "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n"
+                               "WIDTH 0\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 0\nDATA ascii\n");
+  pcl::PointCloud<pcl::PointXYZ> nan(64, 48, pcl::PointXYZ(NAN, NAN, NAN));
+  nan.is_dense = false;
+  pcl::io::savePCDFileBinary((dir / "nan.pcd").string(), nan);
+  writeText(dir / "foreign.pcd", "{\"fx\": 572.4, \"points\": [1, 2, 3]}\n");
+  auto mm = depthToCloud(d.scene->depth, d.scene->K);
+  for (auto& p : mm->points)
+    p.getVector3fMap() *= 1e3f;
+  pcl::io::savePCDFileBinary((dir / "scene_mm.pcd").string(), *mm);
+  pcl::io::savePCDFileBinary((dir / "unorganized.pcd").string(),
+                             *depthToCloud(d.scene->depth, d.scene->K, d.scene->object_box));
+  bop::writeDepthPng((dir / "zero.png").string(), DepthImage(depth.width, depth.height, 0.f));
+  DepthImage metres = depth;
+  for (float& z : metres.data)
+    z *= 1e-3f; // written as round(z in metres) millimetres
+  bop::writeDepthPng((dir / "m_as_mm.png").string(), metres);
+  auto camera = [&](double fx, double cx) {
+    std::ostringstream s;
+    s.precision(10);
+    s << "{\"fx\": " << fx << ", \"fy\": " << K.fy << ", \"cx\": " << cx << ", \"cy\": " << K.cy
+      << ", \"width\": " << K.width << ", \"height\": " << K.height << "}\n";
+    return s.str();
+  };
+  writeText(dir / "camera_fx_neg.json", camera(-1, K.cx));
+  writeText(dir / "camera_cx_huge.json", camera(K.fx, 1e9));
+  writeText(dir / "camera_malformed.json", "{\"fx\": 572.4, \"fy\": ");
+  writeText(dir / "camera_nokeys.json", "{\"fx\": 572.4, \"fy\": 573.6}");
+  const std::string forest = readAll((dir / "demo.ihf").string());
+  writeText(dir / "foreign.ihf", "{\"forest\": \"no, a JSON file\"}\n");
+  writeText(dir / "truncated.ihf", forest.substr(0, forest.size() / 2));
+  std::string flipped = forest;
+  flipped[flipped.size() / 2] = char(flipped[flipped.size() / 2] ^ 0x01);
+  writeText(dir / "flipped.ihf", flipped);
+  std::string future = forest;
+  future[8] = 2; // the uint32 format version after the 8-byte magic, little-endian
+  writeText(dir / "future.ihf", future);
+}
 
 const Data& data()
 {
@@ -127,6 +178,8 @@ const Data& data()
     d->pcd.object_box = s.object_box;
     d->pcd.box = box;
     d->pcd.args = d->forest + " --scene " + quoted((d->dir / "scene.pcd").string()) + boxArg(box);
+
+    writeBadInputs(*d, crop, Kc);
 
     std::ostringstream gt;
     gt.precision(9);
@@ -284,37 +337,69 @@ TEST(HocpView, BadInputIsRefusedWithAReasonAndNoOutput)
   const std::string depth = " --depth " + quoted((d.dir / "depth.png").string());
   const std::string camera = " --camera " + quoted((d.dir / "camera.json").string());
   const std::string box = boxArg(d.depth.box);
+  auto file = [&](const std::string& name) { return (d.dir / name).string(); };
+  auto named = [&](const std::string& name) { return "'" + file(name) + "'"; }; // as messages quote it
+  const std::string forest = depth + camera + box + to; // all but the forest
+  const std::string scene = d.forest + box + to;         // all but the scene
   struct Case {
     std::string args;
     int code;
-    std::string says;
+    std::vector<std::string> says; ///< all of them appear in the message
   };
   const std::vector<Case> cases = {
-      {d.depth.args + " --scene " + quoted((d.dir / "scene.pcd").string()) + to, 2, "either --depth"},
-      {d.forest + depth + camera + to, 2, "--box"},
-      {d.forest + depth + box + to, 2, "--depth needs --camera"},
-      {depth + camera + box + to, 2, "--forest"},
-      {d.depth.args + " --gt 1,0,0,0,1,0,0,0,1,0,0" + to, 2, "12 numbers"},
-      {d.depth.args + " --gt 1,0,0,0,2,0,0,0,1,0,0,0.8" + to, 2, "not a rotation"},
-      {d.depth.args + " --gt 1,0,0,0,1,0,0,0,1,0,0,800" + to, 2, "millimetres"},
-      {d.depth.args + " --gt " + quoted((d.dir / "camera.json").string()) + to, 2, "camera.json"},
-      {d.depth.args + " --gt " + quoted((d.dir / "no_gt.txt").string()) + to, 2, "no file"},
-      {d.depth.args + " --size 10x10" + to, 2, "--size"},
-      {d.depth.args + " --depth-scale -1" + to, 2, "--depth-scale"},
-      {d.depth.args + " --screenshot " + quoted((d.dir / "x.jpg").string()), 2, ".png"},
-      {d.depth.args + " --screenshot " + quoted((d.dir / "no/such/dir/x.png").string()), 2, "no folder"},
-      {"--forest " + quoted((d.dir / "missing.ihf").string()) + depth + camera + box + to, 1, "missing.ihf"},
-      {d.forest + " --scene " + quoted((d.dir / "camera.json").string()) + box + to, 1, "camera.json"},
-      {d.forest + depth + " --camera 1,2,3" + box + to, 2, "fx,fy,cx,cy"},
+      {d.depth.args + " --scene " + quoted((d.dir / "scene.pcd").string()) + to, 2, {"either --depth"}},
+      {d.forest + depth + camera + to, 2, {"--box"}},
+      {d.forest + depth + box + to, 2, {"--depth needs --camera"}},
+      {depth + camera + box + to, 2, {"--forest"}},
+      {d.depth.args + " --gt 1,0,0,0,1,0,0,0,1,0,0" + to, 2, {"12 numbers"}},
+      {d.depth.args + " --gt 1,0,0,0,2,0,0,0,1,0,0,0.8" + to, 2, {"not a rotation"}},
+      {d.depth.args + " --gt 1,0,0,0,1,0,0,0,1,0,0,800" + to, 2, {"millimetres"}},
+      {d.depth.args + " --gt " + quoted((d.dir / "camera.json").string()) + to, 2, {"camera.json"}},
+      {d.depth.args + " --gt " + quoted((d.dir / "no_gt.txt").string()) + to, 2, {"no file"}},
+      {d.depth.args + " --size 10x10" + to, 2, {"--size"}},
+      {d.depth.args + " --depth-scale -1" + to, 2, {"--depth-scale"}},
+      {d.depth.args + " --screenshot " + quoted((d.dir / "x.jpg").string()), 2, {".png"}},
+      {d.depth.args + " --screenshot " + quoted((d.dir / "no/such/dir/x.png").string()), 2, {"no folder"}},
+      {"--forest " + quoted((d.dir / "missing.ihf").string()) + depth + camera + box + to, 1, {"missing.ihf"}},
+      {d.forest + " --scene " + quoted((d.dir / "camera.json").string()) + box + to, 1, {"camera.json"}},
+      {d.forest + depth + " --camera 1,2,3" + box + to, 2, {"fx,fy,cx,cy"}},
       // The camera.json is for the cropped image: the PCD's 640x480 does not match it.
-      {d.pcd.args + camera + to, 1, "images"},
-      {d.depth.args + " --ihf-options nonsense=1" + to, 1, "nonsense"},
-      {"--demo" + depth + to, 2, "--demo"},
+      {d.pcd.args + camera + to, 1, {"images"}},
+      {d.depth.args + " --ihf-options nonsense=1" + to, 1, {"nonsense"}},
+      {"--demo" + depth + to, 2, {"--demo"}},
+      // Scenes.
+      {scene + " --scene " + quoted(file("empty.pcd")), 1, {named("empty.pcd"), "holds no points"}},
+      {scene + " --scene " + quoted(file("nan.pcd")), 1, {named("nan.pcd"), "no valid point"}},
+      {scene + " --scene " + quoted(file("foreign.pcd")), 1, {named("foreign.pcd"), "no x, y and z fields"}},
+      {scene + " --scene " + quoted(file("scene_mm.pcd")), 1, {named("scene_mm.pcd"), "millimetres given as metres"}},
+      {scene + " --scene " + quoted(file("unorganized.pcd")), 1, {named("unorganized.pcd"), "not an organized"}},
+      {scene + camera + " --depth " + quoted(file("zero.png")), 1, {named("zero.png"), "has no depth"}},
+      {scene + camera + " --depth " + quoted(file("m_as_mm.png")), 1,
+       {named("m_as_mm.png"), "nearer than 5 cm", "metres stored where millimetres"}},
+      {d.depth.args + " --depth-scale 1000" + to, 1, {named("depth.png"), "--depth-scale 1000", "more than 20 m"}},
+      // Boxes.
+      {d.forest + depth + camera + " --box 10,10,0,40" + to, 2, {"--box", "w, h >= 1"}},
+      {d.forest + depth + camera + " --box 5000,10,40,40" + to, 1, {"--box 5000,10,40,40 lies outside the"}},
+      // Cameras.
+      {d.forest + depth + box + to + " --camera " + quoted(file("camera_malformed.json")), 1,
+       {named("camera_malformed.json"), "parse error"}},
+      {d.forest + depth + box + to + " --camera " + quoted(file("camera_nokeys.json")), 1,
+       {named("camera_nokeys.json"), "'cx' not found"}},
+      {d.forest + depth + box + to + " --camera " + quoted(file("camera_fx_neg.json")), 1,
+       {named("camera_fx_neg.json"), "focal lengths must be positive"}},
+      {d.forest + depth + box + to + " --camera " + quoted(file("camera_cx_huge.json")), 1,
+       {named("camera_cx_huge.json"), "principal point", "far outside"}},
+      // Forests.
+      {forest + " --forest " + quoted(file("foreign.ihf")), 1, {named("foreign.ihf"), "not a HoCP forest file"}},
+      {forest + " --forest " + quoted(file("truncated.ihf")), 1, {named("truncated.ihf"), "truncated"}},
+      {forest + " --forest " + quoted(file("flipped.ihf")), 1, {named("flipped.ihf"), "checksum mismatch"}},
+      {forest + " --forest " + quoted(file("future.ihf")), 1, {named("future.ihf"), "format version 2 is newer"}},
   };
   for (const Case& c : cases) {
     const Outcome r = view(c.args);
     EXPECT_EQ(r.code, c.code) << c.args << "\n" << r.err;
-    EXPECT_NE(r.err.find(c.says), std::string::npos) << c.args << "\n" << r.err;
+    for (const auto& says : c.says)
+      EXPECT_NE(r.err.find(says), std::string::npos) << "no '" << says << "' for " << c.args << "\n" << r.err;
     EXPECT_FALSE(fs::exists(shot)) << c.args;
   }
   // No X display: a clear reason instead of VTK aborting.

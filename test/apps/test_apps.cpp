@@ -1,9 +1,10 @@
-// The apps run as a user runs them: hocp_compare, hocp_register --overlay-each and
-// hocp_bench --overlays on data this program generates (`test_apps --make-data DIR`, the
-// ctest fixture apps_data): a generated object standing unoccluded on a table, its depth
-// PNG, camera.json, mesh PLY (mm) and ground truth, the scene as organized PCDs, a tiny
-// forest and a two-frame BOP dataset. The real Kinect scene of ../shared/data/pcl_milk
-// checks the PCD path with a point-cloud model.
+// The apps run as a user runs them: hocp_compare, hocp_register --overlay-each,
+// hocp_recover, hocp_train and hocp_bench --overlays on data this program generates
+// (`test_apps --make-data DIR`, the ctest fixture apps_data): a generated object standing
+// unoccluded on a table, its depth PNG, camera.json, mesh PLY (mm) and ground truth, the
+// scene as organized PCDs, a tiny forest and a two-frame BOP dataset; and bad inputs of
+// each kind (scenes, cameras, models, forests), which every app's refusal table runs. The
+// real Kinect scene of ../shared/data/pcl_milk checks the PCD path with a point-cloud model.
 #include "overlay.h"
 
 #include <hocp/eval/bop.h>
@@ -18,6 +19,8 @@
 
 #include <sys/wait.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -33,6 +36,7 @@ namespace {
 
 const fs::path kData = HOCP_APPS_TEST_DATA;
 const std::string kCompare = HOCP_COMPARE_EXE, kRegister = HOCP_REGISTER_EXE, kBench = HOCP_BENCH_EXE;
+const std::string kRecover = HOCP_RECOVER_EXE, kTrain = HOCP_TRAIN_EXE;
 
 // The scene every synthetic test uses: seed, no occluder, three distractors on the table.
 constexpr std::uint64_t kSceneSeed = 3;
@@ -60,19 +64,24 @@ std::string readText(const fs::path& p)
   return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
 }
 
-/** ASCII PLY in millimetres, as BOP stores its models. */
-void writePlyMm(const fs::path& p, const Mesh& m)
+/** ASCII PLY of `m` (metres) times `scale`: 1e3 writes millimetres, as BOP stores its
+ *  models; without faces, only the vertices (a point cloud). */
+void writePly(const fs::path& p, const Mesh& m, float scale, bool faces = true)
 {
   std::ostringstream s;
   s << "ply\nformat ascii 1.0\nelement vertex " << m.vertices.size()
-    << "\nproperty float x\nproperty float y\nproperty float z\nelement face " << m.triangles.size()
-    << "\nproperty list uchar int vertex_indices\nend_header\n";
+    << "\nproperty float x\nproperty float y\nproperty float z\n";
+  if (faces)
+    s << "element face " << m.triangles.size() << "\nproperty list uchar int vertex_indices\n";
+  s << "end_header\n";
   for (const auto& v : m.vertices)
-    s << v.x() * 1e3f << ' ' << v.y() * 1e3f << ' ' << v.z() * 1e3f << '\n';
-  for (const auto& t : m.triangles)
-    s << "3 " << t[0] << ' ' << t[1] << ' ' << t[2] << '\n';
+    s << v.x() * scale << ' ' << v.y() * scale << ' ' << v.z() * scale << '\n';
+  for (std::size_t i = 0; faces && i < m.triangles.size(); ++i)
+    s << "3 " << m.triangles[i][0] << ' ' << m.triangles[i][1] << ' ' << m.triangles[i][2] << '\n';
   writeText(p, s.str());
 }
+
+void writePlyMm(const fs::path& p, const Mesh& m) { writePly(p, m, 1e3f); }
 
 std::string cameraJson(const Intrinsics& K)
 {
@@ -87,6 +96,60 @@ std::string boxArg(const Box& b)
 {
   return std::to_string(b.x) + "," + std::to_string(b.y) + "," + std::to_string(b.width) + "," +
          std::to_string(b.height);
+}
+
+/** The bad inputs of the refusal tables: scenes, cameras, models and forests that are
+ *  wrong in one way each (next to the good ones makeData writes first). */
+void makeBadInputs(const fs::path& dir, const Mesh& object, const ClutteredScene& scene)
+{
+  const Intrinsics& K = scene.K;
+  // Scenes: a PCD of no points, an organized one of NaN only, JSON named .pcd, an all-zero
+  // depth PNG and one holding metres where millimetres belong (0.8 m stored as 1).
+  writeText(dir / "empty.pcd", "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n"
+                               "WIDTH 0\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 0\nDATA ascii\n");
+  pcl::PointCloud<pcl::PointXYZ> nan(64, 48, pcl::PointXYZ(NAN, NAN, NAN));
+  nan.is_dense = false;
+  pcl::io::savePCDFileBinary((dir / "scene_nan.pcd").string(), nan);
+  writeText(dir / "foreign.pcd", "{\"fx\": 572.4, \"points\": [1, 2, 3]}\n");
+  bop::writeDepthPng((dir / "depth_zero.png").string(), DepthImage(K.width, K.height, 0.f));
+  DepthImage metres = scene.depth;
+  for (float& z : metres.data)
+    z *= 1e-3f; // written as round(z in metres) millimetres
+  bop::writeDepthPng((dir / "depth_m_as_mm.png").string(), metres);
+  // Cameras: cut short, without cx and cy, a negative focal length, a principal point far away.
+  writeText(dir / "camera_malformed.json", "{\"fx\": 572.4, \"fy\": ");
+  writeText(dir / "camera_nokeys.json", "{\"fx\": 572.4, \"fy\": 573.6}");
+  Intrinsics bad = K;
+  bad.fx = -1;
+  writeText(dir / "camera_fx_neg.json", cameraJson(bad));
+  bad = K;
+  bad.cx = 1e9;
+  writeText(dir / "camera_cx_huge.json", cameraJson(bad));
+  // The ground truth in metres (gt_mm.txt has it in millimetres).
+  {
+    std::ostringstream s;
+    s.precision(12);
+    s << scene.object_pose.matrix() << "\n";
+    writeText(dir / "gt_m.txt", s.str());
+  }
+  // Models: in metres, 1.6 times larger (another object for forest.ihf), vertices only, 5 points.
+  writePly(dir / "object_m.ply", object, 1.f);
+  writePly(dir / "object_big_mm.ply", object, 1.6e3f);
+  writePly(dir / "no_faces.ply", object, 1e3f, false);
+  pcl::PointCloud<pcl::PointXYZ> five;
+  for (int i = 0; i < 5; ++i)
+    five.push_back(pcl::PointXYZ(0.01f * i, 0.02f * (i % 2), 0.03f * (i % 3)));
+  pcl::io::savePCDFileASCII((dir / "five_points.pcd").string(), five);
+  // Forests: not one at all, its first half, one byte flipped in the middle, format version 2.
+  const std::string forest = readText(dir / "forest.ihf");
+  writeText(dir / "foreign.ihf", "{\"forest\": \"no, a JSON file\"}\n");
+  writeText(dir / "truncated.ihf", forest.substr(0, forest.size() / 2));
+  std::string flipped = forest;
+  flipped[flipped.size() / 2] = char(flipped[flipped.size() / 2] ^ 0x01);
+  writeText(dir / "flipped.ihf", flipped);
+  std::string future = forest;
+  future[8] = 2; // the uint32 format version after the 8-byte magic, little-endian
+  writeText(dir / "future.ihf", future);
 }
 
 int makeData(const fs::path& dir)
@@ -126,6 +189,7 @@ int makeData(const fs::path& dir)
   to.forest.trees = 1;
   to.forest.max_depth = 12;
   trainIhf(object, to)->save((dir / "forest.ihf").string());
+  makeBadInputs(dir, object, *scene);
 
   // A BOP dataset of two frames (scene 1, images 0 and 1) of the object on a table.
   const fs::path bopdir = dir / "bop";
@@ -243,6 +307,52 @@ cv::Point2d colourCentroid(const cv::Mat& img, const cv::Rect& roi, const cv::Ve
   return n ? cv::Point2d(sx / n, sy / n) : cv::Point2d(-1, -1);
 }
 
+// The refusal tables: each case is a command line and what its message must say (the input
+// it names and what is wrong with it); every case must exit non-zero, without a crash, and
+// leave no output behind.
+
+using Args = std::vector<std::string>;
+
+/** `base` with the options of `set` given (replaced, or appended) and those of `drop` left
+ *  out (each option and its value). */
+Args with(Args base, const std::vector<std::pair<std::string, std::string>>& set, const Args& drop = {})
+{
+  for (const auto& k : drop) {
+    const auto it = std::find(base.begin(), base.end(), k);
+    if (it != base.end())
+      base.erase(it, it + 2);
+  }
+  for (const auto& [k, v] : set) {
+    const auto it = std::find(base.begin(), base.end(), k);
+    if (it != base.end())
+      *(it + 1) = v;
+    else
+      base.insert(base.end(), {k, v});
+  }
+  return base;
+}
+
+struct Refusal {
+  Args args;
+  std::vector<std::string> says; ///< all of them appear in the app's output
+};
+
+void expectRefusals(const std::string& exe, const std::vector<Refusal>& cases, const fs::path& output)
+{
+  for (const Refusal& c : cases) {
+    std::string cmd = fs::path(exe).filename().string();
+    for (const auto& a : c.args)
+      cmd += " " + a;
+    const AppRun r = run(exe, c.args);
+    EXPECT_TRUE(r.rc == 1 || r.rc == 2) << "exit " << r.rc << " (1 or 2 expected): " << cmd << "\n" << r.out;
+    for (const auto& s : c.says)
+      EXPECT_NE(r.out.find(s), std::string::npos) << "no '" << s << "' in the output of " << cmd << "\n" << r.out;
+    EXPECT_FALSE(fs::exists(output)) << cmd << " wrote " << output;
+  }
+}
+
+std::string data(const std::string& name) { return (kData / name).string(); }
+
 // ---------------------------------------------------------------------------------------------
 
 TEST(Compare, SyntheticDepthImageEveryMethodWithForestAndOverlays)
@@ -328,46 +438,75 @@ TEST(Compare, MillimetrePcdIsRefusedThenConverted)
 
 TEST(Compare, BadInputsGiveClearErrors)
 {
-  const std::vector<std::string> scene{"--depth", (kData / "depth.png").string(), "--camera",
-                                       (kData / "camera.json").string()};
-  auto with = [&](std::vector<std::string> extra) {
-    std::vector<std::string> a = scene;
-    a.insert(a.end(), extra.begin(), extra.end());
-    return run(kCompare, a);
-  };
-  const std::string model = (kData / "object_mm.ply").string();
+  const fs::path out = outDir("compare_refused");
+  const Args png{"--depth", data("depth.png"), "--camera", data("camera.json"), "--model", data("object_mm.ply"),
+                 "--units", "mm", "--box", box(), "--methods", "icp", "--out", out.string()};
+  const Args pcd = with(png, {{"--scene", data("scene_m.pcd")}}, {"--depth", "--camera"});
+  // A rotation about z by 90 degrees and t = 800 mm given as metres.
+  const std::string gt_mm = "0,-1,0,1,0,0,0,0,1,0,0,800";
+  expectRefusals(
+      kCompare,
+      {
+          // Scenes.
+          {with(pcd, {{"--scene", data("empty.pcd")}}), {"scene '" + data("empty.pcd") + "'", "holds no points"}},
+          {with(pcd, {{"--scene", data("scene_nan.pcd")}}), {"scene '" + data("scene_nan.pcd") + "'", "no valid point"}},
+          {with(png, {{"--depth", data("depth_zero.png")}}), {data("depth_zero.png") + "'", "has no depth"}},
+          {with(png, {{"--depth", data("depth_m_as_mm.png")}}),
+           {data("depth_m_as_mm.png") + "'", "nearer than 5 cm", "metres stored where millimetres"}},
+          {with(pcd, {{"--scene-units", "mm"}}),
+           {data("scene_m.pcd") + "'", "nearer than 5 cm", "Drop --scene-units mm"}},
+          {with(pcd, {{"--scene", data("scene_mm.pcd")}}),
+           {data("scene_mm.pcd") + "'", "millimetres given as metres", "--scene-units mm"}},
+          {with(png, {{"--depth-scale", "1000"}}),
+           {data("depth.png") + "'", "--depth-scale 1000", "more than 20 m away"}},
+          {with(pcd, {{"--scene", data("foreign.pcd")}}), {data("foreign.pcd") + "'", "no x, y and z fields"}},
+          {with(pcd, {{"--scene", data("unorganized.pcd")}}), {data("unorganized.pcd") + "' is not organized"}},
+          {with(png, {{"--scene", data("depth.png")}}, {"--depth"}), {data("depth.png") + "'", "organized .pcd"}},
+          // Boxes.
+          {with(png, {{"--box", "10,10,0,40"}}), {"--box 10,10,0,40 is empty"}},
+          {with(png, {{"--box", "700,500,40,40"}}), {"--box 700,500,40,40 lies outside the 640x480 image"}},
+          {with(png, {}, {"--box"}), {"--box is required"}},
+          // Cameras.
+          {with(png, {{"--camera", data("camera_malformed.json")}}), {data("camera_malformed.json") + "'", "parse error"}},
+          {with(png, {{"--camera", data("camera_nokeys.json")}}), {data("camera_nokeys.json") + "'", "'cx' not found"}},
+          {with(png, {{"--camera", data("camera_fx_neg.json")}}),
+           {data("camera_fx_neg.json") + "'", "focal lengths must be positive"}},
+          {with(png, {{"--camera", data("camera_cx_huge.json")}}),
+           {data("camera_cx_huge.json") + "'", "principal point", "far outside"}},
+          {with(png, {{"--camera", data("no_camera.json")}}), {data("no_camera.json") + "' does not exist"}},
+          // Models.
+          {with(png, {{"--model", data("no_such_model.ply")}}), {data("no_such_model.ply") + "' does not exist"}},
+          {with(png, {{"--model", data("object_m.ply")}}), {data("object_m.ply") + "'", "probably in metres"}},
+          {with(png, {{"--model", data("object_mm.ply")}, {"--units", "m"}}),
+           {data("object_mm.ply") + "'", "probably in millimetres"}},
+          {with(png, {{"--model", data("five_points.pcd")}}), {data("five_points.pcd") + "'", "has 5 finite points"}},
+          {with(png, {{"--model", data("foreign.pcd")}}), {data("foreign.pcd") + "'", "no x, y and z fields"}},
+          // Forests.
+          {with(png, {{"--forest", data("foreign.ihf")}, {"--methods", "ihf"}}),
+           {data("foreign.ihf") + "'", "not a HoCP forest file"}},
+          {with(png, {{"--forest", data("truncated.ihf")}, {"--methods", "ihf"}}),
+           {data("truncated.ihf") + "'", "truncated"}},
+          {with(png, {{"--forest", data("flipped.ihf")}, {"--methods", "ihf"}}),
+           {data("flipped.ihf") + "'", "checksum mismatch"}},
+          {with(png, {{"--forest", data("future.ihf")}, {"--methods", "ihf"}}),
+           {data("future.ihf") + "'", "format version 2 is newer"}},
+          {with(png, {{"--methods", "ihf"}}), {"ihf needs --forest"}},
+          {with(png, {{"--methods", "no-such-method"}}), {"no-such-method"}},
+          // Ground truths: not a rotation, millimetres given as metres and the reverse.
+          {with(png, {{"--gt", "1,0,0,0,1,0,0,0,2,0,0,800"}}), {"--gt", "not a rotation"}},
+          {with(png, {{"--gt", gt_mm}, {"--gt-units", "m"}}), {"--gt", "probably millimetres"}},
+          {with(png, {{"--gt-file", data("gt_m.txt")}, {"--gt-units", "mm"}}),
+           {"--gt-file '" + data("gt_m.txt") + "'", "probably metres"}},
+      },
+      out);
 
-  AppRun r = with({"--model", (kData / "no_such_model.ply").string(), "--box", box()});
-  EXPECT_NE(r.rc, 0);
-  EXPECT_NE(r.out.find("no_such_model.ply' does not exist"), std::string::npos) << r.out;
-
-  r = with({"--model", model, "--box", "700,500,40,40"});
-  EXPECT_NE(r.rc, 0);
-  EXPECT_NE(r.out.find("outside the 640x480 image"), std::string::npos) << r.out;
-
-  r = with({"--model", model, "--box", "10,10,0,40"});
-  EXPECT_NE(r.rc, 0);
-  EXPECT_NE(r.out.find("is empty"), std::string::npos) << r.out;
-
-  r = with({"--model", model});
-  EXPECT_EQ(r.rc, 2);
-  EXPECT_NE(r.out.find("--box is required"), std::string::npos) << r.out;
-
-  r = with({"--model", model, "--box", box(), "--methods", "ihf"});
-  EXPECT_EQ(r.rc, 2);
-  EXPECT_NE(r.out.find("ihf needs --forest"), std::string::npos) << r.out;
-
-  r = with({"--model", model, "--box", box(), "--methods", "no-such-method"});
-  EXPECT_NE(r.rc, 0);
-  EXPECT_NE(r.out.find("no-such-method"), std::string::npos) << r.out;
-
-  r = run(kCompare, {"--scene", (kData / "unorganized.pcd").string(), "--model", model, "--box", box()});
-  EXPECT_NE(r.rc, 0);
-  EXPECT_NE(r.out.find("is not organized"), std::string::npos) << r.out;
-
-  r = with({"--model", model, "--box", box(), "--gt", "1,0,0,0,1,0,0,0,2,0,0,800"});
-  EXPECT_NE(r.rc, 0);
-  EXPECT_NE(r.out.find("not a rotation"), std::string::npos) << r.out;
+  // A forest of another object (the model 1.6 times larger) is a warning, not an error:
+  // the methods that do not use it still run.
+  const AppRun r = run(kCompare, with(png, {{"--model", data("object_big_mm.ply")}, {"--forest", data("forest.ihf")}},
+                                      {"--out"}));
+  EXPECT_EQ(r.rc, 0) << r.out;
+  EXPECT_NE(r.out.find("warning: the forest's object is"), std::string::npos) << r.out;
+  EXPECT_FALSE(tableRow(r.out, "icp").empty()) << r.out;
 }
 
 TEST(Compare, ExistingOverlayIsKeptWithoutOverwrite)
@@ -450,6 +589,199 @@ TEST(Register, OverlayEachWritesOnePngPerIteration)
   EXPECT_EQ(again.rc, 2) << again.out;
   EXPECT_NE(again.out.find("exists (use --overwrite"), std::string::npos) << again.out;
   EXPECT_EQ(readText(out / "it_k1.png"), before);
+}
+
+TEST(Register, BadInputsGiveClearErrors)
+{
+  const fs::path out = outDir("register_refused");
+  fs::create_directories(out);
+  const fs::path overlay = out / "overlay.png";
+  const Args ok{"--forest", data("forest.ihf"), "--depth", data("depth.png"), "--camera", data("camera.json"),
+                "--box", box(), "--overlay", overlay.string()};
+  expectRefusals(
+      kRegister,
+      {
+          // Depth images.
+          {with(ok, {{"--depth", data("depth_zero.png")}}), {data("depth_zero.png") + "'", "has no depth"}},
+          {with(ok, {{"--depth", data("depth_m_as_mm.png")}}),
+           {data("depth_m_as_mm.png") + "'", "nearer than 5 cm", "depth scale"}},
+          {with(ok, {{"--depth-scale", "1000"}}), {data("depth.png") + "'", "--depth-scale 1000", "more than 20 m"}},
+          {with(ok, {{"--depth-scale", "0"}}), {"--depth-scale must be a positive number"}},
+          {with(ok, {{"--depth", data("foreign.pcd")}}), {data("foreign.pcd")}},
+          {with(ok, {{"--depth", data("no_such.png")}}), {data("no_such.png")}},
+          // Boxes.
+          {with(ok, {{"--box", "10,10,0,40"}}), {"--box 10,10,0,40 is empty", "w and h must be >= 1"}},
+          {with(ok, {{"--box", "10,10,40,-3"}}), {"--box 10,10,40,-3 is empty"}},
+          {with(ok, {{"--box", "700,500,40,40"}}), {"--box 700,500,40,40 lies outside the 640x480", "depth.png'"}},
+          {with(ok, {{"--box", "10.5,10,40,40"}}), {"--box takes whole pixels"}},
+          {with(ok, {{"--box", "10,10,40"}}), {"--box takes x,y,w,h"}},
+          // Cameras.
+          {with(ok, {{"--camera", data("camera_malformed.json")}}), {data("camera_malformed.json") + "'", "parse error"}},
+          {with(ok, {{"--camera", data("camera_nokeys.json")}}), {data("camera_nokeys.json") + "'", "'cx' not found"}},
+          {with(ok, {{"--camera", data("camera_fx_neg.json")}}),
+           {data("camera_fx_neg.json") + "'", "focal lengths must be positive"}},
+          {with(ok, {{"--camera", data("camera_cx_huge.json")}}),
+           {data("camera_cx_huge.json") + "'", "principal point", "far outside"}},
+          {with(ok, {{"--camera", "-1,572,320,240"}}), {"--camera '-1,572,320,240'", "focal lengths must be positive"}},
+          // Forests.
+          {with(ok, {{"--forest", data("no_such.ihf")}}), {data("no_such.ihf") + "'", "cannot open"}},
+          {with(ok, {{"--forest", data("foreign.ihf")}}), {data("foreign.ihf") + "'", "not a HoCP forest file"}},
+          {with(ok, {{"--forest", data("truncated.ihf")}}), {data("truncated.ihf") + "'", "truncated"}},
+          {with(ok, {{"--forest", data("flipped.ihf")}}), {data("flipped.ihf") + "'", "checksum mismatch"}},
+          {with(ok, {{"--forest", data("future.ihf")}}), {data("future.ihf") + "'", "format version 2 is newer"}},
+      },
+      overlay);
+}
+
+/** hocp_recover on the generated scene with ICP only: one perturbation level, few trials. */
+Args recoverArgs(const fs::path& report, const std::string& trials = "1")
+{
+  return {"--depth", data("depth.png"), "--camera", data("camera.json"), "--model", data("object_mm.ply"),
+          "--units", "mm", "--gt", data("gt_m.txt"), "--methods", "icp", "--trials", trials, "--rotations", "5",
+          "--translations", "10", "--out", report.string()};
+}
+
+TEST(Recover, BadInputsGiveClearErrors)
+{
+  const fs::path out = outDir("recover_refused");
+  fs::create_directories(out);
+  const fs::path report = out / "report.md";
+  const Args png = recoverArgs(report);
+  const Args pcd = with(png, {{"--scene", data("scene_m.pcd")}}, {"--depth", "--camera"});
+  const Args cloud = with(png, {{"--cloud-model", data("five_points.pcd")}}, {"--model"});
+  expectRefusals(
+      kRecover,
+      {
+          // Scenes.
+          {with(pcd, {{"--scene", data("empty.pcd")}}), {"scene '" + data("empty.pcd") + "'", "holds no points"}},
+          {with(pcd, {{"--scene", data("scene_nan.pcd")}}), {"scene '" + data("scene_nan.pcd") + "'", "no valid point"}},
+          {with(pcd, {{"--scene", data("scene_mm.pcd")}}), {data("scene_mm.pcd") + "'", "millimetres given as metres"}},
+          {with(pcd, {{"--scene", data("foreign.pcd")}}), {data("foreign.pcd") + "'", "no x, y and z fields"}},
+          {with(pcd, {{"--scene", data("unorganized.pcd")}}), {data("unorganized.pcd") + "' is not organized"}},
+          {with(png, {{"--depth", data("depth_zero.png")}}), {data("depth_zero.png") + "'", "has no depth"}},
+          {with(png, {{"--depth", data("depth_m_as_mm.png")}}),
+           {data("depth_m_as_mm.png") + "'", "nearer than 5 cm", "metres stored where millimetres"}},
+          {with(png, {{"--depth-scale", "1000"}}), {data("depth.png") + "'", "--depth-scale 1000", "more than 20 m"}},
+          // Cameras.
+          {with(png, {{"--camera", data("camera_malformed.json")}}), {data("camera_malformed.json") + "'", "parse error"}},
+          {with(png, {{"--camera", data("camera_nokeys.json")}}), {data("camera_nokeys.json") + "'", "'cx' not found"}},
+          {with(png, {{"--camera", data("camera_fx_neg.json")}}),
+           {data("camera_fx_neg.json") + "'", "focal lengths must be positive"}},
+          {with(png, {{"--camera", data("camera_cx_huge.json")}}),
+           {data("camera_cx_huge.json") + "'", "principal point", "far outside"}},
+          // Models.
+          {with(png, {{"--model", data("no_such.ply")}}), {data("no_such.ply") + "'", "cannot open"}},
+          {with(png, {{"--model", data("no_faces.ply")}}), {data("no_faces.ply") + "'", "no usable triangles"}},
+          {with(png, {{"--model", data("object_m.ply")}}), {data("object_m.ply") + "'", "probably in metres"}},
+          {with(png, {{"--units", "m"}}), {data("object_mm.ply") + "'", "probably in millimetres"}},
+          {cloud, {data("five_points.pcd") + "'", "has 5 finite points"}},
+          {with(cloud, {{"--cloud-model", data("foreign.pcd")}}), {data("foreign.pcd") + "'", "no x, y and z fields"}},
+          // Ground truths: in millimetres, behind the camera.
+          {with(png, {{"--gt", data("gt_mm.txt")}}), {"--gt file '" + data("gt_mm.txt") + "'", "not millimetres"}},
+          {with(png, {{"--gt", "1,0,0,0,1,0,0,0,1,0,0,-0.8"}}), {"--gt does not project into the scene's image"}},
+          // Forests.
+          {with(png, {{"--forest", data("no_such.ihf")}}), {data("no_such.ihf") + "'", "cannot open"}},
+          {with(png, {{"--forest", data("foreign.ihf")}}), {data("foreign.ihf") + "'", "not a HoCP forest file"}},
+          {with(png, {{"--forest", data("truncated.ihf")}}), {data("truncated.ihf") + "'", "truncated"}},
+          {with(png, {{"--forest", data("flipped.ihf")}}), {data("flipped.ihf") + "'", "checksum mismatch"}},
+          {with(png, {{"--forest", data("future.ihf")}}), {data("future.ihf") + "'", "format version 2 is newer"}},
+          // The report's file.
+          {with(png, {{"--out", out.string()}}), {"--out '" + out.string() + "' is a folder"}},
+          {with(png, {{"--out", (out / "no/such/report.md").string()}}), {"no folder"}},
+          {with(png, {{"--trials", "0"}}), {"--trials must be 1..100000"}},
+      },
+      report);
+}
+
+TEST(Recover, FindsTheKnownPoseAndKeepsAnExistingReport)
+{
+  const fs::path out = outDir("recover");
+  fs::create_directories(out);
+  const fs::path report = out / "report.md";
+  writeText(report, "the user's file");
+  const Args args = recoverArgs(report, "2");
+  const AppRun refused = run(kRecover, args);
+  EXPECT_EQ(refused.rc, 2) << refused.out;
+  EXPECT_NE(refused.out.find("exists (use --overwrite"), std::string::npos) << refused.out;
+  EXPECT_EQ(readText(report), "the user's file");
+
+  Args again = args;
+  again.push_back("--overwrite");
+  const AppRun r = run(kRecover, again);
+  ASSERT_EQ(r.rc, 0) << r.out;
+  // ICP from 5 degrees and 10 mm off the known pose of an unoccluded object: both trials
+  // end within 0.10 of the diameter of it (the table's "all" row: correct/trials, ...).
+  std::smatch m;
+  const std::string text = readText(report);
+  ASSERT_TRUE(std::regex_search(text, m, std::regex(R"(\| all \| \| \| \*\*([0-9]+)/([0-9]+), ([0-9.]+|-) mm)")))
+      << text;
+  EXPECT_EQ(m[2], "2") << text;
+  EXPECT_EQ(m[1], "2") << "ICP did not recover the known pose\n" << text;
+  EXPECT_NE(r.out.find(text), std::string::npos) << "the report differs from what was printed";
+  for (const auto& e : fs::directory_iterator(out))
+    EXPECT_EQ(e.path().string().find(".tmp"), std::string::npos) << "temporary file left: " << e.path();
+
+  // A forest of another object (the model 1.6 times larger) is a warning; the run goes on.
+  const AppRun w = run(kRecover, with(recoverArgs(out / "big.md"), {{"--model", data("object_big_mm.ply")},
+                                                                     {"--forest", data("forest.ihf")}}));
+  EXPECT_EQ(w.rc, 0) << w.out;
+  EXPECT_NE(w.out.find("is it the forest of this model?"), std::string::npos) << w.out;
+}
+
+/** hocp_train with a configuration small enough to train in seconds. */
+Args trainArgs(const fs::path& forest)
+{
+  return {"--model", data("object_mm.ply"), "--units", "mm", "--out", forest.string(), "--level", "0",
+          "--rolls", "0", "--scales", "1", "--radii", "0.8", "--patches", "20", "--N", "48", "--d", "128",
+          "--trees", "1", "--depth", "8", "--min-leaf", "8", "--templates", "5", "--thresholds", "5"};
+}
+
+TEST(Train, BadInputsGiveClearErrors)
+{
+  const fs::path out = outDir("train_refused");
+  fs::create_directories(out);
+  const fs::path forest = out / "forest.ihf";
+  const Args ok = trainArgs(forest);
+  const Args cloud = with(ok, {{"--cloud-model", data("five_points.pcd")}}, {"--model"});
+  expectRefusals(kTrain,
+                 {
+                     {with(ok, {{"--model", data("no_such.ply")}}), {data("no_such.ply") + "'", "cannot open"}},
+                     {with(ok, {{"--model", data("no_faces.ply")}}), {data("no_faces.ply") + "'", "no usable triangles"}},
+                     {with(ok, {{"--model", data("object_m.ply")}}), {data("object_m.ply") + "'", "probably in metres"}},
+                     {with(ok, {{"--units", "m"}}), {data("object_mm.ply") + "'", "probably in millimetres"}},
+                     {with(ok, {{"--units", "cm"}}), {"--units must be mm, m or auto"}},
+                     {cloud, {data("five_points.pcd") + "'", "has 5 finite points"}},
+                     {with(cloud, {{"--cloud-model", data("foreign.pcd")}}), {data("foreign.pcd") + "'", "no x, y and z fields"}},
+                     {with(cloud, {{"--cloud-model", data("no_faces.ply")}, {"--units", "m"}}),
+                      {data("no_faces.ply") + "'", "probably in millimetres"}},
+                     {with(ok, {{"--out", out.string()}}), {"--out '" + out.string() + "' is a folder"}},
+                     {with(ok, {{"--out", (out / "no/such/forest.ihf").string()}}), {"no folder '"}},
+                     {with(ok, {{"--radii", "800"}}), {"--radii are metres"}},
+                 },
+                 forest);
+}
+
+TEST(Train, ExistingForestIsKeptWithoutOverwriteAndReplacedWithIt)
+{
+  const fs::path out = outDir("train");
+  fs::create_directories(out);
+  const fs::path forest = out / "forest.ihf";
+  writeText(forest, "the user's file");
+  const AppRun refused = run(kTrain, trainArgs(forest));
+  EXPECT_EQ(refused.rc, 2) << refused.out;
+  EXPECT_NE(refused.out.find("exists (use --overwrite"), std::string::npos) << refused.out;
+  EXPECT_EQ(readText(forest), "the user's file");
+  EXPECT_EQ(refused.out.find("triangles,"), std::string::npos) << "refused after loading the model\n" << refused.out;
+
+  Args again = trainArgs(forest);
+  again.push_back("--overwrite");
+  const AppRun r = run(kTrain, again);
+  ASSERT_EQ(r.rc, 0) << r.out;
+  const auto model = IhfModel::load(forest.string()); // a forest of the object, in metres
+  EXPECT_NEAR(model->info.diameter, makeDemoObject().diameter(), 1e-3);
+  EXPECT_EQ(model->options.hocp.d, 128);
+  for (const auto& e : fs::directory_iterator(out))
+    EXPECT_EQ(e.path().string().find(".tmp"), std::string::npos) << "temporary file left: " << e.path();
 }
 
 TEST(Bench, OverlaysForTheFirstTargetsOfEachMethod)
