@@ -22,7 +22,7 @@ CORE_TESTS=(test_render test_bop test_synthetic test_ml test_eval test_dataset t
             test_features test_pcl_registration test_fuzz_regressions test_cloud_model)
 # The tests that run threads: a forest shared by parallel estimators, training and dataset
 # rendering with several threads.
-TSAN_TESTS=(test_ml test_registration test_dataset)
+TSAN_TESTS=(test_ml test_registration test_pcl_registration test_dataset)
 TSAN_FILTER='*ThreadCount*:*ParallelThreads*'
 
 # ASan: leaks are checked; libraries of the system (VTK, OpenMPI via PCL) that leak at exit

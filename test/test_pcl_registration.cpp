@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include <random>
+#include <thread>
 
 using namespace hocp;
 
@@ -121,4 +122,62 @@ TEST(PclRegistration, DropInForIcpAndChainsIcpAfterIt)
   ihf.align(aligned);
   EXPECT_FALSE(ihf.hasConverged());
   EXPECT_NE(ihf.getFailureReason().find("organized"), std::string::npos);
+}
+
+TEST(PclRegistration, SeveralRegistrationsInParallelThreadsShareOneForestAndGiveTheSequentialPoses)
+{
+  // One loaded forest, read-only, behind registrations with different options, each run
+  // once on the calling thread and once in a thread of its own at the same time as the others.
+  const std::shared_ptr<const IhfModel> forest = smallForest();
+  const Mesh object = makeDemoObject();
+  const auto source = surfaceSamples(object, 2000);
+  struct Job {
+    std::unique_ptr<ClutteredScene> scene;
+    pcl::PointCloud<pcl::PointXYZ>::Ptr target;
+    IhfOptions options;
+  };
+  std::vector<Job> jobs;
+  for (int s = 1; s <= 4; ++s) {
+    ClutteredSceneOptions so;
+    so.seed = std::uint64_t(s);
+    Job j;
+    j.scene = makeClutteredScene(object, so);
+    j.target = depthToCloud(j.scene->depth, j.scene->K);
+    j.options.iterations = 1 + s % 3;
+    j.options.output_best = s % 2 == 0;
+    jobs.push_back(std::move(j));
+  }
+  struct Outcome {
+    bool converged = false;
+    Eigen::Matrix4f T = Eigen::Matrix4f::Zero();
+    std::string reason;
+  };
+  auto run = [&](const Job& j) {
+    pcl::IterativeHoughForestRegistration<pcl::PointXYZ, pcl::PointXYZ> ihf;
+    ihf.setForest(forest);
+    ihf.setOptions(j.options);
+    ihf.setInputSource(source);
+    ihf.setInputTarget(j.target);
+    ihf.setBox(j.scene->object_box);
+    pcl::PointCloud<pcl::PointXYZ> aligned;
+    ihf.align(aligned);
+    return Outcome{ihf.hasConverged(), ihf.getFinalTransformation(), ihf.getFailureReason()};
+  };
+  std::vector<Outcome> sequential, parallel(jobs.size());
+  for (const auto& j : jobs)
+    sequential.push_back(run(j));
+  std::vector<std::thread> threads;
+  for (std::size_t i = 0; i < jobs.size(); ++i)
+    threads.emplace_back([&, i] { parallel[i] = run(jobs[i]); });
+  for (auto& t : threads)
+    t.join();
+  int converged = 0;
+  for (std::size_t i = 0; i < jobs.size(); ++i) {
+    EXPECT_EQ(sequential[i].converged, parallel[i].converged) << "scene " << i;
+    EXPECT_EQ(sequential[i].reason, parallel[i].reason) << "scene " << i;
+    EXPECT_TRUE(sequential[i].T == parallel[i].T) << "scene " << i << ": the parallel pose differs";
+    converged += sequential[i].converged;
+  }
+  // Equal failures would prove little: most of these scenes register.
+  EXPECT_GE(converged, 3);
 }
