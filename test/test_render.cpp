@@ -3,6 +3,8 @@
 #include <hocp/render/rasterizer.h>
 #include <hocp/render/view_sphere.h>
 
+#include <pcl/io/pcd_io.h>
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -400,6 +402,10 @@ TEST(Pcd, LoadPcdXyzChecksTheFileFirst)
                          "WIDTH 1000000000\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 1000000000\n"
                          "DATA binary\n0123456789ab";
   refused(huge, "claims 1000000000 points");
+  std::ofstream(huge) << "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\n"
+                         "WIDTH 1000000000\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 1000000000\n"
+                         "DATA binary_compressed\n0123456789ab";
+  refused(huge, "claims 1000000000 points");
   const std::string no_z = dir + "/hocp_no_z.pcd";
   std::ofstream(no_z) << "# .PCD v0.7\nVERSION 0.7\nFIELDS x y\nSIZE 4 4\nTYPE F F\nCOUNT 1 1\n"
                          "WIDTH 2\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 2\nDATA ascii\n0 0\n1 1\n";
@@ -413,7 +419,19 @@ TEST(Pcd, LoadPcdXyzChecksTheFileFirst)
   EXPECT_FLOAT_EQ(cloud[0].z, 0.8f);
   EXPECT_FLOAT_EQ(cloud[1].x, -0.1f);
   EXPECT_FLOAT_EQ(cloud[2].z, 1.25f);
-  for (const std::string& p : {json, huge, no_z, good})
+  // Files PCL writes itself, binary and compressed, pass the header check.
+  pcl::PointCloud<pcl::PointXYZ> ramp;
+  for (int i = 0; i < 500; ++i)
+    ramp.push_back(pcl::PointXYZ(0.001f * float(i), 0.f, 0.8f));
+  const std::string binary = dir + "/hocp_binary.pcd", compressed = dir + "/hocp_compressed.pcd";
+  ASSERT_EQ(pcl::io::savePCDFileBinary(binary, ramp), 0);
+  ASSERT_EQ(pcl::io::savePCDFileBinaryCompressed(compressed, ramp), 0);
+  for (const std::string& p : {binary, compressed}) {
+    const auto back = loadPcdXyz(p, "--scene");
+    ASSERT_EQ(back.size(), ramp.size()) << p;
+    EXPECT_FLOAT_EQ(back[499].x, 0.499f) << p;
+  }
+  for (const std::string& p : {json, huge, no_z, good, binary, compressed})
     std::remove(p.c_str());
 }
 
