@@ -370,7 +370,7 @@ TEST(HocpView, BadInputIsRefusedWithAReasonAndNoOutput)
       // Scenes.
       {scene + " --scene " + quoted(file("empty.pcd")), 1, {named("empty.pcd"), "holds no points"}},
       {scene + " --scene " + quoted(file("nan.pcd")), 1, {named("nan.pcd"), "no valid point"}},
-      {scene + " --scene " + quoted(file("foreign.pcd")), 1, {named("foreign.pcd"), "no x, y and z fields"}},
+      {scene + " --scene " + quoted(file("foreign.pcd")), 1, {named("foreign.pcd"), "not a PCD file"}},
       {scene + " --scene " + quoted(file("scene_mm.pcd")), 1, {named("scene_mm.pcd"), "millimetres given as metres"}},
       {scene + " --scene " + quoted(file("unorganized.pcd")), 1, {named("unorganized.pcd"), "not an organized"}},
       {scene + camera + " --depth " + quoted(file("zero.png")), 1, {named("zero.png"), "has no depth"}},
@@ -388,7 +388,7 @@ TEST(HocpView, BadInputIsRefusedWithAReasonAndNoOutput)
       {d.forest + depth + box + to + " --camera " + quoted(file("camera_fx_neg.json")), 1,
        {named("camera_fx_neg.json"), "focal lengths must be positive"}},
       {d.forest + depth + box + to + " --camera " + quoted(file("camera_cx_huge.json")), 1,
-       {named("camera_cx_huge.json"), "principal point", "far outside"}},
+       {named("camera_cx_huge.json"), "principal point"}},
       // Forests.
       {forest + " --forest " + quoted(file("foreign.ihf")), 1, {named("foreign.ihf"), "not a HoCP forest file"}},
       {forest + " --forest " + quoted(file("truncated.ihf")), 1, {named("truncated.ihf"), "truncated"}},

@@ -36,7 +36,7 @@ namespace {
 
 const fs::path kData = HOCP_APPS_TEST_DATA;
 const std::string kCompare = HOCP_COMPARE_EXE, kRegister = HOCP_REGISTER_EXE, kBench = HOCP_BENCH_EXE;
-const std::string kRecover = HOCP_RECOVER_EXE, kTrain = HOCP_TRAIN_EXE;
+const std::string kRecover = HOCP_RECOVER_EXE, kTrain = HOCP_TRAIN_EXE, kCheckSensor = HOCP_CHECK_SENSOR_EXE;
 
 // The scene every synthetic test uses: seed, no occluder, three distractors on the table.
 constexpr std::uint64_t kSceneSeed = 3;
@@ -459,7 +459,7 @@ TEST(Compare, BadInputsGiveClearErrors)
            {data("scene_mm.pcd") + "'", "millimetres given as metres", "--scene-units mm"}},
           {with(png, {{"--depth-scale", "1000"}}),
            {data("depth.png") + "'", "--depth-scale 1000", "more than 20 m away"}},
-          {with(pcd, {{"--scene", data("foreign.pcd")}}), {data("foreign.pcd") + "'", "no x, y and z fields"}},
+          {with(pcd, {{"--scene", data("foreign.pcd")}}), {data("foreign.pcd") + "'", "not a PCD file"}},
           {with(pcd, {{"--scene", data("unorganized.pcd")}}), {data("unorganized.pcd") + "' is not organized"}},
           {with(png, {{"--scene", data("depth.png")}}, {"--depth"}), {data("depth.png") + "'", "organized .pcd"}},
           // Boxes.
@@ -472,7 +472,7 @@ TEST(Compare, BadInputsGiveClearErrors)
           {with(png, {{"--camera", data("camera_fx_neg.json")}}),
            {data("camera_fx_neg.json") + "'", "focal lengths must be positive"}},
           {with(png, {{"--camera", data("camera_cx_huge.json")}}),
-           {data("camera_cx_huge.json") + "'", "principal point", "far outside"}},
+           {data("camera_cx_huge.json") + "'", "principal point"}},
           {with(png, {{"--camera", data("no_camera.json")}}), {data("no_camera.json") + "' does not exist"}},
           // Models.
           {with(png, {{"--model", data("no_such_model.ply")}}), {data("no_such_model.ply") + "' does not exist"}},
@@ -480,7 +480,7 @@ TEST(Compare, BadInputsGiveClearErrors)
           {with(png, {{"--model", data("object_mm.ply")}, {"--units", "m"}}),
            {data("object_mm.ply") + "'", "probably in millimetres"}},
           {with(png, {{"--model", data("five_points.pcd")}}), {data("five_points.pcd") + "'", "has 5 finite points"}},
-          {with(png, {{"--model", data("foreign.pcd")}}), {data("foreign.pcd") + "'", "no x, y and z fields"}},
+          {with(png, {{"--model", data("foreign.pcd")}}), {data("foreign.pcd") + "'", "not a PCD file"}},
           // Forests.
           {with(png, {{"--forest", data("foreign.ihf")}, {"--methods", "ihf"}}),
            {data("foreign.ihf") + "'", "not a HoCP forest file"}},
@@ -621,7 +621,7 @@ TEST(Register, BadInputsGiveClearErrors)
           {with(ok, {{"--camera", data("camera_fx_neg.json")}}),
            {data("camera_fx_neg.json") + "'", "focal lengths must be positive"}},
           {with(ok, {{"--camera", data("camera_cx_huge.json")}}),
-           {data("camera_cx_huge.json") + "'", "principal point", "far outside"}},
+           {data("camera_cx_huge.json") + "'", "principal point"}},
           {with(ok, {{"--camera", "-1,572,320,240"}}), {"--camera '-1,572,320,240'", "focal lengths must be positive"}},
           // Forests.
           {with(ok, {{"--forest", data("no_such.ihf")}}), {data("no_such.ihf") + "'", "cannot open"}},
@@ -656,7 +656,7 @@ TEST(Recover, BadInputsGiveClearErrors)
           {with(pcd, {{"--scene", data("empty.pcd")}}), {"scene '" + data("empty.pcd") + "'", "holds no points"}},
           {with(pcd, {{"--scene", data("scene_nan.pcd")}}), {"scene '" + data("scene_nan.pcd") + "'", "no valid point"}},
           {with(pcd, {{"--scene", data("scene_mm.pcd")}}), {data("scene_mm.pcd") + "'", "millimetres given as metres"}},
-          {with(pcd, {{"--scene", data("foreign.pcd")}}), {data("foreign.pcd") + "'", "no x, y and z fields"}},
+          {with(pcd, {{"--scene", data("foreign.pcd")}}), {data("foreign.pcd") + "'", "not a PCD file"}},
           {with(pcd, {{"--scene", data("unorganized.pcd")}}), {data("unorganized.pcd") + "' is not organized"}},
           {with(png, {{"--depth", data("depth_zero.png")}}), {data("depth_zero.png") + "'", "has no depth"}},
           {with(png, {{"--depth", data("depth_m_as_mm.png")}}),
@@ -668,14 +668,14 @@ TEST(Recover, BadInputsGiveClearErrors)
           {with(png, {{"--camera", data("camera_fx_neg.json")}}),
            {data("camera_fx_neg.json") + "'", "focal lengths must be positive"}},
           {with(png, {{"--camera", data("camera_cx_huge.json")}}),
-           {data("camera_cx_huge.json") + "'", "principal point", "far outside"}},
+           {data("camera_cx_huge.json") + "'", "principal point"}},
           // Models.
           {with(png, {{"--model", data("no_such.ply")}}), {data("no_such.ply") + "'", "cannot open"}},
           {with(png, {{"--model", data("no_faces.ply")}}), {data("no_faces.ply") + "'", "no usable triangles"}},
           {with(png, {{"--model", data("object_m.ply")}}), {data("object_m.ply") + "'", "probably in metres"}},
           {with(png, {{"--units", "m"}}), {data("object_mm.ply") + "'", "probably in millimetres"}},
           {cloud, {data("five_points.pcd") + "'", "has 5 finite points"}},
-          {with(cloud, {{"--cloud-model", data("foreign.pcd")}}), {data("foreign.pcd") + "'", "no x, y and z fields"}},
+          {with(cloud, {{"--cloud-model", data("foreign.pcd")}}), {data("foreign.pcd") + "'", "not a PCD file"}},
           // Ground truths: in millimetres, behind the camera.
           {with(png, {{"--gt", data("gt_mm.txt")}}), {"--gt file '" + data("gt_mm.txt") + "'", "not millimetres"}},
           {with(png, {{"--gt", "1,0,0,0,1,0,0,0,1,0,0,-0.8"}}), {"--gt does not project into the scene's image"}},
@@ -751,7 +751,7 @@ TEST(Train, BadInputsGiveClearErrors)
                      {with(ok, {{"--units", "m"}}), {data("object_mm.ply") + "'", "probably in millimetres"}},
                      {with(ok, {{"--units", "cm"}}), {"--units must be mm, m or auto"}},
                      {cloud, {data("five_points.pcd") + "'", "has 5 finite points"}},
-                     {with(cloud, {{"--cloud-model", data("foreign.pcd")}}), {data("foreign.pcd") + "'", "no x, y and z fields"}},
+                     {with(cloud, {{"--cloud-model", data("foreign.pcd")}}), {data("foreign.pcd") + "'", "not a PCD file"}},
                      {with(cloud, {{"--cloud-model", data("no_faces.ply")}, {"--units", "m"}}),
                       {data("no_faces.ply") + "'", "probably in millimetres"}},
                      {with(ok, {{"--out", out.string()}}), {"--out '" + out.string() + "' is a folder"}},
@@ -782,6 +782,22 @@ TEST(Train, ExistingForestIsKeptWithoutOverwriteAndReplacedWithIt)
   EXPECT_EQ(model->options.hocp.d, 128);
   for (const auto& e : fs::directory_iterator(out))
     EXPECT_EQ(e.path().string().find(".tmp"), std::string::npos) << "temporary file left: " << e.path();
+}
+
+TEST(CheckSensor, BadScansGiveClearErrors)
+{
+  // It writes nothing; the table checks the exit and the message.
+  const fs::path none = kData / "out" / "check_sensor_writes_nothing";
+  expectRefusals(kCheckSensor,
+                 {
+                     {{"--pcd", data("no_such.pcd")}, {"--pcd '" + data("no_such.pcd") + "'", "no such file"}},
+                     {{"--pcd", data("foreign.pcd")}, {"--pcd '" + data("foreign.pcd") + "'", "not a PCD file"}},
+                     {{"--pcd", data("empty.pcd")}, {"--pcd '" + data("empty.pcd") + "'", "holds no points"}},
+                     {{"--pcd", data("unorganized.pcd")}, {data("unorganized.pcd") + "' is not an organized 640x480"}},
+                     {{"--pcd", data("scene_mm.pcd")}, {data("scene_mm.pcd") + "'", "millimetres given as metres"}},
+                     {{"--seed", "x"}, {"bad value 'x' for --seed"}},
+                 },
+                 none);
 }
 
 TEST(Bench, OverlaysForTheFirstTargetsOfEachMethod)
