@@ -34,8 +34,10 @@ export TSAN_OPTIONS=${TSAN_OPTIONS:-halt_on_error=1:exitcode=1:second_deadlock_s
 
 configure() { # dir cmake-args...
   local dir=$1; shift
-  # -g1: line numbers in the reports at a small compile-time cost.
-  cmake -S . -B "$dir" -G Ninja -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_FLAGS=-g1 \
+  # -O1: compiles faster than -O3 and runs the tests fast enough; -g1: line
+  # numbers in the reports at a small cost.
+  cmake -S . -B "$dir" -G Ninja -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_FLAGS_RELEASE="-O1 -DNDEBUG" \
+    -DCMAKE_CXX_FLAGS=-g1 \
     -DHOCP_BUILD_BENCHMARKS=OFF "$@" >/dev/null
 }
 
