@@ -2,6 +2,8 @@
 // as a depth PNG + camera.json and as an organized PCD, a quick forest trained on the
 // generated object; hocp_view's screenshots are read back and checked where the object
 // is known to project, and its refusals (existing output, bad arguments) are checked.
+#include "app_test_util.h"
+
 #include <hocp/eval/bop.h>
 #include <hocp/eval/targets.h>
 #include <hocp/registration/ihf.h>
@@ -112,15 +114,7 @@ void writeBadInputs(const Data& d, const DepthImage& depth, const Intrinsics& K)
   writeText(dir / "camera_cx_huge.json", camera(K.fx, 1e9));
   writeText(dir / "camera_malformed.json", "{\"fx\": 572.4, \"fy\": ");
   writeText(dir / "camera_nokeys.json", "{\"fx\": 572.4, \"fy\": 573.6}");
-  const std::string forest = readAll((dir / "demo.ihf").string());
-  writeText(dir / "foreign.ihf", "{\"forest\": \"no, a JSON file\"}\n");
-  writeText(dir / "truncated.ihf", forest.substr(0, forest.size() / 2));
-  std::string flipped = forest;
-  flipped[flipped.size() / 2] = char(flipped[flipped.size() / 2] ^ 0x01);
-  writeText(dir / "flipped.ihf", flipped);
-  std::string future = forest;
-  future[8] = 2; // the uint32 format version after the 8-byte magic, little-endian
-  writeText(dir / "future.ihf", future);
+  hocp::apptest::writeDamagedForests(dir, readAll((dir / "demo.ihf").string()));
 }
 
 const Data& data()

@@ -5,6 +5,7 @@
 // scene as organized PCDs, a tiny forest and a two-frame BOP dataset; and bad inputs of
 // each kind (scenes, cameras, models, forests), which every app's refusal table runs. The
 // real Kinect scene of ../shared/data/pcl_milk checks the PCD path with a point-cloud model.
+#include "app_test_util.h"
 #include "overlay.h"
 
 #include <hocp/eval/bop.h>
@@ -17,7 +18,6 @@
 #include <opencv2/imgcodecs.hpp>
 #include <pcl/io/pcd_io.h>
 
-#include <sys/wait.h>
 
 #include <algorithm>
 #include <cmath>
@@ -141,15 +141,7 @@ void makeBadInputs(const fs::path& dir, const Mesh& object, const ClutteredScene
     five.push_back(pcl::PointXYZ(0.01f * i, 0.02f * (i % 2), 0.03f * (i % 3)));
   pcl::io::savePCDFileASCII((dir / "five_points.pcd").string(), five);
   // Forests: not one at all, its first half, one byte flipped in the middle, format version 2.
-  const std::string forest = readText(dir / "forest.ihf");
-  writeText(dir / "foreign.ihf", "{\"forest\": \"no, a JSON file\"}\n");
-  writeText(dir / "truncated.ihf", forest.substr(0, forest.size() / 2));
-  std::string flipped = forest;
-  flipped[flipped.size() / 2] = char(flipped[flipped.size() / 2] ^ 0x01);
-  writeText(dir / "flipped.ihf", flipped);
-  std::string future = forest;
-  future[8] = 2; // the uint32 format version after the 8-byte magic, little-endian
-  writeText(dir / "future.ihf", future);
+  apptest::writeDamagedForests(dir, readText(dir / "forest.ihf"));
 }
 
 int makeData(const fs::path& dir)
@@ -229,30 +221,9 @@ int makeData(const fs::path& dir)
 
 // ---------------------------------------------------------------------------------------------
 
-struct AppRun {
-  int rc = -1;
-  std::string out; ///< stdout and stderr
-};
-
-std::string quote(const std::string& s) { return "'" + s + "'"; }
-
-AppRun run(const std::string& exe, const std::vector<std::string>& args)
-{
-  std::string cmd = quote(exe);
-  for (const auto& a : args)
-    cmd += " " + quote(a);
-  cmd += " 2>&1";
-  AppRun r;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p)
-    return r;
-  char buf[4096];
-  for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, p)) > 0;)
-    r.out.append(buf, n);
-  const int st = pclose(p);
-  r.rc = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  return r;
-}
+using apptest::AppRun;
+using apptest::quote;
+using apptest::run;
 
 /** A fresh output folder for one test. */
 fs::path outDir(const std::string& name)

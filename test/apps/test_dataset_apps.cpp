@@ -4,10 +4,11 @@
 // message naming the file and what is wrong, and no output under the real names; a failing
 // run leaves the results of an earlier one intact; existing outputs are not replaced
 // without --overwrite.
+#include "app_test_util.h"
+
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
 
-#include <sys/wait.h>
 
 #include <algorithm>
 #include <cstdio>
@@ -26,30 +27,9 @@ const fs::path kData = HOCP_APPS_TEST_DATA;
 const std::string kBench = HOCP_BENCH_EXE, kMake = HOCP_MAKE_DATASET_EXE,
                   kCheck = HOCP_CHECK_DATASET_EXE;
 
-struct AppRun {
-  int rc = -1;
-  std::string out; ///< stdout and stderr
-};
-
-std::string quote(const std::string& s) { return "'" + s + "'"; }
-
-AppRun run(const std::string& exe, const std::vector<std::string>& args)
-{
-  std::string cmd = quote(exe);
-  for (const auto& a : args)
-    cmd += " " + quote(a);
-  cmd += " 2>&1";
-  AppRun r;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p)
-    return r;
-  char buf[4096];
-  for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, p)) > 0;)
-    r.out.append(buf, n);
-  const int st = pclose(p);
-  r.rc = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  return r;
-}
+using hocp::apptest::AppRun;
+using hocp::apptest::quote;
+using hocp::apptest::run;
 
 std::string readText(const fs::path& p)
 {
