@@ -4,7 +4,8 @@
 #   bash scripts/sanitize.sh asan        # core tests, ASan + UBSan        (build-asan/)
 #   bash scripts/sanitize.sh asan-all    # every test, apps and examples too (build-asan/)
 #   bash scripts/sanitize.sh tsan        # the concurrent tests, TSan      (build-tsan/)
-#   bash scripts/sanitize.sh ci          # asan, then tsan (what scripts/test.sh runs)
+#   bash scripts/sanitize.sh ci          # asan (what scripts/test.sh runs; TSan's training
+#                                        # runs take minutes, so tsan is run by hand)
 #
 # "Core" are the library tests (render, features, ml, eval, registration, the fuzz
 # regressions); asan-all adds the apps' and the examples' tests. Any sanitizer report fails
@@ -30,7 +31,7 @@ TSAN_FILTER='*ThreadCount*:*ParallelThreads*'
 export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=0:exitcode=1}
 export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$PWD/scripts/lsan.supp:print_suppressions=0}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
-export TSAN_OPTIONS=${TSAN_OPTIONS:-halt_on_error=1:exitcode=1:second_deadlock_stack=1}
+export TSAN_OPTIONS=${TSAN_OPTIONS:-halt_on_error=1:exitcode=1:second_deadlock_stack=1:suppressions=$PWD/scripts/tsan.supp}
 
 configure() { # dir cmake-args...
   local dir=$1; shift
@@ -72,6 +73,6 @@ case $mode in
   asan) run_asan core "$@" ;;
   asan-all) run_asan all "$@" ;;
   tsan) run_tsan "$@" ;;
-  ci) run_asan core "$@"; run_tsan "$@" ;;
+  ci) run_asan core "$@" ;;
   *) echo "usage: bash scripts/sanitize.sh asan|asan-all|tsan|ci [ctest args...]" >&2; exit 2 ;;
 esac

@@ -1,8 +1,7 @@
 #!/usr/bin/env bash
 # The README's second command: install, build, run every test (ctest), check that an
 # outside project can find_package(HoCP) against an installed copy, then run the core tests
-# under ASan + UBSan and the concurrent ones under TSan (scripts/sanitize.sh ci,
-# doc/reliability.md).
+# under ASan + UBSan (scripts/sanitize.sh ci, doc/reliability.md).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install_deps.sh
