@@ -116,6 +116,20 @@ void makeBadInputs(const fs::path& dir, const Mesh& object, const ClutteredScene
   for (float& z : metres.data)
     z *= 1e-3f; // written as round(z in metres) millimetres
   bop::writeDepthPng((dir / "depth_m_as_mm.png").string(), metres);
+  // Degenerate crops inside the object's box at 0.8 m: one valid pixel, one row of pixels
+  // (points on a line), and a fronto-parallel plane filling the box.
+  const Box ob = scene.object_box;
+  const int mid_x = ob.x + ob.width / 2, mid_y = ob.y + ob.height / 2;
+  DepthImage one(K.width, K.height, 0.f), line(K.width, K.height, 0.f), plane(K.width, K.height, 0.f);
+  one(mid_x, mid_y) = 0.8f;
+  for (int x = ob.x; x < ob.x + ob.width; ++x)
+    line(x, mid_y) = 0.8f;
+  for (int y = ob.y; y < ob.y + ob.height; ++y)
+    for (int x = ob.x; x < ob.x + ob.width; ++x)
+      plane(x, y) = 0.8f;
+  bop::writeDepthPng((dir / "depth_one_point.png").string(), one);
+  bop::writeDepthPng((dir / "depth_line.png").string(), line);
+  bop::writeDepthPng((dir / "depth_plane.png").string(), plane);
   // Cameras: cut short, without cx and cy, a negative focal length, a principal point far away.
   writeText(dir / "camera_malformed.json", "{\"fx\": 572.4, \"fy\": ");
   writeText(dir / "camera_nokeys.json", "{\"fx\": 572.4, \"fy\": 573.6}");
@@ -424,6 +438,7 @@ TEST(Compare, BadInputsGiveClearErrors)
           {with(png, {{"--depth", data("depth_zero.png")}}), {data("depth_zero.png") + "'", "has no depth"}},
           {with(png, {{"--depth", data("depth_m_as_mm.png")}}),
            {data("depth_m_as_mm.png") + "'", "nearer than 5 cm", "metres stored where millimetres"}},
+          {with(png, {{"--depth", data("depth_one_point.png")}}), {"holds only 1 depth points"}},
           {with(pcd, {{"--scene-units", "mm"}}),
            {data("scene_m.pcd") + "'", "nearer than 5 cm", "Drop --scene-units mm"}},
           {with(pcd, {{"--scene", data("scene_mm.pcd")}}),
@@ -579,6 +594,8 @@ TEST(Register, BadInputsGiveClearErrors)
           {with(ok, {{"--depth-scale", "1000"}}), {data("depth.png") + "'", "--depth-scale 1000", "more than 20 m"}},
           {with(ok, {{"--depth-scale", "0"}}), {"--depth-scale must be a positive number"}},
           {with(ok, {{"--depth", data("foreign.pcd")}}), {data("foreign.pcd")}},
+          {with(ok, {{"--depth", data("depth_one_point.png")}}), {"no pose", "at one point"}},
+          {with(ok, {{"--depth", data("depth_line.png")}}), {"no pose", "on a line"}},
           {with(ok, {{"--depth", data("no_such.png")}}), {data("no_such.png")}},
           // Boxes.
           {with(ok, {{"--box", "10,10,0,40"}}), {"--box 10,10,0,40 is empty", "w and h must be >= 1"}},
@@ -602,6 +619,26 @@ TEST(Register, BadInputsGiveClearErrors)
           {with(ok, {{"--forest", data("future.ihf")}}), {data("future.ihf") + "'", "format version 2 is newer"}},
       },
       overlay);
+}
+
+TEST(Register, PlaneSceneAndABoxPartlyOutsideTheImage)
+{
+  const Args base{"--forest", data("forest.ihf"), "--camera", data("camera.json")};
+  // A plane filling the box: a pose or "no pose", never a crash.
+  const AppRun p = run(kRegister, with(base, {{"--depth", data("depth_plane.png")}, {"--box", box()}}));
+  EXPECT_TRUE(p.rc == 0 || p.rc == 1) << "exit " << p.rc << "\n" << p.out;
+  EXPECT_NE(p.out.find(p.rc == 0 ? "iteration 0: t = [" : "no pose"), std::string::npos) << p.out;
+  // The box stretched 40 px beyond the image's left edge: clipped, and the object registers.
+  std::istringstream b(box());
+  std::vector<int> v;
+  for (std::string item; std::getline(b, item, ',');)
+    v.push_back(std::stoi(item));
+  ASSERT_EQ(v.size(), 4u);
+  const std::string outside = "-40," + std::to_string(v[1]) + "," + std::to_string(v[0] + v[2] + 40) + "," +
+                              std::to_string(v[3]);
+  const AppRun o = run(kRegister, with(base, {{"--depth", data("depth.png")}, {"--box", outside}}));
+  EXPECT_EQ(o.rc, 0) << o.out;
+  EXPECT_NE(o.out.find("iteration 0: t = ["), std::string::npos) << o.out;
 }
 
 /** hocp_recover on the generated scene with ICP only: one perturbation level, few trials. */
