@@ -7,6 +7,7 @@
 
 #include <hocp/eval/bop.h>
 #include <hocp/ml/forest_io.h>
+#include <hocp/ml/mean_shift.h>
 #include <hocp/registration/ihf.h>
 
 #include <gtest/gtest.h>
@@ -135,4 +136,23 @@ TEST(FuzzRegressions, BopIntegersAreRangeChecked)
       EXPECT_NE(std::string(e.what()).find(".json"), std::string::npos) << e.what();
     }
   }
+}
+
+// regressions/depth_input/mean_shift_cell_overflow: a principal point 65536 px away and a
+// tiny focal length put votes ~10^8 m from the camera, and translationModes converted their
+// cell index (3.2e9) to int, undefined behaviour only UBSan sees. Such votes are now left
+// out of the binning: the mode of the sane votes is found as if they were not there.
+TEST(FuzzRegressions, FarVotesAreLeftOutOfTheMeanShiftCells)
+{
+  std::vector<Eigen::Vector3f> votes(20, Eigen::Vector3f(0.1f, -0.2f, 0.9f));
+  std::vector<float> weights(votes.size(), 1.f);
+  for (float far : {3e7f, -1e12f, 3.4e38f}) {
+    votes.emplace_back(far, 0.f, 0.9f);
+    weights.push_back(5.f); // heavier than any sane vote: it must still not win
+  }
+  hocp::ml::MeanShiftOptions o;
+  o.sigma = 0.01;
+  const auto modes = hocp::ml::translationModes(votes, weights, o);
+  ASSERT_FALSE(modes.empty());
+  EXPECT_LT((modes[0].position - Eigen::Vector3f(0.1f, -0.2f, 0.9f)).norm(), 1e-4f);
 }

@@ -41,8 +41,12 @@ std::vector<TranslationMode> translationModes(const std::vector<Eigen::Vector3f>
   for (std::size_t i = 0; i < votes.size(); ++i) {
     if (!(weights[i] > 0) || !votes[i].allFinite())
       continue;
-    const CellKey k{int(std::floor(votes[i].x() / cell)), int(std::floor(votes[i].y() / cell)),
-                    int(std::floor(votes[i].z() / cell))};
+    // A vote a billion cells away is no object's centre, and its cell index would not fit
+    // an int (undefined; found by the depth_input fuzzer with absurd intrinsics).
+    const Eigen::Vector3f in_cells = votes[i] / cell;
+    if (!(in_cells.cwiseAbs().maxCoeff() < 1e9f))
+      continue;
+    const CellKey k{int(std::floor(in_cells.x())), int(std::floor(in_cells.y())), int(std::floor(in_cells.z()))};
     // Eigen vectors are not zero-initialised: insert an explicit zero.
     auto& c = cells.try_emplace(k, Eigen::Vector3d::Zero(), 0.0).first->second;
     c.first += weights[i] * votes[i].cast<double>();
