@@ -240,7 +240,7 @@ eval::ObjectModel loadCloudModel(const std::string& path, LengthUnit unit, bool 
   PointCloudModel cloud = loadPointCloudModel(path, unit);
   if (cloud.name.empty())
     cloud.name = fs::path(path).stem().string();
-  apps::checkModelDiameter(cloud.diameter(), "model '" + path + "'");
+  apps::checkModelUnitsArg(cloud.diameter(), "model '" + path + "'");
   return eval::makeObjectModel(1, cloud, symmetric);
 }
 
@@ -252,7 +252,7 @@ eval::ObjectModel loadModel(const std::string& path, LengthUnit unit, bool symme
     return loadCloudModel(path, unit, symmetric);
   Mesh mesh = loadMesh(path, unit);
   const double d = mesh.diameter();
-  apps::checkModelDiameter(d, "model '" + path + "'");
+  apps::checkModelUnitsArg(d, "model '" + path + "'");
   return eval::makeObjectModel(1, std::move(mesh), d, symmetric);
 }
 

@@ -147,7 +147,7 @@ Object loadObject(const hocp::cli::Args& args, const hocp::Pose& gt)
     }
     o.model = hocp::eval::makeObjectModel(0, cloud, false, &vp);
   }
-  hocp::apps::checkModelDiameter(o.diameter, "model '" + o.name + "'");
+  hocp::apps::checkModelUnitsArg(o.diameter, "model '" + o.name + "'");
   return o;
 }
 

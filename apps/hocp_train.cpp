@@ -80,7 +80,7 @@ int main(int argc, char** argv)
       cloud = loadPointCloudModel(model_path, unit);
     else
       mesh = loadMesh(model_path, unit);
-    apps::checkModelDiameter(from_cloud ? cloud.diameter() : mesh.diameter(), "model '" + model_path + "'");
+    apps::checkModelUnitsArg(from_cloud ? cloud.diameter() : mesh.diameter(), "model '" + model_path + "'");
 
     IhfTrainingOptions o;
     o.views.level = int(args.num("--level", o.views.level));

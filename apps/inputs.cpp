@@ -123,16 +123,9 @@ LengthUnit parseUnitsArg(const std::string& value)
   throw std::invalid_argument("--units must be mm, m or auto, not '" + value + "'");
 }
 
-void checkModelDiameter(double diameter_m, const std::string& what)
+void checkModelUnitsArg(double diameter_m, const std::string& what)
 {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.4g", diameter_m * 1e3);
-  if (diameter_m < 0.005)
-    throw Error(what + " is " + buf + " mm across: it is probably in metres, read as millimetres (give --units m "
-                "or auto)");
-  if (diameter_m > 5)
-    throw Error(what + " is " + buf + " mm across: it is probably in millimetres, read as metres (give --units mm "
-                "or auto)");
+  checkModelSize(diameter_m, what, "give --units m or auto", "give --units mm or auto");
 }
 
 } // namespace hocp::apps

@@ -26,10 +26,8 @@ Pose parsePoseArg(const std::string& key, const std::string& spec);
  *  \throws std::invalid_argument for anything else. */
 LengthUnit parseUnitsArg(const std::string& value);
 
-/** \brief A model (named by `what`) that is `diameter_m` across after `--units` is refused
- *  when it is under 5 mm (metres read as millimetres) or over 5 m (millimetres read as
- *  metres): nothing a depth sensor registers is either, and training on it takes long
- *  before failing for another reason. \throws hocp::Error naming the unit to give. */
-void checkModelDiameter(double diameter_m, const std::string& what);
+/** \brief hocp::checkModelSize() for a model loaded with `--units`: the message ends with
+ *  the `--units` value to give. \throws hocp::Error */
+void checkModelUnitsArg(double diameter_m, const std::string& what);
 
 } // namespace hocp::apps

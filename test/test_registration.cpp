@@ -4,6 +4,8 @@
 #include <hocp/render/rasterizer.h>
 #include <hocp/render/synthetic.h>
 
+#include "test_util.h"
+
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -13,6 +15,7 @@
 #include <thread>
 
 using namespace hocp;
+using hocp::test::expectErrorMentioning;
 
 namespace {
 
@@ -264,41 +267,16 @@ TEST(Ihf, ForestForAnotherDescriptorSizeIsRefused)
   IhfModel other = *demoForest();
   ASSERT_EQ(other.forest.templates().dims(), 128);
   other.options.hocp.d = 256; // the configuration says 256, the trees hold 128 bins
-  try {
-    IhfEstimator est(std::make_shared<const IhfModel>(other));
-    ADD_FAILURE() << "an estimator over a forest of another d was built";
-  }
-  catch (const Error& e) {
-    const std::string what = e.what();
-    EXPECT_NE(what.find("d = 128"), std::string::npos) << what;
-    EXPECT_NE(what.find("d = 256"), std::string::npos) << what;
-  }
+  expectErrorMentioning([&] { IhfEstimator est(std::make_shared<const IhfModel>(other)); }, {"d = 128", "d = 256"});
   other.options.hocp.d = 128;
   other.options.grid = 4;
-  try {
-    IhfEstimator est(std::make_shared<const IhfModel>(other));
-    ADD_FAILURE() << "an estimator over a forest of another grid was built";
-  }
-  catch (const Error& e) {
-    const std::string what = e.what();
-    EXPECT_NE(what.find("grid 8"), std::string::npos) << what;
-    EXPECT_NE(what.find("grid 4"), std::string::npos) << what;
-  }
+  expectErrorMentioning([&] { IhfEstimator est(std::make_shared<const IhfModel>(other)); }, {"grid 8", "grid 4"});
   // A file whose header says another d than its trees.
   other.options.grid = 8;
   other.options.hocp.d = 256;
   const std::string path = testing::TempDir() + "/other_d.ihf";
   other.save(path);
-  try {
-    IhfModel::load(path);
-    ADD_FAILURE() << "a file whose header disagrees with its trees was loaded";
-  }
-  catch (const Error& e) {
-    const std::string what = e.what();
-    EXPECT_NE(what.find(path), std::string::npos) << what;
-    EXPECT_NE(what.find("d = 128"), std::string::npos) << what;
-    EXPECT_NE(what.find("d = 256"), std::string::npos) << what;
-  }
+  expectErrorMentioning([&] { IhfModel::load(path); }, {path, "d = 128", "d = 256"});
   std::remove(path.c_str());
 }
 
@@ -313,18 +291,8 @@ TEST(Ihf, TrainingRefusesAMeshInTheWrongUnit)
   for (auto& v : tiny.vertices)
     v *= 0.001f;
   tiny.name = "demo_tiny";
-  for (const Mesh* mesh : {&mm, &tiny}) {
-    try {
-      trainIhf(*mesh, o);
-      ADD_FAILURE() << mesh->name << " was trained";
-    }
-    catch (const Error& e) {
-      const std::string what = e.what();
-      EXPECT_NE(what.find(mesh->name), std::string::npos) << what;
-      EXPECT_NE(what.find("metres"), std::string::npos) << what;
-      EXPECT_NE(what.find(mesh == &mm ? "Millimetres" : "loaded as millimetres"), std::string::npos) << what;
-    }
-  }
+  expectErrorMentioning([&] { trainIhf(mm, o); }, {"demo_mm", "probably in millimetres", "LengthUnit::Millimetres"});
+  expectErrorMentioning([&] { trainIhf(tiny, o); }, {"demo_tiny", "probably in metres", "LengthUnit::Metres"});
 }
 
 TEST(Ihf, ForestFileRoundTripGivesTheSamePose)

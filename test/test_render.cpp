@@ -5,6 +5,8 @@
 
 #include <pcl/io/pcd_io.h>
 
+#include "test_util.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -13,6 +15,7 @@
 #include <optional>
 
 using namespace hocp;
+using hocp::test::expectErrorMentioning;
 
 namespace {
 
@@ -238,13 +241,7 @@ TEST(Mesh, BadFilesGiveClearErrors)
     f << "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
          "property float z\nend_header\n0 0 0\n1 0 0\n0 1 0\n";
   }
-  try {
-    loadMesh(path);
-    ADD_FAILURE() << "a mesh with no faces must be refused";
-  }
-  catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("no usable triangles"), std::string::npos) << e.what();
-  }
+  expectErrorMentioning([&] { loadMesh(path); }, {path, "no usable triangles"});
   std::remove(path.c_str());
 }
 
@@ -275,16 +272,7 @@ TEST(Mesh, NonFiniteVerticesUsedByFacesAreRefused)
   auto faces = kTetraFaces;
   faces.emplace_back(1, 4, 2);
   const std::string path = writePly("hocp_nan_vertex.ply", verts, faces);
-  try {
-    const Mesh m = loadMesh(path, LengthUnit::Metres);
-    ADD_FAILURE() << "a face on a NaN vertex was accepted (" << m.triangles.size() << " faces)";
-  }
-  catch (const Error& e) {
-    const std::string what = e.what();
-    EXPECT_NE(what.find(path), std::string::npos) << what;
-    EXPECT_NE(what.find("vertex 4"), std::string::npos) << what;
-    EXPECT_NE(what.find("not finite"), std::string::npos) << what;
-  }
+  expectErrorMentioning([&] { loadMesh(path, LengthUnit::Metres); }, {path, "vertex 4", "not finite"});
   // The same NaN vertex with no face on it is harmless: the mesh loads.
   const std::string unused = writePly("hocp_nan_unused.ply", verts, kTetraFaces);
   const Mesh m = loadMesh(unused, LengthUnit::Metres);
@@ -310,14 +298,7 @@ TEST(Mesh, ZeroAreaFacesAreDropped)
     EXPECT_GT((m.vertices[t[1]] - m.vertices[t[0]]).cross(m.vertices[t[2]] - m.vertices[t[0]]).norm(), 0.f);
   // Only zero-area faces: nothing is left, and the error says why.
   const std::string flat = writePly("hocp_all_zero_area.ply", verts, {{0, 4, 1}, {2, 2, 3}});
-  try {
-    loadMesh(flat, LengthUnit::Metres);
-    ADD_FAILURE() << "a mesh of zero-area faces was accepted";
-  }
-  catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("no usable triangles"), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find(flat), std::string::npos) << e.what();
-  }
+  expectErrorMentioning([&] { loadMesh(flat, LengthUnit::Metres); }, {"no usable triangles", flat});
   std::remove(path.c_str());
   std::remove(flat.c_str());
 }
@@ -329,14 +310,7 @@ TEST(Camera, DepthUnitsAreCheckedBothWays)
   EXPECT_NO_THROW(checkDepthUnits(6.0, "scene.png"));
   EXPECT_NO_THROW(checkDepthUnits(0.0, "scene.png")) << "no depth is the caller's to report";
   auto refused = [](double z, const std::string& expect) {
-    try {
-      checkDepthUnits(z, "scene.png");
-      ADD_FAILURE() << z << " m passed";
-    }
-    catch (const Error& e) {
-      EXPECT_NE(std::string(e.what()).find("scene.png"), std::string::npos) << e.what();
-      EXPECT_NE(std::string(e.what()).find(expect), std::string::npos) << e.what();
-    }
+    expectErrorMentioning([&] { checkDepthUnits(z, "scene.png"); }, {"scene.png", expect});
   };
   refused(800.0, "millimetres given as metres");       // 0.8 m in mm, read as metres
   refused(0.0008, "metres stored where millimetres"); // 0.8 m in metres, read as mm
@@ -350,6 +324,18 @@ TEST(Camera, DepthUnitsAreCheckedBothWays)
   EXPECT_FLOAT_EQ(float(medianValidDepth(d)), 0.8f);
 }
 
+TEST(Mesh, ModelSizeInTheWrongUnitIsRefusedBothWays)
+{
+  for (double d : {0.17, 0.005, 5.0}) // an ape, and the two ends of the plausible range
+    EXPECT_NO_THROW(checkModelSize(d, "ape.ply", "small", "large")) << d << " m";
+  // A 170 mm ape in metres read as millimetres, and in millimetres read as metres.
+  expectErrorMentioning([] { checkModelSize(0.17e-3, "ape.ply", "give mm", "give m"); },
+                        {"ape.ply", "0.17 mm across", "probably in metres", "give mm"});
+  expectErrorMentioning([] { checkModelSize(170, "ape.ply", "give mm", "give m"); },
+                        {"ape.ply", "1.7e+05 mm across", "probably in millimetres", "give m)"});
+  expectErrorMentioning([] { checkModelSize(std::nan(""), "ape.ply", "small", "large"); }, {"ape.ply"});
+}
+
 TEST(Camera, PrincipalPointFarOutsideTheImageIsRefused)
 {
   Intrinsics K = Intrinsics::linemod();
@@ -357,13 +343,7 @@ TEST(Camera, PrincipalPointFarOutsideTheImageIsRefused)
   for (double cx : {1e9, -1e9, 1e6}) {
     K = Intrinsics::linemod();
     K.cx = cx;
-    try {
-      K.validate();
-      ADD_FAILURE() << "cx = " << cx << " was accepted";
-    }
-    catch (const Error& e) {
-      EXPECT_NE(std::string(e.what()).find("principal point"), std::string::npos) << e.what();
-    }
+    expectErrorMentioning([&] { K.validate(); }, {"principal point"});
   }
   K = Intrinsics::linemod();
   K.cy = 1e9;
@@ -382,16 +362,7 @@ TEST(Pcd, LoadPcdXyzChecksTheFileFirst)
 {
   const std::string dir = testing::TempDir();
   auto refused = [](const std::string& path, const std::string& expect) {
-    try {
-      loadPcdXyz(path, "--scene");
-      ADD_FAILURE() << path << " was loaded";
-    }
-    catch (const Error& e) {
-      const std::string what = e.what();
-      EXPECT_NE(what.find(path), std::string::npos) << what;
-      EXPECT_NE(what.find("--scene"), std::string::npos) << what;
-      EXPECT_NE(what.find(expect), std::string::npos) << what;
-    }
+    expectErrorMentioning([&] { loadPcdXyz(path, "--scene"); }, {path, "--scene", expect});
   };
   refused(dir + "/hocp_missing.pcd", "no such file");
   const std::string json = dir + "/hocp_not_a_cloud.pcd";

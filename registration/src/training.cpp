@@ -71,6 +71,10 @@ std::unique_ptr<ObjectRenderer> IhfModel::renderer(const Intrinsics& K) const
 
 namespace {
 
+// How a library user fixes a model in the wrong unit (checkModelSize()).
+const char* const kMetresHint = "lengths must be metres: load the file with LengthUnit::Metres";
+const char* const kMillimetresHint = "lengths must be metres: load the file with LengthUnit::Millimetres";
+
 // Everything after the object is known: views, patches, trees. `model` holds the object
 // (mesh or cloud) and its info; its renderer draws the views.
 void trainFromViews(IhfModel& model, const IhfTrainingOptions& o, const IhfProgress& progress,
@@ -186,13 +190,7 @@ std::shared_ptr<IhfModel> trainIhf(const Mesh& mesh, const IhfTrainingOptions& o
   model->info.name = mesh.name;
   model->info.diameter = mesh.diameter();
   model->info.centre = mesh.bounds().center().cast<double>();
-  // The same plausible range as for a point cloud: 1 mm .. 5 m across.
-  if (model->info.diameter > 5.0)
-    throw Error("IHF training: mesh '" + mesh.name + "' is " + std::to_string(model->info.diameter) +
-                " units across; lengths must be metres (load it with LengthUnit::Millimetres?)");
-  if (!(model->info.diameter >= 0.001))
-    throw Error("IHF training: mesh '" + mesh.name + "' is " + std::to_string(model->info.diameter) +
-                " units across; lengths must be metres (a file in metres loaded as millimetres?)");
+  checkModelSize(model->info.diameter, "IHF training: mesh '" + mesh.name + "'", kMetresHint, kMillimetresHint);
   trainFromViews(*model, o, progress, stats, t0);
   return model;
 }
@@ -209,12 +207,8 @@ std::shared_ptr<IhfModel> trainIhf(const PointCloudModel& cloud, const IhfTraini
   model->info.name = cloud.name;
   model->info.diameter = cloud.diameter();
   model->info.centre = cloud.bounds().center().cast<double>();
-  if (model->info.diameter > 5.0)
-    throw Error("IHF training: point cloud '" + cloud.name + "' is " + std::to_string(model->info.diameter) +
-                " units across; lengths must be metres (load it with LengthUnit::Millimetres?)");
-  if (model->info.diameter < 0.001)
-    throw Error("IHF training: point cloud '" + cloud.name + "' is " + std::to_string(model->info.diameter) +
-                " units across; lengths must be metres (metres read as millimetres?)");
+  checkModelSize(model->info.diameter, "IHF training: point cloud '" + cloud.name + "'", kMetresHint,
+                 kMillimetresHint);
   trainFromViews(*model, o, progress, stats, t0);
   return model;
 }

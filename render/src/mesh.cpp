@@ -102,6 +102,17 @@ std::size_t countValidTriangles(const Mesh& mesh)
   return n;
 }
 
+void checkModelSize(double diameter_m, const std::string& what, const std::string& fix_small,
+                    const std::string& fix_large)
+{
+  char mm[64];
+  std::snprintf(mm, sizeof mm, "%.4g", diameter_m * 1e3);
+  if (!(diameter_m >= 0.005)) // also NaN
+    throw Error(what + " is " + mm + " mm across: it is probably in metres, read as millimetres (" + fix_small + ")");
+  if (diameter_m > 5)
+    throw Error(what + " is " + mm + " mm across: it is probably in millimetres, read as metres (" + fix_large + ")");
+}
+
 Mesh loadMesh(const std::string& path, LengthUnit unit)
 {
   if (!std::ifstream(path).good())

@@ -87,8 +87,8 @@ struct IhfTrainingStats {
 };
 
 /** \brief Renders the views, samples patches with labels and trains the forest.
- *  \throws hocp::Error for a mesh without faces, a mesh more than 5 units across
- *  (millimetres where metres are expected) or under 1 mm, bad options, or no usable patches. */
+ *  \throws hocp::Error for a mesh without faces, a mesh whose size says it is in the wrong unit
+ *  (checkModelSize(): over 5 m or under 5 mm across), bad options, or no usable patches. */
 std::shared_ptr<IhfModel> trainIhf(const Mesh& mesh, const IhfTrainingOptions& options,
                                    const IhfProgress& progress = {}, IhfTrainingStats* stats = nullptr);
 
@@ -96,8 +96,8 @@ std::shared_ptr<IhfModel> trainIhf(const Mesh& mesh, const IhfTrainingOptions& o
  *  rendered with CloudRenderer, and the model keeps the cloud so that inference renders
  *  its hypotheses the same way. For a partial scan, restrict the views with
  *  IhfTrainingOptions::view_cone_axis / view_cone_deg to the scanned side.
- *  \throws hocp::Error for too few or non-finite points, a cloud more than 5 units across
- *  (millimetres where metres are expected) or under 1 mm, bad options, an empty view
+ *  \throws hocp::Error for too few or non-finite points, a cloud whose size says it
+ *  is in the wrong unit (checkModelSize()), bad options, an empty view
  *  cone, or no usable patches. */
 std::shared_ptr<IhfModel> trainIhf(const PointCloudModel& cloud, const IhfTrainingOptions& options,
                                    const IhfProgress& progress = {}, IhfTrainingStats* stats = nullptr);

@@ -50,6 +50,15 @@ Mesh loadMesh(const std::string& path, LengthUnit unit = LengthUnit::Auto);
 /** \brief Converts a PCL mesh; scale multiplies every coordinate (0.001 for mm files). */
 Mesh meshFromPolygonMesh(const pcl::PolygonMesh& pm, double scale, const std::string& name);
 
+/** \brief Refuses a model (mesh or point cloud) whose size says it is in the wrong unit:
+ *  under 5 mm across is a file in metres read as millimetres, over 5 m is millimetres read
+ *  as metres. No depth sensor registers either, and training on one would run long before
+ *  failing for another reason. The message names `what`, its size and the likely unit, and
+ *  ends with `fix_small` or `fix_large` (how the caller's user gives the unit).
+ *  \throws hocp::Error */
+void checkModelSize(double diameter_m, const std::string& what, const std::string& fix_small,
+                    const std::string& fix_large);
+
 /** \brief Number of triangles whose vertices are finite and not collinear. */
 std::size_t countValidTriangles(const Mesh& mesh);
 
