@@ -1,6 +1,8 @@
 // BOP reader/writer: the real LM-O files, round trips, and clear errors on bad files.
 #include <hocp/eval/bop.h>
 
+#include "test_util.h"
+
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -8,6 +10,7 @@
 #include <functional>
 
 using namespace hocp;
+using hocp::test::errorOf;
 namespace fs = std::filesystem;
 
 namespace {
@@ -149,17 +152,6 @@ bop::Scene oneFrameScene(const std::string& root)
   writeText(dir + "/scene_gt.json",
             "{\"0\": [{\"obj_id\": 1, \"cam_R_m2c\": [1,0,0,0,1,0,0,0,1], \"cam_t_m2c\": [0,0,800]}]}");
   return bop::readScene(dir);
-}
-
-std::string errorOf(const std::function<void()>& f)
-{
-  try {
-    f();
-  }
-  catch (const Error& e) {
-    return e.what();
-  }
-  return "(no error)";
 }
 
 bool has(const std::string& msg, const std::string& part)

@@ -7,6 +7,8 @@
 #include <hocp/render/synthetic.h>
 #include <hocp/render/view_sphere.h>
 
+#include "test_util.h"
+
 #include <gtest/gtest.h>
 
 #include <array>
@@ -20,6 +22,7 @@
 #include <unistd.h>
 
 using namespace hocp;
+using hocp::test::errorOf;
 
 namespace {
 
@@ -95,18 +98,6 @@ std::string tempPath(const std::string& name)
   return (std::filesystem::temp_directory_path() /
           ("hocp_test_cloud_" + std::to_string(::getpid()) + "_" + name))
       .string();
-}
-
-template <typename F>
-std::string errorOf(F&& f)
-{
-  try {
-    f();
-  }
-  catch (const Error& e) {
-    return e.what();
-  }
-  return "(no hocp::Error)";
 }
 
 } // namespace

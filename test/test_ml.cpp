@@ -3,6 +3,8 @@
 #include <hocp/ml/split_quality.h>
 #include <hocp/render/camera.h>
 
+#include "test_util.h"
+
 #include <gtest/gtest.h>
 
 #include <random>
@@ -292,14 +294,7 @@ TEST(ForestIo, RoundTripIsBitExactAndDamageIsRefused)
 
   auto refused = [&](const std::string& bytes, const std::string& expect) {
     HoughForest f;
-    try {
-      loadForestFromBytes(bytes, "damaged.ihf", f);
-      ADD_FAILURE() << "accepted: " << expect;
-    }
-    catch (const hocp::Error& e) {
-      EXPECT_NE(std::string(e.what()).find(expect), std::string::npos) << e.what();
-      EXPECT_NE(std::string(e.what()).find("damaged.ihf"), std::string::npos);
-    }
+    hocp::test::expectErrorMentioning([&] { loadForestFromBytes(bytes, "damaged.ihf", f); }, {expect, "damaged.ihf"});
   };
   refused("", "truncated");
   refused("PK\x03\x04 this is a zip file, not a forest", "bad magic");
@@ -333,16 +328,8 @@ TEST(HoughForest, QueryPatchesOfAnotherSizeAreRefused)
     PatchStore query(dims, grid); // the forest's templates are d = 64, grid 4
     const auto m = flatPatch(20, 0, 0, rng);
     const int id = query.add(m.data(), m.size(), 20);
-    try {
-      forest.leaves(query, id, leaves);
-      ADD_FAILURE() << "a query of d = " << dims << ", grid " << grid << " was scored";
-    }
-    catch (const hocp::Error& e) {
-      const std::string what = e.what();
-      EXPECT_NE(what.find("d = " + std::to_string(dims) + ", grid " + std::to_string(grid)), std::string::npos)
-          << what;
-      EXPECT_NE(what.find("d = 64, grid 4"), std::string::npos) << what;
-    }
+    hocp::test::expectErrorMentioning([&] { forest.leaves(query, id, leaves); },
+                                      {"d = " + std::to_string(dims) + ", grid " + std::to_string(grid), "d = 64, grid 4"});
   }
   // A patch id the query store does not hold.
   EXPECT_THROW(forest.leaves(set.patches, int(set.patches.size()), leaves), hocp::Error);

@@ -2,8 +2,11 @@
 // What the app tests share (test_apps, test_dataset_apps, the viewer's test): running a
 // built app as a user does, and the damaged copies of a forest every app that loads one is
 // fed. Header-only: each test program has its own copy of these few functions.
+#include <gtest/gtest.h>
+
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -62,6 +65,41 @@ inline void writeDamagedForests(const std::filesystem::path& dir, const std::str
   std::string future = forest;
   future[8] = 2; // the uint32 format version after the 8-byte magic, little-endian
   write("future.ihf", future);
+}
+
+/** \brief The keep-or-replace contract of an app's output: with `file` holding the user's
+ *  bytes, `exe args` is refused with a message naming --overwrite and leaves the file, and
+ *  its folder, as they were; with --overwrite appended it succeeds and leaves no temporary file beside `file`.
+ *  \return both runs, for the caller's own checks (e.g. of what the second one wrote). */
+struct KeptThenReplaced {
+  AppRun refused, replaced;
+};
+inline KeptThenReplaced expectKeptThenReplaced(const std::string& exe, std::vector<std::string> args,
+                                     const std::filesystem::path& file)
+{
+  const std::string users = "the user's file";
+  std::ofstream(file, std::ios::binary) << users;
+  auto listing = [&] {
+    std::vector<std::string> names;
+    for (const auto& e : std::filesystem::directory_iterator(file.parent_path()))
+      names.push_back(e.path().filename().string());
+    std::sort(names.begin(), names.end());
+    return names;
+  };
+  const auto before = listing();
+  const AppRun refused = run(exe, args);
+  EXPECT_GT(refused.rc, 0) << refused.out; // refused, not crashed
+  EXPECT_NE(refused.out.find("exists (use --overwrite"), std::string::npos) << refused.out;
+  EXPECT_EQ(readFile(file), users) << "the refused run changed " << file;
+  EXPECT_EQ(listing(), before) << "the refused run added or removed files beside " << file;
+
+  args.push_back("--overwrite");
+  const AppRun replaced = run(exe, args);
+  EXPECT_EQ(replaced.rc, 0) << replaced.out;
+  EXPECT_NE(readFile(file), users) << "--overwrite did not replace " << file;
+  for (const auto& e : std::filesystem::directory_iterator(file.parent_path()))
+    EXPECT_EQ(e.path().string().find(".tmp"), std::string::npos) << "temporary file left: " << e.path();
+  return {refused, replaced};
 }
 
 } // namespace hocp::apptest

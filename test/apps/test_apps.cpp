@@ -238,6 +238,7 @@ int makeData(const fs::path& dir)
 using apptest::AppRun;
 using apptest::quote;
 using apptest::run;
+using apptest::expectKeptThenReplaced;
 
 /** A fresh output folder for one test. */
 fs::path outDir(const std::string& name)
@@ -499,24 +500,14 @@ TEST(Compare, ExistingOverlayIsKeptWithoutOverwrite)
 {
   const fs::path out = outDir("compare_overwrite");
   fs::create_directories(out);
-  writeText(out / "icp.png", "the user's file");
   const std::vector<std::string> args{"--depth", (kData / "depth.png").string(), "--camera",
                                       (kData / "camera.json").string(), "--model", (kData / "object_mm.ply").string(),
                                       "--box", box(), "--methods", "icp", "--out", out.string()};
-  const AppRun r = run(kCompare, args);
-  EXPECT_NE(r.rc, 0);
-  EXPECT_NE(r.out.find("exists (use --overwrite"), std::string::npos) << r.out;
-  EXPECT_EQ(readText(out / "icp.png"), "the user's file");
-  EXPECT_FALSE(fs::exists(out / "all.png")) << "refused runs write nothing";
-
-  std::vector<std::string> again = args;
-  again.push_back("--overwrite");
-  const AppRun ok = run(kCompare, again);
+  fs::remove(out / "all.png");
+  const AppRun ok = expectKeptThenReplaced(kCompare, args, out / "icp.png").replaced;
   ASSERT_EQ(ok.rc, 0) << ok.out;
   expectPng(out / "icp.png", 640, 480);
   expectPng(out / "all.png", 640, 480);
-  for (const auto& e : fs::directory_iterator(out))
-    EXPECT_EQ(e.path().string().find(".tmp"), std::string::npos) << "temporary file left: " << e.path();
 }
 
 TEST(Compare, RealKinectCloudWithAScanModel)
@@ -706,16 +697,7 @@ TEST(Recover, FindsTheKnownPoseAndKeepsAnExistingReport)
   const fs::path out = outDir("recover");
   fs::create_directories(out);
   const fs::path report = out / "report.md";
-  writeText(report, "the user's file");
-  const Args args = recoverArgs(report, "2");
-  const AppRun refused = run(kRecover, args);
-  EXPECT_EQ(refused.rc, 2) << refused.out;
-  EXPECT_NE(refused.out.find("exists (use --overwrite"), std::string::npos) << refused.out;
-  EXPECT_EQ(readText(report), "the user's file");
-
-  Args again = args;
-  again.push_back("--overwrite");
-  const AppRun r = run(kRecover, again);
+  const AppRun r = expectKeptThenReplaced(kRecover, recoverArgs(report, "2"), report).replaced;
   ASSERT_EQ(r.rc, 0) << r.out;
   // ICP from 5 degrees and 10 mm off the known pose of an unoccluded object: both trials
   // end within 0.10 of the diameter of it (the table's "all" row: correct/trials, ...).
@@ -726,8 +708,6 @@ TEST(Recover, FindsTheKnownPoseAndKeepsAnExistingReport)
   EXPECT_EQ(m[2], "2") << text;
   EXPECT_EQ(m[1], "2") << "ICP did not recover the known pose\n" << text;
   EXPECT_NE(r.out.find(text), std::string::npos) << "the report differs from what was printed";
-  for (const auto& e : fs::directory_iterator(out))
-    EXPECT_EQ(e.path().string().find(".tmp"), std::string::npos) << "temporary file left: " << e.path();
 
   // A forest of another object (the model 1.6 times larger) is a warning; the run goes on.
   const AppRun w = run(kRecover, with(recoverArgs(out / "big.md"), {{"--model", data("object_big_mm.ply")},
@@ -774,22 +754,12 @@ TEST(Train, ExistingForestIsKeptWithoutOverwriteAndReplacedWithIt)
   const fs::path out = outDir("train");
   fs::create_directories(out);
   const fs::path forest = out / "forest.ihf";
-  writeText(forest, "the user's file");
-  const AppRun refused = run(kTrain, trainArgs(forest));
-  EXPECT_EQ(refused.rc, 2) << refused.out;
-  EXPECT_NE(refused.out.find("exists (use --overwrite"), std::string::npos) << refused.out;
-  EXPECT_EQ(readText(forest), "the user's file");
+  const auto [refused, r] = expectKeptThenReplaced(kTrain, trainArgs(forest), forest);
   EXPECT_EQ(refused.out.find("triangles,"), std::string::npos) << "refused after loading the model\n" << refused.out;
-
-  Args again = trainArgs(forest);
-  again.push_back("--overwrite");
-  const AppRun r = run(kTrain, again);
   ASSERT_EQ(r.rc, 0) << r.out;
   const auto model = IhfModel::load(forest.string()); // a forest of the object, in metres
   EXPECT_NEAR(model->info.diameter, makeDemoObject().diameter(), 1e-3);
   EXPECT_EQ(model->options.hocp.d, 128);
-  for (const auto& e : fs::directory_iterator(out))
-    EXPECT_EQ(e.path().string().find(".tmp"), std::string::npos) << "temporary file left: " << e.path();
 }
 
 TEST(CheckSensor, BadScansGiveClearErrors)
