@@ -29,8 +29,8 @@ const char* kUsage =
     "  --radii R,...         camera distances in metres (default 0.75)\n"
     "  --scales S,...        scale-space factors s_i (default 1,1.19,1.41,1.68,2)\n"
     "  --patches N           patches per view and scale (default 100)\n"
-    "  --N N --g G --d D     IBS resolution, patch size, HoCP size (default 100, 0.5, 256)\n"
-    "  --window paper|fixed  patch window (default paper)\n"
+    "  --N N --g G --d D     IBS resolution, patch size, HoCP size (default 100, 1/3, 256)\n"
+    "  --window paper|fixed  patch window (default fixed: w = g N)\n"
     "  --max-abs-weight T    leave out control points with |w| > T (cells; fits IBS weights)\n"
     "  --solver fast|exact   weight solver when weights are needed (default fast: multilevel)\n"
     "  --trees T --depth D --min-leaf M --templates K --thresholds T\n"
@@ -96,10 +96,12 @@ int main(int argc, char** argv)
     o.N = int(args.num("--N", o.N));
     o.hocp.g = args.num("--g", o.hocp.g);
     o.hocp.d = int(args.num("--d", o.hocp.d));
-    const std::string window = args.str("--window", "paper");
-    if (window != "paper" && window != "fixed")
-      throw std::invalid_argument("--window must be paper or fixed");
-    o.hocp.window = window == "fixed" ? WindowMode::Fixed : WindowMode::PaperLiteral;
+    if (args.has("--window")) { // otherwise the library's default
+      const std::string window = args.str("--window", "");
+      if (window != "paper" && window != "fixed")
+        throw std::invalid_argument("--window must be paper or fixed");
+      o.hocp.window = window == "fixed" ? WindowMode::Fixed : WindowMode::PaperLiteral;
+    }
     if (args.has("--max-abs-weight"))
       o.hocp.max_abs_weight = float(args.num("--max-abs-weight", 0));
     const std::string solver = args.str("--solver", "fast");

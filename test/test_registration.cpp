@@ -484,8 +484,8 @@ TEST(Ihf, ForestFileKeepsTheWeightOptions)
 TEST(Ihf, OptionsByName)
 {
   IhfOptions o;
-  setIhfOptions(o, "stride=6,psi1=0.95,removal=fresh,silhouette_mask=1,verify=0");
-  EXPECT_EQ(o.stride, 6);
+  setIhfOptions(o, "stride=4,psi1=0.95,removal=fresh,silhouette_mask=1,verify=0");
+  EXPECT_EQ(o.stride, 4); // every value differs from its default
   EXPECT_DOUBLE_EQ(o.psi1, 0.95);
   EXPECT_EQ(o.removal, ClutterRemoval::Fresh);
   EXPECT_TRUE(o.silhouette_mask);
@@ -496,7 +496,7 @@ TEST(Ihf, OptionsByName)
   EXPECT_THROW(setIhfOptions(o, "removal=sometimes"), Error);
   EXPECT_THROW(setIhfOptions(o, "stride"), Error);
   setIhfOptions(o, ""); // nothing to change
-  EXPECT_EQ(o.stride, 6);
+  EXPECT_EQ(o.stride, 4);
   EXPECT_FALSE(o.solver.has_value()) << "by default the solver the forest was trained with";
   setIhfOptions(o, "solver=exact");
   EXPECT_EQ(o.solver, WeightSolver::LeastSquares);

@@ -22,9 +22,19 @@ ViewSphereOptions IhfTrainingOptions::defaultViews()
   return v;
 }
 
+HoCPOptions IhfTrainingOptions::defaultHoCP()
+{
+  HoCPOptions h;
+  h.g = 1.0 / 3.0;
+  h.window = WindowMode::Fixed;
+  return h;
+}
+
 IhfTrainingOptions IhfTrainingOptions::quick(double distance)
 {
   IhfTrainingOptions o;
+  o.hocp.g = 0.5;
+  o.hocp.window = WindowMode::PaperLiteral;
   o.views.level = 2;
   o.views.min_elevation_deg = 10;
   o.views.rolls_deg = {-30, -15, 0, 15, 30};

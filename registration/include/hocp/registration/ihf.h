@@ -23,7 +23,7 @@ struct IhfTrainingOptions {
   std::vector<double> scales{1.0, 1.189207, 1.414214, 1.681793, 2.0}; ///< s_i = 2^(i/4)
   int patches_per_view = 100;   ///< random patch centres per view and scale
   int N = 100;                  ///< IBS resolution
-  HoCPOptions hocp;             ///< g, d, window, depth range, histogram
+  HoCPOptions hocp = defaultHoCP(); ///< g, d, window, depth range, histogram
   int grid = 8;                 ///< depth-check cells per window side (ml/patch_store.h)
   ml::ForestOptions forest;     ///< trees, depth, split search, threads
   Intrinsics camera = Intrinsics::linemod(); ///< camera the views are rendered with
@@ -36,8 +36,13 @@ struct IhfTrainingOptions {
 
   /** \brief Level-2 sphere from 10 degrees below the horizon, rolls -45..45 by 15, 0.75 m. */
   static ViewSphereOptions defaultViews();
+  /** \brief HoCPOptions with g = 1/3 and the fixed window w = g N: together they won the
+   *  LM-O study (doc/results.md). HoCPOptions' own defaults stay the paper's (g = 1/2, the
+   *  paper window). */
+  static HoCPOptions defaultHoCP();
   /** \brief A small forest that trains in well under a minute (N = 48, d = 128, three
-   *  scales, rolls -30..30, one distance): the demo's and the tests' configuration. */
+   *  scales, rolls -30..30, one distance): the demo's and the tests' configuration. It keeps
+   *  the paper's g = 1/2 and window: the study that chose the defaults ran at N = 100. */
   static IhfTrainingOptions quick(double distance);
   /** \brief \throws hocp::Error naming the first unusable option. */
   void validate() const;
@@ -115,7 +120,10 @@ struct IhfOptions {
   double psi1 = 0.97, psi2 = 1.03; ///< clutter removal keeps gamma psi1 < z < beta psi2 (eq. 10)
   ///@}
   ClutterRemoval removal = ClutterRemoval::Cumulative; ///< cumulative (paper) or fresh
-  bool silhouette_mask = false; ///< also keep only the dilated hypothesis silhouette
+  /// Also keep only the dilated silhouette of the hypothesis (not in the paper). Off by
+  /// default: its gain on LM-O is within the targets' spread, and on the demo scene it
+  /// leads to a flipped pose that fits the crop better (doc/results.md).
+  bool silhouette_mask = false;
   int silhouette_dilation = 6;  ///< pixels
   /// Output the best-scoring iteration (default: it won on LM-O, doc/results.md); false
   /// outputs the last one, as the paper does.
