@@ -7,15 +7,18 @@
 #   1. the LM-O dev dataset (hocp_make_dataset)
 #   2. the interclass forests: all eight objects at the library's training defaults
 #   3. the intraclass study forests: two objects, one forest per option value, at the
-#      study protocol (three in-plane rolls instead of seven; everything else default)
+#      study protocol (the paper's base configuration, with three in-plane rolls instead
+#      of seven; it is pinned here, so the study does not move when the defaults do)
 #   4. the study benches (ihf-k0, ihf) and the inference-option benches on the base forest
-#   5. the interclass benchmark: every method of hocp_bench on all eight objects
+#   5. the interclass benchmark: every method of hocp_bench on all eight objects, and the
+#      paper's configuration of ihf on them (its own eight forests)
 #   6. the real-scan experiment (scripts/milk_experiment.sh)
 #   7. scripts/make_results.py: WORK_DIR/results_tables.md, doc/figures/results_*.png, and
 #      the generated tables of doc/results.md
 # Environment: HOCP_BIN (binaries; default: build with scripts/build.sh and use build/bin),
 # HOCP_JOBS (parallel training/bench jobs, default 2), HOCP_FORESTS (a folder of
-# obj_XXXXXX.ihf trained at the defaults, to reuse instead of stage 2).
+# obj_XXXXXX.ihf trained at the defaults, to reuse instead of stage 2), HOCP_PAPER_FORESTS
+# (the same at the paper's g = 1/2 and window, for stage 5b).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$PWD
@@ -39,7 +42,10 @@ log() { echo "[experiments $(date +%H:%M:%S)] $*"; }
 # The two study objects (doc/results.md says why): ape, the smallest, and driller, the largest.
 STUDY_OBJECTS=(1 8)
 ALL_OBJECTS=(1 5 6 8 9 10 11 12)
-STUDY_TRAIN="--rolls -30,0,30"
+# The study's base: the paper's g = 1/2 and window, and (STUDY_INFER) the paper's output of
+# the last iteration without the silhouette mask. Each row changes one thing from it.
+STUDY_TRAIN="--rolls -30,0,30 --g 0.5 --window paper"
+STUDY_INFER="output_best=0,silhouette_mask=0"
 
 # Study configurations: name and the hocp_train options that differ from the base.
 STUDY_CONFIGS=(
@@ -56,6 +62,8 @@ STUDY_CONFIGS=(
   "N100_d512|--N 100 --d 512"
   "window_fixed|--window fixed"
   "weights_thr_1|--max-abs-weight 1.0"
+  # The two training winners together: the library's training defaults.
+  "g_1-3_window_fixed|--g 0.3333 --window fixed"
 )
 # Three training distances cost three times the training: trained after the other benches.
 LATE_CONFIGS=("radii_3|--radii 0.75,1.0,1.25")
@@ -70,6 +78,7 @@ OPTION_CONFIGS=(
   "no_depth_gate|depth_gate=0"
   "output_best|output_best=1"
   "silhouette|silhouette_mask=1"
+  "output_best_silhouette|output_best=1,silhouette_mask=1"
   "no_verify|verify=0"
   "stride_4|stride=4"
 )
@@ -139,15 +148,18 @@ bench_file=$WORK/bench_jobs.txt
 : > "$bench_file"
 for cfg in "${STUDY_CONFIGS[@]}"; do
   name=${cfg%%|*}
-  echo "$WORK/study/$name/bench $WORK/study/$name $study_objs ihf-k0,ihf" >> "$bench_file"
+  echo "$WORK/study/$name/bench $WORK/study/$name $study_objs ihf-k0,ihf $STUDY_INFER" >> "$bench_file"
 done
 for cfg in "${OPTION_CONFIGS[@]}"; do
   name=${cfg%%|*}; opts=${cfg#*|}
-  echo "$WORK/options/$name $WORK/study/base $study_objs ihf $opts" >> "$bench_file"
+  echo "$WORK/options/$name $WORK/study/base $study_objs ihf $STUDY_INFER,$opts" >> "$bench_file"
 done
+# The library's defaults together: the training winners' forest, the best-scoring iteration.
+echo "$WORK/options/defaults $WORK/study/g_1-3_window_fixed $study_objs ihf-k0,ihf output_best=1,silhouette_mask=0" \
+  >> "$bench_file"
 # The exact weight solver at test time, on the forest whose descriptor needs weights (k = 0
 # only: the exact solver takes seconds per crop). Compare with that forest's own ihf-k0.
-echo "$WORK/options/solver_exact $WORK/study/weights_thr_1 $study_objs ihf-k0 solver=exact" >> "$bench_file"
+echo "$WORK/options/solver_exact $WORK/study/weights_thr_1 $study_objs ihf-k0 $STUDY_INFER,solver=exact" >> "$bench_file"
 mkdir -p "$WORK/options"
 log "study and option benches"
 # shellcheck disable=SC2016
@@ -161,7 +173,7 @@ for cfg in "${LATE_CONFIGS[@]}"; do
   for obj in "${STUDY_OBJECTS[@]}"; do
     echo "$WORK/study/$name/obj_$(printf %06d "$obj").ihf $obj $STUDY_TRAIN $args" >> "$jobs_file"
   done
-  echo "$WORK/study/$name/bench $WORK/study/$name $study_objs ihf-k0,ihf" >> "$bench_file"
+  echo "$WORK/study/$name/bench $WORK/study/$name $study_objs ihf-k0,ihf $STUDY_INFER" >> "$bench_file"
 done
 log "training the late study forests"
 # shellcheck disable=SC2016
@@ -178,7 +190,28 @@ for m in ihf-k0 ihf ihf+icp icp pcl-ppf pcl-ppf+icp cv-ppf cv-ppf+icp cv-ppf+pcl
   # The report shows the pose outlines of the first targets of the forest methods.
   case $m in ihf*) echo "$WORK/interclass/$m $FORESTS $all_objs $m - 6" ;; *) echo "$WORK/interclass/$m $FORESTS $all_objs $m" ;; esac >> "$bench_file"
 done
+# The silhouette mask, the closest call of the study, on all eight objects.
+mkdir -p "$WORK/interclass_opts"
+echo "$WORK/interclass_opts/ihf_silhouette $FORESTS $all_objs ihf silhouette_mask=1" >> "$bench_file"
 log "interclass benchmark (every method, all objects)"
+# shellcheck disable=SC2016
+xargs -P "$JOBS" -L 1 bash -c 'bench "$@"' _ < "$bench_file"
+
+# 5b. The paper's configuration (the study's base, all seven rolls) on all eight objects:
+# what the defaults changed. HOCP_PAPER_FORESTS reuses forests trained that way.
+PAPER_FORESTS=${HOCP_PAPER_FORESTS:-$WORK/forests_paper}
+: > "$jobs_file"
+for obj in "${ALL_OBJECTS[@]}"; do
+  echo "$PAPER_FORESTS/obj_$(printf %06d "$obj").ihf $obj --g 0.5 --window paper" >> "$jobs_file"
+done
+: > "$bench_file"
+mkdir -p "$WORK/interclass_paper"
+for m in ihf-k0 ihf; do
+  echo "$WORK/interclass_paper/$m $PAPER_FORESTS $all_objs $m $STUDY_INFER" >> "$bench_file"
+done
+log "the paper's configuration on all objects"
+# shellcheck disable=SC2016
+xargs -P "$JOBS" -L 1 bash -c 'train_one "$@"' _ < "$jobs_file"
 # shellcheck disable=SC2016
 xargs -P "$JOBS" -L 1 bash -c 'bench "$@"' _ < "$bench_file"
 
@@ -191,5 +224,5 @@ fi
 # 7. Tables and figures.
 log "tables and figures"
 PY=python3; [ -x /usr/bin/python3 ] && PY=/usr/bin/python3 # Debian's, with matplotlib
-"$PY" scripts/make_results.py "$WORK" --figures doc/figures --report doc/results.md
+"$PY" scripts/make_results.py "$WORK" --forests "$FORESTS" --figures doc/figures --report doc/results.md
 log "done: $WORK/results_tables.md"

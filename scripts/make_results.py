@@ -98,11 +98,23 @@ def fmt(x, digits=3):
     return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{digits}f}"
 
 
-def study_table(work, rows, paper, caption, method="ihf"):
-    """rows: [(label, config folder)], paper: {label: F1} (ICVL, z = 0.08)."""
+def paired(targets, base):
+    """Targets correct (recall_0.10) here but not in `base`, the reverse, and the two-sided
+    sign-test p of that split: is the difference more than the targets' spread?"""
+    wins = sum(1 for k, t in targets.items() if k in base and t["err"] <= 0.10 < base[k]["err"])
+    losses = sum(1 for k, t in targets.items() if k in base and base[k]["err"] <= 0.10 < t["err"])
+    n = wins + losses
+    p = min(1.0, 2 * sum(math.comb(n, i) for i in range(min(wins, losses) + 1)) / 2 ** n) if n else 1.0
+    return f"{wins} / {losses} (p {'< 0.001' if p < 0.001 else f'{p:.2f}'})"
+
+
+def study_table(work, rows, paper, caption, method="ihf", base=None):
+    """rows: [(label, config folder)], paper: {label: F1} (ICVL, z = 0.08); base: (folder,
+    method) the rows are paired with, target by target (paired())."""
+    base_targets = run(work, os.path.join(work, base[0]), base[1]) if base else None
     head = ("| " + caption + " | paper F1 (ICVL) | " +
             " | ".join(f"{OBJECT_NAMES[o]} F1_0.08 | {OBJECT_NAMES[o]} recall_0.10" for o in STUDY_OBJECTS) +
-            " | both F1_0.08 | ms median |")
+            " | both F1_0.08 | ms median |" + (" vs base: right / wrong |" if base else ""))
     lines = [head, "|" + "---|" * (head.count("|") - 1)]
     curves = {}
     for label, folder in rows:
@@ -116,6 +128,8 @@ def study_table(work, rows, paper, caption, method="ihf"):
             cells += [fmt(s and s["f1"]), fmt(s and s["r10"])]
         s = stats(t)
         cells += [fmt(s["f1"]), fmt(s["ms"], 0)]
+        if base_targets:
+            cells.append(paired(t, base_targets))
         curves[label] = {o: stats(of_object(t, o)) for o in STUDY_OBJECTS}
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines), curves
@@ -147,6 +161,8 @@ def main():
     ap.add_argument("work")
     ap.add_argument("--figures", default=None)
     ap.add_argument("--report", default=None, help="markdown file with generated blocks to fill (doc/results.md)")
+    ap.add_argument("--forests", default=None, help="the interclass forests with their training logs "
+                    "(default WORK/forests)")
     a = ap.parse_args()
     work = os.path.abspath(a.work)
     figs = a.figures or os.path.join(work, "figures")
@@ -157,7 +173,7 @@ def main():
     g_rows = [("1/5", "study/g_1-5/bench"), ("1/4", "study/g_1-4/bench"), ("1/3", "study/g_1-3/bench"),
               ("1/2", "study/base/bench"), ("2/3", "study/g_2-3/bench"), ("3/4", "study/g_3-4/bench")]
     g_paper = {"1/5": .59, "1/4": .61, "1/3": .65, "1/2": .71, "2/3": .63, "3/4": .65}
-    table, curves = study_table(work, g_rows, g_paper, "g")
+    table, curves = study_table(work, g_rows, g_paper, "g", base=("study/base/bench", "ihf"))
     blocks = {}  # generated blocks of doc/results.md, by name
     blocks["patch_size"] = table
     out += ["## Patch size g (ihf, k = 5)", "", table, ""]
@@ -169,7 +185,7 @@ def main():
                ("100 & 256", "study/base/bench"), ("100 & 512", "study/N100_d512/bench")]
     nd_paper = {"80 & 128": .71, "80 & 256": .74, "80 & 512": .74, "100 & 128": .69,
                 "100 & 256": .75, "100 & 512": .74}
-    table, curves = study_table(work, nd_rows, nd_paper, "N & d")
+    table, curves = study_table(work, nd_rows, nd_paper, "N & d", base=("study/base/bench", "ihf"))
     blocks["n_d"] = table
     out += ["## IBS resolution N and descriptor size d (ihf, k = 5)", "", table, ""]
     plot_study(curves, "N & d: PR curves of ihf (k = 5), study protocol",
@@ -181,7 +197,8 @@ def main():
             ("5", "study/base/bench", "ihf")]
     k_lines, k_curves = [], {}
     for label, folder, method in rows:
-        tbl, c = study_table(work, [(label, folder)], k_paper, "k", method)
+        tbl, c = study_table(work, [(label, folder)], k_paper, "k", method,
+                             base=("study/base/bench", "ihf-k0"))
         k_lines.append(tbl.splitlines()[2] if len(tbl.splitlines()) > 2 else "")
         k_curves["k = " + label] = c.get(label, {})
         header = tbl.splitlines()[:2]
@@ -190,8 +207,10 @@ def main():
     plot_study(k_curves, "Iterations k: PR curves, study protocol", os.path.join(figs, "results_iterations.png"))
 
     # Open options of method.md, each against the base.
-    opt_rows = [("base (paper window, counts, cumulative, psi 0.97/1.03, gate on, last, verify)", "study/base/bench"),
+    opt_rows = [("base (g 1/2, paper window, counts, cumulative, psi 0.97/1.03, gate on, last, no mask, verify)",
+                 "study/base/bench"),
                 ("fixed window (training option)", "study/window_fixed/bench"),
+                ("g 1/3 and the fixed window (training options)", "study/g_1-3_window_fixed/bench"),
                 ("three training distances 0.75/1.0/1.25 m (training option)", "study/radii_3/bench"),
                 ("removal from the original crop each time (fresh)", "options/fresh"),
                 ("psi 0.95 / 1.05", "options/psi_095_105"),
@@ -200,24 +219,44 @@ def main():
                 ("no depth gate", "options/no_depth_gate"),
                 ("output the best-scoring iteration", "options/output_best"),
                 ("silhouette mask", "options/silhouette"),
+                ("best-scoring iteration and silhouette mask", "options/output_best_silhouette"),
                 ("no verification (paper score)", "options/no_verify"),
                 ("stride 4", "options/stride_4")]
     opt_rows.insert(3, ("control points with abs(w) > 1 cell left out (fast solver; training option)",
                         "study/weights_thr_1/bench"))
-    table, _ = study_table(work, opt_rows, {}, "option (ihf, k = 5)")
+    table, _ = study_table(work, opt_rows, {}, "option (ihf, k = 5)", base=("study/base/bench", "ihf"))
     blocks["options"] = table
     out += ["## Open options", "", table, ""]
+    # The library's defaults: the training winners' forest run with the inference winners.
+    default_rows = [("paper base, k = 0", "study/base/bench", "ihf-k0"),
+                    ("paper base, k = 5", "study/base/bench", "ihf"),
+                    ("defaults, k = 0", "options/defaults", "ihf-k0"),
+                    ("defaults, k = 5", "options/defaults", "ihf")]
+    lines = []
+    for label, folder, method in default_rows:
+        tbl, _ = study_table(work, [(label, folder)], {}, "configuration", method,
+                             base=("study/base/bench", method))
+        header = tbl.splitlines()[:2]
+        lines.append(tbl.splitlines()[2])
+    blocks["defaults"] = "\n".join(header + lines)
+    out += ["## The defaults together", "", *header, *lines, ""]
     solver_rows = [("fast (multilevel) weights at test time", "study/weights_thr_1/bench"),
                    ("exact (least-squares) weights at test time", "options/solver_exact")]
-    table, _ = study_table(work, solver_rows, {}, "weight solver (ihf-k0, abs(w) <= 1 forest)", "ihf-k0")
+    table, _ = study_table(work, solver_rows, {}, "weight solver (ihf-k0, abs(w) <= 1 forest)", "ihf-k0",
+                           base=("study/weights_thr_1/bench", "ihf-k0"))
     blocks["solver"] = table
     out += ["## Weight solver", "", table, ""]
 
     # Interclass: every method, all objects.
     inter = os.path.join(work, "interclass")
-    methods = [m for m in ["icp", "pcl-ppf", "pcl-ppf+icp", "cv-ppf", "cv-ppf+icp", "cv-ppf+pcl-icp",
-                           "fpfh-sac+icp", "ihf-k0", "ihf", "ihf+icp"] if os.path.isdir(os.path.join(inter, m))]
-    if methods:
+    # (label, bench folder, method): every method at the defaults, then ihf at the paper's
+    # configuration (interclass_paper: its own forests, the last iteration, no mask).
+    rows = [(m, os.path.join(inter, m), m)
+            for m in ["icp", "pcl-ppf", "pcl-ppf+icp", "cv-ppf", "cv-ppf+icp", "cv-ppf+pcl-icp",
+                      "fpfh-sac+icp", "ihf-k0", "ihf", "ihf+icp"]]
+    rows += [(m + " (paper configuration)", os.path.join(work, "interclass_paper", m), m) for m in ["ihf-k0", "ihf"]]
+    rows = [r for r in rows if os.path.exists(os.path.join(r[1], "summary.json"))]
+    if rows:
         vis = {}
         head = "| method | recall_0.10 | recall_0.08 | F1_0.08 | ms median | ms p90 | " \
                "recall_0.10 visib <0.5 | 0.5-0.8 | >=0.8 |"
@@ -225,24 +264,21 @@ def main():
         per_obj = ["| method | " + " | ".join(f"{o} {OBJECT_NAMES[o]}" for o in OBJECT_NAMES) + " |",
                    "|" + "---|" * (len(OBJECT_NAMES) + 1)]
         fig, ax = plt.subplots(figsize=(6.5, 4.5))
-        for m in methods:
-            sj = os.path.join(inter, m, "summary.json")
-            if not os.path.exists(sj):
-                continue
-            s = json.load(open(sj))["methods"][m]
+        for label, folder, m in rows:
+            s = json.load(open(os.path.join(folder, "summary.json")))["methods"][m]
             bv = s["by_visibility"]
-            lines.append(f"| {m} | {fmt(s['recall_0.10'])} | {fmt(s['recall_0.08'])} | {fmt(s['f1_0.08'])} | "
+            lines.append(f"| {label} | {fmt(s['recall_0.10'])} | {fmt(s['recall_0.08'])} | {fmt(s['f1_0.08'])} | "
                          f"{fmt(s['ms_median'], 0)} | {fmt(s['ms_p90'], 0)} | {fmt(bv['lt0.5']['recall_0.10'])} | "
                          f"{fmt(bv['0.5-0.8']['recall_0.10'])} | {fmt(bv['ge0.8']['recall_0.10'])} |")
-            t = run(work, os.path.join(inter, m), m)
+            t = run(work, folder, m)
             cells = []
             for o in OBJECT_NAMES:
                 so = stats(of_object(t, o))
                 cells.append(fmt(so and so["r10"]))
-            per_obj.append(f"| {m} | " + " | ".join(cells) + " |")
+            per_obj.append(f"| {label} | " + " | ".join(cells) + " |")
             st = stats(t)
             if st:
-                ax.plot(st["pr"][1], st["pr"][0], label=f"{m} (F1 {st['f1']:.2f})")
+                ax.plot(st["pr"][1], st["pr"][0], label=f"{label} (F1 {st['f1']:.2f})")
         ax.set_xlabel("recall (ADD/ADI <= 0.08 diameter)")
         ax.set_ylabel("precision")
         ax.set_xlim(0, 1)
@@ -258,6 +294,11 @@ def main():
         out += ["## Interclass: every method, all eight objects", "", *lines, "",
                 "Per object, recall_0.10:", "", *per_obj, ""]
 
+    cost = training_cost(a.forests or os.path.join(work, "forests"))
+    if cost:
+        blocks["training_cost"] = cost
+        out += ["## Training cost per object", "", cost, ""]
+
     milk = os.path.join(work, "milk", "milk_results.md")
     if os.path.exists(milk):
         blocks["milk"] = open(milk).read().strip()
@@ -270,6 +311,34 @@ def main():
     print("wrote", path, "and", figs + "/results_*.png")
     if a.report:
         fill_report(a.report, blocks)
+
+
+def training_cost(forests):
+    """Time, peak memory and file size of each forest, from the /usr/bin/time -v output in the
+    training log beside it (obj_XXXXXX.ihf.log); None when no forest has a log."""
+    cells = {}
+    for o in OBJECT_NAMES:
+        f = os.path.join(forests, f"obj_{o:06d}.ihf")
+        if not (os.path.exists(f) and os.path.exists(f + ".log")):
+            continue
+        log = open(f + ".log", errors="replace").read()
+        wall = re.search(r"Elapsed \(wall clock\) time \(h:mm:ss or m:ss\): ([0-9:.]+)", log)
+        rss = re.search(r"Maximum resident set size \(kbytes\): (\d+)", log)
+        sec = None
+        if wall:
+            sec = 0.0
+            for part in wall.group(1).split(":"):
+                sec = 60 * sec + float(part)
+        cells[o] = (fmt(sec / 60, 1) if sec is not None else "-", fmt(int(rss.group(1)) / 1e6, 1) if rss else "-",
+                    fmt(os.path.getsize(f) / 1e6, 1))
+    if not cells:
+        return None
+    objs = sorted(cells)
+    lines = ["| object | " + " | ".join(f"{o} {OBJECT_NAMES[o]}" for o in objs) + " |",
+             "|" + "---|" * (len(objs) + 1)]
+    for k, name in enumerate(["time (min)", "peak (GB)", "file (MB)"]):
+        lines.append(f"| {name} | " + " | ".join(cells[o][k] for o in objs) + " |")
+    return "\n".join(lines)
 
 
 def fill_report(path, blocks):
