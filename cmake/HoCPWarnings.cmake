@@ -13,12 +13,14 @@ endif()
 set(HOCP_SANITIZER_DEFINITIONS EIGEN_MALLOC_ALREADY_ALIGNED=1 EIGEN_HAS_CXX17_OVERALIGN=0)
 if(HOCP_SANITIZE)
   # -fno-sanitize-recover: a UBSan report fails the test instead of scrolling past.
-  target_compile_options(hocp_build_flags INTERFACE -fsanitize=address,undefined
-                         -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  # float-cast-overflow (a float out of an int's range cast to it) is not part of GCC's
+  # "undefined" group; the clang fuzz builds have it too.
+  target_compile_options(hocp_build_flags INTERFACE -fsanitize=address,undefined,float-cast-overflow
+                         -fno-sanitize-recover=undefined,float-cast-overflow -fno-omit-frame-pointer)
   # Under ASan Eigen would switch to its own aligned allocator, which does not match
   # Debian's libpcl: clouds freed across the boundary then crash. Use malloc's alignment.
   target_compile_definitions(hocp_build_flags INTERFACE ${HOCP_SANITIZER_DEFINITIONS})
-  target_link_options(hocp_build_flags INTERFACE -fsanitize=address,undefined)
+  target_link_options(hocp_build_flags INTERFACE -fsanitize=address,undefined,float-cast-overflow)
 endif()
 if(HOCP_TSAN)
   target_compile_options(hocp_build_flags INTERFACE -fsanitize=thread -fno-omit-frame-pointer)
