@@ -249,11 +249,13 @@ def main():
 
     # Interclass: every method, all objects.
     inter = os.path.join(work, "interclass")
-    # (label, bench folder, method): every method at the defaults, then ihf at the paper's
-    # configuration (interclass_paper: its own forests, the last iteration, no mask).
+    # (label, bench folder, method): every method at the defaults, ihf with the silhouette
+    # mask, then ihf at the paper's configuration (interclass_paper: its own forests, the
+    # last iteration, no mask).
     rows = [(m, os.path.join(inter, m), m)
             for m in ["icp", "pcl-ppf", "pcl-ppf+icp", "cv-ppf", "cv-ppf+icp", "cv-ppf+pcl-icp",
                       "fpfh-sac+icp", "ihf-k0", "ihf", "ihf+icp"]]
+    rows += [("ihf with the silhouette mask", os.path.join(work, "interclass_opts", "ihf_silhouette"), "ihf")]
     rows += [(m + " (paper configuration)", os.path.join(work, "interclass_paper", m), m) for m in ["ihf-k0", "ihf"]]
     rows = [r for r in rows if os.path.exists(os.path.join(r[1], "summary.json"))]
     if rows:
@@ -278,7 +280,8 @@ def main():
             per_obj.append(f"| {label} | " + " | ".join(cells) + " |")
             st = stats(t)
             if st:
-                ax.plot(st["pr"][1], st["pr"][0], label=f"{label} (F1 {st['f1']:.2f})")
+                ax.plot(st["pr"][1], st["pr"][0], label=f"{label} (F1 {st['f1']:.2f})",
+                        linestyle="--" if "paper" in label else "-")
         ax.set_xlabel("recall (ADD/ADI <= 0.08 diameter)")
         ax.set_ylabel("precision")
         ax.set_xlim(0, 1)
