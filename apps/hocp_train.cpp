@@ -29,7 +29,7 @@ const char* kUsage =
     "  --radii R,...         camera distances in metres (default 0.75)\n"
     "  --scales S,...        scale-space factors s_i (default 1,1.19,1.41,1.68,2)\n"
     "  --patches N           patches per view and scale (default 100)\n"
-    "  --N N --g G --d D     IBS resolution, patch size, HoCP size (default 100, 1/3, 256)\n"
+    "  --N N --g G --d D     IBS resolution, patch size, HoCP size (default 100, 0.3333, 256)\n"
     "  --window paper|fixed  patch window (default fixed: w = g N)\n"
     "  --max-abs-weight T    leave out control points with |w| > T (cells; fits IBS weights)\n"
     "  --solver fast|exact   weight solver when weights are needed (default fast: multilevel)\n"

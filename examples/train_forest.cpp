@@ -54,7 +54,7 @@ int main(int argc, char** argv)
     std::printf("object '%s': %zu triangles, diameter %.1f mm\n", mesh.name.c_str(), mesh.triangles.size(),
                 1e3 * mesh.diameter());
 
-    // The paper's configuration (679 views, N = 100, d = 256) takes minutes and GBs; the
+    // The defaults (679 views, N = 100, d = 256, g = 1/3) take minutes and GBs; the
     // quick one trains in about a minute, with views rendered from 0.8 m.
     const hocp::IhfTrainingOptions options =
         full ? hocp::IhfTrainingOptions{} : hocp::IhfTrainingOptions::quick(0.8);

@@ -39,7 +39,8 @@ ROLLS=-180,-165,-150,-135,-120,-105,-90,-75,-60,-45,-30,-15,0,15,30,45,60,75,90,
 if [ ! -f "$WORK/milk.ihf" ]; then
   echo "== training from the milk scan (log: $WORK/train.log)"
   "$HOCP_BIN/hocp_train" --cloud-model "$MILK/milk_model_frame.pcd" --units m --view-cone "$CONE" \
-    --level 3 --elevation -90,90 --rolls "$ROLLS" --threads "$THREADS" --out "$WORK/milk.ihf" | tee "$WORK/train.log"
+    --level 3 --elevation -90,90 --rolls "$ROLLS" --g 0.5 --window paper \
+    --threads "$THREADS" --out "$WORK/milk.ihf" | tee "$WORK/train.log"
 fi
 recover() { # out seed extra-args...
   local out=$1 seed=$2

@@ -320,11 +320,13 @@ TEST(CloudModel, BadCloudsGiveClearErrors)
   // Millimetres where metres are expected.
   const PointCloudModel mm = makePointCloudModel(good, "in-mm", 1000.0);
   const std::string e_mm = errorOf([&] { trainIhf(mm, IhfTrainingOptions::quick(0.8)); });
-  EXPECT_NE(e_mm.find("metres"), std::string::npos) << e_mm;
+  EXPECT_NE(e_mm.find("probably in millimetres"), std::string::npos) << e_mm;
   EXPECT_NE(e_mm.find("in-mm"), std::string::npos) << e_mm;
   // ... and metres read as millimetres.
   const PointCloudModel tiny = makePointCloudModel(good, "tiny", 0.001);
-  EXPECT_NE(errorOf([&] { trainIhf(tiny, IhfTrainingOptions::quick(0.8)); }).find("metres"), std::string::npos);
+  const std::string e_tiny = errorOf([&] { trainIhf(tiny, IhfTrainingOptions::quick(0.8)); });
+  EXPECT_NE(e_tiny.find("probably in metres"), std::string::npos) << e_tiny;
+  EXPECT_NE(e_tiny.find("tiny"), std::string::npos) << e_tiny;
   // A hand-made model that skipped makePointCloudModel.
   PointCloudModel raw;
   raw.name = "raw";

@@ -481,6 +481,23 @@ TEST(Ihf, ForestFileKeepsTheWeightOptions)
   EXPECT_EQ(back->options.hocp.solver, WeightSolver::LeastSquares);
 }
 
+TEST(Ihf, TrainingDefaultsAreTheLmoWinnersAndQuickKeepsThePapersPatches)
+{
+  // doc/results.md: g = 1/3 with the fixed window won the LM-O study; the descriptor's own
+  // defaults and the demo's quick() configuration keep the paper's g = 1/2 and window.
+  const IhfTrainingOptions defaults;
+  EXPECT_NEAR(defaults.hocp.g, 1.0 / 3.0, 1e-12);
+  EXPECT_EQ(defaults.hocp.window, WindowMode::Fixed);
+  const IhfTrainingOptions quick = IhfTrainingOptions::quick(0.8);
+  EXPECT_DOUBLE_EQ(quick.hocp.g, 0.5);
+  EXPECT_EQ(quick.hocp.window, WindowMode::PaperLiteral);
+  const HoCPOptions descriptor;
+  EXPECT_DOUBLE_EQ(descriptor.g, 0.5);
+  EXPECT_EQ(descriptor.window, WindowMode::PaperLiteral);
+  EXPECT_FALSE(IhfOptions().silhouette_mask);
+  EXPECT_TRUE(IhfOptions().output_best);
+}
+
 TEST(Ihf, OptionsByName)
 {
   IhfOptions o;

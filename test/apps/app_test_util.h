@@ -68,14 +68,14 @@ inline void writeDamagedForests(const std::filesystem::path& dir, const std::str
 }
 
 /** \brief The keep-or-replace contract of an app's output: with `file` holding the user's
- *  bytes, `exe args` is refused with a message naming --overwrite and leaves the file, and
+ *  bytes, `exe args` is refused (exit code `refused_rc`) with a message naming --overwrite and leaves the file, and
  *  its folder, as they were; with --overwrite appended it succeeds and leaves no temporary file beside `file`.
  *  \return both runs, for the caller's own checks (e.g. of what the second one wrote). */
 struct KeptThenReplaced {
   AppRun refused, replaced;
 };
 inline KeptThenReplaced expectKeptThenReplaced(const std::string& exe, std::vector<std::string> args,
-                                     const std::filesystem::path& file)
+                                               const std::filesystem::path& file, int refused_rc)
 {
   const std::string users = "the user's file";
   std::ofstream(file, std::ios::binary) << users;
@@ -88,7 +88,7 @@ inline KeptThenReplaced expectKeptThenReplaced(const std::string& exe, std::vect
   };
   const auto before = listing();
   const AppRun refused = run(exe, args);
-  EXPECT_GT(refused.rc, 0) << refused.out; // refused, not crashed
+  EXPECT_EQ(refused.rc, refused_rc) << refused.out;
   EXPECT_NE(refused.out.find("exists (use --overwrite"), std::string::npos) << refused.out;
   EXPECT_EQ(readFile(file), users) << "the refused run changed " << file;
   EXPECT_EQ(listing(), before) << "the refused run added or removed files beside " << file;

@@ -504,7 +504,7 @@ TEST(Compare, ExistingOverlayIsKeptWithoutOverwrite)
                                       (kData / "camera.json").string(), "--model", (kData / "object_mm.ply").string(),
                                       "--box", box(), "--methods", "icp", "--out", out.string()};
   fs::remove(out / "all.png");
-  const AppRun ok = expectKeptThenReplaced(kCompare, args, out / "icp.png").replaced;
+  const AppRun ok = expectKeptThenReplaced(kCompare, args, out / "icp.png", 1).replaced;
   ASSERT_EQ(ok.rc, 0) << ok.out;
   expectPng(out / "icp.png", 640, 480);
   expectPng(out / "all.png", 640, 480);
@@ -697,7 +697,7 @@ TEST(Recover, FindsTheKnownPoseAndKeepsAnExistingReport)
   const fs::path out = outDir("recover");
   fs::create_directories(out);
   const fs::path report = out / "report.md";
-  const AppRun r = expectKeptThenReplaced(kRecover, recoverArgs(report, "2"), report).replaced;
+  const AppRun r = expectKeptThenReplaced(kRecover, recoverArgs(report, "2"), report, 2).replaced;
   ASSERT_EQ(r.rc, 0) << r.out;
   // ICP from 5 degrees and 10 mm off the known pose of an unoccluded object: both trials
   // end within 0.10 of the diameter of it (the table's "all" row: correct/trials, ...).
@@ -754,12 +754,15 @@ TEST(Train, ExistingForestIsKeptWithoutOverwriteAndReplacedWithIt)
   const fs::path out = outDir("train");
   fs::create_directories(out);
   const fs::path forest = out / "forest.ihf";
-  const auto [refused, r] = expectKeptThenReplaced(kTrain, trainArgs(forest), forest);
+  const auto [refused, r] = expectKeptThenReplaced(kTrain, trainArgs(forest), forest, 2);
   EXPECT_EQ(refused.out.find("triangles,"), std::string::npos) << "refused after loading the model\n" << refused.out;
   ASSERT_EQ(r.rc, 0) << r.out;
   const auto model = IhfModel::load(forest.string()); // a forest of the object, in metres
   EXPECT_NEAR(model->info.diameter, makeDemoObject().diameter(), 1e-3);
   EXPECT_EQ(model->options.hocp.d, 128);
+  // No --g or --window: the library's training defaults.
+  EXPECT_NEAR(model->options.hocp.g, 1.0 / 3.0, 1e-12);
+  EXPECT_EQ(model->options.hocp.window, WindowMode::Fixed);
 }
 
 TEST(CheckSensor, BadScansGiveClearErrors)

@@ -17,7 +17,8 @@
 
 namespace hocp {
 
-/** \brief How a forest is trained. Defaults follow method.md. */
+/** \brief How a forest is trained. Defaults follow method.md, except the patches
+ *  (defaultHoCP(): g = 1/3 and the fixed window, which won on LM-O). */
 struct IhfTrainingOptions {
   ViewSphereOptions views = defaultViews(); ///< camera poses the views are rendered from
   std::vector<double> scales{1.0, 1.189207, 1.414214, 1.681793, 2.0}; ///< s_i = 2^(i/4)
