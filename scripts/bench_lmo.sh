@@ -19,7 +19,13 @@ bash scripts/build.sh
 [ -d "$work/dataset/test" ] || ./build/bin/hocp_make_dataset --src "$lmo" --out "$work/dataset"
 for model in "$lmo"/models/obj_*.ply; do
   name=$(basename "$model" .ply)
-  [ -f "$work/forests/$name.ihf" ] && continue
+  if [ -f "$work/forests/$name.ihf" ]; then
+    # Reused only if trained at the current defaults' window (not one left from before the
+    # defaults moved to the fixed window).
+    grep -qa '"window":"fixed"' "$work/forests/$name.ihf" && continue
+    echo "$work/forests/$name.ihf was trained with the paper window, not the defaults: move it away" >&2
+    exit 1
+  fi
   echo "== training $name"
   ./build/bin/hocp_train --model "$model" --units mm --out "$work/forests/$name.ihf"
 done

@@ -91,7 +91,15 @@ fi
 
 train_one() { # out model-id extra-args...
   local out=$1 obj=$2; shift 2
-  [ -f "$out" ] && return 0
+  if [ -f "$out" ]; then
+    # Reuse it only if it has the window asked for (the last --window, else the library's
+    # default, fixed): a forest left from before the defaults moved is not a default forest.
+    local want=fixed prev="" a
+    for a in "$@"; do [ "$prev" = --window ] && want=$a; prev=$a; done
+    grep -qa "\"window\":\"$want\"" "$out" && return 0
+    echo "training $out: the forest there was trained with another window than '$want'; move it away"
+    return 1
+  fi
   mkdir -p "$(dirname "$out")"
   local id; id=$(printf "%06d" "$obj")
   # /usr/bin/time -v (package time) records the peak memory of training.
@@ -206,7 +214,7 @@ for obj in "${ALL_OBJECTS[@]}"; do
 done
 : > "$bench_file"
 mkdir -p "$WORK/interclass_paper"
-for m in ihf-k0 ihf; do
+for m in ihf-k0 ihf ihf+icp; do
   echo "$WORK/interclass_paper/$m $PAPER_FORESTS $all_objs $m $STUDY_INFER" >> "$bench_file"
 done
 log "the paper's configuration on all objects"

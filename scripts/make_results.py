@@ -128,8 +128,8 @@ def study_table(work, rows, paper, caption, method="ihf", base=None):
             cells += [fmt(s and s["f1"]), fmt(s and s["r10"])]
         s = stats(t)
         cells += [fmt(s["f1"]), fmt(s["ms"], 0)]
-        if base_targets:
-            cells.append(paired(t, base_targets))
+        if base:
+            cells.append(paired(t, base_targets) if base_targets else "no base")
         curves[label] = {o: stats(of_object(t, o)) for o in STUDY_OBJECTS}
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines), curves
@@ -256,13 +256,16 @@ def main():
             for m in ["icp", "pcl-ppf", "pcl-ppf+icp", "cv-ppf", "cv-ppf+icp", "cv-ppf+pcl-icp",
                       "fpfh-sac+icp", "ihf-k0", "ihf", "ihf+icp"]]
     rows += [("ihf with the silhouette mask", os.path.join(work, "interclass_opts", "ihf_silhouette"), "ihf")]
-    rows += [(m + " (paper configuration)", os.path.join(work, "interclass_paper", m), m) for m in ["ihf-k0", "ihf"]]
+    rows += [(m + " (paper configuration)", os.path.join(work, "interclass_paper", m), m)
+             for m in ["ihf-k0", "ihf", "ihf+icp"]]
     rows = [r for r in rows if os.path.exists(os.path.join(r[1], "summary.json"))]
     if rows:
         vis = {}
+        # Every row paired with ihf at the defaults, target by target (paired()).
+        ihf_targets = run(work, os.path.join(inter, "ihf"), "ihf")
         head = "| method | recall_0.10 | recall_0.08 | F1_0.08 | ms median | ms p90 | " \
-               "recall_0.10 visib <0.5 | 0.5-0.8 | >=0.8 |"
-        lines = [head, "|" + "---|" * 9]
+               "recall_0.10 visib <0.5 | 0.5-0.8 | >=0.8 | vs ihf: right / wrong |"
+        lines = [head, "|" + "---|" * 10]
         per_obj = ["| method | " + " | ".join(f"{o} {OBJECT_NAMES[o]}" for o in OBJECT_NAMES) + " |",
                    "|" + "---|" * (len(OBJECT_NAMES) + 1)]
         fig, ax = plt.subplots(figsize=(6.5, 4.5))
@@ -271,7 +274,9 @@ def main():
             bv = s["by_visibility"]
             lines.append(f"| {label} | {fmt(s['recall_0.10'])} | {fmt(s['recall_0.08'])} | {fmt(s['f1_0.08'])} | "
                          f"{fmt(s['ms_median'], 0)} | {fmt(s['ms_p90'], 0)} | {fmt(bv['lt0.5']['recall_0.10'])} | "
-                         f"{fmt(bv['0.5-0.8']['recall_0.10'])} | {fmt(bv['ge0.8']['recall_0.10'])} |")
+                         f"{fmt(bv['0.5-0.8']['recall_0.10'])} | {fmt(bv['ge0.8']['recall_0.10'])} | "
+                         + (paired(run(work, folder, m), ihf_targets) if ihf_targets and folder != os.path.join(inter, "ihf")
+                            else "-") + " |")
             t = run(work, folder, m)
             cells = []
             for o in OBJECT_NAMES:
