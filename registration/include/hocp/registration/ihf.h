@@ -122,8 +122,8 @@ struct IhfOptions {
   ///@}
   ClutterRemoval removal = ClutterRemoval::Cumulative; ///< cumulative (paper) or fresh
   /// Also keep only the dilated silhouette of the hypothesis (not in the paper). Off by
-  /// default: its gain on LM-O is within the targets' spread, and on the demo scene it
-  /// leads to a flipped pose that fits the crop better (doc/results.md).
+  /// default: its gain on LM-O is within the targets' spread, and on the examples' scene
+  /// it leads to a wrong pose that fits the crop better (doc/results.md).
   bool silhouette_mask = false;
   int silhouette_dilation = 6;  ///< pixels
   /// Output the best-scoring iteration (default: it won on LM-O, doc/results.md); false
