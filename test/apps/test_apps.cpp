@@ -58,12 +58,6 @@ void writeText(const fs::path& p, const std::string& s)
     throw Error("cannot write " + p.string());
 }
 
-std::string readText(const fs::path& p)
-{
-  std::ifstream f(p, std::ios::binary);
-  return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-}
-
 /** ASCII PLY of `m` (metres) times `scale`: 1e3 writes millimetres, as BOP stores its
  *  models; without faces, only the vertices (a point cloud). */
 void writePly(const fs::path& p, const Mesh& m, float scale, bool faces = true)
@@ -155,7 +149,7 @@ void makeBadInputs(const fs::path& dir, const Mesh& object, const ClutteredScene
     five.push_back(pcl::PointXYZ(0.01f * i, 0.02f * (i % 2), 0.03f * (i % 3)));
   pcl::io::savePCDFileASCII((dir / "five_points.pcd").string(), five);
   // Forests: not one at all, its first half, one byte flipped in the middle, format version 2.
-  apptest::writeDamagedForests(dir, readText(dir / "forest.ihf"));
+  apptest::writeDamagedForests(dir, apptest::readFile(dir / "forest.ihf"));
 }
 
 int makeData(const fs::path& dir)
@@ -237,6 +231,7 @@ int makeData(const fs::path& dir)
 
 using apptest::AppRun;
 using apptest::quote;
+using apptest::readFile;
 using apptest::run;
 using apptest::expectKeptThenReplaced;
 
@@ -249,7 +244,7 @@ fs::path outDir(const std::string& name)
   return d;
 }
 
-std::string box() { return readText(kData / "box.txt"); }
+std::string box() { return readFile(kData / "box.txt"); }
 
 /** The table row of `method`: its whitespace-separated fields, empty if there is none. */
 std::vector<std::string> tableRow(const std::string& out, const std::string& method)
@@ -561,11 +556,11 @@ TEST(Register, OverlayEachWritesOnePngPerIteration)
   expectPng(out / "all.png", 640, 480);
 
   // Again without --overwrite: refused before any work, the files stay as they were.
-  const std::string before = readText(out / "it_k1.png");
+  const std::string before = readFile(out / "it_k1.png");
   const AppRun again = run(kRegister, args);
   EXPECT_EQ(again.rc, 2) << again.out;
   EXPECT_NE(again.out.find("exists (use --overwrite"), std::string::npos) << again.out;
-  EXPECT_EQ(readText(out / "it_k1.png"), before);
+  EXPECT_EQ(readFile(out / "it_k1.png"), before);
 }
 
 TEST(Register, BadInputsGiveClearErrors)
@@ -702,7 +697,7 @@ TEST(Recover, FindsTheKnownPoseAndKeepsAnExistingReport)
   // ICP from 5 degrees and 10 mm off the known pose of an unoccluded object: both trials
   // end within 0.10 of the diameter of it (the table's "all" row: correct/trials, ...).
   std::smatch m;
-  const std::string text = readText(report);
+  const std::string text = readFile(report);
   ASSERT_TRUE(std::regex_search(text, m, std::regex(R"(\| all \| \| \| \*\*([0-9]+)/([0-9]+), ([0-9.]+|-) mm)")))
       << text;
   EXPECT_EQ(m[2], "2") << text;

@@ -29,13 +29,8 @@ const std::string kBench = HOCP_BENCH_EXE, kMake = HOCP_MAKE_DATASET_EXE,
 
 using hocp::apptest::AppRun;
 using hocp::apptest::quote;
+using hocp::apptest::readFile;
 using hocp::apptest::run;
-
-std::string readText(const fs::path& p)
-{
-  std::ifstream f(p, std::ios::binary);
-  return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-}
 
 void writeText(const fs::path& p, const std::string& s)
 {
@@ -65,7 +60,7 @@ const std::string kScene = "test/000001";
 
 void replaceInFile(const fs::path& p, const std::string& from, const std::string& to)
 {
-  std::string s = readText(p);
+  std::string s = readFile(p);
   const auto pos = s.find(from);
   ASSERT_NE(pos, std::string::npos) << from << " not in " << p;
   s.replace(pos, from.size(), to);
@@ -75,7 +70,7 @@ void replaceInFile(const fs::path& p, const std::string& from, const std::string
 /** The fixture's ASCII PLY (millimetres) rewritten in metres. */
 void plyToMetres(const fs::path& p)
 {
-  std::istringstream in(readText(p));
+  std::istringstream in(readFile(p));
   std::ostringstream out;
   std::string line;
   long vertices = 0;
@@ -110,7 +105,7 @@ Damage malformedSceneGt()
   return {"malformed scene_gt.json",
           [](const fs::path& root) {
             const fs::path p = root / kScene / "scene_gt.json";
-            std::string s = readText(p);
+            std::string s = readFile(p);
             writeText(p, s.substr(0, s.size() / 2));
           },
           {"000001/scene_gt.json", "not valid JSON"}};
@@ -198,7 +193,7 @@ std::vector<std::pair<std::string, std::string>> snapshot(const fs::path& dir)
   std::vector<std::pair<std::string, std::string>> out;
   for (const auto& e : fs::recursive_directory_iterator(dir))
     if (e.is_regular_file() && !e.is_symlink())
-      out.emplace_back(fs::relative(e.path(), dir).string(), readText(e.path()));
+      out.emplace_back(fs::relative(e.path(), dir).string(), readFile(e.path()));
   std::sort(out.begin(), out.end());
   return out;
 }
@@ -274,7 +269,7 @@ TEST(BenchApp, AFailingSecondMethodLeavesTheOldResultsIntact)
   // writing anything, and the old results are as they were.
   const fs::path forests = scratch("bench_keep_forests");
   fs::create_directories(forests);
-  const std::string forest = readText(kData / "forest.ihf");
+  const std::string forest = readFile(kData / "forest.ihf");
   ASSERT_GT(forest.size(), 100u);
   writeText(forests / "obj_000001.ihf", forest.substr(0, forest.size() / 2));
   r = run(kBench, {"--dataset", data.string(), "--out", out.string(), "--methods", "icp,ihf", "--forests",
@@ -294,8 +289,8 @@ TEST(BenchApp, AFailingSecondMethodLeavesTheOldResultsIntact)
   EXPECT_TRUE(fs::exists(out / "ihf.csv"));
   EXPECT_TRUE(fs::exists(out / "icp.csv"));
   EXPECT_TRUE(fs::exists(out / "overlays/ihf_scene1_im0_obj1.png"));
-  EXPECT_NE(readText(out / "summary.json").find("\"ihf\""), std::string::npos);
-  EXPECT_NE(readText(out / "command.txt").find("icp,ihf"), std::string::npos);
+  EXPECT_NE(readFile(out / "summary.json").find("\"ihf\""), std::string::npos);
+  EXPECT_NE(readFile(out / "command.txt").find("icp,ihf"), std::string::npos);
   expectNoTemporaries(out);
 }
 
