@@ -45,7 +45,9 @@ int main(int argc, char** argv)
   using namespace hocp::apps;
   ClutteredSceneOptions so;
   so.seed = 2; // 57% visible: the forest succeeds here; seeds 1, 3, 4 (42-50%) defeat every method
-  std::vector<std::string> methods = {"ihf-k0", "ihf", "ihf+icp", "icp", "pcl-ppf+icp", "cv-ppf+icp",
+  // OpenCV's PPF at its own step (0.05) trains for minutes: the demo's row takes the
+  // cheaper 0.08 and says so in its name (hocp_bench runs the default).
+  std::vector<std::string> methods = {"ihf-k0", "ihf", "ihf+icp", "icp", "pcl-ppf+icp", "cv-ppf+icp:step=0.08",
                                       "fpfh-sac+icp"};
   bool train_forest = true;
   auto forests = std::make_shared<ForestSource>();

@@ -38,12 +38,16 @@ public:
     : name_(std::move(name)), options_(options), icp_(icp), forests_(std::move(forests))
   {}
   std::string name() const override { return name_; }
+  // estimate() is const and thread-safe (ihf.h); the estimators are only read.
+  bool concurrentEstimates() const override { return true; }
 
 protected:
   void train(const eval::ObjectModel& model) override
   {
     auto forest = forests_->get(model.obj_id);
-    estimators_[model.obj_id] = std::make_unique<IhfEstimator>(forest, options_);
+    auto estimator = std::make_unique<IhfEstimator>(forest, options_);
+    const auto lock = preparationLock();
+    estimators_[model.obj_id] = std::move(estimator);
   }
 
   eval::MethodResult run(const eval::MethodInput& in) override

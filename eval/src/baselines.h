@@ -2,13 +2,60 @@
 // Private to the eval module: the baseline factories and the helpers they share.
 #include <hocp/eval/method.h>
 
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <tuple>
+
 namespace hocp::eval::detail {
 
 std::unique_ptr<RegistrationMethod> makeIcpMethod();
-std::unique_ptr<RegistrationMethod> makePclPpfMethod(bool refine_icp);
-/** refine: 0 none, 1 OpenCV's ICP (registerModelToScene), 2 PCL ICP (refineIcp). */
-std::unique_ptr<RegistrationMethod> makeCvPpfMethod(int refine);
-std::unique_ptr<RegistrationMethod> makeFpfhSacMethod();
+/** Options (doc/eval.md): leaf, cap, rot, refs. */
+std::unique_ptr<RegistrationMethod> makePclPpfMethod(bool refine_icp, MethodOptions& options);
+/** refine: 0 none, 1 OpenCV's ICP (registerModelToScene), 2 PCL ICP (refineIcp).
+ *  Options: step, icp_scene (gated | crop). */
+std::unique_ptr<RegistrationMethod> makeCvPpfMethod(int refine, MethodOptions& options);
+/** Options: maxcorr, randomness. */
+std::unique_ptr<RegistrationMethod> makeFpfhSacMethod(MethodOptions& options);
+
+/** \brief Per-object preparations shared by every method object that asks for the same
+ *  settings, so that pcl-ppf and pcl-ppf+icp (or two clustering thresholds) train one
+ *  PPF model between them. An entry belongs to one ObjectModel (its surface cloud), not
+ *  just to an object id. Thread-safe: different entries train in parallel, a second caller
+ *  of one entry waits for the first. */
+template <class Trained>
+class SharedPreparations {
+public:
+  std::shared_ptr<const Trained> get(const ObjectModel& model, const std::string& settings,
+                                     const std::function<std::shared_ptr<const Trained>()>& train)
+  {
+    std::shared_ptr<Entry> e;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      auto& slot = entries_[std::make_tuple(model.obj_id, settings)];
+      if (!slot)
+        slot = std::make_shared<Entry>();
+      e = slot;
+    }
+    std::lock_guard<std::mutex> lock(e->mutex);
+    if (!e->trained || e->cloud.lock() != model.cloud) {
+      e->trained = train();
+      e->cloud = model.cloud;
+    }
+    return e->trained;
+  }
+
+private:
+  struct Entry {
+    std::mutex mutex;
+    std::weak_ptr<const pcl::PointCloud<pcl::PointNormal>> cloud;
+    std::shared_ptr<const Trained> trained;
+  };
+  std::mutex mutex_;
+  std::map<std::tuple<int, std::string>, std::shared_ptr<Entry>> entries_;
+};
 
 using CloudXYZ = pcl::PointCloud<pcl::PointXYZ>;
 using CloudPN = pcl::PointCloud<pcl::PointNormal>;
@@ -44,5 +91,10 @@ double supportScore(const ObjectModel& model, const CloudXYZ& crop, const Pose& 
 
 /** \brief Centre of the model's bounding box (model frame). */
 Eigen::Vector3d modelCentre(const ObjectModel& model);
+
+/** \brief The points of `cloud` within 0.5 + margin diameters of the model centre at
+ *  `pose`: the scene an ICP started from that pose may use (refineIcp's gate). */
+CloudPN::Ptr gateToModel(const ObjectModel& model, const CloudPN& cloud, const Pose& pose,
+                         double margin);
 
 } // namespace hocp::eval::detail

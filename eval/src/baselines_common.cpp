@@ -85,6 +85,19 @@ Eigen::Vector3d modelCentre(const ObjectModel& model)
   return b.center().cast<double>();
 }
 
+CloudPN::Ptr gateToModel(const ObjectModel& model, const CloudPN& cloud, const Pose& pose,
+                         double margin)
+{
+  const Eigen::Vector3d c = pose * modelCentre(model);
+  const double gate = (0.5 + margin) * model.diameter;
+  auto out = std::make_shared<CloudPN>();
+  for (const auto& p : cloud.points)
+    if ((p.getVector3fMap().cast<double>() - c).norm() <= gate)
+      out->push_back(p);
+  out->is_dense = true;
+  return out;
+}
+
 RefineResult refineIcp(const ObjectModel& model, const CloudXYZ& crop, const Pose& initial,
                        double start_distance)
 {

@@ -2,6 +2,13 @@
 // cv::ppf_match_3d::PPF3DDetector, refined by its own ICP (registerModelToScene) or by PCL
 // ICP. Its clustering thresholds are absolute model units by default (0.05); here they
 // are set relative to the diameter. Units: metres throughout (model and scene).
+//
+// Options (method name "cv-ppf:key=value:..."; doc/eval.md):
+//   step       OpenCV's relative sampling and distance step of training (0.05, its
+//              default; earlier reports used the cheaper 0.08)
+//   icp_scene  what OpenCV's ICP (cv-ppf+icp) aligns to: "gated", the scene points near
+//              each pose's model, as refineIcp sees them (default), or "crop", the whole
+//              crop (earlier reports)
 #include "baselines.h"
 
 #include <opencv2/core.hpp>
@@ -10,6 +17,7 @@
 
 #include <algorithm>
 #include <map>
+#include <mutex>
 
 namespace hocp::eval::detail {
 
@@ -17,7 +25,11 @@ namespace {
 
 constexpr std::size_t kMinScenePoints = 20;
 constexpr std::size_t kTopK = 3;
-constexpr double kTrainStep = 0.08;
+
+struct CvSettings {
+  double step = 0.05;       ///< OpenCV's default relative sampling / distance step
+  bool gated_icp_scene = true;
+};
 
 cv::Mat toMat(const CloudPN& c)
 {
@@ -48,12 +60,34 @@ Pose toPose(const cv::Matx44d& T)
 
 struct CvModel {
   std::shared_ptr<cv::ppf_match_3d::PPF3DDetector> detector;
+  std::unique_ptr<std::mutex> match_mutex = std::make_unique<std::mutex>(); ///< match() writes members
   cv::Mat icp_model; ///< model samples (0.02 diameter) for ICP
 };
 
+SharedPreparations<CvModel>& sharedModels()
+{
+  static SharedPreparations<CvModel> models;
+  return models;
+}
+
+std::shared_ptr<const CvModel> trainCvPpf(const ObjectModel& model, const CvSettings& s)
+{
+  auto m = std::make_shared<CvModel>();
+  // OpenCV samples the model on a grid of 1/step cells per bounding-box axis and takes
+  // step * (bbox diagonal) as the distance step. Its hash table makes training grow
+  // much faster than the pair count (demo object, 4000 samples: step 0.1 -> 1 s,
+  // 0.07 -> 28 s, 0.05 -> 248 s).
+  m->detector = std::make_shared<cv::ppf_match_3d::PPF3DDetector>(s.step, s.step, 30);
+  m->detector->trainModel(toMat(*model.cloud));
+  // Clustering: 0.1 diameter and 15 degrees, relative to the object.
+  m->detector->setSearchParams(0.1 * model.diameter, 15.0 / 180.0 * CV_PI, false);
+  m->icp_model = toMat(*downsample(*model.cloud, 0.02 * model.diameter));
+  return m;
+}
+
 class CvPpfMethod : public RegistrationMethod {
 public:
-  explicit CvPpfMethod(int refine) : refine_(refine) {}
+  CvPpfMethod(int refine, const CvSettings& settings) : refine_(refine), settings_(settings) {}
   std::string name() const override
   {
     return refine_ == 0 ? "cv-ppf" : refine_ == 1 ? "cv-ppf+icp" : "cv-ppf+pcl-icp";
@@ -62,24 +96,16 @@ public:
 protected:
   void train(const ObjectModel& model) override
   {
-    CvModel m;
-    // OpenCV samples the model on a grid of 1/step cells per bounding-box axis and takes
-    // step * (bbox diagonal) as the distance step. Its hash table makes training grow
-    // much faster than the pair count (demo object, 4000 samples: step 0.1 -> 1 s,
-    // 0.07 -> 28 s, 0.05 -> 248 s), so the step is kTrainStep, not OpenCV's 0.05.
-    m.detector = std::make_shared<cv::ppf_match_3d::PPF3DDetector>(kTrainStep, kTrainStep, 30);
-    m.detector->trainModel(toMat(*model.cloud));
-    // Clustering: 0.1 diameter and 15 degrees, relative to the object.
-    m.detector->setSearchParams(0.1 * model.diameter, 15.0 / 180.0 * CV_PI, false);
-    m.icp_model = toMat(*downsample(*model.cloud, 0.02 * model.diameter));
-    models_[model.obj_id] = m;
+    auto trained = sharedModels().get(model, std::to_string(settings_.step), [&] { return trainCvPpf(model, settings_); });
+    const auto lock = preparationLock();
+    models_[model.obj_id] = std::move(trained);
   }
 
   MethodResult run(const MethodInput& in) override
   {
     MethodResult r;
     const ObjectModel& model = *in.model;
-    const CvModel& m = models_.at(model.obj_id);
+    const CvModel& m = *models_.at(model.obj_id);
     const double d = model.diameter;
     // Our own scene sampling at the model's step, normals towards the camera; OpenCV's
     // own scene sampling is relative to the scene's extent, which the crop makes arbitrary.
@@ -104,7 +130,10 @@ protected:
     const double extent = double((hi - lo).head<3>().maxCoeff());
     const double rel = std::clamp(0.03 * d / std::max(extent, 1e-6), 0.005, 1.0);
     // Every 5th scene point is a reference point.
-    m.detector->match(scene_mat, results, 1.0 / 5.0, rel);
+    {
+      std::lock_guard<std::mutex> lock(*m.match_mutex);
+      m.detector->match(scene_mat, results, 1.0 / 5.0, rel);
+    }
     if (results.empty()) {
       r.error = "cv-ppf: no pose";
       return r;
@@ -113,9 +142,19 @@ protected:
       results.resize(kTopK);
     std::vector<Pose> poses;
     if (refine_ == 1) {
-      const cv::Mat dense_scene = toMat(*sceneWithNormals(*in.crop, 0.02 * d, 0.05 * d));
+      const CloudPN::Ptr dense_scene = sceneWithNormals(*in.crop, 0.02 * d, 0.05 * d);
       cv::ppf_match_3d::ICP icp(100, 0.005f, 2.5f, 8);
-      icp.registerModelToScene(m.icp_model, dense_scene, results);
+      if (!settings_.gated_icp_scene)
+        icp.registerModelToScene(m.icp_model, toMat(*dense_scene), results);
+      else
+        for (auto& res : results) {
+          // Each pose's ICP sees the scene near its model, as PCL's refinement does.
+          const CloudPN::Ptr gated = gateToModel(model, *dense_scene, toPose(res->pose), 0.1);
+          if (gated->size() < kMinScenePoints)
+            continue;
+          std::vector<cv::ppf_match_3d::Pose3DPtr> one{res};
+          icp.registerModelToScene(m.icp_model, toMat(*gated), one);
+        }
     }
     for (const auto& res : results) {
       Pose p = toPose(res->pose);
@@ -141,14 +180,25 @@ protected:
 
 private:
   int refine_;
-  std::map<int, CvModel> models_;
+  CvSettings settings_;
+  std::map<int, std::shared_ptr<const CvModel>> models_;
 };
 
 } // namespace
 
-std::unique_ptr<RegistrationMethod> makeCvPpfMethod(int refine)
+std::unique_ptr<RegistrationMethod> makeCvPpfMethod(int refine, MethodOptions& o)
 {
-  return std::make_unique<CvPpfMethod>(refine);
+  CvSettings s;
+  s.step = o.number("step", s.step);
+  if (!(s.step >= 0.02 && s.step <= 0.5))
+    throw Error("cv-ppf: step must be in [0.02, 0.5], got " + std::to_string(s.step));
+  const std::string scene = o.text("icp_scene", "gated");
+  if (scene != "gated" && scene != "crop")
+    throw Error("cv-ppf: icp_scene must be 'gated' or 'crop', got '" + scene + "'");
+  if (refine != 1 && scene != "gated")
+    throw Error("cv-ppf: icp_scene applies to cv-ppf+icp only (OpenCV's ICP)");
+  s.gated_icp_scene = scene == "gated";
+  return std::make_unique<CvPpfMethod>(refine, s);
 }
 
 } // namespace hocp::eval::detail

@@ -1,10 +1,15 @@
 // Baseline "fpfh-sac+icp": FPFH features, pcl::SampleConsensusPrerejective, then PCL ICP.
+// The defaults are those of PCL's alignment tutorial (alignment_prerejective): inlier
+// distance 2.5 leaf sizes, correspondence randomness 5. Options (doc/eval.md):
+//   maxcorr     inlier distance in leaf sizes (2.5; earlier reports 1)
+//   randomness  nearest features a correspondence is drawn from (5; earlier reports 3)
 #include "baselines.h"
 
 #include <pcl/features/fpfh.h>
 #include <pcl/registration/sample_consensus_prerejective.h>
 #include <pcl/search/kdtree.h>
 
+#include <cmath>
 #include <cstdlib>
 #include <map>
 
@@ -35,9 +40,17 @@ struct FpfhModel {
   Features::Ptr features;
 };
 
+struct FpfhSettings {
+  double max_correspondence_leaves = 2.5;
+  int randomness = 5;
+};
+
 class FpfhSacMethod : public RegistrationMethod {
 public:
+  explicit FpfhSacMethod(const FpfhSettings& s) : settings_(s) {}
   std::string name() const override { return "fpfh-sac+icp"; }
+  // Not concurrent: the sampler draws from std::rand(), whose one global sequence is
+  // seeded per call so that runs repeat.
 
 protected:
   void train(const ObjectModel& model) override
@@ -48,6 +61,7 @@ protected:
       throw Error("fpfh-sac: model " + std::to_string(model.obj_id) +
                   " has too few points after downsampling");
     m.features = computeFpfh(m.cloud, kFeatureRadius * model.diameter);
+    const auto lock = preparationLock();
     models_[model.obj_id] = m;
   }
 
@@ -77,9 +91,9 @@ protected:
       sac.setTargetFeatures(scene_f);
       sac.setMaximumIterations(50000);
       sac.setNumberOfSamples(3);
-      sac.setCorrespondenceRandomness(3);
+      sac.setCorrespondenceRandomness(settings_.randomness);
       sac.setSimilarityThreshold(0.9f);
-      sac.setMaxCorrespondenceDistance(float(kLeaf * d));
+      sac.setMaxCorrespondenceDistance(float(settings_.max_correspondence_leaves * kLeaf * d));
       sac.setInlierFraction(inlier_fraction);
       std::srand(12345); // the sampler uses rand(): deterministic per call
       CloudPN aligned;
@@ -106,14 +120,23 @@ protected:
   }
 
 private:
+  FpfhSettings settings_;
   std::map<int, FpfhModel> models_;
 };
 
 } // namespace
 
-std::unique_ptr<RegistrationMethod> makeFpfhSacMethod()
+std::unique_ptr<RegistrationMethod> makeFpfhSacMethod(MethodOptions& o)
 {
-  return std::make_unique<FpfhSacMethod>();
+  FpfhSettings s;
+  s.max_correspondence_leaves = o.number("maxcorr", s.max_correspondence_leaves);
+  const double k = o.number("randomness", s.randomness);
+  if (!(s.max_correspondence_leaves > 0 && s.max_correspondence_leaves <= 20))
+    throw Error("fpfh-sac+icp: maxcorr must be in (0, 20] leaf sizes");
+  if (!(k >= 1 && k <= 100 && k == std::floor(k)))
+    throw Error("fpfh-sac+icp: randomness must be a whole number in [1, 100]");
+  s.randomness = int(k);
+  return std::make_unique<FpfhSacMethod>(s);
 }
 
 } // namespace hocp::eval::detail

@@ -11,6 +11,7 @@ namespace {
 class IcpMethod : public RegistrationMethod {
 public:
   std::string name() const override { return "icp"; }
+  bool concurrentEstimates() const override { return true; }
 
 protected:
   void train(const ObjectModel&) override {}

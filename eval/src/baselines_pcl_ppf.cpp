@@ -6,8 +6,15 @@
 // align() is ignored. (3) With no voted pose it calls front() on an empty list: we never
 // call align() with fewer than kMinScenePoints scene points, and NaN normals, which would
 // produce NaN bin indices, are removed beforehand. (4) The hash map has a weak hash and
-// training cost grows fast with the model size: the model is downsampled to 0.05 of its
-// diameter.
+// training cost grows fast with the model size (minutes per LM-O object at Drost's 0.05 of
+// the diameter). The default samples model and scene with the same step, as Drost et al.
+// do; the cheaper setting of earlier reports caps the model at 400 points (cap=400).
+//
+// Options (method name "pcl-ppf:key=value:..."; doc/eval.md):
+//   leaf  model and scene sampling step, and the hash map's distance step, in diameters (0.05)
+//   cap   at most this many model points, the step made coarser until it fits (0: no cap)
+//   rot   rotation clustering threshold, degrees (default: chosen on the tune frames)
+//   refs  every refs-th scene point is a reference point (5)
 #include "baselines.h"
 
 #include <pcl/console/print.h>
@@ -24,62 +31,87 @@ namespace {
 
 constexpr float kAngleStep = float(2.0 * M_PI / 29.0); // 0.216661558 rad, ASan-clean
 constexpr std::size_t kMinScenePoints = 20;
-constexpr std::size_t kMaxModelPoints = 400;
+// Measured on the tune frames (doc/results.md, "Fair baselines"): 12, 20 and 30 degrees.
+constexpr double kDefaultRotationDeg = 30;
+
+struct PpfSettings {
+  double leaf = 0.05;           ///< diameters
+  std::size_t max_points = 0;   ///< 0: no cap
+  double rotation_deg = kDefaultRotationDeg;
+  int reference_rate = 5;
+
+  /** What the trained model depends on (the key of the shared preparations). */
+  std::string trainingKey() const
+  {
+    return std::to_string(leaf) + "/" + std::to_string(max_points);
+  }
+};
 
 struct PpfModel {
   CloudPN::Ptr cloud;
   pcl::PPFHashMapSearch::Ptr search;
 };
 
+SharedPreparations<PpfModel>& sharedModels()
+{
+  static SharedPreparations<PpfModel> models;
+  return models;
+}
+
+std::shared_ptr<const PpfModel> trainPpf(const ObjectModel& model, const PpfSettings& s)
+{
+  auto m = std::make_shared<PpfModel>();
+  double leaf = s.leaf * model.diameter;
+  m->cloud = downsample(*model.cloud, leaf);
+  while (s.max_points > 0 && m->cloud->size() > s.max_points) {
+    leaf *= 1.15;
+    m->cloud = downsample(*model.cloud, leaf);
+  }
+  if (m->cloud->size() < 10)
+    throw Error("pcl-ppf: model " + std::to_string(model.obj_id) +
+                " has too few points after downsampling");
+  pcl::PointCloud<pcl::PPFSignature>::Ptr features(new pcl::PointCloud<pcl::PPFSignature>);
+  pcl::PPFEstimation<pcl::PointNormal, pcl::PointNormal, pcl::PPFSignature> est;
+  est.setInputCloud(m->cloud);
+  est.setInputNormals(m->cloud);
+  est.compute(*features);
+  m->search = std::make_shared<pcl::PPFHashMapSearch>(kAngleStep, float(s.leaf * model.diameter));
+  m->search->setInputFeatureCloud(features);
+  return m;
+}
+
 class PclPpfMethod : public RegistrationMethod {
 public:
-  explicit PclPpfMethod(bool icp) : icp_(icp) {}
-  std::string name() const override { return icp_ ? "pcl-ppf+icp" : "pcl-ppf"; }
+  PclPpfMethod(bool icp, const PpfSettings& settings) : icp_(icp), settings_(settings) {}
+  std::string name() const override { return icp_ ? "pcl-ppf+icp" : "pcl-ppf" ; }
+  // One PPFRegistration per call; the trained hash map is only read.
+  bool concurrentEstimates() const override { return true; }
 
 protected:
   void train(const ObjectModel& model) override
   {
     pcl::console::setVerbosityLevel(pcl::console::L_ERROR); // PPF prints INFO per call
-    PpfModel m;
-    // 0.05 of the diameter, coarser if that leaves more than kMaxModelPoints (training
-    // grows much faster than the point count: 611 points ~8 s, the LM-O ape at 0.05
-    // ~170 s on this machine).
-    double leaf = 0.05 * model.diameter;
-    m.cloud = downsample(*model.cloud, leaf);
-    while (m.cloud->size() > kMaxModelPoints) {
-      leaf *= 1.15;
-      m.cloud = downsample(*model.cloud, leaf);
-    }
-    if (m.cloud->size() < 10)
-      throw Error("pcl-ppf: model " + std::to_string(model.obj_id) +
-                  " has too few points after downsampling");
-    pcl::PointCloud<pcl::PPFSignature>::Ptr features(new pcl::PointCloud<pcl::PPFSignature>);
-    pcl::PPFEstimation<pcl::PointNormal, pcl::PointNormal, pcl::PPFSignature> est;
-    est.setInputCloud(m.cloud);
-    est.setInputNormals(m.cloud);
-    est.compute(*features);
-    m.search = std::make_shared<pcl::PPFHashMapSearch>(
-        kAngleStep, float(0.05 * model.diameter));
-    m.search->setInputFeatureCloud(features);
-    models_[model.obj_id] = m;
+    auto trained = sharedModels().get(model, settings_.trainingKey(), [&] { return trainPpf(model, settings_); });
+    const auto lock = preparationLock();
+    models_[model.obj_id] = std::move(trained);
   }
 
   MethodResult run(const MethodInput& in) override
   {
     MethodResult r;
     const ObjectModel& model = *in.model;
-    const PpfModel& m = models_.at(model.obj_id);
+    const PpfModel& m = *models_.at(model.obj_id);
     const double d = model.diameter;
-    auto scene = sceneWithNormals(*in.crop, 0.05 * d, 0.05 * d);
+    auto scene = sceneWithNormals(*in.crop, settings_.leaf * d, 0.05 * d);
     if (scene->size() < kMinScenePoints) {
       r.error = "pcl-ppf: scene has " + std::to_string(scene->size()) +
                 " points with normals (< " + std::to_string(kMinScenePoints) + ")";
       return r;
     }
     pcl::PPFRegistration<pcl::PointNormal, pcl::PointNormal> reg;
-    reg.setSceneReferencePointSamplingRate(5);
+    reg.setSceneReferencePointSamplingRate(unsigned(settings_.reference_rate));
     reg.setPositionClusteringThreshold(float(0.1 * d));
-    reg.setRotationClusteringThreshold(float(30.0 / 180.0 * M_PI));
+    reg.setRotationClusteringThreshold(float(settings_.rotation_deg / 180.0 * M_PI));
     reg.setSearchMethod(m.search);
     reg.setInputSource(m.cloud);
     reg.setInputTarget(scene);
@@ -110,14 +142,30 @@ protected:
 
 private:
   bool icp_;
-  std::map<int, PpfModel> models_;
+  PpfSettings settings_;
+  std::map<int, std::shared_ptr<const PpfModel>> models_;
 };
 
 } // namespace
 
-std::unique_ptr<RegistrationMethod> makePclPpfMethod(bool icp)
+std::unique_ptr<RegistrationMethod> makePclPpfMethod(bool icp, MethodOptions& o)
 {
-  return std::make_unique<PclPpfMethod>(icp);
+  PpfSettings s;
+  s.leaf = o.number("leaf", s.leaf);
+  const double cap = o.number("cap", 0);
+  s.rotation_deg = o.number("rot", s.rotation_deg);
+  const double refs = o.number("refs", s.reference_rate);
+  if (!(s.leaf >= 0.01 && s.leaf <= 0.5))
+    throw Error("pcl-ppf: leaf must be in [0.01, 0.5] diameters, got " + std::to_string(s.leaf));
+  if (!(cap == 0 || (cap >= 10 && cap == std::floor(cap))))
+    throw Error("pcl-ppf: cap must be 0 (none) or a whole number >= 10, got " + std::to_string(cap));
+  if (!(s.rotation_deg > 0 && s.rotation_deg <= 180))
+    throw Error("pcl-ppf: rot must be in (0, 180] degrees, got " + std::to_string(s.rotation_deg));
+  if (!(refs >= 1 && refs <= 1000 && refs == std::floor(refs)))
+    throw Error("pcl-ppf: refs must be a whole number in [1, 1000], got " + std::to_string(refs));
+  s.max_points = std::size_t(cap);
+  s.reference_rate = int(refs);
+  return std::make_unique<PclPpfMethod>(icp, s);
 }
 
 } // namespace hocp::eval::detail

@@ -121,14 +121,21 @@ ObjectModel makeObjectModel(int obj_id, const PointCloudModel& cloud, bool symme
   return m;
 }
 
+bool RegistrationMethod::prepared(int obj_id) const
+{
+  std::lock_guard<std::mutex> lock(mutex_);
+  return trained_.count(obj_id) > 0;
+}
+
 double RegistrationMethod::prepare(const ObjectModel& model)
 {
-  if (trained_.count(model.obj_id))
+  if (prepared(model.obj_id))
     return 0;
   const auto t0 = std::chrono::steady_clock::now();
   train(model);
   const double s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::lock_guard<std::mutex> lock(mutex_);
   trained_[model.obj_id] = s;
   return s;
 }
@@ -160,6 +167,63 @@ MethodResult RegistrationMethod::estimate(const MethodInput& input)
   return r;
 }
 
+MethodOptions MethodOptions::parse(const std::string& spec, std::string* name)
+{
+  MethodOptions o;
+  std::size_t colon = spec.find(':');
+  *name = spec.substr(0, colon);
+  while (colon != std::string::npos) {
+    const std::size_t next = spec.find(':', colon + 1);
+    const std::string item = spec.substr(colon + 1, next == std::string::npos ? std::string::npos : next - colon - 1);
+    const std::size_t eq = item.find('=');
+    if (eq == std::string::npos || eq == 0 || eq + 1 == item.size())
+      throw Error("method '" + spec + "': expected key=value after ':', got '" + item + "'");
+    const std::string key = item.substr(0, eq);
+    if (!o.values_.emplace(key, item.substr(eq + 1)).second)
+      throw Error("method '" + spec + "': option '" + key + "' given twice");
+    o.read_[key] = false;
+    colon = next;
+  }
+  return o;
+}
+
+double MethodOptions::number(const std::string& key, double fallback)
+{
+  const auto it = values_.find(key);
+  if (it == values_.end())
+    return fallback;
+  read_[key] = true;
+  std::size_t pos = 0;
+  double v = 0;
+  try {
+    v = std::stod(it->second, &pos);
+  }
+  catch (const std::exception&) {
+    pos = 0;
+  }
+  if (pos != it->second.size() || !std::isfinite(v))
+    throw Error("method option '" + key + "': expected a number, got '" + it->second + "'");
+  return v;
+}
+
+std::string MethodOptions::text(const std::string& key, const std::string& fallback)
+{
+  const auto it = values_.find(key);
+  if (it == values_.end())
+    return fallback;
+  read_[key] = true;
+  return it->second;
+}
+
+std::vector<std::string> MethodOptions::unread() const
+{
+  std::vector<std::string> out;
+  for (const auto& [k, r] : read_)
+    if (!r)
+      out.push_back(k);
+  return out;
+}
+
 namespace {
 
 struct Registry {
@@ -173,13 +237,13 @@ Registry& registry()
     auto* reg = new Registry;
     using namespace detail;
     reg->factories = {
-        {"icp", [] { return makeIcpMethod(); }},
-        {"pcl-ppf", [] { return makePclPpfMethod(false); }},
-        {"pcl-ppf+icp", [] { return makePclPpfMethod(true); }},
-        {"cv-ppf", [] { return makeCvPpfMethod(0); }},
-        {"cv-ppf+icp", [] { return makeCvPpfMethod(1); }},
-        {"cv-ppf+pcl-icp", [] { return makeCvPpfMethod(2); }},
-        {"fpfh-sac+icp", [] { return makeFpfhSacMethod(); }},
+        {"icp", [](MethodOptions&) { return makeIcpMethod(); }},
+        {"pcl-ppf", [](MethodOptions& o) { return makePclPpfMethod(false, o); }},
+        {"pcl-ppf+icp", [](MethodOptions& o) { return makePclPpfMethod(true, o); }},
+        {"cv-ppf", [](MethodOptions& o) { return makeCvPpfMethod(0, o); }},
+        {"cv-ppf+icp", [](MethodOptions& o) { return makeCvPpfMethod(1, o); }},
+        {"cv-ppf+pcl-icp", [](MethodOptions& o) { return makeCvPpfMethod(2, o); }},
+        {"fpfh-sac+icp", [](MethodOptions& o) { return makeFpfhSacMethod(o); }},
     };
     return reg;
   }();
@@ -200,8 +264,19 @@ void registerMethod(const std::string& name, MethodFactory factory)
   reg.factories.emplace_back(name, std::move(factory));
 }
 
-std::unique_ptr<RegistrationMethod> createMethod(const std::string& name)
+void registerMethod(const std::string& name, std::function<std::unique_ptr<RegistrationMethod>()> factory)
 {
+  registerMethod(name, MethodFactory([name, factory](MethodOptions& o) {
+                   if (!o.empty())
+                     throw Error("method '" + name + "' takes no options");
+                   return factory();
+                 }));
+}
+
+std::unique_ptr<RegistrationMethod> createMethod(const std::string& spec)
+{
+  std::string name;
+  MethodOptions options = MethodOptions::parse(spec, &name);
   auto& reg = registry();
   MethodFactory f;
   {
@@ -216,7 +291,11 @@ std::unique_ptr<RegistrationMethod> createMethod(const std::string& name)
       known += (known.empty() ? "" : ", ") + n;
     throw Error("unknown method '" + name + "' (known: " + known + ")");
   }
-  return f();
+  auto method = f(options);
+  const auto unread = options.unread();
+  if (!unread.empty())
+    throw Error("method '" + spec + "': " + name + " has no option '" + unread.front() + "'");
+  return method;
 }
 
 std::vector<std::string> methodNames()

@@ -15,6 +15,7 @@
 #include <functional>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -79,36 +80,72 @@ public:
   virtual ~RegistrationMethod() = default;
   /** \brief The name the registry knows it by (e.g. "pcl-ppf+icp"). */
   virtual std::string name() const = 0;
+  /** \brief Whether estimate() may run for several targets at once from several threads,
+   *  with results that do not depend on what runs beside it. hocp_bench runs the others
+   *  one at a time (outside their timing). */
+  virtual bool concurrentEstimates() const { return false; }
 
-  /** \brief Per-object training, done once per obj_id (later calls return 0).
+  /** \brief Per-object training, done once per obj_id (later calls return 0). Calls for
+   *  different objects may run in parallel threads (hocp_bench --jobs).
    *  \return seconds spent. \throws whatever train() throws. */
   double prepare(const ObjectModel& model);
   /** \brief Whether prepare() has run for this object. */
-  bool prepared(int obj_id) const { return trained_.count(obj_id) > 0; }
+  bool prepared(int obj_id) const;
 
   /** \brief Never throws: failures (including a missing prepare) give ok = false with
    *  a reason. seconds is filled in here. */
   MethodResult estimate(const MethodInput& input);
 
 protected:
-  /** \brief Per-object preparation (model descriptors, a forest, ...). May throw. */
+  /** \brief Per-object preparation (model descriptors, a forest, ...). May throw. Runs in
+   *  parallel for different objects: store the result under preparationLock(). */
   virtual void train(const ObjectModel& model) = 0;
+  /** \brief Held while train() stores what it prepared (one per method object). */
+  std::unique_lock<std::mutex> preparationLock() { return std::unique_lock<std::mutex>(mutex_); }
   /** \brief One estimate; may throw (estimate() turns it into ok = false). */
   virtual MethodResult run(const MethodInput& input) = 0;
 
 private:
   std::map<int, double> trained_;
+  mutable std::mutex mutex_;
 };
 
-/** \brief Makes a fresh method object. */
-using MethodFactory = std::function<std::unique_ptr<RegistrationMethod>()>;
+/** \brief Settings given with a method's name: "pcl-ppf+icp:rot=20:cap=400" is the method
+ *  pcl-ppf+icp with rot = 20 and cap = 400. A factory reads the keys it knows;
+ *  createMethod() refuses a key no one read, naming it. */
+class MethodOptions {
+public:
+  /** \brief Splits "name:key=value:..." into the name and its options.
+   *  \throws hocp::Error on an empty key, a missing '=' or a key given twice. */
+  static MethodOptions parse(const std::string& spec, std::string* name);
+  /** \brief The number given for `key`, else `fallback`. \throws hocp::Error naming the
+   *  key when the value is not a finite number. */
+  double number(const std::string& key, double fallback);
+  /** \brief The text given for `key`, else `fallback`. */
+  std::string text(const std::string& key, const std::string& fallback);
+  /** \brief No option was given. */
+  bool empty() const { return values_.empty(); }
+  /** \brief The keys no number()/text() call has read. */
+  std::vector<std::string> unread() const;
+
+private:
+  std::map<std::string, std::string> values_;
+  std::map<std::string, bool> read_;
+};
+
+/** \brief Makes a fresh method object from the options given with its name. */
+using MethodFactory = std::function<std::unique_ptr<RegistrationMethod>(MethodOptions&)>;
 
 /** \brief Adds (or replaces) a factory. The built-in baselines are registered on first
  *  use of the registry: icp, pcl-ppf, pcl-ppf+icp, cv-ppf, cv-ppf+icp, cv-ppf+pcl-icp,
- *  fpfh-sac+icp. */
+ *  fpfh-sac+icp (their options: doc/eval.md). */
 void registerMethod(const std::string& name, MethodFactory factory);
-/** \throws hocp::Error naming the known methods when `name` is unknown. */
-std::unique_ptr<RegistrationMethod> createMethod(const std::string& name);
+/** \brief Adds a factory for a method without options (a name with options is refused). */
+void registerMethod(const std::string& name, std::function<std::unique_ptr<RegistrationMethod>()> factory);
+/** \brief The method named by `spec` ("name" or "name:key=value:..."). \throws hocp::Error
+ *  naming the known methods when the name is unknown, or the option that the method does
+ *  not know or cannot use. */
+std::unique_ptr<RegistrationMethod> createMethod(const std::string& spec);
 /** \brief The registered names: the built-in ones, then the added ones, in order. */
 std::vector<std::string> methodNames();
 
