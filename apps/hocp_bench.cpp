@@ -16,7 +16,12 @@
 #include "ihf_methods.h"
 #endif
 
+#include <atomic>
 #include <chrono>
+#include <exception>
+#include <fstream>
+#include <mutex>
+#include <thread>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -27,6 +32,7 @@
 #include <set>
 #include <sstream>
 #include <string>
+#include <tuple>
 #include <vector>
 
 using namespace hocp;
@@ -39,17 +45,32 @@ void usage(std::ostream& os)
 {
   os << "usage: hocp_bench --dataset DIR --out DIR --methods a,b,...\n"
         "                  [--models DIR] [--models-eval DIR] [--split NAME]\n"
-        "                  [--objects 1,5] [--frames 3,8] [--max-targets N] [--seed N]\n"
-        "                  [--pr-top-k K] [--forests DIR] [--ihf-options k=v,...] [--overlays N]\n"
-        "                  [--overwrite]\n"
+        "                  [--objects 1,5] [--frames tune|check|all|3,8,...] [--depth-range MIN,MAX]\n"
+        "                  [--max-targets N] [--seed N] [--pr-top-k K] [--time-reference NAME]\n"
+        "                  [--jobs N] [--shard I/N] [--forests DIR] [--ihf-options k=v,...]\n"
+        "                  [--overlays N] [--overwrite]\n"
+        "       hocp_bench --merge OUT DIR... [--overwrite]\n"
         "  Runs every method on every target (instances with visib_fract >= 0.1 in the\n"
-        "  chosen frames, coarse box = bbox_obj +10% per side, seeded shift <= 5%) and\n"
-        "  writes DIR/summary.json, DIR/<method>.csv, DIR/pr_curves.png, DIR/summary.md.\n"
+        "  chosen frames, coarse box = bbox_obj +10% per side, seeded shift <= 5%), the methods\n"
+        "  interleaved: each target by every method in turn, the order rotating from target to\n"
+        "  target. Writes DIR/records.jsonl (every target of every method, full precision),\n"
+        "  DIR/run.json, DIR/summary.json, DIR/<method>.csv, DIR/pr_curves.png, DIR/summary.md.\n"
         "  --models       meshes in mm (default DATASET/models); --models-eval: meshes for\n"
         "                 ADD/ADI (default DATASET/models_eval); models_info.json is read\n"
         "                 from the models folder\n"
         "  --split        BOP split folder (default test)\n"
+        "  --frames       image ids, or tune (ids < 300: where defaults are chosen), check\n"
+        "                 (ids >= 300: where results are reported) or all (default)\n"
+        "  --depth-range  keep targets whose ground-truth depth (z, mm) is in [MIN, MAX]; the\n"
+        "                 paper's protocol is 715,785\n"
         "  --pr-top-k     hypotheses per target pooled into the PR curve (default 1)\n"
+        "  --time-reference  the method whose time on the same target the others' times are\n"
+        "                 divided by (default ihf when it runs, else none)\n"
+        "  --jobs N       targets in parallel on N threads (default 1); each estimate still runs\n"
+        "                 on one thread, and methods that cannot share a process with themselves\n"
+        "                 (cv-ppf*, fpfh-sac+icp) run one at a time, outside their timing\n"
+        "  --shard I/N    only the targets whose index % N == I (0 <= I < N); --merge joins the\n"
+        "                 shards' folders into the files one run would write\n"
         "  --forests DIR  trained forests (obj_XXXXXX.ihf) for the ihf methods\n"
         "  --ihf-options  inference options of the ihf methods, e.g. stride=6,psi1=0.95\n"
         "                 (see hocp::setIhfOption; ihf-k0 always uses iterations=0)\n"
@@ -58,7 +79,7 @@ void usage(std::ostream& os)
         "                 the error in the title (default 0: none)\n"
         "  --overwrite    replace the results of an earlier run in DIR (they are removed\n"
         "                 only once the new run has succeeded; nothing else is touched)\n"
-        "  methods:";
+        "  methods (a method's settings follow its name: pcl-ppf+icp:rot=20:cap=400; doc/eval.md):";
   for (const auto& n : methodNames())
     os << ' ' << n;
 #ifdef HOCP_BENCH_WITH_IHF
@@ -101,10 +122,31 @@ struct Args {
   std::string command_line; ///< as given, saved beside the results
   std::vector<std::string> methods;
   TargetOptions targets;
+  std::string frames = "all";   ///< as given (the selection's description)
+  std::string depth_range;      ///< as given
+  std::string time_reference;   ///< empty: ihf if it runs
   int pr_top_k = 1;
+  int jobs = 1;
+  int shard_index = 0, shard_count = 1;
   std::size_t overlays = 0; ///< targets per method drawn under out/overlays
   bool overwrite = false;
+  std::vector<std::string> merge_dirs; ///< --merge: the shard folders (out is OUT)
 };
+
+double parseNumber(const std::string& flag, const std::string& v)
+{
+  std::size_t pos = 0;
+  double x = 0;
+  try {
+    x = std::stod(v, &pos);
+  }
+  catch (const std::exception&) {
+    pos = 0;
+  }
+  if (pos != v.size() || v.empty() || !std::isfinite(x))
+    throw BadArgs(flag + ": expected a number, got '" + v + "'");
+  return x;
+}
 
 Args parseArgs(int argc, char** argv)
 {
@@ -120,6 +162,13 @@ Args parseArgs(int argc, char** argv)
       usage(std::cout);
       std::exit(0);
     }
+    else if (f == "--merge") {
+      a.out = value(i);
+      while (i + 1 < argc && std::string(argv[i + 1]).rfind("--", 0) != 0)
+        a.merge_dirs.push_back(argv[++i]);
+      if (a.merge_dirs.empty())
+        throw BadArgs("--merge OUT DIR...: give the shard folders after OUT");
+    }
     else if (f == "--dataset")
       a.dataset = value(i);
     else if (f == "--out")
@@ -134,14 +183,49 @@ Args parseArgs(int argc, char** argv)
       a.split = value(i);
     else if (f == "--objects")
       a.targets.objects = parseIntList(f, value(i));
-    else if (f == "--frames")
-      a.targets.frames = parseIntList(f, value(i));
+    else if (f == "--frames") {
+      a.frames = value(i);
+      if (a.frames == "tune")
+        a.targets.half = FrameHalf::Tune;
+      else if (a.frames == "check")
+        a.targets.half = FrameHalf::Check;
+      else if (a.frames != "all")
+        a.targets.frames = parseIntList(f, a.frames);
+    }
+    else if (f == "--depth-range") {
+      a.depth_range = value(i);
+      const auto parts = cli::Args::splitList(a.depth_range);
+      if (parts.size() != 2)
+        throw BadArgs("--depth-range: expected MIN,MAX in mm, got '" + a.depth_range + "'");
+      const double lo = parseNumber(f, parts[0]), hi = parseNumber(f, parts[1]);
+      if (!(lo > 0 && hi > lo))
+        throw BadArgs("--depth-range: expected 0 < MIN < MAX (mm), got '" + a.depth_range + "'");
+      a.targets.min_depth = lo / 1000.0;
+      a.targets.max_depth = hi / 1000.0;
+    }
     else if (f == "--max-targets")
       a.targets.max_targets = std::size_t(parseInt(f, value(i), 1));
     else if (f == "--seed")
       a.targets.seed = std::uint64_t(parseInt(f, value(i), 0));
     else if (f == "--pr-top-k")
       a.pr_top_k = int(parseInt(f, value(i), 1));
+    else if (f == "--time-reference")
+      a.time_reference = value(i);
+    else if (f == "--jobs") {
+      a.jobs = int(parseInt(f, value(i), 1));
+      if (a.jobs > 256)
+        throw BadArgs("--jobs: at most 256, got " + std::to_string(a.jobs));
+    }
+    else if (f == "--shard") {
+      const std::string v = value(i);
+      const std::size_t slash = v.find('/');
+      if (slash == std::string::npos)
+        throw BadArgs("--shard: expected I/N (0 <= I < N), got '" + v + "'");
+      a.shard_index = int(parseInt(f, v.substr(0, slash), 0));
+      a.shard_count = int(parseInt(f, v.substr(slash + 1), 1));
+      if (a.shard_index >= a.shard_count)
+        throw BadArgs("--shard: expected I/N with 0 <= I < N, got '" + v + "'");
+    }
     else if (f == "--forests")
       a.forests = value(i);
     else if (f == "--ihf-options")
@@ -152,6 +236,11 @@ Args parseArgs(int argc, char** argv)
       a.overwrite = true;
     else
       throw BadArgs("unknown argument '" + f + "'");
+  }
+  if (!a.merge_dirs.empty()) {
+    if (!a.dataset.empty() || !a.methods.empty())
+      throw BadArgs("--merge takes only OUT, the shard folders and --overwrite");
+    return a;
   }
   if (a.dataset.empty())
     throw BadArgs("--dataset is required");
@@ -169,7 +258,36 @@ Args parseArgs(int argc, char** argv)
   for (const auto& m : a.methods)
     if (!seen.insert(m).second)
       throw BadArgs("--methods: '" + m + "' given twice");
+  if (!a.time_reference.empty() && !seen.count(a.time_reference))
+    throw BadArgs("--time-reference: '" + a.time_reference + "' is not one of --methods");
+  if (a.time_reference.empty() && seen.count("ihf"))
+    a.time_reference = "ihf";
   return a;
+}
+
+/** What chose the targets, in words: shards of one run must agree on it. */
+std::string selectionOf(const Args& a)
+{
+  std::ostringstream os;
+  os << "split " << a.split << ", frames " << a.frames << ", objects ";
+  if (a.targets.objects.empty())
+    os << "all";
+  for (std::size_t i = 0; i < a.targets.objects.size(); ++i)
+    os << (i ? "," : "") << a.targets.objects[i];
+  os << ", depth " << (a.depth_range.empty() ? "any" : a.depth_range + " mm") << ", max targets "
+     << a.targets.max_targets << ", seed " << a.targets.seed << ", models " << a.models << ", models_eval "
+     << a.models_eval << ", forests " << (a.forests.empty() ? "-" : a.forests) << ", ihf options "
+     << (a.ihf_options.empty() ? "-" : a.ihf_options);
+  return os.str();
+}
+
+/** The 1-minute load average (0 where /proc/loadavg cannot be read). */
+double loadAverage()
+{
+  std::ifstream in("/proc/loadavg");
+  double v = 0;
+  in >> v;
+  return in ? v : 0.0;
 }
 
 std::string hms(double s)
@@ -187,30 +305,31 @@ struct ObjectData {
   ModelPoints eval_points;
 };
 
+// A method's name as this tool spells it: a registered name, alone or with settings
+// ("pcl-ppf+icp:rot=20").
+bool isMethodSpelling(const std::string& s)
+{
+  std::vector<std::string> names = methodNames();
+  for (const char* m : {"ihf-k0", "ihf", "ihf+icp"})
+    names.push_back(m);
+  for (const auto& m : names)
+    if (s == m || s.rfind(m + ":", 0) == 0)
+      return true;
+  return false;
+}
+
 // The files this tool writes in --out, and overlays/<method>_scene*.png.
 bool isOurResult(const fs::path& p, bool in_overlays)
 {
   const std::string n = p.filename().string();
   if (in_overlays) {
-    if (p.extension() != ".png")
-      return false;
-    for (const auto& m : methodNames())
-      if (n.rfind(m + "_scene", 0) == 0)
-        return true;
-    for (const char* m : {"ihf-k0", "ihf", "ihf+icp"})
-      if (n.rfind(std::string(m) + "_scene", 0) == 0)
-        return true;
-    return false;
+    const std::size_t at = n.rfind("_scene");
+    return p.extension() == ".png" && at != std::string::npos && isMethodSpelling(n.substr(0, at));
   }
-  if (n == "summary.json" || n == "summary.md" || n == "pr_curves.png" || n == "command.txt")
-    return true;
-  if (p.extension() != ".csv")
-    return false;
-  const std::string stem = p.stem().string();
-  for (const auto& m : methodNames())
-    if (stem == m)
+  for (const char* ours : {"summary.json", "summary.md", "pr_curves.png", "command.txt", "records.jsonl", "run.json"})
+    if (n == ours)
       return true;
-  return stem == "ihf-k0" || stem == "ihf" || stem == "ihf+icp";
+  return p.extension() == ".csv" && isMethodSpelling(p.stem().string());
 }
 
 /** A folder inside --out that collects a run's results; commit() moves them to their
@@ -269,19 +388,94 @@ private:
   bool created_out_ = false, committed_ = false;
 };
 
-int run(const Args& args)
+void refuseToMix(const Args& args)
 {
-  using Clock = std::chrono::steady_clock;
-  const auto t_start = Clock::now();
-
-  // Output folder: refuse to mix results with an earlier run.
   if (fs::exists(args.out)) {
     if (!fs::is_directory(args.out))
       throw Error("--out: '" + args.out + "' exists and is not a folder");
     if (!fs::is_empty(args.out) && !args.overwrite)
-      throw Error("--out: '" + args.out +
-                  "' is not empty (pass --overwrite to replace its results)");
+      throw Error("--out: '" + args.out + "' is not empty (pass --overwrite to replace its results)");
   }
+}
+
+/** --merge OUT DIR...: the shards' records joined and every file written as one run would. */
+int merge(const Args& args)
+{
+  refuseToMix(args);
+  for (const auto& d : args.merge_dirs)
+    if (fs::equivalent(fs::absolute(d), fs::absolute(args.out)))
+      throw Error("--merge: the output folder '" + args.out + "' is also a shard folder");
+  auto [info, runs] = mergeShards(args.merge_dirs);
+  info.command = args.command_line;
+  Staging staging(args.out);
+  writeResults(staging.dir().string(), info, runs);
+  writeStringAtomically((staging.dir() / "command.txt").string(), args.command_line + "\n");
+  staging.commit(args.overwrite);
+  std::printf("hocp_bench: merged %zu shards (%zu targets, %zu methods) into %s\n", args.merge_dirs.size(),
+              info.targets_total, runs.size(), args.out.c_str());
+  return 0;
+}
+
+/** One target's record for one method: the estimate and its errors. */
+TargetRecord measure(RegistrationMethod& method, const MethodInput& in, const Target& t, std::size_t index,
+                     const ObjectData& od)
+{
+  TargetRecord rec;
+  rec.index = index;
+  rec.target = t;
+  rec.diameter = od.model.diameter;
+  rec.result = method.estimate(in);
+  rec.error = rec.result.ok ? od.eval_points.error(t.gt_pose, rec.result.pose, od.model.symmetric)
+                            : std::numeric_limits<double>::infinity();
+  for (const auto& h : rec.result.hypotheses)
+    rec.hyp_errors.push_back(od.eval_points.error(t.gt_pose, h.pose, od.model.symmetric));
+  return rec;
+}
+
+void writeOverlay(const fs::path& dir, const std::string& name, std::size_t colour, const TargetRecord& rec,
+                  bool second_instance, const DepthImage& depth, const Intrinsics& K, const ObjectData& od)
+{
+  const Target& t = rec.target;
+  apps::Overlay o;
+  o.box = t.box;
+  o.ground_truth = t.gt_pose;
+  char title[512];
+  if (rec.result.ok) {
+    o.poses.push_back({rec.result.pose, name, apps::overlayColour(colour), 2});
+    std::snprintf(title, sizeof title, "%s scene %d im %d obj %d: err %.3f diam (%s), score %.3f, %.0f ms",
+                  name.c_str(), t.scene_id, t.im_id, t.obj_id, rec.error / rec.diameter,
+                  isCorrect(rec.error, rec.diameter, 0.10) ? "ok" : "wrong", rec.result.score,
+                  rec.result.seconds * 1e3);
+  }
+  else
+    std::snprintf(title, sizeof title, "%s scene %d im %d obj %d: failed (%s)", name.c_str(), t.scene_id, t.im_id,
+                  t.obj_id, rec.result.error.c_str());
+  o.title = title;
+  // The instance index keeps a second instance of the object in the frame apart.
+  const std::string file = name + "_scene" + std::to_string(t.scene_id) + "_im" + std::to_string(t.im_id) + "_obj" +
+                           std::to_string(t.obj_id) + (second_instance ? "_inst" + std::to_string(t.instance) : "") +
+                           ".png";
+  apps::writeOverlayPng((dir / file).string(), depth, K, apps::objectSilhouette(od.model.mesh, K), o);
+}
+
+/** "ihf 0.012 ok 81 ms": one method's outcome on a target, for the progress line. */
+std::string brief(const std::string& name, const TargetRecord& r)
+{
+  char buf[256];
+  if (r.result.ok)
+    std::snprintf(buf, sizeof buf, "%s %.3f %s %.0f ms", name.c_str(), r.error / r.diameter,
+                  isCorrect(r.error, r.diameter, 0.10) ? "ok" : "wrong", r.result.seconds * 1e3);
+  else
+    std::snprintf(buf, sizeof buf, "%s failed (%s) %.0f ms", name.c_str(), r.result.error.c_str(),
+                  r.result.seconds * 1e3);
+  return buf;
+}
+
+int run(const Args& args)
+{
+  using Clock = std::chrono::steady_clock;
+  const auto t_start = Clock::now();
+  refuseToMix(args);
 
   // Methods first: an unknown name fails before any work.
 #ifdef HOCP_BENCH_WITH_IHF
@@ -304,13 +498,27 @@ int run(const Args& args)
   for (int obj : args.targets.objects)
     if (!info.count(obj))
       throw Error("--objects: object " + std::to_string(obj) + " is not in " + info_path);
-  const std::vector<Target> targets = selectTargets(scenes, args.targets);
-  if (targets.empty())
-    throw Error("no targets: no instance with visib_fract >= " +
-                std::to_string(args.targets.min_visib_fract) +
-                " among the chosen objects and frames");
-  std::printf("hocp_bench: %zu scenes, %zu targets, %zu methods\n", scenes.size(),
-              targets.size(), methods.size());
+  const std::vector<Target> all_targets = selectTargets(scenes, args.targets);
+  if (all_targets.empty())
+    throw Error("no targets: no instance with visib_fract >= " + std::to_string(args.targets.min_visib_fract) +
+                " among the chosen objects, frames (" + args.frames + ")" +
+                (args.depth_range.empty() ? "" : " and depths (" + args.depth_range + " mm)"));
+  // Targets whose object already has a target in the frame (their overlays get the instance).
+  std::vector<bool> second_instance(all_targets.size(), false);
+  for (std::size_t i = 1; i < all_targets.size(); ++i)
+    for (std::size_t j = 0; j < i; ++j)
+      if (std::tie(all_targets[j].scene_id, all_targets[j].im_id, all_targets[j].obj_id) ==
+          std::tie(all_targets[i].scene_id, all_targets[i].im_id, all_targets[i].obj_id))
+        second_instance[i] = true;
+  // This shard's targets, with their places in the whole list.
+  std::vector<std::size_t> mine;
+  for (std::size_t i = 0; i < all_targets.size(); ++i)
+    if (int(i % std::size_t(args.shard_count)) == args.shard_index)
+      mine.push_back(i);
+  std::printf("hocp_bench: %zu scenes, %zu targets", scenes.size(), all_targets.size());
+  if (args.shard_count > 1)
+    std::printf(" (shard %d/%d: %zu of them)", args.shard_index, args.shard_count, mine.size());
+  std::printf(", %zu methods, %d job(s)\n", methods.size(), args.jobs);
 
   // Every input is read and checked before any work and before anything is written:
   // depth images and model files first (cheap), then the meshes, then every method is
@@ -318,7 +526,8 @@ int run(const Args& args)
   std::map<int, const bop::Scene*> scene_by_id;
   for (const auto& s : scenes)
     scene_by_id[s.scene_id] = &s;
-  for (const auto& t : targets) {
+  for (std::size_t i : mine) {
+    const Target& t = all_targets[i];
     if (!info.count(t.obj_id))
       throw Error("object " + std::to_string(t.obj_id) + " (" + scene_by_id.at(t.scene_id)->dir +
                   "/scene_gt.json [" + std::to_string(t.im_id) + "]) is not in " + info_path);
@@ -326,12 +535,12 @@ int run(const Args& args)
       const std::string path = bop::modelPath(dir, t.obj_id);
       if (!fs::exists(path))
         throw Error("object " + std::to_string(t.obj_id) + " (" + scene_by_id.at(t.scene_id)->dir +
-                    "/scene_gt.json [" + std::to_string(t.im_id) + "]) has no model: '" + path +
-                    "' does not exist");
+                    "/scene_gt.json [" + std::to_string(t.im_id) + "]) has no model: '" + path + "' does not exist");
     }
   }
   std::map<std::pair<int, int>, DepthImage> depths;
-  for (const auto& t : targets) {
+  for (std::size_t i : mine) {
+    const Target& t = all_targets[i];
     const auto key = std::make_pair(t.scene_id, t.im_id);
     if (!depths.count(key))
       depths[key] = bop::readFrameDepth(*scene_by_id.at(t.scene_id), t.im_id);
@@ -340,7 +549,8 @@ int run(const Args& args)
   // Objects. Meshes are read as millimetres (BOP's unit); the models_info.json diameters
   // catch a model stored in another unit.
   std::map<int, ObjectData> objects;
-  for (const auto& t : targets) {
+  for (std::size_t i : mine) {
+    const Target& t = all_targets[i];
     if (objects.count(t.obj_id))
       continue;
     const bop::ObjectInfo& oi = info.at(t.obj_id);
@@ -356,27 +566,60 @@ int run(const Args& args)
     objects.emplace(t.obj_id, std::move(od));
   }
 
-  // Crops, shared by every method.
-  std::vector<pcl::PointCloud<pcl::PointXYZ>::ConstPtr> crops;
-  for (const auto& t : targets) {
-    const bop::Frame& f = scene_by_id.at(t.scene_id)->frames.at(t.im_id);
-    crops.push_back(depthToCloud(depths.at({t.scene_id, t.im_id}), f.K, t.box));
-  }
+  RunInfo run_info;
+  run_info.dataset = args.dataset;
+  run_info.command = args.command_line;
+  run_info.selection = selectionOf(args);
+  run_info.methods = args.methods;
+  run_info.targets_total = all_targets.size();
+  run_info.shard_index = args.shard_index;
+  run_info.shard_count = args.shard_count;
+  run_info.jobs = args.jobs;
+  run_info.pr_top_k = args.pr_top_k;
+  run_info.time_reference = args.time_reference;
+  run_info.cpus = int(std::thread::hardware_concurrency());
+  run_info.load_start = loadAverage();
 
-  std::vector<std::map<int, double>> train_seconds(methods.size());
-  for (std::size_t mi = 0; mi < methods.size(); ++mi)
-    for (auto& [id, od] : objects) {
-      const std::string& name = args.methods[mi];
-      std::printf("[%s] preparing object %d ...\n", name.c_str(), id);
-      std::fflush(stdout);
-      try {
-        train_seconds[mi][id] = methods[mi]->prepare(od.model);
-      }
-      catch (const std::exception& e) {
-        throw Error("method " + name + ", object " + std::to_string(id) + ": " + e.what());
-      }
-      std::printf("[%s] object %d prepared in %.2f s\n", name.c_str(), id, train_seconds[mi][id]);
-    }
+  // Preparation, --jobs objects at a time (each object's methods in the given order, so
+  // that a preparation two methods share is paid by the first).
+  {
+    std::vector<int> ids;
+    for (const auto& [id, od] : objects)
+      ids.push_back(id);
+    std::atomic<std::size_t> next_object{0};
+    std::mutex lock;
+    std::exception_ptr failure;
+    auto prepare = [&] {
+      for (std::size_t k; (k = next_object++) < ids.size();)
+        for (std::size_t mi = 0; mi < methods.size(); ++mi) {
+          const std::string& name = args.methods[mi];
+          const int id = ids[k];
+          double seconds = 0;
+          try {
+            seconds = methods[mi]->prepare(objects.at(id).model);
+          }
+          catch (const std::exception& e) {
+            const std::lock_guard<std::mutex> guard(lock);
+            if (!failure)
+              failure = std::make_exception_ptr(
+                  Error("method " + name + ", object " + std::to_string(id) + ": " + e.what()));
+            next_object = ids.size();
+            return;
+          }
+          const std::lock_guard<std::mutex> guard(lock);
+          run_info.prepare_seconds[name][id] = seconds;
+          std::printf("[%s] object %d prepared in %.2f s\n", name.c_str(), id, seconds);
+          std::fflush(stdout);
+        }
+    };
+    std::vector<std::thread> pool;
+    for (int j = 0; j < std::min<int>(args.jobs, int(ids.size())); ++j)
+      pool.emplace_back(prepare);
+    for (auto& th : pool)
+      th.join();
+    if (failure)
+      std::rethrow_exception(failure);
+  }
 
   // Results go to a staging folder inside --out and are moved to their real names only
   // when the run is complete: a failing run leaves the results of an earlier one intact.
@@ -384,96 +627,94 @@ int run(const Args& args)
   const fs::path stage = staging.dir();
   if (args.overlays > 0)
     fs::create_directories(stage / "overlays");
-  std::vector<MethodSummary> summaries;
-  for (std::size_t mi = 0; mi < methods.size(); ++mi) {
-    RegistrationMethod& method = *methods[mi];
-    const std::string name = args.methods[mi];
-    std::vector<TargetRecord> records;
-    std::set<std::string> overlay_names;
-    const auto t_method = Clock::now();
-    for (std::size_t ti = 0; ti < targets.size(); ++ti) {
-      const Target& t = targets[ti];
-      const ObjectData& od = objects.at(t.obj_id);
-      const bop::Frame& f = scene_by_id.at(t.scene_id)->frames.at(t.im_id);
-      MethodInput in;
-      in.depth = &depths.at({t.scene_id, t.im_id});
-      in.K = f.K;
-      in.box = t.box;
-      in.crop = crops[ti];
-      in.model = &od.model;
-      TargetRecord rec;
-      rec.target = t;
-      rec.diameter = od.model.diameter;
-      rec.result = method.estimate(in);
-      rec.error = rec.result.ok
-                      ? od.eval_points.error(t.gt_pose, rec.result.pose, od.model.symmetric)
-                      : std::numeric_limits<double>::infinity();
-      for (const auto& h : rec.result.hypotheses)
-        rec.hyp_errors.push_back(
-            od.eval_points.error(t.gt_pose, h.pose, od.model.symmetric));
-      const double elapsed =
-          std::chrono::duration<double>(Clock::now() - t_method).count();
-      const double eta = elapsed / double(ti + 1) * double(targets.size() - ti - 1);
-      if (rec.result.ok)
-        std::printf("[%s] %zu/%zu scene %d im %d obj %d: err %.3f diam (%s), %.2f s, "
-                    "ETA %s\n",
-                    name.c_str(), ti + 1, targets.size(), t.scene_id, t.im_id, t.obj_id,
-                    rec.error / rec.diameter,
-                    isCorrect(rec.error, rec.diameter, 0.10) ? "ok" : "wrong",
-                    rec.result.seconds, hms(eta).c_str());
-      else
-        std::printf("[%s] %zu/%zu scene %d im %d obj %d: failed (%s), %.2f s, ETA %s\n",
-                    name.c_str(), ti + 1, targets.size(), t.scene_id, t.im_id, t.obj_id,
-                    rec.result.error.c_str(), rec.result.seconds, hms(eta).c_str());
-      std::fflush(stdout);
-      if (ti < args.overlays) {
-        apps::Overlay o;
-        o.box = t.box;
-        o.ground_truth = t.gt_pose;
-        char title[512];
-        if (rec.result.ok) {
-          o.poses.push_back({rec.result.pose, name, apps::overlayColour(mi), 2});
-          std::snprintf(title, sizeof title, "%s scene %d im %d obj %d: err %.3f diam (%s), score %.3f, %.0f ms",
-                        name.c_str(), t.scene_id, t.im_id, t.obj_id, rec.error / rec.diameter,
-                        isCorrect(rec.error, rec.diameter, 0.10) ? "ok" : "wrong", rec.result.score,
-                        rec.result.seconds * 1e3);
-        }
-        else
-          std::snprintf(title, sizeof title, "%s scene %d im %d obj %d: failed (%s)", name.c_str(), t.scene_id,
-                        t.im_id, t.obj_id, rec.result.error.c_str());
-        o.title = title;
-        std::string file = name + "_scene" + std::to_string(t.scene_id) + "_im" + std::to_string(t.im_id) +
-                           "_obj" + std::to_string(t.obj_id);
-        if (!overlay_names.insert(file).second) // a second instance of the object in the frame
-          file += "_inst" + std::to_string(t.instance);
-        file += ".png";
-        apps::writeOverlayPng((stage / "overlays" / file).string(), *in.depth, f.K,
-                              apps::objectSilhouette(od.model.mesh, f.K), o);
-      }
-      records.push_back(std::move(rec));
-    }
-    writeBopCsv((stage / (name + ".csv")).string(), records);
-    MethodSummary s = summarize(name, records, args.pr_top_k);
-    s.train_seconds = train_seconds[mi];
-    std::printf("[%s] recall@0.10 %.3f, recall@0.08 %.3f, F1@0.08 %.3f, median %.0f ms, "
-                "p90 %.0f ms, %d failed\n",
-                name.c_str(), s.all.recall_010, s.all.recall_008, s.all.f1_008,
-                s.all.ms_median, s.all.ms_p90, s.failures);
-    summaries.push_back(std::move(s));
-  }
+  std::vector<MethodRecords> runs;
+  for (const auto& n : args.methods)
+    runs.push_back({n, std::vector<TargetRecord>(mine.size())});
 
-  writeSummaryJson((stage / "summary.json").string(), args.dataset, int(targets.size()), summaries);
-  writeSummaryMarkdown((stage / "summary.md").string(), args.dataset, int(targets.size()),
-                       summaries);
-  writePrCurvesPng((stage / "pr_curves.png").string(), summaries);
+  // Interleaved: every method on a target before the next target, starting with a
+  // different method on each target, so that a change of the machine's load reaches every
+  // method alike. Methods that cannot run beside themselves take `serial` (outside their
+  // timing, which is estimate()'s own).
+  std::atomic<std::size_t> next{0};
+  std::mutex serial, progress;
+  std::size_t done = 0;
+  double load_sum = 0, load_max = run_info.load_start;
+  std::exception_ptr failure;
+  const auto t_targets = Clock::now();
+  auto worker = [&] {
+    for (std::size_t k; (k = next++) < mine.size();) {
+      try {
+        const std::size_t index = mine[k];
+        const Target& t = all_targets[index];
+        const ObjectData& od = objects.at(t.obj_id);
+        const bop::Frame& f = scene_by_id.at(t.scene_id)->frames.at(t.im_id);
+        const DepthImage& depth = depths.at({t.scene_id, t.im_id});
+        MethodInput in;
+        in.depth = &depth;
+        in.K = f.K;
+        in.box = t.box;
+        in.crop = depthToCloud(depth, f.K, t.box);
+        in.model = &od.model;
+        std::string line;
+        for (std::size_t j = 0; j < methods.size(); ++j) {
+          const std::size_t mi = (index + j) % methods.size();
+          TargetRecord rec;
+          if (methods[mi]->concurrentEstimates())
+            rec = measure(*methods[mi], in, t, index, od);
+          else {
+            std::lock_guard<std::mutex> lock(serial);
+            rec = measure(*methods[mi], in, t, index, od);
+          }
+          line += (line.empty() ? "" : ", ") + brief(args.methods[mi], rec);
+          if (index < args.overlays)
+            writeOverlay(stage / "overlays", args.methods[mi], mi, rec, second_instance[index], depth, f.K, od);
+          runs[mi].records[k] = std::move(rec);
+        }
+        const double load = loadAverage();
+        std::lock_guard<std::mutex> lock(progress);
+        ++done;
+        load_sum += load;
+        load_max = std::max(load_max, load);
+        const double elapsed = std::chrono::duration<double>(Clock::now() - t_targets).count();
+        const double eta = elapsed / double(done) * double(mine.size() - done);
+        std::printf("[%zu/%zu] scene %d im %d obj %d: %s; ETA %s\n", done, mine.size(), t.scene_id, t.im_id,
+                    t.obj_id, line.c_str(), hms(eta).c_str());
+        std::fflush(stdout);
+      }
+      catch (...) {
+        std::lock_guard<std::mutex> lock(progress);
+        if (!failure)
+          failure = std::current_exception();
+        next = mine.size(); // the others stop after their current target
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int j = 0; j < args.jobs; ++j)
+    pool.emplace_back(worker);
+  for (auto& th : pool)
+    th.join();
+  if (failure)
+    std::rethrow_exception(failure);
+
+  run_info.load_mean = done ? load_sum / double(done) : run_info.load_start;
+  run_info.load_max = load_max;
+  run_info.wall_seconds = std::chrono::duration<double>(Clock::now() - t_start).count();
+  writeResults(stage.string(), run_info, runs);
+  for (const auto& r : runs) {
+    const MethodSummary s = summarize(r.name, r.records, args.pr_top_k);
+    std::printf("[%s] recall@0.10 %.3f, recall@0.08 %.3f, F1@0.08 %.3f, median %.0f ms, p90 %.0f ms, %d failed\n",
+                r.name.c_str(), s.all.recall_010, s.all.recall_008, s.all.f1_008, s.all.ms_median, s.all.ms_p90,
+                s.failures);
+  }
   writeStringAtomically((stage / "command.txt").string(), args.command_line + "\n"); // how to rerun it
   staging.commit(args.overwrite);
   if (args.overlays > 0)
     std::printf("hocp_bench: overlays of the first %zu targets per method in %s/overlays\n", args.overlays,
                 args.out.c_str());
-  std::printf("hocp_bench: wrote %s/{summary.json,summary.md,pr_curves.png,command.txt,<method>.csv} in %s\n",
-              args.out.c_str(),
-              hms(std::chrono::duration<double>(Clock::now() - t_start).count()).c_str());
+  std::printf("hocp_bench: wrote %s/{records.jsonl,run.json,summary.json,summary.md,pr_curves.png,command.txt,"
+              "<method>.csv} in %s\n",
+              args.out.c_str(), hms(std::chrono::duration<double>(Clock::now() - t_start).count()).c_str());
   return 0;
 }
 
@@ -493,7 +734,7 @@ int main(int argc, char** argv)
     return 2;
   }
   try {
-    return run(args);
+    return args.merge_dirs.empty() ? run(args) : merge(args);
   }
   catch (const std::exception& e) {
     std::cerr << "hocp_bench: error: " << e.what() << "\n";

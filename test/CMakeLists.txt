@@ -24,6 +24,8 @@ hocp_add_test(test_bop SOURCES test_bop.cpp LIBS HoCP::eval)
 hocp_add_test(test_synthetic SOURCES test_synthetic.cpp LIBS HoCP::render)
 hocp_add_test(test_ml SOURCES test_ml.cpp LIBS HoCP::ml)
 hocp_add_test(test_eval SOURCES test_eval.cpp LIBS HoCP::eval)
+# The records test runs scripts/bench_records.py with Debian's python3.
+target_compile_definitions(test_eval PRIVATE HOCP_SCRIPTS_DIR="${PROJECT_SOURCE_DIR}/scripts")
 hocp_add_test(test_dataset SOURCES test_dataset.cpp LIBS HoCP::render HoCP::eval)
 hocp_add_test(test_registration SOURCES test_registration.cpp LIBS HoCP::registration)
 hocp_add_test(test_features SOURCES test_features.cpp LIBS HoCP::features)

@@ -8,16 +8,22 @@
 #include <hocp/render/rasterizer.h>
 #include <hocp/render/synthetic.h>
 
+#include "test_util.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <sstream>
 
 using namespace hocp;
 using namespace hocp::eval;
+using hocp::test::expectErrorMentioning;
+namespace fs = std::filesystem;
 
 namespace {
 
@@ -368,7 +374,8 @@ TEST(Baselines, PclPpfGuardsAgainstTinyScenes)
   auto tiny = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
   for (int i = 0; i < 5; ++i)
     tiny->push_back((*c.crop)[std::size_t(i) * 10]);
-  for (const char* n : {"pcl-ppf", "cv-ppf", "fpfh-sac+icp", "icp"}) {
+  // cv-ppf at OpenCV's own step (0.05) trains for minutes per object: the tests take 0.08.
+  for (const char* n : {"pcl-ppf", "cv-ppf:step=0.08", "fpfh-sac+icp", "icp"}) {
     auto m = createMethod(n);
     m->prepare(c.model);
     MethodInput in = c.input();
@@ -381,14 +388,14 @@ TEST(Baselines, PclPpfGuardsAgainstTinyScenes)
 
 TEST(Baselines, CvPpfPlusIcpFromScratch)
 {
-  const MethodResult r = runMethod("cv-ppf+icp", demoCase());
+  const MethodResult r = runMethod("cv-ppf+icp:step=0.08", demoCase());
   ASSERT_TRUE(r.ok) << r.error;
   EXPECT_LT(demoCase().relError(r), 0.1);
 }
 
 TEST(Baselines, CvPpfPlusPclIcpFromScratch)
 {
-  const MethodResult r = runMethod("cv-ppf+pcl-icp", demoCase());
+  const MethodResult r = runMethod("cv-ppf+pcl-icp:step=0.08", demoCase());
   ASSERT_TRUE(r.ok) << r.error;
   EXPECT_LT(demoCase().relError(r), 0.1);
 }
@@ -435,10 +442,11 @@ TEST(Report, WritesBopCsvSummaryJsonMarkdownAndPng)
   EXPECT_EQ(s.by_visibility.at("ge0.8").targets, 1);
   EXPECT_EQ(s.failures, 1);
 
-  writeBopCsv((dir / "icp.csv").string(), recs);
-  writeSummaryJson((dir / "summary.json").string(), "data", 4, {s});
-  writeSummaryMarkdown((dir / "summary.md").string(), "data", 4, {s});
-  writePrCurvesPng((dir / "pr_curves.png").string(), {s});
+  RunInfo info;
+  info.dataset = "data";
+  info.methods = {"icp"};
+  info.targets_total = 4;
+  writeResults(dir.string(), info, {{"icp", recs}});
   std::ifstream csv(dir / "icp.csv");
   std::string header, line;
   std::getline(csv, header);
@@ -449,11 +457,254 @@ TEST(Report, WritesBopCsvSummaryJsonMarkdownAndPng)
   EXPECT_EQ(lines, 3); // the failure has no pose
   std::ifstream js(dir / "summary.json");
   const std::string text((std::istreambuf_iterator<char>(js)), std::istreambuf_iterator<char>());
-  for (const char* key : {"\"dataset\"", "\"targets\"", "\"methods\"", "\"recall_0.10\"",
+  for (const char* key : {"\"dataset\"", "\"targets\"", "\"methods\"", "\"recall_0.10\"", "\"run\"",
                           "\"recall_0.08\"", "\"f1_0.08\"", "\"ms_median\"", "\"ms_p90\"",
                           "\"by_visibility\"", "\"lt0.5\"", "\"0.5-0.8\"", "\"ge0.8\""})
     EXPECT_NE(text.find(key), std::string::npos) << key;
   EXPECT_GT(std::filesystem::file_size(dir / "pr_curves.png"), 1000u);
   EXPECT_GT(std::filesystem::file_size(dir / "summary.md"), 100u);
   std::filesystem::remove_all(dir);
+}
+
+// ---- records: full precision, one definition of every figure, shards ---------------------
+
+namespace {
+
+/** Records with the cases the definitions must agree on: failures, equal scores (one a
+ *  right pose and one a wrong), an error a hair above 0.10 diameter, every visibility bin,
+ *  several hypotheses per target. Times grow with the index, and `slower` scales them. */
+std::vector<TargetRecord> craftedRecords(double slower = 1.0)
+{
+  std::vector<TargetRecord> recs;
+  const double d = 0.2;
+  for (int i = 0; i < 12; ++i) {
+    TargetRecord r;
+    r.index = std::size_t(i);
+    r.target.scene_id = 2;
+    r.target.im_id = 250 + 10 * i; // tune and check frames
+    r.target.obj_id = 1 + i % 3;
+    r.target.instance = i % 3;
+    r.target.visib_fract = 0.05 + 0.08 * i;
+    r.target.gt_pose = makePose({0, 1, 0}, 0.1 * i, {0.01 * i, -0.02, 0.7 + 0.01 * i});
+    r.target.bbox_obj = {10 * i, 20, 40, 50};
+    r.target.box = {10 * i - 4, 15, 48, 60};
+    r.diameter = d;
+    r.result.ok = i % 5 != 4;
+    r.result.pose = makePose({1, 0, 0}, 0.01 * i, {0.01 * i, -0.02, 0.7});
+    r.result.score = i == 3 || i == 6 ? 0.5 : 1.0 / (1.0 + i); // 3 (right) and 6 (wrong) tie
+    r.result.seconds = slower * (0.01 + 0.001 * i);
+    // Errors: right, wrong, and one just above the 0.10 threshold (0.1000001 d).
+    const double e = i == 7 ? 0.1000001 * d : (i % 2 ? 0.05 * d : 0.12 * d) * (i == 6 ? 2 : 1);
+    r.error = r.result.ok ? e : std::numeric_limits<double>::infinity();
+    if (r.result.ok)
+      for (int h = 0; h < 3; ++h) {
+        r.result.hypotheses.push_back({r.result.pose, r.result.score - 0.01 * h});
+        r.hyp_errors.push_back(h == 0 ? r.error : 0.01 * d * h);
+      }
+    recs.push_back(r);
+  }
+  return recs;
+}
+
+RunInfo craftedInfo(int top_k = 1)
+{
+  RunInfo info;
+  info.dataset = "crafted";
+  info.selection = "crafted records";
+  info.methods = {"a", "b"};
+  info.targets_total = 12;
+  info.pr_top_k = top_k;
+  info.time_reference = "a";
+  return info;
+}
+
+fs::path freshDir(const std::string& name)
+{
+  const fs::path dir = fs::temp_directory_path() / ("hocp_test_eval_" + name);
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+std::string withoutTimes(const std::string& jsonl)
+{
+  std::string out;
+  std::istringstream in(jsonl);
+  for (std::string line; std::getline(in, line);) {
+    const std::size_t at = line.find(",\"seconds\":");
+    const std::size_t end = line.find(',', at + 1);
+    out += (at == std::string::npos ? line : line.substr(0, at) + line.substr(end)) + "\n";
+  }
+  return out;
+}
+
+std::string slurp(const fs::path& p)
+{
+  std::ifstream f(p, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+}
+
+} // namespace
+
+TEST(Records, RoundTripAtFullPrecision)
+{
+  const fs::path dir = freshDir("roundtrip");
+  const auto recs = craftedRecords();
+  writeResults(dir.string(), craftedInfo(), {{"a", recs}, {"b", craftedRecords(3.0)}});
+  const auto back = readRecords((dir / "records.jsonl").string());
+  ASSERT_EQ(back.size(), 2u);
+  EXPECT_EQ(back[0].name, "a");
+  ASSERT_EQ(back[0].records.size(), recs.size());
+  for (std::size_t i = 0; i < recs.size(); ++i) {
+    const TargetRecord &x = recs[i], &y = back[0].records[i];
+    EXPECT_EQ(x.index, y.index);
+    EXPECT_EQ(x.target.im_id, y.target.im_id);
+    EXPECT_EQ(x.target.visib_fract, y.target.visib_fract); // bit for bit
+    EXPECT_TRUE(x.target.gt_pose.matrix() == y.target.gt_pose.matrix());
+    EXPECT_TRUE(x.result.pose.matrix() == y.result.pose.matrix());
+    EXPECT_EQ(x.result.ok, y.result.ok);
+    EXPECT_EQ(x.result.score, y.result.score);
+    EXPECT_EQ(x.result.seconds, y.result.seconds);
+    EXPECT_EQ(x.error, y.error); // +inf for the failures
+    EXPECT_EQ(x.hyp_errors, y.hyp_errors);
+    EXPECT_EQ(x.target.box.x, y.target.box.x);
+  }
+  // The hair above 0.10 diameter is wrong in the summary (a 3-decimal log would call it 0.100).
+  const MethodSummary s = summarize("a", back[0].records);
+  int right = 0;
+  for (const auto& r : recs)
+    right += r.result.ok && isCorrect(r.error, r.diameter, 0.10);
+  EXPECT_DOUBLE_EQ(s.all.recall_010, right / 12.0);
+  EXPECT_FALSE(isCorrect(recs[7].error, recs[7].diameter, 0.10));
+  // b takes three times as long as a on every target.
+  const std::string summary = slurp(dir / "summary.json");
+  EXPECT_NE(summary.find("\"time_ratio_median\": 3.0"), std::string::npos) << summary;
+  fs::remove_all(dir);
+}
+
+TEST(Records, ThePythonReportComputesTheSameFiguresAsTheSummary)
+{
+  for (int top_k : {1, 3}) {
+    const fs::path dir = freshDir("python" + std::to_string(top_k));
+    writeResults(dir.string(), craftedInfo(top_k), {{"a", craftedRecords()}, {"b", craftedRecords(3.0)}});
+    const std::string cmd = "python3 '" + std::string(HOCP_SCRIPTS_DIR) + "/bench_records.py' verify '" +
+                            dir.string() + "' > '" + (dir / "verify.txt").string() + "' 2>&1";
+    const int rc = std::system(cmd.c_str());
+    EXPECT_EQ(rc, 0) << "top-k " << top_k << ": " << slurp(dir / "verify.txt");
+    // And the check catches a figure that does not follow from the records.
+    std::string summary = slurp(dir / "summary.json");
+    const std::size_t at = summary.find("\"recall_0.10\": ");
+    ASSERT_NE(at, std::string::npos);
+    summary.replace(at, 15, "\"recall_0.10\": 0.999, \"x\": ");
+    {
+      std::ofstream f(dir / "summary.json", std::ios::binary);
+      f << summary;
+    }
+    EXPECT_NE(std::system(cmd.c_str()), 0) << "a wrong recall in summary.json was not noticed";
+    EXPECT_NE(slurp(dir / "verify.txt").find("recall_0.10"), std::string::npos);
+    fs::remove_all(dir);
+  }
+}
+
+TEST(Records, MergedShardsEqualOneRun)
+{
+  const fs::path whole = freshDir("whole"), s0 = freshDir("shard0"), s1 = freshDir("shard1"),
+                 s2 = freshDir("shard2"), merged = freshDir("merged");
+  const auto a = craftedRecords(), b = craftedRecords(3.0);
+  writeResults(whole.string(), craftedInfo(), {{"a", a}, {"b", b}});
+  // Three shards: index % 3.
+  const fs::path shard_dirs[] = {s0, s1, s2};
+  for (int k = 0; k < 3; ++k) {
+    RunInfo info = craftedInfo();
+    info.shard_index = k;
+    info.shard_count = 3;
+    std::vector<TargetRecord> sa, sb;
+    for (std::size_t i = 0; i < a.size(); ++i)
+      if (int(i % 3) == k) {
+        sa.push_back(a[i]);
+        sb.push_back(b[i]);
+      }
+    writeResults(shard_dirs[k].string(), info, {{"a", sa}, {"b", sb}});
+  }
+  auto [info, runs] = mergeShards({s2.string(), s0.string(), s1.string()}); // any order
+  writeResults(merged.string(), info, runs);
+  EXPECT_EQ(slurp(merged / "records.jsonl"), slurp(whole / "records.jsonl"));
+  EXPECT_EQ(slurp(merged / "a.csv"), slurp(whole / "a.csv"));
+  const std::string sm = slurp(merged / "summary.json"), sw = slurp(whole / "summary.json");
+  // Equal up to the "run" block (which names the shards).
+  EXPECT_EQ(sm.substr(0, sm.find("\"run\"")), sw.substr(0, sw.find("\"run\"")));
+
+  // Not shards of one run: refused, naming what is wrong.
+  expectErrorMentioning([&] { mergeShards({s0.string(), s1.string()}); }, {"2 of 3 shards"});
+  expectErrorMentioning([&] { mergeShards({s0.string(), s0.string(), s1.string()}); }, {"given twice"});
+  RunInfo other = craftedInfo();
+  other.selection = "other frames";
+  other.shard_index = 2;
+  other.shard_count = 3;
+  writeResults(s2.string(), other, {{"a", {a[2]}}, {"b", {b[2]}}});
+  expectErrorMentioning([&] { mergeShards({s0.string(), s1.string(), s2.string()}); }, {"target selections differ"});
+  // A shard holding a target of another shard.
+  RunInfo third = craftedInfo();
+  third.shard_index = 2;
+  third.shard_count = 3;
+  writeResults(s2.string(), third, {{"a", {a[1]}}, {"b", {b[1]}}});
+  expectErrorMentioning([&] { mergeShards({s0.string(), s1.string(), s2.string()}); }, {"not in shard 2/3"});
+  // A damaged records file names its line.
+  {
+    std::ofstream f(s1 / "records.jsonl", std::ios::app);
+    f << "{\"method\": \"a\"}\n";
+  }
+  expectErrorMentioning([&] { readRecords((s1 / "records.jsonl").string()); }, {"line 9"});
+  for (const auto& d : {whole, s0, s1, s2, merged})
+    fs::remove_all(d);
+}
+
+TEST(Methods, SettingsFollowTheName)
+{
+  EXPECT_NO_THROW(createMethod("pcl-ppf+icp:rot=20:cap=400"));
+  EXPECT_NO_THROW(createMethod("cv-ppf+icp:step=0.08:icp_scene=crop"));
+  EXPECT_NO_THROW(createMethod("fpfh-sac+icp:maxcorr=1:randomness=3"));
+  expectErrorMentioning([] { createMethod("pcl-ppf:rotation=20"); }, {"no option 'rotation'"});
+  expectErrorMentioning([] { createMethod("pcl-ppf:rot=fast"); }, {"'rot'"});
+  expectErrorMentioning([] { createMethod("pcl-ppf:rot=0"); }, {"rot must be"});
+  expectErrorMentioning([] { createMethod("pcl-ppf:rot"); }, {"key=value"});
+  expectErrorMentioning([] { createMethod("pcl-ppf:rot=12:rot=20"); }, {"given twice"});
+  expectErrorMentioning([] { createMethod("cv-ppf:icp_scene=crop"); }, {"cv-ppf+icp only"});
+  expectErrorMentioning([] { createMethod("icp:x=1"); }, {"no option 'x'"});
+}
+
+TEST(Targets, TuneAndCheckFramesAndTheDepthRange)
+{
+  bop::Scene s;
+  s.scene_id = 2;
+  for (int im : {3, 299, 300, 611}) {
+    bop::Frame f;
+    f.im_id = im;
+    f.K = Intrinsics::linemod();
+    bop::GtInstance g;
+    g.obj_id = 1;
+    g.pose = makePose({0, 0, 1}, 0, {0, 0, 0.5 + im / 1000.0});
+    f.gt = {g};
+    bop::GtInfo gi;
+    gi.visib_fract = 0.9;
+    gi.bbox_obj = {100, 100, 50, 50};
+    f.info = {gi};
+    s.frames[im] = f;
+  }
+  auto ids = [&](const TargetOptions& o) {
+    std::vector<int> out;
+    for (const auto& t : selectTargets({s}, o))
+      out.push_back(t.im_id);
+    return out;
+  };
+  TargetOptions o;
+  EXPECT_EQ(ids(o), (std::vector<int>{3, 299, 300, 611}));
+  o.half = FrameHalf::Tune;
+  EXPECT_EQ(ids(o), (std::vector<int>{3, 299}));
+  o.half = FrameHalf::Check;
+  EXPECT_EQ(ids(o), (std::vector<int>{300, 611}));
+  o.half = FrameHalf::All;
+  o.min_depth = 0.79; // depths 0.503, 0.799, 0.8, 1.111
+  o.max_depth = 0.81;
+  EXPECT_EQ(ids(o), (std::vector<int>{299, 300}));
 }

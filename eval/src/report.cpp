@@ -5,10 +5,13 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <iomanip>
 #include <limits>
+#include <set>
 #include <sstream>
 
 namespace hocp::eval {
@@ -44,7 +47,7 @@ Stats computeStats(const std::vector<TargetRecord>& records, int pr_top_k)
 }
 
 MethodSummary summarize(const std::string& name, const std::vector<TargetRecord>& records,
-                        int pr_top_k)
+                        int pr_top_k, const std::vector<TargetRecord>* reference)
 {
   MethodSummary m;
   m.name = name;
@@ -58,6 +61,18 @@ MethodSummary summarize(const std::string& name, const std::vector<TargetRecord>
   }
   for (const auto& r : records)
     m.failures += r.result.ok ? 0 : 1;
+  if (reference) {
+    std::map<std::size_t, double> ref_seconds;
+    for (const auto& r : *reference)
+      ref_seconds[r.index] = r.result.seconds;
+    std::vector<double> ratios;
+    for (const auto& r : records) {
+      const auto it = ref_seconds.find(r.index);
+      if (it != ref_seconds.end() && it->second > 0)
+        ratios.push_back(r.result.seconds / it->second);
+    }
+    m.time_ratio_median = median(ratios);
+  }
   return m;
 }
 
@@ -95,6 +110,71 @@ nlohmann::json statsJson(const Stats& s)
           {"ms_median", num(s.ms_median)},   {"ms_p90", num(s.ms_p90)}};
 }
 
+nlohmann::json poseJson(const Pose& p)
+{
+  nlohmann::json a = nlohmann::json::array();
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c)
+      a.push_back(p.matrix()(r, c));
+  return a;
+}
+
+Pose poseFrom(const nlohmann::json& a)
+{
+  if (!a.is_array() || a.size() != 16)
+    throw Error("a pose is not 16 numbers");
+  Eigen::Matrix4d M;
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c)
+      M(r, c) = a.at(std::size_t(4 * r + c)).get<double>();
+  return Pose(M);
+}
+
+nlohmann::json boxJson(const Box& b) { return {b.x, b.y, b.width, b.height}; }
+
+Box boxFrom(const nlohmann::json& a)
+{
+  if (!a.is_array() || a.size() != 4)
+    throw Error("a box is not 4 numbers");
+  Box b;
+  b.x = a[0].get<int>();
+  b.y = a[1].get<int>();
+  b.width = a[2].get<int>();
+  b.height = a[3].get<int>();
+  return b;
+}
+
+/** +inf and NaN as null; null back as +inf (an error that does not exist). */
+double numberOrInf(const nlohmann::json& v)
+{
+  return v.is_null() ? std::numeric_limits<double>::infinity() : v.get<double>();
+}
+
+nlohmann::json runInfoJson(const RunInfo& info)
+{
+  nlohmann::json prep = nlohmann::json::object();
+  for (const auto& [m, per_obj] : info.prepare_seconds) {
+    nlohmann::json o = nlohmann::json::object();
+    for (const auto& [obj, sec] : per_obj)
+      o[std::to_string(obj)] = sec;
+    prep[m] = o;
+  }
+  return {{"dataset", info.dataset},
+          {"command", info.command},
+          {"selection", info.selection},
+          {"methods", info.methods},
+          {"targets_total", info.targets_total},
+          {"shard", {info.shard_index, info.shard_count}},
+          {"jobs", info.jobs},
+          {"pr_top_k", info.pr_top_k},
+          {"time_reference", info.time_reference},
+          {"prepare_seconds", prep},
+          {"wall_seconds", info.wall_seconds},
+          {"cpus", info.cpus},
+          {"load", {{"start", info.load_start}, {"mean", info.load_mean}, {"max", info.load_max}}},
+          {"merged_from", info.merged_from}};
+}
+
 std::string fmt(double v, int prec)
 {
   if (!std::isfinite(v))
@@ -106,11 +186,11 @@ std::string fmt(double v, int prec)
 
 } // namespace
 
-void writeSummaryJson(const std::string& path, const std::string& dataset, int num_targets,
+void writeSummaryJson(const std::string& path, const RunInfo& info, int num_targets,
                       const std::vector<MethodSummary>& methods)
 {
   nlohmann::json j;
-  j["dataset"] = dataset;
+  j["dataset"] = info.dataset;
   j["targets"] = num_targets;
   j["methods"] = nlohmann::json::object();
   for (const auto& m : methods) {
@@ -119,24 +199,40 @@ void writeSummaryJson(const std::string& path, const std::string& dataset, int n
     for (const auto& [bin, s] : m.by_visibility)
       bins[bin] = statsJson(s);
     mj["by_visibility"] = bins;
+    mj["failures"] = m.failures;
+    mj["time_ratio_median"] = num(m.time_ratio_median);
+    nlohmann::json prep = nlohmann::json::object();
+    for (const auto& [obj, sec] : m.train_seconds)
+      prep[std::to_string(obj)] = sec;
+    mj["prepare_seconds"] = prep;
     j["methods"][m.name] = mj;
   }
+  j["run"] = runInfoJson(info);
   writeStringAtomically(path, j.dump(2) + "\n");
 }
 
-void writeSummaryMarkdown(const std::string& path, const std::string& dataset,
-                          int num_targets, const std::vector<MethodSummary>& methods)
+void writeSummaryMarkdown(const std::string& path, const RunInfo& info, int num_targets,
+                          const std::vector<MethodSummary>& methods)
 {
   std::ostringstream os;
   os << "# Benchmark summary\n\n";
-  os << "Dataset: `" << dataset << "`, targets: " << num_targets
-     << ". Correct = ADD (ADI for symmetric objects) <= z * diameter. F1 = maximum over "
-        "the PR curve at z = 0.08. Times are wall clock per target.\n\n";
-  os << "| method | targets | recall_0.10 | recall_0.08 | f1_0.08 | ms_median | ms_p90 |";
+  os << "Dataset: `" << info.dataset << "`, targets: " << num_targets << " (" << info.selection
+     << "). Correct = ADD (ADI for symmetric objects) <= z * diameter. F1 = maximum over "
+        "the PR curve at z = 0.08. Times are wall clock per target; the methods ran "
+        "interleaved, each target by every method in turn";
+  if (!info.time_reference.empty())
+    os << "; time ratio = median over targets of the method's time / " << info.time_reference << "'s";
+  os << ".\n\nRun: " << info.jobs << " job(s) on " << info.cpus << " CPUs, 1-minute load "
+     << fmt(info.load_start, 1) << " at the start, " << fmt(info.load_mean, 1) << " mean, "
+     << fmt(info.load_max, 1) << " max; " << fmt(info.wall_seconds / 60, 1) << " min";
+  if (!info.merged_from.empty())
+    os << " (summed over " << info.merged_from.size() << " merged shards)";
+  os << ".\n\n";
+  os << "| method | targets | recall_0.10 | recall_0.08 | f1_0.08 | ms_median | ms_p90 | time ratio |";
   for (const auto& bin : visibilityBinNames())
     os << " " << bin << " n | " << bin << " r_0.10 | " << bin << " r_0.08 | " << bin
        << " f1_0.08 |";
-  os << "\n|---|---|---|---|---|---|---|";
+  os << "\n|---|---|---|---|---|---|---|---|";
   for (std::size_t i = 0; i < visibilityBinNames().size(); ++i)
     os << "---|---|---|---|";
   os << "\n";
@@ -144,7 +240,7 @@ void writeSummaryMarkdown(const std::string& path, const std::string& dataset,
     const Stats& s = m.all;
     os << "| " << m.name << " | " << s.targets << " | " << fmt(s.recall_010, 3) << " | "
        << fmt(s.recall_008, 3) << " | " << fmt(s.f1_008, 3) << " | " << fmt(s.ms_median, 1)
-       << " | " << fmt(s.ms_p90, 1) << " |";
+       << " | " << fmt(s.ms_p90, 1) << " | " << fmt(m.time_ratio_median, 2) << " |";
     for (const auto& bin : visibilityBinNames()) {
       const auto it = m.by_visibility.find(bin);
       const Stats b = it == m.by_visibility.end() ? Stats{} : it->second;
@@ -153,7 +249,9 @@ void writeSummaryMarkdown(const std::string& path, const std::string& dataset,
     }
     os << "\n";
   }
-  os << "\n## Training and failures\n\n| method | failed targets | training s per object |\n"
+  os << "\n## Preparation and failures\n\nPreparation (training, loading a forest) is not part of "
+        "the per-target times. Methods that share one (pcl-ppf and pcl-ppf+icp) show it at "
+        "the first.\n\n| method | failed targets | preparation s per object |\n"
         "|---|---|---|\n";
   for (const auto& m : methods) {
     os << "| " << m.name << " | " << m.failures << " | ";
@@ -234,6 +332,232 @@ void writePrCurvesPng(const std::string& path, const std::vector<MethodSummary>&
   if (!cv::imencode(".png", img, buf))
     throw Error("cannot encode '" + path + "'");
   writeStringAtomically(path, std::string(buf.begin(), buf.end()));
+}
+
+std::string recordJson(const std::string& method, const TargetRecord& r)
+{
+  const Target& t = r.target;
+  nlohmann::json hyps = nlohmann::json::array();
+  for (std::size_t h = 0; h < r.result.hypotheses.size(); ++h)
+    hyps.push_back({{"pose", poseJson(r.result.hypotheses[h].pose)},
+                    {"score", num(r.result.hypotheses[h].score)},
+                    {"error_m", h < r.hyp_errors.size() ? num(r.hyp_errors[h]) : nlohmann::json(nullptr)}});
+  // Ordered keys (nlohmann::ordered_json would be as good): the target first, then the result.
+  nlohmann::ordered_json j;
+  j["method"] = method;
+  j["index"] = r.index;
+  j["scene_id"] = t.scene_id;
+  j["im_id"] = t.im_id;
+  j["obj_id"] = t.obj_id;
+  j["instance"] = t.instance;
+  j["visib_fract"] = t.visib_fract;
+  j["diameter"] = r.diameter;
+  j["gt_pose"] = poseJson(t.gt_pose);
+  j["bbox_obj"] = boxJson(t.bbox_obj);
+  j["box"] = boxJson(t.box);
+  j["ok"] = r.result.ok;
+  j["fault"] = r.result.error;
+  j["pose"] = poseJson(r.result.pose);
+  j["score"] = num(r.result.score);
+  j["error_m"] = r.result.ok ? num(r.error) : nlohmann::json(nullptr);
+  j["error_diam"] = r.result.ok && r.diameter > 0 ? num(r.error / r.diameter) : nlohmann::json(nullptr);
+  j["seconds"] = r.result.seconds;
+  j["hypotheses"] = hyps;
+  return j.dump();
+}
+
+std::vector<MethodRecords> readRecords(const std::string& path)
+{
+  std::ifstream in(path);
+  if (!in)
+    throw Error("cannot read '" + path + "'");
+  std::vector<MethodRecords> out;
+  std::map<std::string, std::size_t> slot;
+  std::string line;
+  for (int no = 1; std::getline(in, line); ++no) {
+    if (line.empty())
+      continue;
+    try {
+      const nlohmann::json j = nlohmann::json::parse(line);
+      TargetRecord r;
+      r.index = j.at("index").get<std::size_t>();
+      Target& t = r.target;
+      t.scene_id = j.at("scene_id").get<int>();
+      t.im_id = j.at("im_id").get<int>();
+      t.obj_id = j.at("obj_id").get<int>();
+      t.instance = j.at("instance").get<int>();
+      t.visib_fract = j.at("visib_fract").get<double>();
+      t.gt_pose = poseFrom(j.at("gt_pose"));
+      t.bbox_obj = boxFrom(j.at("bbox_obj"));
+      t.box = boxFrom(j.at("box"));
+      r.diameter = j.at("diameter").get<double>();
+      r.result.ok = j.at("ok").get<bool>();
+      r.result.error = j.at("fault").get<std::string>();
+      r.result.pose = poseFrom(j.at("pose"));
+      r.result.score = j.at("score").is_null() ? 0.0 : j.at("score").get<double>();
+      r.result.seconds = j.at("seconds").get<double>();
+      r.error = numberOrInf(j.at("error_m"));
+      for (const auto& h : j.at("hypotheses")) {
+        r.result.hypotheses.push_back({poseFrom(h.at("pose")), h.at("score").is_null() ? 0.0 : h.at("score").get<double>()});
+        r.hyp_errors.push_back(numberOrInf(h.at("error_m")));
+      }
+      const std::string method = j.at("method").get<std::string>();
+      auto it = slot.find(method);
+      if (it == slot.end()) {
+        it = slot.emplace(method, out.size()).first;
+        out.push_back({method, {}});
+      }
+      out[it->second].records.push_back(std::move(r));
+    }
+    catch (const std::exception& e) {
+      throw Error("'" + path + "' line " + std::to_string(no) + ": not a benchmark record (" + e.what() + ")");
+    }
+  }
+  return out;
+}
+
+RunInfo readRunInfo(const std::string& path)
+{
+  std::ifstream in(path);
+  if (!in)
+    throw Error("cannot read '" + path + "'");
+  try {
+    const nlohmann::json j = nlohmann::json::parse(in);
+    RunInfo info;
+    info.dataset = j.at("dataset").get<std::string>();
+    info.command = j.at("command").get<std::string>();
+    info.selection = j.at("selection").get<std::string>();
+    info.methods = j.at("methods").get<std::vector<std::string>>();
+    info.targets_total = j.at("targets_total").get<std::size_t>();
+    info.shard_index = j.at("shard").at(0).get<int>();
+    info.shard_count = j.at("shard").at(1).get<int>();
+    info.jobs = j.at("jobs").get<int>();
+    info.pr_top_k = j.at("pr_top_k").get<int>();
+    info.time_reference = j.at("time_reference").get<std::string>();
+    for (const auto& [m, per_obj] : j.at("prepare_seconds").items())
+      for (const auto& [obj, sec] : per_obj.items())
+        info.prepare_seconds[m][std::stoi(obj)] = sec.get<double>();
+    info.wall_seconds = j.at("wall_seconds").get<double>();
+    info.cpus = j.at("cpus").get<int>();
+    info.load_start = j.at("load").at("start").get<double>();
+    info.load_mean = j.at("load").at("mean").get<double>();
+    info.load_max = j.at("load").at("max").get<double>();
+    info.merged_from = j.at("merged_from").get<std::vector<std::string>>();
+    return info;
+  }
+  catch (const std::exception& e) {
+    throw Error("'" + path + "': not a hocp_bench run.json (" + e.what() + ")");
+  }
+}
+
+void writeResults(const std::string& dir, const RunInfo& info, const std::vector<MethodRecords>& runs)
+{
+  const std::vector<TargetRecord>* reference = nullptr;
+  for (const auto& run : runs)
+    if (run.name == info.time_reference)
+      reference = &run.records;
+  std::vector<MethodSummary> summaries;
+  std::string lines;
+  int num_targets = 0;
+  for (const auto& run : runs) {
+    writeBopCsv(dir + "/" + run.name + ".csv", run.records);
+    MethodSummary s = summarize(run.name, run.records, info.pr_top_k, reference);
+    const auto prep = info.prepare_seconds.find(run.name);
+    if (prep != info.prepare_seconds.end())
+      s.train_seconds = prep->second;
+    summaries.push_back(std::move(s));
+    num_targets = std::max(num_targets, int(run.records.size()));
+    for (const auto& r : run.records)
+      lines += recordJson(run.name, r) + "\n";
+  }
+  writeStringAtomically(dir + "/records.jsonl", lines);
+  writeStringAtomically(dir + "/run.json", runInfoJson(info).dump(2) + "\n");
+  writeSummaryMarkdown(dir + "/summary.md", info, num_targets, summaries);
+  writePrCurvesPng(dir + "/pr_curves.png", summaries);
+  writeSummaryJson(dir + "/summary.json", info, num_targets, summaries); // last: it says the set is whole
+}
+
+std::pair<RunInfo, std::vector<MethodRecords>> mergeShards(const std::vector<std::string>& dirs)
+{
+  if (dirs.empty())
+    throw Error("merge: no shard folders given");
+  RunInfo merged;
+  std::vector<MethodRecords> runs;
+  std::set<int> seen_shards;
+  double load_sum = 0;
+  for (std::size_t k = 0; k < dirs.size(); ++k) {
+    const std::string& dir = dirs[k];
+    const RunInfo info = readRunInfo(dir + "/run.json");
+    auto records = readRecords(dir + "/records.jsonl");
+    if (k == 0) {
+      merged = info;
+      merged.wall_seconds = 0;
+      merged.load_max = 0;
+      merged.prepare_seconds.clear();
+      merged.merged_from.clear();
+      for (const auto& m : info.methods)
+        runs.push_back({m, {}});
+    }
+    else {
+      auto differs = [&](const std::string& what) {
+        return Error("merge: '" + dir + "' is not a shard of the same run as '" + dirs[0] + "' (" + what +
+                     " differ)");
+      };
+      if (info.dataset != merged.dataset)
+        throw differs("datasets");
+      if (info.methods != merged.methods)
+        throw differs("methods");
+      if (info.selection != merged.selection || info.targets_total != merged.targets_total)
+        throw differs("target selections");
+      if (info.shard_count != merged.shard_count)
+        throw differs("shard counts");
+      if (info.pr_top_k != merged.pr_top_k || info.time_reference != merged.time_reference)
+        throw differs("--pr-top-k or --time-reference");
+    }
+    if (!seen_shards.insert(info.shard_index).second)
+      throw Error("merge: shard " + std::to_string(info.shard_index) + "/" + std::to_string(info.shard_count) +
+                  " is given twice ('" + dir + "')");
+    merged.wall_seconds += info.wall_seconds;
+    merged.load_max = std::max(merged.load_max, info.load_max);
+    load_sum += info.load_mean;
+    merged.merged_from.push_back(dir);
+    // Preparation is paid by every shard: the merged figure is the mean.
+    for (const auto& [m, per_obj] : info.prepare_seconds)
+      for (const auto& [obj, sec] : per_obj)
+        merged.prepare_seconds[m][obj] += sec / double(dirs.size());
+    for (auto& mr : records) {
+      auto it = std::find_if(runs.begin(), runs.end(), [&](const MethodRecords& x) { return x.name == mr.name; });
+      if (it == runs.end())
+        throw Error("merge: '" + dir + "/records.jsonl' has records of method '" + mr.name +
+                    "', which its run.json does not list");
+      for (auto& r : mr.records) {
+        if (r.index >= merged.targets_total || int(r.index % std::size_t(merged.shard_count)) != info.shard_index)
+          throw Error("merge: '" + dir + "/records.jsonl' has target " + std::to_string(r.index) +
+                      ", which is not in shard " + std::to_string(info.shard_index) + "/" +
+                      std::to_string(merged.shard_count));
+        it->records.push_back(std::move(r));
+      }
+    }
+  }
+  if (int(seen_shards.size()) != merged.shard_count)
+    throw Error("merge: " + std::to_string(seen_shards.size()) + " of " + std::to_string(merged.shard_count) +
+                " shards given; every shard is needed");
+  for (auto& run : runs) {
+    std::sort(run.records.begin(), run.records.end(),
+              [](const TargetRecord& a, const TargetRecord& b) { return a.index < b.index; });
+    for (std::size_t i = 0; i < run.records.size(); ++i)
+      if (run.records[i].index != i)
+        throw Error("merge: method '" + run.name + "' has " +
+                    (i > 0 && run.records[i].index == run.records[i - 1].index ? "target " + std::to_string(i - 1) + " twice"
+                                                                                 : "no record of target " + std::to_string(i)));
+    if (run.records.size() != merged.targets_total)
+      throw Error("merge: method '" + run.name + "' has " + std::to_string(run.records.size()) + " of " +
+                  std::to_string(merged.targets_total) + " targets");
+  }
+  merged.shard_index = 0;
+  merged.shard_count = 1;
+  merged.load_mean = load_sum / double(dirs.size());
+  return {merged, runs};
 }
 
 } // namespace hocp::eval

@@ -58,6 +58,9 @@ std::vector<Target> selectTargets(const std::vector<bop::Scene>& scenes,
     for (const auto& [im_id, frame] : scene.frames) {
       if (!frames.empty() && !frames.count(im_id))
         continue;
+      if ((o.half == FrameHalf::Tune && im_id >= kFirstCheckImageId) ||
+          (o.half == FrameHalf::Check && im_id < kFirstCheckImageId))
+        continue;
       for (std::size_t i = 0; i < frame.gt.size(); ++i) {
         const auto& gt = frame.gt[i];
         if (!objects.empty() && !objects.count(gt.obj_id))
@@ -69,6 +72,9 @@ std::vector<Target> selectTargets(const std::vector<bop::Scene>& scenes,
                       "(visibility is needed to choose targets)");
         const auto& info = frame.info[i];
         if (info.visib_fract < o.min_visib_fract || info.bbox_obj.empty())
+          continue;
+        const double z = gt.pose.translation().z();
+        if ((o.min_depth > 0 && z < o.min_depth) || (o.max_depth > 0 && z > o.max_depth))
           continue;
         Target t;
         t.scene_id = scene.scene_id;

@@ -408,3 +408,105 @@ TEST(CheckDatasetApp, RefusesToOverwriteItsOutputsWithoutOverwrite)
   EXPECT_FALSE(cv::imread(overlay.string(), cv::IMREAD_COLOR).empty());
   expectNoTemporaries(out);
 }
+
+namespace {
+
+/** The lines of a file that hold one of `keys` (the figures of summary.json, say). */
+std::string linesWith(const std::string& text, std::initializer_list<const char*> keys)
+{
+  std::string out;
+  std::istringstream in(text);
+  for (std::string line; std::getline(in, line);)
+    for (const char* k : keys)
+      if (line.find(k) != std::string::npos) {
+        out += line + "\n";
+        break;
+      }
+  return out;
+}
+
+/** records.jsonl without the times (the one figure two runs never share). */
+std::string recordsWithoutTimes(const fs::path& p)
+{
+  std::string out;
+  std::istringstream in(readFile(p));
+  for (std::string line; std::getline(in, line);) {
+    const std::size_t at = line.find(",\"seconds\":");
+    out += (at == std::string::npos ? line : line.substr(0, at) + line.substr(line.find(',', at + 1))) + "\n";
+  }
+  return out;
+}
+
+} // namespace
+
+// Two shards of the fixture's two targets, merged, give the files one run writes: the records
+// byte for byte but for the times, and every figure of summary.json. The one run uses two
+// jobs, so this also checks that parallel targets do not change any result.
+TEST(BenchApp, MergedShardsEqualOneRunWithTwoJobs)
+{
+  const fs::path data = kData / "bop";
+  const std::string methods = "icp,ihf,pcl-ppf+icp:cap=400";
+  const std::string forests = (kData / "forests").string();
+  fs::create_directories(forests);
+  fs::copy_file(kData / "forest.ihf", kData / "forests/obj_000001.ihf", fs::copy_options::overwrite_existing);
+  const fs::path one = scratch("bench_one"), s0 = scratch("bench_shard0"), s1 = scratch("bench_shard1"),
+                 merged = scratch("bench_merged");
+  AppRun r = run(kBench, {"--dataset", data.string(), "--out", one.string(), "--methods", methods, "--forests",
+                          forests, "--jobs", "2"});
+  ASSERT_EQ(r.rc, 0) << r.out;
+  for (const auto& [dir, shard] : {std::pair{s0, "0/2"}, std::pair{s1, "1/2"}}) {
+    r = run(kBench, {"--dataset", data.string(), "--out", dir.string(), "--methods", methods, "--forests", forests,
+                     "--shard", shard});
+    ASSERT_EQ(r.rc, 0) << r.out;
+    EXPECT_NE(r.out.find("shard " + std::string(shard) + ": 1 of them"), std::string::npos) << r.out;
+  }
+  r = run(kBench, {"--merge", merged.string(), s1.string(), s0.string()});
+  ASSERT_EQ(r.rc, 0) << r.out;
+  EXPECT_EQ(recordsWithoutTimes(merged / "records.jsonl"), recordsWithoutTimes(one / "records.jsonl"));
+  const auto figures = {"recall", "f1_0.08", "\"targets\"", "failures"};
+  EXPECT_EQ(linesWith(readFile(merged / "summary.json"), figures), linesWith(readFile(one / "summary.json"), figures));
+  for (const char* f : {"summary.md", "pr_curves.png", "run.json", "command.txt", "icp.csv", "ihf.csv",
+                        "pcl-ppf+icp:cap=400.csv"})
+    EXPECT_TRUE(fs::exists(merged / f)) << f;
+  EXPECT_NE(readFile(one / "summary.md").find("2 job(s)"), std::string::npos);
+
+  // A shard missing, the output folder among the shards, or an occupied output: refused.
+  const fs::path bad = scratch("bench_merge_bad");
+  r = run(kBench, {"--merge", bad.string(), s0.string()});
+  EXPECT_NE(r.rc, 0);
+  EXPECT_NE(r.out.find("1 of 2 shards"), std::string::npos) << r.out;
+  EXPECT_FALSE(fs::exists(bad));
+  r = run(kBench, {"--merge", s0.string(), s0.string(), s1.string(), "--overwrite"});
+  EXPECT_NE(r.rc, 0);
+  EXPECT_NE(r.out.find("also a shard folder"), std::string::npos) << r.out;
+  r = run(kBench, {"--merge", merged.string(), s0.string(), s1.string()});
+  EXPECT_NE(r.rc, 0);
+  EXPECT_NE(r.out.find("--overwrite"), std::string::npos) << r.out;
+}
+
+TEST(BenchApp, FramesDepthRangeShardAndReferenceArgumentsAreChecked)
+{
+  const fs::path data = kData / "bop";
+  const fs::path out = scratch("bench_args");
+  // The fixture's frames are 0 and 1: tune frames, so there is no check frame.
+  AppRun r = run(kBench, {"--dataset", data.string(), "--out", out.string(), "--methods", "icp", "--frames", "check"});
+  EXPECT_EQ(r.rc, 1);
+  EXPECT_NE(r.out.find("frames (check)"), std::string::npos) << r.out;
+  r = run(kBench, {"--dataset", data.string(), "--out", out.string(), "--methods", "icp", "--depth-range", "100,200"});
+  EXPECT_EQ(r.rc, 1);
+  EXPECT_NE(r.out.find("depths (100,200 mm)"), std::string::npos) << r.out;
+  for (const std::vector<std::string>& bad :
+       {std::vector<std::string>{"--shard", "2/2"}, {"--shard", "1"}, {"--depth-range", "800,700"},
+        {"--time-reference", "ihf"}, {"--jobs", "0"}, {"--methods", "pcl-ppf:nope=1"}}) {
+    std::vector<std::string> a{"--dataset", data.string(), "--out", out.string(), "--methods", "icp"};
+    a.insert(a.end(), bad.begin(), bad.end());
+    r = run(kBench, a);
+    EXPECT_NE(r.rc, 0) << bad[0] << " " << bad[1];
+    EXPECT_NE(r.out.find(bad[0] == "--methods" ? "nope" : bad[0]), std::string::npos) << r.out;
+  }
+  EXPECT_FALSE(fs::exists(out));
+  // The tune frames are the fixture's two.
+  r = run(kBench, {"--dataset", data.string(), "--out", out.string(), "--methods", "icp", "--frames", "tune"});
+  ASSERT_EQ(r.rc, 0) << r.out;
+  EXPECT_NE(r.out.find("2 targets"), std::string::npos) << r.out;
+}

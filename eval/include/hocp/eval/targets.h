@@ -22,10 +22,24 @@ struct Target {
   Box box;                   ///< the coarse input box, clipped to the image
 };
 
+/** \brief Image ids below this are the dev split's tune frames, the others its check frames
+ *  (doc/benchmark.md "Splits": by time, since neighbouring frames of a video are alike). */
+constexpr int kFirstCheckImageId = 300;
+
+/** \brief Which frames of a split: all, the tune frames (where defaults are chosen) or the
+ *  check frames (where results are reported). */
+enum class FrameHalf { All, Tune, Check };
+
 /** \brief Which targets selectTargets() keeps and how their boxes are made. */
 struct TargetOptions {
   std::vector<int> objects;   ///< object ids to keep; empty = all
   std::vector<int> frames;    ///< image ids to keep; empty = all
+  FrameHalf half = FrameHalf::All; ///< and of those, only the tune or the check frames
+  ///@{
+  /** Ground-truth depth (z of the pose's translation, metres) kept: [min_depth, max_depth];
+   *  0 = no bound. The paper's protocol: 0.715 .. 0.785. */
+  double min_depth = 0, max_depth = 0;
+  ///@}
   double min_visib_fract = 0.1; ///< instances less visible are skipped
   std::size_t max_targets = 0; ///< 0 = no cap; otherwise a deterministic seeded subset
   std::uint64_t seed = 0;      ///< seeds the subset and the box shifts
