@@ -452,7 +452,7 @@ void writeOverlay(const fs::path& dir, const std::string& name, std::size_t colo
                   t.obj_id, rec.result.error.c_str());
   o.title = title;
   // The instance index keeps a second instance of the object in the frame apart.
-  const std::string file = name + "_scene" + std::to_string(t.scene_id) + "_im" + std::to_string(t.im_id) + "_obj" +
+  const std::string file = resultFileStem(name) + "_scene" + std::to_string(t.scene_id) + "_im" + std::to_string(t.im_id) + "_obj" +
                            std::to_string(t.obj_id) + (second_instance ? "_inst" + std::to_string(t.instance) : "") +
                            ".png";
   apps::writeOverlayPng((dir / file).string(), depth, K, apps::objectSilhouette(od.model.mesh, K), o);

@@ -97,12 +97,25 @@ private:
 
 void registerIhfMethods(std::shared_ptr<ForestSource> forests, const IhfOptions& base)
 {
-  IhfOptions k0 = base;
-  k0.iterations = 0;
+  // Settings after the name change the run's options for that method alone
+  // ("ihf:verify=0:output_best=0"), and forests=DIR takes its forests from another folder,
+  // so that configurations run side by side in one interleaved benchmark.
+  auto factory = [forests, base](const std::string& name, bool k0, bool icp) {
+    return eval::MethodFactory([=](eval::MethodOptions& o) -> std::unique_ptr<eval::RegistrationMethod> {
+      const std::string dir = o.text("forests", "");
+      IhfOptions options = base;
+      for (const auto& [key, value] : o.takeUnread())
+        setIhfOption(options, key, value); // names the key it does not know
+      if (k0)
+        options.iterations = 0; // ihf-k0 is the initial registration whatever is asked
+      auto source = dir.empty() ? forests : std::make_shared<ForestSource>(dir);
+      return std::make_unique<IhfMethod>(name, options, icp, source);
+    });
+  };
   // ihf and ihf+icp keep the base's k (5 unless --ihf-options says otherwise).
-  eval::registerMethod("ihf-k0", [=] { return std::make_unique<IhfMethod>("ihf-k0", k0, false, forests); });
-  eval::registerMethod("ihf", [=] { return std::make_unique<IhfMethod>("ihf", base, false, forests); });
-  eval::registerMethod("ihf+icp", [=] { return std::make_unique<IhfMethod>("ihf+icp", base, true, forests); });
+  eval::registerMethod("ihf-k0", factory("ihf-k0", true, false));
+  eval::registerMethod("ihf", factory("ihf", false, false));
+  eval::registerMethod("ihf+icp", factory("ihf+icp", false, true));
 }
 
 } // namespace hocp::apps

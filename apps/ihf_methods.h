@@ -28,7 +28,9 @@ private:
 };
 
 /** \brief Registers ihf-k0, ihf and ihf+icp in the method registry. `base` holds the
- *  inference options they share; each method sets only its iteration count. */
+ *  inference options they share; each method sets only its iteration count. Settings in a
+ *  method's name change its own options ("ihf:verify=0:output_best=0", any key of
+ *  hocp::setIhfOption) and "forests=DIR" gives it its own forest folder. */
 void registerIhfMethods(std::shared_ptr<ForestSource> forests, const IhfOptions& base = {});
 
 } // namespace hocp::apps

@@ -9,9 +9,13 @@
 #   3. the intraclass study forests: two objects, one forest per option value, at the
 #      study protocol (the paper's base configuration, with three in-plane rolls instead
 #      of seven; it is pinned here, so the study does not move when the defaults do)
-#   4. the study benches (ihf-k0, ihf) and the inference-option benches on the base forest
-#   5. the interclass benchmark: every method of hocp_bench on all eight objects, and the
-#      paper's configuration of ihf on them (its own eight forests)
+#   4. the study benches (ihf-k0, ihf) and the inference-option benches on the base forest,
+#      on the tune frames (image id < 300)
+#   5. the pcl-ppf rotation clustering threshold on the tune frames; the paper's
+#      configuration forests; then the headline: ONE interleaved run of every method on the
+#      check frames (image id >= 300), with the cheaper baseline settings of earlier reports
+#      and the paper's inference and configuration as extra rows; the same on the plain
+#      scene (no distractors)
 #   6. the real-scan experiment (scripts/milk_experiment.sh)
 #   7. scripts/make_results.py: WORK_DIR/results_tables.md, doc/figures/results_*.png, and
 #      the generated tables of doc/results.md
@@ -142,7 +146,7 @@ bench() { # out-dir forests objects methods [ihf-options|-] [overlays]
   local extra=()
   [ -n "$opts" ] && extra=(--ihf-options "$opts")
   [ "$overlays" != 0 ] && extra+=(--overlays "$overlays")
-  "$BIN/hocp_bench" --dataset "$WORK/lmo_dev" --forests "$forests" --objects "$objects" \
+  "$BIN/hocp_bench" --dataset "$WORK/lmo_dev" --forests "$forests" --objects "$objects" --frames tune \
       --methods "$methods" --out "$out" --overwrite "${extra[@]}" > "$out.log" 2>&1 \
       || { echo "bench $out failed: see $out.log"; rmdir "$out.lock"; return 1; }
   rmdir "$out.lock"
@@ -189,39 +193,47 @@ xargs -P "$JOBS" -L 1 bash -c 'train_one "$@"' _ < "$jobs_file"
 # shellcheck disable=SC2016
 xargs -P "$JOBS" -L 1 bash -c 'bench "$@"' _ < "$bench_file"
 
-# 5. Interclass: every method on all eight objects, one bench per method (JOBS at a time;
-# each bench is single-threaded, so the times per target stay one-core times).
-all_objs=$(IFS=,; echo "${ALL_OBJECTS[*]}")
-: > "$bench_file"
-mkdir -p "$WORK/interclass"
-for m in ihf-k0 ihf ihf+icp icp pcl-ppf pcl-ppf+icp cv-ppf cv-ppf+icp cv-ppf+pcl-icp fpfh-sac+icp; do
-  # The report shows the pose outlines of the first targets of the forest methods.
-  case $m in ihf*) echo "$WORK/interclass/$m $FORESTS $all_objs $m - 6" ;; *) echo "$WORK/interclass/$m $FORESTS $all_objs $m" ;; esac >> "$bench_file"
-done
-# The silhouette mask, the closest call of the study, on all eight objects.
-mkdir -p "$WORK/interclass_opts"
-echo "$WORK/interclass_opts/ihf_silhouette $FORESTS $all_objs ihf silhouette_mask=1" >> "$bench_file"
-log "interclass benchmark (every method, all objects)"
-# shellcheck disable=SC2016
-xargs -P "$JOBS" -L 1 bash -c 'bench "$@"' _ < "$bench_file"
+# 5a. The pcl-ppf rotation clustering threshold (12, 20, 30 degrees), chosen on tune frames.
+if [ ! -f "$WORK/tune_ppf_rot/summary.json" ]; then
+  log "pcl-ppf rotation threshold on the tune frames"
+  "$BIN/hocp_bench" --dataset "$WORK/lmo_dev" --frames tune --max-targets 120 --jobs "$JOBS" \
+      --methods pcl-ppf+icp:rot=12,pcl-ppf+icp:rot=20,pcl-ppf+icp:rot=30 --out "$WORK/tune_ppf_rot" \
+      --overwrite > "$WORK/tune_ppf_rot.log" 2>&1
+fi
 
-# 5b. The paper's configuration (the study's base, all seven rolls) on all eight objects:
-# what the defaults changed. HOCP_PAPER_FORESTS reuses forests trained that way.
+# 5b. The paper's configuration forests (g = 1/2, the paper window, all seven rolls).
 PAPER_FORESTS=${HOCP_PAPER_FORESTS:-$WORK/forests_paper}
 : > "$jobs_file"
 for obj in "${ALL_OBJECTS[@]}"; do
   echo "$PAPER_FORESTS/obj_$(printf %06d "$obj").ihf $obj --g 0.5 --window paper" >> "$jobs_file"
 done
-: > "$bench_file"
-mkdir -p "$WORK/interclass_paper"
-for m in ihf-k0 ihf ihf+icp; do
-  echo "$WORK/interclass_paper/$m $PAPER_FORESTS $all_objs $m $STUDY_INFER" >> "$bench_file"
-done
-log "the paper's configuration on all objects"
+log "the paper's configuration forests"
 # shellcheck disable=SC2016
 xargs -P "$JOBS" -L 1 bash -c 'train_one "$@"' _ < "$jobs_file"
-# shellcheck disable=SC2016
-xargs -P "$JOBS" -L 1 bash -c 'bench "$@"' _ < "$bench_file"
+
+# 5c. The headline: every method in ONE run on the check frames, interleaved per target,
+# JOBS targets at a time (each estimate on one core). Extra rows: the cheaper baseline
+# settings of earlier reports, the paper's inference on the default forests with our
+# additions one by one, and the paper's whole configuration (its own forests).
+PAPER="output_best=0:silhouette_mask=0"
+CHECK_METHODS=ihf-k0,ihf,ihf+icp,icp,pcl-ppf,pcl-ppf+icp,cv-ppf,cv-ppf+icp,cv-ppf+pcl-icp,fpfh-sac+icp
+CHECK_METHODS+=,pcl-ppf+icp:cap=400,cv-ppf:step=0.08,cv-ppf+icp:icp_scene=crop,fpfh-sac+icp:maxcorr=1:randomness=3
+CHECK_METHODS+=,ihf:$PAPER:verify=0:depth_gate=0,ihf:$PAPER:verify=0,ihf:$PAPER
+CHECK_METHODS+=,ihf-k0:forests=$PAPER_FORESTS:$PAPER:verify=0:depth_gate=0,ihf:forests=$PAPER_FORESTS:$PAPER:verify=0:depth_gate=0
+check_run() { # out dataset
+  [ -f "$1/summary.json" ] && return 0
+  "$BIN/hocp_bench" --dataset "$2" --forests "$FORESTS" --frames check --jobs "$JOBS" --time-reference ihf \
+      --methods "$CHECK_METHODS" --overlays 6 --out "$1" --overwrite > "$1.log" 2>&1 \
+      || { echo "bench $1 failed: see $1.log"; return 1; }
+}
+log "the headline: every method on the check frames, one interleaved run"
+check_run "$WORK/check" "$WORK/lmo_dev"
+# The plain scene (no distractors): the protocol variant of benchmark.md.
+if [ ! -f "$WORK/lmo_dev_plain/dataset_config.json" ]; then
+  "$BIN/hocp_make_dataset" --src "$DATA/lmo" --out "$WORK/lmo_dev_plain" --distractors 0
+fi
+log "the plain scene, every method on the check frames"
+check_run "$WORK/check_plain" "$WORK/lmo_dev_plain"
 
 # 6. Real scan.
 if [ -f scripts/milk_experiment.sh ] && [ ! -f "$WORK/milk/milk_results.md" ]; then

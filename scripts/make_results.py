@@ -1,20 +1,19 @@
 #!/usr/bin/env python3
 """Tables and figures of doc/results.md from the outputs of scripts/experiments.sh.
 
-    python3 scripts/make_results.py WORK_DIR [--figures DIR]
+    python3 scripts/make_results.py WORK_DIR [--figures DIR] [--report doc/results.md]
 
-Reads every hocp_bench output under WORK_DIR (summary.json, <method>.csv and the bench log
-with one line per target), writes WORK_DIR/results_tables.md and the PR-curve figures
-results_*.png into --figures (default WORK_DIR/figures). Per-target correctness comes from
-the bench log ("scene S im I obj O: err E diam"), scores from the BOP CSV; the PR curve
-pools one hypothesis per target at z = 0.08 as hocp_bench does (doc/eval.md).
+Reads the full-precision records (records.jsonl, run.json) of every hocp_bench output under
+WORK_DIR and computes every figure with the definitions of hocp_bench's summary.json
+(scripts/bench_records.py, tested against it). Writes WORK_DIR/results_tables.md, the
+figures results_*.png into --figures (default WORK_DIR/figures) and, with --report, the
+generated blocks of the report. Study and option tables use the tune frames (image id < 300),
+the headline tables the check frames; each table says which.
 """
 import argparse
-import json
 import math
 import os
 import re
-import statistics
 import sys
 
 import matplotlib
@@ -22,89 +21,54 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import bench_records as br  # noqa: E402
+
 OBJECT_NAMES = {1: "ape", 5: "can", 6: "cat", 8: "driller", 9: "duck", 10: "eggbox",
                 11: "glue", 12: "holepuncher"}
 STUDY_OBJECTS = [1, 8]
-LINE = re.compile(r"^\[(?P<m>[^\]]+)\] \d+/\d+ scene (?P<s>\d+) im (?P<i>\d+) obj (?P<o>\d+): "
-                  r"(?:err (?P<e>[0-9.eE+-]+|inf|nan) diam|failed)(?:.*?, (?P<t>[0-9.]+) s,)?")
 
 
-def read_targets(log_path, csv_path, method):
-    """{(scene, im, obj): {"err": fraction of the diameter, "score": s, "sec": t}}."""
-    targets = {}
-    if not os.path.exists(log_path):
-        return targets
-    with open(log_path) as f:
-        for line in f:
-            m = LINE.match(line)
-            if not m or m.group("m") != method:
-                continue
-            err = float(m.group("e")) if m.group("e") else math.inf
-            key = (int(m.group("s")), int(m.group("i")), int(m.group("o")))
-            targets[key] = {"err": err, "score": -math.inf,
-                            "sec": float(m.group("t")) if m.group("t") else math.nan}
-    if os.path.exists(csv_path):
-        with open(csv_path) as f:
-            next(f, None)
-            for line in f:
-                p = line.strip().split(",")
-                if len(p) < 7:
-                    continue
-                key = (int(p[0]), int(p[1]), int(p[2]))
-                if key in targets:
-                    targets[key]["score"] = float(p[3])
-    return targets
+def records(folder, method, half):
+    """The records of `method` in a hocp_bench output folder on the tune or check frames
+    ({} when the folder has no records)."""
+    if not os.path.exists(os.path.join(folder, "records.jsonl")):
+        return []
+    _, by_method = br.load(folder)
+    return br.frames(by_method.get(method, []), half)
 
 
-def pr_curve(targets, z=0.08):
-    """Precision and recall pooled over targets sorted by score (one hypothesis each)."""
-    n = len(targets)
-    ranked = sorted((t for t in targets.values() if math.isfinite(t["err"])),
-                    key=lambda t: -t["score"])
-    tp = 0
-    prec, rec = [], []
-    for k, t in enumerate(ranked, 1):
-        tp += t["err"] <= z
-        prec.append(tp / k)
-        rec.append(tp / n if n else 0)
-    return prec, rec
-
-
-def stats(targets):
-    n = len(targets)
-    if n == 0:
+def stats(recs):
+    """Recall, F1 (and its PR curve), median time of a set of records (None if empty)."""
+    if not recs:
         return None
-    prec, rec = pr_curve(targets)
-    f1 = max((2 * p * r / (p + r) for p, r in zip(prec, rec) if p + r > 0), default=0.0)
-    secs = [t["sec"] for t in targets.values() if math.isfinite(t["sec"])]
-    return {"n": n,
-            "r10": sum(t["err"] <= 0.10 for t in targets.values()) / n,
-            "r08": sum(t["err"] <= 0.08 for t in targets.values()) / n,
+    points, f1 = br.pr_curve(recs)
+    return {"n": len(recs),
+            "r10": sum(br.correct(r, 0.10) for r in recs) / len(recs),
+            "r08": sum(br.correct(r, 0.08) for r in recs) / len(recs),
             "f1": f1,
-            "ms": 1000 * statistics.median(secs) if secs else math.nan,
-            "pr": (prec, rec)}
+            "ms": br.percentile([1000 * r["seconds"] for r in recs], 50),
+            "ms90": br.percentile([1000 * r["seconds"] for r in recs], 90),
+            "pr": ([p for _, p, _ in points], [r for _, _, r in points])}
 
 
-def of_object(targets, obj):
-    return {k: v for k, v in targets.items() if k[2] == obj}
+def of_object(recs, obj):
+    return [r for r in recs if r["obj_id"] == obj]
 
 
-def run(work, out_dir, method):
-    """Targets of `method` in the hocp_bench output folder out_dir (log beside it)."""
-    return read_targets(out_dir + ".log", os.path.join(out_dir, method + ".csv"), method)
+def run(work, folder, method, half="tune"):
+    """Records of `method` in the bench folder (the study and option benches: tune frames)."""
+    return records(folder, method, half)
 
 
 def fmt(x, digits=3):
     return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{digits}f}"
 
 
-def paired(targets, base):
+def paired(recs, base):
     """Targets correct (recall_0.10) here but not in `base`, the reverse, and the two-sided
     sign-test p of that split: is the difference more than the targets' spread?"""
-    wins = sum(1 for k, t in targets.items() if k in base and t["err"] <= 0.10 < base[k]["err"])
-    losses = sum(1 for k, t in targets.items() if k in base and base[k]["err"] <= 0.10 < t["err"])
-    n = wins + losses
-    p = min(1.0, 2 * sum(math.comb(n, i) for i in range(min(wins, losses) + 1)) / 2 ** n) if n else 1.0
+    wins, losses, p = br.paired(recs, base)
     return f"{wins} / {losses} (p {'< 0.001' if p < 0.001 else f'{p:.2f}'})"
 
 
@@ -114,7 +78,7 @@ def study_table(work, rows, paper, caption, method="ihf", base=None):
     base_targets = run(work, os.path.join(work, base[0]), base[1]) if base else None
     head = ("| " + caption + " | paper F1 (ICVL) | " +
             " | ".join(f"{OBJECT_NAMES[o]} F1_0.08 | {OBJECT_NAMES[o]} recall_0.10" for o in STUDY_OBJECTS) +
-            " | both F1_0.08 | ms median |" + (" vs base: right / wrong |" if base else ""))
+            " | both F1_0.08 |" + (" vs base: right / wrong |" if base else ""))
     lines = [head, "|" + "---|" * (head.count("|") - 1)]
     curves = {}
     for label, folder in rows:
@@ -127,7 +91,7 @@ def study_table(work, rows, paper, caption, method="ihf", base=None):
             s = stats(of_object(t, o))
             cells += [fmt(s and s["f1"]), fmt(s and s["r10"])]
         s = stats(t)
-        cells += [fmt(s["f1"]), fmt(s["ms"], 0)]
+        cells += [fmt(s["f1"])]
         if base:
             cells.append(paired(t, base_targets) if base_targets else "no base")
         curves[label] = {o: stats(of_object(t, o)) for o in STUDY_OBJECTS}
@@ -136,6 +100,8 @@ def study_table(work, rows, paper, caption, method="ihf", base=None):
 
 
 def plot_study(curves, title, path):
+    if not any(curves.values()):
+        return  # no data: keep the figure there is
     fig, axes = plt.subplots(1, len(STUDY_OBJECTS), figsize=(10, 4.2), sharey=True)
     for ax, o in zip(axes, STUDY_OBJECTS):
         for label, per_obj in curves.items():
@@ -174,8 +140,9 @@ def main():
               ("1/2", "study/base/bench"), ("2/3", "study/g_2-3/bench"), ("3/4", "study/g_3-4/bench")]
     g_paper = {"1/5": .59, "1/4": .61, "1/3": .65, "1/2": .71, "2/3": .63, "3/4": .65}
     table, curves = study_table(work, g_rows, g_paper, "g", base=("study/base/bench", "ihf"))
-    blocks = {}  # generated blocks of doc/results.md, by name
-    blocks["patch_size"] = table
+    blocks = {}  # generated blocks of doc/results.md, by name (only those with data)
+    if curves:
+        blocks["patch_size"] = table
     out += ["## Patch size g (ihf, k = 5)", "", table, ""]
     plot_study(curves, "Patch size g: PR curves of ihf (k = 5), study protocol",
                os.path.join(figs, "results_patch_size.png"))
@@ -186,7 +153,8 @@ def main():
     nd_paper = {"80 & 128": .71, "80 & 256": .74, "80 & 512": .74, "100 & 128": .69,
                 "100 & 256": .75, "100 & 512": .74}
     table, curves = study_table(work, nd_rows, nd_paper, "N & d", base=("study/base/bench", "ihf"))
-    blocks["n_d"] = table
+    if curves:
+        blocks["n_d"] = table
     out += ["## IBS resolution N and descriptor size d (ihf, k = 5)", "", table, ""]
     plot_study(curves, "N & d: PR curves of ihf (k = 5), study protocol",
                os.path.join(figs, "results_n_d.png"))
@@ -202,7 +170,8 @@ def main():
         k_lines.append(tbl.splitlines()[2] if len(tbl.splitlines()) > 2 else "")
         k_curves["k = " + label] = c.get(label, {})
         header = tbl.splitlines()[:2]
-    blocks["iterations"] = "\n".join(header + k_lines)
+    if any(k_curves.values()):
+        blocks["iterations"] = "\n".join(header + k_lines)
     out += ["## Iterations k", ""] + header + k_lines + [""]
     plot_study(k_curves, "Iterations k: PR curves, study protocol", os.path.join(figs, "results_iterations.png"))
 
@@ -224,83 +193,49 @@ def main():
                 ("stride 4", "options/stride_4")]
     opt_rows.insert(3, ("control points with abs(w) > 1 cell left out (fast solver; training option)",
                         "study/weights_thr_1/bench"))
-    table, _ = study_table(work, opt_rows, {}, "option (ihf, k = 5)", base=("study/base/bench", "ihf"))
-    blocks["options"] = table
+    table, curves = study_table(work, opt_rows, {}, "option (ihf, k = 5)", base=("study/base/bench", "ihf"))
+    if curves:
+        blocks["options"] = table
     out += ["## Open options", "", table, ""]
     # The library's defaults: the training winners' forest run with the inference winners.
     default_rows = [("paper base, k = 0", "study/base/bench", "ihf-k0"),
                     ("paper base, k = 5", "study/base/bench", "ihf"),
                     ("defaults, k = 0", "options/defaults", "ihf-k0"),
                     ("defaults, k = 5", "options/defaults", "ihf")]
-    lines = []
+    lines, any_data = [], False
     for label, folder, method in default_rows:
-        tbl, _ = study_table(work, [(label, folder)], {}, "configuration", method,
+        tbl, c = study_table(work, [(label, folder)], {}, "configuration", method,
                              base=("study/base/bench", method))
+        any_data = any_data or bool(c)
         header = tbl.splitlines()[:2]
         lines.append(tbl.splitlines()[2])
-    blocks["defaults"] = "\n".join(header + lines)
+    if any_data:
+        blocks["defaults"] = "\n".join(header + lines)
     out += ["## The defaults together", "", *header, *lines, ""]
     solver_rows = [("fast (multilevel) weights at test time", "study/weights_thr_1/bench"),
                    ("exact (least-squares) weights at test time", "options/solver_exact")]
-    table, _ = study_table(work, solver_rows, {}, "weight solver (ihf-k0, abs(w) <= 1 forest)", "ihf-k0",
-                           base=("study/weights_thr_1/bench", "ihf-k0"))
-    blocks["solver"] = table
+    table, curves = study_table(work, solver_rows, {}, "weight solver (ihf-k0, abs(w) <= 1 forest)", "ihf-k0",
+                                base=("study/weights_thr_1/bench", "ihf-k0"))
+    if curves:
+        blocks["solver"] = table
     out += ["## Weight solver", "", table, ""]
 
-    # Interclass: every method, all objects.
-    inter = os.path.join(work, "interclass")
-    # (label, bench folder, method): every method at the defaults, ihf with the silhouette
-    # mask, then ihf at the paper's configuration (interclass_paper: its own forests, the
-    # last iteration, no mask).
-    rows = [(m, os.path.join(inter, m), m)
-            for m in ["icp", "pcl-ppf", "pcl-ppf+icp", "cv-ppf", "cv-ppf+icp", "cv-ppf+pcl-icp",
-                      "fpfh-sac+icp", "ihf-k0", "ihf", "ihf+icp"]]
-    rows += [("ihf with the silhouette mask", os.path.join(work, "interclass_opts", "ihf_silhouette"), "ihf")]
-    rows += [(m + " (paper configuration)", os.path.join(work, "interclass_paper", m), m)
-             for m in ["ihf-k0", "ihf", "ihf+icp"]]
-    rows = [r for r in rows if os.path.exists(os.path.join(r[1], "summary.json"))]
-    if rows:
-        vis = {}
-        # Every row paired with ihf at the defaults, target by target (paired()).
-        ihf_targets = run(work, os.path.join(inter, "ihf"), "ihf")
-        head = "| method | recall_0.10 | recall_0.08 | F1_0.08 | ms median | ms p90 | " \
-               "recall_0.10 visib <0.5 | 0.5-0.8 | >=0.8 | vs ihf: right / wrong |"
-        lines = [head, "|" + "---|" * 10]
-        per_obj = ["| method | " + " | ".join(f"{o} {OBJECT_NAMES[o]}" for o in OBJECT_NAMES) + " |",
-                   "|" + "---|" * (len(OBJECT_NAMES) + 1)]
-        fig, ax = plt.subplots(figsize=(6.5, 4.5))
-        for label, folder, m in rows:
-            s = json.load(open(os.path.join(folder, "summary.json")))["methods"][m]
-            bv = s["by_visibility"]
-            lines.append(f"| {label} | {fmt(s['recall_0.10'])} | {fmt(s['recall_0.08'])} | {fmt(s['f1_0.08'])} | "
-                         f"{fmt(s['ms_median'], 0)} | {fmt(s['ms_p90'], 0)} | {fmt(bv['lt0.5']['recall_0.10'])} | "
-                         f"{fmt(bv['0.5-0.8']['recall_0.10'])} | {fmt(bv['ge0.8']['recall_0.10'])} | "
-                         + (paired(run(work, folder, m), ihf_targets) if ihf_targets and folder != os.path.join(inter, "ihf")
-                            else "-") + " |")
-            t = run(work, folder, m)
-            cells = []
-            for o in OBJECT_NAMES:
-                so = stats(of_object(t, o))
-                cells.append(fmt(so and so["r10"]))
-            per_obj.append(f"| {label} | " + " | ".join(cells) + " |")
-            st = stats(t)
-            if st:
-                ax.plot(st["pr"][1], st["pr"][0], label=f"{label} (F1 {st['f1']:.2f})",
-                        linestyle="--" if "paper" in label else "-")
-        ax.set_xlabel("recall (ADD/ADI <= 0.08 diameter)")
-        ax.set_ylabel("precision")
-        ax.set_xlim(0, 1)
-        ax.set_ylim(0, 1.02)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, loc="lower left")
-        ax.set_title("LM-O dev, all eight objects")
-        fig.tight_layout()
-        fig.savefig(os.path.join(figs, "results_interclass.png"), dpi=90)
-        plt.close(fig)
-        blocks["interclass"] = "\n".join(lines)
-        blocks["interclass_objects"] = "\n".join(per_obj)
-        out += ["## Interclass: every method, all eight objects", "", *lines, "",
-                "Per object, recall_0.10:", "", *per_obj, ""]
+    # The headline: every method on the check frames, from one interleaved run.
+    check = os.path.join(work, "check")
+    if os.path.exists(os.path.join(check, "records.jsonl")):
+        tables, figure = headline(check)
+        blocks.update(tables)
+        for name, body in tables.items():
+            out += [f"## {name}", "", body, ""]
+        figure(os.path.join(figs, "results_check.png"))
+    plain = os.path.join(work, "check_plain")
+    if os.path.exists(os.path.join(plain, "records.jsonl")):
+        blocks["check_plain"] = method_table(plain, "check")
+        out += ["## The plain scene (no distractors), check frames", "", blocks["check_plain"], ""]
+    rot = os.path.join(work, "tune_ppf_rot")
+    if os.path.exists(os.path.join(rot, "records.jsonl")):
+        blocks["tune_ppf_rot"] = method_table(rot, "tune", pair_with=None)
+        out += ["## pcl-ppf rotation clustering threshold (tune frames)", "", blocks["tune_ppf_rot"], ""]
 
     cost = training_cost(a.forests or os.path.join(work, "forests"))
     if cost:
@@ -319,6 +254,86 @@ def main():
     print("wrote", path, "and", figs + "/results_*.png")
     if a.report:
         fill_report(a.report, blocks)
+
+
+def method_table(folder, half, pair_with=("ihf", "pcl-ppf+icp"), keep=None):
+    """One row per method of an interleaved run: recall, F1, times and the median per-target
+    time ratio against the run's reference, recall per visibility bin, and paired right /
+    wrong counts against the `pair_with` methods."""
+    run_info, by_method = br.load(folder)
+    recs = {m: br.frames(v, half) for m, v in by_method.items() if keep is None or keep(v)}
+    ref = recs.get(run_info["time_reference"]) if run_info["time_reference"] else None
+    pairs = [m for m in (pair_with or []) if m in recs]
+    head = ("| method | targets | recall_0.10 | recall_0.08 | F1_0.08 | ms median | ms p90 | "
+            + (f"time / {run_info['time_reference']} (median) | " if ref else "")
+            + "recall_0.10 visib <0.5 | 0.5-0.8 | >=0.8 |"
+            + "".join(f" vs {m}: right / wrong |" for m in pairs))
+    lines = [head, "|" + "---|" * (head.count("|") - 1)]
+    for m, r in recs.items():
+        s = stats(r)
+        if not s:
+            continue
+        vis = {b: stats([x for x in r if br.visibility_bin(x["visib_fract"]) == b]) for b in br.VISIBILITY_BINS}
+        cells = [m, str(s["n"]), fmt(s["r10"]), fmt(s["r08"]), fmt(s["f1"]), fmt(s["ms"], 0), fmt(s["ms90"], 0)]
+        if ref:
+            cells.append(fmt(br.time_ratio_median(r, ref), 2))
+        cells += [fmt(vis[b] and vis[b]["r10"]) for b in br.VISIBILITY_BINS]
+        cells += ["-" if m == p else paired(r, recs[p]) for p in pairs]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def headline(folder):
+    """The check-frame tables of one interleaved run with every method: overall, per
+    object, the paper's depth protocol on the same records, and the preparation cost."""
+    run_info, by_method = br.load(folder)
+    recs = {m: br.frames(v, "check") for m, v in by_method.items()}
+    tables = {"check_methods": method_table(folder, "check")}
+    per_obj = ["| method | " + " | ".join(f"{o} {OBJECT_NAMES[o]}" for o in OBJECT_NAMES) + " |",
+               "|" + "---|" * (len(OBJECT_NAMES) + 1)]
+    for m, r in recs.items():
+        per_obj.append(f"| {m} | " + " | ".join(fmt((lambda s: s and s["r10"])(stats(of_object(r, o))))
+                                             for o in OBJECT_NAMES) + " |")
+    tables["check_objects"] = "\n".join(per_obj)
+    # The paper's protocol: only targets 750 +/- 35 mm from the camera.
+    near = {m: br.depth_range(r, 715, 785) for m, r in recs.items()}
+    lines = ["| method | targets at 715-785 mm | recall_0.10 | F1_0.08 |", "|---|---|---|---|"]
+    for m, r in near.items():
+        s = stats(r)
+        lines.append(f"| {m} | {len(r)} | {fmt(s and s['r10'])} | {fmt(s and s['f1'])} |")
+    tables["check_depth_protocol"] = "\n".join(lines)
+    prep = run_info["prepare_seconds"]
+    objs = sorted({int(o) for v in prep.values() for o in v})
+    lines = ["| method | " + " | ".join(f"{o} {OBJECT_NAMES.get(o, '')}" for o in objs) + " |",
+             "|" + "---|" * (len(objs) + 1)]
+    for m, v in prep.items():
+        lines.append(f"| {m} | " + " | ".join(fmt(v.get(str(o)), 1) for o in objs) + " |")
+    tables["check_preparation"] = "\n".join(lines)
+    load = run_info["load"]
+    tables["check_run"] = (f"One run, {run_info['jobs']} job(s) on {run_info['cpus']} CPUs, "
+                           f"{run_info['wall_seconds'] / 60:.0f} min; 1-minute load {load['start']:.1f} at the "
+                           f"start, {load['mean']:.1f} mean, {load['max']:.1f} max. Targets: "
+                           f"{run_info['selection']}. Command: `{run_info['command']}`")
+
+    def figure(path):
+        fig, ax = plt.subplots(figsize=(6.5, 4.5))
+        for m, r in recs.items():
+            s = stats(r)
+            if s:
+                ax.plot(s["pr"][1], s["pr"][0], label=f"{m} (F1 {s['f1']:.2f})",
+                        linestyle="--" if ":" in m else "-")
+        ax.set_xlabel("recall (ADD/ADI <= 0.08 diameter)")
+        ax.set_ylabel("precision")
+        ax.set_xlim(0, 1)
+        ax.set_ylim(0, 1.02)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="lower left")
+        ax.set_title("LM-O check frames, one interleaved run")
+        fig.tight_layout()
+        fig.savefig(path, dpi=90)
+        plt.close(fig)
+
+    return tables, figure
 
 
 def training_cost(forests):

@@ -224,6 +224,17 @@ std::vector<std::string> MethodOptions::unread() const
   return out;
 }
 
+std::vector<std::pair<std::string, std::string>> MethodOptions::takeUnread()
+{
+  std::vector<std::pair<std::string, std::string>> out;
+  for (auto& [k, r] : read_)
+    if (!r) {
+      out.emplace_back(k, values_.at(k));
+      r = true;
+    }
+  return out;
+}
+
 namespace {
 
 struct Registry {

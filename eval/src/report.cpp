@@ -450,6 +450,13 @@ RunInfo readRunInfo(const std::string& path)
   }
 }
 
+std::string resultFileStem(const std::string& method)
+{
+  std::string stem = method;
+  std::replace(stem.begin(), stem.end(), '/', '_');
+  return stem;
+}
+
 void writeResults(const std::string& dir, const RunInfo& info, const std::vector<MethodRecords>& runs)
 {
   const std::vector<TargetRecord>* reference = nullptr;
@@ -460,7 +467,7 @@ void writeResults(const std::string& dir, const RunInfo& info, const std::vector
   std::string lines;
   int num_targets = 0;
   for (const auto& run : runs) {
-    writeBopCsv(dir + "/" + run.name + ".csv", run.records);
+    writeBopCsv(dir + "/" + resultFileStem(run.name) + ".csv", run.records);
     MethodSummary s = summarize(run.name, run.records, info.pr_top_k, reference);
     const auto prep = info.prepare_seconds.find(run.name);
     if (prep != info.prepare_seconds.end())

@@ -445,7 +445,7 @@ std::string recordsWithoutTimes(const fs::path& p)
 TEST(BenchApp, MergedShardsEqualOneRunWithTwoJobs)
 {
   const fs::path data = kData / "bop";
-  const std::string methods = "icp,ihf,pcl-ppf+icp:cap=400";
+  const std::string methods = "icp,ihf,ihf:verify=0:output_best=0,pcl-ppf+icp:cap=400";
   const std::string forests = (kData / "forests").string();
   fs::create_directories(forests);
   fs::copy_file(kData / "forest.ihf", kData / "forests/obj_000001.ihf", fs::copy_options::overwrite_existing);
@@ -466,7 +466,7 @@ TEST(BenchApp, MergedShardsEqualOneRunWithTwoJobs)
   const auto figures = {"recall", "f1_0.08", "\"targets\"", "failures"};
   EXPECT_EQ(linesWith(readFile(merged / "summary.json"), figures), linesWith(readFile(one / "summary.json"), figures));
   for (const char* f : {"summary.md", "pr_curves.png", "run.json", "command.txt", "icp.csv", "ihf.csv",
-                        "pcl-ppf+icp:cap=400.csv"})
+                        "ihf:verify=0:output_best=0.csv", "pcl-ppf+icp:cap=400.csv"})
     EXPECT_TRUE(fs::exists(merged / f)) << f;
   EXPECT_NE(readFile(one / "summary.md").find("2 job(s)"), std::string::npos);
 
@@ -497,7 +497,8 @@ TEST(BenchApp, FramesDepthRangeShardAndReferenceArgumentsAreChecked)
   EXPECT_NE(r.out.find("depths (100,200 mm)"), std::string::npos) << r.out;
   for (const std::vector<std::string>& bad :
        {std::vector<std::string>{"--shard", "2/2"}, {"--shard", "1"}, {"--depth-range", "800,700"},
-        {"--time-reference", "ihf"}, {"--jobs", "0"}, {"--methods", "pcl-ppf:nope=1"}}) {
+        {"--time-reference", "ihf"}, {"--jobs", "0"}, {"--methods", "pcl-ppf:nope=1"},
+        {"--methods", "ihf:nope=1"}}) {
     std::vector<std::string> a{"--dataset", data.string(), "--out", out.string(), "--methods", "icp"};
     a.insert(a.end(), bad.begin(), bad.end());
     r = run(kBench, a);

@@ -127,6 +127,9 @@ public:
   bool empty() const { return values_.empty(); }
   /** \brief The keys no number()/text() call has read. */
   std::vector<std::string> unread() const;
+  /** \brief Every key not read yet with its value, now marked read (a method that passes
+   *  its settings on, as the ihf methods pass them to hocp::setIhfOption). */
+  std::vector<std::pair<std::string, std::string>> takeUnread();
 
 private:
   std::map<std::string, std::string> values_;

@@ -78,6 +78,10 @@ struct MethodRecords {
   std::vector<TargetRecord> records;
 };
 
+/** \brief The file name a method's results take (<stem>.csv, overlays <stem>_scene...): its
+ *  name with every '/' (a forests=DIR setting) as '_'. */
+std::string resultFileStem(const std::string& method);
+
 /** \brief Writes every results file into `dir` (which exists): records.jsonl, run.json,
  *  summary.json, summary.md, <method>.csv and pr_curves.png, all computed from `runs`. */
 void writeResults(const std::string& dir, const RunInfo& info, const std::vector<MethodRecords>& runs);
