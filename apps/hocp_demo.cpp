@@ -142,7 +142,7 @@ int main(int argc, char** argv)
     std::vector<Eigen::Vector3f> eval_points;
     for (const auto& p : model.cloud->points)
       eval_points.emplace_back(p.x, p.y, p.z);
-    std::printf("%-16s %10s %9s %8s %10s %10s\n", "method", "ADD [mm]", "ADD/diam", "correct",
+    std::printf("%-22s %10s %9s %8s %10s %10s\n", "method", "ADD [mm]", "ADD/diam", "correct",
                 "train [s]", "time [ms]");
     for (const auto& name : methods) {
       auto method = eval::createMethod(name);
@@ -155,12 +155,12 @@ int main(int argc, char** argv)
       in.model = &model;
       const eval::MethodResult r = method->estimate(in);
       if (!r.ok) {
-        std::printf("%-16s %10s %9s %8s %10.2f %10.1f  (%s)\n", name.c_str(), "-", "-", "no",
+        std::printf("%-22s %10s %9s %8s %10.2f %10.1f  (%s)\n", name.c_str(), "-", "-", "no",
                     train_s, r.seconds * 1e3, r.error.c_str());
         continue;
       }
       const double err = eval::addError(eval_points, scene->object_pose, r.pose);
-      std::printf("%-16s %10.1f %9.3f %8s %10.2f %10.1f\n", name.c_str(), err * 1e3,
+      std::printf("%-22s %10.1f %9.3f %8s %10.2f %10.1f\n", name.c_str(), err * 1e3,
                   err / diameter, eval::isCorrect(err, diameter, 0.10) ? "yes" : "no", train_s,
                   r.seconds * 1e3);
     }

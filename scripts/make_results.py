@@ -232,9 +232,13 @@ def main():
     if os.path.exists(os.path.join(plain, "records.jsonl")):
         blocks["check_plain"] = method_table(plain, "check")
         out += ["## The plain scene (no distractors), check frames", "", blocks["check_plain"], ""]
+    tune_ihf = os.path.join(work, "tune_ihf_options")
+    if os.path.exists(os.path.join(tune_ihf, "records.jsonl")):
+        blocks["tune_ihf_options"] = method_table(tune_ihf, "tune", pair_with=("ihf",))
+        out += ["## ihf inference options (tune frames, default forests)", "", blocks["tune_ihf_options"], ""]
     rot = os.path.join(work, "tune_ppf_rot")
     if os.path.exists(os.path.join(rot, "records.jsonl")):
-        blocks["tune_ppf_rot"] = method_table(rot, "tune", pair_with=None)
+        blocks["tune_ppf_rot"] = method_table(rot, "tune", pair_with=("pcl-ppf+icp:rot=30",))
         out += ["## pcl-ppf rotation clustering threshold (tune frames)", "", blocks["tune_ppf_rot"], ""]
 
     cost = training_cost(a.forests or os.path.join(work, "forests"))
