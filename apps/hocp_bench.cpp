@@ -156,8 +156,10 @@ Args parseArgs(int argc, char** argv)
       throw BadArgs(std::string(argv[i]) + " needs a value");
     return argv[++i];
   };
+  std::vector<std::string> given; // the flags, for --merge
   for (int i = 1; i < argc; ++i) {
     const std::string f = argv[i];
+    given.push_back(f);
     if (f == "--help" || f == "-h") {
       usage(std::cout);
       std::exit(0);
@@ -238,8 +240,9 @@ Args parseArgs(int argc, char** argv)
       throw BadArgs("unknown argument '" + f + "'");
   }
   if (!a.merge_dirs.empty()) {
-    if (!a.dataset.empty() || !a.methods.empty())
-      throw BadArgs("--merge takes only OUT, the shard folders and --overwrite");
+    for (const std::string& f : given)
+      if (f != "--merge" && f != "--overwrite")
+        throw BadArgs("--merge takes only OUT, the shard folders and --overwrite, not " + f);
     return a;
   }
   if (a.dataset.empty())
@@ -254,10 +257,17 @@ Args parseArgs(int argc, char** argv)
     a.models = a.dataset + "/models";
   if (a.models_eval.empty())
     a.models_eval = a.dataset + "/models_eval";
-  std::set<std::string> seen;
-  for (const auto& m : a.methods)
+  std::set<std::string> seen, stems;
+  for (const auto& m : a.methods) {
     if (!seen.insert(m).second)
       throw BadArgs("--methods: '" + m + "' given twice");
+    const std::string stem = resultFileStem(m);
+    if (!stems.insert(stem).second)
+      throw BadArgs("--methods: '" + m + "' would write the same files as another method (" + stem + ".csv)");
+    if (stem.size() > 200) // a file name, with "_scene..._inst....png", stays under 255 bytes
+      throw BadArgs("--methods: '" + m + "' is too long for a file name (" + std::to_string(stem.size()) +
+                    " > 200 characters; give the forests folder a shorter path)");
+  }
   if (!a.time_reference.empty() && !seen.count(a.time_reference))
     throw BadArgs("--time-reference: '" + a.time_reference + "' is not one of --methods");
   if (a.time_reference.empty() && seen.count("ihf"))
@@ -402,9 +412,12 @@ void refuseToMix(const Args& args)
 int merge(const Args& args)
 {
   refuseToMix(args);
-  for (const auto& d : args.merge_dirs)
-    if (fs::equivalent(fs::absolute(d), fs::absolute(args.out)))
+  for (const auto& d : args.merge_dirs) {
+    if (!fs::is_directory(d))
+      throw Error("--merge: shard folder '" + d + "' is not a folder");
+    if (fs::exists(args.out) && fs::equivalent(d, args.out))
       throw Error("--merge: the output folder '" + args.out + "' is also a shard folder");
+  }
   auto [info, runs] = mergeShards(args.merge_dirs);
   info.command = args.command_line;
   Staging staging(args.out);
@@ -572,6 +585,7 @@ int run(const Args& args)
   run_info.selection = selectionOf(args);
   run_info.methods = args.methods;
   run_info.targets_total = all_targets.size();
+  run_info.targets_hash = targetsHash(all_targets);
   run_info.shard_index = args.shard_index;
   run_info.shard_count = args.shard_count;
   run_info.jobs = args.jobs;
@@ -598,11 +612,19 @@ int run(const Args& args)
           try {
             seconds = methods[mi]->prepare(objects.at(id).model);
           }
-          catch (const std::exception& e) {
+          catch (...) {
+            std::string what = "unknown error";
+            try {
+              throw;
+            }
+            catch (const std::exception& e) {
+              what = e.what();
+            }
+            catch (...) {
+            }
             const std::lock_guard<std::mutex> guard(lock);
             if (!failure)
-              failure = std::make_exception_ptr(
-                  Error("method " + name + ", object " + std::to_string(id) + ": " + e.what()));
+              failure = std::make_exception_ptr(Error("method " + name + ", object " + std::to_string(id) + ": " + what));
             next_object = ids.size();
             return;
           }
@@ -657,7 +679,7 @@ int run(const Args& args)
         in.model = &od.model;
         std::string line;
         for (std::size_t j = 0; j < methods.size(); ++j) {
-          const std::size_t mi = (index + j) % methods.size();
+          const std::size_t mi = (k + j) % methods.size(); // k: the place among this shard's targets
           TargetRecord rec;
           if (methods[mi]->concurrentEstimates())
             rec = measure(*methods[mi], in, t, index, od);

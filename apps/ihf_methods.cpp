@@ -100,7 +100,13 @@ void registerIhfMethods(std::shared_ptr<ForestSource> forests, const IhfOptions&
   // Settings after the name change the run's options for that method alone
   // ("ihf:verify=0:output_best=0"), and forests=DIR takes its forests from another folder,
   // so that configurations run side by side in one interleaved benchmark.
-  auto factory = [forests, base](const std::string& name, bool k0, bool icp) {
+  // One source per folder, so that methods of one folder load each forest once.
+  struct Sources {
+    std::mutex mutex;
+    std::map<std::string, std::shared_ptr<ForestSource>> by_dir;
+  };
+  auto sources = std::make_shared<Sources>();
+  auto factory = [forests, base, sources](const std::string& name, bool k0, bool icp) {
     return eval::MethodFactory([=](eval::MethodOptions& o) -> std::unique_ptr<eval::RegistrationMethod> {
       const std::string dir = o.text("forests", "");
       IhfOptions options = base;
@@ -108,7 +114,14 @@ void registerIhfMethods(std::shared_ptr<ForestSource> forests, const IhfOptions&
         setIhfOption(options, key, value); // names the key it does not know
       if (k0)
         options.iterations = 0; // ihf-k0 is the initial registration whatever is asked
-      auto source = dir.empty() ? forests : std::make_shared<ForestSource>(dir);
+      std::shared_ptr<ForestSource> source = forests;
+      if (!dir.empty()) {
+        std::lock_guard<std::mutex> lock(sources->mutex);
+        auto& s = sources->by_dir[dir];
+        if (!s)
+          s = std::make_shared<ForestSource>(dir);
+        source = s;
+      }
       return std::make_unique<IhfMethod>(name, options, icp, source);
     });
   };

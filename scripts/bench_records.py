@@ -59,6 +59,11 @@ def percentile(values, q):
     return v[lo] + (pos - lo) * (v[hi] - v[lo])
 
 
+def score(v):
+    """A score that is not a number (null in the records) ranks as 0, as in report.cpp."""
+    return v if v is not None and math.isfinite(v) else 0.0
+
+
 def pr_curve(records, top_k=1, z=0.08):
     """[(score, precision, recall)] and the maximum F1, as eval::prCurve."""
     hyps = []
@@ -67,10 +72,10 @@ def pr_curve(records, top_k=1, z=0.08):
             continue
         k = min(max(top_k, 1), len(r["hypotheses"]))
         if k == 0:
-            hyps.append((r["score"], i, correct(r, z)))
+            hyps.append((score(r["score"]), i, correct(r, z)))
         for h in r["hypotheses"][:k]:
             e = h["error_m"] if h["error_m"] is not None else math.inf
-            hyps.append((h["score"], i, e <= z * r["diameter"]))
+            hyps.append((score(h["score"]), i, e <= z * r["diameter"]))
     hyps.sort(key=lambda h: -h[0])  # stable, as std::stable_sort
     n = len(records)
     points, best = [], 0.0

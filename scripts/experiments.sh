@@ -201,6 +201,14 @@ if [ ! -f "$WORK/tune_ppf_rot/summary.json" ]; then
       --overwrite > "$WORK/tune_ppf_rot.log" 2>&1
 fi
 
+# 5a'. ihf's inference options on the tune frames with the default forests (one run).
+if [ ! -f "$WORK/tune_ihf_options/summary.json" ]; then
+  log "ihf inference options on the tune frames"
+  "$BIN/hocp_bench" --dataset "$WORK/lmo_dev" --forests "$FORESTS" --frames tune --jobs "$JOBS" \
+      --methods ihf,ihf-k0,ihf:output_best=0,ihf:stride=4,ihf:verify=0,ihf:depth_gate=0,ihf:silhouette_mask=1 \
+      --out "$WORK/tune_ihf_options" --overwrite > "$WORK/tune_ihf_options.log" 2>&1
+fi
+
 # 5b. The paper's configuration forests (g = 1/2, the paper window, all seven rolls).
 PAPER_FORESTS=${HOCP_PAPER_FORESTS:-$WORK/forests_paper}
 : > "$jobs_file"
@@ -217,7 +225,7 @@ xargs -P "$JOBS" -L 1 bash -c 'train_one "$@"' _ < "$jobs_file"
 # additions one by one, and the paper's whole configuration (its own forests).
 PAPER="output_best=0:silhouette_mask=0"
 CHECK_METHODS=ihf-k0,ihf,ihf+icp,icp,pcl-ppf,pcl-ppf+icp,cv-ppf,cv-ppf+icp,cv-ppf+pcl-icp,fpfh-sac+icp
-CHECK_METHODS+=,pcl-ppf+icp:cap=400,cv-ppf:step=0.08,cv-ppf+icp:icp_scene=crop,fpfh-sac+icp:maxcorr=1:randomness=3
+CHECK_METHODS+=,pcl-ppf+icp:cap=400:rot=30,cv-ppf:step=0.08,cv-ppf+icp:step=0.08:icp_scene=crop,fpfh-sac+icp:maxcorr=1:randomness=3
 CHECK_METHODS+=,ihf:$PAPER:verify=0:depth_gate=0,ihf:$PAPER:verify=0,ihf:$PAPER
 CHECK_METHODS+=,ihf-k0:forests=$PAPER_FORESTS:$PAPER:verify=0:depth_gate=0,ihf:forests=$PAPER_FORESTS:$PAPER:verify=0:depth_gate=0
 check_run() { # out dataset

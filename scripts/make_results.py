@@ -38,11 +38,11 @@ def records(folder, method, half):
     return br.frames(by_method.get(method, []), half)
 
 
-def stats(recs):
+def stats(recs, top_k=1):
     """Recall, F1 (and its PR curve), median time of a set of records (None if empty)."""
     if not recs:
         return None
-    points, f1 = br.pr_curve(recs)
+    points, f1 = br.pr_curve(recs, top_k)
     return {"n": len(recs),
             "r10": sum(br.correct(r, 0.10) for r in recs) / len(recs),
             "r08": sum(br.correct(r, 0.08) for r in recs) / len(recs),
@@ -273,11 +273,12 @@ def method_table(folder, half, pair_with=("ihf", "pcl-ppf+icp"), keep=None):
             + "recall_0.10 visib <0.5 | 0.5-0.8 | >=0.8 |"
             + "".join(f" vs {m}: right / wrong |" for m in pairs))
     lines = [head, "|" + "---|" * (head.count("|") - 1)]
+    k = run_info["pr_top_k"]
     for m, r in recs.items():
-        s = stats(r)
+        s = stats(r, k)
         if not s:
             continue
-        vis = {b: stats([x for x in r if br.visibility_bin(x["visib_fract"]) == b]) for b in br.VISIBILITY_BINS}
+        vis = {b: stats([x for x in r if br.visibility_bin(x["visib_fract"]) == b], k) for b in br.VISIBILITY_BINS}
         cells = [m, str(s["n"]), fmt(s["r10"]), fmt(s["r08"]), fmt(s["f1"]), fmt(s["ms"], 0), fmt(s["ms90"], 0)]
         if ref:
             cells.append(fmt(br.time_ratio_median(r, ref), 2))
@@ -303,7 +304,7 @@ def headline(folder):
     near = {m: br.depth_range(r, 715, 785) for m, r in recs.items()}
     lines = ["| method | targets at 715-785 mm | recall_0.10 | F1_0.08 |", "|---|---|---|---|"]
     for m, r in near.items():
-        s = stats(r)
+        s = stats(r, run_info["pr_top_k"])
         lines.append(f"| {m} | {len(r)} | {fmt(s and s['r10'])} | {fmt(s and s['f1'])} |")
     tables["check_depth_protocol"] = "\n".join(lines)
     prep = run_info["prepare_seconds"]

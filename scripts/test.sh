@@ -9,5 +9,10 @@ bash scripts/install_deps.sh
 bash scripts/build.sh
 (cd build && ctest --output-on-failure --timeout 900 -j "$(nproc)")
 bash test/consumer/run.sh build
-HOCP_BIN=$PWD/build/bin bash scripts/slurm/local_cluster_check.sh
+# The Slurm check starts daemons of its own and needs root (CI runs as root).
+if [ "$(id -u)" -eq 0 ]; then
+  HOCP_BIN=$PWD/build/bin bash scripts/slurm/local_cluster_check.sh
+else
+  echo "[test] the Slurm check (scripts/slurm/local_cluster_check.sh) was not run: it needs root"
+fi
 bash scripts/sanitize.sh ci

@@ -357,8 +357,9 @@ TEST(Baselines, IcpFromSmallPerturbation)
 
 // PCL 1.13's PPFRegistration returns only its top-voted cluster; the table in the crop
 // competes for it. At the default (model and scene both at 0.05 d) it recovers the object
-// alone in the crop; on the table, this scene's top cluster is the table at the default
-// (0.70 d when measured) and the object with the model capped at 400 points, so the table
+// alone in the crop; on the table, this scene's top cluster was the table at that sampling
+// (0.70 d, measured with 30-degree clustering) and the object with the model capped at 400
+// points, so the table
 // case checks the capped setting, and the benchmark measures both (doc/eval.md).
 TEST(Baselines, PclPpfPlusIcpFromScratch)
 {
@@ -483,7 +484,7 @@ namespace {
 /** Records with the cases the definitions must agree on: failures, equal scores (one a
  *  right pose and one a wrong), an error a hair above 0.10 diameter, every visibility bin,
  *  several hypotheses per target. Times grow with the index, and `slower` scales them. */
-std::vector<TargetRecord> craftedRecords(double slower = 1.0)
+std::vector<TargetRecord> craftedRecords(double slower = 1.0, int variant = 0)
 {
   std::vector<TargetRecord> recs;
   const double d = 0.2;
@@ -499,16 +500,18 @@ std::vector<TargetRecord> craftedRecords(double slower = 1.0)
     r.target.bbox_obj = {10 * i, 20, 40, 50};
     r.target.box = {10 * i - 4, 15, 48, 60};
     r.diameter = d;
-    r.result.ok = i % 5 != 4;
+    r.result.ok = (i + variant) % 5 != 4;
     r.result.pose = makePose({1, 0, 0}, 0.01 * i, {0.01 * i, -0.02, 0.7});
-    r.result.score = i == 3 || i == 6 ? 0.5 : 1.0 / (1.0 + i); // 3 (right) and 6 (wrong) tie
+    r.result.score = i == 3 || i == 6 ? 0.5 : 1.0 / (1.0 + ((i + variant) % 12)); // 3 (right) and 6 (wrong) tie
+    if (i == 9)
+      r.result.score = std::numeric_limits<double>::quiet_NaN(); // ranks as 0, in memory as after a round trip
     r.result.seconds = slower * (0.01 + 0.001 * i);
     // Errors: right, wrong, and one just above the 0.10 threshold (0.1000001 d).
-    const double e = i == 7 ? 0.1000001 * d : (i % 2 ? 0.05 * d : 0.12 * d) * (i == 6 ? 2 : 1);
+    const double e = i == 7 ? 0.1000001 * d : ((i + variant) % 2 ? 0.05 * d : 0.12 * d) * (i == 6 ? 2 : 1);
     r.error = r.result.ok ? e : std::numeric_limits<double>::infinity();
     if (r.result.ok)
       for (int h = 0; h < 3; ++h) {
-        r.result.hypotheses.push_back({r.result.pose, r.result.score - 0.01 * h});
+        r.result.hypotheses.push_back({r.result.pose, (i == 9 ? 0.3 : r.result.score) - 0.01 * h});
         r.hyp_errors.push_back(h == 0 ? r.error : 0.01 * d * h);
       }
     recs.push_back(r);
@@ -560,7 +563,7 @@ TEST(Records, RoundTripAtFullPrecision)
 {
   const fs::path dir = freshDir("roundtrip");
   const auto recs = craftedRecords();
-  writeResults(dir.string(), craftedInfo(), {{"a", recs}, {"b", craftedRecords(3.0)}});
+  writeResults(dir.string(), craftedInfo(), {{"a", recs}, {"b", craftedRecords(3.0, 1)}});
   const auto back = readRecords((dir / "records.jsonl").string());
   ASSERT_EQ(back.size(), 2u);
   EXPECT_EQ(back[0].name, "a");
@@ -573,7 +576,10 @@ TEST(Records, RoundTripAtFullPrecision)
     EXPECT_TRUE(x.target.gt_pose.matrix() == y.target.gt_pose.matrix());
     EXPECT_TRUE(x.result.pose.matrix() == y.result.pose.matrix());
     EXPECT_EQ(x.result.ok, y.result.ok);
-    EXPECT_EQ(x.result.score, y.result.score);
+    if (std::isfinite(x.result.score))
+      EXPECT_EQ(x.result.score, y.result.score);
+    else
+      EXPECT_TRUE(std::isnan(y.result.score)); // written as null, ranked as 0
     EXPECT_EQ(x.result.seconds, y.result.seconds);
     EXPECT_EQ(x.error, y.error); // +inf for the failures
     EXPECT_EQ(x.hyp_errors, y.hyp_errors);
@@ -596,7 +602,7 @@ TEST(Records, ThePythonReportComputesTheSameFiguresAsTheSummary)
 {
   for (int top_k : {1, 3}) {
     const fs::path dir = freshDir("python" + std::to_string(top_k));
-    writeResults(dir.string(), craftedInfo(top_k), {{"a", craftedRecords()}, {"b", craftedRecords(3.0)}});
+    writeResults(dir.string(), craftedInfo(top_k), {{"a", craftedRecords()}, {"b", craftedRecords(3.0, 1)}});
     const std::string cmd = "python3 '" + std::string(HOCP_SCRIPTS_DIR) + "/bench_records.py' verify '" +
                             dir.string() + "' > '" + (dir / "verify.txt").string() + "' 2>&1";
     const int rc = std::system(cmd.c_str());
@@ -620,7 +626,7 @@ TEST(Records, MergedShardsEqualOneRun)
 {
   const fs::path whole = freshDir("whole"), s0 = freshDir("shard0"), s1 = freshDir("shard1"),
                  s2 = freshDir("shard2"), merged = freshDir("merged");
-  const auto a = craftedRecords(), b = craftedRecords(3.0);
+  const auto a = craftedRecords(), b = craftedRecords(3.0, 1);
   writeResults(whole.string(), craftedInfo(), {{"a", a}, {"b", b}});
   // Three shards: index % 3.
   const fs::path shard_dirs[] = {s0, s1, s2};
@@ -628,6 +634,9 @@ TEST(Records, MergedShardsEqualOneRun)
     RunInfo info = craftedInfo();
     info.shard_index = k;
     info.shard_count = 3;
+    info.prepare_seconds["a"][1] = 10.0 * (k + 1); // every shard prepared object 1
+    if (k == 2)
+      info.prepare_seconds["a"][3] = 7.0;        // one shard alone prepared object 3
     std::vector<TargetRecord> sa, sb;
     for (std::size_t i = 0; i < a.size(); ++i)
       if (int(i % 3) == k) {
@@ -637,6 +646,10 @@ TEST(Records, MergedShardsEqualOneRun)
     writeResults(shard_dirs[k].string(), info, {{"a", sa}, {"b", sb}});
   }
   auto [info, runs] = mergeShards({s2.string(), s0.string(), s1.string()}); // any order
+  // Preparation: the mean over the shards that prepared the object.
+  EXPECT_DOUBLE_EQ(info.prepare_seconds.at("a").at(1), 20.0);
+  EXPECT_DOUBLE_EQ(info.prepare_seconds.at("a").at(3), 7.0);
+  info.prepare_seconds.clear(); // (the one run above prepared nothing)
   writeResults(merged.string(), info, runs);
   EXPECT_EQ(slurp(merged / "records.jsonl"), slurp(whole / "records.jsonl"));
   EXPECT_EQ(slurp(merged / "a.csv"), slurp(whole / "a.csv"));

@@ -31,8 +31,9 @@ namespace {
 
 constexpr float kAngleStep = float(2.0 * M_PI / 29.0); // 0.216661558 rad, ASan-clean
 constexpr std::size_t kMinScenePoints = 20;
-// Measured on the tune frames (doc/results.md, "Fair baselines"): 12, 20 and 30 degrees.
-constexpr double kDefaultRotationDeg = 30;
+// 12, 20 and 30 degrees measured on the tune frames (doc/results.md, "Defaults on the tune
+// frames"): 12 was the best, by one target over 30 (within noise, as 20).
+constexpr double kDefaultRotationDeg = 12;
 
 struct PpfSettings {
   double leaf = 0.05;           ///< diameters
@@ -90,7 +91,6 @@ public:
 protected:
   void train(const ObjectModel& model) override
   {
-    pcl::console::setVerbosityLevel(pcl::console::L_ERROR); // PPF prints INFO per call
     auto trained = sharedModels().get(model, settings_.trainingKey(), [&] { return trainPpf(model, settings_); });
     const auto lock = preparationLock();
     models_[model.obj_id] = std::move(trained);
@@ -150,6 +150,9 @@ private:
 
 std::unique_ptr<RegistrationMethod> makePclPpfMethod(bool icp, MethodOptions& o)
 {
+  // PPF prints INFO on every call. Set here, when the method is made, not in train(),
+  // which runs in parallel threads beside PCL code that reads the level.
+  pcl::console::setVerbosityLevel(pcl::console::L_ERROR);
   PpfSettings s;
   s.leaf = o.number("leaf", s.leaf);
   const double cap = o.number("cap", 0);

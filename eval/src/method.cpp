@@ -156,6 +156,12 @@ MethodResult RegistrationMethod::estimate(const MethodInput& input)
       r.ok = false;
       r.error = "non-finite pose";
     }
+    // A score that is not a number ranks as 0 (it cannot be ordered).
+    if (!std::isfinite(r.score))
+      r.score = 0;
+    for (auto& h : r.hypotheses)
+      if (!std::isfinite(h.score))
+        h.score = 0;
     if (r.ok && r.hypotheses.empty())
       r.hypotheses.push_back({r.pose, r.score});
   }

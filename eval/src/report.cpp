@@ -7,14 +7,24 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <iomanip>
 #include <limits>
 #include <set>
+#include <tuple>
 #include <sstream>
 
 namespace hocp::eval {
+
+namespace {
+
+/** A score that is not a number ranks as 0, as it reads back from records.jsonl (null). */
+double rankable(double score) { return std::isfinite(score) ? score : 0.0; }
+
+} // namespace
 
 Stats computeStats(const std::vector<TargetRecord>& records, int pr_top_k)
 {
@@ -32,9 +42,9 @@ Stats computeStats(const std::vector<TargetRecord>& records, int pr_top_k)
     const std::size_t k = std::min<std::size_t>(std::size_t(std::max(pr_top_k, 1)),
                                                 r.result.hypotheses.size());
     if (k == 0)
-      hyps.push_back({int(i), r.result.score, isCorrect(r.error, r.diameter, 0.08)});
+      hyps.push_back({int(i), rankable(r.result.score), isCorrect(r.error, r.diameter, 0.08)});
     for (std::size_t h = 0; h < k; ++h)
-      hyps.push_back({int(i), r.result.hypotheses[h].score,
+      hyps.push_back({int(i), rankable(r.result.hypotheses[h].score),
                       h < r.hyp_errors.size() && isCorrect(r.hyp_errors[h], r.diameter, 0.08)});
   }
   s.recall_010 = recall(errors, diameters, 0.10);
@@ -150,6 +160,13 @@ double numberOrInf(const nlohmann::json& v)
   return v.is_null() ? std::numeric_limits<double>::infinity() : v.get<double>();
 }
 
+/** A score written as null (not a number) reads back as NaN, so that it is written again
+ *  as null and ranks as 0 (rankable()) either way. */
+double scoreFrom(const nlohmann::json& v)
+{
+  return v.is_null() ? std::numeric_limits<double>::quiet_NaN() : v.get<double>();
+}
+
 nlohmann::json runInfoJson(const RunInfo& info)
 {
   nlohmann::json prep = nlohmann::json::object();
@@ -164,6 +181,7 @@ nlohmann::json runInfoJson(const RunInfo& info)
           {"selection", info.selection},
           {"methods", info.methods},
           {"targets_total", info.targets_total},
+          {"targets_hash", info.targets_hash},
           {"shard", {info.shard_index, info.shard_count}},
           {"jobs", info.jobs},
           {"pr_top_k", info.pr_top_k},
@@ -394,11 +412,11 @@ std::vector<MethodRecords> readRecords(const std::string& path)
       r.result.ok = j.at("ok").get<bool>();
       r.result.error = j.at("fault").get<std::string>();
       r.result.pose = poseFrom(j.at("pose"));
-      r.result.score = j.at("score").is_null() ? 0.0 : j.at("score").get<double>();
+      r.result.score = scoreFrom(j.at("score"));
       r.result.seconds = j.at("seconds").get<double>();
       r.error = numberOrInf(j.at("error_m"));
       for (const auto& h : j.at("hypotheses")) {
-        r.result.hypotheses.push_back({poseFrom(h.at("pose")), h.at("score").is_null() ? 0.0 : h.at("score").get<double>()});
+        r.result.hypotheses.push_back({poseFrom(h.at("pose")), scoreFrom(h.at("score"))});
         r.hyp_errors.push_back(numberOrInf(h.at("error_m")));
       }
       const std::string method = j.at("method").get<std::string>();
@@ -429,6 +447,7 @@ RunInfo readRunInfo(const std::string& path)
     info.selection = j.at("selection").get<std::string>();
     info.methods = j.at("methods").get<std::vector<std::string>>();
     info.targets_total = j.at("targets_total").get<std::size_t>();
+    info.targets_hash = j.at("targets_hash").get<std::string>();
     info.shard_index = j.at("shard").at(0).get<int>();
     info.shard_count = j.at("shard").at(1).get<int>();
     info.jobs = j.at("jobs").get<int>();
@@ -448,6 +467,25 @@ RunInfo readRunInfo(const std::string& path)
   catch (const std::exception& e) {
     throw Error("'" + path + "': not a hocp_bench run.json (" + e.what() + ")");
   }
+}
+
+std::string targetsHash(const std::vector<Target>& targets)
+{
+  std::uint64_t h = 0x9e3779b97f4a7c15ull;
+  auto mix = [&](std::uint64_t v) { h = splitmix64(h ^ v); };
+  for (const auto& t : targets) {
+    for (int v : {t.scene_id, t.im_id, t.obj_id, t.instance, t.box.x, t.box.y, t.box.width, t.box.height})
+      mix(std::uint64_t(std::int64_t(v)));
+    for (int i = 0; i < 16; ++i) {
+      const double x = t.gt_pose.matrix()(i / 4, i % 4);
+      std::uint64_t bits = 0;
+      std::memcpy(&bits, &x, sizeof bits);
+      mix(bits);
+    }
+  }
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
+  return buf;
 }
 
 std::string resultFileStem(const std::string& method)
@@ -491,6 +529,7 @@ std::pair<RunInfo, std::vector<MethodRecords>> mergeShards(const std::vector<std
   RunInfo merged;
   std::vector<MethodRecords> runs;
   std::set<int> seen_shards;
+  std::map<std::string, std::map<int, int>> prepared_by; // shards that prepared each object
   double load_sum = 0;
   for (std::size_t k = 0; k < dirs.size(); ++k) {
     const std::string& dir = dirs[k];
@@ -514,7 +553,8 @@ std::pair<RunInfo, std::vector<MethodRecords>> mergeShards(const std::vector<std
         throw differs("datasets");
       if (info.methods != merged.methods)
         throw differs("methods");
-      if (info.selection != merged.selection || info.targets_total != merged.targets_total)
+      if (info.selection != merged.selection || info.targets_total != merged.targets_total ||
+          info.targets_hash != merged.targets_hash)
         throw differs("target selections");
       if (info.shard_count != merged.shard_count)
         throw differs("shard counts");
@@ -528,10 +568,13 @@ std::pair<RunInfo, std::vector<MethodRecords>> mergeShards(const std::vector<std
     merged.load_max = std::max(merged.load_max, info.load_max);
     load_sum += info.load_mean;
     merged.merged_from.push_back(dir);
-    // Preparation is paid by every shard: the merged figure is the mean.
+    // Preparation is paid by every shard that has the object: the merged figure is the
+    // mean over those shards.
     for (const auto& [m, per_obj] : info.prepare_seconds)
-      for (const auto& [obj, sec] : per_obj)
-        merged.prepare_seconds[m][obj] += sec / double(dirs.size());
+      for (const auto& [obj, sec] : per_obj) {
+        merged.prepare_seconds[m][obj] += sec;
+        ++prepared_by[m][obj];
+      }
     for (auto& mr : records) {
       auto it = std::find_if(runs.begin(), runs.end(), [&](const MethodRecords& x) { return x.name == mr.name; });
       if (it == runs.end())
@@ -561,6 +604,18 @@ std::pair<RunInfo, std::vector<MethodRecords>> mergeShards(const std::vector<std
       throw Error("merge: method '" + run.name + "' has " + std::to_string(run.records.size()) + " of " +
                   std::to_string(merged.targets_total) + " targets");
   }
+  for (auto& [m, per_obj] : merged.prepare_seconds)
+    for (auto& [obj, sec] : per_obj)
+      sec /= double(prepared_by[m][obj]);
+  // Every method's record i is the same target.
+  for (std::size_t i = 0; i < merged.targets_total; ++i)
+    for (const auto& run : runs) {
+      const Target &a = runs.front().records[i].target, &b = run.records[i].target;
+      if (std::tie(a.scene_id, a.im_id, a.instance) != std::tie(b.scene_id, b.im_id, b.instance))
+        throw Error("merge: target " + std::to_string(i) + " is scene " + std::to_string(a.scene_id) + " image " +
+                    std::to_string(a.im_id) + " for " + runs.front().name + " but image " + std::to_string(b.im_id) +
+                    " for " + run.name);
+    }
   merged.shard_index = 0;
   merged.shard_count = 1;
   merged.load_mean = load_sum / double(dirs.size());

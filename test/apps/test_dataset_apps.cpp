@@ -445,7 +445,8 @@ std::string recordsWithoutTimes(const fs::path& p)
 TEST(BenchApp, MergedShardsEqualOneRunWithTwoJobs)
 {
   const fs::path data = kData / "bop";
-  const std::string methods = "icp,ihf,ihf:verify=0:output_best=0,pcl-ppf+icp:cap=400";
+  // fpfh-sac+icp runs under the bench's lock (std::rand), beside the others' threads.
+  const std::string methods = "icp,ihf,ihf:verify=0:output_best=0,pcl-ppf+icp:cap=400,fpfh-sac+icp";
   const std::string forests = (kData / "forests").string();
   fs::create_directories(forests);
   fs::copy_file(kData / "forest.ihf", kData / "forests/obj_000001.ihf", fs::copy_options::overwrite_existing);

@@ -57,6 +57,7 @@ struct RunInfo {
   std::string selection;                ///< what chose the targets (frames, objects, depth range, seed...)
   std::vector<std::string> methods;     ///< in the order given
   std::size_t targets_total = 0;        ///< targets of the whole run (every shard)
+  std::string targets_hash;             ///< targetsHash() of the whole target list
   int shard_index = 0, shard_count = 1; ///< this part of the targets: index % count == shard_index
   int jobs = 1;                         ///< parallel targets
   int pr_top_k = 1;                     ///< hypotheses per target in the PR curve
@@ -77,6 +78,11 @@ struct MethodRecords {
   std::string name;                 ///< the method's name as given
   std::vector<TargetRecord> records;
 };
+
+/** \brief A hash (16 hex digits) of a target list: ids, instances, boxes and ground-truth
+ *  poses, so that shards of runs on different data (a dataset rendered again in place)
+ *  are not merged. */
+std::string targetsHash(const std::vector<Target>& targets);
 
 /** \brief The file name a method's results take (<stem>.csv, overlays <stem>_scene...): its
  *  name with every '/' (a forests=DIR setting) as '_'. */
