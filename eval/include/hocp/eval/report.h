@@ -58,7 +58,9 @@ struct RunInfo {
   std::vector<std::string> methods;     ///< in the order given
   std::size_t targets_total = 0;        ///< targets of the whole run (every shard)
   std::string targets_hash;             ///< targetsHash() of the whole target list
+  ///@{
   int shard_index = 0, shard_count = 1; ///< this part of the targets: index % count == shard_index
+  ///@}
   int jobs = 1;                         ///< parallel targets
   int pr_top_k = 1;                     ///< hypotheses per target in the PR curve
   std::string time_reference;           ///< method the time ratios divide by ("" none)
@@ -76,7 +78,7 @@ struct RunInfo {
 /** \brief The results of one method over a run's targets, ordered by TargetRecord::index. */
 struct MethodRecords {
   std::string name;                 ///< the method's name as given
-  std::vector<TargetRecord> records;
+  std::vector<TargetRecord> records; ///< one per target
 };
 
 /** \brief A hash (16 hex digits) of a target list: ids, instances, boxes and ground-truth
@@ -84,12 +86,12 @@ struct MethodRecords {
  *  are not merged. */
 std::string targetsHash(const std::vector<Target>& targets);
 
-/** \brief The file name a method's results take (<stem>.csv, overlays <stem>_scene...): its
+/** \brief The file name a method's results take (STEM.csv, overlays STEM_scene...): its
  *  name with every '/' (a forests=DIR setting) as '_'. */
 std::string resultFileStem(const std::string& method);
 
 /** \brief Writes every results file into `dir` (which exists): records.jsonl, run.json,
- *  summary.json, summary.md, <method>.csv and pr_curves.png, all computed from `runs`. */
+ *  summary.json, summary.md, METHOD.csv and pr_curves.png, all computed from `runs`. */
 void writeResults(const std::string& dir, const RunInfo& info, const std::vector<MethodRecords>& runs);
 
 /** \brief One line of records.jsonl: the record at full precision (poses as 16 numbers,
