@@ -69,7 +69,7 @@ def paired(recs, base):
     """Targets correct (recall_0.10) here but not in `base`, the reverse, and the two-sided
     sign-test p of that split: is the difference more than the targets' spread?"""
     wins, losses, p = br.paired(recs, base)
-    return f"{wins} / {losses} (p {'< 0.001' if p < 0.001 else f'{p:.2f}'})"
+    return f"{wins} / {losses} (p {'< 0.001' if p < 0.001 else f'{p:.3f}' if p < 0.01 else f'{p:.2f}'})"
 
 
 def study_table(work, rows, paper, caption, method="ihf", base=None):
