@@ -722,13 +722,10 @@ int run(const Args& args)
   run_info.load_mean = done ? load_sum / double(done) : run_info.load_start;
   run_info.load_max = load_max;
   run_info.wall_seconds = std::chrono::duration<double>(Clock::now() - t_start).count();
-  writeResults(stage.string(), run_info, runs);
-  for (const auto& r : runs) {
-    const MethodSummary s = summarize(r.name, r.records, args.pr_top_k);
+  for (const MethodSummary& s : writeResults(stage.string(), run_info, runs))
     std::printf("[%s] recall@0.10 %.3f, recall@0.08 %.3f, F1@0.08 %.3f, median %.0f ms, p90 %.0f ms, %d failed\n",
-                r.name.c_str(), s.all.recall_010, s.all.recall_008, s.all.f1_008, s.all.ms_median, s.all.ms_p90,
+                s.name.c_str(), s.all.recall_010, s.all.recall_008, s.all.f1_008, s.all.ms_median, s.all.ms_p90,
                 s.failures);
-  }
   writeStringAtomically((stage / "command.txt").string(), args.command_line + "\n"); // how to rerun it
   staging.commit(args.overwrite);
   if (args.overlays > 0)

@@ -495,7 +495,8 @@ std::string resultFileStem(const std::string& method)
   return stem;
 }
 
-void writeResults(const std::string& dir, const RunInfo& info, const std::vector<MethodRecords>& runs)
+std::vector<MethodSummary> writeResults(const std::string& dir, const RunInfo& info,
+                                        const std::vector<MethodRecords>& runs)
 {
   const std::vector<TargetRecord>* reference = nullptr;
   for (const auto& run : runs)
@@ -520,6 +521,7 @@ void writeResults(const std::string& dir, const RunInfo& info, const std::vector
   writeSummaryMarkdown(dir + "/summary.md", info, num_targets, summaries);
   writePrCurvesPng(dir + "/pr_curves.png", summaries);
   writeSummaryJson(dir + "/summary.json", info, num_targets, summaries); // last: it says the set is whole
+  return summaries;
 }
 
 std::pair<RunInfo, std::vector<MethodRecords>> mergeShards(const std::vector<std::string>& dirs)

@@ -91,8 +91,9 @@ std::string targetsHash(const std::vector<Target>& targets);
 std::string resultFileStem(const std::string& method);
 
 /** \brief Writes every results file into `dir` (which exists): records.jsonl, run.json,
- *  summary.json, summary.md, METHOD.csv and pr_curves.png, all computed from `runs`. */
-void writeResults(const std::string& dir, const RunInfo& info, const std::vector<MethodRecords>& runs);
+ *  summary.json, summary.md, METHOD.csv and pr_curves.png, all computed from `runs`.
+ *  \return the methods' summaries it wrote. */
+std::vector<MethodSummary> writeResults(const std::string& dir, const RunInfo& info, const std::vector<MethodRecords>& runs);
 
 /** \brief One line of records.jsonl: the record at full precision (poses as 16 numbers,
  *  errors in metres and diameters, +inf as null). */
