@@ -23,8 +23,19 @@ add_executable(hocp_check_dataset hocp_check_dataset.cpp)
 target_link_libraries(hocp_check_dataset PRIVATE HoCP::eval opencv_core opencv_imgproc
                       opencv_imgcodecs hocp_build_flags)
 # Benchmark runner (doc/benchmark.md): every method on every target, results files.
+# The build id (build_id.h) is regenerated at every build; its source changes only with
+# the tree's git describe.
+set(HOCP_BUILD_ID_SOURCE ${CMAKE_CURRENT_BINARY_DIR}/build_id.cpp)
+add_custom_target(hocp_build_id
+  COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR} -DOUT=${HOCP_BUILD_ID_SOURCE}
+          -DVERSION=${PROJECT_VERSION} -P ${PROJECT_SOURCE_DIR}/cmake/HoCPBuildId.cmake
+  BYPRODUCTS ${HOCP_BUILD_ID_SOURCE}
+  COMMENT "build id (git describe)")
+add_library(hocp_app_build_id STATIC ${HOCP_BUILD_ID_SOURCE})
+target_include_directories(hocp_app_build_id PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+add_dependencies(hocp_app_build_id hocp_build_id)
 add_executable(hocp_bench hocp_bench.cpp)
-target_link_libraries(hocp_bench PRIVATE HoCP::eval hocp_app_overlay hocp_build_flags)
+target_link_libraries(hocp_bench PRIVATE HoCP::eval hocp_app_overlay hocp_app_build_id hocp_build_flags)
 if(TARGET hocp_ihf_methods)
   target_link_libraries(hocp_bench PRIVATE hocp_ihf_methods)
   target_compile_definitions(hocp_bench PRIVATE HOCP_BENCH_WITH_IHF)

@@ -1,14 +1,17 @@
 // hocp_bench: every registration method on every target of a BOP-format dataset, with the
 // results files of doc/benchmark.md ("Results files"): summary.json, <method>.csv (BOP
-// results format), pr_curves.png and summary.md, each written atomically.
+// results format), pr_curves.png and summary.md, each written atomically. Finished targets
+// go to a progress log as the run goes, so that a stopped run continues with --resume.
 #include <hocp/eval/bop.h>
 #include <hocp/eval/method.h>
 #include <hocp/eval/metrics.h>
+#include <hocp/eval/progress.h>
 #include <hocp/eval/report.h>
 #include <hocp/eval/targets.h>
 #include <hocp/render/atomic_file.h>
 #include <hocp/render/pcl_conversions.h>
 
+#include "build_id.h"
 #include "cli.h"
 #include "overlay.h"
 
@@ -16,6 +19,7 @@
 #include "ihf_methods.h"
 #endif
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <exception>
@@ -48,7 +52,7 @@ void usage(std::ostream& os)
         "                  [--objects 1,5] [--frames tune|check|all|3,8,...] [--depth-range MIN,MAX]\n"
         "                  [--max-targets N] [--seed N] [--pr-top-k K] [--time-reference NAME]\n"
         "                  [--jobs N] [--shard I/N] [--forests DIR] [--ihf-options k=v,...]\n"
-        "                  [--overlays N] [--overwrite]\n"
+        "                  [--overlays N] [--overwrite] [--resume]\n"
         "       hocp_bench --merge OUT DIR... [--overwrite]\n"
         "  Runs every method on every target (instances with visib_fract >= 0.1 in the\n"
         "  chosen frames, coarse box = bbox_obj +10% per side, seeded shift <= 5%), the methods\n"
@@ -79,6 +83,9 @@ void usage(std::ostream& os)
         "                 the error in the title (default 0: none)\n"
         "  --overwrite    replace the results of an earlier run in DIR (they are removed\n"
         "                 only once the new run has succeeded; nothing else is touched)\n"
+        "  --resume       continue the run that was stopped in DIR (killed, out of time, or a\n"
+        "                 target that failed): the targets it finished are kept, the others\n"
+        "                 run; the same arguments are needed (--jobs may differ)\n"
         "  methods (a method's settings follow its name: pcl-ppf+icp:rot=20:cap=400; doc/eval.md):";
   for (const auto& n : methodNames())
     os << ' ' << n;
@@ -130,6 +137,7 @@ struct Args {
   int shard_index = 0, shard_count = 1;
   std::size_t overlays = 0; ///< targets per method drawn under out/overlays
   bool overwrite = false;
+  bool resume = false;                 ///< continue the run stopped in out
   std::vector<std::string> merge_dirs; ///< --merge: the shard folders (out is OUT)
 };
 
@@ -236,6 +244,8 @@ Args parseArgs(int argc, char** argv)
       a.overlays = std::size_t(parseInt(f, value(i), 0));
     else if (f == "--overwrite")
       a.overwrite = true;
+    else if (f == "--resume")
+      a.resume = true;
     else
       throw BadArgs("unknown argument '" + f + "'");
   }
@@ -243,6 +253,7 @@ Args parseArgs(int argc, char** argv)
     for (const std::string& f : given)
       if (f != "--merge" && f != "--overwrite")
         throw BadArgs("--merge takes only OUT, the shard folders and --overwrite, not " + f);
+    // (--resume is among the refused: a merge is quick and starts again.)
     return a;
   }
   if (a.dataset.empty())
@@ -342,26 +353,34 @@ bool isOurResult(const fs::path& p, bool in_overlays)
   return p.extension() == ".csv" && isMethodSpelling(p.stem().string());
 }
 
-/** A folder inside --out that collects a run's results; commit() moves them to their
- *  real names, the destructor removes what was not committed (and an --out it created). */
+/** Where a run collects its results and its progress log until it has finished. */
+fs::path stagingDir(const std::string& out) { return fs::path(out) / ".hocp_bench.partial"; }
+fs::path progressPath(const std::string& out) { return stagingDir(out) / "progress.jsonl"; }
+
+/** The staging folder of a run; commit() moves the results to their real names. The
+ *  destructor removes it (and an --out it created), unless keepForResume() was called: a
+ *  run that stopped with finished targets keeps them for --resume. */
 class Staging {
 public:
-  explicit Staging(const std::string& out) : out_(out)
+  Staging(const std::string& out, bool resume) : out_(out), dir_(stagingDir(out))
   {
     created_out_ = !fs::exists(out_);
     fs::create_directories(out_);
-    dir_ = out_ / ".hocp_bench.partial";
-    fs::remove_all(dir_); // left by a killed run
+    if (!resume)
+      fs::remove_all(dir_); // a stopped run that --overwrite discards
     fs::create_directories(dir_);
   }
   ~Staging()
   {
+    if (kept_)
+      return;
     std::error_code ec;
     fs::remove_all(dir_, ec);
     if (!committed_ && created_out_ && fs::is_empty(out_, ec))
       fs::remove(out_, ec);
   }
   const fs::path& dir() const { return dir_; }
+  void keepForResume() { kept_ = true; }
 
   /** Removes the results of an earlier run (only files this tool writes, so that no stale
    *  <method>.csv sits beside a summary that does not list it), then moves the new ones in. */
@@ -382,10 +401,11 @@ public:
       for (const auto& e : fs::directory_iterator(dir_ / "overlays"))
         fs::rename(e.path(), ov / e.path().filename());
     }
-    // summary.json last: a reader that sees it sees the whole set.
+    // summary.json last: a reader that sees it sees the whole set. The progress log stays
+    // behind and goes with the folder.
     std::vector<fs::path> files;
     for (const auto& e : fs::directory_iterator(dir_))
-      if (e.is_regular_file() && e.path().filename() != "summary.json")
+      if (e.is_regular_file() && e.path().filename() != "summary.json" && e.path() != progressPath(out_.string()))
         files.push_back(e.path());
     files.push_back(dir_ / "summary.json");
     for (const auto& f : files)
@@ -395,17 +415,49 @@ public:
 
 private:
   fs::path out_, dir_;
-  bool created_out_ = false, committed_ = false;
+  bool created_out_ = false, committed_ = false, kept_ = false;
 };
 
 void refuseToMix(const Args& args)
 {
-  if (fs::exists(args.out)) {
-    if (!fs::is_directory(args.out))
-      throw Error("--out: '" + args.out + "' exists and is not a folder");
-    if (!fs::is_empty(args.out) && !args.overwrite)
-      throw Error("--out: '" + args.out + "' is not empty (pass --overwrite to replace its results)");
+  const bool stopped = fs::exists(progressPath(args.out));
+  if (args.resume && !stopped)
+    throw Error("--resume: '" + args.out + "' holds no stopped run ('" + progressPath(args.out).string() +
+                "' does not exist)");
+  if (!fs::exists(args.out))
+    return;
+  if (!fs::is_directory(args.out))
+    throw Error("--out: '" + args.out + "' exists and is not a folder");
+  if (stopped && !args.resume && !args.overwrite)
+    throw Error("--out: '" + args.out + "' holds a stopped run: pass --resume to continue it, or --overwrite to "
+                "start again");
+  bool earlier_results = false;
+  for (const auto& e : fs::directory_iterator(args.out))
+    earlier_results |= e.path() != stagingDir(args.out);
+  if (earlier_results && !args.overwrite)
+    throw Error("--out: '" + args.out + "' is not empty (pass --overwrite to replace its results)");
+}
+
+/** The targets a stopped session of this run finished (--resume), checked against this
+ *  shard's targets and the methods. */
+std::vector<ProgressEntry> finishedTargets(const Args& args, const RunInfo& run_info, const std::vector<std::size_t>& mine)
+{
+  const std::string path = progressPath(args.out).string();
+  std::vector<ProgressEntry> finished = readProgress(path, run_info);
+  std::vector<bool> seen(mine.size(), false);
+  for (const ProgressEntry& e : finished) {
+    const std::string where = "'" + path + "', target " + std::to_string(e.place);
+    if (e.place >= mine.size() || seen[e.place])
+      throw Error(where + ": not a target of this run, or given twice");
+    seen[e.place] = true;
+    if (e.records.size() != args.methods.size())
+      throw Error(where + ": " + std::to_string(e.records.size()) + " records for " +
+                  std::to_string(args.methods.size()) + " methods");
+    for (std::size_t j = 0; j < e.records.size(); ++j)
+      if (e.records[j].first != args.methods[j] || e.records[j].second.index != mine[e.place])
+        throw Error(where + ": the record of " + e.records[j].first + " does not belong there");
   }
+  return finished;
 }
 
 /** --merge OUT DIR...: the shards' records joined and every file written as one run would. */
@@ -420,7 +472,7 @@ int merge(const Args& args)
   }
   auto [info, runs] = mergeShards(args.merge_dirs);
   info.command = args.command_line;
-  Staging staging(args.out);
+  Staging staging(args.out, false);
   writeResults(staging.dir().string(), info, runs);
   writeStringAtomically((staging.dir() / "command.txt").string(), args.command_line + "\n");
   staging.commit(args.overwrite);
@@ -594,6 +646,25 @@ int run(const Args& args)
   run_info.cpus = int(std::thread::hardware_concurrency());
   run_info.load_start = loadAverage();
 
+  // --resume: what the stopped sessions finished (checked before the long preparation).
+  std::vector<ProgressEntry> finished;
+  double earlier_elapsed = 0; // seconds of the stopped sessions
+  int session = 1;
+  if (args.resume) {
+    finished = finishedTargets(args, run_info, mine);
+    for (const ProgressEntry& e : finished) {
+      earlier_elapsed = std::max(earlier_elapsed, e.elapsed);
+      session = std::max(session, e.session + 1);
+      if (std::find(run_info.builds.begin(), run_info.builds.end(), e.build) == run_info.builds.end())
+        run_info.builds.push_back(e.build);
+    }
+    std::printf("hocp_bench: resuming %s: %zu of %zu targets finished by earlier sessions\n", args.out.c_str(),
+                finished.size(), mine.size());
+  }
+  if (std::find(run_info.builds.begin(), run_info.builds.end(), apps::buildId()) == run_info.builds.end())
+    run_info.builds.push_back(apps::buildId());
+  run_info.sessions = session;
+
   // Preparation, --jobs objects at a time (each object's methods in the given order, so
   // that a preparation two methods share is paid by the first).
   {
@@ -645,13 +716,34 @@ int run(const Args& args)
 
   // Results go to a staging folder inside --out and are moved to their real names only
   // when the run is complete: a failing run leaves the results of an earlier one intact.
-  Staging staging(args.out);
+  // Each finished target is appended to the progress log there, for --resume.
+  Staging staging(args.out, args.resume);
   const fs::path stage = staging.dir();
   if (args.overlays > 0)
     fs::create_directories(stage / "overlays");
   std::vector<MethodRecords> runs;
   for (const auto& n : args.methods)
     runs.push_back({n, std::vector<TargetRecord>(mine.size())});
+  std::vector<bool> is_finished(mine.size(), false);
+  double load_sum = 0, load_max = run_info.load_start;
+  for (ProgressEntry& e : finished) {
+    is_finished[e.place] = true;
+    load_sum += e.load;
+    load_max = std::max(load_max, e.load);
+    for (std::size_t j = 0; j < e.records.size(); ++j)
+      runs[j].records[e.place] = std::move(e.records[j].second);
+  }
+  std::vector<std::size_t> todo; // places among this shard's targets
+  for (std::size_t k = 0; k < mine.size(); ++k)
+    if (!is_finished[k])
+      todo.push_back(k);
+  const std::string log_path = progressPath(args.out).string();
+  const bool new_log = !fs::exists(log_path);
+  std::ofstream progress_log(log_path, std::ios::app);
+  if (new_log)
+    progress_log << progressHeader(run_info) << "\n" << std::flush;
+  if (!progress_log)
+    throw Error("cannot write the progress log '" + log_path + "'");
 
   // Interleaved: every method on a target before the next target, starting with a
   // different method on each target, so that a change of the machine's load reaches every
@@ -659,13 +751,13 @@ int run(const Args& args)
   // timing, which is estimate()'s own).
   std::atomic<std::size_t> next{0};
   std::mutex serial, progress;
-  std::size_t done = 0;
-  double load_sum = 0, load_max = run_info.load_start;
+  std::size_t done_now = 0; // by this session
   std::exception_ptr failure;
   const auto t_targets = Clock::now();
   auto worker = [&] {
-    for (std::size_t k; (k = next++) < mine.size();) {
+    for (std::size_t n; (n = next++) < todo.size();) {
       try {
+        const std::size_t k = todo[n];
         const std::size_t index = mine[k];
         const Target& t = all_targets[index];
         const ObjectData& od = objects.at(t.obj_id);
@@ -692,22 +784,32 @@ int run(const Args& args)
             writeOverlay(stage / "overlays", args.methods[mi], mi, rec, second_instance[index], depth, f.K, od);
           runs[mi].records[k] = std::move(rec);
         }
-        const double load = loadAverage();
+        ProgressEntry entry;
+        entry.place = k;
+        entry.load = loadAverage();
+        entry.session = session;
+        entry.build = apps::buildId();
+        for (std::size_t mi = 0; mi < methods.size(); ++mi)
+          entry.records.emplace_back(args.methods[mi], runs[mi].records[k]);
         std::lock_guard<std::mutex> lock(progress);
-        ++done;
-        load_sum += load;
-        load_max = std::max(load_max, load);
+        entry.elapsed = earlier_elapsed + std::chrono::duration<double>(Clock::now() - t_start).count();
+        progress_log << progressLine(entry) << "\n" << std::flush;
+        if (!progress_log)
+          throw Error("cannot write the progress log '" + log_path + "'");
+        ++done_now;
+        load_sum += entry.load;
+        load_max = std::max(load_max, entry.load);
         const double elapsed = std::chrono::duration<double>(Clock::now() - t_targets).count();
-        const double eta = elapsed / double(done) * double(mine.size() - done);
-        std::printf("[%zu/%zu] scene %d im %d obj %d: %s; ETA %s\n", done, mine.size(), t.scene_id, t.im_id,
-                    t.obj_id, line.c_str(), hms(eta).c_str());
+        const double eta = elapsed / double(done_now) * double(todo.size() - done_now);
+        std::printf("[%zu/%zu] scene %d im %d obj %d: %s; ETA %s\n", finished.size() + done_now, mine.size(),
+                    t.scene_id, t.im_id, t.obj_id, line.c_str(), hms(eta).c_str());
         std::fflush(stdout);
       }
       catch (...) {
         std::lock_guard<std::mutex> lock(progress);
         if (!failure)
           failure = std::current_exception();
-        next = mine.size(); // the others stop after their current target
+        next = todo.size(); // the others stop after their current target
       }
     }
   };
@@ -716,12 +818,20 @@ int run(const Args& args)
     pool.emplace_back(worker);
   for (auto& th : pool)
     th.join();
-  if (failure)
+  const std::size_t done = finished.size() + done_now;
+  if (failure) {
+    if (done > 0) {
+      staging.keepForResume();
+      std::fprintf(stderr, "hocp_bench: the %zu finished targets are kept in %s: rerun with --resume to continue\n",
+                   done, log_path.c_str());
+    }
     std::rethrow_exception(failure);
+  }
+  progress_log.close();
 
   run_info.load_mean = done ? load_sum / double(done) : run_info.load_start;
   run_info.load_max = load_max;
-  run_info.wall_seconds = std::chrono::duration<double>(Clock::now() - t_start).count();
+  run_info.wall_seconds = earlier_elapsed + std::chrono::duration<double>(Clock::now() - t_start).count();
   for (const MethodSummary& s : writeResults(stage.string(), run_info, runs))
     std::printf("[%s] recall@0.10 %.3f, recall@0.08 %.3f, F1@0.08 %.3f, median %.0f ms, p90 %.0f ms, %d failed\n",
                 s.name.c_str(), s.all.recall_010, s.all.recall_008, s.all.f1_008, s.all.ms_median, s.all.ms_p90,

@@ -2,7 +2,7 @@
 hocp_add_module(eval
   SOURCES src/bop.cpp
           src/make_dataset.cpp
-          src/metrics.cpp src/targets.cpp src/method.cpp src/report.cpp
+          src/metrics.cpp src/targets.cpp src/method.cpp src/report.cpp src/progress.cpp
           src/baselines_common.cpp src/baselines_icp.cpp src/baselines_pcl_ppf.cpp
           src/baselines_cv_ppf.cpp src/baselines_fpfh.cpp src/refine.cpp
   PUBLIC_DEPS HoCP::render

@@ -2,6 +2,7 @@
 // recovering a known pose of a rendered object.
 #include <hocp/eval/method.h>
 #include <hocp/eval/metrics.h>
+#include <hocp/eval/progress.h>
 #include <hocp/eval/report.h>
 #include <hocp/eval/targets.h>
 #include <hocp/render/pcl_conversions.h>
@@ -539,18 +540,6 @@ fs::path freshDir(const std::string& name)
   return dir;
 }
 
-std::string withoutTimes(const std::string& jsonl)
-{
-  std::string out;
-  std::istringstream in(jsonl);
-  for (std::string line; std::getline(in, line);) {
-    const std::size_t at = line.find(",\"seconds\":");
-    const std::size_t end = line.find(',', at + 1);
-    out += (at == std::string::npos ? line : line.substr(0, at) + line.substr(end)) + "\n";
-  }
-  return out;
-}
-
 std::string slurp(const fs::path& p)
 {
   std::ifstream f(p, std::ios::binary);
@@ -680,6 +669,77 @@ TEST(Records, MergedShardsEqualOneRun)
   expectErrorMentioning([&] { readRecords((s1 / "records.jsonl").string()); }, {"line 9"});
   for (const auto& d : {whole, s0, s1, s2, merged})
     fs::remove_all(d);
+}
+
+// The progress log of a run gives back every finished target's records bit for bit; a
+// last line cut short by a kill is dropped (that target runs again), a damaged line
+// elsewhere is named, and the log of another run is refused, naming what differs.
+TEST(Progress, FinishedTargetsComeBackWhole)
+{
+  const fs::path dir = freshDir("progress");
+  const fs::path log = dir / "progress.jsonl";
+  const auto a = craftedRecords(), b = craftedRecords(3.0, 1);
+  const RunInfo info = craftedInfo();
+  std::vector<ProgressEntry> written;
+  {
+    std::ofstream f(log);
+    f << progressHeader(info) << "\n";
+    for (std::size_t place : {4u, 0u, 7u}) { // finished out of order (parallel jobs)
+      ProgressEntry e;
+      e.place = place;
+      e.load = 1.25;
+      e.elapsed = 10.0 + double(place);
+      e.session = 1;
+      e.build = "build 1";
+      e.records = {{"a", a[place]}, {"b", b[place]}};
+      f << progressLine(e) << "\n";
+      written.push_back(e);
+    }
+  }
+  const std::string whole = slurp(log);
+  auto back = readProgress(log.string(), info);
+  ASSERT_EQ(back.size(), 3u);
+  for (std::size_t i = 0; i < back.size(); ++i) {
+    EXPECT_EQ(back[i].place, written[i].place);
+    EXPECT_EQ(back[i].elapsed, written[i].elapsed);
+    EXPECT_EQ(back[i].build, "build 1");
+    ASSERT_EQ(back[i].records.size(), 2u);
+    for (std::size_t m = 0; m < 2; ++m) {
+      EXPECT_EQ(back[i].records[m].first, written[i].records[m].first);
+      EXPECT_EQ(recordJson("x", back[i].records[m].second), recordJson("x", written[i].records[m].second));
+    }
+  }
+  EXPECT_EQ(back[1].records[0].second.error, a[0].error);
+  // The jobs, the load and the times are not part of a run's identity.
+  RunInfo more_jobs = info;
+  more_jobs.jobs = 8;
+  more_jobs.load_start = 3.0;
+  EXPECT_EQ(readProgress(log.string(), more_jobs).size(), 3u);
+
+  // Killed while writing the fourth line: the three before it stand.
+  {
+    std::ofstream f(log, std::ios::app);
+    f << whole.substr(whole.find('\n') + 1, 200); // the first entry's first 200 characters
+  }
+  EXPECT_EQ(readProgress(log.string(), info).size(), 3u);
+  // A damaged line before the last one is an error naming it.
+  {
+    std::ofstream f(log, std::ios::app);
+    f << "\n" << whole.substr(whole.find('\n') + 1);
+  }
+  expectErrorMentioning([&] { readProgress(log.string(), info); }, {"line 5", "not a progress entry"});
+
+  // Another run's log: other methods, another shard, other targets.
+  RunInfo other = info;
+  other.methods = {"a", "c"};
+  expectErrorMentioning([&] { readProgress(log.string(), other); }, {"another run", "methods", "\"c\""});
+  other = info;
+  other.shard_count = 2;
+  expectErrorMentioning([&] { readProgress(log.string(), other); }, {"another run", "shard"});
+  other = info;
+  other.targets_hash = "0123456789abcdef";
+  expectErrorMentioning([&] { readProgress(log.string(), other); }, {"targets_hash"});
+  fs::remove_all(dir);
 }
 
 TEST(Methods, SettingsFollowTheName)

@@ -190,7 +190,9 @@ nlohmann::json runInfoJson(const RunInfo& info)
           {"wall_seconds", info.wall_seconds},
           {"cpus", info.cpus},
           {"load", {{"start", info.load_start}, {"mean", info.load_mean}, {"max", info.load_max}}},
-          {"merged_from", info.merged_from}};
+          {"merged_from", info.merged_from},
+          {"builds", info.builds},
+          {"sessions", info.sessions}};
 }
 
 std::string fmt(double v, int prec)
@@ -245,6 +247,13 @@ void writeSummaryMarkdown(const std::string& path, const RunInfo& info, int num_
      << fmt(info.load_max, 1) << " max; " << fmt(info.wall_seconds / 60, 1) << " min";
   if (!info.merged_from.empty())
     os << " (summed over " << info.merged_from.size() << " merged shards)";
+  if (info.sessions > 1)
+    os << "; the targets were estimated in " << info.sessions << " sessions (--resume, shards)";
+  if (!info.builds.empty()) {
+    os << "; build" << (info.builds.size() > 1 ? "s " : " ");
+    for (std::size_t i = 0; i < info.builds.size(); ++i)
+      os << (i ? ", " : "") << "`" << info.builds[i] << "`";
+  }
   os << ".\n\n";
   os << "| method | targets | recall_0.10 | recall_0.08 | f1_0.08 | ms_median | ms_p90 | time ratio |";
   for (const auto& bin : visibilityBinNames())
@@ -384,6 +393,34 @@ std::string recordJson(const std::string& method, const TargetRecord& r)
   return j.dump();
 }
 
+std::pair<std::string, TargetRecord> parseRecordJson(const std::string& line)
+{
+  const nlohmann::json j = nlohmann::json::parse(line);
+  TargetRecord r;
+  r.index = j.at("index").get<std::size_t>();
+  Target& t = r.target;
+  t.scene_id = j.at("scene_id").get<int>();
+  t.im_id = j.at("im_id").get<int>();
+  t.obj_id = j.at("obj_id").get<int>();
+  t.instance = j.at("instance").get<int>();
+  t.visib_fract = j.at("visib_fract").get<double>();
+  t.gt_pose = poseFrom(j.at("gt_pose"));
+  t.bbox_obj = boxFrom(j.at("bbox_obj"));
+  t.box = boxFrom(j.at("box"));
+  r.diameter = j.at("diameter").get<double>();
+  r.result.ok = j.at("ok").get<bool>();
+  r.result.error = j.at("fault").get<std::string>();
+  r.result.pose = poseFrom(j.at("pose"));
+  r.result.score = scoreFrom(j.at("score"));
+  r.result.seconds = j.at("seconds").get<double>();
+  r.error = numberOrInf(j.at("error_m"));
+  for (const auto& h : j.at("hypotheses")) {
+    r.result.hypotheses.push_back({poseFrom(h.at("pose")), scoreFrom(h.at("score"))});
+    r.hyp_errors.push_back(numberOrInf(h.at("error_m")));
+  }
+  return {j.at("method").get<std::string>(), std::move(r)};
+}
+
 std::vector<MethodRecords> readRecords(const std::string& path)
 {
   std::ifstream in(path);
@@ -396,30 +433,7 @@ std::vector<MethodRecords> readRecords(const std::string& path)
     if (line.empty())
       continue;
     try {
-      const nlohmann::json j = nlohmann::json::parse(line);
-      TargetRecord r;
-      r.index = j.at("index").get<std::size_t>();
-      Target& t = r.target;
-      t.scene_id = j.at("scene_id").get<int>();
-      t.im_id = j.at("im_id").get<int>();
-      t.obj_id = j.at("obj_id").get<int>();
-      t.instance = j.at("instance").get<int>();
-      t.visib_fract = j.at("visib_fract").get<double>();
-      t.gt_pose = poseFrom(j.at("gt_pose"));
-      t.bbox_obj = boxFrom(j.at("bbox_obj"));
-      t.box = boxFrom(j.at("box"));
-      r.diameter = j.at("diameter").get<double>();
-      r.result.ok = j.at("ok").get<bool>();
-      r.result.error = j.at("fault").get<std::string>();
-      r.result.pose = poseFrom(j.at("pose"));
-      r.result.score = scoreFrom(j.at("score"));
-      r.result.seconds = j.at("seconds").get<double>();
-      r.error = numberOrInf(j.at("error_m"));
-      for (const auto& h : j.at("hypotheses")) {
-        r.result.hypotheses.push_back({poseFrom(h.at("pose")), scoreFrom(h.at("score"))});
-        r.hyp_errors.push_back(numberOrInf(h.at("error_m")));
-      }
-      const std::string method = j.at("method").get<std::string>();
+      auto [method, r] = parseRecordJson(line);
       auto it = slot.find(method);
       if (it == slot.end()) {
         it = slot.emplace(method, out.size()).first;
@@ -462,6 +476,9 @@ RunInfo readRunInfo(const std::string& path)
     info.load_mean = j.at("load").at("mean").get<double>();
     info.load_max = j.at("load").at("max").get<double>();
     info.merged_from = j.at("merged_from").get<std::vector<std::string>>();
+    // Newer keys: absent from the run.json of earlier builds.
+    info.builds = j.value("builds", std::vector<std::string>{});
+    info.sessions = j.value("sessions", 1);
     return info;
   }
   catch (const std::exception& e) {
@@ -543,6 +560,8 @@ std::pair<RunInfo, std::vector<MethodRecords>> mergeShards(const std::vector<std
       merged.load_max = 0;
       merged.prepare_seconds.clear();
       merged.merged_from.clear();
+      merged.builds.clear();
+      merged.sessions = 0;
       for (const auto& m : info.methods)
         runs.push_back({m, {}});
     }
@@ -570,6 +589,10 @@ std::pair<RunInfo, std::vector<MethodRecords>> mergeShards(const std::vector<std
     merged.load_max = std::max(merged.load_max, info.load_max);
     load_sum += info.load_mean;
     merged.merged_from.push_back(dir);
+    merged.sessions += info.sessions;
+    for (const auto& b : info.builds)
+      if (std::find(merged.builds.begin(), merged.builds.end(), b) == merged.builds.end())
+        merged.builds.push_back(b);
     // Preparation is paid by every shard that has the object: the merged figure is the
     // mean over those shards.
     for (const auto& [m, per_obj] : info.prepare_seconds)

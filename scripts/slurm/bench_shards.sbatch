@@ -9,7 +9,10 @@
 # The arguments after N (--dataset, --methods, --forests, ...) are passed through as
 # they are; without them, $HOCP_BENCH_ARGS is used (split on spaces). They must not hold
 # --out, --shard or --merge. N is given explicitly so that a single shard can be rerun
-# (sbatch --array=3 bench_shards.sbatch SHARDS_DIR N ...); its folder is replaced.
+# (sbatch --array=3 bench_shards.sbatch SHARDS_DIR N ...); its folder is replaced. A task
+# that was stopped (out of its time limit, preempted, cancelled) continues where it
+# stopped when it runs again: its shard folder keeps a progress log, and the task passes
+# --resume then (sbatch --requeue, or the same sbatch line again).
 # HOCP_BIN: the folder holding hocp_bench (default: hocp_bench on PATH).
 # hocp_bench runs --jobs 1 (its default), which fits the one CPU per task; if you pass
 # --jobs K, also submit with --cpus-per-task=K.
@@ -50,4 +53,9 @@ fi
 mkdir -p "$shards"
 out="$shards/shard_$i"
 echo "bench_shards: shard $i/$n on $(hostname), ${SLURM_CPUS_PER_TASK:-1} CPU(s) -> $out"
-"$bench" "${args[@]}" --shard "$i/$n" --out "$out" --overwrite
+resume=()
+if [ -f "$out/.hocp_bench.partial/progress.jsonl" ]; then
+  echo "bench_shards: shard $i was stopped before: resuming it"
+  resume=(--resume)
+fi
+"$bench" "${args[@]}" --shard "$i/$n" --out "$out" --overwrite "${resume[@]}"

@@ -33,5 +33,5 @@ set_tests_properties(apps_make_data PROPERTIES FIXTURES_SETUP apps_data TIMEOUT 
 gtest_discover_tests(test_apps DISCOVERY_TIMEOUT 60 PROPERTIES FIXTURES_REQUIRED apps_data TIMEOUT 300)
 
 hocp_add_app_test(test_dataset_apps)
-target_link_libraries(test_dataset_apps PRIVATE GTest::gtest_main)
+target_link_libraries(test_dataset_apps PRIVATE GTest::gtest_main nlohmann_json::nlohmann_json)
 gtest_discover_tests(test_dataset_apps DISCOVERY_TIMEOUT 60 PROPERTIES FIXTURES_REQUIRED apps_data TIMEOUT 300)

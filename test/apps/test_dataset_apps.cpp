@@ -7,6 +7,7 @@
 #include "app_test_util.h"
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
 
@@ -483,6 +484,72 @@ TEST(BenchApp, MergedShardsEqualOneRunWithTwoJobs)
   r = run(kBench, {"--merge", merged.string(), s0.string(), s1.string()});
   EXPECT_NE(r.rc, 0);
   EXPECT_NE(r.out.find("--overwrite"), std::string::npos) << r.out;
+}
+
+// A stopped run (killed, out of its Slurm time) continues with --resume: the targets in its
+// progress log are not estimated again, and the results equal one whole run's. The log is
+// written here as the bench writes it (doc/eval.md "Stopping and resuming"): the run's
+// identity, then a line per finished target with every method's record.
+TEST(BenchApp, AStoppedRunResumesToTheSameResults)
+{
+  const fs::path data = kData / "bop";
+  const std::string methods = "icp,pcl-ppf+icp:cap=400";
+  const fs::path one = scratch("bench_resume_one"), stopped = scratch("bench_resume");
+  AppRun r = run(kBench, {"--dataset", data.string(), "--out", one.string(), "--methods", methods});
+  ASSERT_EQ(r.rc, 0) << r.out;
+  expectNoTemporaries(one);
+
+  // The stopped run: its first target finished, the second cut short while being written.
+  const nlohmann::json info = nlohmann::json::parse(readFile(one / "run.json"));
+  nlohmann::json header = {{"hocp_bench_progress", 1}};
+  for (const char* k : {"dataset", "selection", "targets_total", "targets_hash", "methods", "shard", "pr_top_k",
+                        "time_reference"})
+    header[k] = info.at(k);
+  nlohmann::json first = {{"place", 0}, {"load", 0.5}, {"elapsed", 30.0}, {"session", 1}, {"build", "an earlier build"},
+                          {"records", nlohmann::json::array()}};
+  std::istringstream records(readFile(one / "records.jsonl"));
+  for (std::string line; std::getline(records, line);) {
+    const nlohmann::json rec = nlohmann::json::parse(line);
+    if (rec.at("index") == 0)
+      first["records"].push_back(rec);
+  }
+  ASSERT_EQ(first["records"].size(), 2u);
+  fs::create_directories(stopped / ".hocp_bench.partial");
+  const std::string torn = first.dump().substr(0, 100);
+  writeText(stopped / ".hocp_bench.partial/progress.jsonl", header.dump() + "\n" + first.dump() + "\n" + torn);
+
+  // Without --resume the folder is refused, naming both ways on.
+  const std::vector<std::string> args{"--dataset", data.string(), "--out", stopped.string(), "--methods", methods};
+  r = run(kBench, args);
+  EXPECT_EQ(r.rc, 1);
+  EXPECT_NE(r.out.find("--resume"), std::string::npos) << r.out;
+  // Other methods are another run.
+  std::vector<std::string> other = {"--dataset", data.string(), "--out", stopped.string(), "--methods", "icp", "--resume"};
+  r = run(kBench, other);
+  EXPECT_EQ(r.rc, 1);
+  EXPECT_NE(r.out.find("another run: its methods"), std::string::npos) << r.out;
+
+  std::vector<std::string> resume = args;
+  resume.push_back("--resume");
+  r = run(kBench, resume);
+  ASSERT_EQ(r.rc, 0) << r.out;
+  EXPECT_NE(r.out.find("1 of 2 targets finished by earlier sessions"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("[1/2]"), std::string::npos) << "the finished target ran again:\n" << r.out;
+  EXPECT_NE(r.out.find("[2/2]"), std::string::npos) << r.out;
+  EXPECT_EQ(recordsWithoutTimes(stopped / "records.jsonl"), recordsWithoutTimes(one / "records.jsonl"));
+  const auto figures = {"recall", "f1_0.08", "\"targets\"", "failures"};
+  EXPECT_EQ(linesWith(readFile(stopped / "summary.json"), figures), linesWith(readFile(one / "summary.json"), figures));
+  const nlohmann::json resumed = nlohmann::json::parse(readFile(stopped / "run.json"));
+  EXPECT_EQ(resumed.at("sessions"), 2);
+  ASSERT_EQ(resumed.at("builds").size(), 2u);
+  EXPECT_EQ(resumed.at("builds")[0], "an earlier build");
+  EXPECT_GE(resumed.at("wall_seconds").get<double>(), 30.0);
+  expectNoTemporaries(stopped);
+
+  // Nothing stopped there any more: --resume is refused.
+  r = run(kBench, resume);
+  EXPECT_EQ(r.rc, 1);
+  EXPECT_NE(r.out.find("holds no stopped run"), std::string::npos) << r.out;
 }
 
 TEST(BenchApp, FramesDepthRangeShardAndReferenceArgumentsAreChecked)

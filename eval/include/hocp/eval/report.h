@@ -73,6 +73,11 @@ struct RunInfo {
   double load_start = 0, load_mean = 0, load_max = 0; ///< 1-minute load average: at the start, mean and max at target ends
   ///@}
   std::vector<std::string> merged_from; ///< the shard folders a merge read
+  /** The builds of hocp_bench that wrote the records (git describe at build time), each
+   *  once: more than one when shards or the sessions of a resumed run came from different
+   *  builds. Empty for run.json files older than the field. */
+  std::vector<std::string> builds;
+  int sessions = 1; ///< processes that estimated the targets: more than 1 after --resume or a merge
 };
 
 /** \brief The results of one method over a run's targets, ordered by TargetRecord::index. */
@@ -98,6 +103,9 @@ std::vector<MethodSummary> writeResults(const std::string& dir, const RunInfo& i
 /** \brief One line of records.jsonl: the record at full precision (poses as 16 numbers,
  *  errors in metres and diameters, +inf as null). */
 std::string recordJson(const std::string& method, const TargetRecord& record);
+/** \brief The method and the record of one recordJson() line. \throws std::exception
+ *  (nlohmann::json's) when the line is not a record. */
+std::pair<std::string, TargetRecord> parseRecordJson(const std::string& line);
 /** \brief Reads records.jsonl. \throws hocp::Error naming the file and line of a malformed
  *  record. */
 std::vector<MethodRecords> readRecords(const std::string& path);

@@ -1,0 +1,39 @@
+#pragma once
+// The progress log of a hocp_bench run (doc/eval.md "Stopping and resuming"): one line per
+// finished target, flushed as the run goes, so that a run that is killed, runs out of its
+// Slurm time or fails on one target can continue with --resume instead of starting again.
+// The first line names the run (everything that decides its records); a resumed run must
+// be the same run, or it is refused.
+#include <hocp/eval/report.h>
+
+#include <cstddef>
+#include <string>
+#include <vector>
+
+namespace hocp::eval {
+
+/** \brief One finished target of a progress log: every method's record. */
+struct ProgressEntry {
+  std::size_t place = 0;  ///< the target's place among the shard's targets
+  double load = 0;        ///< 1-minute load average when it finished
+  double elapsed = 0;     ///< seconds since the run's first session started
+  int session = 1;        ///< 1 for the first process, 2 after the first --resume, ...
+  std::string build;      ///< the build of hocp_bench that estimated it
+  std::vector<std::pair<std::string, TargetRecord>> records; ///< per method, in the run's order
+};
+
+/** \brief The first line of a progress log: what decides a run's records (dataset, target
+ *  selection and hash, methods, shard, --pr-top-k, --time-reference); not the jobs. */
+std::string progressHeader(const RunInfo& run);
+
+/** \brief One finished target's line (no newline). */
+std::string progressLine(const ProgressEntry& entry);
+
+/** \brief The finished targets of the progress log at `path`, written by the same run as
+ *  `run` describes. A last line cut short (a kill while writing it) is dropped; every other
+ *  line must be whole.
+ *  \throws hocp::Error naming the file when it cannot be read, a line is not a progress
+ *  entry, or its header names another run (saying what differs). */
+std::vector<ProgressEntry> readProgress(const std::string& path, const RunInfo& run);
+
+} // namespace hocp::eval
