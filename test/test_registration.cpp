@@ -219,10 +219,22 @@ TEST(Ihf, DegenerateCropsGiveAReasonOrAFinitePose)
   }
 }
 
-TEST(Ihf, BoxPartlyOutsideTheImageIsClippedAndStillRegisters)
+namespace {
+
+/** A clean scene of the demo object turned about the camera centre so that its centre
+ *  projects to image column `column` (the same appearance, seen along another ray): the
+ *  depth, the true pose and the object's pixel bounds. */
+struct TurnedScene {
+  Intrinsics K;
+  DepthImage depth;
+  Pose truth;
+  Pose untouched;       ///< the pose before the turn
+  Eigen::Matrix3d turn; ///< camera-frame rotation from the untouched pose to the truth
+  int x0 = 0, x1 = -1, y0 = 0, y1 = -1;
+};
+
+TurnedScene objectTurnedToColumn(double column)
 {
-  // A clean scene turned about the camera centre so that the object sits near the left
-  // edge of the image (same appearance along its new ray); the box then reaches past it.
   const Mesh object = makeDemoObject();
   ClutteredSceneOptions so;
   so.seed = 2;
@@ -230,36 +242,84 @@ TEST(Ihf, BoxPartlyOutsideTheImageIsClippedAndStillRegisters)
   so.distractors = 0;
   so.occluder = false;
   const auto scene = makeClutteredScene(object, so);
-  const Intrinsics& K = scene->K;
+  TurnedScene t;
+  t.K = scene->K;
+  const Intrinsics& K = t.K;
   const Eigen::Vector3d c = scene->object_pose.translation();
-  const Eigen::Vector3d target = K.backproject(75 - K.pixel_center, K.project(c).y() - K.pixel_center, 1.0);
+  const Eigen::Vector3d target = K.backproject(column - K.pixel_center, K.project(c).y() - K.pixel_center, 1.0);
+  t.turn = Eigen::Quaterniond::FromTwoVectors(c, target).toRotationMatrix();
   Pose turn = Pose::Identity();
-  turn.linear() = Eigen::Quaterniond::FromTwoVectors(c, target).toRotationMatrix();
-  const Pose truth = turn * scene->object_pose;
-  DepthImage depth;
+  turn.linear() = t.turn;
+  t.untouched = scene->object_pose;
+  t.truth = turn * scene->object_pose;
   LabelImage labels;
-  DepthRenderer(K).render({RenderItem{&object, truth, 1}}, depth, &labels);
-  int x0 = K.width, x1 = -1, y0 = K.height, y1 = -1;
+  DepthRenderer(K).render({RenderItem{&object, t.truth, 1}}, t.depth, &labels);
+  t.x0 = K.width;
+  t.y0 = K.height;
   for (int y = 0; y < K.height; ++y)
     for (int x = 0; x < K.width; ++x)
       if (labels(x, y)) {
-        x0 = std::min(x0, x);
-        x1 = std::max(x1, x);
-        y0 = std::min(y0, y);
-        y1 = std::max(y1, y);
+        t.x0 = std::min(t.x0, x);
+        t.x1 = std::max(t.x1, x);
+        t.y0 = std::min(t.y0, y);
+        t.y1 = std::max(t.y1, y);
       }
-  ASSERT_GT(x0, 0) << "the object itself is wholly in view";
-  ASSERT_LT(x0, 40);
-  const int m = (y1 - y0) / 10;
-  const Box box{x0 - 60, y0 - m, x1 - x0 + 60 + m, y1 - y0 + 2 * m};
+  return t;
+}
+
+} // namespace
+
+TEST(Ihf, BoxPartlyOutsideTheImageIsClippedAndStillRegisters)
+{
+  // The object near the left edge of the image; the box then reaches past it.
+  const TurnedScene s = objectTurnedToColumn(75);
+  const Intrinsics& K = s.K;
+  ASSERT_GT(s.x0, 0) << "the object itself is wholly in view";
+  ASSERT_LT(s.x0, 40);
+  const int m = (s.y1 - s.y0) / 10;
+  const Box box{s.x0 - 60, s.y0 - m, s.x1 - s.x0 + 60 + m, s.y1 - s.y0 + 2 * m};
   ASSERT_LT(box.x, 0);
-  const IhfResult r = IhfEstimator(demoForest()).estimate(depth, K, box);
+  const IhfResult r = IhfEstimator(demoForest()).estimate(s.depth, K, box);
   ASSERT_TRUE(r.ok) << r.error;
   std::printf("[ clip   ] box x %d..%d clipped at 0: rotation %.1f deg, translation %.1f mm\n", box.x,
-              box.x + box.width, rotationErrorDeg(r.pose, truth), (r.pose.translation() - truth.translation()).norm() * 1e3);
-  EXPECT_LT((r.pose.translation() - truth.translation()).norm(), 0.03);
-  EXPECT_LT(rotationErrorDeg(r.pose, truth), 20.0);
+              box.x + box.width, rotationErrorDeg(r.pose, s.truth),
+              (r.pose.translation() - s.truth.translation()).norm() * 1e3);
+  EXPECT_LT((r.pose.translation() - s.truth.translation()).norm(), 0.03);
+  EXPECT_LT(rotationErrorDeg(r.pose, s.truth), 20.0);
   EXPECT_EQ(r.kept.width, box.clipped(K.width, K.height).width) << "the mask is of the clipped box";
+}
+
+// The object turned 20-odd degrees off the optical axis looks as it did on the axis. With
+// the ray correction the votes are turned onto its ray and the rotation is found; without
+// it (the paper's inference) the rotation found is the one of the view it looks like, so
+// the error is about the angle off the axis.
+TEST(Ihf, RayCorrectionTurnsTheVotesOntoTheTargetsRay)
+{
+  const TurnedScene s = objectTurnedToColumn(120);
+  const int m = (s.y1 - s.y0) / 10;
+  const Box box{s.x0 - m, s.y0 - m, s.x1 - s.x0 + 2 * m, s.y1 - s.y0 + 2 * m};
+  ASSERT_GE(box.x, 0);
+  IhfOptions off;
+  off.ray_correction = false;
+  const IhfResult with = IhfEstimator(demoForest()).estimate(s.depth, s.K, box);
+  const IhfResult without = IhfEstimator(demoForest(), off).estimate(s.depth, s.K, box);
+  ASSERT_TRUE(with.ok) << with.error;
+  ASSERT_TRUE(without.ok) << without.error;
+  const double err_with = rotationErrorDeg(with.pose, s.truth), err_without = rotationErrorDeg(without.pose, s.truth);
+  // Without the correction the rotation found is the one the object would have if the
+  // camera turned to put it on the axis (how the training views saw it).
+  Pose on_axis = s.truth;
+  on_axis.linear() =
+      Eigen::Quaterniond::FromTwoVectors(s.truth.translation(), Eigen::Vector3d::UnitZ()).toRotationMatrix() *
+      s.truth.linear();
+  const double ray_angle_deg = rotationErrorDeg(on_axis, s.truth);
+  std::printf("[ ray    ] %.1f deg off the axis: rotation error %.1f deg with the correction, %.1f without "
+              "(%.1f from the on-axis rotation)\n",
+              ray_angle_deg, err_with, err_without, rotationErrorDeg(without.pose, on_axis));
+  EXPECT_LT(err_with, 10.0);
+  ASSERT_GT(ray_angle_deg, 15.0);
+  EXPECT_GT(err_without, 0.6 * ray_angle_deg);
+  EXPECT_LT(rotationErrorDeg(without.pose, on_axis), 10.0);
 }
 
 TEST(Ihf, ForestForAnotherDescriptorSizeIsRefused)
@@ -457,8 +517,9 @@ TEST(Ihf, VerificationPutsTheBestFittingHypothesisFirst)
   for (const auto& h : r.top) {
     EXPECT_GE(h.fit, 0.0);
     EXPECT_LE(h.fit, 1.0);
-    if (h.votes == r.top.front().votes) // the strongest centre's rotations, ranked by fit
+    if (h.votes == r.top.front().votes) { // the strongest centre's rotations, ranked by fit
       EXPECT_LE(h.fit, r.top.front().fit);
+    }
   }
   io.verify = false;
   registerScene(so, io, &r);

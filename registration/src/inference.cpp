@@ -242,7 +242,7 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
 
     const std::vector<Eigen::Vector3f> original = std::move(crop);
     std::vector<Eigen::Vector3f> current = original;
-    const Eigen::Matrix3f R_ray = rayRotation(K, box);
+    const Eigen::Matrix3f R_ray = o.ray_correction ? rayRotation(K, box) : Eigen::Matrix3f::Identity();
     const Eigen::Quaternionf q_ray(R_ray);
     const double phi = m.info.diameter;
     const Eigen::Vector3f c_m = m.info.centre.cast<float>();

@@ -57,6 +57,8 @@ void setIhfOption(IhfOptions& o, const std::string& key, const std::string& valu
     o.stride = integer(key, value);
   else if (key == "depth_gate")
     o.depth_gate = flag(key, value);
+  else if (key == "ray_correction")
+    o.ray_correction = flag(key, value);
   else if (key == "translation_sigma")
     o.translation_sigma = number(key, value);
   else if (key == "rotation_sigma_deg")
@@ -82,7 +84,7 @@ void setIhfOption(IhfOptions& o, const std::string& key, const std::string& valu
   else
     throw Error("unknown IHF option '" + key +
                 "' (iterations, psi1, psi2, removal, silhouette_mask, silhouette_dilation, output_best, "
-                "stride, depth_gate, translation_sigma, rotation_sigma_deg, top_k, verify, verify_rotations, "
+                "stride, depth_gate, ray_correction, translation_sigma, rotation_sigma_deg, top_k, verify, verify_rotations, "
                 "verify_tolerance, converge_fraction, solver)");
 }
 

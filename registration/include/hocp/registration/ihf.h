@@ -131,6 +131,11 @@ struct IhfOptions {
   bool output_best = true;
   int stride = 6;               ///< patch centres every stride pixels (6: LM-O, doc/registration.md)
   bool depth_gate = true;       ///< |D - median| < diameter before normalising
+  /// Not in the paper: the training views have the object on the optical axis, so a target
+  /// seen along another ray has its votes turned by the rotation taking +z to that ray
+  /// (the box centre's). Off reproduces the paper's inference; the error then grows with
+  /// the target's angle off the axis.
+  bool ray_correction = true;
   double translation_sigma = 0.075; ///< fraction of the diameter
   double rotation_sigma_deg = 12;   ///< rotation mean-shift bandwidth (degrees)
   int top_k = 5;                    ///< hypotheses kept (centre modes, best first)
