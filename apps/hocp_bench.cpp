@@ -72,7 +72,7 @@ void usage(std::ostream& os)
         "                 divided by (default ihf when it runs, else none)\n"
         "  --jobs N       targets in parallel on N threads (default 1); each estimate still runs\n"
         "                 on one thread, and methods that cannot share a process with themselves\n"
-        "                 (cv-ppf*, fpfh-sac+icp) run one at a time, outside their timing\n"
+        "                 (fpfh-sac+icp) run one at a time, outside their timing\n"
         "  --shard I/N    only the targets whose index % N == I (0 <= I < N); --merge joins the\n"
         "                 shards' folders into the files one run would write\n"
         "  --forests DIR  trained forests (obj_XXXXXX.ihf) for the ihf methods\n"

@@ -13,13 +13,17 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <mutex>
 #include <sstream>
+#include <thread>
 
 using namespace hocp;
 using namespace hocp::eval;
@@ -246,6 +250,64 @@ TEST(Methods, EstimateNeverThrows)
   const MethodResult r = m->estimate(in);
   EXPECT_FALSE(r.ok);
   EXPECT_FALSE(r.error.empty());
+}
+
+namespace {
+
+/** A method whose whole run() is a wait for a lock another thread holds. */
+class WaitingMethod : public RegistrationMethod {
+public:
+  explicit WaitingMethod(std::mutex& shared) : shared_(shared) {}
+  std::string name() const override { return "waiting"; }
+
+protected:
+  void train(const ObjectModel&) override {}
+  MethodResult run(const MethodInput&) override
+  {
+    const auto lock = lockUntimed(shared_);
+    MethodResult r;
+    r.ok = true;
+    return r;
+  }
+
+private:
+  std::mutex& shared_;
+};
+
+} // namespace
+
+// A concurrent method's time is its own work: the wait for a library object that another
+// thread holds (cv-ppf's detector) is left out of estimate()'s seconds.
+TEST(Methods, AWaitForASharedObjectIsNotTimed)
+{
+  std::mutex shared;
+  WaitingMethod m(shared);
+  ObjectModel model;
+  model.obj_id = 7;
+  m.prepare(model);
+  pcl::PointCloud<pcl::PointXYZ>::Ptr crop(new pcl::PointCloud<pcl::PointXYZ>);
+  MethodInput in;
+  in.model = &model;
+  in.crop = crop;
+  std::atomic<bool> holding{false};
+  std::thread holder([&] {
+    const std::lock_guard<std::mutex> held(shared);
+    holding = true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(600));
+  });
+  while (!holding)
+    std::this_thread::yield();
+  const auto t0 = std::chrono::steady_clock::now();
+  const MethodResult r = m.estimate(in);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  holder.join();
+  ASSERT_TRUE(r.ok) << r.error;
+  EXPECT_GE(wall, 0.5) << "estimate() did wait for the lock";
+  EXPECT_GE(r.seconds, 0.0);
+  EXPECT_LT(r.seconds, wall - 0.4) << "the wait was timed";
+  // The next estimate starts from zero: no wait carried over.
+  const MethodResult again = m.estimate(in);
+  EXPECT_GE(again.seconds, 0.0);
 }
 
 // ---- baselines recover a known pose -------------------------------------------------------

@@ -92,6 +92,9 @@ public:
   {
     return refine_ == 0 ? "cv-ppf" : refine_ == 1 ? "cv-ppf+icp" : "cv-ppf+pcl-icp";
   }
+  // Only PPF3DDetector::match() writes shared state (the detector's members); it runs
+  // under the model's mutex, whose wait is not timed.
+  bool concurrentEstimates() const override { return true; }
 
 protected:
   void train(const ObjectModel& model) override
@@ -131,7 +134,7 @@ protected:
     const double rel = std::clamp(0.03 * d / std::max(extent, 1e-6), 0.005, 1.0);
     // Every 5th scene point is a reference point.
     {
-      std::lock_guard<std::mutex> lock(*m.match_mutex);
+      const auto lock = lockUntimed(*m.match_mutex); // the methods share the detector
       m.detector->match(scene_mat, results, 1.0 / 5.0, rel);
     }
     if (results.empty()) {

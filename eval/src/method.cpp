@@ -140,8 +140,22 @@ double RegistrationMethod::prepare(const ObjectModel& model)
   return s;
 }
 
+namespace {
+// Seconds this thread's current estimate() spent waiting in lockUntimed().
+thread_local double t_untimed_wait = 0;
+} // namespace
+
+std::unique_lock<std::mutex> RegistrationMethod::lockUntimed(std::mutex& m)
+{
+  const auto t0 = std::chrono::steady_clock::now();
+  std::unique_lock<std::mutex> lock(m);
+  t_untimed_wait += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return lock;
+}
+
 MethodResult RegistrationMethod::estimate(const MethodInput& input)
 {
+  t_untimed_wait = 0;
   const auto t0 = std::chrono::steady_clock::now();
   MethodResult r;
   try {
@@ -169,7 +183,7 @@ MethodResult RegistrationMethod::estimate(const MethodInput& input)
     r = MethodResult();
     r.error = e.what();
   }
-  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() - t_untimed_wait;
   return r;
 }
 

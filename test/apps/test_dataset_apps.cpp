@@ -446,8 +446,11 @@ std::string recordsWithoutTimes(const fs::path& p)
 TEST(BenchApp, MergedShardsEqualOneRunWithTwoJobs)
 {
   const fs::path data = kData / "bop";
-  // fpfh-sac+icp runs under the bench's lock (std::rand), beside the others' threads.
-  const std::string methods = "icp,ihf,ihf:verify=0:output_best=0,pcl-ppf+icp:cap=400,fpfh-sac+icp";
+  // fpfh-sac+icp runs under the bench's lock (std::rand), beside the others' threads;
+  // cv-ppf and cv-ppf+pcl-icp share one OpenCV detector across the threads (a coarse step,
+  // which trains in a second: what is checked is that the records do not change).
+  const std::string methods =
+      "icp,ihf,ihf:verify=0:output_best=0,pcl-ppf+icp:cap=400,fpfh-sac+icp,cv-ppf:step=0.2,cv-ppf+pcl-icp:step=0.2";
   const std::string forests = (kData / "forests").string();
   fs::create_directories(forests);
   fs::copy_file(kData / "forest.ihf", kData / "forests/obj_000001.ihf", fs::copy_options::overwrite_existing);

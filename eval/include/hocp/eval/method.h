@@ -102,6 +102,10 @@ protected:
   virtual void train(const ObjectModel& model) = 0;
   /** \brief Held while train() stores what it prepared (one per method object). */
   std::unique_lock<std::mutex> preparationLock() { return std::unique_lock<std::mutex>(mutex_); }
+  /** \brief Locks `m` for a step of run() that cannot run beside itself (a library object
+   *  shared between threads); the wait is left out of the time estimate() reports, so
+   *  that a concurrent method's time stays its own work. */
+  static std::unique_lock<std::mutex> lockUntimed(std::mutex& m);
   /** \brief One estimate; may throw (estimate() turns it into ok = false). */
   virtual MethodResult run(const MethodInput& input) = 0;
 
