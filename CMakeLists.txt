@@ -53,6 +53,7 @@ if(HOCP_BUILD_TESTS)
 endif()
 
 add_subdirectory(render)
+add_subdirectory(refine)
 add_subdirectory(features)
 add_subdirectory(ml)
 add_subdirectory(eval)

@@ -90,7 +90,7 @@ void usage(std::ostream& os)
   for (const auto& n : methodNames())
     os << ' ' << n;
 #ifdef HOCP_BENCH_WITH_IHF
-  os << " ihf-k0 ihf ihf+icp";
+  os << " ihf-k0 ihf ihf+icp ihf+refine";
 #endif
   os << "\n";
 }
@@ -331,7 +331,7 @@ struct ObjectData {
 bool isMethodSpelling(const std::string& s)
 {
   std::vector<std::string> names = methodNames();
-  for (const char* m : {"ihf-k0", "ihf", "ihf+icp"})
+  for (const char* m : {"ihf-k0", "ihf", "ihf+icp", "ihf+refine"})
     names.push_back(m);
   for (const auto& m : names)
     if (s == m || s.rfind(m + ":", 0) == 0)

@@ -32,10 +32,15 @@ std::shared_ptr<const IhfModel> ForestSource::get(int obj_id)
 
 namespace {
 
+/** What follows the forest: nothing (ihf), PCL ICP on the kept pixels (ihf+icp), or the
+ *  pool refinement on the depth image (ihf+refine). */
+enum class IhfRefinement { None, Icp, Pool };
+
 class IhfMethod : public eval::RegistrationMethod {
 public:
-  IhfMethod(std::string name, IhfOptions options, bool icp, std::shared_ptr<ForestSource> forests)
-    : name_(std::move(name)), options_(options), icp_(icp), forests_(std::move(forests))
+  IhfMethod(std::string name, IhfOptions options, IhfRefinement refinement, PoolOptions pool,
+            std::shared_ptr<ForestSource> forests)
+    : name_(std::move(name)), options_(options), refinement_(refinement), pool_(pool), forests_(std::move(forests))
   {}
   std::string name() const override { return name_; }
   // estimate() is const and thread-safe (ihf.h); the estimators are only read.
@@ -46,8 +51,10 @@ protected:
   {
     auto forest = forests_->get(model.obj_id);
     auto estimator = std::make_unique<IhfEstimator>(forest, options_);
+    auto samples = std::make_unique<SurfaceSamples>(eval::surfaceSamples(model));
     const auto lock = preparationLock();
     estimators_[model.obj_id] = std::move(estimator);
+    samples_[model.obj_id] = std::move(samples);
   }
 
   eval::MethodResult run(const eval::MethodInput& in) override
@@ -65,7 +72,15 @@ protected:
     r.score = res.score;
     for (const auto& h : res.top)
       r.hypotheses.push_back({h.pose, h.score});
-    if (icp_) {
+    if (refinement_ == IhfRefinement::Pool) {
+      // The pool: the output iteration's hypotheses, best first, then every other
+      // iteration's and the further rotation modes (the right pose is often among them).
+      std::vector<Pose> candidates;
+      for (const auto& h : res.pool)
+        candidates.push_back(h.pose);
+      return eval::refineCandidates(in, *samples_.at(in.model->obj_id), candidates, pool_);
+    }
+    if (refinement_ == IhfRefinement::Icp) {
       // ICP sees the pixels the forest kept (clutter removed), not the whole box.
       // res.kept is a mask over the box, as depthToPoints' points are.
       const std::vector<Eigen::Vector3f> box_points = depthToPoints(*in.depth, in.K, in.box);
@@ -88,9 +103,11 @@ protected:
 private:
   std::string name_;
   IhfOptions options_;
-  bool icp_;
+  IhfRefinement refinement_;
+  PoolOptions pool_;
   std::shared_ptr<ForestSource> forests_;
   std::map<int, std::unique_ptr<IhfEstimator>> estimators_;
+  std::map<int, std::unique_ptr<SurfaceSamples>> samples_;
 };
 
 } // namespace
@@ -106,9 +123,10 @@ void registerIhfMethods(std::shared_ptr<ForestSource> forests, const IhfOptions&
     std::map<std::string, std::shared_ptr<ForestSource>> by_dir;
   };
   auto sources = std::make_shared<Sources>();
-  auto factory = [forests, base, sources](const std::string& name, bool k0, bool icp) {
+  auto factory = [forests, base, sources](const std::string& name, bool k0, IhfRefinement refinement) {
     return eval::MethodFactory([=](eval::MethodOptions& o) -> std::unique_ptr<eval::RegistrationMethod> {
       const std::string dir = o.text("forests", "");
+      const PoolOptions pool = refinement == IhfRefinement::Pool ? eval::poolOptionsFrom(o) : PoolOptions{};
       IhfOptions options = base;
       for (const auto& [key, value] : o.takeUnread())
         setIhfOption(options, key, value); // names the key it does not know
@@ -122,13 +140,14 @@ void registerIhfMethods(std::shared_ptr<ForestSource> forests, const IhfOptions&
           s = std::make_shared<ForestSource>(dir);
         source = s;
       }
-      return std::make_unique<IhfMethod>(name, options, icp, source);
+      return std::make_unique<IhfMethod>(name, options, refinement, pool, source);
     });
   };
   // ihf and ihf+icp keep the base's k (5 unless --ihf-options says otherwise).
-  eval::registerMethod("ihf-k0", factory("ihf-k0", true, false));
-  eval::registerMethod("ihf", factory("ihf", false, false));
-  eval::registerMethod("ihf+icp", factory("ihf+icp", false, true));
+  eval::registerMethod("ihf-k0", factory("ihf-k0", true, IhfRefinement::None));
+  eval::registerMethod("ihf", factory("ihf", false, IhfRefinement::None));
+  eval::registerMethod("ihf+icp", factory("ihf+icp", false, IhfRefinement::Icp));
+  eval::registerMethod("ihf+refine", factory("ihf+refine", false, IhfRefinement::Pool));
 }
 
 } // namespace hocp::apps

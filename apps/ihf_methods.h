@@ -1,6 +1,7 @@
 #pragma once
 // The iterative Hough forest as benchmark methods: ihf-k0 (initial registration only),
-// ihf (k = 5) and ihf+icp, behind the eval::RegistrationMethod interface.
+// ihf (k = 5), ihf+icp and ihf+refine (the pool refined on the depth image, hocp/refine),
+// behind the eval::RegistrationMethod interface.
 #include <hocp/eval/method.h>
 #include <hocp/registration/ihf.h>
 

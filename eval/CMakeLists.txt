@@ -5,7 +5,7 @@ hocp_add_module(eval
           src/metrics.cpp src/targets.cpp src/method.cpp src/report.cpp src/progress.cpp
           src/baselines_common.cpp src/baselines_icp.cpp src/baselines_pcl_ppf.cpp
           src/baselines_cv_ppf.cpp src/baselines_fpfh.cpp src/refine.cpp
-  PUBLIC_DEPS HoCP::render
+  PUBLIC_DEPS HoCP::render HoCP::refine
   PRIVATE_DEPS nlohmann_json::nlohmann_json opencv_core opencv_imgcodecs
                opencv_imgproc opencv_surface_matching pcl_kdtree pcl_search pcl_features
                pcl_filters pcl_sample_consensus pcl_registration)

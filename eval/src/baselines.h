@@ -12,8 +12,11 @@
 namespace hocp::eval::detail {
 
 std::unique_ptr<RegistrationMethod> makeIcpMethod();
+/** What follows PCL's PPF: nothing, PCL ICP (refineIcp), or the pool refinement on the
+ *  depth image (refineCandidates). */
+enum class PpfRefinement { None, Icp, Pool };
 /** Options (doc/eval.md): leaf, cap, rot, refs. */
-std::unique_ptr<RegistrationMethod> makePclPpfMethod(bool refine_icp, MethodOptions& options);
+std::unique_ptr<RegistrationMethod> makePclPpfMethod(PpfRefinement refinement, MethodOptions& options);
 /** refine: 0 none, 1 OpenCV's ICP (registerModelToScene), 2 PCL ICP (refineIcp).
  *  Options: step, icp_scene (gated | crop). */
 std::unique_ptr<RegistrationMethod> makeCvPpfMethod(int refine, MethodOptions& options);

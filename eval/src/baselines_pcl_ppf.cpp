@@ -17,6 +17,8 @@
 //   refs  every refs-th scene point is a reference point (5)
 #include "baselines.h"
 
+#include <hocp/eval/refine.h>
+
 #include <pcl/console/print.h>
 #include <pcl/features/ppf.h>
 #include <pcl/features/impl/ppf.hpp>
@@ -83,8 +85,13 @@ std::shared_ptr<const PpfModel> trainPpf(const ObjectModel& model, const PpfSett
 
 class PclPpfMethod : public RegistrationMethod {
 public:
-  PclPpfMethod(bool icp, const PpfSettings& settings) : icp_(icp), settings_(settings) {}
-  std::string name() const override { return icp_ ? "pcl-ppf+icp" : "pcl-ppf" ; }
+  PclPpfMethod(PpfRefinement refinement, const PpfSettings& settings, const PoolOptions& pool)
+    : refinement_(refinement), settings_(settings), pool_(pool)
+  {}
+  std::string name() const override
+  {
+    return refinement_ == PpfRefinement::Icp ? "pcl-ppf+icp" : refinement_ == PpfRefinement::Pool ? "pcl-ppf+refine" : "pcl-ppf";
+  }
   // One PPFRegistration per call; the trained hash map is only read.
   bool concurrentEstimates() const override { return true; }
 
@@ -92,8 +99,10 @@ protected:
   void train(const ObjectModel& model) override
   {
     auto trained = sharedModels().get(model, settings_.trainingKey(), [&] { return trainPpf(model, settings_); });
+    auto samples = std::make_shared<const SurfaceSamples>(surfaceSamples(model));
     const auto lock = preparationLock();
     models_[model.obj_id] = std::move(trained);
+    samples_[model.obj_id] = std::move(samples);
   }
 
   MethodResult run(const MethodInput& in) override
@@ -129,7 +138,9 @@ protected:
     Pose pose(T.cast<double>());
     // Re-orthonormalise (float quaternion average).
     pose.linear() = Eigen::Quaterniond(pose.rotation()).normalized().toRotationMatrix();
-    if (icp_) {
+    if (refinement_ == PpfRefinement::Pool) // PCL gives one pose: it and its turns
+      return refineCandidates(in, *samples_.at(model.obj_id), {pose}, pool_);
+    if (refinement_ == PpfRefinement::Icp) {
       const RefineResult ref = refineIcp(model, *in.crop, pose);
       if (ref.converged)
         pose = ref.pose;
@@ -141,14 +152,16 @@ protected:
   }
 
 private:
-  bool icp_;
+  PpfRefinement refinement_;
   PpfSettings settings_;
+  PoolOptions pool_;
   std::map<int, std::shared_ptr<const PpfModel>> models_;
+  std::map<int, std::shared_ptr<const SurfaceSamples>> samples_;
 };
 
 } // namespace
 
-std::unique_ptr<RegistrationMethod> makePclPpfMethod(bool icp, MethodOptions& o)
+std::unique_ptr<RegistrationMethod> makePclPpfMethod(PpfRefinement refinement, MethodOptions& o)
 {
   // PPF prints INFO on every call. Set here, when the method is made, not in train(),
   // which runs in parallel threads beside PCL code that reads the level.
@@ -168,7 +181,8 @@ std::unique_ptr<RegistrationMethod> makePclPpfMethod(bool icp, MethodOptions& o)
     throw Error("pcl-ppf: refs must be a whole number in [1, 1000], got " + std::to_string(refs));
   s.max_points = std::size_t(cap);
   s.reference_rate = int(refs);
-  return std::make_unique<PclPpfMethod>(icp, s);
+  const PoolOptions pool = refinement == PpfRefinement::Pool ? poolOptionsFrom(o) : PoolOptions{};
+  return std::make_unique<PclPpfMethod>(refinement, s, pool);
 }
 
 } // namespace hocp::eval::detail

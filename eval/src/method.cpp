@@ -269,8 +269,9 @@ Registry& registry()
     using namespace detail;
     reg->factories = {
         {"icp", [](MethodOptions&) { return makeIcpMethod(); }},
-        {"pcl-ppf", [](MethodOptions& o) { return makePclPpfMethod(false, o); }},
-        {"pcl-ppf+icp", [](MethodOptions& o) { return makePclPpfMethod(true, o); }},
+        {"pcl-ppf", [](MethodOptions& o) { return makePclPpfMethod(PpfRefinement::None, o); }},
+        {"pcl-ppf+icp", [](MethodOptions& o) { return makePclPpfMethod(PpfRefinement::Icp, o); }},
+        {"pcl-ppf+refine", [](MethodOptions& o) { return makePclPpfMethod(PpfRefinement::Pool, o); }},
         {"cv-ppf", [](MethodOptions& o) { return makeCvPpfMethod(0, o); }},
         {"cv-ppf+icp", [](MethodOptions& o) { return makeCvPpfMethod(1, o); }},
         {"cv-ppf+pcl-icp", [](MethodOptions& o) { return makeCvPpfMethod(2, o); }},

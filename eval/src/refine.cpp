@@ -2,6 +2,8 @@
 
 #include "baselines.h"
 
+#include <cmath>
+
 namespace hocp::eval {
 
 IcpRefinement refineWithIcp(const ObjectModel& model, const pcl::PointCloud<pcl::PointXYZ>& crop,
@@ -13,6 +15,69 @@ IcpRefinement refineWithIcp(const ObjectModel& model, const pcl::PointCloud<pcl:
   out.converged = r.converged;
   out.score = detail::supportScore(model, crop, r.pose);
   return out;
+}
+
+SurfaceSamples surfaceSamples(const ObjectModel& model)
+{
+  SurfaceSamples s;
+  if (!model.cloud)
+    return s;
+  s.points.reserve(model.cloud->size());
+  s.normals.reserve(model.cloud->size());
+  for (const auto& p : *model.cloud) {
+    const Eigen::Vector3f n(p.normal_x, p.normal_y, p.normal_z);
+    if (!p.getVector3fMap().allFinite() || !n.allFinite() || !(n.norm() > 0.5f))
+      continue; // scans may have points without a normal
+    s.points.push_back(p.getVector3fMap());
+    s.normals.push_back(n.normalized());
+  }
+  return s;
+}
+
+PoolOptions poolOptionsFrom(MethodOptions& o)
+{
+  PoolOptions p;
+  const double pool = o.number("pool", p.max_candidates);
+  const double turns = o.number("turns", p.add_turns ? 1 : 0);
+  p.score.tolerance = o.number("score_tol", p.score.tolerance);
+  p.score.seen_weight = o.number("seen_weight", p.score.seen_weight);
+  if (!(pool >= 1 && pool <= 1000 && pool == std::floor(pool)))
+    throw Error("refine: pool must be a whole number in [1, 1000], got " + std::to_string(pool));
+  if (turns != 0 && turns != 1)
+    throw Error("refine: turns must be 0 or 1, got " + std::to_string(turns));
+  if (!(p.score.tolerance > 0 && p.score.tolerance <= 1))
+    throw Error("refine: score_tol must be in (0, 1] diameters, got " + std::to_string(p.score.tolerance));
+  if (!(p.score.seen_weight >= 0 && p.score.seen_weight <= 4))
+    throw Error("refine: seen_weight must be in [0, 4], got " + std::to_string(p.score.seen_weight));
+  p.max_candidates = int(pool);
+  p.add_turns = turns == 1;
+  return p;
+}
+
+MethodResult refineCandidates(const MethodInput& in, const SurfaceSamples& samples,
+                              const std::vector<Pose>& candidates, const PoolOptions& options)
+{
+  MethodResult r;
+  if (!in.depth || !in.model) {
+    r.error = "refine: needs the depth image and the model";
+    return r;
+  }
+  if (candidates.empty()) {
+    r.error = "refine: no candidate pose";
+    return r;
+  }
+  const std::vector<PoolMember> pool =
+      refinePool(samples, in.model->diameter, *in.depth, in.K, in.box, candidates, options);
+  if (pool.empty()) {
+    r.error = "refine: no finite candidate pose";
+    return r;
+  }
+  for (const auto& m : pool)
+    r.hypotheses.push_back({m.pose, m.score.score});
+  r.ok = true;
+  r.pose = pool.front().pose;
+  r.score = pool.front().score.score;
+  return r;
 }
 
 } // namespace hocp::eval

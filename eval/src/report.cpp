@@ -590,7 +590,10 @@ std::pair<RunInfo, std::vector<MethodRecords>> mergeShards(const std::vector<std
     load_sum += info.load_mean;
     merged.merged_from.push_back(dir);
     merged.sessions += info.sessions;
-    for (const auto& b : info.builds)
+    std::vector<std::string> builds = info.builds;
+    if (builds.empty()) // a run.json from before builds were recorded
+      builds.push_back("unknown (a build older than run.json's builds)");
+    for (const auto& b : builds)
       if (std::find(merged.builds.begin(), merged.builds.end(), b) == merged.builds.end())
         merged.builds.push_back(b);
     // Preparation is paid by every shard that has the object: the merged figure is the

@@ -275,6 +275,7 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
     std::vector<int>& ids = scratch->ids;
     std::vector<const ml::Leaf*>& leaves = scratch->leaves;
     std::vector<std::vector<IhfHypothesis>> tops;
+    std::vector<IhfHypothesis> pool_extras; // further rotation modes of every iteration
     ml::PatchStore& query = scratch->query;
     if (query.dims() != m.forest.templates().dims() || query.grid() != m.forest.templates().grid())
       query = ml::PatchStore(m.forest.templates().dims(), m.forest.templates().grid());
@@ -333,7 +334,7 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
         break;
       }
       // One hypothesis per translation mode (top-k), each with its rotation mode.
-      std::vector<IhfHypothesis> hyps;
+      std::vector<IhfHypothesis> hyps, extras; // extras: only for the pool
       std::size_t n_first = 0; // hypotheses of the strongest centre (hyps[0, n_first))
       Vote& near = scratch->near;
       for (std::size_t t = 0; t < tmodes.size() && int(hyps.size()) < std::max(1, o.top_k); ++t) {
@@ -362,13 +363,13 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
         const auto rmodes = ml::rotationModes(near.rotations, near.weights, rst);
         // With verification the strongest centre also tries its next rotation modes.
         const std::size_t n_rot = o.verify && t == 0 ? std::size_t(std::max(1, o.verify_rotations)) : 1;
-        for (std::size_t r = 0; r < rmodes.size() && r < n_rot; ++r) {
+        for (std::size_t r = 0; r < rmodes.size() && r < std::max(n_rot, std::size_t(std::max(0, o.pool_rotations))); ++r) {
           IhfHypothesis h;
           const Eigen::Matrix3f R = rmodes[r].rotation.toRotationMatrix();
           h.pose.linear() = R.cast<double>();
           h.pose.translation() = (tmodes[t].position - R * c_m).cast<double>();
           h.votes = h.score = tmodes[t].mass / double(it.patches);
-          hyps.push_back(h);
+          (r < n_rot ? hyps : extras).push_back(h);
         }
         if (n_first == 0) // the first centre that yields a rotation
           n_first = hyps.size();
@@ -404,6 +405,7 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
       it.seconds = secondsSince(t_it);
       res.iterations.push_back(it);
       tops.push_back(hyps);
+      pool_extras.insert(pool_extras.end(), extras.begin(), extras.end());
       if (k == o.iterations)
         break;
 
@@ -447,6 +449,11 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
     res.pose = res.iterations[out].pose;
     res.score = res.iterations[out].score;
     res.top = tops[out];
+    res.pool = tops[out];
+    for (std::size_t k = 0; k < tops.size(); ++k)
+      if (k != out && (k == 0 || tops[k - 1].empty() || tops[k][0].pose.matrix() != tops[k - 1][0].pose.matrix()))
+        res.pool.insert(res.pool.end(), tops[k].begin(), tops[k].end()); // (not the converged repeats)
+    res.pool.insert(res.pool.end(), pool_extras.begin(), pool_extras.end());
     res.kept = Image<std::uint8_t>(box.width, box.height, 0);
     for (std::size_t i = 0; i < current.size(); ++i)
       res.kept.data[i] = std::isfinite(current[i].z());

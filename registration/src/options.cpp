@@ -69,6 +69,8 @@ void setIhfOption(IhfOptions& o, const std::string& key, const std::string& valu
     o.verify = flag(key, value);
   else if (key == "verify_rotations")
     o.verify_rotations = integer(key, value);
+  else if (key == "pool_rotations")
+    o.pool_rotations = integer(key, value);
   else if (key == "verify_tolerance")
     o.verify_tolerance = number(key, value);
   else if (key == "converge_fraction")
@@ -85,7 +87,7 @@ void setIhfOption(IhfOptions& o, const std::string& key, const std::string& valu
     throw Error("unknown IHF option '" + key +
                 "' (iterations, psi1, psi2, removal, silhouette_mask, silhouette_dilation, output_best, "
                 "stride, depth_gate, ray_correction, translation_sigma, rotation_sigma_deg, top_k, verify, verify_rotations, "
-                "verify_tolerance, converge_fraction, solver)");
+                "verify_tolerance, pool_rotations, converge_fraction, solver)");
 }
 
 void setIhfOptions(IhfOptions& o, const std::string& list)

@@ -1,7 +1,9 @@
 #pragma once
 // The ICP refinement the baselines use (pcl-ppf+icp, fpfh-sac+icp, ...), public so that
-// other methods (ihf+icp) refine exactly the same way.
+// other methods (ihf+icp) refine exactly the same way; and the pool refinement on the depth
+// image (hocp/refine) that the +refine methods share (ihf+refine, pcl-ppf+refine).
 #include <hocp/eval/method.h>
+#include <hocp/refine/hypothesis_pool.h>
 
 namespace hocp::eval {
 
@@ -16,5 +18,22 @@ struct IcpRefinement {
  *  `initial`, with a shrinking correspondence distance relative to the diameter. */
 IcpRefinement refineWithIcp(const ObjectModel& model, const pcl::PointCloud<pcl::PointXYZ>& crop,
                             const Pose& initial);
+
+/** \brief The model's surface samples (ObjectModel::cloud) as the refine module takes them. */
+SurfaceSamples surfaceSamples(const ObjectModel& model);
+
+/** \brief The pool settings of a +refine method's name (doc/eval.md): pool (members
+ *  refined, 24), turns (0|1: the best candidate's 180-degree turns, 1), score_tol (inlier
+ *  depth tolerance, 0.03 diameters), seen_weight (0.5).
+ *  \throws hocp::Error naming a bad value. */
+PoolOptions poolOptionsFrom(MethodOptions& options);
+
+/** \brief A +refine method's result: `candidates` (best first, as the method ranked them)
+ *  through refinePool() on the input's depth image and box. The pose is the best member's,
+ *  the hypotheses are every member's, best first, and the scores are the occlusion-aware
+ *  scores. ok = false, with the reason, without a depth image or candidates.
+ *  \param samples the model's surfaceSamples(), made once per object by the caller */
+MethodResult refineCandidates(const MethodInput& input, const SurfaceSamples& samples,
+                              const std::vector<Pose>& candidates, const PoolOptions& options = {});
 
 } // namespace hocp::eval

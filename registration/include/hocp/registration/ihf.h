@@ -148,6 +148,10 @@ struct IhfOptions {
   /// most votes. The output score is then the fit.
   bool verify = true;
   int verify_rotations = 3;       ///< rotation modes of the strongest centre tried
+  /// Rotation modes per centre kept in IhfResult::pool (beyond those ranked above), for a
+  /// refinement that tries every hypothesis (hocp/refine, ihf+refine). Free: the modes are
+  /// found anyway.
+  int pool_rotations = 3;
   double verify_tolerance = 0.2;  ///< depth residual scale, fraction of the diameter
   /// Weight solver at test time for a forest whose descriptor needs weights (none: the one
   /// it was trained with). Lets the exact solver be measured against the fast one.
@@ -157,7 +161,8 @@ struct IhfOptions {
 /** \brief Sets one option by name, as the apps' --ihf-options key=value,... take it:
  *  iterations, psi1, psi2, removal (cumulative|fresh), silhouette_mask (0|1),
  *  silhouette_dilation, output_best (0|1), stride, depth_gate (0|1), translation_sigma,
- *  rotation_sigma_deg, top_k, verify (0|1), verify_rotations, verify_tolerance,
+ *  ray_correction (0|1), rotation_sigma_deg, top_k, verify (0|1), verify_rotations, verify_tolerance,
+ *  pool_rotations,
  *  converge_fraction, solver (trained|fast|exact). \throws hocp::Error naming an unknown key
  *  or a bad value. */
 void setIhfOption(IhfOptions& options, const std::string& key, const std::string& value);
@@ -195,6 +200,9 @@ struct IhfResult {
   double score = 0;                 ///< of the output iteration
   std::vector<IhfIteration> iterations; ///< [0] initial registration, then refinements
   std::vector<IhfHypothesis> top;       ///< top-k of the output iteration, best first
+  /// Every hypothesis of every iteration: the output iteration's top first, then the other
+  /// iterations' tops, then each centre's further rotation modes (IhfOptions::pool_rotations).
+  std::vector<IhfHypothesis> pool;
   Image<std::uint8_t> kept;             ///< box-sized mask of the pixels left at the end
   double seconds = 0;                   ///< wall clock of estimate()
 };

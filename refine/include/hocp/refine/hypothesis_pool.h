@@ -1,0 +1,38 @@
+#pragma once
+// The hypothesis pool (doc/refine.md): candidate poses from any method (the forest's modes
+// of every iteration, PPF's clusters), their 180-degree turns, near-duplicates merged, each
+// refined by refineProjective() and ranked by scoreOcclusionAware().
+#include <hocp/refine/occlusion_score.h>
+#include <hocp/refine/projective_icp.h>
+
+#include <vector>
+
+namespace hocp {
+
+/** \brief Options of refinePool(). */
+struct PoolOptions {
+  int max_candidates = 24;     ///< members refined at most (after merging), in the order given
+  bool add_turns = true;       ///< add the best candidate's 180-degree turns about the model axes
+  double merge_translation = 0.05; ///< candidates closer than this (fraction of the diameter) ...
+  double merge_rotation_deg = 10;  ///< ... and this are one (the first given is kept)
+  ProjectiveIcpOptions icp;    ///< the refinement
+  OcclusionScoreOptions score; ///< the ranking
+};
+
+/** \brief One refined member of the pool. */
+struct PoolMember {
+  Pose start = Pose::Identity(); ///< the candidate as given (or turned)
+  Pose pose = Pose::Identity();  ///< refined
+  OcclusionScore score;          ///< of the refined pose
+  ProjectiveIcpResult icp;       ///< how the refinement went
+  int source = 0;                ///< index of the candidate it came from (turns: the turned one's)
+  bool turned = false;           ///< a 180-degree turn of a candidate
+};
+
+/** \brief Merges, refines and scores `candidates` (best first as the method ranked them);
+ *  returns the members best score first (ties: the order given). Deterministic. */
+std::vector<PoolMember> refinePool(const SurfaceSamples& model, double diameter, const DepthImage& depth,
+                                   const Intrinsics& K, const Box& box, const std::vector<Pose>& candidates,
+                                   const PoolOptions& options = {});
+
+} // namespace hocp

@@ -1,0 +1,75 @@
+#include <hocp/refine/hypothesis_pool.h>
+
+#include <Eigen/Geometry>
+
+#include <algorithm>
+#include <cmath>
+
+namespace hocp {
+
+namespace {
+
+double rotationAngleDeg(const Pose& a, const Pose& b)
+{
+  const Eigen::Matrix3d d = a.linear().transpose() * b.linear();
+  return std::acos(std::clamp((d.trace() - 1.0) / 2.0, -1.0, 1.0)) * 180.0 / M_PI;
+}
+
+} // namespace
+
+std::vector<PoolMember> refinePool(const SurfaceSamples& model, double diameter, const DepthImage& depth,
+                                   const Intrinsics& K, const Box& box, const std::vector<Pose>& candidates,
+                                   const PoolOptions& o)
+{
+  // The starts: the candidates, then the best one's 180-degree turns about the model's
+  // axes through its centre (the failures of LM-O: a driller seen from the back).
+  std::vector<std::pair<Pose, int>> starts;
+  for (std::size_t i = 0; i < candidates.size(); ++i)
+    if (candidates[i].matrix().allFinite())
+      starts.emplace_back(candidates[i], int(i));
+  // The turns go right after the best candidate, so that the cap keeps them.
+  const std::size_t turns = o.add_turns && !starts.empty() ? 3 : 0;
+  if (turns > 0) {
+    Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+    for (const auto& p : model.points)
+      centre += p.cast<double>();
+    centre /= double(std::max<std::size_t>(1, model.points.size()));
+    for (int axis = 0; axis < 3; ++axis) {
+      Pose turn = Pose::Identity();
+      turn.linear() = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::Unit(axis)).toRotationMatrix();
+      turn.translation() = centre - turn.linear() * centre; // about the centre
+      starts.insert(starts.begin() + std::ptrdiff_t(std::min<std::size_t>(starts.size(), 1 + std::size_t(axis))),
+                    {starts.front().first * turn, starts.front().second});
+    }
+  }
+  // Near-duplicates: the first given is kept.
+  std::vector<std::pair<Pose, int>> kept;
+  std::vector<bool> kept_turned;
+  for (std::size_t i = 0; i < starts.size(); ++i) {
+    bool duplicate = false;
+    for (const auto& k : kept)
+      duplicate |= (k.first.translation() - starts[i].first.translation()).norm() < o.merge_translation * diameter &&
+                   rotationAngleDeg(k.first, starts[i].first) < o.merge_rotation_deg;
+    if (!duplicate && int(kept.size()) < o.max_candidates) {
+      kept.push_back(starts[i]);
+      kept_turned.push_back(i >= 1 && i <= turns);
+    }
+  }
+  std::vector<PoolMember> pool;
+  pool.reserve(kept.size());
+  for (std::size_t i = 0; i < kept.size(); ++i) {
+    PoolMember m;
+    m.start = kept[i].first;
+    m.source = kept[i].second;
+    m.turned = kept_turned[i];
+    m.icp = refineProjective(model, diameter, depth, K, box, m.start, o.icp);
+    m.pose = m.icp.pose;
+    m.score = scoreOcclusionAware(model, diameter, depth, K, box, m.pose, o.score);
+    pool.push_back(m);
+  }
+  std::stable_sort(pool.begin(), pool.end(),
+                   [](const PoolMember& a, const PoolMember& b) { return a.score.score > b.score.score; });
+  return pool;
+}
+
+} // namespace hocp

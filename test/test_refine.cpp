@@ -1,0 +1,263 @@
+// The refine module (doc/refine.md): projective point-to-plane ICP recovers known
+// perturbations on rendered scenes within its measured basin, with and without an
+// occluder; the occlusion-aware score ranks the right pose above the wrong ones a method
+// meets (a 180-degree turn, a pose sunk into the table, a pose on a distractor, a box on
+// the empty table); and the pool is deterministic from parallel threads.
+#include <hocp/eval/metrics.h>
+#include <hocp/eval/refine.h>
+#include <hocp/refine/hypothesis_pool.h>
+#include <hocp/render/synthetic.h>
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <random>
+#include <thread>
+
+using namespace hocp;
+
+namespace {
+
+struct Scene {
+  std::unique_ptr<ClutteredScene> scene;
+  eval::ObjectModel model;
+  SurfaceSamples samples;
+  eval::ModelPoints eval_points;
+  Box box;
+};
+
+std::unique_ptr<Scene> makeScene(bool occluder, std::uint64_t seed = 3, int distractors = 0)
+{
+  auto s = std::make_unique<Scene>();
+  const Mesh mesh = makeDemoObject();
+  ClutteredSceneOptions o;
+  o.seed = seed;
+  o.distractors = distractors;
+  o.occluder = occluder;
+  s->scene = makeClutteredScene(mesh, o);
+  s->model = eval::makeObjectModel(1, mesh, mesh.diameter(), false, 4000, 1);
+  s->samples = eval::surfaceSamples(s->model);
+  s->eval_points = eval::ModelPoints(mesh.vertices);
+  const Box& b = s->scene->object_box;
+  s->box = Box{b.x - b.width / 10, b.y - b.height / 10, b.width + b.width / 5, b.height + b.height / 5};
+  return s;
+}
+
+/** The truth moved by `deg` degrees about a random axis and `frac` diameters in a random direction. */
+Pose perturbed(const Pose& truth, double deg, double frac, double diameter, std::mt19937& rng)
+{
+  std::normal_distribution<double> n(0, 1);
+  const Eigen::Vector3d axis = Eigen::Vector3d(n(rng), n(rng), n(rng)).normalized();
+  const Eigen::Vector3d dir = Eigen::Vector3d(n(rng), n(rng), n(rng)).normalized();
+  Pose p = truth;
+  // Turned about the object's centre, so that the rotation does not also move it.
+  const Eigen::Vector3d c = truth.translation();
+  p.linear() = Eigen::AngleAxisd(deg * M_PI / 180.0, axis).toRotationMatrix() * truth.linear();
+  p.translation() = c + frac * diameter * dir;
+  return p;
+}
+
+double errorDiam(const Scene& s, const Pose& p)
+{
+  return s.eval_points.add(s.scene->object_pose, p) / s.model.diameter;
+}
+
+/** The fraction of `n` starts `deg` degrees and `frac` diameters off that end within 0.05 d. */
+double recovered(const Scene& s, double deg, double frac, int n, double* worst = nullptr)
+{
+  std::mt19937 rng(7);
+  int ok = 0;
+  double w = 0;
+  for (int i = 0; i < n; ++i) {
+    const Pose start = perturbed(s.scene->object_pose, deg, frac, s.model.diameter, rng);
+    const ProjectiveIcpResult r = refineProjective(s.samples, s.model.diameter, s.scene->depth, s.scene->K, s.box, start);
+    const double e = errorDiam(s, r.pose);
+    ok += e < 0.05;
+    w = std::max(w, e);
+  }
+  if (worst)
+    *worst = w;
+  return double(ok) / n;
+}
+
+} // namespace
+
+TEST(ProjectiveIcp, RecoversKnownPerturbations)
+{
+  for (bool occluder : {false, true}) {
+    const auto s = makeScene(occluder);
+    double worst = 0;
+    const double small = recovered(*s, 5, 0.03, 20, &worst);
+    std::printf("[ basin  ] %s: 5 deg, 0.03 d: %.2f recovered (worst %.3f d)\n", occluder ? "occluded" : "clear", small,
+                worst);
+    for (double deg : {10.0, 15.0, 25.0})
+      for (double frac : {0.05, 0.1, 0.2})
+        std::printf("[ basin  ] %s: %.0f deg, %.2f d: %.2f recovered\n", occluder ? "occluded" : "clear", deg, frac,
+                    recovered(*s, deg, frac, 20));
+    EXPECT_EQ(small, 1.0);
+    // The basin measured here (doc/refine.md): most starts 15 degrees and 0.1 d off end right.
+    EXPECT_GE(recovered(*s, 10, 0.05, 20), 0.9);
+    EXPECT_GE(recovered(*s, 15, 0.10, 20), 0.8);
+  }
+}
+
+namespace {
+
+Pose turnedAbout(const Pose& pose, int axis, const SurfaceSamples& samples)
+{
+  Eigen::Vector3d c = Eigen::Vector3d::Zero();
+  for (const auto& p : samples.points)
+    c += p.cast<double>();
+  c /= double(samples.points.size());
+  Pose turn = Pose::Identity();
+  turn.linear() = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::Unit(axis)).toRotationMatrix();
+  turn.translation() = c - turn.linear() * c;
+  return pose * turn;
+}
+
+double scoreOf(const Scene& s, const Pose& pose, const SurfaceSamples* samples = nullptr)
+{
+  return scoreOcclusionAware(samples ? *samples : s.samples, s.model.diameter, s.scene->depth, s.scene->K, s.box, pose)
+      .score;
+}
+
+/** `pose` refined on the scene, as a method's output would be. */
+Pose refined(const Scene& s, const Pose& pose, const SurfaceSamples* samples = nullptr, const Box* box = nullptr)
+{
+  return refineProjective(samples ? *samples : s.samples, s.model.diameter, s.scene->depth, s.scene->K,
+                          box ? *box : s.box, pose)
+      .pose;
+}
+
+} // namespace
+
+// The wrong poses a method meets, each against the right one: the turns, a pose sunk into
+// the table (the table hides the rest: occluded, not a conflict, but little of it is seen),
+// the object refined onto a distractor, the object standing on the empty table, and another
+// object's model at the object. Each scores below every right pose of these scenes.
+TEST(OcclusionScore, RanksTheRightPoseAboveTheWrongOnesAMethodMeets)
+{
+  const auto clear = makeScene(false, 3, 3), occluded = makeScene(true, 3, 3);
+  const double right_clear = scoreOf(*clear, clear->scene->object_pose);
+  const double right_occluded = scoreOf(*occluded, occluded->scene->object_pose);
+  const auto sc = scoreOcclusionAware(occluded->samples, occluded->model.diameter, occluded->scene->depth,
+                                      occluded->scene->K, occluded->box, occluded->scene->object_pose);
+  std::printf("[ score  ] right pose: %.3f clear, %.3f behind the occluder (%d inliers, %d occluded, %d conflicts "
+              "of %d visible)\n",
+              right_clear, right_occluded, sc.inliers, sc.occluded, sc.conflicts, sc.visible);
+  EXPECT_GT(sc.occluded, sc.visible / 10) << "the occluder hides part of the object";
+  const double right = std::min(right_clear, right_occluded);
+  EXPECT_GT(right, 0.6);
+
+  for (const Scene* s : {clear.get(), occluded.get()}) {
+    const Pose& truth = s->scene->object_pose;
+    const double mine = scoreOf(*s, truth);
+    const char* which = s == clear.get() ? "clear" : "occluded";
+    for (int axis = 0; axis < 3; ++axis) {
+      const Pose turned = turnedAbout(truth, axis, s->samples);
+      const double t = scoreOf(*s, turned), tr = scoreOf(*s, refined(*s, turned));
+      std::printf("[ score  ] %s: turned about %c: %.3f, refined %.3f\n", which, "xyz"[axis], t, tr);
+      EXPECT_LT(t, mine);
+      if (errorDiam(*s, refined(*s, turned)) > 0.1) { // (a refinement back to the right pose scores as it)
+        EXPECT_LT(tr, right);
+      }
+    }
+    // Sunk into the table by 0.3 d along the table's normal (the model's z is up).
+    Pose sunk = truth;
+    sunk.translation() -= 0.3 * s->model.diameter * (truth.linear() * Eigen::Vector3d::UnitZ());
+    std::printf("[ score  ] %s: sunk 0.3 d into the table: %.3f\n", which, scoreOf(*s, sunk));
+    EXPECT_LT(scoreOf(*s, sunk), right);
+    // Started on each distractor (the object's rotation, centred on it) and refined in the
+    // object's box, as a method whose votes went to the distractor would end.
+    for (std::size_t k = 2; k < s->scene->items.size(); ++k) {
+      const RenderItem& d = s->scene->items[k];
+      if (d.mesh->name != "distractor")
+        continue;
+      Pose on = truth;
+      on.translation() = d.pose * d.mesh->bounds().center().cast<double>();
+      const Pose fit = refined(*s, on);
+      if (errorDiam(*s, fit) < 0.1)
+        continue; // the refinement left the distractor for the object
+      std::printf("[ score  ] %s: started on distractor %zu: %.3f\n", which, k, scoreOf(*s, fit));
+      EXPECT_LT(scoreOf(*s, fit), right);
+    }
+  }
+
+  // The object standing on the empty table, 0.3 m from where it is.
+  {
+    const Scene& s = *clear;
+    const Eigen::Vector3d up = s.scene->object_pose.linear() * Eigen::Vector3d::UnitZ();
+    const Eigen::Vector3d side = up.cross(Eigen::Vector3d::UnitZ()).normalized();
+    Pose empty = s.scene->object_pose;
+    empty.translation() += 0.3 * side;
+    const Eigen::Vector2d uv = s.scene->K.project(empty.translation());
+    const Box box{int(uv.x()) - s.box.width / 2, int(uv.y()) - s.box.height / 2, s.box.width, s.box.height};
+    const Pose fit = refined(s, empty, nullptr, &box);
+    const double score = scoreOcclusionAware(s.samples, s.model.diameter, s.scene->depth, s.scene->K, box, fit).score;
+    std::printf("[ score  ] a box on the empty table: %.3f\n", score);
+    EXPECT_LT(score, right);
+  }
+  // Another object's model (a cylinder the object's size) at the object, refined.
+  {
+    const Scene& s = *occluded;
+    const eval::ObjectModel other_model =
+        eval::makeObjectModel(2, makeCylinder(0.04f, 0.12f), s.model.diameter, false, 4000, 1);
+    const SurfaceSamples other = eval::surfaceSamples(other_model);
+    const Pose fit = refined(s, s.scene->object_pose, &other);
+    std::printf("[ score  ] another object's model: %.3f\n", scoreOf(s, fit, &other));
+    EXPECT_LT(scoreOf(s, fit, &other), right);
+  }
+}
+
+// The pool gives the same members, poses and scores from parallel threads as alone, and the
+// right pose wins among a turn and a far start.
+TEST(HypothesisPool, DeterministicAndTheRightPoseWins)
+{
+  const auto s = makeScene(true, 3, 3);
+  std::mt19937 rng(11);
+  const Pose truth = s->scene->object_pose;
+  const std::vector<Pose> candidates = {perturbed(truth, 8, 0.04, s->model.diameter, rng),
+                                        turnedAbout(truth, 2, s->samples),
+                                        perturbed(truth, 60, 0.5, s->model.diameter, rng)};
+  auto run = [&] { return refinePool(s->samples, s->model.diameter, s->scene->depth, s->scene->K, s->box, candidates); };
+  const std::vector<PoolMember> alone = run();
+  ASSERT_FALSE(alone.empty());
+  EXPECT_LT(errorDiam(*s, alone.front().pose), 0.05);
+  for (std::size_t i = 1; i < alone.size(); ++i)
+    EXPECT_GE(alone[i - 1].score.score, alone[i].score.score);
+  std::vector<std::vector<PoolMember>> parallel(4);
+  std::vector<std::thread> threads;
+  for (auto& p : parallel)
+    threads.emplace_back([&p, &run] { p = run(); });
+  for (auto& t : threads)
+    t.join();
+  for (const auto& p : parallel) {
+    ASSERT_EQ(p.size(), alone.size());
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      EXPECT_TRUE(p[i].pose.matrix() == alone[i].pose.matrix());
+      EXPECT_EQ(p[i].score.score, alone[i].score.score);
+    }
+  }
+}
+
+// Bad input never throws: no samples, a depth image of another size, a non-finite start.
+TEST(ProjectiveIcp, BadInputReturnsTheStartUnconverged)
+{
+  const auto s = makeScene(false);
+  const Pose truth = s->scene->object_pose;
+  const ProjectiveIcpResult none = refineProjective(SurfaceSamples{}, s->model.diameter, s->scene->depth, s->scene->K, s->box, truth);
+  EXPECT_FALSE(none.converged);
+  EXPECT_TRUE(none.pose.matrix() == truth.matrix());
+  const ProjectiveIcpResult small = refineProjective(s->samples, s->model.diameter, DepthImage(10, 10, 0.8f), s->scene->K, s->box, truth);
+  EXPECT_FALSE(small.converged);
+  Pose nan = truth;
+  nan.translation().x() = std::numeric_limits<double>::quiet_NaN();
+  const ProjectiveIcpResult bad = refineProjective(s->samples, s->model.diameter, s->scene->depth, s->scene->K, s->box, nan);
+  EXPECT_FALSE(bad.converged);
+  EXPECT_EQ(scoreOcclusionAware(s->samples, s->model.diameter, s->scene->depth, s->scene->K, s->box, nan).score, 0.0);
+  EXPECT_TRUE(refinePool(s->samples, s->model.diameter, s->scene->depth, s->scene->K, s->box, {nan}).empty());
+}
