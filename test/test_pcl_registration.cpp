@@ -1,6 +1,7 @@
 // pcl::IterativeHoughForestRegistration as a drop-in pcl::Registration: align(), the
 // guess, failure reporting, and an ICP chained after it.
 #include <hocp/registration/ihf_registration.h>
+#include <hocp/registration/projective_icp_registration.h>
 #include <hocp/render/pcl_conversions.h>
 #include <hocp/render/synthetic.h>
 
@@ -8,6 +9,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <random>
 #include <thread>
 
@@ -31,28 +34,27 @@ std::shared_ptr<IhfModel> smallForest()
 // Area-uniform surface samples of a mesh (model frame).
 pcl::PointCloud<pcl::PointXYZ>::Ptr surfaceSamples(const Mesh& m, int n)
 {
-  std::vector<double> cum;
-  double total = 0;
-  for (const auto& t : m.triangles) {
-    total += 0.5 * (m.vertices[t[1]] - m.vertices[t[0]]).cross(m.vertices[t[2]] - m.vertices[t[0]]).norm();
-    cum.push_back(total);
-  }
-  std::mt19937 rng(1);
-  std::uniform_real_distribution<double> u(0, 1);
+  const SurfaceSamples s = sampleSurface(m, n, 1);
   auto cloud = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
-  for (int i = 0; i < n; ++i) {
-    const auto k = std::lower_bound(cum.begin(), cum.end(), u(rng) * total) - cum.begin();
-    const auto& t = m.triangles[k];
-    double a = u(rng), b = u(rng);
-    if (a + b > 1) {
-      a = 1 - a;
-      b = 1 - b;
-    }
-    const Eigen::Vector3f p = m.vertices[t[0]] + float(a) * (m.vertices[t[1]] - m.vertices[t[0]]) +
-                              float(b) * (m.vertices[t[2]] - m.vertices[t[0]]);
+  for (const auto& p : s.points)
     cloud->push_back(pcl::PointXYZ(p.x(), p.y(), p.z()));
-  }
   return cloud;
+}
+
+// Their normals: the source normals of pcl::ProjectiveIcpRegistration.
+pcl::PointCloud<pcl::Normal>::Ptr surfaceNormals(const Mesh& m, int n)
+{
+  const SurfaceSamples s = sampleSurface(m, n, 1);
+  auto cloud = std::make_shared<pcl::PointCloud<pcl::Normal>>();
+  for (const auto& v : s.normals)
+    cloud->push_back(pcl::Normal(v.x(), v.y(), v.z()));
+  return cloud;
+}
+
+double rotationErrorDeg(const Eigen::Matrix4f& T, const Pose& gt)
+{
+  const Eigen::Matrix3d d = T.block<3, 3>(0, 0).cast<double>().transpose() * gt.linear();
+  return std::acos(std::clamp((d.trace() - 1.0) / 2.0, -1.0, 1.0)) * 180.0 / M_PI;
 }
 
 double translationError(const Eigen::Matrix4f& T, const Pose& gt)
@@ -91,6 +93,20 @@ TEST(PclRegistration, DropInForIcpAndChainsIcpAfterIt)
   const Eigen::Matrix4f T = ihf.getFinalTransformation();
   EXPECT_LT(translationError(T, scene->object_pose), 0.02);
   EXPECT_EQ(ihf.getResult().iterations.size(), std::size_t(ihf.getOptions().iterations + 1));
+  // Refined by default: the pool's best is the output, its members ranked by their score.
+  ASSERT_FALSE(ihf.getPool().empty());
+  EXPECT_TRUE(ihf.getPool().front().pose.matrix().cast<float>() == T);
+  EXPECT_EQ(ihf.getScore(), ihf.getPool().front().score.score);
+  for (std::size_t i = 1; i < ihf.getPool().size(); ++i)
+    EXPECT_GE(ihf.getPool()[i - 1].score.score, ihf.getPool()[i].score.score);
+  EXPECT_LT(translationError(T, scene->object_pose), 0.005) << "the refined pose";
+  // Without the refinement: the forest's own pose, no pool.
+  ihf.setRefinement(false);
+  ihf.align(aligned);
+  ASSERT_TRUE(ihf.hasConverged());
+  EXPECT_TRUE(ihf.getPool().empty());
+  EXPECT_TRUE(ihf.getFinalTransformation() == ihf.getResult().pose.matrix().cast<float>());
+  ihf.setRefinement(true);
 
   // The user's ICP, started from the forest's pose.
   pcl::IterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ> icp;
@@ -180,4 +196,67 @@ TEST(PclRegistration, SeveralRegistrationsInParallelThreadsShareOneForestAndGive
   }
   // Equal failures would prove little: most of these scenes register.
   EXPECT_GE(converged, 3);
+}
+
+// The refinement alone, after any method: a pose 8 degrees and 1 cm off comes back within
+// 2 mm and 1 degree, with or without a box (the guess's projection is the box); bad input
+// gives a reason.
+TEST(PclRegistration, ProjectiveIcpRefinesAGuessOnAnOrganizedCloud)
+{
+  const Mesh object = makeDemoObject();
+  ClutteredSceneOptions so;
+  so.seed = 3;
+  so.distractors = 2;
+  const auto scene = makeClutteredScene(object, so); // on a table, behind an occluder
+  const auto target = depthToCloud(scene->depth, scene->K);
+  const auto source = surfaceSamples(object, 4000);
+  const auto normals = surfaceNormals(object, 4000);
+  Pose guess = scene->object_pose;
+  guess.linear() = Eigen::AngleAxisd(8 * M_PI / 180, Eigen::Vector3d(1, 2, 0.5).normalized()).toRotationMatrix() *
+                   guess.linear();
+  guess.translation() += Eigen::Vector3d(0.006, -0.004, 0.007);
+
+  pcl::ProjectiveIcpRegistration<pcl::PointXYZ> refine;
+  refine.setInputSource(source);
+  refine.setSourceNormals(normals);
+  refine.setInputTarget(target);
+  pcl::PointCloud<pcl::PointXYZ> aligned;
+  refine.align(aligned, guess.matrix().cast<float>());
+  ASSERT_TRUE(refine.hasConverged()) << refine.getFailureReason();
+  EXPECT_EQ(aligned.size(), source->size());
+  const Eigen::Matrix4f T = refine.getFinalTransformation();
+  std::printf("[ proj   ] from 8 deg, 10 mm: %.2f mm, %.2f deg in %d steps, score %.3f\n",
+              translationError(T, scene->object_pose) * 1e3, rotationErrorDeg(T, scene->object_pose),
+              refine.getResult().iterations, refine.getScore().score);
+  EXPECT_LT(translationError(T, scene->object_pose), 0.002);
+  EXPECT_LT(rotationErrorDeg(T, scene->object_pose), 1.0);
+  EXPECT_GT(refine.getScore().score, 0.5);
+  refine.setBox(scene->object_box);
+  refine.setIntrinsics(scene->K);
+  refine.align(aligned, guess.matrix().cast<float>());
+  ASSERT_TRUE(refine.hasConverged()) << refine.getFailureReason();
+  EXPECT_LT(translationError(refine.getFinalTransformation(), scene->object_pose), 0.002);
+
+  // A source without normals, an unorganized target: a reason each.
+  pcl::PointCloud<pcl::Normal>::Ptr bare(new pcl::PointCloud<pcl::Normal>(*normals));
+  for (auto& p : *bare)
+    p.normal_x = p.normal_y = p.normal_z = 0;
+  refine.setSourceNormals(bare);
+  refine.align(aligned, guess.matrix().cast<float>());
+  EXPECT_FALSE(refine.hasConverged());
+  EXPECT_NE(refine.getFailureReason().find("normal"), std::string::npos) << refine.getFailureReason();
+  refine.setSourceNormals(nullptr);
+  refine.align(aligned, guess.matrix().cast<float>());
+  EXPECT_FALSE(refine.hasConverged());
+  EXPECT_NE(refine.getFailureReason().find("setSourceNormals"), std::string::npos) << refine.getFailureReason();
+  refine.setSourceNormals(normals);
+  pcl::PointCloud<pcl::PointXYZ>::Ptr flat(new pcl::PointCloud<pcl::PointXYZ>);
+  for (const auto& p : *target)
+    if (std::isfinite(p.z))
+      flat->push_back(p);
+  refine.setInputSource(source);
+  refine.setInputTarget(flat);
+  refine.align(aligned, guess.matrix().cast<float>());
+  EXPECT_FALSE(refine.hasConverged());
+  EXPECT_NE(refine.getFailureReason().find("organized"), std::string::npos);
 }

@@ -1,6 +1,7 @@
 #include "baselines.h"
 
 #include <hocp/eval/method.h>
+#include <hocp/refine/surface_samples.h>
 
 #include <pcl/common/centroid.h>
 #include <pcl/features/normal_3d.h>
@@ -26,50 +27,19 @@ ObjectModel makeObjectModel(int obj_id, Mesh mesh, double diameter, bool symmetr
   m.obj_id = obj_id;
   m.diameter = diameter;
   m.symmetric = symmetric;
-  // Area-weighted triangle choice, uniform barycentric sample.
-  std::vector<double> cum;
-  cum.reserve(mesh.triangles.size());
-  std::vector<Eigen::Vector3f> normals;
-  normals.reserve(mesh.triangles.size());
-  double total = 0;
-  for (const auto& t : mesh.triangles) {
-    const Eigen::Vector3f a = mesh.vertices[t[0]], b = mesh.vertices[t[1]],
-                          c = mesh.vertices[t[2]];
-    const Eigen::Vector3f n = (b - a).cross(c - a);
-    const double area = 0.5 * double(n.norm());
-    total += std::isfinite(area) ? area : 0.0;
-    cum.push_back(total);
-    normals.push_back(n.norm() > 0 ? Eigen::Vector3f(n.normalized()) : Eigen::Vector3f::Zero());
+  SurfaceSamples samples;
+  try {
+    samples = sampleSurface(mesh, num_samples, seed);
   }
-  if (!(total > 0))
-    throw Error("makeObjectModel: object " + std::to_string(obj_id) + " has zero area");
-  std::mt19937 rng(seed);
-  auto uni = [&] { return double(rng() >> 5) * (1.0 / 134217728.0); }; // [0, 1), portable
+  catch (const Error& e) {
+    throw Error("makeObjectModel: object " + std::to_string(obj_id) + ": " + e.what());
+  }
   m.cloud = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
-  m.cloud->reserve(std::size_t(num_samples));
-  while (int(m.cloud->size()) < num_samples) {
-    const double r = uni() * total;
-    const std::size_t k =
-        std::min<std::size_t>(std::lower_bound(cum.begin(), cum.end(), r) - cum.begin(),
-                              cum.size() - 1);
-    if (normals[k].isZero())
-      continue;
-    const auto& t = mesh.triangles[k];
-    double u = uni(), v = uni();
-    if (u + v > 1) {
-      u = 1 - u;
-      v = 1 - v;
-    }
-    const Eigen::Vector3f a = mesh.vertices[t[0]], b = mesh.vertices[t[1]],
-                          c = mesh.vertices[t[2]];
-    const Eigen::Vector3f p = a + float(u) * (b - a) + float(v) * (c - a);
+  m.cloud->reserve(samples.points.size());
+  for (std::size_t i = 0; i < samples.points.size(); ++i) {
     pcl::PointNormal q;
-    q.x = p.x();
-    q.y = p.y();
-    q.z = p.z();
-    q.normal_x = normals[k].x();
-    q.normal_y = normals[k].y();
-    q.normal_z = normals[k].z();
+    q.getVector3fMap() = samples.points[i];
+    q.getNormalVector3fMap() = samples.normals[i];
     q.curvature = 0;
     m.cloud->push_back(q);
   }

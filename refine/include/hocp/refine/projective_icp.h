@@ -3,6 +3,7 @@
 // from projecting the object's visible surface samples into the image (projective data
 // association), so no k-d tree is built. A few hundred pairs per iteration and a few
 // iterations: a fraction of a millisecond per hypothesis on LM-O crops.
+#include <hocp/refine/surface_samples.h>
 #include <hocp/render/camera.h>
 
 #include <Eigen/Core>
@@ -10,13 +11,6 @@
 #include <vector>
 
 namespace hocp {
-
-/** \brief Surface samples of an object in its model frame (metres) with outward unit
- *  normals, e.g. eval::ObjectModel::cloud. */
-struct SurfaceSamples {
-  std::vector<Eigen::Vector3f> points;  ///< model frame, metres
-  std::vector<Eigen::Vector3f> normals; ///< outward, unit length, one per point
-};
 
 /** \brief Options of refineProjective(); distances are fractions of the diameter. */
 struct ProjectiveIcpOptions {

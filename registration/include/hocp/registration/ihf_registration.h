@@ -11,12 +11,37 @@
 //   if (ihf.hasConverged()) pose = ihf.getFinalTransformation();
 //
 // Then chain pcl::IterativeClosestPoint with getFinalTransformation() as its guess.
+#include <hocp/refine/hypothesis_pool.h>
 #include <hocp/registration/ihf.h>
 
 #include <pcl/registration/registration.h>
 
 #include <memory>
 #include <string>
+
+namespace hocp::detail {
+/** \brief Intrinsics that make an organized cloud's points project onto their pixels
+ *  (least squares over the valid points; pixel_center 0). Throws if under-determined. */
+Intrinsics fitIntrinsics(const std::vector<Eigen::Vector3f>& organized, int width, int height);
+/** \brief The surface samples the refinement uses for a forest's object: 4000 of its mesh;
+ *  null for a forest trained from a point cloud or none. */
+std::shared_ptr<const SurfaceSamples> refinementSamples(const IhfModel* forest);
+/** \brief The depth image (z, 0 where not finite) of an organized cloud's points. */
+DepthImage depthOfOrganized(const std::vector<Eigen::Vector3f>& organized, int width, int height);
+/** \brief The box of `points` (model frame) projected under `pose`, enlarged by 10% per
+ *  side; `fallback` when none projects. */
+Box boxOfProjection(const std::vector<Eigen::Vector3f>& points, const Eigen::Matrix4d& pose, const Intrinsics& K,
+                    const Box& fallback);
+/** \brief The x, y, z of a cloud's points. */
+template <typename Point>
+std::vector<Eigen::Vector3f> pointsOf(const pcl::PointCloud<Point>& cloud)
+{
+  std::vector<Eigen::Vector3f> out(cloud.size());
+  for (std::size_t i = 0; i < cloud.size(); ++i)
+    out[i] = Eigen::Vector3f(cloud[i].x, cloud[i].y, cloud[i].z);
+  return out;
+}
+} // namespace hocp::detail
 
 namespace pcl {
 
@@ -29,6 +54,12 @@ namespace pcl {
  * getFinalTransformation() to the model-to-camera pose. It never throws for bad data:
  * hasConverged() is false and getFailureReason() says why (no forest, an unorganized
  * target, an empty crop, ...). A thin wrapper over hocp::IhfEstimator.
+ *
+ * By default the forest's hypotheses then go through the refine module's pool
+ * (doc/refine.md): each refined on the target's depth by projective point-to-plane ICP and
+ * ranked by the occlusion-aware score; the best is the output, getScore() is its score and
+ * getPool() lists every member with its score. setRefinement(false) gives the forest's pose
+ * as it is. A forest trained from a point cloud has no surface to sample: it is not refined.
  *
  * Instantiated in the library for the point types (PointXYZ, PointXYZ) and (PointXYZ,
  * PointXYZRGBA); for others include `hocp/registration/impl/ihf_registration.hpp`.
@@ -45,9 +76,13 @@ public:
   IterativeHoughForestRegistration() { this->reg_name_ = "IterativeHoughForestRegistration"; }
 
   /** \brief Uses a trained forest (shared read-only; one forest serves many threads). */
-  void setForest(std::shared_ptr<const hocp::IhfModel> forest) { forest_ = std::move(forest); }
+  void setForest(std::shared_ptr<const hocp::IhfModel> forest)
+  {
+    forest_ = std::move(forest);
+    samples_ = hocp::detail::refinementSamples(forest_.get());
+  }
   /** \brief Loads a .ihf file. \throws hocp::Error if it is missing or damaged. */
-  void loadForest(const std::string& path) { forest_ = hocp::IhfModel::load(path); }
+  void loadForest(const std::string& path) { setForest(hocp::IhfModel::load(path)); }
   /** \brief The forest in use (null before setForest() / loadForest()). */
   std::shared_ptr<const hocp::IhfModel> getForest() const { return forest_; }
 
@@ -69,11 +104,24 @@ public:
   /** \brief Set k, the refinement iterations after the initial registration. */
   void setIterations(int k) { options_.iterations = k; }
 
+  /** \brief Whether the forest's hypotheses are refined and re-ranked (default true). */
+  void setRefinement(bool on) { refine_ = on; }
+  /** \brief Whether align() refines (setRefinement()). */
+  bool getRefinement() const { return refine_; }
+  /** \brief The pool's options (members, turns, the ICP and the score). */
+  void setPoolOptions(const hocp::PoolOptions& o) { pool_options_ = o; }
+  /** \brief The pool's options. */
+  const hocp::PoolOptions& getPoolOptions() const { return pool_options_; }
+  /** \brief Every member of the last align()'s pool, best score first (empty when it did
+   *  not refine). */
+  const std::vector<hocp::PoolMember>& getPool() const { return pool_; }
+
   /** \brief Everything of the last align(): per-iteration history, top-k, score, times,
    *  and the reason when it did not converge. */
   const hocp::IhfResult& getResult() const { return result_; }
-  /** \brief The forest's score of the last align() (not PCL's fitness score). */
-  double getScore() const { return result_.score; }
+  /** \brief The score of the last align()'s pose (not PCL's fitness score): the
+   *  occlusion-aware score when refined, else the forest's. */
+  double getScore() const { return pool_.empty() ? result_.score : pool_.front().score.score; }
   /** \brief Why the last align() did not converge (empty if it did). */
   const std::string& getFailureReason() const { return result_.error; }
 
@@ -89,6 +137,10 @@ private:
   bool has_K_ = false;
   hocp::IhfOptions options_;
   hocp::IhfResult result_;
+  bool refine_ = true;
+  hocp::PoolOptions pool_options_;
+  std::shared_ptr<const hocp::SurfaceSamples> samples_; ///< of the forest's mesh (null: none)
+  std::vector<hocp::PoolMember> pool_;
 };
 
 } // namespace pcl

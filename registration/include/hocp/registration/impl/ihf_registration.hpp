@@ -6,12 +6,6 @@
 #include <cmath>
 #include <vector>
 
-namespace hocp::detail {
-/** \brief Intrinsics that make an organized cloud's points project onto their pixels
- *  (least squares over the valid points; pixel_center 0). Throws if under-determined. */
-Intrinsics fitIntrinsics(const std::vector<Eigen::Vector3f>& organized, int width, int height);
-} // namespace hocp::detail
-
 namespace pcl {
 
 template <typename PointSource, typename PointTarget, typename Scalar>
@@ -22,6 +16,7 @@ void IterativeHoughForestRegistration<PointSource, PointTarget, Scalar>::compute
   this->final_transformation_ = guess;
   this->transformation_ = Matrix4::Identity();
   result_ = hocp::IhfResult{};
+  pool_.clear();
   auto fail = [&](const std::string& why) {
     result_.ok = false;
     result_.error = why;
@@ -33,11 +28,7 @@ void IterativeHoughForestRegistration<PointSource, PointTarget, Scalar>::compute
   const auto& target = *this->target_;
   if (!target.isOrganized())
     return fail("the target cloud must be organized (width x height image of points)");
-  std::vector<Eigen::Vector3f> pts(target.size());
-  for (std::size_t i = 0; i < target.size(); ++i) {
-    const auto& p = target[i];
-    pts[i] = Eigen::Vector3f(p.x, p.y, p.z);
-  }
+  const std::vector<Eigen::Vector3f> pts = hocp::detail::pointsOf(target);
   hocp::Intrinsics K = K_;
   try {
     if (!has_K_)
@@ -49,30 +40,22 @@ void IterativeHoughForestRegistration<PointSource, PointTarget, Scalar>::compute
   hocp::Box box{0, 0, int(target.width), int(target.height)};
   if (has_box_)
     box = box_;
-  else if (guess != Matrix4::Identity() && !this->input_->empty()) {
-    // The source under the guess, projected: its bounding box enlarged by 10%.
-    double x0 = 1e9, y0 = 1e9, x1 = -1e9, y1 = -1e9;
-    for (const auto& p : *this->input_) {
-      const Eigen::Vector4d q = guess.template cast<double>() * Eigen::Vector4d(p.x, p.y, p.z, 1.0);
-      if (!(q.z() > 0))
-        continue;
-      const Eigen::Vector2d uv = K.project(q.head<3>());
-      x0 = std::min(x0, uv.x());
-      y0 = std::min(y0, uv.y());
-      x1 = std::max(x1, uv.x());
-      y1 = std::max(y1, uv.y());
-    }
-    if (x1 > x0) {
-      const double mx = 0.1 * (x1 - x0), my = 0.1 * (y1 - y0);
-      box = hocp::Box{int(std::floor(x0 - mx)), int(std::floor(y0 - my)), int(std::ceil(x1 - x0 + 2 * mx)),
-                      int(std::ceil(y1 - y0 + 2 * my))};
-    }
-  }
+  else if (guess != Matrix4::Identity() && !this->input_->empty())
+    box = hocp::detail::boxOfProjection(hocp::detail::pointsOf(*this->input_), guess.template cast<double>(), K, box);
   const hocp::IhfEstimator estimator(forest_, options_);
   result_ = estimator.estimate(hocp::PointsView::of(pts, int(target.width), int(target.height)), K, box);
   if (!result_.ok)
     return fail(result_.error);
-  this->final_transformation_ = result_.pose.matrix().template cast<Scalar>();
+  if (refine_ && samples_) {
+    std::vector<hocp::Pose> candidates;
+    for (const auto& h : result_.pool)
+      candidates.push_back(h.pose);
+    pool_ = hocp::refinePool(*samples_, forest_->info.diameter,
+                             hocp::detail::depthOfOrganized(pts, int(target.width), int(target.height)), K, box,
+                             candidates, pool_options_);
+  }
+  const hocp::Pose pose = pool_.empty() ? result_.pose : pool_.front().pose;
+  this->final_transformation_ = pose.matrix().template cast<Scalar>();
   this->transformation_ = this->final_transformation_;
   this->converged_ = true;
   pcl::transformPointCloud(*this->input_, output, this->final_transformation_);
