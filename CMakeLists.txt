@@ -84,7 +84,7 @@ endif()
 find_package(Doxygen QUIET)
 set(HOCP_DOXYGEN_HEADERS
   "${PROJECT_SOURCE_DIR}/render/include ${PROJECT_SOURCE_DIR}/features/include \
-${PROJECT_SOURCE_DIR}/ml/include ${PROJECT_SOURCE_DIR}/registration/include \
+${PROJECT_SOURCE_DIR}/ml/include ${PROJECT_SOURCE_DIR}/refine/include ${PROJECT_SOURCE_DIR}/registration/include \
 ${PROJECT_SOURCE_DIR}/eval/include")
 if(DOXYGEN_FOUND)
   set(HOCP_DOXYGEN_INPUT "${HOCP_DOXYGEN_HEADERS} ${PROJECT_SOURCE_DIR}/doc")

@@ -32,7 +32,10 @@ PoolOptions poolOptionsFrom(MethodOptions& options);
  *  through refinePool() on the input's depth image and box. The pose is the best member's,
  *  the hypotheses are every member's, best first, and the scores are the occlusion-aware
  *  scores. ok = false, with the reason, without a depth image or candidates.
- *  \param samples the model's surfaceSamples(), made once per object by the caller */
+ *  \param input the target (depth image, intrinsics, box, model)
+ *  \param samples the model's surfaceSamples(), made once per object by the caller
+ *  \param candidates the method's poses, best first
+ *  \param options the pool's settings (poolOptionsFrom()) */
 MethodResult refineCandidates(const MethodInput& input, const SurfaceSamples& samples,
                               const std::vector<Pose>& candidates, const PoolOptions& options = {});
 
