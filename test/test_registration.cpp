@@ -299,9 +299,10 @@ TEST(Ihf, RayCorrectionTurnsTheVotesOntoTheTargetsRay)
   const int m = (s.y1 - s.y0) / 10;
   const Box box{s.x0 - m, s.y0 - m, s.x1 - s.x0 + 2 * m, s.y1 - s.y0 + 2 * m};
   ASSERT_GE(box.x, 0);
-  IhfOptions off;
+  IhfOptions on, off;
+  on.ray_correction = true;
   off.ray_correction = false;
-  const IhfResult with = IhfEstimator(demoForest()).estimate(s.depth, s.K, box);
+  const IhfResult with = IhfEstimator(demoForest(), on).estimate(s.depth, s.K, box);
   const IhfResult without = IhfEstimator(demoForest(), off).estimate(s.depth, s.K, box);
   ASSERT_TRUE(with.ok) << with.error;
   ASSERT_TRUE(without.ok) << without.error;

@@ -132,10 +132,11 @@ struct IhfOptions {
   int stride = 6;               ///< patch centres every stride pixels (6: LM-O, doc/registration.md)
   bool depth_gate = true;       ///< |D - median| < diameter before normalising
   /// Not in the paper: the training views have the object on the optical axis, so a target
-  /// seen along another ray has its votes turned by the rotation taking +z to that ray
-  /// (the box centre's). Off reproduces the paper's inference; the error then grows with
-  /// the target's angle off the axis.
-  bool ray_correction = true;
+  /// seen along another ray can have its votes turned by the rotation taking +z to that ray
+  /// (the box centre's). Off by default, as in the paper: on the LM-O tune frames it lost
+  /// (ihf 0.745 with it, 0.780 without, 8 / 22 targets, p 0.016; doc/results.md), though on
+  /// the generated demo object it helps (test Ihf.RayCorrectionTurnsTheVotesOntoTheTargetsRay).
+  bool ray_correction = false;
   double translation_sigma = 0.075; ///< fraction of the diameter
   double rotation_sigma_deg = 12;   ///< rotation mean-shift bandwidth (degrees)
   int top_k = 5;                    ///< hypotheses kept (centre modes, best first)
