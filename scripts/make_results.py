@@ -232,6 +232,18 @@ def main():
     if os.path.exists(os.path.join(plain, "records.jsonl")):
         blocks["check_plain"] = method_table(plain, "check")
         out += ["## The plain scene (no distractors), check frames", "", blocks["check_plain"], ""]
+    # The paper's inference and our additions one by one, on both halves (one run each).
+    for name, half in (("tune_paper_rows", "tune"), ("check_paper_rows", "check")):
+        folder = os.path.join(work, name)
+        if os.path.exists(os.path.join(folder, "records.jsonl")):
+            blocks[name] = run_line(folder) + "\n\n" + method_table(folder, half, pair_with=("ihf",))
+            out += [f"## The paper's inference and our additions ({half} frames)", "", blocks[name], ""]
+    # The pool refinement's settings (tune frames).
+    tune_refine = os.path.join(work, "tune_refine")
+    if os.path.exists(os.path.join(tune_refine, "records.jsonl")):
+        blocks["tune_refine"] = run_line(tune_refine) + "\n\n" + method_table(tune_refine, "tune",
+                                                                               pair_with=("ihf+refine", "ihf+icp"))
+        out += ["## ihf+refine settings (tune frames)", "", blocks["tune_refine"], ""]
     tune_ihf = os.path.join(work, "tune_ihf_options")
     if os.path.exists(os.path.join(tune_ihf, "records.jsonl")):
         blocks["tune_ihf_options"] = method_table(tune_ihf, "tune", pair_with=("ihf",))
@@ -258,6 +270,22 @@ def main():
     print("wrote", path, "and", figs + "/results_*.png")
     if a.report:
         fill_report(a.report, blocks)
+
+
+def run_line(folder):
+    """How a run was made, in one paragraph: jobs, load, time, shards, builds, targets."""
+    run_info, by_method = br.load(folder)
+    load = run_info["load"]
+    n = max(len(v) for v in by_method.values())
+    shard = run_info["shard"]
+    part = (f" Shard {shard[0]} of {shard[1]}: {n} of the {run_info['targets_total']} targets (every "
+            f"{shard[1]}th of the list)." if shard[1] > 1 else "")
+    builds = run_info.get("builds") or []
+    return (f"One run, {run_info['jobs']} job(s) on {run_info['cpus']} CPUs, "
+            f"{run_info['wall_seconds'] / 60:.0f} min; 1-minute load {load['start']:.1f} at the "
+            f"start, {load['mean']:.1f} mean, {load['max']:.1f} max.{part} Targets: "
+            f"{run_info['selection']}." + (f" Build: {', '.join(builds)}." if builds else "")
+            + f" Command: `{run_info['command']}`")
 
 
 def method_table(folder, half, pair_with=("ihf", "pcl-ppf+icp"), keep=None):
@@ -314,11 +342,7 @@ def headline(folder):
     for m, v in prep.items():
         lines.append(f"| {m} | " + " | ".join(fmt(v.get(str(o)), 1) for o in objs) + " |")
     tables["check_preparation"] = "\n".join(lines)
-    load = run_info["load"]
-    tables["check_run"] = (f"One run, {run_info['jobs']} job(s) on {run_info['cpus']} CPUs, "
-                           f"{run_info['wall_seconds'] / 60:.0f} min; 1-minute load {load['start']:.1f} at the "
-                           f"start, {load['mean']:.1f} mean, {load['max']:.1f} max. Targets: "
-                           f"{run_info['selection']}. Command: `{run_info['command']}`")
+    tables["check_run"] = run_line(folder)
 
     def figure(path):
         fig, ax = plt.subplots(figsize=(6.5, 4.5))
