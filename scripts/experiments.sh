@@ -209,6 +209,26 @@ if [ ! -f "$WORK/tune_ihf_options/summary.json" ]; then
       --out "$WORK/tune_ihf_options" --overwrite > "$WORK/tune_ihf_options.log" 2>&1
 fi
 
+# 5a''. The paper's inference and our additions one at a time, on both halves (the tune
+# run chooses, the check run reports), and ihf+refine's pool settings on the tune frames.
+P0="output_best=0:verify=0:depth_gate=0:ray_correction=0"
+PAPER_ROWS="ihf,ihf:ray_correction=1,ihf:$P0,ihf:output_best=0:depth_gate=0:ray_correction=0"
+PAPER_ROWS+=",ihf:output_best=0:verify=0:ray_correction=0,ihf:output_best=0:verify=0:depth_gate=0"
+PAPER_ROWS+=",ihf:verify=0:depth_gate=0:ray_correction=0,ihf-k0:verify=0:depth_gate=0:ray_correction=0"
+for half in tune check; do
+  if [ ! -f "$WORK/${half}_paper_rows/summary.json" ]; then
+    log "the paper's inference and our additions on the $half frames"
+    "$BIN/hocp_bench" --dataset "$WORK/lmo_dev" --forests "$FORESTS" --frames "$half" --jobs "$JOBS" \
+        --methods "$PAPER_ROWS" --out "$WORK/${half}_paper_rows" --overwrite > "$WORK/${half}_paper_rows.log" 2>&1
+  fi
+done
+if [ ! -f "$WORK/tune_refine/summary.json" ]; then
+  log "ihf+refine's pool settings on the tune frames"
+  "$BIN/hocp_bench" --dataset "$WORK/lmo_dev" --forests "$FORESTS" --frames tune --max-targets 150 --jobs "$JOBS" \
+      --methods ihf,ihf+icp,ihf+refine,ihf+refine:score_tol=0.02,ihf+refine:score_tol=0.05,ihf+refine:seen_weight=0,ihf+refine:seen_weight=1,ihf+refine:pool=12,ihf+refine:pool=48,ihf+refine:turns=0 \
+      --out "$WORK/tune_refine" --overwrite > "$WORK/tune_refine.log" 2>&1
+fi
+
 # 5b. The paper's configuration forests (g = 1/2, the paper window, all seven rolls).
 PAPER_FORESTS=${HOCP_PAPER_FORESTS:-$WORK/forests_paper}
 : > "$jobs_file"
@@ -221,17 +241,17 @@ xargs -P "$JOBS" -L 1 bash -c 'train_one "$@"' _ < "$jobs_file"
 
 # 5c. The headline: every method in ONE run on the check frames, interleaved per target,
 # JOBS targets at a time (each estimate on one core). Extra rows: the cheaper baseline
-# settings of earlier reports, the paper's inference on the default forests with our
-# additions one by one, and the paper's whole configuration (its own forests).
-PAPER="output_best=0:silhouette_mask=0"
-CHECK_METHODS=ihf-k0,ihf,ihf+icp,icp,pcl-ppf,pcl-ppf+icp,cv-ppf,cv-ppf+icp,cv-ppf+pcl-icp,fpfh-sac+icp
+# settings of earlier reports and the paper's whole configuration (its own forests, its
+# inference). A stopped run continues where it stopped (--resume).
+CHECK_METHODS=ihf-k0,ihf,ihf+icp,ihf+refine,icp,pcl-ppf,pcl-ppf+icp,pcl-ppf+refine,cv-ppf,cv-ppf+icp,cv-ppf+pcl-icp,fpfh-sac+icp
 CHECK_METHODS+=,pcl-ppf+icp:cap=400:rot=30,cv-ppf:step=0.08,cv-ppf+icp:step=0.08:icp_scene=crop,fpfh-sac+icp:maxcorr=1:randomness=3
-CHECK_METHODS+=,ihf:$PAPER:verify=0:depth_gate=0,ihf:$PAPER:verify=0,ihf:$PAPER
-CHECK_METHODS+=,ihf-k0:forests=$PAPER_FORESTS:$PAPER:verify=0:depth_gate=0,ihf:forests=$PAPER_FORESTS:$PAPER:verify=0:depth_gate=0
+CHECK_METHODS+=,ihf-k0:forests=$PAPER_FORESTS:$P0,ihf:forests=$PAPER_FORESTS:$P0
 check_run() { # out dataset
   [ -f "$1/summary.json" ] && return 0
+  local resume=()
+  [ -f "$1/.hocp_bench.partial/progress.jsonl" ] && resume=(--resume)
   "$BIN/hocp_bench" --dataset "$2" --forests "$FORESTS" --frames check --jobs "$JOBS" --time-reference ihf \
-      --methods "$CHECK_METHODS" --overlays 6 --out "$1" --overwrite > "$1.log" 2>&1 \
+      --methods "$CHECK_METHODS" --overlays 6 --out "$1" --overwrite "${resume[@]}" >> "$1.log" 2>&1 \
       || { echo "bench $1 failed: see $1.log"; return 1; }
 }
 log "the headline: every method on the check frames, one interleaved run"
