@@ -5,3 +5,6 @@ target_compile_definitions(bench_render PRIVATE HOCP_SHARED_DATA="${PROJECT_SOUR
 add_executable(bench_features bench_features.cpp)
 target_link_libraries(bench_features PRIVATE HoCP::features benchmark::benchmark hocp_build_flags)
 target_compile_definitions(bench_features PRIVATE HOCP_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data")
+add_executable(bench_refine bench_refine.cpp)
+target_link_libraries(bench_refine PRIVATE HoCP::refine benchmark::benchmark hocp_build_flags)
+target_compile_definitions(bench_refine PRIVATE HOCP_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data")
