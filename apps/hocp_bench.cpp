@@ -372,14 +372,16 @@ public:
   }
   ~Staging()
   {
-    if (kept_)
-      return;
+    if (kept_ && !committed_ && hasFinishedTargets())
+      return; // for --resume
     std::error_code ec;
     fs::remove_all(dir_, ec);
     if (!committed_ && created_out_ && fs::is_empty(out_, ec))
       fs::remove(out_, ec);
   }
   const fs::path& dir() const { return dir_; }
+  /** From here on, a run that stops with finished targets keeps them (any failure before
+   *  the results are committed, a full disk at the end included). */
   void keepForResume() { kept_ = true; }
 
   /** Removes the results of an earlier run (only files this tool writes, so that no stale
@@ -414,6 +416,17 @@ public:
   }
 
 private:
+  /** Whether the progress log holds more than its header and session lines. */
+  bool hasFinishedTargets() const
+  {
+    std::ifstream in(progressPath(out_.string()));
+    std::string line;
+    for (int no = 0; std::getline(in, line); ++no)
+      if (no > 0 && line.rfind("{\"place\"", 0) == 0)
+        return true;
+    return false;
+  }
+
   fs::path out_, dir_;
   bool created_out_ = false, committed_ = false, kept_ = false;
 };
@@ -429,8 +442,9 @@ void refuseToMix(const Args& args)
   if (!fs::is_directory(args.out))
     throw Error("--out: '" + args.out + "' exists and is not a folder");
   if (stopped && !args.resume && !args.overwrite)
-    throw Error("--out: '" + args.out + "' holds a stopped run: pass --resume to continue it, or --overwrite to "
-                "start again");
+    throw Error("--out: '" + args.out + "' holds a stopped run" +
+                (args.merge_dirs.empty() ? ": pass --resume to continue it, or --overwrite to start again"
+                                         : ": pass --overwrite to replace it with the merge"));
   bool earlier_results = false;
   for (const auto& e : fs::directory_iterator(args.out))
     earlier_results |= e.path() != stagingDir(args.out);
@@ -440,15 +454,17 @@ void refuseToMix(const Args& args)
 
 /** The targets a stopped session of this run finished (--resume), checked against this
  *  shard's targets and the methods. */
-std::vector<ProgressEntry> finishedTargets(const Args& args, const RunInfo& run_info, const std::vector<std::size_t>& mine)
+Progress finishedTargets(const Args& args, const RunInfo& run_info, const std::vector<std::size_t>& mine)
 {
   const std::string path = progressPath(args.out).string();
-  std::vector<ProgressEntry> finished = readProgress(path, run_info);
+  Progress progress = readProgress(path, run_info);
   std::vector<bool> seen(mine.size(), false);
-  for (const ProgressEntry& e : finished) {
-    const std::string where = "'" + path + "', target " + std::to_string(e.place);
-    if (e.place >= mine.size() || seen[e.place])
-      throw Error(where + ": not a target of this run, or given twice");
+  for (const ProgressEntry& e : progress.entries) {
+    const std::string where = "'" + path + "', the shard's target " + std::to_string(e.place);
+    if (e.place >= mine.size())
+      throw Error(where + ": the shard has " + std::to_string(mine.size()) + " targets");
+    if (seen[e.place])
+      throw Error(where + ": given twice (two runs wrote to this folder at once?)");
     seen[e.place] = true;
     if (e.records.size() != args.methods.size())
       throw Error(where + ": " + std::to_string(e.records.size()) + " records for " +
@@ -457,7 +473,7 @@ std::vector<ProgressEntry> finishedTargets(const Args& args, const RunInfo& run_
       if (e.records[j].first != args.methods[j] || e.records[j].second.index != mine[e.place])
         throw Error(where + ": the record of " + e.records[j].first + " does not belong there");
   }
-  return finished;
+  return progress;
 }
 
 /** --merge OUT DIR...: the shards' records joined and every file written as one run would. */
@@ -648,18 +664,31 @@ int run(const Args& args)
 
   // --resume: what the stopped sessions finished (checked before the long preparation).
   std::vector<ProgressEntry> finished;
-  double earlier_elapsed = 0; // seconds of the stopped sessions
+  double earlier_elapsed = 0; // seconds of the stopped sessions, up to their last target
   int session = 1;
+  std::uintmax_t whole_bytes = 0; // of the log: a line cut short is cut off before appending
   if (args.resume) {
-    finished = finishedTargets(args, run_info, mine);
+    Progress progress = finishedTargets(args, run_info, mine);
+    finished = std::move(progress.entries);
+    whole_bytes = progress.whole_bytes;
+    auto noteBuild = [&](const std::string& b) {
+      if (std::find(run_info.builds.begin(), run_info.builds.end(), b) == run_info.builds.end())
+        run_info.builds.push_back(b);
+    };
+    for (const ProgressSession& s : progress.sessions) {
+      session = std::max(session, s.session + 1);
+      noteBuild(s.build);
+    }
     for (const ProgressEntry& e : finished) {
       earlier_elapsed = std::max(earlier_elapsed, e.elapsed);
       session = std::max(session, e.session + 1);
-      if (std::find(run_info.builds.begin(), run_info.builds.end(), e.build) == run_info.builds.end())
-        run_info.builds.push_back(e.build);
+      noteBuild(e.build);
     }
-    std::printf("hocp_bench: resuming %s: %zu of %zu targets finished by earlier sessions\n", args.out.c_str(),
-                finished.size(), mine.size());
+    std::printf("hocp_bench: resuming %s: %zu of %zu targets finished by %d earlier session(s)\n", args.out.c_str(),
+                finished.size(), mine.size(), session - 1);
+    if (!run_info.builds.empty() && run_info.builds.back() != apps::buildId())
+      std::printf("hocp_bench: note: the earlier sessions ran %s, this one runs %s (run.json lists both)\n",
+                  run_info.builds.back().c_str(), apps::buildId());
   }
   if (std::find(run_info.builds.begin(), run_info.builds.end(), apps::buildId()) == run_info.builds.end())
     run_info.builds.push_back(apps::buildId());
@@ -739,11 +768,15 @@ int run(const Args& args)
       todo.push_back(k);
   const std::string log_path = progressPath(args.out).string();
   const bool new_log = !fs::exists(log_path);
+  if (!new_log)
+    fs::resize_file(log_path, whole_bytes); // drops a line a kill cut short
   std::ofstream progress_log(log_path, std::ios::app);
   if (new_log)
-    progress_log << progressHeader(run_info) << "\n" << std::flush;
+    progress_log << progressHeader(run_info) << "\n";
+  progress_log << progressSessionLine({session, apps::buildId(), args.jobs}) << "\n" << std::flush;
   if (!progress_log)
     throw Error("cannot write the progress log '" + log_path + "'");
+  staging.keepForResume();
 
   // Interleaved: every method on a target before the next target, starting with a
   // different method on each target, so that a change of the machine's load reaches every
@@ -820,11 +853,9 @@ int run(const Args& args)
     th.join();
   const std::size_t done = finished.size() + done_now;
   if (failure) {
-    if (done > 0) {
-      staging.keepForResume();
+    if (done > 0)
       std::fprintf(stderr, "hocp_bench: the %zu finished targets are kept in %s: rerun with --resume to continue\n",
                    done, log_path.c_str());
-    }
     std::rethrow_exception(failure);
   }
   progress_log.close();

@@ -759,7 +759,7 @@ TEST(Progress, FinishedTargetsComeBackWhole)
     }
   }
   const std::string whole = slurp(log);
-  auto back = readProgress(log.string(), info);
+  auto back = readProgress(log.string(), info).entries;
   ASSERT_EQ(back.size(), 3u);
   for (std::size_t i = 0; i < back.size(); ++i) {
     EXPECT_EQ(back[i].place, written[i].place);
@@ -776,25 +776,33 @@ TEST(Progress, FinishedTargetsComeBackWhole)
   RunInfo more_jobs = info;
   more_jobs.jobs = 8;
   more_jobs.load_start = 3.0;
-  EXPECT_EQ(readProgress(log.string(), more_jobs).size(), 3u);
+  EXPECT_EQ(readProgress(log.string(), more_jobs).entries.size(), 3u);
 
-  // Killed while writing the fourth line: the three before it stand.
+  // A second session's line; then killed while writing the next entry: the three entries
+  // stand, the sessions are counted, and the whole lines end where the cut one begins.
   {
     std::ofstream f(log, std::ios::app);
+    f << progressSessionLine({2, "build 2", 4}) << "\n";
     f << whole.substr(whole.find('\n') + 1, 200); // the first entry's first 200 characters
   }
-  EXPECT_EQ(readProgress(log.string(), info).size(), 3u);
+  const Progress cut = readProgress(log.string(), info);
+  EXPECT_EQ(cut.entries.size(), 3u);
+  ASSERT_EQ(cut.sessions.size(), 1u);
+  EXPECT_EQ(cut.sessions[0].session, 2);
+  EXPECT_EQ(cut.sessions[0].build, "build 2");
+  EXPECT_EQ(cut.whole_bytes, fs::file_size(log) - 200);
   // A damaged line before the last one is an error naming it.
   {
     std::ofstream f(log, std::ios::app);
     f << "\n" << whole.substr(whole.find('\n') + 1);
   }
-  expectErrorMentioning([&] { readProgress(log.string(), info); }, {"line 5", "not a progress entry"});
+  expectErrorMentioning([&] { readProgress(log.string(), info); }, {"line 6", "not a progress line"});
 
   // Another run's log: other methods, another shard, other targets.
   RunInfo other = info;
   other.methods = {"a", "c"};
-  expectErrorMentioning([&] { readProgress(log.string(), other); }, {"another run", "methods", "\"c\""});
+  expectErrorMentioning([&] { readProgress(log.string(), other); },
+                        {"another run", "methods", "\"c\"", "--overwrite without --resume"});
   other = info;
   other.shard_count = 2;
   expectErrorMentioning([&] { readProgress(log.string(), other); }, {"another run", "shard"});

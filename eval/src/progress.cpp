@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include <fstream>
+#include <iterator>
 
 namespace hocp::eval {
 
@@ -43,21 +44,41 @@ std::string progressLine(const ProgressEntry& e)
   return j.dump();
 }
 
-std::vector<ProgressEntry> readProgress(const std::string& path, const RunInfo& run)
+std::string progressSessionLine(const ProgressSession& session)
 {
-  std::ifstream in(path);
+  nlohmann::ordered_json j;
+  j["session_start"] = session.session;
+  j["build"] = session.build;
+  j["jobs"] = session.jobs;
+  return j.dump();
+}
+
+Progress readProgress(const std::string& path, const RunInfo& run)
+{
+  std::ifstream in(path, std::ios::binary);
   if (!in)
     throw Error("cannot read the progress log '" + path + "'");
-  std::vector<std::string> lines;
-  for (std::string line; std::getline(in, line);)
-    if (!line.empty())
-      lines.push_back(line);
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  struct Line {
+    std::string text;
+    std::size_t end; // offset after the line and its newline
+  };
+  std::vector<Line> lines;
+  for (std::size_t begin = 0; begin < text.size();) {
+    std::size_t nl = text.find('\n', begin);
+    const bool whole = nl != std::string::npos;
+    if (!whole)
+      nl = text.size();
+    if (nl > begin)
+      lines.push_back({text.substr(begin, nl - begin), whole ? nl + 1 : nl});
+    begin = nl + 1;
+  }
   if (lines.empty())
     throw Error("'" + path + "' is empty: not a hocp_bench progress log");
 
   nlohmann::json header;
   try {
-    header = nlohmann::json::parse(lines[0]);
+    header = nlohmann::json::parse(lines[0].text);
     if (header.at("hocp_bench_progress").get<int>() != 1)
       throw Error("unknown version");
   }
@@ -69,26 +90,34 @@ std::vector<ProgressEntry> readProgress(const std::string& path, const RunInfo& 
     if (!header.contains(key) || header[key] != value)
       throw Error("'" + path + "' is the progress of another run: its " + key + " is " +
                   (header.contains(key) ? header[key].dump() : std::string("missing")) + ", this run's is " +
-                  value.dump());
+                  value.dump() + " (to start again instead: --overwrite without --resume)");
 
-  std::vector<ProgressEntry> out;
+  Progress out;
+  out.whole_bytes = lines[0].end;
   for (std::size_t no = 1; no < lines.size(); ++no) {
     try {
-      const nlohmann::json j = nlohmann::json::parse(lines[no]);
-      ProgressEntry e;
-      e.place = j.at("place").get<std::size_t>();
-      e.load = j.at("load").get<double>();
-      e.elapsed = j.at("elapsed").get<double>();
-      e.session = j.at("session").get<int>();
-      e.build = j.at("build").get<std::string>();
-      for (const auto& r : j.at("records"))
-        e.records.push_back(parseRecordJson(r.dump()));
-      out.push_back(std::move(e));
+      const nlohmann::json j = nlohmann::json::parse(lines[no].text);
+      if (j.contains("session_start")) {
+        out.sessions.push_back(
+            {j.at("session_start").get<int>(), j.at("build").get<std::string>(), j.at("jobs").get<int>()});
+      }
+      else {
+        ProgressEntry e;
+        e.place = j.at("place").get<std::size_t>();
+        e.load = j.at("load").get<double>();
+        e.elapsed = j.at("elapsed").get<double>();
+        e.session = j.at("session").get<int>();
+        e.build = j.at("build").get<std::string>();
+        for (const auto& r : j.at("records"))
+          e.records.push_back(parseRecordJson(r.dump()));
+        out.entries.push_back(std::move(e));
+      }
+      out.whole_bytes = lines[no].end;
     }
     catch (const std::exception& e) {
       if (no + 1 == lines.size())
         break; // cut short by a kill while it was written: that target runs again
-      throw Error("'" + path + "' line " + std::to_string(no + 1) + ": not a progress entry (" + e.what() + ")");
+      throw Error("'" + path + "' line " + std::to_string(no + 1) + ": not a progress line (" + e.what() + ")");
     }
   }
   return out;

@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <iomanip>
 #include <limits>
@@ -135,8 +136,10 @@ Pose poseFrom(const nlohmann::json& a)
     throw Error("a pose is not 16 numbers");
   Eigen::Matrix4d M;
   for (int r = 0; r < 4; ++r)
-    for (int c = 0; c < 4; ++c)
-      M(r, c) = a.at(std::size_t(4 * r + c)).get<double>();
+    for (int c = 0; c < 4; ++c) {
+      const nlohmann::json& v = a.at(std::size_t(4 * r + c));
+      M(r, c) = v.is_null() ? std::numeric_limits<double>::quiet_NaN() : v.get<double>(); // null: not finite
+    }
   return Pose(M);
 }
 
@@ -552,6 +555,9 @@ std::pair<RunInfo, std::vector<MethodRecords>> mergeShards(const std::vector<std
   double load_sum = 0;
   for (std::size_t k = 0; k < dirs.size(); ++k) {
     const std::string& dir = dirs[k];
+    if (std::filesystem::exists(dir + "/.hocp_bench.partial/progress.jsonl"))
+      throw Error("merge: '" + dir + "' holds a stopped run (.hocp_bench.partial/progress.jsonl): finish it with "
+                  "--resume, or remove it, before merging");
     const RunInfo info = readRunInfo(dir + "/run.json");
     auto records = readRecords(dir + "/records.jsonl");
     if (k == 0) {

@@ -20,6 +20,12 @@ ProjectiveIcpResult refineProjective(const SurfaceSamples& model, double diamete
   if (!(diameter > 0) || depth.width != K.width || depth.height != K.height || !initial.matrix().allFinite())
     return res;
   const Box b = box.clipped(depth.width, depth.height);
+  // Convergence is judged by how far the object's centre moves: the step rotates about the
+  // camera, so its translation alone also holds the lever arm of the rotation.
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  for (const auto& p : model.points)
+    centre += p.cast<double>();
+  centre /= double(std::max<std::size_t>(1, model.points.size()));
   std::vector<detail::VisibleSample> visible;
   std::vector<float> grid;
   Pose T = initial;
@@ -79,10 +85,12 @@ ProjectiveIcpResult refineProjective(const SurfaceSamples& model, double diamete
     if (angle > 0)
       step.linear() = Eigen::AngleAxisd(angle, w / angle).toRotationMatrix();
     step.translation() = dt;
+    const Eigen::Vector3d c = T * centre;
     T = step * T;
     res.pose = T;
     res.iterations = it + 1;
-    if (angle * 180.0 / M_PI < o.converged_rotation_deg && dt.norm() < o.converged_translation * diameter) {
+    const double moved = (step * c - c).norm();
+    if (angle * 180.0 / M_PI < o.converged_rotation_deg && moved < o.converged_translation * diameter) {
       res.converged = true;
       break;
     }

@@ -9,10 +9,11 @@
 # The arguments after N (--dataset, --methods, --forests, ...) are passed through as
 # they are; without them, $HOCP_BENCH_ARGS is used (split on spaces). They must not hold
 # --out, --shard or --merge. N is given explicitly so that a single shard can be rerun
-# (sbatch --array=3 bench_shards.sbatch SHARDS_DIR N ...); its folder is replaced. A task
-# that was stopped (out of its time limit, preempted, cancelled) continues where it
-# stopped when it runs again: its shard folder keeps a progress log, and the task passes
-# --resume then (sbatch --requeue, or the same sbatch line again).
+# (sbatch --array=3 bench_shards.sbatch SHARDS_DIR N ...); a finished shard's folder is
+# replaced. A task that was stopped (out of its time limit, preempted, cancelled) continues
+# where it stopped when it runs again with the same arguments: its shard folder keeps a
+# progress log, and the task passes --resume then (sbatch --requeue, or the same sbatch
+# line again). To start a stopped shard again with other arguments, remove its folder.
 # HOCP_BIN: the folder holding hocp_bench (default: hocp_bench on PATH).
 # hocp_bench runs --jobs 1 (its default), which fits the one CPU per task; if you pass
 # --jobs K, also submit with --cpus-per-task=K.

@@ -526,6 +526,10 @@ TEST(BenchApp, AStoppedRunResumesToTheSameResults)
   r = run(kBench, args);
   EXPECT_EQ(r.rc, 1);
   EXPECT_NE(r.out.find("--resume"), std::string::npos) << r.out;
+  // A stopped run is not merged.
+  r = run(kBench, {"--merge", scratch("bench_resume_merge").string(), stopped.string()});
+  EXPECT_NE(r.rc, 0);
+  EXPECT_NE(r.out.find("holds a stopped run"), std::string::npos) << r.out;
   // Other methods are another run.
   std::vector<std::string> other = {"--dataset", data.string(), "--out", stopped.string(), "--methods", "icp", "--resume"};
   r = run(kBench, other);
@@ -536,7 +540,7 @@ TEST(BenchApp, AStoppedRunResumesToTheSameResults)
   resume.push_back("--resume");
   r = run(kBench, resume);
   ASSERT_EQ(r.rc, 0) << r.out;
-  EXPECT_NE(r.out.find("1 of 2 targets finished by earlier sessions"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("1 of 2 targets finished by 1 earlier session(s)"), std::string::npos) << r.out;
   EXPECT_EQ(r.out.find("[1/2]"), std::string::npos) << "the finished target ran again:\n" << r.out;
   EXPECT_NE(r.out.find("[2/2]"), std::string::npos) << r.out;
   EXPECT_EQ(recordsWithoutTimes(stopped / "records.jsonl"), recordsWithoutTimes(one / "records.jsonl"));

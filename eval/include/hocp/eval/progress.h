@@ -7,6 +7,7 @@
 #include <hocp/eval/report.h>
 
 #include <cstddef>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -22,18 +23,36 @@ struct ProgressEntry {
   std::vector<std::pair<std::string, TargetRecord>> records; ///< per method, in the run's order
 };
 
+/** \brief A session's first line in a progress log: a session that finishes no target is
+ *  still counted, with its build. */
+struct ProgressSession {
+  int session = 1;    ///< 1 for the first process, 2 after the first --resume, ...
+  std::string build;  ///< the build of hocp_bench
+  int jobs = 1;       ///< its --jobs
+};
+
+/** \brief What a progress log holds. */
+struct Progress {
+  std::vector<ProgressEntry> entries;     ///< the finished targets
+  std::vector<ProgressSession> sessions;  ///< the sessions that started
+  /** Bytes of the log up to the end of its last whole line: a line cut short by a kill is
+   *  cut off there before the log is appended to. */
+  std::uintmax_t whole_bytes = 0;
+};
+
 /** \brief The first line of a progress log: what decides a run's records (dataset, target
  *  selection and hash, methods, shard, --pr-top-k, --time-reference); not the jobs. */
 std::string progressHeader(const RunInfo& run);
 
 /** \brief One finished target's line (no newline). */
 std::string progressLine(const ProgressEntry& entry);
+/** \brief A session's line (no newline). */
+std::string progressSessionLine(const ProgressSession& session);
 
-/** \brief The finished targets of the progress log at `path`, written by the same run as
- *  `run` describes. A last line cut short (a kill while writing it) is dropped; every other
- *  line must be whole.
+/** \brief The progress log at `path`, written by the same run as `run` describes. A last
+ *  line cut short (a kill while writing it) is dropped; every other line must be whole.
  *  \throws hocp::Error naming the file when it cannot be read, a line is not a progress
- *  entry, or its header names another run (saying what differs). */
-std::vector<ProgressEntry> readProgress(const std::string& path, const RunInfo& run);
+ *  line, or its header names another run (saying what differs and how to start again). */
+Progress readProgress(const std::string& path, const RunInfo& run);
 
 } // namespace hocp::eval

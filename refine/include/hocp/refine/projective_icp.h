@@ -28,7 +28,7 @@ struct ProjectiveIcpOptions {
   double huber = 0.01;          ///< robust weights: residuals beyond this are down-weighted
   int min_pairs = 20;           ///< fewer pairs: stop, not converged
   double converged_rotation_deg = 0.02; ///< an update smaller than this (and below) ends it
-  double converged_translation = 1e-4;  ///< fraction of the diameter
+  double converged_translation = 1e-4;  ///< the object's centre moving less: fraction of the diameter
 };
 
 /** \brief The outcome of refineProjective(). */

@@ -52,6 +52,11 @@ void ProjectiveIcpRegistration<PointT, Scalar>::computeTransformation(PointCloud
   try {
     if (!has_K_)
       K = hocp::detail::fitIntrinsics(pts, int(target.width), int(target.height));
+    K.validate();
+    if (K.width != int(target.width) || K.height != int(target.height))
+      throw hocp::Error("the intrinsics are for a " + std::to_string(K.width) + " x " + std::to_string(K.height) +
+                        " image, the target is " + std::to_string(target.width) + " x " +
+                        std::to_string(target.height));
   }
   catch (const std::exception& e) {
     return fail(e.what());
