@@ -354,12 +354,12 @@ bool isOurResult(const fs::path& p, bool in_overlays)
 }
 
 /** Where a run collects its results and its progress log until it has finished. */
-fs::path stagingDir(const std::string& out) { return fs::path(out) / ".hocp_bench.partial"; }
-fs::path progressPath(const std::string& out) { return stagingDir(out) / "progress.jsonl"; }
+fs::path stagingDir(const std::string& out) { return fs::path(progressLogPath(out)).parent_path(); }
+fs::path progressPath(const std::string& out) { return progressLogPath(out); }
 
 /** The staging folder of a run; commit() moves the results to their real names. The
- *  destructor removes it (and an --out it created), unless keepForResume() was called: a
- *  run that stopped with finished targets keeps them for --resume. */
+ *  destructor removes it (and an --out it created), unless keepForResume() was called and
+ *  nothing was committed: a run that stopped with finished targets keeps them. */
 class Staging {
 public:
   Staging(const std::string& out, bool resume) : out_(out), dir_(stagingDir(out))
@@ -372,7 +372,7 @@ public:
   }
   ~Staging()
   {
-    if (kept_ && !committed_ && hasFinishedTargets())
+    if (kept_ && !committed_)
       return; // for --resume
     std::error_code ec;
     fs::remove_all(dir_, ec);
@@ -380,8 +380,8 @@ public:
       fs::remove(out_, ec);
   }
   const fs::path& dir() const { return dir_; }
-  /** From here on, a run that stops with finished targets keeps them (any failure before
-   *  the results are committed, a full disk at the end included). */
+  /** The progress log holds finished targets: a run that stops before its results are
+   *  committed (a failure, a full disk at the end included) keeps them. */
   void keepForResume() { kept_ = true; }
 
   /** Removes the results of an earlier run (only files this tool writes, so that no stale
@@ -416,17 +416,6 @@ public:
   }
 
 private:
-  /** Whether the progress log holds more than its header and session lines. */
-  bool hasFinishedTargets() const
-  {
-    std::ifstream in(progressPath(out_.string()));
-    std::string line;
-    for (int no = 0; std::getline(in, line); ++no)
-      if (no > 0 && line.rfind("{\"place\"", 0) == 0)
-        return true;
-    return false;
-  }
-
   fs::path out_, dir_;
   bool created_out_ = false, committed_ = false, kept_ = false;
 };
@@ -667,14 +656,14 @@ int run(const Args& args)
   double earlier_elapsed = 0; // seconds of the stopped sessions, up to their last target
   int session = 1;
   std::uintmax_t whole_bytes = 0; // of the log: a line cut short is cut off before appending
+  auto noteBuild = [&](const std::string& b) {
+    if (std::find(run_info.builds.begin(), run_info.builds.end(), b) == run_info.builds.end())
+      run_info.builds.push_back(b);
+  };
   if (args.resume) {
     Progress progress = finishedTargets(args, run_info, mine);
     finished = std::move(progress.entries);
     whole_bytes = progress.whole_bytes;
-    auto noteBuild = [&](const std::string& b) {
-      if (std::find(run_info.builds.begin(), run_info.builds.end(), b) == run_info.builds.end())
-        run_info.builds.push_back(b);
-    };
     for (const ProgressSession& s : progress.sessions) {
       session = std::max(session, s.session + 1);
       noteBuild(s.build);
@@ -690,8 +679,7 @@ int run(const Args& args)
       std::printf("hocp_bench: note: the earlier sessions ran %s, this one runs %s (run.json lists both)\n",
                   run_info.builds.back().c_str(), apps::buildId());
   }
-  if (std::find(run_info.builds.begin(), run_info.builds.end(), apps::buildId()) == run_info.builds.end())
-    run_info.builds.push_back(apps::buildId());
+  noteBuild(apps::buildId());
   run_info.sessions = session;
 
   // Preparation, --jobs objects at a time (each object's methods in the given order, so
@@ -776,7 +764,8 @@ int run(const Args& args)
   progress_log << progressSessionLine({session, apps::buildId(), args.jobs}) << "\n" << std::flush;
   if (!progress_log)
     throw Error("cannot write the progress log '" + log_path + "'");
-  staging.keepForResume();
+  if (!finished.empty())
+    staging.keepForResume();
 
   // Interleaved: every method on a target before the next target, starting with a
   // different method on each target, so that a change of the machine's load reaches every
@@ -829,6 +818,7 @@ int run(const Args& args)
         progress_log << progressLine(entry) << "\n" << std::flush;
         if (!progress_log)
           throw Error("cannot write the progress log '" + log_path + "'");
+        staging.keepForResume();
         ++done_now;
         load_sum += entry.load;
         load_max = std::max(load_max, entry.load);

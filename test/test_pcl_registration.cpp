@@ -5,6 +5,8 @@
 #include <hocp/render/pcl_conversions.h>
 #include <hocp/render/synthetic.h>
 
+#include "test_util.h"
+
 #include <pcl/registration/icp.h>
 
 #include <gtest/gtest.h>
@@ -53,8 +55,7 @@ pcl::PointCloud<pcl::Normal>::Ptr surfaceNormals(const Mesh& m, int n)
 
 double rotationErrorDeg(const Eigen::Matrix4f& T, const Pose& gt)
 {
-  const Eigen::Matrix3d d = T.block<3, 3>(0, 0).cast<double>().transpose() * gt.linear();
-  return std::acos(std::clamp((d.trace() - 1.0) / 2.0, -1.0, 1.0)) * 180.0 / M_PI;
+  return hocp::test::rotationErrorDeg(Pose(T.cast<double>()), gt);
 }
 
 double translationError(const Eigen::Matrix4f& T, const Pose& gt)

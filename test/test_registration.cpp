@@ -16,6 +16,7 @@
 
 using namespace hocp;
 using hocp::test::expectErrorMentioning;
+using hocp::test::rotationErrorDeg;
 
 namespace {
 
@@ -32,12 +33,6 @@ const std::shared_ptr<IhfModel>& demoForest()
     return m;
   }();
   return model;
-}
-
-double rotationErrorDeg(const Pose& a, const Pose& b)
-{
-  const Eigen::AngleAxisd d(a.linear().transpose() * b.linear());
-  return std::abs(d.angle()) * 180.0 / M_PI;
 }
 
 struct PoseError {

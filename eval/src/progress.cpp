@@ -4,6 +4,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <filesystem>
 #include <fstream>
 #include <iterator>
 
@@ -27,6 +28,11 @@ nlohmann::ordered_json identity(const RunInfo& run)
 }
 
 } // namespace
+
+std::string progressLogPath(const std::string& out)
+{
+  return (std::filesystem::path(out) / ".hocp_bench.partial" / "progress.jsonl").string();
+}
 
 std::string progressHeader(const RunInfo& run) { return identity(run).dump(); }
 

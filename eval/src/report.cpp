@@ -1,3 +1,4 @@
+#include <hocp/eval/progress.h>
 #include <hocp/eval/report.h>
 #include <hocp/render/atomic_file.h>
 
@@ -555,7 +556,7 @@ std::pair<RunInfo, std::vector<MethodRecords>> mergeShards(const std::vector<std
   double load_sum = 0;
   for (std::size_t k = 0; k < dirs.size(); ++k) {
     const std::string& dir = dirs[k];
-    if (std::filesystem::exists(dir + "/.hocp_bench.partial/progress.jsonl"))
+    if (std::filesystem::exists(progressLogPath(dir)))
       throw Error("merge: '" + dir + "' holds a stopped run (.hocp_bench.partial/progress.jsonl): finish it with "
                   "--resume, or remove it, before merging");
     const RunInfo info = readRunInfo(dir + "/run.json");

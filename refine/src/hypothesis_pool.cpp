@@ -1,5 +1,7 @@
 #include <hocp/refine/hypothesis_pool.h>
 
+#include "visible_samples.h"
+
 #include <Eigen/Geometry>
 
 #include <algorithm>
@@ -30,10 +32,7 @@ std::vector<PoolMember> refinePool(const SurfaceSamples& model, double diameter,
   // The turns go right after the best candidate, so that the cap keeps them.
   const std::size_t turns = o.add_turns && !starts.empty() ? 3 : 0;
   if (turns > 0) {
-    Eigen::Vector3d centre = Eigen::Vector3d::Zero();
-    for (const auto& p : model.points)
-      centre += p.cast<double>();
-    centre /= double(std::max<std::size_t>(1, model.points.size()));
+    const Eigen::Vector3d centre = detail::sampleCentre(model);
     for (int axis = 0; axis < 3; ++axis) {
       Pose turn = Pose::Identity();
       turn.linear() = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::Unit(axis)).toRotationMatrix();

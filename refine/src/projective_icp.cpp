@@ -22,10 +22,7 @@ ProjectiveIcpResult refineProjective(const SurfaceSamples& model, double diamete
   const Box b = box.clipped(depth.width, depth.height);
   // Convergence is judged by how far the object's centre moves: the step rotates about the
   // camera, so its translation alone also holds the lever arm of the rotation.
-  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
-  for (const auto& p : model.points)
-    centre += p.cast<double>();
-  centre /= double(std::max<std::size_t>(1, model.points.size()));
+  const Eigen::Vector3d centre = detail::sampleCentre(model);
   std::vector<detail::VisibleSample> visible;
   std::vector<float> grid;
   Pose T = initial;
@@ -43,7 +40,7 @@ ProjectiveIcpResult refineProjective(const SurfaceSamples& model, double diamete
     double rss = 0, wsum = 0;
     for (std::size_t i = 0; i < visible.size(); i += stride) {
       const detail::VisibleSample& s = visible[i];
-      Eigen::Vector3d diff;
+      Eigen::Vector3d diff = Eigen::Vector3d::Zero(); // set with best below
       double best = std::numeric_limits<double>::infinity();
       for (int dy = -window; dy <= window; dy += window_step)
         for (int dx = -window; dx <= window; dx += window_step) {

@@ -6,6 +6,14 @@
 
 namespace hocp::detail {
 
+Eigen::Vector3d sampleCentre(const SurfaceSamples& model)
+{
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  for (const auto& p : model.points)
+    centre += p.cast<double>();
+  return centre / double(std::max<std::size_t>(1, model.points.size()));
+}
+
 void visibleSamples(const SurfaceSamples& model, const Pose& pose, const Intrinsics& K, double diameter,
                     std::vector<VisibleSample>& out, std::vector<float>& grid)
 {

@@ -14,6 +14,10 @@ struct VisibleSample {
   int x = 0, y = 0;       ///< pixel
 };
 
+/** \brief The mean of the samples (model frame): the centre the pool turns candidates
+ *  about and whose motion ends the refinement. */
+Eigen::Vector3d sampleCentre(const SurfaceSamples& model);
+
 /** \brief The samples facing the camera at `pose`, projecting into the image, and not hidden
  *  by the object itself: a coarse z-buffer of the samples (4-pixel cells) keeps those
  *  within 0.1 diameter of the nearest in their cell. `grid` is scratch memory. */

@@ -40,6 +40,10 @@ struct Progress {
   std::uintmax_t whole_bytes = 0;
 };
 
+/** \brief Where hocp_bench keeps the progress log of a run into `out`
+ *  (OUT/.hocp_bench.partial/progress.jsonl, beside the results it has not committed yet). */
+std::string progressLogPath(const std::string& out);
+
 /** \brief The first line of a progress log: what decides a run's records (dataset, target
  *  selection and hash, methods, shard, --pr-top-k, --time-reference); not the jobs. */
 std::string progressHeader(const RunInfo& run);
