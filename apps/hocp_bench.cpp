@@ -53,7 +53,7 @@ void usage(std::ostream& os)
         "                  [--max-targets N] [--seed N] [--pr-top-k K] [--time-reference NAME]\n"
         "                  [--jobs N] [--shard I/N] [--forests DIR] [--ihf-options k=v,...]\n"
         "                  [--overlays N] [--overwrite] [--resume]\n"
-        "       hocp_bench --merge OUT DIR... [--overwrite]\n"
+        "       hocp_bench --merge OUT DIR... [--methods a,b,...] [--overwrite]\n"
         "  Runs every method on every target (instances with visib_fract >= 0.1 in the\n"
         "  chosen frames, coarse box = bbox_obj +10% per side, seeded shift <= 5%), the methods\n"
         "  interleaved: each target by every method in turn, the order rotating from target to\n"
@@ -74,7 +74,9 @@ void usage(std::ostream& os)
         "                 on one thread, and methods that cannot share a process with themselves\n"
         "                 (fpfh-sac+icp) run one at a time, outside their timing\n"
         "  --shard I/N    only the targets whose index % N == I (0 <= I < N); --merge joins the\n"
-        "                 shards' folders into the files one run would write\n"
+        "                 shards' folders into the files one run would write; with --methods it\n"
+        "                 keeps only those (every shard must have run them; shards may have run\n"
+        "                 more)\n"
         "  --forests DIR  trained forests (obj_XXXXXX.ihf) for the ihf methods\n"
         "  --ihf-options  inference options of the ihf methods, e.g. stride=6,psi1=0.95\n"
         "                 (see hocp::setIhfOption; ihf-k0 always uses iterations=0)\n"
@@ -251,8 +253,8 @@ Args parseArgs(int argc, char** argv)
   }
   if (!a.merge_dirs.empty()) {
     for (const std::string& f : given)
-      if (f != "--merge" && f != "--overwrite")
-        throw BadArgs("--merge takes only OUT, the shard folders and --overwrite, not " + f);
+      if (f != "--merge" && f != "--overwrite" && f != "--methods")
+        throw BadArgs("--merge takes only OUT, the shard folders, --methods and --overwrite, not " + f);
     // (--resume is among the refused: a merge is quick and starts again.)
     return a;
   }
@@ -475,7 +477,7 @@ int merge(const Args& args)
     if (fs::exists(args.out) && fs::equivalent(d, args.out))
       throw Error("--merge: the output folder '" + args.out + "' is also a shard folder");
   }
-  auto [info, runs] = mergeShards(args.merge_dirs);
+  auto [info, runs] = mergeShards(args.merge_dirs, args.methods);
   info.command = args.command_line;
   Staging staging(args.out, false);
   writeResults(staging.dir().string(), info, runs);

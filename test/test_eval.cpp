@@ -708,6 +708,35 @@ TEST(Records, MergedShardsEqualOneRun)
   // Equal up to the "run" block (which names the shards).
   EXPECT_EQ(sm.substr(0, sm.find("\"run\"")), sw.substr(0, sw.find("\"run\"")));
 
+  // A shard that ran an extra method joins on the methods asked for, and gives the same
+  // records for them; a method a shard did not run, or a dropped time reference, is refused.
+  {
+    RunInfo extra = craftedInfo();
+    extra.shard_index = 1;
+    extra.shard_count = 3;
+    extra.methods.push_back("c");
+    std::vector<TargetRecord> sa, sb;
+    for (std::size_t i = 1; i < a.size(); i += 3) {
+      sa.push_back(a[i]);
+      sb.push_back(b[i]);
+    }
+    const fs::path s1x = freshDir("shard1x"), merged_ab = freshDir("merged_ab");
+    writeResults(s1x.string(), extra, {{"a", sa}, {"b", sb}, {"c", sa}});
+    expectErrorMentioning([&] { mergeShards({s0.string(), s1x.string(), s2.string()}); }, {"methods differ"});
+    auto [kept_info, kept] = mergeShards({s0.string(), s1x.string(), s2.string()}, {"a", "b"});
+    ASSERT_EQ(kept.size(), 2u);
+    EXPECT_EQ(kept_info.methods, (std::vector<std::string>{"a", "b"}));
+    kept_info.prepare_seconds.clear();
+    writeResults(merged_ab.string(), kept_info, kept);
+    EXPECT_EQ(slurp(merged_ab / "records.jsonl"), slurp(whole / "records.jsonl"));
+    expectErrorMentioning([&] { mergeShards({s0.string(), s1x.string(), s2.string()}, {"a", "c"}); },
+                          {"did not run method 'c'"});
+    expectErrorMentioning([&] { mergeShards({s0.string(), s1.string(), s2.string()}, {"b"}); }, // a is it
+                          {"time reference 'a'"});
+    fs::remove_all(s1x);
+    fs::remove_all(merged_ab);
+  }
+
   // Not shards of one run: refused, naming what is wrong.
   expectErrorMentioning([&] { mergeShards({s0.string(), s1.string()}); }, {"2 of 3 shards"});
   expectErrorMentioning([&] { mergeShards({s0.string(), s0.string(), s1.string()}); }, {"given twice"});

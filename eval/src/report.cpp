@@ -26,6 +26,15 @@ namespace {
 /** A score that is not a number ranks as 0, as it reads back from records.jsonl (null). */
 double rankable(double score) { return std::isfinite(score) ? score : 0.0; }
 
+/** "a, b, c". */
+std::string commaList(const std::vector<std::string>& items)
+{
+  std::string out;
+  for (const auto& x : items)
+    out += (out.empty() ? "" : ", ") + x;
+  return out;
+}
+
 } // namespace
 
 Stats computeStats(const std::vector<TargetRecord>& records, int pr_top_k)
@@ -545,10 +554,14 @@ std::vector<MethodSummary> writeResults(const std::string& dir, const RunInfo& i
   return summaries;
 }
 
-std::pair<RunInfo, std::vector<MethodRecords>> mergeShards(const std::vector<std::string>& dirs)
+std::pair<RunInfo, std::vector<MethodRecords>> mergeShards(const std::vector<std::string>& dirs,
+                                                          const std::vector<std::string>& methods)
 {
   if (dirs.empty())
     throw Error("merge: no shard folders given");
+  for (std::size_t i = 0; i < methods.size(); ++i)
+    if (std::find(methods.begin(), methods.begin() + i, methods[i]) != methods.begin() + i)
+      throw Error("merge: method '" + methods[i] + "' is asked for twice");
   RunInfo merged;
   std::vector<MethodRecords> runs;
   std::set<int> seen_shards;
@@ -559,8 +572,28 @@ std::pair<RunInfo, std::vector<MethodRecords>> mergeShards(const std::vector<std
     if (std::filesystem::exists(progressLogPath(dir)))
       throw Error("merge: '" + dir + "' holds a stopped run (.hocp_bench.partial/progress.jsonl): finish it with "
                   "--resume, or remove it, before merging");
-    const RunInfo info = readRunInfo(dir + "/run.json");
+    RunInfo info = readRunInfo(dir + "/run.json");
     auto records = readRecords(dir + "/records.jsonl");
+    if (!methods.empty()) {
+      // Only the asked-for methods, in the asked-for order: shards that ran more methods
+      // (an extra baseline on some of them) still join on what they share.
+      for (const auto& m : methods)
+        if (std::find(info.methods.begin(), info.methods.end(), m) == info.methods.end())
+          throw Error("merge: '" + dir + "' did not run method '" + m + "' (it ran " + commaList(info.methods) + ")");
+      if (!info.time_reference.empty() &&
+          std::find(methods.begin(), methods.end(), info.time_reference) == methods.end())
+        throw Error("merge: the time reference '" + info.time_reference + "' of '" + dir +
+                    "' is not among the methods kept; keep it, the time ratios need it");
+      info.methods = methods;
+      for (auto& [name, per_obj] : std::map<std::string, std::map<int, double>>(info.prepare_seconds))
+        if (std::find(methods.begin(), methods.end(), name) == methods.end())
+          info.prepare_seconds.erase(name);
+      records.erase(std::remove_if(records.begin(), records.end(),
+                                   [&](const MethodRecords& r) {
+                                     return std::find(methods.begin(), methods.end(), r.name) == methods.end();
+                                   }),
+                    records.end());
+    }
     if (k == 0) {
       merged = info;
       merged.wall_seconds = 0;

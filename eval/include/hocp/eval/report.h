@@ -113,10 +113,16 @@ std::vector<MethodRecords> readRecords(const std::string& path);
 RunInfo readRunInfo(const std::string& path);
 
 /** \brief The records and run information of one run from its shards' folders (each with
- *  run.json and records.jsonl). \throws hocp::Error when they are not shards of one run:
- *  different datasets, methods, target selections or shard counts, a shard missing or
- *  given twice, or records that do not cover the run's targets exactly once. */
-std::pair<RunInfo, std::vector<MethodRecords>> mergeShards(const std::vector<std::string>& dirs);
+ *  run.json and records.jsonl).
+ *  \param dirs the shard folders, in any order
+ *  \param methods when not empty, only these methods (in this order) are kept, and the
+ *  shards may have run others besides: every shard must have run each of them, and the
+ *  time reference must be among them
+ *  \throws hocp::Error when they are not shards of one run: different datasets, methods,
+ *  target selections or shard counts, a shard missing or given twice, a kept method a
+ *  shard did not run, or records that do not cover the run's targets exactly once. */
+std::pair<RunInfo, std::vector<MethodRecords>> mergeShards(const std::vector<std::string>& dirs,
+                                                          const std::vector<std::string>& methods = {});
 
 /** \brief Statistics of a set of records. The PR curve pools the first `pr_top_k`
  *  hypotheses of each target (1 = the returned pose only). */
