@@ -1,7 +1,9 @@
 #include "ihf_methods.h"
 
 #include <hocp/eval/refine.h>
+#include <hocp/render/stopwatch.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -31,6 +33,25 @@ std::shared_ptr<const IhfModel> ForestSource::get(int obj_id)
 }
 
 namespace {
+
+/** The forest's stages summed over its iterations, in pipeline order. "input checks" is
+ *  the rest of the estimator's own time: the depth checks before the first iteration. */
+std::vector<eval::StageTime> ihfStages(const IhfResult& res)
+{
+  double features = 0, forest = 0, modes = 0, removal = 0, iterations = 0;
+  for (const auto& it : res.iterations) {
+    features += it.seconds_features;
+    forest += it.seconds_forest;
+    modes += it.seconds_modes;
+    removal += it.seconds_removal;
+    iterations += it.seconds + it.seconds_removal;
+  }
+  return {{"input checks", std::max(0.0, res.seconds - iterations)},
+          {"hocp features", features},
+          {"forest votes", forest},
+          {"mean shift + verify", modes},
+          {"clutter removal", removal}};
+}
 
 /** What follows the forest: nothing (ihf), PCL ICP on the kept pixels (ihf+icp), or the
  *  pool refinement on the depth image (ihf+refine). */
@@ -63,6 +84,7 @@ protected:
     if (!in.depth)
       throw Error(name_ + " needs the organized depth image");
     const IhfResult res = estimators_.at(in.model->obj_id)->estimate(*in.depth, in.K, in.box);
+    r.stages = ihfStages(res);
     if (!res.ok) {
       r.error = res.error;
       return r;
@@ -78,11 +100,16 @@ protected:
       std::vector<Pose> candidates;
       for (const auto& h : res.pool)
         candidates.push_back(h.pose);
-      return eval::refineCandidates(in, *samples_.at(in.model->obj_id), candidates, pool_);
+      const auto t_pool = StageClock::now();
+      eval::MethodResult refined = eval::refineCandidates(in, *samples_.at(in.model->obj_id), candidates, pool_);
+      refined.stages = std::move(r.stages);
+      refined.stages.push_back({"pool refine + score", secondsSince(t_pool)});
+      return refined;
     }
     if (refinement_ == IhfRefinement::Icp) {
       // ICP sees the pixels the forest kept (clutter removed), not the whole box.
       // res.kept is a mask over the box, as depthToPoints' points are.
+      const auto t_icp = StageClock::now();
       const std::vector<Eigen::Vector3f> box_points = depthToPoints(*in.depth, in.K, in.box);
       pcl::PointCloud<pcl::PointXYZ> kept;
       for (std::size_t i = 0; i < box_points.size() && i < res.kept.data.size(); ++i)
@@ -91,6 +118,7 @@ protected:
       // (Too few kept points for ICP: fall back to the box.)
       const bool use_kept = kept.size() >= 30;
       const eval::IcpRefinement ref = eval::refineWithIcp(*in.model, use_kept ? kept : *in.crop, res.pose);
+      r.stages.push_back({"icp", secondsSince(t_icp)});
       r.pose = ref.pose;
       // Rank by the forest's confidence times the support the refined pose finds.
       r.score = res.score * (0.5 + ref.score);

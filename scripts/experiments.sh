@@ -12,10 +12,11 @@
 #   4. the study benches (ihf-k0, ihf) and the inference-option benches on the base forest,
 #      on the tune frames (image id < 300)
 #   5. the pcl-ppf rotation clustering threshold on the tune frames; the paper's
-#      configuration forests; then the headline: ONE interleaved run of every method on the
-#      check frames (image id >= 300), with the cheaper baseline settings of earlier reports
-#      and the paper's inference and configuration as extra rows; the same on the plain
-#      scene (no distractors)
+#      configuration forests; then the headline, interleaved per target on the check frames
+#      (image id >= 300): every method on a quarter of the targets (with the cheaper
+#      baseline settings of earlier reports and the paper's inference and configuration
+#      as extra rows), the headline methods on all of them; the stage breakdown; the same
+#      headline on the plain scene (no distractors)
 #   6. the real-scan experiment (scripts/milk_experiment.sh)
 #   7. scripts/make_results.py: WORK_DIR/results_tables.md, doc/figures/results_*.png, and
 #      the generated tables of doc/results.md
@@ -239,29 +240,45 @@ log "the paper's configuration forests"
 # shellcheck disable=SC2016
 xargs -P "$JOBS" -L 1 bash -c 'train_one "$@"' _ < "$jobs_file"
 
-# 5c. The headline: every method in ONE run on the check frames, interleaved per target,
-# JOBS targets at a time (each estimate on one core). Extra rows: the cheaper baseline
-# settings of earlier reports and the paper's whole configuration (its own forests, its
-# inference). A stopped run continues where it stopped (--resume).
+# 5c. The headline, interleaved per target, JOBS targets at a time (each estimate on one
+# core), on the check frames. Every method is costly to run on every target (PPF takes up
+# to a minute a target), so: every method (with the cheaper baseline settings of earlier
+# reports and the paper's whole configuration as extra rows) on shard 0 of 4, the
+# headline methods on shards 1-3, and the headline table from all four shards on the
+# methods they share (hocp_bench --merge --methods). A stopped shard continues (--resume).
 CHECK_METHODS=ihf-k0,ihf,ihf+icp,ihf+refine,icp,pcl-ppf,pcl-ppf+icp,pcl-ppf+refine,cv-ppf,cv-ppf+icp,cv-ppf+pcl-icp,fpfh-sac+icp
 CHECK_METHODS+=,pcl-ppf+icp:cap=400:rot=30,cv-ppf:step=0.08,cv-ppf+icp:step=0.08:icp_scene=crop,fpfh-sac+icp:maxcorr=1:randomness=3
 CHECK_METHODS+=,ihf-k0:forests=$PAPER_FORESTS:$P0,ihf:forests=$PAPER_FORESTS:$P0
-check_run() { # out dataset
+HEADLINE_METHODS=ihf,ihf+icp,ihf+refine,icp,pcl-ppf+icp,pcl-ppf+icp:cap=400:rot=30
+check_run() { # out dataset methods [hocp_bench options...]
   [ -f "$1/summary.json" ] && return 0
-  local resume=()
-  [ -f "$1/.hocp_bench.partial/progress.jsonl" ] && resume=(--resume)
-  "$BIN/hocp_bench" --dataset "$2" --forests "$FORESTS" --frames check --jobs "$JOBS" --time-reference ihf \
-      --methods "$CHECK_METHODS" --overlays 6 --out "$1" --overwrite "${resume[@]}" >> "$1.log" 2>&1 \
-      || { echo "bench $1 failed: see $1.log"; return 1; }
+  local out=$1 data=$2 methods=$3 resume=()
+  shift 3
+  [ -f "$out/.hocp_bench.partial/progress.jsonl" ] && resume=(--resume)
+  "$BIN/hocp_bench" --dataset "$data" --forests "$FORESTS" --frames check --jobs "$JOBS" --time-reference ihf \
+      --methods "$methods" --overlays 6 --out "$out" --overwrite "${resume[@]}" "$@" >> "$out.log" 2>&1 \
+      || { echo "bench $out failed: see $out.log"; return 1; }
 }
-log "the headline: every method on the check frames, one interleaved run"
-check_run "$WORK/check" "$WORK/lmo_dev"
+headline() { # work-subfolder dataset
+  local w=$WORK/$1
+  log "the headline on $2: every method on shard 0 of 4 of the check targets"
+  check_run "$w/shards/s0" "$2" "$CHECK_METHODS" --shard 0/4
+  for s in 1 2 3; do
+    log "the headline on $2: the headline methods on shard $s of 4"
+    check_run "$w/shards/s$s" "$2" "$HEADLINE_METHODS" --shard "$s/4"
+  done
+  [ -f "$w/summary.json" ] || "$BIN/hocp_bench" --merge "$w" "$w"/shards/s{0,1,2,3} --methods "$HEADLINE_METHODS"
+  ln -sfn "$w/shards/s0" "$WORK/$1_all_methods"
+}
+headline check "$WORK/lmo_dev"
+# Where the time goes: the stages the methods report, on every check target.
+log "the stage breakdown on the check frames"
+check_run "$WORK/check_stages" "$WORK/lmo_dev" ihf,ihf+icp,ihf+refine,pcl-ppf+icp:cap=400:rot=30
 # The plain scene (no distractors): the protocol variant of benchmark.md.
 if [ ! -f "$WORK/lmo_dev_plain/dataset_config.json" ]; then
   "$BIN/hocp_make_dataset" --src "$DATA/lmo" --out "$WORK/lmo_dev_plain" --distractors 0
 fi
-log "the plain scene, every method on the check frames"
-check_run "$WORK/check_plain" "$WORK/lmo_dev_plain"
+headline check_plain "$WORK/lmo_dev_plain"
 
 # 6. Real scan.
 if [ -f scripts/milk_experiment.sh ] && [ ! -f "$WORK/milk/milk_results.md" ]; then

@@ -228,6 +228,15 @@ def main():
         for name, body in tables.items():
             out += [f"## {name}", "", body, ""]
         figure(os.path.join(figs, "results_check.png"))
+    # The whole baseline list on one shard of the check targets (the headline has fewer).
+    shard = os.path.join(work, "check_all_methods")
+    if os.path.exists(os.path.join(shard, "records.jsonl")):
+        blocks["check_all_methods"] = run_line(shard) + "\n\n" + method_table(shard, "check")
+        out += ["## Every method on one shard of the check targets", "", blocks["check_all_methods"], ""]
+    stages = os.path.join(work, "check_stages")
+    if os.path.exists(os.path.join(stages, "records.jsonl")):
+        blocks["check_stages"] = run_line(stages) + "\n\n" + stage_table(stages, "check")
+        out += ["## Where the time goes (check frames)", "", blocks["check_stages"], ""]
     plain = os.path.join(work, "check_plain")
     if os.path.exists(os.path.join(plain, "records.jsonl")):
         blocks["check_plain"] = method_table(plain, "check")
@@ -313,6 +322,35 @@ def method_table(folder, half, pair_with=("ihf", "pcl-ppf+icp"), keep=None):
         cells += [fmt(vis[b] and vis[b]["r10"]) for b in br.VISIBILITY_BINS]
         cells += ["-" if m == p else paired(r, recs[p]) for p in pairs]
         lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def stage_table(folder, half):
+    """Where each method's time goes, from the records' "stages" (methods that report them):
+    per stage its median and mean over the targets and its share of the mean total; the
+    rest of the total is what no stage claims."""
+    _, by_method = br.load(folder)
+    lines = ["| method | stage | ms median | ms mean | share of the mean total |", "|---|---|---|---|---|"]
+    for m, v in by_method.items():
+        recs = [r for r in br.frames(v, half) if r.get("stages")]
+        if not recs:
+            continue
+        names = [st[0] for st in recs[0]["stages"]]
+        for r in recs:
+            names += [st[0] for st in r["stages"] if st[0] not in names]  # (a stage only some targets reach)
+        totals = [1000 * r["seconds"] for r in recs]
+        mean_total = sum(totals) / len(totals)
+        claimed = [0.0] * len(recs)
+        for name in names:
+            ms = [1000 * dict((st[0], st[1]) for st in r["stages"]).get(name, 0.0) for r in recs]
+            claimed = [c + x for c, x in zip(claimed, ms)]
+            lines.append(f"| {m} | {name} | {fmt(br.percentile(ms, 50), 1)} | {fmt(sum(ms) / len(ms), 1)} | "
+                         f"{fmt(sum(ms) / len(ms) / mean_total, 2)} |")
+        rest = [t - c for t, c in zip(totals, claimed)]
+        lines.append(f"| {m} | (no stage) | {fmt(br.percentile(rest, 50), 1)} | {fmt(sum(rest) / len(rest), 1)} | "
+                     f"{fmt(sum(rest) / len(rest) / mean_total, 2)} |")
+        lines.append(f"| {m} | **total** ({len(recs)} targets) | {fmt(br.percentile(totals, 50), 1)} | "
+                     f"{fmt(mean_total, 1)} | 1.00 |")
     return "\n".join(lines)
 
 

@@ -569,6 +569,8 @@ std::vector<TargetRecord> craftedRecords(double slower = 1.0, int variant = 0)
     if (i == 9)
       r.result.score = std::numeric_limits<double>::quiet_NaN(); // ranks as 0, in memory as after a round trip
     r.result.seconds = slower * (0.01 + 0.001 * i);
+    if (i % 2 == 0) // a method that says where its time went (on some targets)
+      r.result.stages = {{"votes", 0.4 * r.result.seconds}, {"a refinement", 0.5 * r.result.seconds}};
     // Errors: right, wrong, and one just above the 0.10 threshold (0.1000001 d).
     const double e = i == 7 ? 0.1000001 * d : ((i + variant) % 2 ? 0.05 * d : 0.12 * d) * (i == 6 ? 2 : 1);
     r.error = r.result.ok ? e : std::numeric_limits<double>::infinity();
@@ -632,6 +634,11 @@ TEST(Records, RoundTripAtFullPrecision)
     else
       EXPECT_TRUE(std::isnan(y.result.score)); // written as null, ranked as 0
     EXPECT_EQ(x.result.seconds, y.result.seconds);
+    ASSERT_EQ(x.result.stages.size(), y.result.stages.size()); // in order, bit for bit
+    for (std::size_t k = 0; k < x.result.stages.size(); ++k) {
+      EXPECT_EQ(x.result.stages[k].name, y.result.stages[k].name);
+      EXPECT_EQ(x.result.stages[k].seconds, y.result.stages[k].seconds);
+    }
     EXPECT_EQ(x.error, y.error); // +inf for the failures
     EXPECT_EQ(x.hyp_errors, y.hyp_errors);
     EXPECT_EQ(x.target.box.x, y.target.box.x);

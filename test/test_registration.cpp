@@ -393,13 +393,23 @@ TEST(Ihf, TimingBreakdownIsReported)
   IhfResult r;
   registerScene(so, io, &r);
   ASSERT_EQ(r.iterations.size(), 2u);
+  double claimed = 0;
   for (const auto& it : r.iterations) {
-    std::printf("[ timing ] features %.1f ms, forest %.1f ms, modes %.1f ms, total %.1f ms, %zu patches\n",
+    std::printf("[ timing ] features %.1f ms, forest %.1f ms, modes %.1f ms, total %.1f ms, removal after "
+                "%.1f ms, %zu patches\n",
                 it.seconds_features * 1e3, it.seconds_forest * 1e3, it.seconds_modes * 1e3, it.seconds * 1e3,
-                it.patches);
+                it.seconds_removal * 1e3, it.patches);
     EXPECT_GT(it.patches, 0u);
+    EXPECT_GT(it.seconds_features, 0);
+    EXPECT_GT(it.seconds_forest, 0);
     EXPECT_LE(it.seconds_features + it.seconds_forest + it.seconds_modes, it.seconds + 1e-6);
+    claimed += it.seconds + it.seconds_removal;
   }
+  // Clutter removal runs between the iterations, not after the last; every stage lies
+  // within the whole estimate.
+  EXPECT_GT(r.iterations[0].seconds_removal, 0);
+  EXPECT_EQ(r.iterations[1].seconds_removal, 0);
+  EXPECT_LE(claimed, r.seconds + 1e-6);
 }
 
 namespace {

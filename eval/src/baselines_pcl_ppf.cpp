@@ -18,6 +18,7 @@
 #include "baselines.h"
 
 #include <hocp/eval/refine.h>
+#include <hocp/render/stopwatch.h>
 
 #include <pcl/console/print.h>
 #include <pcl/features/ppf.h>
@@ -108,6 +109,7 @@ protected:
   MethodResult run(const MethodInput& in) override
   {
     MethodResult r;
+    const auto t_ppf = StageClock::now(); // scene normals, voting and clustering
     const ObjectModel& model = *in.model;
     const PpfModel& m = *models_.at(model.obj_id);
     const double d = model.diameter;
@@ -138,12 +140,20 @@ protected:
     Pose pose(T.cast<double>());
     // Re-orthonormalise (float quaternion average).
     pose.linear() = Eigen::Quaterniond(pose.rotation()).normalized().toRotationMatrix();
-    if (refinement_ == PpfRefinement::Pool) // PCL gives one pose: it and its turns
-      return refineCandidates(in, *samples_.at(model.obj_id), {pose}, pool_);
+    r.stages.push_back({"ppf", secondsSince(t_ppf)});
+    if (refinement_ == PpfRefinement::Pool) { // PCL gives one pose: it and its turns
+      const auto t_pool = StageClock::now();
+      MethodResult refined = refineCandidates(in, *samples_.at(model.obj_id), {pose}, pool_);
+      refined.stages = std::move(r.stages);
+      refined.stages.push_back({"pool refine + score", secondsSince(t_pool)});
+      return refined;
+    }
     if (refinement_ == PpfRefinement::Icp) {
+      const auto t_icp = StageClock::now();
       const RefineResult ref = refineIcp(model, *in.crop, pose);
       if (ref.converged)
         pose = ref.pose;
+      r.stages.push_back({"icp", secondsSince(t_icp)});
     }
     r.ok = true;
     r.pose = pose;

@@ -402,6 +402,12 @@ std::string recordJson(const std::string& method, const TargetRecord& r)
   j["error_m"] = r.result.ok ? num(r.error) : nlohmann::json(nullptr);
   j["error_diam"] = r.result.ok && r.diameter > 0 ? num(r.error / r.diameter) : nlohmann::json(nullptr);
   j["seconds"] = r.result.seconds;
+  if (!r.result.stages.empty()) { // [[name, seconds], ...]: pairs keep the pipeline order
+    nlohmann::json stages = nlohmann::json::array();
+    for (const auto& st : r.result.stages)
+      stages.push_back({st.name, st.seconds});
+    j["stages"] = stages;
+  }
   j["hypotheses"] = hyps;
   return j.dump();
 }
@@ -426,6 +432,9 @@ std::pair<std::string, TargetRecord> parseRecordJson(const std::string& line)
   r.result.pose = poseFrom(j.at("pose"));
   r.result.score = scoreFrom(j.at("score"));
   r.result.seconds = j.at("seconds").get<double>();
+  if (j.contains("stages"))
+    for (const auto& st : j.at("stages"))
+      r.result.stages.push_back({st.at(0).get<std::string>(), st.at(1).get<double>()});
   r.error = numberOrInf(j.at("error_m"));
   for (const auto& h : j.at("hypotheses")) {
     r.result.hypotheses.push_back({poseFrom(h.at("pose")), scoreFrom(h.at("score"))});

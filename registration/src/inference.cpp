@@ -2,13 +2,13 @@
 
 #include <hocp/ml/mean_shift.h>
 #include <hocp/render/rasterizer.h>
+#include <hocp/render/stopwatch.h>
 
 #include "patches_to_store.h"
 
 #include <Eigen/Eigenvalues>
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <limits>
 #include <mutex>
@@ -17,9 +17,8 @@ namespace hocp {
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
+using Clock = StageClock;
 
-double secondsSince(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
 // The training views have the object centre on the optical axis. A target elsewhere in the
 // image is seen along another ray: rotate the votes by the rotation taking +z to that ray.
@@ -410,14 +409,17 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
         break;
 
       // Clutter removal (paper eq. 10) with the hypothesis rendered by the training renderer.
+      const auto t_removal = Clock::now();
       if (!fitted_is_output) {
         renderer->render(it.pose, rendered, &rendered_labels);
         std::swap(rendered, fitted);
         std::swap(rendered_labels, fitted_labels);
       }
       std::vector<Eigen::Vector3f> next;
-      if (!removeClutter(o.removal == ClutterRemoval::Fresh ? original : current, box, fitted,
-                         fitted_labels, o, next))
+      const bool removed = removeClutter(o.removal == ClutterRemoval::Fresh ? original : current, box, fitted,
+                                         fitted_labels, o, next);
+      res.iterations.back().seconds_removal = secondsSince(t_removal);
+      if (!removed)
         break; // the hypothesis is not in view: nothing to filter with
       // The same crop again gives the same (deterministic) hypothesis: the refinement has
       // converged, so the remaining iterations repeat this one without recomputing it.
@@ -430,6 +432,7 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
         while (int(res.iterations.size()) <= o.iterations) {
           IhfIteration repeat = res.iterations.back();
           repeat.seconds = repeat.seconds_features = repeat.seconds_forest = repeat.seconds_modes = 0;
+          repeat.seconds_removal = 0;
           res.iterations.push_back(repeat);
           tops.push_back(tops.back());
         }

@@ -427,13 +427,18 @@ std::string linesWith(const std::string& text, std::initializer_list<const char*
 }
 
 /** records.jsonl without the times (the one figure two runs never share). */
+/** The records with every time taken out: "seconds", and of "stages" only the names. */
 std::string recordsWithoutTimes(const fs::path& p)
 {
   std::string out;
   std::istringstream in(readFile(p));
   for (std::string line; std::getline(in, line);) {
-    const std::size_t at = line.find(",\"seconds\":");
-    out += (at == std::string::npos ? line : line.substr(0, at) + line.substr(line.find(',', at + 1))) + "\n";
+    nlohmann::ordered_json j = nlohmann::ordered_json::parse(line);
+    j.erase("seconds");
+    if (j.contains("stages"))
+      for (auto& stage : j["stages"])
+        stage = stage.at(0);
+    out += j.dump() + "\n";
   }
   return out;
 }
@@ -468,6 +473,39 @@ TEST(BenchApp, MergedShardsEqualOneRunWithTwoJobs)
   r = run(kBench, {"--merge", merged.string(), s1.string(), s0.string()});
   ASSERT_EQ(r.rc, 0) << r.out;
   EXPECT_EQ(recordsWithoutTimes(merged / "records.jsonl"), recordsWithoutTimes(one / "records.jsonl"));
+  // The ihf records say where their time went: the forest's stages, each within the estimate.
+  {
+    std::istringstream in(readFile(one / "records.jsonl"));
+    int with_stages = 0;
+    for (std::string line; std::getline(in, line);) {
+      const auto j = nlohmann::json::parse(line);
+      if (j.at("method") != "ihf" || !j.at("ok").get<bool>())
+        continue;
+      ASSERT_TRUE(j.contains("stages")) << line;
+      double sum = 0;
+      std::vector<std::string> names;
+      for (const auto& st : j.at("stages")) {
+        names.push_back(st.at(0).get<std::string>());
+        EXPECT_GE(st.at(1).get<double>(), 0.0);
+        sum += st.at(1).get<double>();
+      }
+      EXPECT_EQ(names, (std::vector<std::string>{"input checks", "hocp features", "forest votes",
+                                                 "mean shift + verify", "clutter removal"}));
+      EXPECT_LE(sum, j.at("seconds").get<double>() + 1e-6);
+      ++with_stages;
+    }
+    EXPECT_GT(with_stages, 0);
+  }
+  // Merged on two of the methods, the records are those of the one run for them.
+  const fs::path merged_two = scratch("bench_merged_two");
+  r = run(kBench, {"--merge", merged_two.string(), s0.string(), s1.string(), "--methods", "ihf,icp"});
+  ASSERT_EQ(r.rc, 0) << r.out;
+  EXPECT_TRUE(fs::exists(merged_two / "ihf.csv"));
+  EXPECT_FALSE(fs::exists(merged_two / "fpfh-sac+icp.csv"));
+  r = run(kBench, {"--merge", scratch("bench_merged_bad_method").string(), s0.string(), s1.string(), "--methods",
+                   "ihf,nope"});
+  EXPECT_NE(r.rc, 0);
+  EXPECT_NE(r.out.find("did not run method 'nope'"), std::string::npos) << r.out;
   const auto figures = {"recall", "f1_0.08", "\"targets\"", "failures"};
   EXPECT_EQ(linesWith(readFile(merged / "summary.json"), figures), linesWith(readFile(one / "summary.json"), figures));
   for (const char* f : {"summary.md", "pr_curves.png", "run.json", "command.txt", "icp.csv", "ihf.csv",

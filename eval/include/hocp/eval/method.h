@@ -63,6 +63,12 @@ struct Hypothesis {
   double score = 0;             ///< higher = more confident
 };
 
+/** \brief Time spent in one named stage of an estimate. */
+struct StageTime {
+  std::string name;   ///< e.g. "forest votes"
+  double seconds = 0; ///< summed over the estimate (all iterations)
+};
+
 /** \brief The output of RegistrationMethod::estimate(). */
 struct MethodResult {
   bool ok = false;               ///< a pose was found
@@ -70,6 +76,9 @@ struct MethodResult {
   double score = 0;              ///< higher = more confident (comparable within a method)
   std::vector<Hypothesis> hypotheses; ///< optional top-k, best first (includes pose)
   double seconds = 0;            ///< wall clock of estimate()
+  /// Where the time went, in pipeline order, for methods that say (the ihf methods);
+  /// seconds minus their sum is what no stage claims (the call, the crop's conversion).
+  std::vector<StageTime> stages;
   std::string error;             ///< why ok is false
 };
 

@@ -175,10 +175,11 @@ void setIhfOptions(IhfOptions& options, const std::string& list);
 struct IhfIteration {
   Pose pose = Pose::Identity(); ///< best hypothesis, model to camera
   double score = 0;             ///< its score (IhfHypothesis::score)
-  double seconds = 0;           ///< wall clock of the iteration
-  ///@{
-  double seconds_features = 0, seconds_forest = 0, seconds_modes = 0; ///< breakdown
-  ///@}
+  double seconds = 0;           ///< wall clock of the iteration, clutter removal after it not included
+  double seconds_features = 0;  ///< normalisation, lattice and HoCP of the patches
+  double seconds_forest = 0;    ///< the forest pass and the votes
+  double seconds_modes = 0;     ///< mean shift, and the hypotheses' rendering and fit with verify
+  double seconds_removal = 0;   ///< rendering the output hypothesis and removing clutter (0 after the last)
   std::size_t pixels = 0;          ///< valid crop pixels this iteration saw
   std::size_t patches = 0;         ///< valid patches voted
   std::size_t control_points = 0;  ///< |A| of the normalised crop

@@ -1,0 +1,18 @@
+#pragma once
+/** \file
+ *  \brief Seconds since a steady-clock instant: the one timer of the stage breakdowns. */
+
+#include <chrono>
+
+namespace hocp {
+
+/** \brief The steady clock every stage time is read from. */
+using StageClock = std::chrono::steady_clock;
+
+/** \brief Seconds from `t` to now. */
+inline double secondsSince(StageClock::time_point t)
+{
+  return std::chrono::duration<double>(StageClock::now() - t).count();
+}
+
+} // namespace hocp
