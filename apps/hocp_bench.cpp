@@ -39,6 +39,10 @@
 #include <tuple>
 #include <vector>
 
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
 using namespace hocp;
 using namespace hocp::eval;
 namespace fs = std::filesystem;
@@ -362,12 +366,48 @@ fs::path progressPath(const std::string& out) { return progressLogPath(out); }
 /** The staging folder of a run; commit() moves the results to their real names. The
  *  destructor removes it (and an --out it created), unless keepForResume() was called and
  *  nothing was committed: a run that stopped with finished targets keeps them. */
+/** One hocp_bench at a time writes a folder: two (a resume started twice, two shards given
+ *  one --out) would interleave their progress logs and results. Taken before anything in
+ *  the folder is read. The lock is on the folder itself (flock), so nothing is left behind
+ *  and a killed run frees it. A folder it created and that stays empty is removed again. */
+class OutputLock {
+public:
+  explicit OutputLock(const fs::path& out) : out_(out)
+  {
+    created_ = !fs::exists(out_);
+    if (!created_ && !fs::is_directory(out_))
+      throw Error("--out: '" + out_.string() + "' exists and is not a folder");
+    fs::create_directories(out_);
+    fd_ = ::open(out_.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+    if (fd_ < 0)
+      throw Error("cannot open the output folder '" + out_.string() + "' to lock it");
+    if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+      ::close(fd_);
+      throw Error("another hocp_bench is writing to '" + out_.string() +
+                  "' now; wait for it to end, or give another --out");
+    }
+  }
+  ~OutputLock()
+  {
+    std::error_code ec;
+    if (created_ && fs::is_empty(out_, ec))
+      fs::remove(out_, ec);
+    ::close(fd_);
+  }
+  OutputLock(const OutputLock&) = delete;
+  OutputLock& operator=(const OutputLock&) = delete;
+
+private:
+  fs::path out_;
+  bool created_ = false;
+  int fd_ = -1;
+};
+
+/** The staging folder inside --out (under an OutputLock). */
 class Staging {
 public:
   Staging(const std::string& out, bool resume) : out_(out), dir_(stagingDir(out))
   {
-    created_out_ = !fs::exists(out_);
-    fs::create_directories(out_);
     if (!resume)
       fs::remove_all(dir_); // a stopped run that --overwrite discards
     fs::create_directories(dir_);
@@ -378,9 +418,9 @@ public:
       return; // for --resume
     std::error_code ec;
     fs::remove_all(dir_, ec);
-    if (!committed_ && created_out_ && fs::is_empty(out_, ec))
-      fs::remove(out_, ec);
   }
+  Staging(const Staging&) = delete;
+  Staging& operator=(const Staging&) = delete;
   const fs::path& dir() const { return dir_; }
   /** The progress log holds finished targets: a run that stops before its results are
    *  committed (a failure, a full disk at the end included) keeps them. */
@@ -419,7 +459,7 @@ public:
 
 private:
   fs::path out_, dir_;
-  bool created_out_ = false, committed_ = false, kept_ = false;
+  bool committed_ = false, kept_ = false;
 };
 
 void refuseToMix(const Args& args)
@@ -470,6 +510,7 @@ Progress finishedTargets(const Args& args, const RunInfo& run_info, const std::v
 /** --merge OUT DIR...: the shards' records joined and every file written as one run would. */
 int merge(const Args& args)
 {
+  const OutputLock lock(args.out);
   refuseToMix(args);
   for (const auto& d : args.merge_dirs) {
     if (!fs::is_directory(d))
@@ -547,6 +588,7 @@ int run(const Args& args)
 {
   using Clock = std::chrono::steady_clock;
   const auto t_start = Clock::now();
+  const OutputLock lock(args.out);
   refuseToMix(args);
 
   // Methods first: an unknown name fails before any work.

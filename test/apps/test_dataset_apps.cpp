@@ -20,6 +20,10 @@
 #include <string>
 #include <vector>
 
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
 namespace fs = std::filesystem;
 
 namespace {
@@ -293,6 +297,41 @@ TEST(BenchApp, AFailingSecondMethodLeavesTheOldResultsIntact)
   EXPECT_NE(readFile(out / "summary.json").find("\"ihf\""), std::string::npos);
   EXPECT_NE(readFile(out / "command.txt").find("icp,ihf"), std::string::npos);
   expectNoTemporaries(out);
+}
+
+// While one hocp_bench writes a folder (here: the test holds its lock, as a running bench
+// does), another is refused before it reads or changes anything there, --overwrite,
+// --resume and --merge included; once the lock is free the folder is usable again.
+TEST(BenchApp, AFolderAnotherRunWritesIsLeftAlone)
+{
+  const fs::path data = kData / "bop";
+  const fs::path out = scratch("bench_locked");
+  AppRun r = run(kBench, {"--dataset", data.string(), "--out", out.string(), "--methods", "icp"});
+  ASSERT_EQ(r.rc, 0) << r.out;
+  const auto before = snapshot(out);
+  const int fd = ::open(out.c_str(), O_RDONLY | O_DIRECTORY);
+  ASSERT_GE(fd, 0);
+  ASSERT_EQ(::flock(fd, LOCK_EX | LOCK_NB), 0);
+  for (const std::vector<std::string>& extra : std::vector<std::vector<std::string>>{{"--overwrite"}, {"--resume"}}) {
+    std::vector<std::string> args{"--dataset", data.string(), "--out", out.string(), "--methods", "icp"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    r = run(kBench, args);
+    EXPECT_NE(r.rc, 0) << r.out;
+    EXPECT_NE(r.out.find("another hocp_bench is writing to"), std::string::npos) << r.out;
+    EXPECT_TRUE(snapshot(out) == before);
+  }
+  r = run(kBench, {"--merge", out.string(), scratch("bench_locked_shard").string(), "--overwrite"});
+  EXPECT_NE(r.rc, 0);
+  EXPECT_NE(r.out.find("another hocp_bench is writing to"), std::string::npos) << r.out;
+  EXPECT_TRUE(snapshot(out) == before);
+  ::close(fd);
+  r = run(kBench, {"--dataset", data.string(), "--out", out.string(), "--methods", "icp", "--overwrite"});
+  EXPECT_EQ(r.rc, 0) << r.out;
+  // A new folder that a refused run created is not left behind.
+  const fs::path fresh = scratch("bench_locked_fresh");
+  r = run(kBench, {"--dataset", data.string(), "--out", fresh.string(), "--methods", "nope"});
+  EXPECT_NE(r.rc, 0);
+  EXPECT_FALSE(fs::exists(fresh));
 }
 
 TEST(MakeDatasetApp, DamagedSourcesAreRefusedWithTheFileAndNoDataset)
