@@ -907,6 +907,43 @@ TEST(HoCPEstimation, MatchesCoreAndMarksInvalidCentres)
   }
 }
 
+// The stride centres take PCL's place for fake indices. PCLBase::initCompute refills only
+// the tail of those when their size differs from the cloud's, so a later compute() with
+// stride 1 (or another stride) must not keep the earlier centres at the front: each compute
+// gives what a fresh estimator gives.
+TEST(HoCPEstimation, ASecondComputeWithAnotherStrideIsAFreshOne)
+{
+  const Intrinsics K = Intrinsics::linemod();
+  const Mesh obj = compoundObject();
+  const DepthImage depth = DepthRenderer(K).render(obj, makePose(Eigen::Vector3d(1, 0.2, 0), 2.3, Eigen::Vector3d(0, 0, 0.75)));
+  pcl::PointCloud<pcl::PointXYZ>::Ptr cloud = depthToCloud(depth, K);
+  auto configured = [&](pcl::HoCPEstimation<pcl::PointXYZ, pcl::HoCPSignature128>& e, int stride) {
+    e.setInputCloud(cloud);
+    e.setModelDiameter(obj.diameter());
+    e.setPatchStride(stride);
+  };
+  pcl::HoCPEstimation<pcl::PointXYZ, pcl::HoCPSignature128> reused;
+  pcl::PointCloud<pcl::HoCPSignature128> out;
+  for (int stride : {8, 1, 12, 8}) {
+    configured(reused, stride);
+    reused.compute(out);
+    ASSERT_TRUE(reused.getLastError().empty()) << reused.getLastError();
+    pcl::HoCPEstimation<pcl::PointXYZ, pcl::HoCPSignature128> fresh;
+    configured(fresh, stride);
+    pcl::PointCloud<pcl::HoCPSignature128> expected;
+    fresh.compute(expected);
+    ASSERT_EQ(out.size(), expected.size()) << "stride " << stride;
+    EXPECT_EQ(*reused.getIndices(), *fresh.getIndices()) << "stride " << stride;
+    if (stride == 1)
+      EXPECT_EQ(out.size(), cloud->size());
+    for (std::size_t i = 0; i < out.size(); i += 37)
+      for (int b = 0; b < 128; ++b) {
+        const float x = out[i].histogram[b], y = expected[i].histogram[b];
+        EXPECT_TRUE(x == y || (std::isnan(x) && std::isnan(y))) << "stride " << stride << ", patch " << i;
+      }
+  }
+}
+
 TEST(HoCPEstimation, PcdRoundTripAndKdTree)
 {
   const Intrinsics K = Intrinsics::linemod();

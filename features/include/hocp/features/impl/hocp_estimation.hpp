@@ -3,6 +3,7 @@
 #include <hocp/features/hocp_estimation.h>
 
 #include <limits>
+#include <numeric>
 
 template <typename PointInT, typename PointOutT>
 pcl::HoCPEstimation<PointInT, PointOutT>::HoCPEstimation()
@@ -26,15 +27,13 @@ bool pcl::HoCPEstimation<PointInT, PointOutT>::initCompute()
   last_error_.clear();
   // Not Feature::initCompute: HoCP needs no search tree or radius.
   if (!PCLBase<PointInT>::initCompute()) return fail("init failed (no input cloud?)");
-  if (input_->empty()) {
-    PCLBase<PointInT>::deinitCompute();
-    return fail("the input cloud is empty");
-  }
   if (!surface_) {
     fake_surface_ = true;
     surface_ = input_;
   }
+  std::string why;
   try {
+    if (input_->empty()) throw hocp::Error("the input cloud is empty");
     core_.hocp.d = kDimension;
     core_.normalization.validate();
     core_.hocp.validate();
@@ -47,16 +46,25 @@ bool pcl::HoCPEstimation<PointInT, PointOutT>::initCompute()
       throw hocp::Error("patch centres by stride need an organized cloud (width x height); got " +
                         std::to_string(input_->width) + " x " + std::to_string(input_->height));
     core_.prepare(view);
-    if (fake_indices_ && stride_ > 1) {
-      std::vector<int> pixels;
-      hocp::centresByStride(core_.cloud(), stride_, pixels);
-      indices_->assign(pixels.begin(), pixels.end());
+    // Without user indices the centres are every point, or the stride's. They are written
+    // whole each time: PCLBase refills only the tail of fake indices whose size changed,
+    // which would keep an earlier stride's centres at the front.
+    if (fake_indices_) {
+      if (stride_ > 1) {
+        std::vector<int> pixels;
+        hocp::centresByStride(core_.cloud(), stride_, pixels);
+        indices_->assign(pixels.begin(), pixels.end());
+      } else {
+        indices_->resize(input_->size());
+        std::iota(indices_->begin(), indices_->end(), 0);
+      }
     }
   } catch (const hocp::Error& e) {
-    this->deinitCompute();
-    return fail(e.what());
+    why = e.what();
   }
-  return true;
+  if (why.empty()) return true;
+  this->deinitCompute(); // the one undo: the fake surface and PCLBase's state
+  return fail(why);
 }
 
 template <typename PointInT, typename PointOutT>
