@@ -229,6 +229,15 @@ if [ ! -f "$WORK/tune_refine/summary.json" ]; then
       --methods ihf,ihf+icp,ihf+refine,ihf+refine:score_tol=0.02,ihf+refine:score_tol=0.05,ihf+refine:seen_weight=0,ihf+refine:seen_weight=1,ihf+refine:pool=12,ihf+refine:pool=48,ihf+refine:turns=0 \
       --out "$WORK/tune_refine" --overwrite > "$WORK/tune_refine.log" 2>&1
 fi
+# Larger pools (more centres, more rotation modes) on every tune target: do they reach the
+# objects seen below half visibility?
+if [ ! -f "$WORK/tune_pool_size/summary.json" ]; then
+  log "ihf+refine with larger pools on the tune frames"
+  "$BIN/hocp_bench" --dataset "$WORK/lmo_dev" --forests "$FORESTS" --frames tune --jobs "$JOBS" \
+      --time-reference ihf+refine \
+      --methods ihf+refine,ihf+refine:top_k=10:pool=48,ihf+refine:pool_rotations=6:pool=48,ihf+refine:top_k=10:pool_rotations=6:pool=64 \
+      --out "$WORK/tune_pool_size" --overwrite > "$WORK/tune_pool_size.log" 2>&1
+fi
 
 # 5b. The paper's configuration forests (g = 1/2, the paper window, all seven rolls).
 PAPER_FORESTS=${HOCP_PAPER_FORESTS:-$WORK/forests_paper}

@@ -247,6 +247,13 @@ def main():
         if os.path.exists(os.path.join(folder, "records.jsonl")):
             blocks[name] = run_line(folder) + "\n\n" + method_table(folder, half, pair_with=("ihf",))
             out += [f"## The paper's inference and our additions ({half} frames)", "", blocks[name], ""]
+    # Larger pools on the tune frames, and where the low-visibility failures lie.
+    tune_pool = os.path.join(work, "tune_pool_size")
+    if os.path.exists(os.path.join(tune_pool, "records.jsonl")):
+        _, by_method = br.load(tune_pool)
+        blocks["tune_pool_size"] = (run_line(tune_pool) + "\n\n" + method_table(tune_pool, "tune", pair_with=("ihf+refine",))
+                                    + "\n\n" + low_visibility_table(tune_pool, "tune", list(by_method)))
+        out += ["## ihf+refine with larger pools (tune frames)", "", blocks["tune_pool_size"], ""]
     # The pool refinement's settings (tune frames).
     tune_refine = os.path.join(work, "tune_refine")
     if os.path.exists(os.path.join(tune_refine, "records.jsonl")):
@@ -354,6 +361,29 @@ def stage_table(folder, half):
     return "\n".join(lines)
 
 
+def low_visibility_table(folder, half, methods):
+    """The targets below 0.5 visibility, per method: how many are right, how many have a right
+    pose among the method's hypotheses (for ihf+refine: its refined pool), and where the wrong
+    output poses lie: how many are more than half a diameter in front of the truth along the
+    camera's z (on the occluder), and the median of that offset in diameters."""
+    _, by_method = br.load(folder)
+    lines = ["| method | targets visib < 0.5 | right (recall_0.10) | a right pose among the hypotheses | "
+             "wrong ones > 0.5 d in front of the truth | median z offset of the wrong ones (d) |",
+             "|---|---|---|---|---|---|"]
+    for m in methods:
+        recs = [r for r in br.frames(by_method.get(m, []), half) if r["visib_fract"] < 0.5]
+        if not recs:
+            continue
+        right = [r for r in recs if br.correct(r, 0.10)]
+        in_pool = sum(any(h["error_m"] is not None and h["error_m"] <= 0.10 * r["diameter"] for h in r["hypotheses"])
+                      for r in recs)
+        wrong = [r for r in recs if not br.correct(r, 0.10) and r["ok"]]
+        dz = [(r["pose"][11] - r["gt_pose"][11]) / r["diameter"] for r in wrong]  # row-major: [11] = t_z
+        lines.append(f"| {m} | {len(recs)} | {len(right)} | {in_pool} | {sum(z < -0.5 for z in dz)} of {len(wrong)} | "
+                     f"{fmt(br.percentile(dz, 50), 2)} |")
+    return "\n".join(lines)
+
+
 def headline(folder):
     """The check-frame tables of one interleaved run with every method: overall, per
     object, the paper's depth protocol on the same records, and the preparation cost."""
@@ -381,6 +411,8 @@ def headline(folder):
         lines.append(f"| {m} | " + " | ".join(fmt(v.get(str(o)), 1) for o in objs) + " |")
     tables["check_preparation"] = "\n".join(lines)
     tables["check_run"] = run_line(folder)
+    tables["check_low_visibility"] = low_visibility_table(folder, "check", [m for m in ("ihf", "ihf+refine", "pcl-ppf+icp")
+                                                                           if m in recs])
 
     def figure(path):
         fig, ax = plt.subplots(figsize=(6.5, 4.5))
