@@ -8,3 +8,5 @@ target_compile_definitions(bench_features PRIVATE HOCP_SHARED_DATA="${PROJECT_SO
 add_executable(bench_refine bench_refine.cpp)
 target_link_libraries(bench_refine PRIVATE HoCP::refine pcl_registration benchmark::benchmark hocp_build_flags)
 target_compile_definitions(bench_refine PRIVATE HOCP_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data")
+add_executable(bench_registration bench_registration.cpp)
+target_link_libraries(bench_registration PRIVATE HoCP::registration benchmark::benchmark hocp_build_flags)

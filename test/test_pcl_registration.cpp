@@ -13,6 +13,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <random>
 #include <thread>
 
@@ -63,6 +64,23 @@ double translationError(const Eigen::Matrix4f& T, const Pose& gt)
   return (T.block<3, 1>(0, 3).cast<double>() - gt.translation()).norm();
 }
 
+// PCL's fitness score worked out directly: the mean, over the source moved by T, of the
+// squared distance to its nearest finite target point.
+double meanSquaredDistance(const pcl::PointCloud<pcl::PointXYZ>& source, const Eigen::Matrix4f& T,
+                           const pcl::PointCloud<pcl::PointXYZ>& target)
+{
+  double sum = 0;
+  for (const auto& p : source) {
+    const Eigen::Vector3f q = (T * p.getVector4fMap()).head<3>();
+    double best = std::numeric_limits<double>::infinity();
+    for (const auto& t : target)
+      if (std::isfinite(t.z))
+        best = std::min(best, double((t.getVector3fMap() - q).squaredNorm()));
+    sum += best;
+  }
+  return sum / double(source.size());
+}
+
 } // namespace
 
 TEST(PclRegistration, DropInForIcpAndChainsIcpAfterIt)
@@ -101,6 +119,25 @@ TEST(PclRegistration, DropInForIcpAndChainsIcpAfterIt)
   for (std::size_t i = 1; i < ihf.getPool().size(); ++i)
     EXPECT_GE(ihf.getPool()[i - 1].score.score, ihf.getPool()[i].score.score);
   EXPECT_LT(translationError(T, scene->object_pose), 0.005) << "the refined pose";
+  // align() built no k-d tree on the target (it never searches it); getFitnessScore()
+  // builds it when asked, through a pcl::Registration reference too, and answers as
+  // PCL's: the mean squared distance of the aligned source to the target (the object's
+  // back has no scene point near it, so not zero).
+  auto* tree = dynamic_cast<hocp::detail::KdTreeOnFirstSearch<pcl::PointXYZ>*>(ihf.getSearchMethodTarget().get());
+  ASSERT_NE(tree, nullptr);
+  EXPECT_FALSE(tree->built());
+  pcl::Registration<pcl::PointXYZ, pcl::PointXYZ>& as_pcl = ihf;
+  const double fitness = as_pcl.getFitnessScore();
+  EXPECT_TRUE(tree->built());
+  EXPECT_NEAR(fitness, meanSquaredDistance(*source, T, *target), 1e-9);
+  // The estimator is kept between calls (the same pose again) and follows a change of k.
+  ihf.align(aligned);
+  EXPECT_TRUE(ihf.getFinalTransformation() == T);
+  ihf.setIterations(1);
+  ihf.align(aligned);
+  ASSERT_TRUE(ihf.hasConverged());
+  EXPECT_EQ(ihf.getResult().iterations.size(), 2u);
+  ihf.setIterations(hocp::IhfOptions{}.iterations);
   // Without the refinement: the forest's own pose, no pool.
   ihf.setRefinement(false);
   ihf.align(aligned);
@@ -232,6 +269,13 @@ TEST(PclRegistration, ProjectiveIcpRefinesAGuessOnAnOrganizedCloud)
   EXPECT_LT(translationError(T, scene->object_pose), 0.002);
   EXPECT_LT(rotationErrorDeg(T, scene->object_pose), 1.0);
   EXPECT_GT(refine.getScore().score, 0.5);
+  // No k-d tree until getFitnessScore() asks for one (it used to search an empty tree).
+  auto* tree = dynamic_cast<hocp::detail::KdTreeOnFirstSearch<pcl::PointXYZ>*>(refine.getSearchMethodTarget().get());
+  ASSERT_NE(tree, nullptr);
+  EXPECT_FALSE(tree->built());
+  const double fitness = refine.getFitnessScore();
+  EXPECT_TRUE(tree->built());
+  EXPECT_NEAR(fitness, meanSquaredDistance(*source, T, *target), 1e-9);
   refine.setBox(scene->object_box);
   refine.setIntrinsics(scene->K);
   refine.align(aligned, guess.matrix().cast<float>());

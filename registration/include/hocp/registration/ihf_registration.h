@@ -13,6 +13,7 @@
 // Then chain pcl::IterativeClosestPoint with getFinalTransformation() as its guess.
 #include <hocp/refine/hypothesis_pool.h>
 #include <hocp/registration/ihf.h>
+#include <hocp/registration/kdtree_on_first_search.h>
 
 #include <pcl/registration/registration.h>
 
@@ -73,13 +74,19 @@ public:
   using Ptr = shared_ptr<IterativeHoughForestRegistration<PointSource, PointTarget, Scalar>>; ///< shared pointer
   using ConstPtr = shared_ptr<const IterativeHoughForestRegistration<PointSource, PointTarget, Scalar>>; ///< shared pointer to const
 
-  IterativeHoughForestRegistration() { this->reg_name_ = "IterativeHoughForestRegistration"; }
+  IterativeHoughForestRegistration()
+  {
+    this->reg_name_ = "IterativeHoughForestRegistration";
+    // align() never searches the target: its k-d tree is built only if getFitnessScore() asks.
+    this->setSearchMethodTarget(typename Base::KdTreePtr(new hocp::detail::KdTreeOnFirstSearch<PointTarget>));
+  }
 
   /** \brief Uses a trained forest (shared read-only; one forest serves many threads). */
   void setForest(std::shared_ptr<const hocp::IhfModel> forest)
   {
     forest_ = std::move(forest);
     samples_ = hocp::detail::refinementSamples(forest_.get());
+    estimator_.reset();
   }
   /** \brief Loads a .ihf file. \throws hocp::Error if it is missing or damaged. */
   void loadForest(const std::string& path) { setForest(hocp::IhfModel::load(path)); }
@@ -98,11 +105,19 @@ public:
   void setIntrinsics(const hocp::Intrinsics& K) { K_ = K; has_K_ = true; }
 
   /** \brief Inference options (k, psi, stride, verification, ...). */
-  void setOptions(const hocp::IhfOptions& o) { options_ = o; }
+  void setOptions(const hocp::IhfOptions& o)
+  {
+    options_ = o;
+    estimator_.reset();
+  }
   /** \brief The inference options. */
   const hocp::IhfOptions& getOptions() const { return options_; }
   /** \brief Set k, the refinement iterations after the initial registration. */
-  void setIterations(int k) { options_.iterations = k; }
+  void setIterations(int k)
+  {
+    options_.iterations = k;
+    estimator_.reset();
+  }
 
   /** \brief Whether the forest's hypotheses are refined and re-ranked (default true). */
   void setRefinement(bool on) { refine_ = on; }
@@ -136,6 +151,9 @@ private:
   hocp::Intrinsics K_;
   bool has_K_ = false;
   hocp::IhfOptions options_;
+  /// Kept from one align() to the next while forest and options stay (its scratch memory
+  /// pool serves the next target); made by the first align() after a change.
+  std::shared_ptr<const hocp::IhfEstimator> estimator_;
   hocp::IhfResult result_;
   bool refine_ = true;
   hocp::PoolOptions pool_options_;

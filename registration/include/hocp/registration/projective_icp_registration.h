@@ -48,8 +48,8 @@ public:
   ProjectiveIcpRegistration()
   {
     this->reg_name_ = "ProjectiveIcpRegistration";
-    // Pairs come from the image: no k-d tree on the target (initCompute() would build one).
-    this->setSearchMethodTarget(typename Base::KdTreePtr(new typename Base::KdTree), true);
+    // Pairs come from the image: the target's k-d tree is built only if getFitnessScore() asks.
+    this->setSearchMethodTarget(typename Base::KdTreePtr(new hocp::detail::KdTreeOnFirstSearch<PointT>));
   }
 
   /** \brief The outward normals of the source points, one per point (model frame). */

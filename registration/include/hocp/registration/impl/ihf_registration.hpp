@@ -4,6 +4,7 @@
 #include <pcl/common/transforms.h>
 
 #include <cmath>
+#include <memory>
 #include <vector>
 
 namespace pcl {
@@ -42,8 +43,14 @@ void IterativeHoughForestRegistration<PointSource, PointTarget, Scalar>::compute
     box = box_;
   else if (guess != Matrix4::Identity() && !this->input_->empty())
     box = hocp::detail::boxOfProjection(hocp::detail::pointsOf(*this->input_), guess.template cast<double>(), K, box);
-  const hocp::IhfEstimator estimator(forest_, options_);
-  result_ = estimator.estimate(hocp::PointsView::of(pts, int(target.width), int(target.height)), K, box);
+  try {
+    if (!estimator_)
+      estimator_ = std::make_shared<const hocp::IhfEstimator>(forest_, options_);
+  }
+  catch (const std::exception& e) { // a forest that does not fit the options
+    return fail(e.what());
+  }
+  result_ = estimator_->estimate(hocp::PointsView::of(pts, int(target.width), int(target.height)), K, box);
   if (!result_.ok)
     return fail(result_.error);
   if (refine_ && samples_) {
