@@ -1011,6 +1011,18 @@ TEST(HoCPEstimation, FailsThePclWay)
   est.compute(out);
   EXPECT_EQ(out.size(), line->size());
   EXPECT_TRUE(est.getLastError().empty()) << est.getLastError();
+  // A k or a radius, as other PCL features take, does not apply: a warning, the same result.
+  const pcl::PointCloud<pcl::HoCPSignature256> without_k = out;
+  est.setKSearch(10);
+  testing::internal::CaptureStderr();
+  est.compute(out);
+  const std::string warned = testing::internal::GetCapturedStderr();
+  EXPECT_NE(warned.find("do not apply"), std::string::npos) << warned;
+  ASSERT_EQ(out.size(), without_k.size());
+  for (std::size_t i = 0; i < out.size(); ++i)
+    EXPECT_TRUE(std::equal(out[i].histogram, out[i].histogram + 256, without_k[i].histogram,
+                           [](float a, float b) { return a == b || (std::isnan(a) && std::isnan(b)); }));
+  est.setKSearch(0);
   est.setResolution(1);
   est.compute(out);
   EXPECT_EQ(out.size(), 0u);

@@ -31,6 +31,11 @@ bool pcl::HoCPEstimation<PointInT, PointOutT>::initCompute()
     fake_surface_ = true;
     surface_ = input_;
   }
+  // A PCL feature's neighbourhood is k or a radius; HoCP's is the patch window (g).
+  if (this->k_ != 0 || this->search_radius_ != 0)
+    PCL_WARN("[pcl::%s::compute] setKSearch / setRadiusSearch do not apply: the patch size g "
+             "(setPatchSize) sets the neighbourhood\n",
+             getClassName().c_str());
   std::string why;
   try {
     if (input_->empty()) throw hocp::Error("the input cloud is empty");
