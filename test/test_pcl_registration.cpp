@@ -137,6 +137,27 @@ TEST(PclRegistration, DropInForIcpAndChainsIcpAfterIt)
   ihf.align(aligned);
   ASSERT_TRUE(ihf.hasConverged());
   EXPECT_EQ(ihf.getResult().iterations.size(), 2u);
+  // PCL's maximum iterations are k, also set through a pcl::Registration reference, and a
+  // visualiser registered as for ICP sees each iteration's hypothesis.
+  as_pcl.setMaximumIterations(2);
+  EXPECT_EQ(as_pcl.getMaximumIterations(), 2);
+  std::vector<Eigen::Vector3f> first_points; // of each cloud the visualiser got
+  std::function<void(const pcl::PointCloud<pcl::PointXYZ>&, const pcl::Indices&, const pcl::PointCloud<pcl::PointXYZ>&,
+                     const pcl::Indices&)>
+      watch = [&](const auto& cloud, const auto&, const auto&, const auto&) {
+        first_points.push_back(cloud[0].getVector3fMap());
+      };
+  ASSERT_TRUE(as_pcl.registerVisualizationCallback(watch)); // (PCL calls it once here)
+  ihf.setRefinement(false);
+  ihf.align(aligned);
+  ASSERT_TRUE(ihf.hasConverged());
+  ASSERT_EQ(ihf.getResult().iterations.size(), 3u);
+  ASSERT_EQ(first_points.size(), 4u);
+  for (std::size_t k = 0; k < 3; ++k) {
+    const Eigen::Vector3f expected = (ihf.getResult().iterations[k].pose * (*source)[0].getVector3fMap().cast<double>()).cast<float>();
+    EXPECT_LT((first_points[k + 1] - expected).norm(), 1e-6f) << "iteration " << k;
+  }
+  ihf.setRefinement(true);
   ihf.setIterations(hocp::IhfOptions{}.iterations);
   // Without the refinement: the forest's own pose, no pool.
   ihf.setRefinement(false);

@@ -77,6 +77,7 @@ public:
   IterativeHoughForestRegistration()
   {
     this->reg_name_ = "IterativeHoughForestRegistration";
+    this->max_iterations_ = options_.iterations; // PCL's maximum iterations are k
     // align() never searches the target: its k-d tree is built only if getFitnessScore() asks.
     this->setSearchMethodTarget(typename Base::KdTreePtr(new hocp::detail::KdTreeOnFirstSearch<PointTarget>));
   }
@@ -108,6 +109,7 @@ public:
   void setOptions(const hocp::IhfOptions& o)
   {
     options_ = o;
+    this->max_iterations_ = o.iterations;
     estimator_.reset();
   }
   /** \brief The inference options. */
@@ -116,8 +118,12 @@ public:
   void setIterations(int k)
   {
     options_.iterations = k;
+    this->max_iterations_ = k;
     estimator_.reset();
   }
+  /** \brief PCL's name for setIterations(): the maximum iterations are k (also when set
+   *  through a pcl::Registration pointer: align() reads them). */
+  void setMaximumIterations(int k) { setIterations(k); }
 
   /** \brief Whether the forest's hypotheses are refined and re-ranked (default true). */
   void setRefinement(bool on) { refine_ = on; }

@@ -43,6 +43,8 @@ void IterativeHoughForestRegistration<PointSource, PointTarget, Scalar>::compute
     box = box_;
   else if (guess != Matrix4::Identity() && !this->input_->empty())
     box = hocp::detail::boxOfProjection(hocp::detail::pointsOf(*this->input_), guess.template cast<double>(), K, box);
+  if (this->max_iterations_ != options_.iterations) // set through pcl::Registration
+    setIterations(this->max_iterations_);
   try {
     if (!estimator_)
       estimator_ = std::make_shared<const hocp::IhfEstimator>(forest_, options_);
@@ -53,6 +55,16 @@ void IterativeHoughForestRegistration<PointSource, PointTarget, Scalar>::compute
   result_ = estimator_->estimate(hocp::PointsView::of(pts, int(target.width), int(target.height)), K, box);
   if (!result_.ok)
     return fail(result_.error);
+  this->nr_iterations_ = int(result_.iterations.size()) - 1; // the refinement iterations
+  // A visualiser registered as for ICP sees each iteration's hypothesis (no pairs: the
+  // forest votes, it does not pair points).
+  if (this->update_visualizer_) {
+    PointCloudSource posed;
+    for (const auto& it : result_.iterations) {
+      pcl::transformPointCloud(*this->input_, posed, Matrix4(it.pose.matrix().template cast<Scalar>()));
+      this->update_visualizer_(posed, pcl::Indices{}, *this->target_, pcl::Indices{});
+    }
+  }
   if (refine_ && samples_) {
     std::vector<hocp::Pose> candidates;
     for (const auto& h : result_.pool)
