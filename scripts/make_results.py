@@ -232,6 +232,7 @@ def main():
     shard = os.path.join(work, "check_all_methods")
     if os.path.exists(os.path.join(shard, "records.jsonl")):
         blocks["check_all_methods"] = run_line(shard) + "\n\n" + method_table(shard, "check")
+        blocks["check_preparation"] = preparation_table(shard)  # every method's, not only the headline's
         out += ["## Every method on one shard of the check targets", "", blocks["check_all_methods"], ""]
     stages = os.path.join(work, "check_stages")
     if os.path.exists(os.path.join(stages, "records.jsonl")):
@@ -384,6 +385,18 @@ def low_visibility_table(folder, half, methods):
     return "\n".join(lines)
 
 
+def preparation_table(folder):
+    """Seconds of preparation (PPF model training, forest loading) per method and object."""
+    run_info, _ = br.load(folder)
+    prep = run_info["prepare_seconds"]
+    objs = sorted({int(o) for v in prep.values() for o in v})
+    lines = ["| method | " + " | ".join(f"{o} {OBJECT_NAMES.get(o, '')}" for o in objs) + " |",
+             "|" + "---|" * (len(objs) + 1)]
+    for m, v in prep.items():
+        lines.append(f"| {m} | " + " | ".join(fmt(v.get(str(o)), 1) for o in objs) + " |")
+    return "\n".join(lines)
+
+
 def headline(folder):
     """The check-frame tables of one interleaved run with every method: overall, per
     object, the paper's depth protocol on the same records, and the preparation cost."""
@@ -403,13 +416,7 @@ def headline(folder):
         s = stats(r, run_info["pr_top_k"])
         lines.append(f"| {m} | {len(r)} | {fmt(s and s['r10'])} | {fmt(s and s['f1'])} |")
     tables["check_depth_protocol"] = "\n".join(lines)
-    prep = run_info["prepare_seconds"]
-    objs = sorted({int(o) for v in prep.values() for o in v})
-    lines = ["| method | " + " | ".join(f"{o} {OBJECT_NAMES.get(o, '')}" for o in objs) + " |",
-             "|" + "---|" * (len(objs) + 1)]
-    for m, v in prep.items():
-        lines.append(f"| {m} | " + " | ".join(fmt(v.get(str(o)), 1) for o in objs) + " |")
-    tables["check_preparation"] = "\n".join(lines)
+    tables["check_preparation"] = preparation_table(folder)
     tables["check_run"] = run_line(folder)
     tables["check_low_visibility"] = low_visibility_table(folder, "check", [m for m in ("ihf", "ihf+refine", "pcl-ppf+icp")
                                                                            if m in recs])
