@@ -363,9 +363,6 @@ bool isOurResult(const fs::path& p, bool in_overlays)
 fs::path stagingDir(const std::string& out) { return fs::path(progressLogPath(out)).parent_path(); }
 fs::path progressPath(const std::string& out) { return progressLogPath(out); }
 
-/** The staging folder of a run; commit() moves the results to their real names. The
- *  destructor removes it (and an --out it created), unless keepForResume() was called and
- *  nothing was committed: a run that stopped with finished targets keeps them. */
 /** One hocp_bench at a time writes a folder: two (a resume started twice, two shards given
  *  one --out) would interleave their progress logs and results. Taken before anything in
  *  the folder is read. The lock is on the folder itself (flock), so nothing is left behind
@@ -403,7 +400,9 @@ private:
   int fd_ = -1;
 };
 
-/** The staging folder inside --out (under an OutputLock). */
+/** The staging folder of a run inside --out (under an OutputLock); commit() moves the
+ *  results to their real names. The destructor removes it, unless keepForResume() was
+ *  called and nothing was committed: a run that stopped with finished targets keeps them. */
 class Staging {
 public:
   Staging(const std::string& out, bool resume) : out_(out), dir_(stagingDir(out))
