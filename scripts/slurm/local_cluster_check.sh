@@ -12,9 +12,10 @@
 # makes itself (test_apps --make-data: a two-frame BOP dataset of object 1), it submits
 # submit.sh: a training array with a tiny hocp_train configuration, a bench array of 2
 # shards on icp,ihf and the merge; runs hocp_bench once without --shard on the same
-# arguments and compares: records.jsonl line for line without the "seconds" field, and the
-# recall / f1_0.08 / failures / "targets" lines of summary.json. Prints PASS or FAIL (exit
-# status 0 or 1), and stops the daemons it started on every exit. Takes about half a minute.
+# arguments and compares: records.jsonl line for line without the times ("seconds" and the
+# stages' seconds), and the recall / f1_0.08 / failures / "targets" lines of summary.json.
+# Prints PASS or FAIL (exit status 0 or 1), and stops the daemons it started on every exit.
+# Takes about half a minute.
 #
 # Environment:
 #   HOCP_BIN            the built binaries (default: build/bin of this checkout); hocp_bench,
@@ -263,7 +264,8 @@ say "local run: hocp_bench ${bench_args[*]} --forests $work/forests --out $work/
 "$bin/hocp_bench" "${bench_args[@]}" --forests "$work/forests" --out "$work/local" > "$work/log/local_bench.log" 2>&1 ||
   { cat "$work/log/local_bench.log"; die "the local hocp_bench run failed"; }
 
-no_seconds() { sed -E 's/,"seconds":[^,}]*//' "$1"; }
+# (and the stages' seconds: ["name",seconds] -> ["name"])
+no_seconds() { sed -E -e 's/,"seconds":[^,}]*//' -e 's/(\["[^"]*"),[-+0-9.eE]+\]/\1]/g' "$1"; }
 figures() { grep -E 'recall|f1_0\.08|failures|"targets"' "$1" || true; }
 for f in merged local; do
   r="$work/$f/records.jsonl"
@@ -272,9 +274,9 @@ for f in merged local; do
 done
 lines=$(wc -l < "$work/local/records.jsonl")
 if diff <(no_seconds "$work/merged/records.jsonl") <(no_seconds "$work/local/records.jsonl") > "$work/log/records.diff"; then
-  say "records.jsonl: merged = local, $lines lines (without \"seconds\")"
+  say "records.jsonl: merged = local, $lines lines (without the times)"
 else
-  fails+=("records.jsonl differ (without \"seconds\"): $work/log/records.diff")
+  fails+=("records.jsonl differ (without the times): $work/log/records.diff")
 fi
 nfig=$(figures "$work/local/summary.json" | wc -l)
 [ "$nfig" -gt 0 ] || fails+=("summary.json has no recall/f1_0.08/failures lines")
