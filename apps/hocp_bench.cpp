@@ -467,10 +467,7 @@ void refuseToMix(const Args& args)
   if (args.resume && !stopped)
     throw Error("--resume: '" + args.out + "' holds no stopped run ('" + progressPath(args.out).string() +
                 "' does not exist)");
-  if (!fs::exists(args.out))
-    return;
-  if (!fs::is_directory(args.out))
-    throw Error("--out: '" + args.out + "' exists and is not a folder");
+  // (The OutputLock taken before has made the folder, or refused a file of that name.)
   if (stopped && !args.resume && !args.overwrite)
     throw Error("--out: '" + args.out + "' holds a stopped run" +
                 (args.merge_dirs.empty() ? ": pass --resume to continue it, or --overwrite to start again"
@@ -514,7 +511,7 @@ int merge(const Args& args)
   for (const auto& d : args.merge_dirs) {
     if (!fs::is_directory(d))
       throw Error("--merge: shard folder '" + d + "' is not a folder");
-    if (fs::exists(args.out) && fs::equivalent(d, args.out))
+    if (fs::equivalent(d, args.out)) // (the OutputLock has made OUT)
       throw Error("--merge: the output folder '" + args.out + "' is also a shard folder");
   }
   auto [info, runs] = mergeShards(args.merge_dirs, args.methods);

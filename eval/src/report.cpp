@@ -14,6 +14,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
+#include <iterator>
 #include <limits>
 #include <set>
 #include <tuple>
@@ -586,21 +587,19 @@ std::pair<RunInfo, std::vector<MethodRecords>> mergeShards(const std::vector<std
     if (!methods.empty()) {
       // Only the asked-for methods, in the asked-for order: shards that ran more methods
       // (an extra baseline on some of them) still join on what they share.
+      auto kept = [&](const std::string& name) {
+        return std::find(methods.begin(), methods.end(), name) != methods.end();
+      };
       for (const auto& m : methods)
         if (std::find(info.methods.begin(), info.methods.end(), m) == info.methods.end())
           throw Error("merge: '" + dir + "' did not run method '" + m + "' (it ran " + commaList(info.methods) + ")");
-      if (!info.time_reference.empty() &&
-          std::find(methods.begin(), methods.end(), info.time_reference) == methods.end())
+      if (!info.time_reference.empty() && !kept(info.time_reference))
         throw Error("merge: the time reference '" + info.time_reference + "' of '" + dir +
                     "' is not among the methods kept; keep it, the time ratios need it");
       info.methods = methods;
-      for (auto& [name, per_obj] : std::map<std::string, std::map<int, double>>(info.prepare_seconds))
-        if (std::find(methods.begin(), methods.end(), name) == methods.end())
-          info.prepare_seconds.erase(name);
-      records.erase(std::remove_if(records.begin(), records.end(),
-                                   [&](const MethodRecords& r) {
-                                     return std::find(methods.begin(), methods.end(), r.name) == methods.end();
-                                   }),
+      for (auto it = info.prepare_seconds.begin(); it != info.prepare_seconds.end();)
+        it = kept(it->first) ? std::next(it) : info.prepare_seconds.erase(it);
+      records.erase(std::remove_if(records.begin(), records.end(), [&](const MethodRecords& r) { return !kept(r.name); }),
                     records.end());
     }
     if (k == 0) {
