@@ -100,10 +100,8 @@ protected:
       std::vector<Pose> candidates;
       for (const auto& h : res.pool)
         candidates.push_back(h.pose);
-      const auto t_pool = StageClock::now();
       eval::MethodResult refined = eval::refineCandidates(in, *samples_.at(in.model->obj_id), candidates, pool_);
-      refined.stages = std::move(r.stages);
-      refined.stages.push_back({"pool refine + score", secondsSince(t_pool)});
+      refined.stages.insert(refined.stages.begin(), r.stages.begin(), r.stages.end()); // the forest's first
       return refined;
     }
     if (refinement_ == IhfRefinement::Icp) {

@@ -142,10 +142,8 @@ protected:
     pose.linear() = Eigen::Quaterniond(pose.rotation()).normalized().toRotationMatrix();
     r.stages.push_back({"ppf", secondsSince(t_ppf)});
     if (refinement_ == PpfRefinement::Pool) { // PCL gives one pose: it and its turns
-      const auto t_pool = StageClock::now();
       MethodResult refined = refineCandidates(in, *samples_.at(model.obj_id), {pose}, pool_);
-      refined.stages = std::move(r.stages);
-      refined.stages.push_back({"pool refine + score", secondsSince(t_pool)});
+      refined.stages.insert(refined.stages.begin(), r.stages.begin(), r.stages.end()); // ppf first
       return refined;
     }
     if (refinement_ == PpfRefinement::Icp) {

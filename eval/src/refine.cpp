@@ -1,4 +1,5 @@
 #include <hocp/eval/refine.h>
+#include <hocp/render/stopwatch.h>
 
 #include "baselines.h"
 
@@ -57,27 +58,32 @@ PoolOptions poolOptionsFrom(MethodOptions& o)
 MethodResult refineCandidates(const MethodInput& in, const SurfaceSamples& samples,
                               const std::vector<Pose>& candidates, const PoolOptions& options)
 {
+  const auto t_pool = StageClock::now();
   MethodResult r;
+  auto timed = [&]() -> MethodResult& { // every way out says how long it took
+    r.stages.push_back({"pool refine + score", secondsSince(t_pool)});
+    return r;
+  };
   if (!in.depth || !in.model) {
     r.error = "refine: needs the depth image and the model";
-    return r;
+    return timed();
   }
   if (candidates.empty()) {
     r.error = "refine: no candidate pose";
-    return r;
+    return timed();
   }
   const std::vector<PoolMember> pool =
       refinePool(samples, in.model->diameter, *in.depth, in.K, in.box, candidates, options);
   if (pool.empty()) {
     r.error = "refine: no finite candidate pose";
-    return r;
+    return timed();
   }
   for (const auto& m : pool)
     r.hypotheses.push_back({m.pose, m.score.score});
   r.ok = true;
   r.pose = pool.front().pose;
   r.score = pool.front().score.score;
-  return r;
+  return timed();
 }
 
 } // namespace hocp::eval

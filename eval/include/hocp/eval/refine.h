@@ -31,7 +31,8 @@ PoolOptions poolOptionsFrom(MethodOptions& options);
 /** \brief A +refine method's result: `candidates` (best first, as the method ranked them)
  *  through refinePool() on the input's depth image and box. The pose is the best member's,
  *  the hypotheses are every member's, best first, and the scores are the occlusion-aware
- *  scores. ok = false, with the reason, without a depth image or candidates.
+ *  scores. ok = false, with the reason, without a depth image or candidates. `stages`
+ *  holds one, "pool refine + score", with its time (also when ok is false).
  *  \param input the target (depth image, intrinsics, box, model)
  *  \param samples the model's surfaceSamples(), made once per object by the caller
  *  \param candidates the method's poses, best first
