@@ -3,6 +3,7 @@
 // results format), pr_curves.png and summary.md, each written atomically. Finished targets
 // go to a progress log as the run goes, so that a stopped run continues with --resume.
 #include <hocp/eval/bop.h>
+#include <hocp/render/stopwatch.h>
 #include <hocp/eval/method.h>
 #include <hocp/eval/metrics.h>
 #include <hocp/eval/progress.h>
@@ -582,7 +583,7 @@ std::string brief(const std::string& name, const TargetRecord& r)
 
 int run(const Args& args)
 {
-  using Clock = std::chrono::steady_clock;
+  using Clock = StageClock;
   const auto t_start = Clock::now();
   const OutputLock lock(args.out);
   refuseToMix(args);
@@ -854,7 +855,7 @@ int run(const Args& args)
         for (std::size_t mi = 0; mi < methods.size(); ++mi)
           entry.records.emplace_back(args.methods[mi], runs[mi].records[k]);
         std::lock_guard<std::mutex> lock(progress);
-        entry.elapsed = earlier_elapsed + std::chrono::duration<double>(Clock::now() - t_start).count();
+        entry.elapsed = earlier_elapsed + secondsSince(t_start);
         progress_log << progressLine(entry) << "\n" << std::flush;
         if (!progress_log)
           throw Error("cannot write the progress log '" + log_path + "'");
@@ -862,7 +863,7 @@ int run(const Args& args)
         ++done_now;
         load_sum += entry.load;
         load_max = std::max(load_max, entry.load);
-        const double elapsed = std::chrono::duration<double>(Clock::now() - t_targets).count();
+        const double elapsed = secondsSince(t_targets);
         const double eta = elapsed / double(done_now) * double(todo.size() - done_now);
         std::printf("[%zu/%zu] scene %d im %d obj %d: %s; ETA %s\n", finished.size() + done_now, mine.size(),
                     t.scene_id, t.im_id, t.obj_id, line.c_str(), hms(eta).c_str());
@@ -892,7 +893,7 @@ int run(const Args& args)
 
   run_info.load_mean = done ? load_sum / double(done) : run_info.load_start;
   run_info.load_max = load_max;
-  run_info.wall_seconds = earlier_elapsed + std::chrono::duration<double>(Clock::now() - t_start).count();
+  run_info.wall_seconds = earlier_elapsed + secondsSince(t_start);
   for (const MethodSummary& s : writeResults(stage.string(), run_info, runs))
     std::printf("[%s] recall@0.10 %.3f, recall@0.08 %.3f, F1@0.08 %.3f, median %.0f ms, p90 %.0f ms, %d failed\n",
                 s.name.c_str(), s.all.recall_010, s.all.recall_008, s.all.f1_008, s.all.ms_median, s.all.ms_p90,
@@ -904,7 +905,7 @@ int run(const Args& args)
                 args.out.c_str());
   std::printf("hocp_bench: wrote %s/{records.jsonl,run.json,summary.json,summary.md,pr_curves.png,command.txt,"
               "<method>.csv} in %s\n",
-              args.out.c_str(), hms(std::chrono::duration<double>(Clock::now() - t_start).count()).c_str());
+              args.out.c_str(), hms(secondsSince(t_start)).c_str());
   return 0;
 }
 

@@ -1,4 +1,5 @@
 #include <hocp/eval/make_dataset.h>
+#include <hocp/render/stopwatch.h>
 #include <hocp/eval/targets.h>
 #include <hocp/render/atomic_file.h>
 
@@ -6,7 +7,6 @@
 
 #include <algorithm>
 #include <atomic>
-#include <chrono>
 #include <cstdio>
 #include <exception>
 #include <filesystem>
@@ -272,7 +272,7 @@ MakeDatasetOptions readDatasetConfig(const std::string& path)
 
 MakeDatasetSummary makeDataset(const MakeDatasetOptions& o, const Progress& progress)
 {
-  const auto t0 = std::chrono::steady_clock::now();
+  const auto t0 = StageClock::now();
   if (o.src.empty() || o.out.empty())
     throw Error("makeDataset: the source and the output folder must be given");
   if (!fs::is_directory(o.src))
@@ -410,7 +410,7 @@ MakeDatasetSummary makeDataset(const MakeDatasetOptions& o, const Progress& prog
         ++done;
         if (progress)
           progress(done, int(jobs.size()),
-                   std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+                   secondsSince(t0));
       } catch (...) {
         std::lock_guard<std::mutex> lock(mutex);
         if (!error)
@@ -457,8 +457,7 @@ MakeDatasetSummary makeDataset(const MakeDatasetOptions& o, const Progress& prog
   if (fs::exists(fs::path(o.src) / "camera.json"))
     linkTo(out / "camera.json", fs::path(o.src) / "camera.json");
   writeStringAtomically((out / "dataset_config.json").string(), datasetConfigJson(o));
-  summary.seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  summary.seconds = secondsSince(t0);
   return summary;
 }
 

@@ -1,6 +1,7 @@
 #include "baselines.h"
 
 #include <hocp/eval/method.h>
+#include <hocp/render/stopwatch.h>
 #include <hocp/refine/surface_samples.h>
 
 #include <pcl/common/centroid.h>
@@ -8,7 +9,6 @@
 #include <pcl/search/kdtree.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <mutex>
 #include <random>
@@ -101,10 +101,9 @@ double RegistrationMethod::prepare(const ObjectModel& model)
 {
   if (prepared(model.obj_id))
     return 0;
-  const auto t0 = std::chrono::steady_clock::now();
+  const auto t0 = StageClock::now();
   train(model);
-  const double s =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double s = secondsSince(t0);
   std::lock_guard<std::mutex> lock(mutex_);
   trained_[model.obj_id] = s;
   return s;
@@ -117,16 +116,16 @@ thread_local double t_untimed_wait = 0;
 
 std::unique_lock<std::mutex> RegistrationMethod::lockUntimed(std::mutex& m)
 {
-  const auto t0 = std::chrono::steady_clock::now();
+  const auto t0 = StageClock::now();
   std::unique_lock<std::mutex> lock(m);
-  t_untimed_wait += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  t_untimed_wait += secondsSince(t0);
   return lock;
 }
 
 MethodResult RegistrationMethod::estimate(const MethodInput& input)
 {
   t_untimed_wait = 0;
-  const auto t0 = std::chrono::steady_clock::now();
+  const auto t0 = StageClock::now();
   MethodResult r;
   try {
     if (!input.model)
@@ -153,7 +152,7 @@ MethodResult RegistrationMethod::estimate(const MethodInput& input)
     r = MethodResult();
     r.error = e.what();
   }
-  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() - t_untimed_wait;
+  r.seconds = secondsSince(t0) - t_untimed_wait;
   return r;
 }
 

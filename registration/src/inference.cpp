@@ -19,7 +19,6 @@ namespace {
 
 using Clock = StageClock;
 
-
 // The training views have the object centre on the optical axis. A target elsewhere in the
 // image is seen along another ray: rotate the votes by the rotation taking +z to that ray.
 Eigen::Matrix3f rayRotation(const Intrinsics& K, const Box& box)

@@ -1,6 +1,7 @@
 #pragma once
 /** \file
- *  \brief Seconds since a steady-clock instant: the one timer of the stage breakdowns. */
+ *  \brief Seconds since a steady-clock instant: the one timer of every measured time
+ *  (estimates, their stages, preparations, whole runs). */
 
 #include <chrono>
 
