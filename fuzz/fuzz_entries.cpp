@@ -235,7 +235,10 @@ std::string makeSeedForestFile()
 std::string forestFileFromInput(const std::uint8_t* data, std::size_t size)
 {
   const std::string rest = size > 0 ? std::string(reinterpret_cast<const char*>(data) + 1, size - 1) : std::string();
-  return size > 0 && data[0] == 'R' ? rest : ml::frameForestPayload(rest);
+  // First byte: R = the bytes as they are, 2 = a version-2 payload, else a version-1 one.
+  if (size > 0 && data[0] == 'R')
+    return rest;
+  return ml::frameForestPayload(rest, size > 0 && data[0] == '2' ? 2 : 1);
 }
 
 int fuzzForestLoad(const std::uint8_t* data, std::size_t size)

@@ -156,7 +156,7 @@ TrainingSet twoClassSet(int per_class, std::uint32_t seed)
 {
   std::mt19937 rng(seed);
   std::normal_distribution<float> n(0, 0.002f);
-  TrainingSet set{PatchStore(64, 4), {}, {}};
+  TrainingSet set{PatchStore(64, 4), {}, {}, {}};
   const Eigen::Quaternionf qa(Eigen::AngleAxisf(0.3f, Eigen::Vector3f::UnitX()));
   const Eigen::Quaternionf qb(Eigen::AngleAxisf(-1.2f, Eigen::Vector3f::UnitY()));
   for (int i = 0; i < 2 * per_class; ++i) {
@@ -314,6 +314,121 @@ TEST(ForestIo, RoundTripIsBitExactAndDamageIsRefused)
   EXPECT_THROW(loadForest("/nonexistent/forest.ihf", back), hocp::Error);
 }
 
+// Object patches of twoClassSet() plus background patches of other shapes (bins 16..23
+// at another depth), flagged as background.
+TrainingSet withBackground(int per_class, int background, std::uint32_t seed)
+{
+  TrainingSet set = twoClassSet(per_class, seed);
+  set.foreground.assign(set.patches.size(), 1);
+  std::mt19937 rng(seed + 100);
+  for (int i = 0; i < background; ++i) {
+    const auto m = flatPatch(20, 3, 16, rng);
+    set.patches.add(m.data(), m.size(), 20);
+    set.offsets.emplace_back(0.f, 0.f, 0.f); // not read: background has no vote
+    set.rotations.push_back(Eigen::Quaternionf::Identity());
+    set.foreground.push_back(0);
+  }
+  return set;
+}
+
+TEST(HoughForest, BackgroundPatchesReachLeavesOfLowForegroundProbability)
+{
+  const TrainingSet set = withBackground(60, 120, 21);
+  ForestOptions o;
+  o.trees = 2;
+  o.min_leaf = 4;
+  o.threads = 1;
+  HoughForest forest;
+  forest.train(set, o);
+  EXPECT_TRUE(forest.knowsBackground());
+  // Unseen patches of each kind.
+  const TrainingSet probe = withBackground(20, 40, 77);
+  std::vector<const Leaf*> leaves;
+  double object = 0, clutter = 0;
+  int n_object = 0, n_clutter = 0;
+  for (int id = 0; id < int(probe.patches.size()); ++id) {
+    forest.leaves(probe.patches, id, leaves);
+    const double p = HoughForest::foregroundProbability(leaves);
+    (probe.isForeground(id) ? object : clutter) += p;
+    ++(probe.isForeground(id) ? n_object : n_clutter);
+  }
+  EXPECT_GT(object / n_object, 0.9);
+  EXPECT_LT(clutter / n_clutter, 0.1);
+  // Leaves hold the votes of object patches only: each tree's votes are at most the
+  // object patches of its subset, and no vote carries a background label (offset 0).
+  for (const Tree& tree : forest.trees()) {
+    std::size_t votes = 0;
+    for (const Leaf& leaf : tree.leaves) {
+      votes += leaf.votes.size();
+      for (const Vote& v : leaf.votes)
+        EXPECT_GT(v.offset.norm(), 0.02f);
+      EXPECT_TRUE(leaf.foreground >= 0.f && leaf.foreground <= 1.f);
+    }
+    EXPECT_GT(votes, 0u);
+    EXPECT_LE(votes, std::size_t(120));
+  }
+}
+
+TEST(HoughForest, WithBackgroundSameSeedSameForestWhateverTheThreadCount)
+{
+  const TrainingSet set = withBackground(50, 80, 5);
+  ForestOptions o;
+  o.trees = 3;
+  o.min_leaf = 4;
+  o.threads = 1;
+  HoughForest a, b;
+  a.train(set, o);
+  o.threads = 3;
+  b.train(set, o);
+  const std::string dir = testing::TempDir();
+  saveForest(dir + "/bg_a.ihf", a, "{}");
+  saveForest(dir + "/bg_b.ihf", b, "{}");
+  auto slurp = [](const std::string& p) {
+    std::ifstream f(p, std::ios::binary);
+    return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  };
+  EXPECT_EQ(slurp(dir + "/bg_a.ihf"), slurp(dir + "/bg_b.ihf"));
+}
+
+TEST(HoughForest, ForegroundFlagsOfAnotherLengthAreRefused)
+{
+  TrainingSet set = withBackground(10, 10, 1);
+  set.foreground.pop_back();
+  HoughForest forest;
+  hocp::test::expectErrorMentioning([&] { forest.train(set, ForestOptions{}); }, {"foreground flags"});
+}
+
+TEST(ForestIo, AForestWithBackgroundIsVersion2AndOneWithoutStaysVersion1)
+{
+  auto versionOf = [](const std::string& path) {
+    std::ifstream f(path, std::ios::binary);
+    const std::string b((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+    std::uint32_t v = 0;
+    std::memcpy(&v, b.data() + 8, 4);
+    return v;
+  };
+  ForestOptions o;
+  o.trees = 2;
+  o.min_leaf = 4;
+  HoughForest clean, cluttered;
+  clean.train(twoClassSet(40, 2), o);
+  cluttered.train(withBackground(40, 60, 2), o);
+  const std::string dir = testing::TempDir();
+  saveForest(dir + "/v1.ihf", clean, "{}");
+  saveForest(dir + "/v2.ihf", cluttered, "{}");
+  EXPECT_EQ(versionOf(dir + "/v1.ihf"), 1u);
+  EXPECT_EQ(versionOf(dir + "/v2.ihf"), 2u);
+  HoughForest back;
+  loadForest(dir + "/v2.ihf", back);
+  ASSERT_EQ(back.trees().size(), cluttered.trees().size());
+  for (std::size_t t = 0; t < back.trees().size(); ++t) {
+    ASSERT_EQ(back.trees()[t].leaves.size(), cluttered.trees()[t].leaves.size());
+    for (std::size_t l = 0; l < back.trees()[t].leaves.size(); ++l)
+      EXPECT_EQ(back.trees()[t].leaves[l].foreground, cluttered.trees()[t].leaves[l].foreground);
+  }
+  EXPECT_TRUE(back.knowsBackground());
+}
+
 TEST(HoughForest, QueryPatchesOfAnotherSizeAreRefused)
 {
   const TrainingSet set = twoClassSet(40, 5);
@@ -377,7 +492,7 @@ void expectRefused(const std::string& file_bytes, std::initializer_list<const ch
 
 // Byte offsets of every section boundary of a forest payload: after each count, string,
 // template, node list, leaf and vote (the reader's own walk over the documented layout).
-std::vector<std::size_t> sectionBoundaries(const std::string& p)
+std::vector<std::size_t> sectionBoundaries(const std::string& p, std::uint32_t version = 1)
 {
   std::size_t pos = 0;
   std::vector<std::size_t> at;
@@ -407,6 +522,8 @@ std::vector<std::size_t> sectionBoundaries(const std::string& p)
     const auto n_leaves = u32();
     for (std::uint32_t l = 0; l < n_leaves; ++l) {
       skip(4);            // weight
+      if (version >= 2)
+        skip(4);          // foreground probability
       const auto n_votes = u32();
       for (std::uint32_t v = 0; v < n_votes; ++v)
         skip(28);
@@ -439,7 +556,7 @@ TEST(ForestIo, HugeCountsAreRefusedBeforeAllocating)
     for (float x : {0.01f, 0.f, 0.f, 0.f, 0.f, 0.f, 1.f})
       w.put(x);
     HoughForest f;
-    loadForestFromBytes(frameForestPayload(w.bytes), "good.ihf", f);
+    loadForestFromBytes(frameForestPayload(w.bytes, 1), "good.ihf", f);
     ASSERT_EQ(f.trees().size(), 1u);
     ASSERT_EQ(f.trees()[0].leaves.size(), 1u);
     EXPECT_EQ(f.trees()[0].leaves[0].votes.size(), 1u);
@@ -447,37 +564,37 @@ TEST(ForestIo, HugeCountsAreRefusedBeforeAllocating)
   {
     PayloadWriter w;
     w.put(huge);
-    expectRefused(frameForestPayload(w.bytes + pad), {"the header claims 4294967295 entries, more than the file holds"},
+    expectRefused(frameForestPayload(w.bytes + pad, 1), {"the header claims 4294967295 entries, more than the file holds"},
                   "a header of 4 GB");
   }
   {
     PayloadWriter w = start();
     w.put(huge);
-    expectRefused(frameForestPayload(w.bytes + pad), {"templates claims 4294967295"}, "4G templates");
+    expectRefused(frameForestPayload(w.bytes + pad, 1), {"templates claims 4294967295"}, "4G templates");
   }
   {
     PayloadWriter w = start();
     w.put(std::uint32_t(0)).put(huge);
-    expectRefused(frameForestPayload(w.bytes + pad), {"trees claims 4294967295"}, "4G trees");
+    expectRefused(frameForestPayload(w.bytes + pad, 1), {"trees claims 4294967295"}, "4G trees");
   }
   {
     PayloadWriter w = start();
     w.put(std::uint32_t(0)).put(std::uint32_t(1)).put(std::int32_t(0)).put(huge);
-    expectRefused(frameForestPayload(w.bytes + pad), {"nodes claims 4294967295"}, "4G nodes");
+    expectRefused(frameForestPayload(w.bytes + pad, 1), {"nodes claims 4294967295"}, "4G nodes");
   }
   {
     PayloadWriter w = start();
     w.put(std::uint32_t(0)).put(std::uint32_t(1)).put(std::int32_t(0)).put(std::uint32_t(1));
     node(w, -1, -1, -1, 0);
     w.put(huge);
-    expectRefused(frameForestPayload(w.bytes + pad), {"leaves claims 4294967295"}, "4G leaves");
+    expectRefused(frameForestPayload(w.bytes + pad, 1), {"leaves claims 4294967295"}, "4G leaves");
   }
   {
     PayloadWriter w = start();
     w.put(std::uint32_t(0)).put(std::uint32_t(1)).put(std::int32_t(0)).put(std::uint32_t(1));
     node(w, -1, -1, -1, 0);
     w.put(std::uint32_t(1)).put(1.f).put(huge);
-    expectRefused(frameForestPayload(w.bytes + pad), {"votes claims 4294967295"}, "4G votes");
+    expectRefused(frameForestPayload(w.bytes + pad, 1), {"votes claims 4294967295"}, "4G votes");
   }
 }
 
@@ -496,7 +613,7 @@ TEST(ForestIo, TruncationAtEverySectionBoundaryIsRefused)
   const std::size_t frame = 8 + 4 + 8;
   ASSERT_GT(file.size(), frame + 8);
   const std::string payload = file.substr(frame, file.size() - frame - 8);
-  ASSERT_EQ(frameForestPayload(payload), file) << "re-framing the payload gives the file back";
+  ASSERT_EQ(frameForestPayload(payload, 1), file) << "re-framing the payload gives the file back";
   const auto cuts = sectionBoundaries(payload);
   ASSERT_EQ(cuts.back(), payload.size()) << "the walk covers the whole payload";
   ASSERT_GT(cuts.size(), 20u);
@@ -506,10 +623,59 @@ TEST(ForestIo, TruncationAtEverySectionBoundaryIsRefused)
     for (std::size_t n : {c - 1, c, c + 1}) {
       if (n >= payload.size())
         continue;
-      expectRefused(frameForestPayload(payload.substr(0, n)), {"truncated", "more than the file holds"},
+      expectRefused(frameForestPayload(payload.substr(0, n), 1), {"truncated", "more than the file holds"},
                     "payload cut at byte " + std::to_string(n) + " of " + std::to_string(payload.size()));
     }
-  expectRefused(frameForestPayload(payload + '\0'), {"unexpected bytes after the last tree"}, "one byte too many");
+  expectRefused(frameForestPayload(payload + '\0', 1), {"unexpected bytes after the last tree"}, "one byte too many");
   HoughForest back;
-  EXPECT_EQ(loadForestFromBytes(frameForestPayload(payload), "whole.ihf", back), R"({"model":"toy"})");
+  EXPECT_EQ(loadForestFromBytes(frameForestPayload(payload, 1), "whole.ihf", back), R"({"model":"toy"})");
+}
+
+TEST(ForestIo, DamagedVersion2FilesAreRefused)
+{
+  const TrainingSet set = withBackground(40, 60, 13);
+  ForestOptions o;
+  o.trees = 2;
+  o.min_leaf = 6;
+  HoughForest forest;
+  forest.train(set, o);
+  ASSERT_TRUE(forest.knowsBackground());
+  const std::string path = testing::TempDir() + "/sections_v2.ihf";
+  saveForest(path, forest, R"({"model":"toy"})", "blob bytes");
+  std::ifstream in(path, std::ios::binary);
+  const std::string file((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::size_t frame = 8 + 4 + 8;
+  const std::string payload = file.substr(frame, file.size() - frame - 8);
+  ASSERT_EQ(frameForestPayload(payload, 2), file) << "re-framing the payload gives the file back";
+  const auto cuts = sectionBoundaries(payload, 2);
+  ASSERT_EQ(cuts.back(), payload.size()) << "the walk covers the whole version-2 payload";
+  for (std::size_t c : cuts)
+    for (std::size_t n : {c - 1, c, c + 1}) {
+      if (n >= payload.size())
+        continue;
+      expectRefused(frameForestPayload(payload.substr(0, n), 2), {"truncated", "more than the file holds"},
+                    "payload cut at byte " + std::to_string(n) + " of " + std::to_string(payload.size()));
+    }
+  // Read as version 1 the leaves are misaligned: refused, never loaded as something else.
+  expectRefused(frameForestPayload(payload, 1),
+                {"truncated", "more than the file holds", "unexpected bytes", "invalid", "missing"},
+                "a version-2 payload framed as version 1");
+  // A foreground probability outside [0, 1]: the first leaf of tree 0 is written as its
+  // weight, foreground and vote count; find those bytes and set the probability to 2.
+  {
+    const Leaf& leaf = forest.trees()[0].leaves[0];
+    const std::uint32_t votes = std::uint32_t(leaf.votes.size());
+    std::string pattern(12, '\0');
+    std::memcpy(&pattern[0], &leaf.weight, 4);
+    std::memcpy(&pattern[4], &leaf.foreground, 4);
+    std::memcpy(&pattern[8], &votes, 4);
+    std::string bad = payload;
+    const std::size_t at = bad.find(pattern);
+    ASSERT_NE(at, std::string::npos) << "the first leaf's bytes are where the layout says";
+    const float two = 2.f;
+    std::memcpy(&bad[at + 4], &two, 4);
+    expectRefused(frameForestPayload(bad, 2), {"foreground probability"}, "a probability of 2");
+  }
+  HoughForest back;
+  EXPECT_EQ(loadForestFromBytes(frameForestPayload(payload, 2), "whole.ihf", back), R"({"model":"toy"})");
 }

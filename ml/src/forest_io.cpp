@@ -86,6 +86,9 @@ private:
 void saveForest(const std::string& path, const HoughForest& forest, const std::string& header_json,
                 const std::string& blob)
 {
+  // Version 1 has no foreground probabilities: a forest without background stays readable
+  // by builds from before them.
+  const std::uint32_t version = forest.knowsBackground() ? kForestFormatVersion : 1;
   Writer w;
   w.put(std::uint32_t(header_json.size()));
   w.putBytes(header_json.data(), header_json.size());
@@ -119,6 +122,8 @@ void saveForest(const std::string& path, const HoughForest& forest, const std::s
     w.put(std::uint32_t(tree.leaves.size()));
     for (const Leaf& l : tree.leaves) {
       w.put(l.weight);
+      if (version >= 2)
+        w.put(l.foreground);
       w.put(std::uint32_t(l.votes.size()));
       for (const Vote& v : l.votes) {
         w.putBytes(v.offset.data(), 3 * sizeof(float));
@@ -126,14 +131,14 @@ void saveForest(const std::string& path, const HoughForest& forest, const std::s
       }
     }
   }
-  writeStringAtomically(path, frameForestPayload(w.str()));
+  writeStringAtomically(path, frameForestPayload(w.str(), version));
 }
 
-std::string frameForestPayload(const std::string& payload)
+std::string frameForestPayload(const std::string& payload, std::uint32_t version)
 {
   Writer file;
   file.putBytes(kMagic, 8);
-  file.put(kForestFormatVersion);
+  file.put(version);
   file.put(std::uint64_t(payload.size()));
   file.putBytes(payload.data(), payload.size());
   file.put(fnv1a(payload.data(), payload.size()));
@@ -152,7 +157,7 @@ std::string loadForestFromBytes(const std::string& bytes, const std::string& nam
   if (version > kForestFormatVersion)
     head.fail("format version " + std::to_string(version) + " is newer than this build reads (" +
               std::to_string(kForestFormatVersion) + ")");
-  if (version != kForestFormatVersion)
+  if (version < 1)
     head.fail("unsupported format version " + std::to_string(version));
   const auto payload_size = head.get<std::uint64_t>("the payload size");
   const std::size_t header_bytes = 8 + 4 + 8;
@@ -210,10 +215,15 @@ std::string loadForestFromBytes(const std::string& bytes, const std::string& nam
       n.threshold = r.get<float>("a node");
       n.leaf = r.get<std::int32_t>("a node");
     }
-    const auto n_leaves = r.count("leaves", 8);
+    const auto n_leaves = r.count("leaves", version >= 2 ? 12 : 8);
     tree.leaves.resize(n_leaves);
     for (auto& l : tree.leaves) {
       l.weight = r.get<float>("a leaf weight");
+      if (version >= 2) {
+        l.foreground = r.get<float>("a leaf's foreground probability");
+        if (!(l.foreground >= 0.f && l.foreground <= 1.f))
+          r.fail("a leaf's foreground probability " + std::to_string(l.foreground) + " is outside [0, 1]");
+      }
       const auto n_votes = r.count("votes", 28);
       l.votes.resize(n_votes);
       for (auto& v : l.votes) {

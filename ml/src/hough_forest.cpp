@@ -22,7 +22,10 @@ public:
               const TrainingProgress& progress)
     : data_(data), o_(o), rng_(seed), tree_index_(tree_index), progress_(progress),
       templates_(data.patches.dims(), data.patches.grid())
-  {}
+  {
+    for (std::size_t i = 0; i < data.patches.size(); ++i)
+      (data.isForeground(i) ? total_foreground_ : total_background_) += 1;
+  }
 
   void build(Tree& tree, std::vector<int> samples)
   {
@@ -45,7 +48,7 @@ public:
       int tmpl = -1;
       std::vector<int> left, right;
       if (int(job.samples.size()) > o_.min_leaf && job.depth < o_.max_depth &&
-          findSplit(job.samples, tmpl, threshold)) {
+          countForeground(job.samples) > 0 && findSplit(job.samples, tmpl, threshold)) {
         for (int s : job.samples)
           (data_.patches.distance(s, templates_, tmpl, o_.depth_eps_cells) <= threshold ? left : right)
               .push_back(s);
@@ -75,6 +78,29 @@ public:
   PatchStore& templates() { return templates_; }
 
 private:
+  std::size_t countForeground(const std::vector<int>& samples) const
+  {
+    if (data_.foreground.empty())
+      return samples.size();
+    std::size_t n = 0;
+    for (int s : samples)
+      n += data_.foreground[s] != 0;
+    return n;
+  }
+
+  // Which measure splits a node: the class entropy where background is a real share of
+  // it, the votes' information gain where the object is; mixed nodes draw one
+  // (ForestOptions::class_split_probability).
+  bool splitByClass(std::size_t foreground, std::size_t n)
+  {
+    const double share = double(foreground) / double(n);
+    if (share >= 0.95)
+      return false;
+    if (share < 0.05)
+      return true;
+    return std::uniform_real_distribution<double>(0, 1)(rng_) < o_.class_split_probability;
+  }
+
   bool findSplit(const std::vector<int>& samples, int& best_template, float& best_threshold)
   {
     // Score candidates on a bounded random subset of the node's samples.
@@ -83,21 +109,38 @@ private:
       std::shuffle(eval.begin(), eval.end(), rng_);
       eval.resize(o_.max_split_samples);
     }
-    std::vector<Eigen::Vector3d> off(eval.size()), rot(eval.size());
-    const Eigen::Quaternionf mean = meanRotation(data_.rotations, eval);
-    for (std::size_t k = 0; k < eval.size(); ++k) {
-      off[k] = data_.offsets[eval[k]].cast<double>();
-      rot[k] = rotationLog(mean, data_.rotations[eval[k]]);
+    std::vector<std::uint8_t> is_fg(eval.size());
+    std::vector<int> fg; // positions in eval of the object samples
+    for (std::size_t k = 0; k < eval.size(); ++k)
+      if ((is_fg[k] = data_.isForeground(std::size_t(eval[k]))))
+        fg.push_back(int(k));
+    if (fg.empty())
+      return false;
+    const bool by_class = fg.size() < eval.size() && splitByClass(fg.size(), eval.size());
+    std::vector<Eigen::Vector3d> off, rot;
+    if (!by_class) {
+      // The votes' gain is measured on the object samples alone: background has no vote.
+      std::vector<int> fg_ids(fg.size());
+      for (std::size_t j = 0; j < fg.size(); ++j)
+        fg_ids[j] = eval[fg[j]];
+      const Eigen::Quaternionf mean = meanRotation(data_.rotations, fg_ids);
+      off.resize(fg.size());
+      rot.resize(fg.size());
+      for (std::size_t j = 0; j < fg.size(); ++j) {
+        off[j] = data_.offsets[fg_ids[j]].cast<double>();
+        rot[j] = rotationLog(mean, data_.rotations[fg_ids[j]]);
+      }
     }
     // Children must not be tiny: the Gaussian entropy of a handful of votes is dominated
     // by the regulariser and would reward splitting off single samples.
+    const std::size_t scored = by_class ? eval.size() : fg.size();
     const int min_child = std::max(
-        3, int(std::lround(o_.min_leaf / 3.0 * double(eval.size()) / double(samples.size()))));
+        3, int(std::lround(o_.min_leaf / 3.0 * double(scored) / double(samples.size()))));
     std::uniform_int_distribution<std::size_t> pick(0, samples.size() - 1);
     std::uniform_real_distribution<float> unit(0.f, 1.f);
     SplitScore best;
     int best_sample = -1;
-    std::vector<float> resp(eval.size()), taus(o_.thresholds);
+    std::vector<float> resp(eval.size()), fg_resp(by_class ? 0 : fg.size()), taus(o_.thresholds);
     for (int k = 0; k < o_.templates; ++k) {
       const int t = samples[pick(rng_)];
       // Score the candidate template as a sample of the training store itself.
@@ -111,7 +154,16 @@ private:
         continue;
       for (auto& tau : taus)
         tau = lo + (hi - lo) * unit(rng_);
-      const SplitScore sc = bestThreshold(resp, off, rot, taus, min_child, o_.offset_reg, o_.rotation_reg);
+      SplitScore sc;
+      if (by_class) {
+        sc = bestClassThreshold(resp, is_fg, taus, min_child);
+      }
+      else {
+        for (std::size_t j = 0; j < fg.size(); ++j)
+          fg_resp[j] = resp[fg[j]];
+        sc = bestThreshold(fg.size() == eval.size() ? resp : fg_resp, off, rot, taus, min_child,
+                           o_.offset_reg, o_.rotation_reg);
+      }
       if (sc.gain > best.gain) {
         best = sc;
         best_sample = t;
@@ -127,10 +179,20 @@ private:
   void makeLeaf(Tree& tree, int node, const std::vector<int>& samples)
   {
     Leaf leaf;
-    leaf.votes.reserve(samples.size());
-    for (int s : samples)
-      leaf.votes.push_back({data_.offsets[s], data_.rotations[s]});
-    leaf.weight = samples.empty() ? 0.f : 1.f / float(samples.size() * std::max(1, o_.trees));
+    std::size_t background = 0;
+    for (int s : samples) {
+      if (data_.isForeground(std::size_t(s)))
+        leaf.votes.push_back({data_.offsets[s], data_.rotations[s]});
+      else
+        ++background;
+    }
+    leaf.weight = leaf.votes.empty() ? 0.f : 1.f / float(leaf.votes.size() * std::max(1, o_.trees));
+    // The classes weighted to equal totals, so that the probability does not follow how
+    // many background patches training happened to sample.
+    if (total_background_ > 0 && total_foreground_ > 0) {
+      const double f = double(leaf.votes.size()) / total_foreground_, b = double(background) / total_background_;
+      leaf.foreground = f + b > 0 ? float(f / (f + b)) : 0.f;
+    }
     tree.nodes[node].leaf = int(tree.leaves.size());
     tree.leaves.push_back(std::move(leaf));
   }
@@ -141,6 +203,7 @@ private:
   int tree_index_;
   const TrainingProgress& progress_;
   PatchStore templates_;
+  double total_foreground_ = 0, total_background_ = 0; // over the whole training set
 };
 
 } // namespace
@@ -153,6 +216,10 @@ void HoughForest::train(const TrainingSet& data, const ForestOptions& o,
     throw Error("HoughForest::train: no training patches");
   if (data.offsets.size() != n || data.rotations.size() != n)
     throw Error("HoughForest::train: offsets/rotations do not match the patches");
+  if (!data.foreground.empty() && data.foreground.size() != n)
+    throw Error("HoughForest::train: the foreground flags do not match the patches");
+  if (!(o.class_split_probability >= 0 && o.class_split_probability <= 1))
+    throw Error("HoughForest::train: class_split_probability must be in [0, 1]");
   if (o.trees < 1 || o.max_depth < 1 || o.min_leaf < 1 || o.templates < 1 || o.thresholds < 1 ||
       !(o.subset_fraction > 0 && o.subset_fraction <= 1))
     throw Error("HoughForest::train: invalid forest options");
@@ -211,6 +278,25 @@ void HoughForest::train(const TrainingSet& data, const ForestOptions& o,
         node.template_id += base;
   }
   eps_ = o.depth_eps_cells;
+}
+
+float HoughForest::foregroundProbability(const std::vector<const Leaf*>& leaves)
+{
+  if (leaves.empty())
+    return 1.f;
+  float sum = 0;
+  for (const Leaf* leaf : leaves)
+    sum += leaf->foreground;
+  return sum / float(leaves.size());
+}
+
+bool HoughForest::knowsBackground() const
+{
+  for (const Tree& tree : trees_)
+    for (const Leaf& leaf : tree.leaves)
+      if (leaf.foreground < 1.f)
+        return true;
+  return false;
 }
 
 void HoughForest::leaves(const PatchStore& query, int id, std::vector<const Leaf*>& out) const

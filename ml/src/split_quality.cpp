@@ -94,4 +94,51 @@ SplitScore bestThreshold(const std::vector<float>& responses,
   return best;
 }
 
+namespace {
+double binaryEntropy(double foreground, double n)
+{
+  if (n <= 0)
+    return 0;
+  const double p = foreground / n;
+  if (p <= 0 || p >= 1)
+    return 0;
+  return -(p * std::log(p) + (1 - p) * std::log(1 - p));
+}
+} // namespace
+
+SplitScore bestClassThreshold(const std::vector<float>& responses,
+                              const std::vector<std::uint8_t>& foreground,
+                              const std::vector<float>& thresholds, int min_child)
+{
+  SplitScore best;
+  const std::size_t n = responses.size();
+  if (n == 0 || foreground.size() != n)
+    return best;
+  std::vector<int> order(n);
+  std::iota(order.begin(), order.end(), 0);
+  std::sort(order.begin(), order.end(), [&](int a, int b) { return responses[a] < responses[b]; });
+  std::vector<float> sorted(n);
+  std::vector<double> fg_prefix(n + 1, 0.0); // object samples among the first k in response order
+  for (std::size_t k = 0; k < n; ++k) {
+    sorted[k] = responses[order[k]];
+    fg_prefix[k + 1] = fg_prefix[k] + (foreground[order[k]] ? 1 : 0);
+  }
+  const double parent = binaryEntropy(fg_prefix[n], double(n));
+  for (float tau : thresholds) {
+    const int left = int(std::upper_bound(sorted.begin(), sorted.end(), tau) - sorted.begin());
+    const int right = int(n) - left;
+    if (left < min_child || right < min_child)
+      continue;
+    const double children = double(left) / n * binaryEntropy(fg_prefix[left], left) +
+                            double(right) / n * binaryEntropy(fg_prefix[n] - fg_prefix[left], right);
+    const double gain = parent - children;
+    if (gain > best.gain) {
+      best.gain = gain;
+      best.threshold = tau;
+      best.left_count = left;
+    }
+  }
+  return best;
+}
+
 } // namespace hocp::ml

@@ -116,7 +116,7 @@ void trainFromViews(IhfModel& model, const IhfTrainingOptions& o, const IhfProgr
   computer.hocp.keep_members = true;
   HoCPExtractor bins(computer.hocp);
 
-  ml::TrainingSet set{ml::PatchStore(o.hocp.d, o.grid), {}, {}};
+  ml::TrainingSet set{ml::PatchStore(o.hocp.d, o.grid), {}, {}, {}};
   std::mt19937_64 rng(o.seed);
   std::vector<int> ids, centres, kept_inputs;
   DepthImage depth;

@@ -2,7 +2,8 @@
 // Versioned binary forest files.
 //
 // Layout (little endian): magic "HOCPIHF\0" (8 bytes), u32 format version, u64 payload
-// size, payload, u64 FNV-1a checksum of the payload. The payload starts with a JSON
+// size, payload, u64 FNV-1a checksum of the payload (kForestFormatVersion says what each
+// version adds). The payload starts with a JSON
 // header (u32 length + text: the training configuration, the model's name, diameter and
 // centre, the descriptor settings), then an opaque blob (u32 length + bytes: the caller's,
 // e.g. the model mesh), then the templates and the trees. The loader
@@ -15,8 +16,11 @@
 
 namespace hocp::ml {
 
-/** \brief The format version saveForest() writes and the only one loadForest() reads. */
-constexpr std::uint32_t kForestFormatVersion = 1;
+/** \brief The newest format version: loadForest() reads it and every older one, and
+ *  refuses a newer one by its number. Version 2 adds each leaf's foreground probability
+ *  (a forest trained with background patches); saveForest() writes version 1 for a forest
+ *  without them, so that builds from before version 2 still read it. */
+constexpr std::uint32_t kForestFormatVersion = 2;
 
 /** \brief Writes forest + header (any JSON object as text) + blob atomically. */
 void saveForest(const std::string& path, const HoughForest& forest, const std::string& header_json,
@@ -29,7 +33,7 @@ std::string loadForest(const std::string& path, HoughForest& forest, std::string
 /** \brief The file bytes around a payload: magic, version, payload size, payload and
  *  its checksum (what saveForest writes; the fuzzer frames mutated payloads with it so
  *  that they reach the payload checks). */
-std::string frameForestPayload(const std::string& payload);
+std::string frameForestPayload(const std::string& payload, std::uint32_t version);
 
 /** \brief The same from bytes in memory (the fuzzer's entry point); `name` is used in
  *  error messages. */

@@ -1,6 +1,9 @@
 #pragma once
-// The Hough forest of method.md section 5: template splits with a depth check, trained
-// on positive patches only; leaves vote for the object centre offset and rotation.
+// The Hough forest of method.md section 5: template splits with a depth check; leaves vote
+// for the object centre offset and rotation. Trained on object patches only (the paper),
+// or also on background patches (issue 15): nodes then choose between the class entropy
+// and the vote information gain, as in Gall and Lempitsky's Hough forests, and leaves keep
+// the foreground probability beside the votes of their object patches.
 #include <hocp/ml/patch_store.h>
 
 #include <Eigen/Geometry>
@@ -28,14 +31,25 @@ struct ForestOptions {
   double rotation_reg = 3.05e-4;  ///< (1 degree)^2 in rad^2
   std::uint64_t seed = 1;         ///< tree i uses a seed derived from this and i
   int threads = 0;                ///< 0 = all cores; the forest is the same for any count
+  /// With background patches: the chance that a node holding both classes is split by the
+  /// class entropy rather than by the votes' information gain (Gall and Lempitsky draw
+  /// one or the other per node: 0.5). A node with under 5% of either class is always split
+  /// by the class entropy (nearly all background) or by the votes (nearly all object).
+  double class_split_probability = 0.5;
 };
 
 /** \brief Labelled training patches: patches[i] has offset[i] (object centre minus the
- *  patch centre point, camera frame, metres) and rotation[i] (model to camera). */
+ *  patch centre point, camera frame, metres) and rotation[i] (model to camera). With
+ *  `foreground` given, patches whose flag is 0 are background (clutter): their offset and
+ *  rotation are not read. */
 struct TrainingSet {
   PatchStore patches;                        ///< the samples
   std::vector<Eigen::Vector3f> offsets;      ///< one per patch (metres)
   std::vector<Eigen::Quaternionf> rotations; ///< one per patch
+  std::vector<std::uint8_t> foreground;      ///< one per patch (1 = object); empty: all object
+
+  /** \brief Patch i shows the object. */
+  bool isForeground(std::size_t i) const { return foreground.empty() || foreground[i] != 0; }
 };
 
 /** \brief What one training patch stored in a leaf says about the object. */
@@ -54,10 +68,13 @@ struct TreeNode {
   std::int32_t leaf = -1;             ///< into the tree's leaves, for a leaf node
 };
 
-/** \brief The votes of the training patches that reached a leaf. */
+/** \brief The votes of the object patches that reached a leaf. */
 struct Leaf {
-  std::vector<Vote> votes; ///< one per training patch
-  float weight = 0; ///< per vote: 1 / (leaf size * trees)
+  std::vector<Vote> votes; ///< one per object (foreground) training patch
+  float weight = 0; ///< per vote: 1 / (votes * trees)
+  /// Probability that a patch reaching this leaf shows the object, with the classes
+  /// weighted to equal totals (1 for a forest trained without background patches).
+  float foreground = 1;
 };
 
 /** \brief One tree of the forest. */
@@ -84,6 +101,12 @@ public:
   /** \brief The leaf reached in each tree by patch `id` of `query`.
    *  \throws hocp::Error if `query` has another d or grid than the templates, or no patch `id`. */
   void leaves(const PatchStore& query, int id, std::vector<const Leaf*>& out) const;
+
+  /** \brief Mean over the trees of the foreground probability of the leaves `leaves()`
+   *  returned for one patch (1 for a forest trained without background patches). */
+  static float foregroundProbability(const std::vector<const Leaf*>& leaves);
+  /** \brief Some leaf's foreground probability is below 1: trained with background patches. */
+  bool knowsBackground() const;
 
   /** \brief The trained trees. */
   const std::vector<Tree>& trees() const { return trees_; }

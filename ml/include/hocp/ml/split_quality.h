@@ -5,6 +5,7 @@
 // template in a single sorted pass with prefix sums.
 #include <Eigen/Geometry>
 
+#include <cstdint>
 #include <vector>
 
 namespace hocp::ml {
@@ -52,5 +53,12 @@ SplitScore bestThreshold(const std::vector<float>& responses,
                          const std::vector<Eigen::Vector3d>& rotation_logs,
                          const std::vector<float>& thresholds, int min_child,
                          double offset_reg, double rotation_reg);
+
+/** \brief The best threshold among `thresholds` by the foreground/background entropy:
+ *  gain = H(parent) - sum over the children of their share times H(child), with H the
+ *  binary entropy of the foreground fraction. foreground[i] is 1 for object samples. */
+SplitScore bestClassThreshold(const std::vector<float>& responses,
+                              const std::vector<std::uint8_t>& foreground,
+                              const std::vector<float>& thresholds, int min_child);
 
 } // namespace hocp::ml
