@@ -35,6 +35,12 @@ const char* kUsage =
     "  --solver fast|exact   weight solver when weights are needed (default fast: multilevel)\n"
     "  --trees T --depth D --min-leaf M --templates K --thresholds T\n"
     "                        forest (default 3, 25, 15, 20, 15)\n"
+    "  --occlusion F         also train on a cluttered copy of every view: on a table, beside\n"
+    "                        solids, an occluder hiding up to F (0..0.95) of the silhouette,\n"
+    "                        Kinect noise, cropped by a coarse box (default 0: the object alone)\n"
+    "  --background-patches N  patches on clutter per cluttered view and scale, labelled\n"
+    "                        background: the forest learns a foreground probability (default 0)\n"
+    "  --class-split P       chance a node with both classes splits by class (default 0.5)\n"
     "  --seed S --threads T  (same seed = same forest for any thread count)\n"
     "  --overwrite           replace an existing output file (the output's folder must exist and\n"
     "                        be writable; this is checked before training)\n";
@@ -49,7 +55,7 @@ int main(int argc, char** argv)
                          {"--model", "--out", "--units", "--level", "--elevation", "--rolls", "--radii",
                           "--scales", "--patches", "--N", "--g", "--d", "--window", "--max-abs-weight", "--solver", "--trees", "--depth",
                           "--min-leaf", "--templates", "--thresholds", "--seed", "--threads", "--cloud-model",
-                          "--view-cone"},
+                          "--view-cone", "--occlusion", "--background-patches", "--class-split"},
                          {"--overwrite", "--help", "-h"});
     if (args.has("--help") || args.has("-h")) {
       std::printf("%s", kUsage);
@@ -114,6 +120,9 @@ int main(int argc, char** argv)
     o.forest.templates = int(args.num("--templates", o.forest.templates));
     o.forest.thresholds = int(args.num("--thresholds", o.forest.thresholds));
     o.seed = std::uint64_t(args.num("--seed", double(o.seed)));
+    o.occlusion = args.num("--occlusion", o.occlusion);
+    o.background_patches = int(args.num("--background-patches", o.background_patches));
+    o.forest.class_split_probability = args.num("--class-split", o.forest.class_split_probability);
     o.forest.seed = o.seed;
     o.forest.threads = int(args.num("--threads", 0));
     for (double r : o.views.radii)
@@ -171,6 +180,10 @@ int main(int argc, char** argv)
                 "views %.1f s, trees %.1f s, total %.1f s\n",
                 out.c_str(), std::filesystem::file_size(out) / 1e6, stats.views, stats.patches, nodes, leaves,
                 votes, stats.seconds_views, stats.seconds_trees, total);
+    if (o.clutteredViews())
+      std::printf("clutter: %zu cluttered views (occluders hid %.0f%% of the silhouette on average), "
+                  "%zu background patches\n",
+                  stats.cluttered_views, 100 * stats.mean_hidden, stats.background_patches);
   }
   catch (const std::invalid_argument& e) {
     std::fprintf(stderr, "hocp_train: %s\n%s", e.what(), kUsage);

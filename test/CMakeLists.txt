@@ -28,6 +28,7 @@ hocp_add_test(test_eval SOURCES test_eval.cpp LIBS HoCP::eval)
 target_compile_definitions(test_eval PRIVATE HOCP_SCRIPTS_DIR="${PROJECT_SOURCE_DIR}/scripts")
 hocp_add_test(test_dataset SOURCES test_dataset.cpp LIBS HoCP::render HoCP::eval)
 hocp_add_test(test_registration SOURCES test_registration.cpp LIBS HoCP::registration)
+hocp_add_test(test_clutter_training SOURCES test_clutter_training.cpp LIBS HoCP::registration)
 hocp_add_test(test_features SOURCES test_features.cpp LIBS HoCP::features)
 hocp_add_test(test_pcl_registration SOURCES test_pcl_registration.cpp LIBS HoCP::registration)
 # Replays fuzz/regressions and the fuzz seed corpora through the fuzzers' entry functions.

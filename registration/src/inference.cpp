@@ -35,6 +35,56 @@ struct Vote {
   std::vector<float> weights;
 };
 
+// The patches' foreground probabilities gathered per stride x stride cell of the box, and
+// spread back over the cells' pixels (IhfResult::foreground). Idle when not `active`.
+class ForegroundCells {
+public:
+  ForegroundCells(const Box& box, int stride, bool active)
+    : box_(box), stride_(stride), cols_((box.width + stride - 1) / stride), active_(active)
+  {
+    if (active_) {
+      sum_.assign(std::size_t(cols_) * ((box.height + stride - 1) / stride), 0.f);
+      count_.assign(sum_.size(), 0);
+    }
+  }
+  void add(int input, float foreground)
+  {
+    if (!active_)
+      return;
+    const std::size_t c = cell(input % box_.width, input / box_.width);
+    sum_[c] += foreground;
+    ++count_[c];
+  }
+  Image<float> perPixel() const
+  {
+    Image<float> out(box_.width, box_.height, std::numeric_limits<float>::quiet_NaN());
+    for (int y = 0; y < box_.height; ++y)
+      for (int x = 0; x < box_.width; ++x) {
+        const std::size_t c = cell(x, y);
+        if (count_[c])
+          out(x, y) = sum_[c] / float(count_[c]);
+      }
+    return out;
+  }
+
+private:
+  std::size_t cell(int x, int y) const { return std::size_t(y / stride_) * cols_ + x / stride_; }
+  Box box_;
+  int stride_, cols_;
+  bool active_;
+  std::vector<float> sum_;
+  std::vector<int> count_;
+};
+
+// The soft mask of IhfOptions::foreground_mask: pixels the forest calls background go.
+void dropBackground(const Image<float>& foreground, double threshold, std::vector<Eigen::Vector3f>& crop)
+{
+  const Eigen::Vector3f nan = Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN());
+  for (std::size_t i = 0; i < crop.size() && i < foreground.data.size(); ++i)
+    if (foreground.data[i] < threshold) // NaN (no patch in the cell) compares false: kept
+      crop[i] = nan;
+}
+
 } // namespace
 
 bool removeClutter(const std::vector<Eigen::Vector3f>& in, const Box& box, const DepthImage& rendered,
@@ -305,19 +355,25 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
       votes.centres.clear();
       votes.rotations.clear();
       votes.weights.clear();
+      ForegroundCells cells(box, o.stride, k == 0);
       for (std::size_t i = 0; i < ids.size(); ++i) {
         if (ids[i] < 0)
           continue;
         ++it.patches;
-        const Eigen::Vector3f p = current[computer.centreInputs()[i]];
+        const int input = computer.centreInputs()[i];
+        const Eigen::Vector3f p = current[input];
         m.forest.leaves(query, ids[i], leaves);
+        cells.add(input, ml::HoughForest::foregroundProbability(leaves));
+        // A leaf's votes count as much as its patches were the object's.
         for (const ml::Leaf* leaf : leaves)
           for (const ml::Vote& v : leaf->votes) {
             votes.centres.push_back(p + R_ray * v.offset);
             votes.rotations.push_back(q_ray * v.rotation);
-            votes.weights.push_back(leaf->weight);
+            votes.weights.push_back(leaf->weight * leaf->foreground);
           }
       }
+      if (k == 0)
+        res.foreground = cells.perPixel();
       if (it.patches == 0) {
         if (k == 0)
           throw Error("no valid patch in the crop");
@@ -417,6 +473,8 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
       std::vector<Eigen::Vector3f> next;
       const bool removed = removeClutter(o.removal == ClutterRemoval::Fresh ? original : current, box, fitted,
                                          fitted_labels, o, next);
+      if (removed && k == 0 && o.foreground_mask > 0)
+        dropBackground(res.foreground, o.foreground_mask, next);
       res.iterations.back().seconds_removal = secondsSince(t_removal);
       if (!removed)
         break; // the hypothesis is not in view: nothing to filter with

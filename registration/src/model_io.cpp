@@ -92,7 +92,12 @@ json toJson(const IhfModel& m)
     views["cone_axis"] = {o.view_cone_axis.x(), o.view_cone_axis.y(), o.view_cone_axis.z()};
     views["cone_deg"] = o.view_cone_deg;
   }
-  return {
+  json forest = {{"trees", o.forest.trees}, {"max_depth", o.forest.max_depth},
+                 {"min_leaf", o.forest.min_leaf}, {"subset_fraction", o.forest.subset_fraction},
+                 {"templates", o.forest.templates}, {"thresholds", o.forest.thresholds},
+                 {"max_split_samples", o.forest.max_split_samples},
+                 {"depth_eps_cells", o.forest.depth_eps_cells}, {"seed", o.forest.seed}};
+  json header = {
       {"format", m.fromCloud() ? kFormatCloud : kFormatMesh},
       {"model", model},
       {"views", views},
@@ -110,12 +115,14 @@ json toJson(const IhfModel& m)
                                        ? json(o.hocp.max_abs_weight) : json(nullptr)},
                 {"solver", o.hocp.solver == WeightSolver::LeastSquares ? "least_squares" : "multilevel"}}},
       {"grid", o.grid},
-      {"forest", {{"trees", o.forest.trees}, {"max_depth", o.forest.max_depth},
-                  {"min_leaf", o.forest.min_leaf}, {"subset_fraction", o.forest.subset_fraction},
-                  {"templates", o.forest.templates}, {"thresholds", o.forest.thresholds},
-                  {"max_split_samples", o.forest.max_split_samples},
-                  {"depth_eps_cells", o.forest.depth_eps_cells}, {"seed", o.forest.seed}}},
+      {"forest", forest},
       {"seed", o.seed}};
+  // Absent: trained on the object alone (and files from before clutter training).
+  if (o.clutteredViews()) {
+    header["clutter"] = {{"occlusion", o.occlusion}, {"background_patches", o.background_patches}};
+    header["forest"]["class_split_probability"] = o.forest.class_split_probability;
+  }
+  return header;
 }
 
 // json::get<int>() (and <float>, <std::uint64_t>) casts without a range check: undefined
@@ -221,6 +228,13 @@ bool fromJson(const json& j, IhfModel& m, const std::string& path)
   o.forest.max_split_samples = field<int>(f, "max_split_samples", path);
   o.forest.depth_eps_cells = field<float>(f, "depth_eps_cells", path);
   o.forest.seed = field<std::uint64_t>(f, "seed", path);
+  if (f.contains("class_split_probability"))
+    o.forest.class_split_probability = field<double>(f, "class_split_probability", path);
+  if (j.contains("clutter")) {
+    const json& c = j.at("clutter");
+    o.occlusion = field<double>(c, "occlusion", path);
+    o.background_patches = field<int>(c, "background_patches", path);
+  }
   o.seed = field<std::uint64_t>(j, "seed", path);
   try {
     o.validate();

@@ -73,6 +73,11 @@ void setIhfOption(IhfOptions& o, const std::string& key, const std::string& valu
     o.pool_rotations = integer(key, value);
   else if (key == "verify_tolerance")
     o.verify_tolerance = number(key, value);
+  else if (key == "foreground_mask") {
+    o.foreground_mask = number(key, value);
+    if (!(o.foreground_mask >= 0 && o.foreground_mask <= 1))
+      throw Error("IHF option foreground_mask: '" + value + "' is not a probability in [0, 1]");
+  }
   else if (key == "converge_fraction")
     o.converge_fraction = number(key, value);
   else if (key == "solver") {
@@ -87,7 +92,7 @@ void setIhfOption(IhfOptions& o, const std::string& key, const std::string& valu
     throw Error("unknown IHF option '" + key +
                 "' (iterations, psi1, psi2, removal, silhouette_mask, silhouette_dilation, output_best, "
                 "stride, depth_gate, ray_correction, translation_sigma, rotation_sigma_deg, top_k, verify, verify_rotations, "
-                "verify_tolerance, pool_rotations, converge_fraction, solver)");
+                "verify_tolerance, pool_rotations, foreground_mask, converge_fraction, solver)");
 }
 
 void setIhfOptions(IhfOptions& o, const std::string& list)

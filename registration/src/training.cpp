@@ -2,6 +2,7 @@
 
 #include <hocp/render/rasterizer.h>
 
+#include <hocp/registration/cluttered_views.h>
 #include "patches_to_store.h"
 
 #include <algorithm>
@@ -68,6 +69,13 @@ void IhfTrainingOptions::validate() const
   if (!(view_cone_deg > 0 && view_cone_deg <= 180))
     throw Error("IHF training: the view cone's half-angle must be in (0, 180] degrees (got " +
                 std::to_string(view_cone_deg) + ")");
+  if (!(occlusion >= 0 && occlusion <= 0.95))
+    throw Error("IHF training: occlusion is the largest share of the silhouette an occluder hides, in [0, 0.95] (got " +
+                std::to_string(occlusion) + ")");
+  if (background_patches < 0)
+    throw Error("IHF training: background_patches must be >= 0");
+  if (!(forest.class_split_probability >= 0 && forest.class_split_probability <= 1))
+    throw Error("IHF training: class_split_probability must be in [0, 1]");
   if (!view_cone_axis.allFinite() || !(view_cone_axis.norm() > 0))
     throw Error("IHF training: the view cone's axis must be a finite, non-zero direction");
 }
@@ -84,6 +92,73 @@ namespace {
 // How a library user fixes a model in the wrong unit (checkModelSize()).
 const char* const kMetresHint = "lengths must be metres: load the file with LengthUnit::Metres";
 const char* const kMillimetresHint = "lengths must be metres: load the file with LengthUnit::Millimetres";
+
+// The patches of one view at every scale of o.scales, appended to `set`. `pts` are the
+// box's organized points. Without labels every patch is the object's; with them (a
+// cluttered view), patches centred on kClutter pixels are background, at most
+// `background` of them per scale beside o.patches_per_view object patches.
+struct ViewSampler {
+  const IhfTrainingOptions& o;
+  HoCPComputer& computer;
+  HoCPExtractor& bins;
+  std::mt19937_64& rng;
+  ml::TrainingSet& set;
+  std::size_t background_added = 0;
+  std::vector<int> ids, kept, object, clutter;
+
+  void sample(const std::vector<Eigen::Vector3f>& pts, const Box& box, const LabelImage* labels, int background,
+              const Eigen::Vector3f& centre_cam, const Eigen::Quaternionf& q)
+  {
+    auto isObject = [&](int input) {
+      return !labels || (*labels)(box.x + input % box.width, box.y + input / box.width) == kObject;
+    };
+    for (double s : o.scales) {
+      computer.normalization.scale = s;
+      try {
+        computer.prepare(PointsView::of(pts, box.width, box.height));
+      }
+      catch (const Error&) {
+        continue; // a degenerate view (e.g. seen edge-on): nothing to learn from it
+      }
+      // Random patch centres among the kept points.
+      kept = computer.cloud().source;
+      std::shuffle(kept.begin(), kept.end(), rng);
+      if (!labels) {
+        if (int(kept.size()) > o.patches_per_view)
+          kept.resize(o.patches_per_view);
+      }
+      else {
+        object.clear();
+        clutter.clear();
+        for (int input : kept) {
+          if (isObject(input)) {
+            if (int(object.size()) < o.patches_per_view)
+              object.push_back(input);
+          }
+          else if (int(clutter.size()) < background) {
+            clutter.push_back(input);
+          }
+        }
+        kept = object;
+        kept.insert(kept.end(), clutter.begin(), clutter.end());
+      }
+      if (kept.empty())
+        continue;
+      computer.computePrepared(kept);
+      detail::addPatchesToStore(computer.patches(), bins, o.N, set.patches, ids);
+      for (std::size_t i = 0; i < ids.size(); ++i) {
+        if (ids[i] < 0)
+          continue;
+        const int input = computer.centreInputs()[i];
+        const bool fg = isObject(input);
+        set.offsets.push_back(fg ? Eigen::Vector3f(centre_cam - pts[input]) : Eigen::Vector3f::Zero());
+        set.rotations.push_back(fg ? q : Eigen::Quaternionf::Identity());
+        set.foreground.push_back(fg);
+        background_added += !fg;
+      }
+    }
+  }
+};
 
 // Everything after the object is known: views, patches, trees. `model` holds the object
 // (mesh or cloud) and its info; its renderer draws the views.
@@ -111,52 +186,47 @@ void trainFromViews(IhfModel& model, const IhfTrainingOptions& o, const IhfProgr
 
   HoCPComputer computer;
   computer.normalization.N = o.N;
-  computer.normalization.depth_gate = false; // training views hold only the object
+  computer.normalization.phi = model.info.diameter;
   computer.hocp = o.hocp;
   computer.hocp.keep_members = true;
   HoCPExtractor bins(computer.hocp);
 
   ml::TrainingSet set{ml::PatchStore(o.hocp.d, o.grid), {}, {}, {}};
   std::mt19937_64 rng(o.seed);
-  std::vector<int> ids, centres, kept_inputs;
+  ViewSampler sampler{o, computer, bins, rng, set, 0, {}, {}, {}, {}};
+  ClutterSpec clutter;
+  clutter.diameter = model.info.diameter;
+  clutter.centre = model.info.centre;
+  clutter.floor_z = double(model.fromCloud() ? model.cloud.bounds().min().z() : model.mesh.bounds().min().z());
+  clutter.max_hidden = o.occlusion;
+  std::size_t cluttered = 0;
+  double hidden = 0;
   DepthImage depth;
   LabelImage labels;
+  ClutteredView view;
   for (std::size_t v = 0; v < views.size(); ++v) {
     const Pose& T = views[v].object_to_camera;
-    renderer->render(T, depth, &labels);
-    const Box box = labelBox(labels, 1);
-    if (box.empty())
-      continue;
-    const std::vector<Eigen::Vector3f> pts = depthToPoints(depth, o.camera, box);
     const Eigen::Vector3f centre_cam = (T * model.info.centre).cast<float>();
     const Eigen::Quaternionf q(T.linear().cast<float>());
-    for (double s : o.scales) {
-      computer.normalization.scale = s;
-      try {
-        computer.prepare(PointsView::of(pts, box.width, box.height));
-      }
-      catch (const Error&) {
-        continue; // a degenerate view (e.g. seen edge-on): nothing to learn from it
-      }
-      // Random patch centres among the kept points.
-      kept_inputs = computer.cloud().source;
-      std::shuffle(kept_inputs.begin(), kept_inputs.end(), rng);
-      if (int(kept_inputs.size()) > o.patches_per_view)
-        kept_inputs.resize(o.patches_per_view);
-      computer.computePrepared(kept_inputs);
-      detail::addPatchesToStore(computer.patches(), bins, o.N, set.patches, ids);
-      for (std::size_t i = 0; i < ids.size(); ++i) {
-        if (ids[i] < 0)
-          continue;
-        const Eigen::Vector3f p = pts[computer.centreInputs()[i]];
-        set.offsets.push_back(centre_cam - p);
-        set.rotations.push_back(q);
-      }
+    renderer->render(T, depth, &labels);
+    const Box box = labelBox(labels, 1);
+    if (!box.empty()) {
+      computer.normalization.depth_gate = false; // the view holds only the object
+      sampler.sample(depthToPoints(depth, o.camera, box), box, nullptr, 0, centre_cam, q);
+    }
+    // Its cluttered copy, seeded by the forest's seed and the view.
+    if (o.clutteredViews() &&
+        renderClutteredView(*renderer, T, o.camera, clutter, o.seed * 0x9E3779B97F4A7C15ull + v, view)) {
+      computer.normalization.depth_gate = true; // as a test crop is normalised
+      sampler.sample(depthToPoints(view.depth, o.camera, view.box), view.box, &view.labels, o.background_patches,
+                     centre_cam, q);
+      ++cluttered;
+      hidden += view.hidden;
     }
     if (progress)
       progress("views", v + 1, views.size(), std::to_string(set.patches.size()) + " patches");
   }
-  if (set.patches.size() < 2)
+  if (set.patches.size() - sampler.background_added < 2)
     throw Error("IHF training: the views of '" + name + "' gave no usable patches");
   const auto t1 = std::chrono::steady_clock::now();
 
@@ -180,6 +250,9 @@ void trainFromViews(IhfModel& model, const IhfTrainingOptions& o, const IhfProgr
   if (stats) {
     stats->views = views.size();
     stats->patches = set.patches.size();
+    stats->cluttered_views = cluttered;
+    stats->background_patches = sampler.background_added;
+    stats->mean_hidden = cluttered ? hidden / double(cluttered) : 0.0;
     stats->seconds_views = std::chrono::duration<double>(t1 - t0).count();
     stats->seconds_trees = std::chrono::duration<double>(t2 - t1).count();
   }

@@ -34,6 +34,18 @@ struct IhfTrainingOptions {
   /// side it was scanned from. 180 (the default) keeps every view.
   Eigen::Vector3d view_cone_axis = Eigen::Vector3d::UnitZ();
   double view_cone_deg = 180; ///< half-angle of the view cone (degrees), see view_cone_axis
+  /// Clutter (issue 15, off by default: the paper trains on the object alone). With
+  /// occlusion > 0 or background_patches > 0 every view is rendered a second time on a
+  /// table (model +z up), beside solids, behind an occluder hiding U(0, occlusion) of the
+  /// silhouette, through the Kinect sensor model; that copy is cropped by a coarse box about
+  /// the full silhouette and normalised as a test crop is (depth gate on, clutter in the
+  /// cube). Its object patches keep their labels; up to background_patches patches per
+  /// scale centred on clutter are labelled background (the forest then learns the
+  /// foreground probability). Seeded by `seed`.
+  double occlusion = 0;
+  int background_patches = 0; ///< background patches per cluttered view and scale (0: none)
+  /** \brief The views get a cluttered copy (occlusion or background patches asked for). */
+  bool clutteredViews() const { return occlusion > 0 || background_patches > 0; }
 
   /** \brief Level-2 sphere from 10 degrees below the horizon, rolls -45..45 by 15, 0.75 m. */
   static ViewSphereOptions defaultViews();
@@ -87,6 +99,9 @@ struct IhfTrainingStats {
   ///@{
   std::size_t views = 0, patches = 0; ///< views rendered and patches sampled
   ///@}
+  std::size_t cluttered_views = 0;    ///< cluttered copies that showed the object
+  std::size_t background_patches = 0; ///< of the patches, those labelled background
+  double mean_hidden = 0;             ///< mean share of the silhouette the occluders hid
   ///@{
   double seconds_views = 0, seconds_trees = 0; ///< wall clock of the two stages
   ///@}
@@ -154,6 +169,11 @@ struct IhfOptions {
   /// found anyway.
   int pool_rotations = 3;
   double verify_tolerance = 0.2;  ///< depth residual scale, fraction of the diameter
+  /// With a forest trained on background patches (IhfTrainingOptions::background_patches):
+  /// the clutter removal after iteration 0 also drops the pixels whose foreground
+  /// probability (IhfResult::foreground) is below this. 0: off. A forest without background
+  /// patches has probability 1 everywhere, so the option changes nothing there.
+  double foreground_mask = 0;
   /// Weight solver at test time for a forest whose descriptor needs weights (none: the one
   /// it was trained with). Lets the exact solver be measured against the fast one.
   std::optional<WeightSolver> solver;
@@ -163,7 +183,7 @@ struct IhfOptions {
  *  iterations, psi1, psi2, removal (cumulative|fresh), silhouette_mask (0|1),
  *  silhouette_dilation, output_best (0|1), stride, depth_gate (0|1), translation_sigma,
  *  ray_correction (0|1), rotation_sigma_deg, top_k, verify (0|1), verify_rotations, verify_tolerance,
- *  pool_rotations,
+ *  pool_rotations, foreground_mask,
  *  converge_fraction, solver (trained|fast|exact). \throws hocp::Error naming an unknown key
  *  or a bad value. */
 void setIhfOption(IhfOptions& options, const std::string& key, const std::string& value);
@@ -206,6 +226,10 @@ struct IhfResult {
   /// iterations' tops, then each centre's further rotation modes (IhfOptions::pool_rotations).
   std::vector<IhfHypothesis> pool;
   Image<std::uint8_t> kept;             ///< box-sized mask of the pixels left at the end
+  /// Box-sized: at iteration 0, the mean over the trees of the foreground probability of
+  /// the patches centred in the pixel's stride x stride cell (IhfOptions::stride); NaN in
+  /// cells without a patch. All 1 for a forest trained without background patches.
+  Image<float> foreground;
   double seconds = 0;                   ///< wall clock of estimate()
 };
 

@@ -1,0 +1,42 @@
+#pragma once
+// Training views with clutter (issue 15): the object as a rendered view shows it, on a
+// table, beside solids, behind an occluder that hides a chosen share of its silhouette,
+// through the Kinect sensor model; the crop is a coarse box about the full silhouette, as
+// the benchmark gives it. Training renders them (IhfTrainingOptions::occlusion); tests and
+// tools may too.
+#include <hocp/render/cloud_renderer.h>
+#include <hocp/render/rasterizer.h>
+
+#include <cstdint>
+
+namespace hocp {
+
+/** \brief The labels of a cluttered view. */
+enum ClutterLabel : std::uint16_t {
+  kNothing = 0, ///< no surface
+  kObject = 1,  ///< the object is the nearest surface
+  kClutter = 2  ///< table, solids or occluder
+};
+
+/** \brief One cluttered training view. */
+struct ClutteredView {
+  DepthImage depth;   ///< sensor-model depth of the whole view
+  LabelImage labels;  ///< kObject where the object is the nearest surface, kClutter elsewhere
+  Box box;            ///< coarse box about the object's full silhouette, clipped to the image
+  double hidden = 0;  ///< share of the silhouette the occluder covers
+};
+
+/** \brief What the object is and how much clutter it gets. */
+struct ClutterSpec {
+  double diameter = 0;                                ///< metres
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();   ///< model frame
+  double floor_z = 0;      ///< model-frame height the object stands on (the table's)
+  double max_hidden = 0.7; ///< the occluder hides U(0, max_hidden) of the silhouette
+};
+
+/** \brief Renders view `object_to_camera` of the object with seeded clutter. False when the
+ *  object is not in view. Deterministic for the seed. */
+bool renderClutteredView(const ObjectRenderer& object, const Pose& object_to_camera, const Intrinsics& K,
+                         const ClutterSpec& spec, std::uint64_t seed, ClutteredView& out);
+
+} // namespace hocp
