@@ -40,6 +40,7 @@ const char* kUsage =
     "                        Kinect noise, cropped by a coarse box (default 0: the object alone)\n"
     "  --background-patches N  patches on clutter per cluttered view and scale, labelled\n"
     "                        background: the forest learns a foreground probability (default 0)\n"
+    "  --clutter-scales S,...  scales the cluttered copies are normalised at (default 1)\n"
     "  --class-split P       chance a node with both classes splits by class (default 0.5)\n"
     "  --seed S --threads T  (same seed = same forest for any thread count)\n"
     "  --overwrite           replace an existing output file (the output's folder must exist and\n"
@@ -55,7 +56,7 @@ int main(int argc, char** argv)
                          {"--model", "--out", "--units", "--level", "--elevation", "--rolls", "--radii",
                           "--scales", "--patches", "--N", "--g", "--d", "--window", "--max-abs-weight", "--solver", "--trees", "--depth",
                           "--min-leaf", "--templates", "--thresholds", "--seed", "--threads", "--cloud-model",
-                          "--view-cone", "--occlusion", "--background-patches", "--class-split"},
+                          "--view-cone", "--occlusion", "--background-patches", "--class-split", "--clutter-scales"},
                          {"--overwrite", "--help", "-h"});
     if (args.has("--help") || args.has("-h")) {
       std::printf("%s", kUsage);
@@ -123,6 +124,7 @@ int main(int argc, char** argv)
     o.occlusion = args.num("--occlusion", o.occlusion);
     o.background_patches = int(args.num("--background-patches", o.background_patches));
     o.forest.class_split_probability = args.num("--class-split", o.forest.class_split_probability);
+    o.clutter_scales = args.list("--clutter-scales", o.clutter_scales);
     o.forest.seed = o.seed;
     o.forest.threads = int(args.num("--threads", 0));
     for (double r : o.views.radii)

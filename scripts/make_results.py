@@ -270,6 +270,18 @@ def main():
         blocks["tune_ppf_rot"] = method_table(rot, "tune", pair_with=("pcl-ppf+icp:rot=30",))
         out += ["## pcl-ppf rotation clustering threshold (tune frames)", "", blocks["tune_ppf_rot"], ""]
 
+    # Training on clutter (issue 15): chosen on the tune frames, reported on the check frames.
+    for name, half in (("tune_clutter", "tune"), ("check_clutter", "check")):
+        folder = os.path.join(work, name)
+        if os.path.exists(os.path.join(folder, "records.jsonl")):
+            blocks[name] = clutter_tables(folder, half)
+            out += [f"## Training on clutter ({half} frames)", "", blocks[name], ""]
+    for name in ("occ", "bg"):
+        cost = training_cost(os.path.join(work, "forests_clutter", name))
+        if cost:
+            blocks[f"training_cost_{name}"] = cost
+            out += [f"## Training cost per object, clutter forests '{name}'", "", cost, ""]
+
     cost = training_cost(a.forests or os.path.join(work, "forests"))
     if cost:
         blocks["training_cost"] = cost
@@ -383,6 +395,44 @@ def low_visibility_table(folder, half, methods):
         lines.append(f"| {m} | {len(recs)} | {len(right)} | {in_pool} | {sum(z < -0.5 for z in dz)} of {len(wrong)} | "
                      f"{fmt(br.percentile(dz, 50), 2)} |")
     return "\n".join(lines)
+
+
+def translation_failure(r):
+    """The pose's translation is more than 0.2 of the diameter from the truth's (the centre
+    votes landed elsewhere: a neighbour, the occluder), or the method gave no pose."""
+    if not r["ok"]:
+        return True
+    d = [r["pose"][i] - r["gt_pose"][i] for i in (3, 7, 11)]  # row-major 4x4: the translation
+    return math.sqrt(sum(x * x for x in d)) > 0.2 * r["diameter"]
+
+
+def object_table(folder, half, methods=None):
+    """Per object and method: recall_0.10, and in brackets the translation failures
+    (translation_failure()) of the object's targets."""
+    _, by_method = br.load(folder)
+    methods = methods or list(by_method)
+    recs = {m: br.frames(by_method.get(m, []), half) for m in methods}
+    objs = sorted({r["obj_id"] for v in recs.values() for r in v})
+    lines = ["| method | " + " | ".join(f"{o} {OBJECT_NAMES.get(o, '')}" for o in objs) + " |",
+             "|" + "---|" * (len(objs) + 1)]
+    for m in methods:
+        cells = []
+        for o in objs:
+            t = of_object(recs[m], o)
+            cells.append(f"{fmt(sum(br.correct(r, 0.10) for r in t) / len(t))} ({sum(map(translation_failure, t))} of {len(t)})"
+                         if t else "-")
+        lines.append(f"| {m} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def clutter_tables(folder, half):
+    """The clutter-training run (issue 15): every method against ihf and ihf+refine, the
+    targets below half visibility, and each object's recall with its translation failures."""
+    _, by_method = br.load(folder)
+    return (run_line(folder) + "\n\n" + method_table(folder, half, pair_with=("ihf", "ihf+refine")) + "\n\n"
+            + low_visibility_table(folder, half, list(by_method)) + "\n\n"
+            + "Recall_0.10 per object, and (in brackets) its translation failures: the pose's "
+            "translation more than 0.2 diameters from the truth, or no pose.\n\n" + object_table(folder, half))
 
 
 def preparation_table(folder):

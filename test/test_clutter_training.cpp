@@ -203,6 +203,7 @@ TEST(ClutterTraining, TheForestFileKeepsTheClutterOptionsAndProbabilities)
   const auto back = IhfModel::load(path);
   EXPECT_EQ(back->options.occlusion, model->options.occlusion);
   EXPECT_EQ(back->options.background_patches, model->options.background_patches);
+  EXPECT_EQ(back->options.clutter_scales, model->options.clutter_scales);
   EXPECT_EQ(back->options.forest.class_split_probability, model->options.forest.class_split_probability);
   EXPECT_TRUE(back->forest.knowsBackground());
   // The same pose and the same foreground map from the loaded file.
@@ -228,6 +229,11 @@ TEST(ClutterTraining, BadClutterOptionsAreRefusedByName)
   o.background_patches = -1;
   hocp::test::expectErrorMentioning([&] { o.validate(); }, {"background_patches"});
   o.background_patches = 10;
+  o.clutter_scales = {0.5};
+  hocp::test::expectErrorMentioning([&] { o.validate(); }, {"clutter_scales"});
+  o.clutter_scales = {};
+  hocp::test::expectErrorMentioning([&] { o.validate(); }, {"clutter_scales"});
+  o.clutter_scales = {1.0};
   o.forest.class_split_probability = 2;
   hocp::test::expectErrorMentioning([&] { o.validate(); }, {"class_split_probability"});
   IhfOptions io;

@@ -119,7 +119,8 @@ json toJson(const IhfModel& m)
       {"seed", o.seed}};
   // Absent: trained on the object alone (and files from before clutter training).
   if (o.clutteredViews()) {
-    header["clutter"] = {{"occlusion", o.occlusion}, {"background_patches", o.background_patches}};
+    header["clutter"] = {{"occlusion", o.occlusion}, {"background_patches", o.background_patches},
+                         {"scales", o.clutter_scales}};
     header["forest"]["class_split_probability"] = o.forest.class_split_probability;
   }
   return header;
@@ -234,6 +235,8 @@ bool fromJson(const json& j, IhfModel& m, const std::string& path)
     const json& c = j.at("clutter");
     o.occlusion = field<double>(c, "occlusion", path);
     o.background_patches = field<int>(c, "background_patches", path);
+    // Absent in the first clutter forests, which normalised the cluttered views at every scale.
+    o.clutter_scales = c.contains("scales") ? field<std::vector<double>>(c, "scales", path) : o.scales;
   }
   o.seed = field<std::uint64_t>(j, "seed", path);
   try {

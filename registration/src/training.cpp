@@ -72,6 +72,13 @@ void IhfTrainingOptions::validate() const
   if (!(occlusion >= 0 && occlusion <= 0.95))
     throw Error("IHF training: occlusion is the largest share of the silhouette an occluder hides, in [0, 0.95] (got " +
                 std::to_string(occlusion) + ")");
+  if (clutteredViews()) {
+    if (clutter_scales.empty())
+      throw Error("IHF training: no clutter_scales (the scales cluttered views are normalised at)");
+    for (double s : clutter_scales)
+      if (!(s >= 1.0) || !std::isfinite(s))
+        throw Error("IHF training: clutter_scales must be >= 1 (got " + std::to_string(s) + ")");
+  }
   if (background_patches < 0)
     throw Error("IHF training: background_patches must be >= 0");
   if (!(forest.class_split_probability >= 0 && forest.class_split_probability <= 1))
@@ -93,7 +100,7 @@ namespace {
 const char* const kMetresHint = "lengths must be metres: load the file with LengthUnit::Metres";
 const char* const kMillimetresHint = "lengths must be metres: load the file with LengthUnit::Millimetres";
 
-// The patches of one view at every scale of o.scales, appended to `set`. `pts` are the
+// The patches of one view at each of `scales`, appended to `set`. `pts` are the
 // box's organized points. Without labels every patch is the object's; with them (a
 // cluttered view), patches centred on kClutter pixels are background, at most
 // `background` of them per scale beside o.patches_per_view object patches.
@@ -106,13 +113,13 @@ struct ViewSampler {
   std::size_t background_added = 0;
   std::vector<int> ids, kept, object, clutter;
 
-  void sample(const std::vector<Eigen::Vector3f>& pts, const Box& box, const LabelImage* labels, int background,
-              const Eigen::Vector3f& centre_cam, const Eigen::Quaternionf& q)
+  void sample(const std::vector<Eigen::Vector3f>& pts, const Box& box, const std::vector<double>& scales,
+              const LabelImage* labels, int background, const Eigen::Vector3f& centre_cam, const Eigen::Quaternionf& q)
   {
     auto isObject = [&](int input) {
       return !labels || (*labels)(box.x + input % box.width, box.y + input / box.width) == kObject;
     };
-    for (double s : o.scales) {
+    for (double s : scales) {
       computer.normalization.scale = s;
       try {
         computer.prepare(PointsView::of(pts, box.width, box.height));
@@ -212,14 +219,14 @@ void trainFromViews(IhfModel& model, const IhfTrainingOptions& o, const IhfProgr
     const Box box = labelBox(labels, 1);
     if (!box.empty()) {
       computer.normalization.depth_gate = false; // the view holds only the object
-      sampler.sample(depthToPoints(depth, o.camera, box), box, nullptr, 0, centre_cam, q);
+      sampler.sample(depthToPoints(depth, o.camera, box), box, o.scales, nullptr, 0, centre_cam, q);
     }
     // Its cluttered copy, seeded by the forest's seed and the view.
     if (o.clutteredViews() &&
         renderClutteredView(*renderer, T, o.camera, clutter, o.seed * 0x9E3779B97F4A7C15ull + v, view)) {
       computer.normalization.depth_gate = true; // as a test crop is normalised
-      sampler.sample(depthToPoints(view.depth, o.camera, view.box), view.box, &view.labels, o.background_patches,
-                     centre_cam, q);
+      sampler.sample(depthToPoints(view.depth, o.camera, view.box), view.box, o.clutter_scales, &view.labels,
+                     o.background_patches, centre_cam, q);
       ++cluttered;
       hidden += view.hidden;
     }

@@ -39,11 +39,15 @@ struct IhfTrainingOptions {
   /// table (model +z up), beside solids, behind an occluder hiding U(0, occlusion) of the
   /// silhouette, through the Kinect sensor model; that copy is cropped by a coarse box about
   /// the full silhouette and normalised as a test crop is (depth gate on, clutter in the
-  /// cube). Its object patches keep their labels; up to background_patches patches per
-  /// scale centred on clutter are labelled background (the forest then learns the
+  /// cube) at each of clutter_scales. Its object patches keep their labels; up to
+  /// background_patches patches per scale centred on clutter are labelled background (the forest then learns the
   /// foreground probability). Seeded by `seed`.
   double occlusion = 0;
   int background_patches = 0; ///< background patches per cluttered view and scale (0: none)
+  /// The scales the cluttered copies are normalised at (a subset of what `scales` means;
+  /// each >= 1). Default: s = 1 only, the scale a test crop is normalised at; the clean
+  /// views keep every scale of `scales`.
+  std::vector<double> clutter_scales{1.0};
   /** \brief The views get a cluttered copy (occlusion or background patches asked for). */
   bool clutteredViews() const { return occlusion > 0 || background_patches > 0; }
 
