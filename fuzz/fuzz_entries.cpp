@@ -176,7 +176,7 @@ std::string forestPayload(const std::string& file)
   return file.substr(kForestHeaderBytes, file.size() - kForestHeaderBytes - 8);
 }
 
-std::string makeSeedForestFile()
+std::string makeSeedForestFile(bool with_background)
 {
   IhfModel m;
   m.options = IhfTrainingOptions::quick(0.8);
@@ -223,6 +223,8 @@ std::string makeSeedForestFile()
       lf.votes.push_back(vote);
     }
     lf.weight = 1.f / float(lf.votes.size());
+    if (with_background) // a forest that knows background: written as format version 2
+      lf.foreground = 0.25f + 0.25f * float(l);
     tree.leaves.push_back(lf);
   }
   m.forest.mutableTrees() = {tree};

@@ -38,8 +38,9 @@ void fuzzDepthInputInit();
 /** \brief The forest file bytes a fuzzForestLoad input stands for. */
 std::string forestFileFromInput(const std::uint8_t* data, std::size_t size);
 
-/** \brief A small valid forest file (for the seed corpus) and its payload. */
-std::string makeSeedForestFile();
+/** \brief A small valid forest file (for the seed corpus); with_background gives its leaves
+ *  foreground probabilities below 1, so it is written as format version 2. */
+std::string makeSeedForestFile(bool with_background = false);
 /** \brief The payload of a forest file (bytes between the size field and the checksum). */
 std::string forestPayload(const std::string& file);
 

@@ -55,6 +55,11 @@ void forestSeeds(const fs::path& dir)
   std::string damaged = file;
   damaged[damaged.size() / 2] ^= 0x5a;
   write(dir / "damaged_checksum", "R" + damaged);
+  // Format version 2 (leaves with foreground probabilities): the file, and its payload
+  // framed as version 2 by the leading '2'.
+  const std::string file_v2 = fuzz::makeSeedForestFile(true);
+  write(dir / "valid_file_v2", "R" + file_v2);
+  write(dir / "valid_payload_v2", "2" + fuzz::forestPayload(file_v2));
   // Payload: empty header and blob, d = 8, grid 1, eps 2, no templates, no trees.
   std::string minimal;
   put(minimal, std::uint32_t(0));
