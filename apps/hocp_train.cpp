@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <sstream>
 #include <filesystem>
 
 #include <unistd.h>
@@ -41,6 +42,8 @@ const char* kUsage =
     "  --background-patches N  patches on clutter per cluttered view and scale, labelled\n"
     "                        background: the forest learns a foreground probability (default 0)\n"
     "  --clutter-scales S,...  scales the cluttered copies are normalised at (default 1)\n"
+    "  --occluder-meshes A,B,...  other objects (same --units) that occlude half of the\n"
+    "                        cluttered copies instead of the box\n"
     "  --class-split P       chance a node with both classes splits by class (default 0.5)\n"
     "  --seed S --threads T  (same seed = same forest for any thread count)\n"
     "  --overwrite           replace an existing output file (the output's folder must exist and\n"
@@ -56,7 +59,7 @@ int main(int argc, char** argv)
                          {"--model", "--out", "--units", "--level", "--elevation", "--rolls", "--radii",
                           "--scales", "--patches", "--N", "--g", "--d", "--window", "--max-abs-weight", "--solver", "--trees", "--depth",
                           "--min-leaf", "--templates", "--thresholds", "--seed", "--threads", "--cloud-model",
-                          "--view-cone", "--occlusion", "--background-patches", "--class-split", "--clutter-scales"},
+                          "--view-cone", "--occlusion", "--background-patches", "--class-split", "--clutter-scales", "--occluder-meshes"},
                          {"--overwrite", "--help", "-h"});
     if (args.has("--help") || args.has("-h")) {
       std::printf("%s", kUsage);
@@ -125,6 +128,14 @@ int main(int argc, char** argv)
     o.background_patches = int(args.num("--background-patches", o.background_patches));
     o.forest.class_split_probability = args.num("--class-split", o.forest.class_split_probability);
     o.clutter_scales = args.list("--clutter-scales", o.clutter_scales);
+    if (args.has("--occluder-meshes")) {
+      std::stringstream names(args.str("--occluder-meshes", ""));
+      for (std::string path; std::getline(names, path, ',');)
+        if (!path.empty()) {
+          o.occluder_meshes.push_back(loadMesh(path, unit));
+          o.occluder_meshes.back().name = std::filesystem::path(path).stem().string();
+        }
+    }
     o.forest.seed = o.seed;
     o.forest.threads = int(args.num("--threads", 0));
     for (double r : o.views.radii)

@@ -11,7 +11,8 @@
 #      of seven; it is pinned here, so the study does not move when the defaults do)
 #   4. the study benches (ihf-k0, ihf) and the inference-option benches on the base forest,
 #      on the tune frames (image id < 300)
-#   5. the pcl-ppf rotation clustering threshold on the tune frames; the paper's
+#   5. the pcl-ppf rotation clustering threshold on the tune frames; the forests trained on
+#      clutter (issue 15) against the default ones, tune and check frames; the paper's
 #      configuration forests; then the headline, interleaved per target on the check frames
 #      (image id >= 300): every method on a quarter of the targets (with the cheaper
 #      baseline settings of earlier reports and the paper's inference and configuration
@@ -238,6 +239,37 @@ if [ ! -f "$WORK/tune_pool_size/summary.json" ]; then
       --methods ihf+refine,ihf+refine:top_k=10:pool=48,ihf+refine:pool_rotations=6:pool=48,ihf+refine:top_k=10:pool_rotations=6:pool=64 \
       --out "$WORK/tune_pool_size" --overwrite > "$WORK/tune_pool_size.log" 2>&1
 fi
+
+# 5a'''. Training on clutter (issue 15). Forests with a cluttered copy of every view
+# (occluders hiding up to 70% of the silhouette) and 50 background patches per copy, for
+# every object; on the cat (the object with the most translation failures) also the study
+# arms: the cluttered copies at all five scales, with and without background patches. The
+# tune runs compare them with the default forests; the check run reports.
+CLUTTER=$WORK/forests_clutter
+ALL_SCALES=1,1.189207,1.414214,1.681793,2
+: > "$jobs_file"
+for obj in "${ALL_OBJECTS[@]}"; do
+  echo "$CLUTTER/bg/obj_$(printf %06d "$obj").ihf $obj --occlusion 0.7 --background-patches 50" >> "$jobs_file"
+done
+echo "$CLUTTER/occ_all/obj_000006.ihf 6 --occlusion 0.7 --clutter-scales $ALL_SCALES" >> "$jobs_file"
+echo "$CLUTTER/bg_all/obj_000006.ihf 6 --occlusion 0.7 --background-patches 50 --clutter-scales $ALL_SCALES" >> "$jobs_file"
+log "the clutter forests"
+# shellcheck disable=SC2016
+xargs -P "$JOBS" -L 1 bash -c 'train_one "$@"' _ < "$jobs_file"
+if [ ! -f "$WORK/tune_clutter_cat/summary.json" ]; then
+  log "clutter study arms on the cat, tune frames"
+  "$BIN/hocp_bench" --dataset "$WORK/lmo_dev" --forests "$FORESTS" --frames tune --objects 6 --jobs "$JOBS" \
+      --methods "ihf,ihf:forests=$CLUTTER/occ_all,ihf:forests=$CLUTTER/bg_all,ihf:forests=$CLUTTER/bg,ihf:forests=$CLUTTER/bg:foreground_mask=0.5,ihf+refine,ihf+refine:forests=$CLUTTER/bg_all,ihf+refine:forests=$CLUTTER/bg" \
+      --out "$WORK/tune_clutter_cat" --overwrite > "$WORK/tune_clutter_cat.log" 2>&1
+fi
+for half in tune check; do
+  if [ ! -f "$WORK/${half}_clutter/summary.json" ]; then
+    log "clutter forests against the default ones, $half frames"
+    "$BIN/hocp_bench" --dataset "$WORK/lmo_dev" --forests "$FORESTS" --frames "$half" --jobs "$JOBS" \
+        --methods "ihf,ihf:forests=$CLUTTER/bg,ihf+icp,ihf+icp:forests=$CLUTTER/bg,ihf+refine,ihf+refine:forests=$CLUTTER/bg" \
+        --out "$WORK/${half}_clutter" --overwrite > "$WORK/${half}_clutter.log" 2>&1
+  fi
+done
 
 # 5b. The paper's configuration forests (g = 1/2, the paper window, all seven rolls).
 PAPER_FORESTS=${HOCP_PAPER_FORESTS:-$WORK/forests_paper}

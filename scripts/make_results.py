@@ -271,12 +271,12 @@ def main():
         out += ["## pcl-ppf rotation clustering threshold (tune frames)", "", blocks["tune_ppf_rot"], ""]
 
     # Training on clutter (issue 15): chosen on the tune frames, reported on the check frames.
-    for name, half in (("tune_clutter", "tune"), ("check_clutter", "check")):
+    for name, half in (("tune_clutter_cat", "tune"), ("tune_clutter", "tune"), ("check_clutter", "check")):
         folder = os.path.join(work, name)
         if os.path.exists(os.path.join(folder, "records.jsonl")):
             blocks[name] = clutter_tables(folder, half)
             out += [f"## Training on clutter ({half} frames)", "", blocks[name], ""]
-    for name in ("occ", "bg"):
+    for name in ("bg", "occ_all", "bg_all"):
         cost = training_cost(os.path.join(work, "forests_clutter", name))
         if cost:
             blocks[f"training_cost_{name}"] = cost

@@ -115,6 +115,40 @@ TEST(ClutteredViews, HideTheShareAskedForAndAreSeeded)
   EXPECT_GE(with_clutter, n - 1) << "nearly every box holds clutter";
 }
 
+TEST(ClutteredViews, OtherObjectsOccludeHalfOfTheViews)
+{
+  const Mesh object = makeDemoObject();
+  const Intrinsics K = Intrinsics::linemod();
+  const MeshObjectRenderer renderer(object, K);
+  std::vector<Mesh> others{makeUVSphere(0.05f), makeCylinder(0.03f, 0.12f)};
+  others[0].name = "ball";
+  others[1].name = "can";
+  ClutterSpec spec;
+  spec.diameter = object.diameter();
+  spec.centre = object.bounds().center().cast<double>();
+  spec.floor_z = object.bounds().min().z();
+  spec.max_hidden = 0.6;
+  spec.occluder_meshes = &others;
+  ViewSphereOptions vo = quickTraining(false).views;
+  vo.centre = spec.centre;
+  const auto views = sampleViewSphere(vo);
+  int by_mesh = 0, by_box = 0, n = 0;
+  for (std::size_t v = 0; v < views.size(); v += 3, ++n) {
+    ClutteredView view;
+    ASSERT_TRUE(renderClutteredView(renderer, views[v].object_to_camera, K, spec, 500 + v, view));
+    if (view.occluder == "ball" || view.occluder == "can")
+      ++by_mesh;
+    else if (view.occluder == "box")
+      ++by_box;
+  }
+  std::printf("[ occluders ] %d of %d views by another object, %d by the box\n", by_mesh, n, by_box);
+  // Half of the views draw another object; a few of those fall back to the box when every
+  // placement hides too much.
+  EXPECT_GT(by_mesh, n / 4);
+  EXPECT_LT(by_mesh, 3 * n / 4);
+  EXPECT_GT(by_box, n / 4);
+}
+
 TEST(ClutterTraining, BackgroundPatchesGetALowForegroundProbability)
 {
   const Mesh object = makeDemoObject();
@@ -218,6 +252,31 @@ TEST(ClutterTraining, TheForestFileKeepsTheClutterOptionsAndProbabilities)
   for (std::size_t i = 0; i < a.foreground.data.size(); ++i)
     if (std::isfinite(a.foreground.data[i]))
       EXPECT_EQ(a.foreground.data[i], b.foreground.data[i]);
+}
+
+TEST(ClutterTraining, TheOccluderMeshesAreNamedInTheForestFile)
+{
+  IhfTrainingOptions o = IhfTrainingOptions::quick(0.8);
+  o.views.level = 0; // a handful of views: only the header is looked at
+  o.views.rolls_deg = {0};
+  o.occlusion = 0.5;
+  o.occluder_meshes = {makeUVSphere(0.05f)};
+  o.occluder_meshes[0].name = "ball";
+  const auto model = trainIhf(makeDemoObject(), o);
+  const std::string path = testing::TempDir() + "/occluders.ihf";
+  model->save(path);
+  const auto back = IhfModel::load(path);
+  ASSERT_EQ(back->options.occluder_meshes.size(), 1u);
+  EXPECT_EQ(back->options.occluder_meshes[0].name, "ball");
+  // A mesh without faces cannot occlude anything: refused by name before training.
+  o.occluder_meshes = {Mesh{}};
+  o.occluder_meshes[0].name = "empty";
+  hocp::test::expectErrorMentioning([&] { trainIhf(makeDemoObject(), o); }, {"occluder mesh 'empty'"});
+  // Occluders without cluttered views would never be drawn.
+  o.occlusion = 0;
+  o.background_patches = 0;
+  o.occluder_meshes = {makeUVSphere(0.05f)};
+  hocp::test::expectErrorMentioning([&] { o.validate(); }, {"occluder meshes"});
 }
 
 TEST(ClutterTraining, BadClutterOptionsAreRefusedByName)

@@ -59,6 +59,64 @@ bool addOccluder(const LabelImage& object_labels, const DepthImage& object_depth
   return true;
 }
 
+// One of the other objects in front of this one, turned at random, its centre projected
+// off the silhouette's centre by a random share of the silhouette's radius; moved outwards
+// until it hides at most about max_hidden.
+bool addMeshOccluder(const std::vector<Mesh>& meshes_in, const LabelImage& object_labels,
+                     const DepthImage& object_depth, const Intrinsics& K, double max_hidden, std::mt19937_64& rng,
+                     std::vector<Mesh>& meshes, std::vector<Pose>& poses)
+{
+  if (meshes_in.empty())
+    return false;
+  Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+  std::size_t n = 0;
+  float z_near = 1e9f;
+  for (int y = 0; y < object_labels.height; ++y)
+    for (int x = 0; x < object_labels.width; ++x)
+      if (object_labels(x, y) == kObject) {
+        mean += Eigen::Vector2d(x + K.pixel_center, y + K.pixel_center);
+        z_near = std::min(z_near, object_depth(x, y));
+        ++n;
+      }
+  if (n < 20)
+    return false;
+  mean /= double(n);
+  const double radius_px = std::sqrt(double(n) / M_PI);
+  const Mesh& mesh = meshes_in[rng() % meshes_in.size()];
+  if (mesh.triangles.empty())
+    return false;
+  std::uniform_real_distribution<double> unit(0, 1);
+  // A random rotation from three uniform numbers (Shoemake), so that it follows the seed.
+  const double u1 = unit(rng), u2 = 2 * M_PI * unit(rng), u3 = 2 * M_PI * unit(rng);
+  const Eigen::Quaterniond q(std::sqrt(u1) * std::cos(u3), std::sqrt(1 - u1) * std::sin(u2),
+                             std::sqrt(1 - u1) * std::cos(u2), std::sqrt(u1) * std::sin(u3));
+  const Eigen::Vector3d centre = mesh.bounds().center().cast<double>();
+  const double half_depth = 0.5 * double(mesh.diameter());
+  const double z = std::max(0.45 + half_depth, double(z_near) - half_depth -
+                                                   std::uniform_real_distribution<double>(0.01, 0.15)(rng));
+  const double angle = 2 * M_PI * unit(rng);
+  const Eigen::Vector2d dir(std::cos(angle), std::sin(angle));
+  DepthRenderer renderer(K);
+  std::size_t object_px = n;
+  for (double shift = unit(rng); shift < 3.0; shift += 0.25) {
+    const Eigen::Vector2d at = mean + shift * radius_px * dir;
+    Pose pose = Pose::Identity();
+    pose.linear() = q.normalized().toRotationMatrix();
+    pose.translation() = K.backproject(at.x() - K.pixel_center, at.y() - K.pixel_center, z) - pose.linear() * centre;
+    // How much of the silhouette it hides there.
+    const DepthImage d = renderer.render(mesh, pose);
+    std::size_t hidden = 0;
+    for (std::size_t i = 0; i < d.data.size(); ++i)
+      hidden += object_labels.data[i] == kObject && d.data[i] > 0 && d.data[i] < object_depth.data[i];
+    if (double(hidden) <= (max_hidden + 0.05) * double(object_px)) {
+      meshes.push_back(mesh);
+      poses.push_back(pose);
+      return true;
+    }
+  }
+  return false;
+}
+
 // A coarse box as the benchmark makes one: the silhouette's box, 10% wider per side,
 // shifted by up to 5% of its size.
 Box coarseBoxAbout(const Box& b, std::mt19937_64& rng, int width, int height)
@@ -110,7 +168,13 @@ bool renderClutteredView(const ObjectRenderer& object, const Pose& T, const Intr
     }
   }
   const double hide = std::uniform_real_distribution<double>(0, spec.max_hidden)(rng);
-  addOccluder(object_labels, object_depth, K, hide, rng, meshes, poses);
+  const bool other_object = spec.occluder_meshes && !spec.occluder_meshes->empty() && rng() % 2 == 0;
+  out.occluder.clear();
+  if (other_object &&
+      addMeshOccluder(*spec.occluder_meshes, object_labels, object_depth, K, spec.max_hidden, rng, meshes, poses))
+    out.occluder = meshes.back().name;
+  else if (addOccluder(object_labels, object_depth, K, hide, rng, meshes, poses))
+    out.occluder = "box";
 
   std::vector<RenderItem> items;
   for (std::size_t i = 0; i < meshes.size(); ++i)

@@ -121,6 +121,12 @@ json toJson(const IhfModel& m)
   if (o.clutteredViews()) {
     header["clutter"] = {{"occlusion", o.occlusion}, {"background_patches", o.background_patches},
                          {"scales", o.clutter_scales}};
+    if (!o.occluder_meshes.empty()) {
+      std::vector<std::string> names;
+      for (const Mesh& mesh : o.occluder_meshes)
+        names.push_back(mesh.name);
+      header["clutter"]["occluder_meshes"] = names;
+    }
     header["forest"]["class_split_probability"] = o.forest.class_split_probability;
   }
   return header;
@@ -237,6 +243,11 @@ bool fromJson(const json& j, IhfModel& m, const std::string& path)
     o.background_patches = field<int>(c, "background_patches", path);
     // Absent in the first clutter forests, which normalised the cluttered views at every scale.
     o.clutter_scales = c.contains("scales") ? field<std::vector<double>>(c, "scales", path) : o.scales;
+    if (c.contains("occluder_meshes"))
+      for (const std::string& name : field<std::vector<std::string>>(c, "occluder_meshes", path)) {
+        o.occluder_meshes.emplace_back();
+        o.occluder_meshes.back().name = name; // the geometry is not stored
+      }
   }
   o.seed = field<std::uint64_t>(j, "seed", path);
   try {

@@ -79,6 +79,8 @@ void IhfTrainingOptions::validate() const
       if (!(s >= 1.0) || !std::isfinite(s))
         throw Error("IHF training: clutter_scales must be >= 1 (got " + std::to_string(s) + ")");
   }
+  if (!occluder_meshes.empty() && !clutteredViews())
+    throw Error("IHF training: occluder meshes are only used by cluttered views: set occlusion or background_patches");
   if (background_patches < 0)
     throw Error("IHF training: background_patches must be >= 0");
   if (!(forest.class_split_probability >= 0 && forest.class_split_probability <= 1))
@@ -189,6 +191,9 @@ void trainFromViews(IhfModel& model, const IhfTrainingOptions& o, const IhfProgr
                   " degrees of the view cone's axis (widen the cone, the elevation range or the level)");
   }
 
+  for (const Mesh& m : o.occluder_meshes)
+    if (countValidTriangles(m) == 0)
+      throw Error("IHF training: occluder mesh '" + m.name + "' has no usable triangles");
   const std::unique_ptr<ObjectRenderer> renderer = model.renderer(o.camera);
 
   HoCPComputer computer;
@@ -206,6 +211,7 @@ void trainFromViews(IhfModel& model, const IhfTrainingOptions& o, const IhfProgr
   clutter.centre = model.info.centre;
   clutter.floor_z = double(model.fromCloud() ? model.cloud.bounds().min().z() : model.mesh.bounds().min().z());
   clutter.max_hidden = o.occlusion;
+  clutter.occluder_meshes = &o.occluder_meshes;
   std::size_t cluttered = 0;
   double hidden = 0;
   DepthImage depth;

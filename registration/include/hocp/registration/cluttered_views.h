@@ -8,6 +8,8 @@
 #include <hocp/render/rasterizer.h>
 
 #include <cstdint>
+#include <string>
+#include <vector>
 
 namespace hocp {
 
@@ -24,6 +26,7 @@ struct ClutteredView {
   LabelImage labels;  ///< kObject where the object is the nearest surface, kClutter elsewhere
   Box box;            ///< coarse box about the object's full silhouette, clipped to the image
   double hidden = 0;  ///< share of the silhouette the occluder covers
+  std::string occluder; ///< "box", the name of the occluder mesh used, or "" (none)
 };
 
 /** \brief What the object is and how much clutter it gets. */
@@ -32,6 +35,11 @@ struct ClutterSpec {
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();   ///< model frame
   double floor_z = 0;      ///< model-frame height the object stands on (the table's)
   double max_hidden = 0.7; ///< the occluder hides U(0, max_hidden) of the silhouette
+  /// Other objects (metres, not owned): when given, half of the views are occluded by one
+  /// of them, turned at random, in front of the object and shifted off its centre, instead
+  /// of by the box; how much it hides then follows from where it lands (at most about
+  /// max_hidden: a placement hiding more is moved outwards).
+  const std::vector<Mesh>* occluder_meshes = nullptr;
 };
 
 /** \brief Renders view `object_to_camera` of the object with seeded clutter. False when the

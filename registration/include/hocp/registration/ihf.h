@@ -48,6 +48,10 @@ struct IhfTrainingOptions {
   /// each >= 1). Default: s = 1 only, the scale a test crop is normalised at; the clean
   /// views keep every scale of `scales`.
   std::vector<double> clutter_scales{1.0};
+  /// Other objects (metres) that may occlude this one in the cluttered copies: half of
+  /// the copies put one of them in front instead of the box (ClutterSpec::occluder_meshes).
+  /// Only their names are stored in the forest file; a loaded model has them without faces.
+  std::vector<Mesh> occluder_meshes;
   /** \brief The views get a cluttered copy (occlusion or background patches asked for). */
   bool clutteredViews() const { return occlusion > 0 || background_patches > 0; }
 
