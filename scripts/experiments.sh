@@ -253,13 +253,16 @@ for obj in "${ALL_OBJECTS[@]}"; do
 done
 echo "$CLUTTER/occ_all/obj_000006.ihf 6 --occlusion 0.7 --clutter-scales $ALL_SCALES" >> "$jobs_file"
 echo "$CLUTTER/bg_all/obj_000006.ihf 6 --occlusion 0.7 --background-patches 50 --clutter-scales $ALL_SCALES" >> "$jobs_file"
+# The other seven LM-O objects as occluders of the cat.
+others=$(for o in "${ALL_OBJECTS[@]}"; do [ "$o" != 6 ] && printf "%s," "$DATA/lmo/models/obj_$(printf %06d "$o").ply"; done)
+echo "$CLUTTER/bgm/obj_000006.ihf 6 --occlusion 0.7 --background-patches 50 --occluder-meshes ${others%,}" >> "$jobs_file"
 log "the clutter forests"
 # shellcheck disable=SC2016
 xargs -P "$JOBS" -L 1 bash -c 'train_one "$@"' _ < "$jobs_file"
 if [ ! -f "$WORK/tune_clutter_cat/summary.json" ]; then
   log "clutter study arms on the cat, tune frames"
   "$BIN/hocp_bench" --dataset "$WORK/lmo_dev" --forests "$FORESTS" --frames tune --objects 6 --jobs "$JOBS" \
-      --methods "ihf,ihf:forests=$CLUTTER/occ_all,ihf:forests=$CLUTTER/bg_all,ihf:forests=$CLUTTER/bg,ihf:forests=$CLUTTER/bg:foreground_mask=0.5,ihf+refine,ihf+refine:forests=$CLUTTER/bg_all,ihf+refine:forests=$CLUTTER/bg" \
+      --methods "ihf,ihf:forests=$CLUTTER/occ_all,ihf:forests=$CLUTTER/bg_all,ihf:forests=$CLUTTER/bg,ihf:forests=$CLUTTER/bg:foreground_mask=0.5,ihf:forests=$CLUTTER/bgm,ihf+refine,ihf+refine:forests=$CLUTTER/bg_all,ihf+refine:forests=$CLUTTER/bg,ihf+refine:forests=$CLUTTER/bgm" \
       --out "$WORK/tune_clutter_cat" --overwrite > "$WORK/tune_clutter_cat.log" 2>&1
 fi
 for half in tune check; do

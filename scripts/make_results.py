@@ -276,7 +276,7 @@ def main():
         if os.path.exists(os.path.join(folder, "records.jsonl")):
             blocks[name] = clutter_tables(folder, half)
             out += [f"## Training on clutter ({half} frames)", "", blocks[name], ""]
-    for name in ("bg", "occ_all", "bg_all"):
+    for name in ("bg", "occ_all", "bg_all", "bgm"):
         cost = training_cost(os.path.join(work, "forests_clutter", name))
         if cost:
             blocks[f"training_cost_{name}"] = cost

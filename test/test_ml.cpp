@@ -170,6 +170,44 @@ TrainingSet twoClassSet(int per_class, std::uint32_t seed)
   return set;
 }
 
+// Object patches of twoClassSet() plus background patches of other shapes (bins 16..23
+// at another depth), flagged as background.
+TrainingSet withBackground(int per_class, int background, std::uint32_t seed)
+{
+  TrainingSet set = twoClassSet(per_class, seed);
+  set.foreground.assign(set.patches.size(), 1);
+  std::mt19937 rng(seed + 100);
+  for (int i = 0; i < background; ++i) {
+    const auto m = flatPatch(20, 3, 16, rng);
+    set.patches.add(m.data(), m.size(), 20);
+    set.offsets.emplace_back(0.f, 0.f, 0.f); // not read: background has no vote
+    set.rotations.push_back(Eigen::Quaternionf::Identity());
+    set.foreground.push_back(0);
+  }
+  return set;
+}
+
+// Trains the same forest on one thread and on three and checks that the files are equal.
+void expectSameForestForOneAndThreeThreads(const TrainingSet& set, const std::string& tag)
+{
+  ForestOptions o;
+  o.trees = 3;
+  o.min_leaf = 4;
+  o.threads = 1;
+  HoughForest a, b;
+  a.train(set, o);
+  o.threads = 3;
+  b.train(set, o);
+  const std::string dir = testing::TempDir();
+  saveForest(dir + "/" + tag + "_a.ihf", a, "{}");
+  saveForest(dir + "/" + tag + "_b.ihf", b, "{}");
+  auto slurp = [](const std::string& p) {
+    std::ifstream f(p, std::ios::binary);
+    return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  };
+  EXPECT_EQ(slurp(dir + "/" + tag + "_a.ihf"), slurp(dir + "/" + tag + "_b.ihf")) << tag;
+}
+
 } // namespace
 
 class PatchStoreGrid : public testing::TestWithParam<int> {};
@@ -245,23 +283,7 @@ TEST(HoughForest, TrainsSeparatingSplitsAndLeavesVoteForTheirClass)
 
 TEST(HoughForest, SameSeedSameForestWhateverTheThreadCount)
 {
-  const TrainingSet set = twoClassSet(80, 9);
-  ForestOptions o;
-  o.trees = 3;
-  o.min_leaf = 4;
-  o.threads = 1;
-  HoughForest a, b;
-  a.train(set, o);
-  o.threads = 3;
-  b.train(set, o);
-  const std::string dir = testing::TempDir();
-  saveForest(dir + "/a.ihf", a, "{}");
-  saveForest(dir + "/b.ihf", b, "{}");
-  auto slurp = [](const std::string& p) {
-    std::ifstream f(p, std::ios::binary);
-    return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-  };
-  EXPECT_EQ(slurp(dir + "/a.ihf"), slurp(dir + "/b.ihf"));
+  expectSameForestForOneAndThreeThreads(twoClassSet(80, 9), "clean");
 }
 
 TEST(ForestIo, RoundTripIsBitExactAndDamageIsRefused)
@@ -314,23 +336,6 @@ TEST(ForestIo, RoundTripIsBitExactAndDamageIsRefused)
   EXPECT_THROW(loadForest("/nonexistent/forest.ihf", back), hocp::Error);
 }
 
-// Object patches of twoClassSet() plus background patches of other shapes (bins 16..23
-// at another depth), flagged as background.
-TrainingSet withBackground(int per_class, int background, std::uint32_t seed)
-{
-  TrainingSet set = twoClassSet(per_class, seed);
-  set.foreground.assign(set.patches.size(), 1);
-  std::mt19937 rng(seed + 100);
-  for (int i = 0; i < background; ++i) {
-    const auto m = flatPatch(20, 3, 16, rng);
-    set.patches.add(m.data(), m.size(), 20);
-    set.offsets.emplace_back(0.f, 0.f, 0.f); // not read: background has no vote
-    set.rotations.push_back(Eigen::Quaternionf::Identity());
-    set.foreground.push_back(0);
-  }
-  return set;
-}
-
 TEST(HoughForest, BackgroundPatchesReachLeavesOfLowForegroundProbability)
 {
   const TrainingSet set = withBackground(60, 120, 21);
@@ -371,23 +376,7 @@ TEST(HoughForest, BackgroundPatchesReachLeavesOfLowForegroundProbability)
 
 TEST(HoughForest, WithBackgroundSameSeedSameForestWhateverTheThreadCount)
 {
-  const TrainingSet set = withBackground(50, 80, 5);
-  ForestOptions o;
-  o.trees = 3;
-  o.min_leaf = 4;
-  o.threads = 1;
-  HoughForest a, b;
-  a.train(set, o);
-  o.threads = 3;
-  b.train(set, o);
-  const std::string dir = testing::TempDir();
-  saveForest(dir + "/bg_a.ihf", a, "{}");
-  saveForest(dir + "/bg_b.ihf", b, "{}");
-  auto slurp = [](const std::string& p) {
-    std::ifstream f(p, std::ios::binary);
-    return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-  };
-  EXPECT_EQ(slurp(dir + "/bg_a.ihf"), slurp(dir + "/bg_b.ihf"));
+  expectSameForestForOneAndThreeThreads(withBackground(50, 80, 5), "background");
 }
 
 TEST(HoughForest, ForegroundFlagsOfAnotherLengthAreRefused)

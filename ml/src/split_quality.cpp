@@ -49,19 +49,55 @@ Eigen::Vector3d rotationLog(const Eigen::Quaternionf& mean, const Eigen::Quatern
   return d.vec() * (angle / s);
 }
 
+namespace {
+
+// What both split measures share: the samples in response order...
+std::vector<int> responseOrder(const std::vector<float>& responses, std::vector<float>& sorted)
+{
+  std::vector<int> order(responses.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::sort(order.begin(), order.end(), [&](int a, int b) { return responses[a] < responses[b]; });
+  sorted.resize(responses.size());
+  for (std::size_t k = 0; k < order.size(); ++k)
+    sorted[k] = responses[order[k]];
+  return order;
+}
+
+// ... and the scan over the thresholds: gain(left) scores the split that sends the first
+// `left` samples of that order left; both children need min_child samples.
+template <typename Gain>
+SplitScore bestOfThresholds(const std::vector<float>& sorted, const std::vector<float>& thresholds, int min_child,
+                            Gain gain)
+{
+  SplitScore best;
+  const int n = int(sorted.size());
+  for (float tau : thresholds) {
+    const int left = int(std::upper_bound(sorted.begin(), sorted.end(), tau) - sorted.begin());
+    if (left < min_child || n - left < min_child)
+      continue;
+    const double g = gain(left);
+    if (g > best.gain) {
+      best.gain = g;
+      best.threshold = tau;
+      best.left_count = left;
+    }
+  }
+  return best;
+}
+
+} // namespace
+
 SplitScore bestThreshold(const std::vector<float>& responses,
                          const std::vector<Eigen::Vector3d>& offsets,
                          const std::vector<Eigen::Vector3d>& rotation_logs,
                          const std::vector<float>& thresholds, int min_child,
                          double offset_reg, double rotation_reg)
 {
-  SplitScore best;
   const std::size_t n = responses.size();
   if (n == 0 || offsets.size() != n || rotation_logs.size() != n)
-    return best;
-  std::vector<int> order(n);
-  std::iota(order.begin(), order.end(), 0);
-  std::sort(order.begin(), order.end(), [&](int a, int b) { return responses[a] < responses[b]; });
+    return {};
+  std::vector<float> sorted;
+  const std::vector<int> order = responseOrder(responses, sorted);
   // Prefix moments in response order.
   std::vector<Moments3> po(n + 1), pr(n + 1);
   for (std::size_t k = 0; k < n; ++k) {
@@ -71,27 +107,14 @@ SplitScore bestThreshold(const std::vector<float>& responses,
     pr[k + 1].add(rotation_logs[order[k]]);
   }
   const double parent = po[n].logDetCovariance(offset_reg) + pr[n].logDetCovariance(rotation_reg);
-  std::vector<float> sorted(n);
-  for (std::size_t k = 0; k < n; ++k)
-    sorted[k] = responses[order[k]];
-  for (float tau : thresholds) {
-    const int left = int(std::upper_bound(sorted.begin(), sorted.end(), tau) - sorted.begin());
-    const int right = int(n) - left;
-    if (left < min_child || right < min_child)
-      continue;
+  return bestOfThresholds(sorted, thresholds, min_child, [&](int left) {
     const Moments3 ro = po[n] - po[left], rr = pr[n] - pr[left];
-    const double wl = double(left) / n, wr = double(right) / n;
+    const double wl = double(left) / n, wr = double(n - left) / n;
     const double children =
         wl * (po[left].logDetCovariance(offset_reg) + pr[left].logDetCovariance(rotation_reg)) +
         wr * (ro.logDetCovariance(offset_reg) + rr.logDetCovariance(rotation_reg));
-    const double gain = parent - children;
-    if (gain > best.gain) {
-      best.gain = gain;
-      best.threshold = tau;
-      best.left_count = left;
-    }
-  }
-  return best;
+    return parent - children;
+  });
 }
 
 namespace {
@@ -110,35 +133,20 @@ SplitScore bestClassThreshold(const std::vector<float>& responses,
                               const std::vector<std::uint8_t>& foreground,
                               const std::vector<float>& thresholds, int min_child)
 {
-  SplitScore best;
   const std::size_t n = responses.size();
   if (n == 0 || foreground.size() != n)
-    return best;
-  std::vector<int> order(n);
-  std::iota(order.begin(), order.end(), 0);
-  std::sort(order.begin(), order.end(), [&](int a, int b) { return responses[a] < responses[b]; });
-  std::vector<float> sorted(n);
+    return {};
+  std::vector<float> sorted;
+  const std::vector<int> order = responseOrder(responses, sorted);
   std::vector<double> fg_prefix(n + 1, 0.0); // object samples among the first k in response order
-  for (std::size_t k = 0; k < n; ++k) {
-    sorted[k] = responses[order[k]];
+  for (std::size_t k = 0; k < n; ++k)
     fg_prefix[k + 1] = fg_prefix[k] + (foreground[order[k]] ? 1 : 0);
-  }
   const double parent = binaryEntropy(fg_prefix[n], double(n));
-  for (float tau : thresholds) {
-    const int left = int(std::upper_bound(sorted.begin(), sorted.end(), tau) - sorted.begin());
-    const int right = int(n) - left;
-    if (left < min_child || right < min_child)
-      continue;
-    const double children = double(left) / n * binaryEntropy(fg_prefix[left], left) +
-                            double(right) / n * binaryEntropy(fg_prefix[n] - fg_prefix[left], right);
-    const double gain = parent - children;
-    if (gain > best.gain) {
-      best.gain = gain;
-      best.threshold = tau;
-      best.left_count = left;
-    }
-  }
-  return best;
+  return bestOfThresholds(sorted, thresholds, min_child, [&](int left) {
+    const double right = double(n - left);
+    return parent - (double(left) / n * binaryEntropy(fg_prefix[left], left) +
+                     right / n * binaryEntropy(fg_prefix[n] - fg_prefix[left], right));
+  });
 }
 
 } // namespace hocp::ml
