@@ -194,7 +194,7 @@ int main(int argc, char** argv)
                 out.c_str(), std::filesystem::file_size(out) / 1e6, stats.views, stats.patches, nodes, leaves,
                 votes, stats.seconds_views, stats.seconds_trees, total);
     if (o.clutteredViews())
-      std::printf("clutter: %zu cluttered views (occluders hid %.0f%% of the silhouette on average), "
+      std::printf("clutter: %zu cluttered views (clutter in front hid %.0f%% of the silhouette on average), "
                   "%zu background patches\n",
                   stats.cluttered_views, 100 * stats.mean_hidden, stats.background_patches);
   }

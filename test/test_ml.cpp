@@ -379,12 +379,14 @@ TEST(HoughForest, WithBackgroundSameSeedSameForestWhateverTheThreadCount)
   expectSameForestForOneAndThreeThreads(withBackground(50, 80, 5), "background");
 }
 
-TEST(HoughForest, ForegroundFlagsOfAnotherLengthAreRefused)
+TEST(HoughForest, ForegroundFlagsOfAnotherLengthOrNoObjectAreRefused)
 {
   TrainingSet set = withBackground(10, 10, 1);
   set.foreground.pop_back();
   HoughForest forest;
   hocp::test::expectErrorMentioning([&] { forest.train(set, ForestOptions{}); }, {"foreground flags"});
+  set.foreground.assign(set.patches.size(), 0);
+  hocp::test::expectErrorMentioning([&] { forest.train(set, ForestOptions{}); }, {"every patch is background"});
 }
 
 TEST(ForestIo, AForestWithBackgroundIsVersion2AndOneWithoutStaysVersion1)

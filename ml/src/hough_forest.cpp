@@ -140,7 +140,9 @@ private:
     std::uniform_real_distribution<float> unit(0.f, 1.f);
     SplitScore best;
     int best_sample = -1;
-    std::vector<float> resp(eval.size()), fg_resp(by_class ? 0 : fg.size()), taus(o_.thresholds);
+    // The object samples' responses, for the votes' gain of a node that also holds background.
+    const bool mixed_votes = !by_class && fg.size() < eval.size();
+    std::vector<float> resp(eval.size()), fg_resp(mixed_votes ? fg.size() : 0), taus(o_.thresholds);
     for (int k = 0; k < o_.templates; ++k) {
       const int t = samples[pick(rng_)];
       // Score the candidate template as a sample of the training store itself.
@@ -159,10 +161,9 @@ private:
         sc = bestClassThreshold(resp, is_fg, taus, min_child);
       }
       else {
-        for (std::size_t j = 0; j < fg.size(); ++j)
+        for (std::size_t j = 0; j < fg_resp.size(); ++j)
           fg_resp[j] = resp[fg[j]];
-        sc = bestThreshold(fg.size() == eval.size() ? resp : fg_resp, off, rot, taus, min_child,
-                           o_.offset_reg, o_.rotation_reg);
+        sc = bestThreshold(mixed_votes ? fg_resp : resp, off, rot, taus, min_child, o_.offset_reg, o_.rotation_reg);
       }
       if (sc.gain > best.gain) {
         best = sc;
@@ -218,6 +219,8 @@ void HoughForest::train(const TrainingSet& data, const ForestOptions& o,
     throw Error("HoughForest::train: offsets/rotations do not match the patches");
   if (!data.foreground.empty() && data.foreground.size() != n)
     throw Error("HoughForest::train: the foreground flags do not match the patches");
+  if (!data.foreground.empty() && std::find(data.foreground.begin(), data.foreground.end(), 1) == data.foreground.end())
+    throw Error("HoughForest::train: every patch is background: nothing to vote with");
   if (!(o.class_split_probability >= 0 && o.class_split_probability <= 1))
     throw Error("HoughForest::train: class_split_probability must be in [0, 1]");
   if (o.trees < 1 || o.max_depth < 1 || o.min_leaf < 1 || o.templates < 1 || o.thresholds < 1 ||

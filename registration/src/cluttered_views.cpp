@@ -139,6 +139,12 @@ bool renderClutteredView(const ObjectRenderer& object, const Pose& T, const Intr
   DepthImage object_depth;
   LabelImage object_labels;
   object.render(T, object_depth, &object_labels);
+  // The object's renderer has a camera of its own: it must be K's, pixel for pixel.
+  if (object_depth.width != K.width || object_depth.height != K.height || object_labels.width != K.width ||
+      object_labels.height != K.height)
+    throw Error("renderClutteredView: the object's renderer draws " + std::to_string(object_depth.width) + "x" +
+                std::to_string(object_depth.height) + " images but the camera is " + std::to_string(K.width) +
+                "x" + std::to_string(K.height));
   const Box silhouette = labelBox(object_labels, kObject);
   if (silhouette.empty())
     return false;

@@ -252,8 +252,9 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
   const IhfModel& m = *model_;
   const IhfOptions& o = options_;
   try {
-    if (o.iterations < 0 || o.stride < 1 || !(o.psi1 > 0) || !(o.psi2 >= o.psi1))
-      throw Error("invalid IHF options (iterations >= 0, stride >= 1, 0 < psi1 <= psi2)");
+    if (o.iterations < 0 || o.stride < 1 || !(o.psi1 > 0) || !(o.psi2 >= o.psi1) ||
+        !(o.foreground_mask >= 0 && o.foreground_mask <= 1))
+      throw Error("invalid IHF options (iterations >= 0, stride >= 1, 0 < psi1 <= psi2, 0 <= foreground_mask <= 1)");
     // Depth sanity: the model is in metres; depth in the wrong unit is 1000x off either
     // way (millimetres given as metres, or metres stored where millimetres were expected).
     std::vector<float> z;

@@ -33,8 +33,9 @@ struct ForestOptions {
   int threads = 0;                ///< 0 = all cores; the forest is the same for any count
   /// With background patches: the chance that a node holding both classes is split by the
   /// class entropy rather than by the votes' information gain (Gall and Lempitsky draw
-  /// one or the other per node: 0.5). A node with under 5% of either class is always split
-  /// by the class entropy (nearly all background) or by the votes (nearly all object).
+  /// one or the other per node: 0.5). A node whose scored samples (max_split_samples of
+  /// them at most) hold under 5% of either class is always split by the class entropy
+  /// (nearly all background) or by the votes (nearly all object).
   double class_split_probability = 0.5;
 };
 

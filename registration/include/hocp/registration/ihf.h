@@ -36,7 +36,8 @@ struct IhfTrainingOptions {
   double view_cone_deg = 180; ///< half-angle of the view cone (degrees), see view_cone_axis
   /// Clutter (issue 15, off by default: the paper trains on the object alone). With
   /// occlusion > 0 or background_patches > 0 every view is rendered a second time on a
-  /// table (model +z up), beside solids, behind an occluder hiding U(0, occlusion) of the
+  /// table (model +z up; none when the camera is below it), beside solids, behind an
+  /// occluder hiding U(0, occlusion) of the
   /// silhouette, through the Kinect sensor model; that copy is cropped by a coarse box about
   /// the full silhouette and normalised as a test crop is (depth gate on, clutter in the
   /// cube) at each of clutter_scales. Its object patches keep their labels; up to
@@ -109,7 +110,7 @@ struct IhfTrainingStats {
   ///@}
   std::size_t cluttered_views = 0;    ///< cluttered copies that showed the object
   std::size_t background_patches = 0; ///< of the patches, those labelled background
-  double mean_hidden = 0;             ///< mean share of the silhouette the occluders hid
+  double mean_hidden = 0;             ///< mean share of the silhouette hidden by clutter in front
   ///@{
   double seconds_views = 0, seconds_trees = 0; ///< wall clock of the two stages
   ///@}
@@ -236,7 +237,8 @@ struct IhfResult {
   Image<std::uint8_t> kept;             ///< box-sized mask of the pixels left at the end
   /// Box-sized: at iteration 0, the mean over the trees of the foreground probability of
   /// the patches centred in the pixel's stride x stride cell (IhfOptions::stride); NaN in
-  /// cells without a patch. All 1 for a forest trained without background patches.
+  /// cells without a patch. A forest trained without background patches gives 1 wherever
+  /// a patch is.
   Image<float> foreground;
   double seconds = 0;                   ///< wall clock of estimate()
 };
