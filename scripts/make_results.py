@@ -276,6 +276,12 @@ def main():
         if os.path.exists(os.path.join(folder, "records.jsonl")):
             blocks[name] = clutter_tables(folder, half)
             out += [f"## Training on clutter ({half} frames)", "", blocks[name], ""]
+            # Against the headline's fair PPF baseline on the same check targets.
+            if half == "check" and os.path.exists(os.path.join(check, "records.jsonl")):
+                versus = against_other_run(folder, check, "pcl-ppf+icp", half)
+                if versus:
+                    blocks["check_clutter_vs_ppf"] = versus
+                    out += ["## Training on clutter against pcl-ppf+icp (check frames)", "", versus, ""]
     for name in ("bg", "occ_all", "bg_all", "bgm"):
         cost = training_cost(os.path.join(work, "forests_clutter", name))
         if cost:
@@ -422,6 +428,37 @@ def object_table(folder, half, methods=None):
             cells.append(f"{fmt(sum(br.correct(r, 0.10) for r in t) / len(t))} ({sum(map(translation_failure, t))} of {len(t)})"
                          if t else "-")
         lines.append(f"| {m} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def against_other_run(folder, other, other_method, half):
+    """Each method of `folder` paired with `other_method` of another run on the same targets
+    (matched by scene, image, object and instance; the times are not compared, the runs
+    being apart): recall per visibility bin of both, and right / wrong counts."""
+    _, mine = br.load(folder)
+    _, theirs = br.load(other)
+    key = lambda r: (r["scene_id"], r["im_id"], r["obj_id"], r["instance"])  # noqa: E731
+    base = {key(r): r for r in br.frames(theirs.get(other_method, []), half)}
+    if not base:
+        return None
+    lines = [f"| method | targets | recall_0.10 | visib <0.5 | 0.5-0.8 | >=0.8 | {other_method} (other run): "
+             "recall_0.10 | <0.5 | 0.5-0.8 | >=0.8 | right / wrong against it |", "|" + "---|" * 11]
+    for m, v in mine.items():
+        recs = [r for r in br.frames(v, half) if key(r) in base]
+        if not recs:
+            continue
+        ref = [base[key(r)] for r in recs]
+        cells = [m, str(len(recs))]
+        for group in (recs, ref):
+            cells.append(fmt(sum(br.correct(r, 0.10) for r in group) / len(group)))
+            for b in br.VISIBILITY_BINS:
+                g = [r for r in group if br.visibility_bin(r["visib_fract"]) == b]
+                cells.append(fmt(sum(br.correct(r, 0.10) for r in g) / len(g)) if g else "-")
+        wins = sum(br.correct(a, 0.10) and not br.correct(b, 0.10) for a, b in zip(recs, ref))
+        losses = sum(not br.correct(a, 0.10) and br.correct(b, 0.10) for a, b in zip(recs, ref))
+        p = br.sign_test(wins, losses)
+        cells.append(f"{wins} / {losses} (p {'< 0.001' if p < 0.001 else f'{p:.3f}' if p < 0.01 else f'{p:.2f}'})")
+        lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 
