@@ -269,7 +269,7 @@ for half in tune check; do
   if [ ! -f "$WORK/${half}_clutter/summary.json" ]; then
     log "clutter forests against the default ones, $half frames"
     "$BIN/hocp_bench" --dataset "$WORK/lmo_dev" --forests "$FORESTS" --frames "$half" --jobs "$JOBS" \
-        --methods "ihf,ihf:forests=$CLUTTER/bg,ihf+icp,ihf+icp:forests=$CLUTTER/bg,ihf+refine,ihf+refine:forests=$CLUTTER/bg" \
+        --methods "ihf,ihf:forests=$CLUTTER/bg,ihf:forests=$CLUTTER/bg:foreground_mask=0.5,ihf+icp,ihf+icp:forests=$CLUTTER/bg,ihf+refine,ihf+refine:forests=$CLUTTER/bg,ihf+refine:forests=$CLUTTER/bg:foreground_mask=0.5" \
         --out "$WORK/${half}_clutter" --overwrite > "$WORK/${half}_clutter.log" 2>&1
   fi
 done
