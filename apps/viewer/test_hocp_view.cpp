@@ -387,7 +387,7 @@ TEST(HocpView, BadInputIsRefusedWithAReasonAndNoOutput)
       {forest + " --forest " + quoted(file("foreign.ihf")), 1, {named("foreign.ihf"), "not a HoCP forest file"}},
       {forest + " --forest " + quoted(file("truncated.ihf")), 1, {named("truncated.ihf"), "truncated"}},
       {forest + " --forest " + quoted(file("flipped.ihf")), 1, {named("flipped.ihf"), "checksum mismatch"}},
-      {forest + " --forest " + quoted(file("future.ihf")), 1, {named("future.ihf"), "format version 2 is newer"}},
+      {forest + " --forest " + quoted(file("future.ihf")), 1, {named("future.ihf"), "format version 99 is newer"}},
   };
   for (const Case& c : cases) {
     const Outcome r = view(c.args);

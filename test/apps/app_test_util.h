@@ -63,7 +63,7 @@ inline void writeDamagedForests(const std::filesystem::path& dir, const std::str
   flipped[flipped.size() / 2] = char(flipped[flipped.size() / 2] ^ 0x01);
   write("flipped.ihf", flipped);
   std::string future = forest;
-  future[8] = 2; // the uint32 format version after the 8-byte magic, little-endian
+  future[8] = 99; // the uint32 format version after the 8-byte magic, little-endian: far in the future
   write("future.ihf", future);
 }
 

@@ -471,7 +471,7 @@ TEST(Compare, BadInputsGiveClearErrors)
           {with(png, {{"--forest", data("flipped.ihf")}, {"--methods", "ihf"}}),
            {data("flipped.ihf") + "'", "checksum mismatch"}},
           {with(png, {{"--forest", data("future.ihf")}, {"--methods", "ihf"}}),
-           {data("future.ihf") + "'", "format version 2 is newer"}},
+           {data("future.ihf") + "'", "format version 99 is newer"}},
           {with(png, {{"--methods", "ihf"}}), {"ihf needs --forest"}},
           {with(png, {{"--methods", "no-such-method"}}), {"no-such-method"}},
           // Ground truths: not a rotation, millimetres given as metres and the reverse.
@@ -602,7 +602,7 @@ TEST(Register, BadInputsGiveClearErrors)
           {with(ok, {{"--forest", data("foreign.ihf")}}), {data("foreign.ihf") + "'", "not a HoCP forest file"}},
           {with(ok, {{"--forest", data("truncated.ihf")}}), {data("truncated.ihf") + "'", "truncated"}},
           {with(ok, {{"--forest", data("flipped.ihf")}}), {data("flipped.ihf") + "'", "checksum mismatch"}},
-          {with(ok, {{"--forest", data("future.ihf")}}), {data("future.ihf") + "'", "format version 2 is newer"}},
+          {with(ok, {{"--forest", data("future.ihf")}}), {data("future.ihf") + "'", "format version 99 is newer"}},
       },
       overlay);
 }
@@ -678,7 +678,7 @@ TEST(Recover, BadInputsGiveClearErrors)
           {with(png, {{"--forest", data("foreign.ihf")}}), {data("foreign.ihf") + "'", "not a HoCP forest file"}},
           {with(png, {{"--forest", data("truncated.ihf")}}), {data("truncated.ihf") + "'", "truncated"}},
           {with(png, {{"--forest", data("flipped.ihf")}}), {data("flipped.ihf") + "'", "checksum mismatch"}},
-          {with(png, {{"--forest", data("future.ihf")}}), {data("future.ihf") + "'", "format version 2 is newer"}},
+          {with(png, {{"--forest", data("future.ihf")}}), {data("future.ihf") + "'", "format version 99 is newer"}},
           // The report's file.
           {with(png, {{"--out", out.string()}}), {"--out '" + out.string() + "' is a folder"}},
           {with(png, {{"--out", (out / "no/such/report.md").string()}}), {"no folder"}},
