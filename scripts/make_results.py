@@ -540,19 +540,22 @@ def training_cost(forests):
         log = open(f + ".log", errors="replace").read()
         wall = re.search(r"Elapsed \(wall clock\) time \(h:mm:ss or m:ss\): ([0-9:.]+)", log)
         rss = re.search(r"Maximum resident set size \(kbytes\): (\d+)", log)
+        user = re.search(r"User time \(seconds\): ([0-9.]+)", log)
+        system = re.search(r"System time \(seconds\): ([0-9.]+)", log)
+        cpu = float(user.group(1)) + float(system.group(1)) if user and system else None
         sec = None
         if wall:
             sec = 0.0
             for part in wall.group(1).split(":"):
                 sec = 60 * sec + float(part)
-        cells[o] = (fmt(sec / 60, 1) if sec is not None else "-", fmt(int(rss.group(1)) / 1e6, 1) if rss else "-",
-                    fmt(os.path.getsize(f) / 1e6, 1))
+        cells[o] = (fmt(sec / 60, 1) if sec is not None else "-", fmt(cpu / 60, 1) if cpu is not None else "-",
+                    fmt(int(rss.group(1)) / 1e6, 1) if rss else "-", fmt(os.path.getsize(f) / 1e6, 1))
     if not cells:
         return None
     objs = sorted(cells)
     lines = ["| object | " + " | ".join(f"{o} {OBJECT_NAMES[o]}" for o in objs) + " |",
              "|" + "---|" * (len(objs) + 1)]
-    for k, name in enumerate(["time (min)", "peak (GB)", "file (MB)"]):
+    for k, name in enumerate(["wall time (min)", "CPU time (min, user + system)", "peak (GB)", "file (MB)"]):
         lines.append(f"| {name} | " + " | ".join(cells[o][k] for o in objs) + " |")
     return "\n".join(lines)
 
