@@ -53,7 +53,10 @@ run_asan() { # all|core
     configure "$dir" -DHOCP_SANITIZE=ON -DHOCP_BUILD_APPS=OFF -DHOCP_BUILD_EXAMPLES=OFF
     echo "[sanitize] ASan + UBSan: building the core tests in $dir"
     cmake --build "$dir" --parallel "$jobs" --target "${CORE_TESTS[@]}"
-    (cd "$dir" && ctest --output-on-failure --timeout 1800 -j "$jobs" -E doxygen_check "${@:2}")
+    # Only the tests built above: a test added to CMake but not to CORE_TESTS (such as the
+    # clutter training's, minutes of training under ASan; asan-all runs it) is not "Not Run".
+    local only; only=$(IFS='|'; echo "${CORE_TESTS[*]}")
+    (cd "$dir" && ctest --output-on-failure --timeout 1800 -j "$jobs" -E doxygen_check -R "^(${only})\$" "${@:2}")
   fi
 }
 
