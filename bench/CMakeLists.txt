@@ -10,3 +10,6 @@ target_link_libraries(bench_refine PRIVATE HoCP::refine pcl_registration benchma
 target_compile_definitions(bench_refine PRIVATE HOCP_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data")
 add_executable(bench_registration bench_registration.cpp)
 target_link_libraries(bench_registration PRIVATE HoCP::registration benchmark::benchmark hocp_build_flags)
+# The forest pass (features, packing, trees, mean shift); HOCP_BENCH_FOREST=file.ihf for a real forest.
+add_executable(bench_forest bench_forest.cpp)
+target_link_libraries(bench_forest PRIVATE HoCP::registration benchmark::benchmark hocp_build_flags)

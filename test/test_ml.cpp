@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include <map>
 #include <random>
 
 using namespace hocp::ml;
@@ -254,6 +255,221 @@ TEST_P(PatchStoreGrid, DepthCheckDropsMembersTheTemplateDoesNotExplain)
   const auto other = flatPatch(20, 0, 40, rng);
   const int oid = store.add(other.data(), other.size(), 20);
   EXPECT_GT(store.distance(tid, store, oid, 2.f), 20.f);
+}
+
+namespace {
+// A patch with one or two surfaces per column (two leave holes in the slab masks), some
+// columns empty, bins drawn from a few per depth band as HoCP's log-polar bins would be.
+std::vector<MemberRef> layeredPatch(int window, int dims, std::mt19937& rng)
+{
+  std::vector<MemberRef> m;
+  std::uniform_int_distribution<int> depth(-window / 2, window / 2), len(1, 6), coin(0, 3), jitter(0, 2);
+  const int half = window / 2;
+  for (int b = -half; b <= half; ++b)
+    for (int a = -half; a <= half; ++a) {
+      if (coin(rng) == 0)
+        continue; // an empty column
+      const int layers = coin(rng) == 0 ? 2 : 1;
+      for (int l = 0; l < layers; ++l) {
+        const int z0 = depth(rng), n = len(rng);
+        for (int k = 0; k < n; ++k) {
+          const int z = z0 + k;
+          const int bin = ((std::abs(a) + std::abs(b)) / 4 * 7 + (z + window) / 3 + jitter(rng)) % dims;
+          m.push_back({std::int16_t(a), std::int16_t(b), std::int16_t(z), std::uint16_t(bin)});
+        }
+      }
+    }
+  return m;
+}
+
+// F(S, T) member by member, as the PatchStore file comment defines it.
+float referenceDistance(const std::vector<MemberRef>& s, int ws, const std::vector<MemberRef>& t, int wt, int dims,
+                        int G, float eps)
+{
+  const auto cellOf = [G](const MemberRef& m, int w) {
+    const int half = w / 2;
+    const int ca = std::clamp((m.a + half) * G / (w + 1), 0, G - 1);
+    const int cb = std::clamp((m.b + half) * G / (w + 1), 0, G - 1);
+    return cb * G + ca;
+  };
+  const auto slabOf = [](int z, int w) {
+    return std::clamp(int(std::floor((double(z) / w + 0.5) * PatchStore::kSlabs)), 0, PatchStore::kSlabs - 1);
+  };
+  std::vector<std::vector<int>> t_slabs(std::size_t(G) * G);
+  std::vector<std::int64_t> diff(dims, 0);
+  for (const auto& m : t) {
+    t_slabs[cellOf(m, wt)].push_back(slabOf(m.z, wt));
+    --diff[m.bin];
+  }
+  const int k = int(std::ceil(eps * PatchStore::kSlabs / float(wt) - 1e-6f));
+  for (const auto& m : s) {
+    const int slab = slabOf(m.z, ws);
+    bool kept = false;
+    for (int ts : t_slabs[cellOf(m, ws)])
+      kept = kept || std::abs(ts - slab) <= k;
+    if (kept)
+      ++diff[m.bin];
+  }
+  std::int64_t sum = 0;
+  for (auto v : diff)
+    sum += v * v;
+  return float(std::sqrt(double(sum)));
+}
+} // namespace
+
+TEST_P(PatchStoreGrid, DistanceIsTheMemberByMemberDefinitionAndTheSplitTestAgreesWithIt)
+{
+  const int dims = 96, G = GetParam();
+  std::mt19937 rng(5);
+  PatchStore store(dims, G);
+  struct Patch {
+    std::vector<MemberRef> members;
+    int window, id;
+  };
+  std::vector<Patch> patches;
+  // Windows below and above 32 cells: a slab is then more or less than one cell deep.
+  for (int window : {9, 20, 31, 47, 64}) {
+    Patch p{layeredPatch(window, dims, rng), window, -1};
+    p.id = store.add(p.members.data(), p.members.size(), window);
+    patches.push_back(std::move(p));
+  }
+  // Part of a patch: T has at least as much in every bin and explains every member, so the
+  // lower bound of the split test is the distance itself (the test must then answer true).
+  {
+    const Patch& whole = patches[1];
+    Patch part{std::vector<MemberRef>(whole.members.begin(), whole.members.begin() + long(whole.members.size() / 2)),
+               whole.window, -1};
+    part.id = store.add(part.members.data(), part.members.size(), part.window);
+    std::vector<std::uint32_t> g(std::size_t(G) * G);
+    store.grownSlabs(whole.id, 0.f, g.data());
+    const float f = store.distance(part.id, store.histogram(whole.id), g.data());
+    EXPECT_GT(f, 0.f);
+    EXPECT_TRUE(store.distanceAtMost(part.id, store.histogram(whole.id), g.data(), f));
+    patches.push_back(std::move(part));
+  }
+  std::vector<std::uint32_t> grown(std::size_t(G) * G);
+  std::size_t agreed = 0, far = 0;
+  for (float eps : {0.5f, 2.f, 5.f})
+    for (const Patch& t : patches) {
+      store.grownSlabs(t.id, eps, grown.data());
+      for (const Patch& s : patches) {
+        const float ref = referenceDistance(s.members, s.window, t.members, t.window, dims, G, eps);
+        ASSERT_EQ(store.distance(s.id, store, t.id, eps), ref) << "windows " << s.window << ", " << t.window;
+        ASSERT_EQ(store.distance(s.id, store.histogram(t.id), grown.data()), ref);
+        // The split test at, just below and just above the distance, and far either way.
+        for (float tau : {ref, std::nextafter(ref, 0.f), std::nextafter(ref, 1e30f), ref * 0.5f, ref * 2.f + 1.f}) {
+          ASSERT_EQ(store.distanceAtMost(s.id, store.histogram(t.id), grown.data(), tau), ref <= tau)
+              << "tau " << tau << ", distance " << ref;
+          ++agreed;
+        }
+        far += ref > 0;
+      }
+    }
+  EXPECT_EQ(agreed, 3u * 36u * 5u);
+  EXPECT_GT(far, 50u); // the patches differ: the test compares more than zeros
+}
+
+namespace {
+// The (slab, bin) -> count multiset of every cell of a patch: what distance() reads of it,
+// whatever the order of a slab's entries.
+std::vector<std::map<std::pair<int, int>, int>> cellContents(const PatchStore& store, int id)
+{
+  std::vector<std::map<std::pair<int, int>, int>> out(std::size_t(store.grid()) * store.grid());
+  const PatchStore::Cell* cells = store.cells(id);
+  for (std::size_t c = 0; c < out.size(); ++c)
+    for (std::uint32_t e = cells[c].begin; e < cells[c].begin + cells[c].count; ++e)
+      out[c][{store.entries()[e].slab, store.entries()[e].bin}] += store.entries()[e].count;
+  return out;
+}
+} // namespace
+
+TEST_P(PatchStoreGrid, ColumnsPackedByLayoutEqualTheSamePatchMemberByMember)
+{
+  const int dims = 120, G = GetParam();
+  std::mt19937 rng(9);
+  for (int window : {9, 27, 47}) {
+    // A bin table: a bin per (a, b, z), smooth in place as HoCP's log-polar bins are.
+    const int half = window / 2, half_z = window + 5, side = 2 * half + 1, Z = 2 * half_z + 1;
+    std::vector<std::uint16_t> table(std::size_t(side) * side * Z);
+    for (int b = -half; b <= half; ++b)
+      for (int a = -half; a <= half; ++a)
+        for (int z = -half_z; z <= half_z; ++z)
+          table[(std::size_t(b + half) * side + std::size_t(a + half)) * Z + std::size_t(z + half_z)] =
+              std::uint16_t(((std::abs(a) + std::abs(b)) / 3 * 11 + (z + half_z) / 4) % dims);
+    const auto column = [&](int a, int b) {
+      return &table[(std::size_t(b + half) * side + std::size_t(a + half)) * Z + std::size_t(half_z)];
+    };
+    const PatchLayout layout(G, window, half, half_z, column);
+    // Usable while a cell holds at most 64 columns (8 x 8); grid 4 at window 47 does not.
+    const bool fits = (window + G) / G <= 8;
+    ASSERT_EQ(layout.usable(), fits) << "window " << window;
+    if (!fits)
+      continue;
+    std::uniform_int_distribution<int> depth(-half_z, half_z - 8), len(0, 8), coin(0, 4);
+    PatchStore by_columns(dims, G), by_members(dims, G);
+    for (int patch = 0; patch < 4; ++patch) {
+      std::vector<ColumnSpan> spans;
+      std::vector<ColumnRun> runs;
+      for (int b = -half; b <= half; ++b)
+        for (int a = -half; a <= half; ++a)
+          // No, one or two surfaces: the second behind the first (HoCP's runs of a column
+          // never overlap; each member is a lattice point).
+          for (int layer = coin(rng) == 0 ? 0 : coin(rng) == 0 ? 2 : 1, z = depth(rng) - 9; layer > 0; --layer) {
+            const int z0 = std::max(z + 1, depth(rng)), n = std::min(len(rng), half_z - z0 + 1);
+            if (z0 > half_z || n <= 0)
+              break;
+            const ColumnSpan s{std::int16_t(a), std::int16_t(b), std::int16_t(z0), std::uint16_t(n)};
+            spans.push_back(s);
+            runs.push_back({s.a, s.b, s.z0, s.len, column(a, b) + s.z0});
+            z = z0 + n;
+          }
+      const int x = by_columns.addColumns(layout, spans.data(), spans.size());
+      const int y = by_members.addRuns(runs.data(), runs.size(), window);
+      ASSERT_EQ(by_columns.memberCount(x), by_members.memberCount(y));
+      EXPECT_GT(by_columns.memberCount(x), 100u);
+      for (int k = 0; k < dims; ++k)
+        ASSERT_EQ(by_columns.histogram(x)[k], by_members.histogram(y)[k]) << "bin " << k;
+      for (int c = 0; c < G * G; ++c)
+        ASSERT_EQ(by_columns.cells(x)[c].slabs, by_members.cells(y)[c].slabs) << "cell " << c;
+      EXPECT_EQ(cellContents(by_columns, x), cellContents(by_members, y)) << "window " << window;
+    }
+    // A column outside the layout is refused, naming it; the store is unchanged.
+    const std::size_t before = by_columns.size();
+    const ColumnSpan outside{std::int16_t(half + 1), 0, 0, 1};
+    try {
+      by_columns.addColumns(layout, &outside, 1);
+      ADD_FAILURE() << "a column outside the layout was accepted";
+    }
+    catch (const hocp::Error& e) {
+      EXPECT_NE(std::string(e.what()).find("outside the layout"), std::string::npos) << e.what();
+    }
+    const ColumnSpan too_deep{0, 0, std::int16_t(half_z - 2), 5};
+    EXPECT_THROW(by_columns.addColumns(layout, &too_deep, 1), hocp::Error);
+    EXPECT_EQ(by_columns.size(), before);
+    // After a refusal the next patch still packs right (no marks were left behind).
+    const ColumnSpan one{0, 0, 0, 3};
+    const int z = by_columns.addColumns(layout, &one, 1);
+    EXPECT_EQ(by_columns.memberCount(z), 3u);
+  }
+}
+
+TEST(PatchLayout, AGridTooCoarseForTheWindowIsUnusableAndRefused)
+{
+  std::vector<std::uint16_t> bins(64, 0);
+  // Grid 1 puts all 11 x 11 columns of a window of 11 in one cell: over 64.
+  const PatchLayout coarse(1, 11, 5, 0, [&](int, int) { return bins.data(); });
+  EXPECT_FALSE(coarse.usable());
+  PatchStore store(8, 1);
+  const ColumnSpan one{0, 0, 0, 1};
+  EXPECT_THROW(store.addColumns(coarse, &one, 1), hocp::Error);
+  // A layout for another grid is refused too.
+  const PatchLayout fine(4, 11, 5, 0, [&](int, int) { return bins.data(); });
+  EXPECT_TRUE(fine.usable());
+  EXPECT_THROW(store.addColumns(fine, &one, 1), hocp::Error);
+  // A bin beyond the store's d is refused.
+  std::vector<std::uint16_t> big(64, 9);
+  const PatchLayout wide(1, 3, 1, 0, [&](int, int) { return big.data(); });
+  EXPECT_THROW(store.addColumns(wide, &one, 1), hocp::Error);
 }
 
 TEST(HoughForest, TrainsSeparatingSplitsAndLeavesVoteForTheirClass)

@@ -49,9 +49,11 @@ public:
       std::vector<int> left, right;
       if (int(job.samples.size()) > o_.min_leaf && job.depth < o_.max_depth &&
           countForeground(job.samples) > 0 && findSplit(job.samples, tmpl, threshold)) {
+        std::vector<std::uint32_t> grown(std::size_t(templates_.grid()) * templates_.grid());
+        templates_.grownSlabs(tmpl, o_.depth_eps_cells, grown.data());
+        const std::uint16_t* ht = templates_.histogram(tmpl);
         for (int s : job.samples)
-          (data_.patches.distance(s, templates_, tmpl, o_.depth_eps_cells) <= threshold ? left : right)
-              .push_back(s);
+          (data_.patches.distanceAtMost(s, ht, grown.data(), threshold) ? left : right).push_back(s);
       }
       if (left.empty() || right.empty()) {
         makeLeaf(tree, job.node, job.samples);
@@ -143,12 +145,15 @@ private:
     // The object samples' responses, for the votes' gain of a node that also holds background.
     const bool mixed_votes = !by_class && fg.size() < eval.size();
     std::vector<float> resp(eval.size()), fg_resp(mixed_votes ? fg.size() : 0), taus(o_.thresholds);
+    std::vector<std::uint32_t> grown(std::size_t(data_.patches.grid()) * data_.patches.grid());
     for (int k = 0; k < o_.templates; ++k) {
       const int t = samples[pick(rng_)];
       // Score the candidate template as a sample of the training store itself.
+      data_.patches.grownSlabs(t, o_.depth_eps_cells, grown.data());
+      const std::uint16_t* ht = data_.patches.histogram(t);
       float lo = 1e30f, hi = -1e30f;
       for (std::size_t i = 0; i < eval.size(); ++i) {
-        resp[i] = data_.patches.distance(eval[i], data_.patches, t, o_.depth_eps_cells);
+        resp[i] = data_.patches.distance(eval[i], ht, grown.data());
         lo = std::min(lo, resp[i]);
         hi = std::max(hi, resp[i]);
       }
@@ -281,6 +286,21 @@ void HoughForest::train(const TrainingSet& data, const ForestOptions& o,
         node.template_id += base;
   }
   eps_ = o.depth_eps_cells;
+  growTemplates();
+}
+
+void HoughForest::setDepthEps(float eps)
+{
+  eps_ = eps;
+  growTemplates();
+}
+
+void HoughForest::growTemplates()
+{
+  const std::size_t cells = std::size_t(templates_.grid()) * templates_.grid();
+  grown_.resize(templates_.size() * cells);
+  for (std::size_t t = 0; t < templates_.size(); ++t)
+    templates_.grownSlabs(int(t), eps_, &grown_[t * cells]);
 }
 
 float HoughForest::foregroundProbability(const std::vector<const Leaf*>& leaves)
@@ -314,11 +334,17 @@ void HoughForest::leaves(const PatchStore& query, int id, std::vector<const Leaf
   if (id < 0 || std::size_t(id) >= query.size())
     throw Error("HoughForest::leaves: patch " + std::to_string(id) + " is not in the query store (" +
                 std::to_string(query.size()) + " patches)");
+  // The grown masks are missing only while a loader is between setting templates and eps.
+  const std::size_t cells = std::size_t(templates_.grid()) * templates_.grid();
+  const bool grown = grown_.size() == templates_.size() * cells;
   for (const Tree& tree : trees_) {
     int node = 0;
     while (tree.nodes[node].leaf < 0) {
       const TreeNode& n = tree.nodes[node];
-      node = query.distance(id, templates_, n.template_id, eps_) <= n.threshold ? n.left : n.right;
+      const bool near = grown ? query.distanceAtMost(id, templates_.histogram(n.template_id),
+                                                     &grown_[std::size_t(n.template_id) * cells], n.threshold)
+                              : query.distance(id, templates_, n.template_id, eps_) <= n.threshold;
+      node = near ? n.left : n.right;
     }
     out.push_back(&tree.leaves[tree.nodes[node].leaf]);
   }

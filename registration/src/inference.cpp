@@ -148,6 +148,7 @@ double depthFit(const std::vector<Eigen::Vector3f>& crop, const Box& box, const 
 struct IhfEstimator::Scratch {
   HoCPComputer computer;
   ml::PatchStore query;
+  detail::PatchPacker packer;
   Vote votes, near;
   std::vector<int> ids;
   std::vector<const ml::Leaf*> leaves;
@@ -351,7 +352,7 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
       it.control_points = computer.lattice().size();
       it.object_scale = computer.cloud().extent.maxCoeff();
       query.clear();
-      detail::addPatchesToStore(patches, computer.extractor(), m.options.N, query, ids);
+      scratch->packer.add(patches, computer.extractor(), m.options.N, query, ids);
 
       votes.centres.clear();
       votes.rotations.clear();

@@ -2,22 +2,45 @@
 
 namespace hocp::detail {
 
-void addPatchesToStore(const PatchSet& patches, HoCPExtractor& bins, int N, ml::PatchStore& store,
-                       std::vector<int>& ids)
+const ml::PatchLayout& PatchPacker::layout(const BinTable& table, int window, int N, int grid)
+{
+  for (const auto& l : layouts_)
+    if (l->window == window && l->N == N && l->grid == grid)
+      return l->layout;
+  if (layouts_.size() >= 16) // training meets a few window sizes, inference one
+    layouts_.erase(layouts_.begin());
+  layouts_.push_back(std::make_unique<Layout>(Layout{
+      window, N, grid,
+      ml::PatchLayout(grid, window, table.half(), table.halfZ(), [&](int a, int b) { return table.bins(a, b); })}));
+  return layouts_.back()->layout;
+}
+
+void PatchPacker::add(const PatchSet& patches, HoCPExtractor& bins, int N, ml::PatchStore& store,
+                      std::vector<int>& ids)
 {
   ids.assign(patches.n, -1);
   const int w = patches.window;
   const BinTable& table = bins.table(w, N);
-  std::vector<ml::ColumnRun> runs;
+  const ml::PatchLayout& by_layout = layout(table, w, N, store.grid());
   for (std::size_t i = 0; i < patches.n; ++i) {
     if (!patches.valid[i])
       continue;
-    runs.clear();
-    for (std::uint32_t r = patches.run_begin[i]; r < patches.run_begin[i + 1]; ++r) {
-      const MemberRun& m = patches.runs[r];
-      runs.push_back({m.a, m.b, m.z0, m.len, table.bins(m.a, m.b) + m.z0});
+    if (by_layout.usable()) {
+      columns_.clear();
+      for (std::uint32_t r = patches.run_begin[i]; r < patches.run_begin[i + 1]; ++r) {
+        const MemberRun& m = patches.runs[r];
+        columns_.push_back({m.a, m.b, m.z0, m.len});
+      }
+      ids[i] = store.addColumns(by_layout, columns_.data(), columns_.size());
     }
-    ids[i] = store.addRuns(runs.data(), runs.size(), w);
+    else { // a grid too coarse for the window: member by member
+      runs_.clear();
+      for (std::uint32_t r = patches.run_begin[i]; r < patches.run_begin[i + 1]; ++r) {
+        const MemberRun& m = patches.runs[r];
+        runs_.push_back({m.a, m.b, m.z0, m.len, table.bins(m.a, m.b) + m.z0});
+      }
+      ids[i] = store.addRuns(runs_.data(), runs_.size(), w);
+    }
   }
 }
 

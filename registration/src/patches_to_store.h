@@ -3,13 +3,31 @@
 #include <hocp/features/hocp.h>
 #include <hocp/ml/patch_store.h>
 
+#include <memory>
 #include <vector>
 
 namespace hocp::detail {
 
-/** \brief Adds every valid patch of `patches` to `store`; ids[i] is the store id of patch i
- *  (-1 for an invalid one). Members take their bins from the extractor's table. */
-void addPatchesToStore(const PatchSet& patches, HoCPExtractor& bins, int N, ml::PatchStore& store,
-                       std::vector<int>& ids);
+/** \brief Packs HoCP patches into a PatchStore. A member's bin is a function of its offset
+ *  (the extractor's bin table), so the packer keeps one ml::PatchLayout per window size and
+ *  packs a patch from its columns alone (PatchStore::addColumns). One packer serves one
+ *  extractor configuration (the HoCP options of one model). */
+class PatchPacker {
+public:
+  /** \brief Adds every valid patch of `patches` to `store`; ids[i] is the store id of patch i
+   *  (-1 for an invalid one). */
+  void add(const PatchSet& patches, HoCPExtractor& bins, int N, ml::PatchStore& store, std::vector<int>& ids);
+
+private:
+  struct Layout {
+    int window, N, grid;
+    ml::PatchLayout layout;
+  };
+  const ml::PatchLayout& layout(const BinTable& table, int window, int N, int grid);
+
+  std::vector<std::unique_ptr<Layout>> layouts_;
+  std::vector<ml::ColumnSpan> columns_;
+  std::vector<ml::ColumnRun> runs_;
+};
 
 } // namespace hocp::detail

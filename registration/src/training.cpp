@@ -114,6 +114,7 @@ struct ViewSampler {
   ml::TrainingSet& set;
   std::size_t background_added = 0;
   std::vector<int> ids, kept, object, clutter;
+  detail::PatchPacker packer;
 
   void sample(const std::vector<Eigen::Vector3f>& pts, const Box& box, const std::vector<double>& scales,
               const LabelImage* labels, int background, const Eigen::Vector3f& centre_cam, const Eigen::Quaternionf& q)
@@ -154,7 +155,7 @@ struct ViewSampler {
       if (kept.empty())
         continue;
       computer.computePrepared(kept);
-      detail::addPatchesToStore(computer.patches(), bins, o.N, set.patches, ids);
+      packer.add(computer.patches(), bins, o.N, set.patches, ids);
       for (std::size_t i = 0; i < ids.size(); ++i) {
         if (ids[i] < 0)
           continue;
@@ -205,7 +206,7 @@ void trainFromViews(IhfModel& model, const IhfTrainingOptions& o, const IhfProgr
 
   ml::TrainingSet set{ml::PatchStore(o.hocp.d, o.grid), {}, {}, {}};
   std::mt19937_64 rng(o.seed);
-  ViewSampler sampler{o, computer, bins, rng, set, 0, {}, {}, {}, {}};
+  ViewSampler sampler{o, computer, bins, rng, set, 0, {}, {}, {}, {}, {}};
   ClutterSpec clutter;
   clutter.diameter = model.info.diameter;
   clutter.centre = model.info.centre;

@@ -123,13 +123,17 @@ public:
   std::vector<Tree>& mutableTrees() { return trees_; }
   /** \brief Write access for the loader (forest_io.h). */
   PatchStore& mutableTemplates() { return templates_; }
-  /** \brief Set by the loader (forest_io.h). */
-  void setDepthEps(float eps) { eps_ = eps; }
+  /** \brief Set by the loader (forest_io.h), after the templates: grows their masks. */
+  void setDepthEps(float eps);
 
 private:
+  /** Grows every template's cell masks by eps once (PatchStore::grownSlabs). */
+  void growTemplates();
+
   std::vector<Tree> trees_;
   PatchStore templates_;
   float eps_ = 2.f;
+  std::vector<std::uint32_t> grown_; // grid^2 grown masks per template, for leaves()
 };
 
 } // namespace hocp::ml
