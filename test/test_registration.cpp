@@ -616,3 +616,68 @@ TEST(Ihf, OneForestSharedByParallelThreadsGivesTheSequentialPoses)
     EXPECT_EQ(sequential[i].iterations.size(), parallel[i].iterations.size());
   }
 }
+
+// IhfOptions::threads splits one registration over threads; gathered in order, every
+// number is the one thread's: pose, score, every hypothesis of the pool, the per-pixel
+// foreground and the pixels kept. Also with more threads than hypotheses, and with an
+// estimator shared by callers that each use threads.
+TEST(Ihf, OneRegistrationOnSeveralThreadsIsTheOneThreadResult)
+{
+  const Mesh object = makeDemoObject();
+  std::vector<std::unique_ptr<ClutteredScene>> scenes;
+  for (int s = 1; s <= 3; ++s) {
+    ClutteredSceneOptions so;
+    so.seed = std::uint64_t(10 + s);
+    scenes.push_back(makeClutteredScene(object, so));
+  }
+  IhfOptions one;
+  one.iterations = 3;
+  const auto same = [](const IhfResult& a, const IhfResult& b, const std::string& what) {
+    ASSERT_TRUE(a.ok && b.ok) << what << ": " << a.error << b.error;
+    EXPECT_EQ(a.pose.matrix(), b.pose.matrix()) << what;
+    EXPECT_EQ(a.score, b.score) << what;
+    ASSERT_EQ(a.pool.size(), b.pool.size()) << what;
+    for (std::size_t i = 0; i < a.pool.size(); ++i) {
+      EXPECT_EQ(a.pool[i].pose.matrix(), b.pool[i].pose.matrix()) << what << ", pool " << i;
+      EXPECT_EQ(a.pool[i].fit, b.pool[i].fit) << what << ", pool " << i;
+    }
+    ASSERT_EQ(a.iterations.size(), b.iterations.size()) << what;
+    for (std::size_t k = 0; k < a.iterations.size(); ++k)
+      EXPECT_EQ(a.iterations[k].patches, b.iterations[k].patches) << what << ", iteration " << k;
+    ASSERT_EQ(a.foreground.data.size(), b.foreground.data.size()) << what;
+    for (std::size_t i = 0; i < a.foreground.data.size(); ++i)
+      ASSERT_TRUE(a.foreground.data[i] == b.foreground.data[i] ||
+                  (std::isnan(a.foreground.data[i]) && std::isnan(b.foreground.data[i])))
+          << what << ", pixel " << i;
+    EXPECT_EQ(a.kept.data, b.kept.data) << what;
+  };
+  for (int threads : {2, 3, 16}) {
+    IhfOptions many = one;
+    many.threads = threads;
+    const IhfEstimator a(demoForest(), one), b(demoForest(), many);
+    for (std::size_t s = 0; s < scenes.size(); ++s) {
+      const auto& sc = *scenes[s];
+      const IhfResult r1 = a.estimate(sc.depth, sc.K, sc.object_box);
+      same(r1, b.estimate(sc.depth, sc.K, sc.object_box),
+           std::to_string(threads) + " threads, scene " + std::to_string(s));
+      EXPECT_GT(r1.iterations[0].patches, 10u);
+    }
+  }
+  // Two callers at once, each on two threads, through one estimator.
+  IhfOptions two = one;
+  two.threads = 2;
+  const IhfEstimator shared(demoForest(), two), single(demoForest(), one);
+  std::vector<IhfResult> out(scenes.size());
+  std::vector<std::thread> callers;
+  for (std::size_t s = 0; s < scenes.size(); ++s)
+    callers.emplace_back([&, s] { out[s] = shared.estimate(scenes[s]->depth, scenes[s]->K, scenes[s]->object_box); });
+  for (auto& t : callers)
+    t.join();
+  for (std::size_t s = 0; s < scenes.size(); ++s)
+    same(single.estimate(scenes[s]->depth, scenes[s]->K, scenes[s]->object_box), out[s],
+         "shared, scene " + std::to_string(s));
+  IhfOptions bad;
+  EXPECT_THROW(setIhfOptions(bad, "threads=-1"), Error);
+  setIhfOptions(bad, "threads=0");
+  EXPECT_EQ(bad.threads, 0);
+}

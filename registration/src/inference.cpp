@@ -4,6 +4,7 @@
 #include <hocp/render/rasterizer.h>
 #include <hocp/render/stopwatch.h>
 
+#include "parallel.h"
 #include "patches_to_store.h"
 
 #include <Eigen/Eigenvalues>
@@ -145,13 +146,82 @@ double depthFit(const std::vector<Eigen::Vector3f>& crop, const Box& box, const 
   return n ? sum / double(n) : 0.0;
 }
 
-struct IhfEstimator::Scratch {
-  HoCPComputer computer;
+namespace {
+// One thread's share of an iteration (IhfOptions::threads): a range of the patches with
+// their store and votes, and some of the hypotheses' renders.
+struct Lane {
   ml::PatchStore query;
   detail::PatchPacker packer;
-  Vote votes, near;
   std::vector<int> ids;
   std::vector<const ml::Leaf*> leaves;
+  Vote votes;
+  std::vector<std::pair<int, float>> foreground; // (crop pixel, probability) of each voting patch
+  std::size_t patches = 0;                       // patches that voted
+  DepthImage rendered, fitted;                   // fitted: the render of the lane's best fit
+  LabelImage rendered_labels, fitted_labels;
+  int best = -1;                                 // that hypothesis, -1 for none
+};
+
+// The forest pass (method.md section 6) over patches [begin, end): packs them, sends each
+// down the trees, and casts its leaves' votes (rotated onto the box's ray), each weighted
+// by how much its leaf's patches were the object's.
+void castVotes(const IhfModel& m, const PatchSet& patches, const BinTable& table, const std::vector<int>& centre_inputs,
+               const std::vector<Eigen::Vector3f>& crop, const Eigen::Matrix3f& R_ray, std::size_t begin,
+               std::size_t end, Lane& lane)
+{
+  const ml::PatchStore& templates = m.forest.templates();
+  if (lane.query.dims() != templates.dims() || lane.query.grid() != templates.grid())
+    lane.query = ml::PatchStore(templates.dims(), templates.grid());
+  lane.query.clear();
+  lane.packer.add(patches, begin, end, table, m.options.N, lane.query, lane.ids);
+  const Eigen::Quaternionf q_ray(R_ray);
+  Vote& v = lane.votes;
+  v.centres.clear();
+  v.rotations.clear();
+  v.weights.clear();
+  lane.foreground.clear();
+  lane.patches = 0;
+  for (std::size_t i = 0; i < lane.ids.size(); ++i) {
+    if (lane.ids[i] < 0)
+      continue;
+    ++lane.patches;
+    const int input = centre_inputs[begin + i];
+    const Eigen::Vector3f p = crop[std::size_t(input)];
+    m.forest.leaves(lane.query, lane.ids[i], lane.leaves);
+    lane.foreground.emplace_back(input, ml::HoughForest::foregroundProbability(lane.leaves));
+    // A leaf's votes count as much as its patches were the object's.
+    for (const ml::Leaf* leaf : lane.leaves)
+      for (const ml::Vote& vote : leaf->votes) {
+        v.centres.push_back(p + R_ray * vote.offset);
+        v.rotations.push_back(q_ray * vote.rotation);
+        v.weights.push_back(leaf->weight * leaf->foreground);
+      }
+  }
+}
+
+// Renders hypotheses [begin, end) and scores each by depthFit(); the lane keeps the render
+// of its first best among those below n_first (the strongest centre's).
+void fitHypotheses(const ObjectRenderer& renderer, const std::vector<Eigen::Vector3f>& crop, const Box& box,
+                   double tolerance, std::size_t n_first, std::size_t begin, std::size_t end,
+                   std::vector<IhfHypothesis>& hyps, Lane& lane)
+{
+  lane.best = -1;
+  for (std::size_t i = begin; i < end; ++i) {
+    renderer.render(hyps[i].pose, lane.rendered, &lane.rendered_labels);
+    hyps[i].score = hyps[i].fit = depthFit(crop, box, lane.rendered, tolerance);
+    if (i < n_first && (lane.best < 0 || hyps[i].fit > hyps[std::size_t(lane.best)].fit)) {
+      lane.best = int(i);
+      std::swap(lane.rendered, lane.fitted);
+      std::swap(lane.rendered_labels, lane.fitted_labels);
+    }
+  }
+}
+} // namespace
+
+struct IhfEstimator::Scratch {
+  HoCPComputer computer;
+  std::vector<Lane> lanes;
+  Vote votes, near; // votes: every lane's, in patch order
 };
 
 struct IhfEstimator::ScratchPool {
@@ -254,8 +324,9 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
   const IhfOptions& o = options_;
   try {
     if (o.iterations < 0 || o.stride < 1 || !(o.psi1 > 0) || !(o.psi2 >= o.psi1) ||
-        !(o.foreground_mask >= 0 && o.foreground_mask <= 1))
-      throw Error("invalid IHF options (iterations >= 0, stride >= 1, 0 < psi1 <= psi2, 0 <= foreground_mask <= 1)");
+        !(o.foreground_mask >= 0 && o.foreground_mask <= 1) || o.threads < 0)
+      throw Error("invalid IHF options (iterations >= 0, stride >= 1, 0 < psi1 <= psi2, 0 <= foreground_mask <= 1, "
+                  "threads >= 0)");
     // Depth sanity: the model is in metres; depth in the wrong unit is 1000x off either
     // way (millimetres given as metres, or metres stored where millimetres were expected).
     std::vector<float> z;
@@ -293,7 +364,6 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
     const std::vector<Eigen::Vector3f> original = std::move(crop);
     std::vector<Eigen::Vector3f> current = original;
     const Eigen::Matrix3f R_ray = o.ray_correction ? rayRotation(K, box) : Eigen::Matrix3f::Identity();
-    const Eigen::Quaternionf q_ray(R_ray);
     const double phi = m.info.diameter;
     const Eigen::Vector3f c_m = m.info.centre.cast<float>();
 
@@ -322,14 +392,11 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
     const std::unique_ptr<ObjectRenderer> renderer = m.renderer(K);
     DepthImage rendered, fitted;        // fitted: the render of hyps[0] after verification
     LabelImage rendered_labels, fitted_labels;
-    std::vector<int>& ids = scratch->ids;
-    std::vector<const ml::Leaf*>& leaves = scratch->leaves;
     std::vector<std::vector<IhfHypothesis>> tops;
     std::vector<IhfHypothesis> pool_extras; // further rotation modes of every iteration
-    ml::PatchStore& query = scratch->query;
-    if (query.dims() != m.forest.templates().dims() || query.grid() != m.forest.templates().grid())
-      query = ml::PatchStore(m.forest.templates().dims(), m.forest.templates().grid());
-    Vote& votes = scratch->votes;
+    std::vector<Lane>& lanes = scratch->lanes;
+    if (lanes.size() < std::size_t(detail::threadsFor(o.threads, std::size_t(-1))))
+      lanes.resize(std::size_t(detail::threadsFor(o.threads, std::size_t(-1))));
 
     for (int k = 0; k <= o.iterations; ++k) {
       const auto t_it = Clock::now();
@@ -351,29 +418,32 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
       const PatchSet& patches = computer.patches();
       it.control_points = computer.lattice().size();
       it.object_scale = computer.cloud().extent.maxCoeff();
-      query.clear();
-      scratch->packer.add(patches, computer.extractor(), m.options.N, query, ids);
-
-      votes.centres.clear();
-      votes.rotations.clear();
-      votes.weights.clear();
+      // The patches in contiguous ranges, one per thread; gathered in order, the votes are
+      // those of one thread.
+      const BinTable& table = computer.extractor().table(patches.window, m.options.N);
+      const int n_lanes = detail::threadsFor(o.threads, patches.n);
+      detail::forChunks(n_lanes, patches.n, [&](int c, std::size_t begin, std::size_t end) {
+        castVotes(m, patches, table, computer.centreInputs(), current, R_ray, begin, end, lanes[std::size_t(c)]);
+      });
       ForegroundCells cells(box, o.stride, k == 0);
-      for (std::size_t i = 0; i < ids.size(); ++i) {
-        if (ids[i] < 0)
-          continue;
-        ++it.patches;
-        const int input = computer.centreInputs()[i];
-        const Eigen::Vector3f p = current[input];
-        m.forest.leaves(query, ids[i], leaves);
-        cells.add(input, ml::HoughForest::foregroundProbability(leaves));
-        // A leaf's votes count as much as its patches were the object's.
-        for (const ml::Leaf* leaf : leaves)
-          for (const ml::Vote& v : leaf->votes) {
-            votes.centres.push_back(p + R_ray * v.offset);
-            votes.rotations.push_back(q_ray * v.rotation);
-            votes.weights.push_back(leaf->weight * leaf->foreground);
-          }
+      for (int c = 0; c < n_lanes; ++c) {
+        it.patches += lanes[std::size_t(c)].patches;
+        for (const auto& [input, foreground] : lanes[std::size_t(c)].foreground)
+          cells.add(input, foreground);
       }
+      if (n_lanes > 1) {
+        Vote& all = scratch->votes;
+        all.centres.clear();
+        all.rotations.clear();
+        all.weights.clear();
+        for (int c = 0; c < n_lanes; ++c) {
+          const Vote& v = lanes[std::size_t(c)].votes;
+          all.centres.insert(all.centres.end(), v.centres.begin(), v.centres.end());
+          all.rotations.insert(all.rotations.end(), v.rotations.begin(), v.rotations.end());
+          all.weights.insert(all.weights.end(), v.weights.begin(), v.weights.end());
+        }
+      }
+      const Vote& votes = n_lanes > 1 ? scratch->votes : lanes[0].votes;
       if (k == 0)
         res.foreground = cells.perPixel();
       if (it.patches == 0) {
@@ -441,16 +511,23 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
         // centre are re-ranked by it: other centres can fit background (a pose sunk into
         // the table fits the table) better than a coarse pose fits the object. The best
         // of those keeps its render (swapped, not copied) for the clutter removal below.
-        double best_fit = -1;
-        for (std::size_t i = 0; i < hyps.size(); ++i) {
-          renderer->render(hyps[i].pose, rendered, &rendered_labels);
-          hyps[i].score = hyps[i].fit = depthFit(original, box, rendered, o.verify_tolerance * phi);
-          if (i < n_first && hyps[i].fit > best_fit) { // the first best: where stable_sort puts it
-            best_fit = hyps[i].fit;
-            std::swap(rendered, fitted);
-            std::swap(rendered_labels, fitted_labels);
-            fitted_is_output = true;
-          }
+        const int n_lanes = detail::threadsFor(o.threads, hyps.size());
+        detail::forChunks(n_lanes, hyps.size(), [&](int c, std::size_t begin, std::size_t end) {
+          fitHypotheses(*renderer, original, box, o.verify_tolerance * phi, n_first, begin, end, hyps,
+                        lanes[std::size_t(c)]);
+        });
+        // The first best (where stable_sort puts it): lanes hold ranges in order, so a later
+        // lane wins only with a strictly better fit.
+        Lane* best = nullptr;
+        for (int c = 0; c < n_lanes; ++c) {
+          Lane& lane = lanes[std::size_t(c)];
+          if (lane.best >= 0 && (!best || hyps[std::size_t(lane.best)].fit > hyps[std::size_t(best->best)].fit))
+            best = &lane;
+        }
+        if (best) {
+          std::swap(best->fitted, fitted);
+          std::swap(best->fitted_labels, fitted_labels);
+          fitted_is_output = true;
         }
         std::stable_sort(hyps.begin(), hyps.begin() + n_first,
                          [](const auto& a, const auto& b) { return a.fit > b.fit; });

@@ -80,6 +80,11 @@ void setIhfOption(IhfOptions& o, const std::string& key, const std::string& valu
   }
   else if (key == "converge_fraction")
     o.converge_fraction = number(key, value);
+  else if (key == "threads") {
+    o.threads = integer(key, value);
+    if (o.threads < 0 || o.threads > 256)
+      throw Error("IHF option threads: '" + value + "' is not 0 (every core) .. 256");
+  }
   else if (key == "solver") {
     if (value == "trained")
       o.solver.reset();
@@ -92,7 +97,7 @@ void setIhfOption(IhfOptions& o, const std::string& key, const std::string& valu
     throw Error("unknown IHF option '" + key +
                 "' (iterations, psi1, psi2, removal, silhouette_mask, silhouette_dilation, output_best, "
                 "stride, depth_gate, ray_correction, translation_sigma, rotation_sigma_deg, top_k, verify, verify_rotations, "
-                "verify_tolerance, pool_rotations, foreground_mask, converge_fraction, solver)");
+                "verify_tolerance, pool_rotations, foreground_mask, converge_fraction, threads, solver)");
 }
 
 void setIhfOptions(IhfOptions& o, const std::string& list)

@@ -18,11 +18,16 @@ const ml::PatchLayout& PatchPacker::layout(const BinTable& table, int window, in
 void PatchPacker::add(const PatchSet& patches, HoCPExtractor& bins, int N, ml::PatchStore& store,
                       std::vector<int>& ids)
 {
-  ids.assign(patches.n, -1);
+  add(patches, 0, patches.n, bins.table(patches.window, N), N, store, ids);
+}
+
+void PatchPacker::add(const PatchSet& patches, std::size_t begin, std::size_t end, const BinTable& table, int N,
+                      ml::PatchStore& store, std::vector<int>& ids)
+{
+  ids.assign(end - begin, -1);
   const int w = patches.window;
-  const BinTable& table = bins.table(w, N);
   const ml::PatchLayout& by_layout = layout(table, w, N, store.grid());
-  for (std::size_t i = 0; i < patches.n; ++i) {
+  for (std::size_t i = begin; i < end; ++i) {
     if (!patches.valid[i])
       continue;
     if (by_layout.usable()) {
@@ -31,7 +36,7 @@ void PatchPacker::add(const PatchSet& patches, HoCPExtractor& bins, int N, ml::P
         const MemberRun& m = patches.runs[r];
         columns_.push_back({m.a, m.b, m.z0, m.len});
       }
-      ids[i] = store.addColumns(by_layout, columns_.data(), columns_.size());
+      ids[i - begin] = store.addColumns(by_layout, columns_.data(), columns_.size());
     }
     else { // a grid too coarse for the window: member by member
       runs_.clear();
@@ -39,7 +44,7 @@ void PatchPacker::add(const PatchSet& patches, HoCPExtractor& bins, int N, ml::P
         const MemberRun& m = patches.runs[r];
         runs_.push_back({m.a, m.b, m.z0, m.len, table.bins(m.a, m.b) + m.z0});
       }
-      ids[i] = store.addRuns(runs_.data(), runs_.size(), w);
+      ids[i - begin] = store.addRuns(runs_.data(), runs_.size(), w);
     }
   }
 }

@@ -17,6 +17,11 @@ public:
   /** \brief Adds every valid patch of `patches` to `store`; ids[i] is the store id of patch i
    *  (-1 for an invalid one). */
   void add(const PatchSet& patches, HoCPExtractor& bins, int N, ml::PatchStore& store, std::vector<int>& ids);
+  /** \brief The same for patches [begin, end) with the table the extractor made for them
+   *  (bins.table(patches.window, N)): ids[i - begin] is patch i's id. Reads nothing shared
+   *  but its arguments, so packers on other threads may pack other ranges. */
+  void add(const PatchSet& patches, std::size_t begin, std::size_t end, const BinTable& table, int N,
+           ml::PatchStore& store, std::vector<int>& ids);
 
 private:
   struct Layout {

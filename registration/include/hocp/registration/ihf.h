@@ -183,6 +183,11 @@ struct IhfOptions {
   /// probability (IhfResult::foreground) is below this. 0: off. A forest without background
   /// patches has probability 1 everywhere, so the option changes nothing there.
   double foreground_mask = 0;
+  /// Threads one registration uses (0: every core): the patches go down the trees and the
+  /// hypotheses are rendered and fitted in contiguous shares, gathered in order, so the
+  /// result is the same for any number. 1 by default: a caller registering many boxes at
+  /// once gets more from one box per thread.
+  int threads = 1;
   /// Weight solver at test time for a forest whose descriptor needs weights (none: the one
   /// it was trained with). Lets the exact solver be measured against the fast one.
   std::optional<WeightSolver> solver;
@@ -193,7 +198,7 @@ struct IhfOptions {
  *  silhouette_dilation, output_best (0|1), stride, depth_gate (0|1), translation_sigma,
  *  ray_correction (0|1), rotation_sigma_deg, top_k, verify (0|1), verify_rotations, verify_tolerance,
  *  pool_rotations, foreground_mask,
- *  converge_fraction, solver (trained|fast|exact). \throws hocp::Error naming an unknown key
+ *  converge_fraction, threads (0: every core), solver (trained|fast|exact). \throws hocp::Error naming an unknown key
  *  or a bad value. */
 void setIhfOption(IhfOptions& options, const std::string& key, const std::string& value);
 /** \brief Applies a comma-separated list of key=value pairs with setIhfOption(). */
