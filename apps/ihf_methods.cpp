@@ -38,18 +38,20 @@ namespace {
  *  the rest of the estimator's own time: the depth checks before the first iteration. */
 std::vector<eval::StageTime> ihfStages(const IhfResult& res)
 {
-  double features = 0, forest = 0, modes = 0, removal = 0, iterations = 0;
+  double features = 0, forest = 0, modes = 0, verify = 0, removal = 0, iterations = 0;
   for (const auto& it : res.iterations) {
     features += it.seconds_features;
     forest += it.seconds_forest;
-    modes += it.seconds_modes;
+    modes += it.seconds_modes - it.seconds_verify;
+    verify += it.seconds_verify;
     removal += it.seconds_removal;
     iterations += it.seconds + it.seconds_removal;
   }
   return {{"input checks", std::max(0.0, res.seconds - iterations)},
           {"hocp features", features},
           {"forest votes", forest},
-          {"mean shift + verify", modes},
+          {"mean shift", modes},
+          {"verification renders", verify},
           {"clutter removal", removal}};
 }
 

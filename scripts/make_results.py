@@ -282,6 +282,11 @@ def main():
                 if versus:
                     blocks["check_clutter_vs_ppf"] = versus
                     out += ["## Training on clutter against pcl-ppf+icp (check frames)", "", versus, ""]
+    speed_before, speed_after = os.path.join(work, "speed_base"), os.path.join(work, "speed_new")
+    if all(os.path.exists(os.path.join(d, "records.jsonl")) for d in (speed_before, speed_after)):
+        blocks["check_speed"] = (run_line(speed_before) + "\n\n" + run_line(speed_after) + "\n\n" +
+                                 speed_tables(speed_before, speed_after, "check"))
+        out += ["## The forest pass made faster (issue 16), check frames", "", blocks["check_speed"], ""]
     for name in ("bg", "occ_all", "bg_all", "bgm"):
         cost = training_cost(os.path.join(work, "forests_clutter", name))
         if cost:
@@ -460,6 +465,69 @@ def against_other_run(folder, other, other_method, half):
         cells.append(f"{wins} / {losses} (p {'< 0.001' if p < 0.001 else f'{p:.3f}' if p < 0.01 else f'{p:.2f}'})")
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
+
+
+def speed_tables(before, after, half):
+    """Two runs of the same methods on the same targets, one build before a speed change and
+    one after (run one after the other, each on one job): per method, each stage's median
+    before and after and the median over the targets of the per-target ratio after / before
+    of the total; whether any pose changed (right / wrong counts between the runs and the
+    number of identical output poses). Stages are matched by name; a stage that only one
+    build reports is listed with '-' on the other side. Then the threads rows of the after
+    run: their time over the same method on one thread, target by target, in that run."""
+    _, old = br.load(before)
+    _, new = br.load(after)
+    key = lambda r: (r["scene_id"], r["im_id"], r["obj_id"], r["instance"])  # noqa: E731
+    lines = ["| method | stage | ms median before | ms median after |", "|---|---|---|---|"]
+    summary = ["| method | targets | ms median before | after | per-target ratio after / before (median) | "
+               "identical poses | right / wrong after against before |", "|---|---|---|---|---|---|---|"]
+    for m, v in old.items():
+        if m not in new:
+            continue
+        b = {key(r): r for r in br.frames(v, half)}
+        a = {key(r): r for r in br.frames(new[m], half) if key(r) in b}
+        if not a:
+            continue
+        ks = sorted(a)
+        names = []
+        for r in [b[k] for k in ks] + [a[k] for k in ks]:
+            names += [st[0] for st in r.get("stages") or [] if st[0] not in names]
+        for name in names:
+            med = []
+            for run in (b, a):
+                ms = [1000 * dict((st[0], st[1]) for st in run[k]["stages"]).get(name) for k in ks
+                      if name in dict((st[0], st[1]) for st in run[k].get("stages") or [])]
+                med.append(fmt(br.percentile(ms, 50), 1) if ms else "-")
+            lines.append(f"| {m} | {name} | {med[0]} | {med[1]} |")
+        tb = [1000 * b[k]["seconds"] for k in ks]
+        ta = [1000 * a[k]["seconds"] for k in ks]
+        lines.append(f"| {m} | **total** | {fmt(br.percentile(tb, 50), 1)} | {fmt(br.percentile(ta, 50), 1)} |")
+        ratio = br.percentile([y / x for x, y in zip(tb, ta) if x > 0], 50)
+        same = sum(a[k]["pose"] == b[k]["pose"] for k in ks)
+        wins = sum(br.correct(a[k], 0.10) and not br.correct(b[k], 0.10) for k in ks)
+        losses = sum(not br.correct(a[k], 0.10) and br.correct(b[k], 0.10) for k in ks)
+        summary.append(f"| {m} | {len(ks)} | {fmt(br.percentile(tb, 50), 1)} | {fmt(br.percentile(ta, 50), 1)} | "
+                       f"{fmt(ratio, 2)} | {same} of {len(ks)} | {wins} / {losses} |")
+    threads = ["| method | targets | ms median | against | its ms median | per-target ratio (median) | "
+               "identical poses |", "|---|---|---|---|---|---|---|"]
+    for m, v in new.items():
+        if ":threads=" not in m:
+            continue
+        base_name = re.sub(r":threads=\d+", "", m)
+        base = {key(r): r for r in br.frames(new.get(base_name, []), half)}
+        recs = [r for r in br.frames(v, half) if key(r) in base]
+        if not recs:
+            continue
+        t1 = [1000 * base[key(r)]["seconds"] for r in recs]
+        tn = [1000 * r["seconds"] for r in recs]
+        same = sum(r["pose"] == base[key(r)]["pose"] for r in recs)
+        threads.append(f"| {m} | {len(recs)} | {fmt(br.percentile(tn, 50), 1)} | {base_name} | "
+                       f"{fmt(br.percentile(t1, 50), 1)} | {fmt(br.percentile([y / x for x, y in zip(t1, tn)], 50), 2)} | "
+                       f"{same} of {len(recs)} |")
+    out = "\n".join(summary) + "\n\n" + "\n".join(lines)
+    if len(threads) > 2:
+        out += "\n\n" + "\n".join(threads)
+    return out
 
 
 def clutter_tables(folder, half):

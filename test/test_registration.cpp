@@ -403,6 +403,8 @@ TEST(Ihf, TimingBreakdownIsReported)
     EXPECT_GT(it.seconds_features, 0);
     EXPECT_GT(it.seconds_forest, 0);
     EXPECT_LE(it.seconds_features + it.seconds_forest + it.seconds_modes, it.seconds + 1e-6);
+    EXPECT_GT(it.seconds_verify, 0) << "verification is on by default";
+    EXPECT_LE(it.seconds_verify, it.seconds_modes);
     claimed += it.seconds + it.seconds_removal;
   }
   // Clutter removal runs between the iterations, not after the last; every stage lies

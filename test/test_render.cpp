@@ -125,6 +125,39 @@ TEST(Renderer, NearerObjectOccludesAndLabelsFollow)
   EXPECT_NEAR(b.width, 0.05 / 0.69 * K.fx, 2.0);
 }
 
+// renderBox() draws only a box, into a box-sized image: every pixel is the whole render's,
+// bit for bit (inference compares hypotheses with the crop this way), for a box inside the
+// image, one partly outside (clipped), one holding only part of an object, and none.
+TEST(Renderer, BoxRenderIsTheWholeRenderInsideTheBox)
+{
+  const Intrinsics K = Intrinsics::linemod();
+  const Mesh big = makeBox({0.2f, 0.2f, 0.02f});
+  const Mesh small = makeBox({0.05f, 0.05f, 0.02f});
+  const std::vector<RenderItem> items{{&small, makePose({1, 1, 0}, 0.6, {0.02, 0.01, 0.7}), 2},
+                                      {&big, makePose({0, 1, 1}, 0.4, {-0.03, 0, 1.0}), 1}};
+  const DepthRenderer r(K);
+  DepthImage whole, part;
+  LabelImage whole_labels, part_labels;
+  r.render(items, whole, &whole_labels);
+  std::size_t object_pixels = 0;
+  for (const Box& box : {Box{250, 180, 140, 120}, Box{-30, 400, 200, 200}, Box{300, 230, 20, 15}}) {
+    r.renderBox(items, box, part, &part_labels);
+    const Box clipped = box.clipped(K.width, K.height);
+    ASSERT_EQ(part.width, clipped.width);
+    ASSERT_EQ(part.height, clipped.height);
+    for (int y = 0; y < clipped.height; ++y)
+      for (int x = 0; x < clipped.width; ++x) {
+        ASSERT_EQ(part(x, y), whole(clipped.x + x, clipped.y + y)) << "pixel " << x << ", " << y;
+        ASSERT_EQ(part_labels(x, y), whole_labels(clipped.x + x, clipped.y + y));
+        object_pixels += part(x, y) > 0;
+      }
+  }
+  EXPECT_GT(object_pixels, 1000u); // the boxes hold the objects, not only background
+  r.renderBox(items, Box{700, 10, 50, 50}, part, &part_labels); // outside the image
+  EXPECT_TRUE(part.empty());
+  EXPECT_TRUE(part_labels.empty());
+}
+
 TEST(Renderer, PlaneCrossingTheNearPlaneIsClipped)
 {
   // A floor that extends behind the camera: the visible part must still render with

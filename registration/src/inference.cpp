@@ -157,9 +157,7 @@ struct Lane {
   Vote votes;
   std::vector<std::pair<int, float>> foreground; // (crop pixel, probability) of each voting patch
   std::size_t patches = 0;                       // patches that voted
-  DepthImage rendered, fitted;                   // fitted: the render of the lane's best fit
-  LabelImage rendered_labels, fitted_labels;
-  int best = -1;                                 // that hypothesis, -1 for none
+  DepthImage rendered;                           // a hypothesis inside the box
 };
 
 // The forest pass (method.md section 6) over patches [begin, end): packs them, sends each
@@ -199,21 +197,16 @@ void castVotes(const IhfModel& m, const PatchSet& patches, const BinTable& table
   }
 }
 
-// Renders hypotheses [begin, end) and scores each by depthFit(); the lane keeps the render
-// of its first best among those below n_first (the strongest centre's).
+// Renders hypotheses [begin, end) inside the box (all that depthFit() reads) and scores
+// each by its fit.
 void fitHypotheses(const ObjectRenderer& renderer, const std::vector<Eigen::Vector3f>& crop, const Box& box,
-                   double tolerance, std::size_t n_first, std::size_t begin, std::size_t end,
-                   std::vector<IhfHypothesis>& hyps, Lane& lane)
+                   double tolerance, std::size_t begin, std::size_t end, std::vector<IhfHypothesis>& hyps,
+                   DepthImage& rendered)
 {
-  lane.best = -1;
+  const Box in_render{0, 0, box.width, box.height}; // the box's pixels start at (0, 0) of the render
   for (std::size_t i = begin; i < end; ++i) {
-    renderer.render(hyps[i].pose, lane.rendered, &lane.rendered_labels);
-    hyps[i].score = hyps[i].fit = depthFit(crop, box, lane.rendered, tolerance);
-    if (i < n_first && (lane.best < 0 || hyps[i].fit > hyps[std::size_t(lane.best)].fit)) {
-      lane.best = int(i);
-      std::swap(lane.rendered, lane.fitted);
-      std::swap(lane.rendered_labels, lane.fitted_labels);
-    }
+    renderer.renderBox(hyps[i].pose, box, rendered);
+    hyps[i].score = hyps[i].fit = depthFit(crop, in_render, rendered, tolerance);
   }
 }
 } // namespace
@@ -390,8 +383,8 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
     rs.max_seeds = 12;
     // Hypotheses are rendered as the training views were (mesh or point cloud).
     const std::unique_ptr<ObjectRenderer> renderer = m.renderer(K);
-    DepthImage rendered, fitted;        // fitted: the render of hyps[0] after verification
-    LabelImage rendered_labels, fitted_labels;
+    DepthImage rendered;                // the output hypothesis, whole image, for clutter removal
+    LabelImage rendered_labels;
     std::vector<std::vector<IhfHypothesis>> tops;
     std::vector<IhfHypothesis> pool_extras; // further rotation modes of every iteration
     std::vector<Lane>& lanes = scratch->lanes;
@@ -505,32 +498,19 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
           throw Error("no rotation mode");
         break;
       }
-      bool fitted_is_output = false;
       if (o.verify) {
         // Every hypothesis is scored by its fit, but only the rotations of the strongest
         // centre are re-ranked by it: other centres can fit background (a pose sunk into
-        // the table fits the table) better than a coarse pose fits the object. The best
-        // of those keeps its render (swapped, not copied) for the clutter removal below.
+        // the table fits the table) better than a coarse pose fits the object.
+        const auto t_verify = Clock::now();
         const int n_lanes = detail::threadsFor(o.threads, hyps.size());
         detail::forChunks(n_lanes, hyps.size(), [&](int c, std::size_t begin, std::size_t end) {
-          fitHypotheses(*renderer, original, box, o.verify_tolerance * phi, n_first, begin, end, hyps,
-                        lanes[std::size_t(c)]);
+          fitHypotheses(*renderer, original, box, o.verify_tolerance * phi, begin, end, hyps,
+                        lanes[std::size_t(c)].rendered);
         });
-        // The first best (where stable_sort puts it): lanes hold ranges in order, so a later
-        // lane wins only with a strictly better fit.
-        Lane* best = nullptr;
-        for (int c = 0; c < n_lanes; ++c) {
-          Lane& lane = lanes[std::size_t(c)];
-          if (lane.best >= 0 && (!best || hyps[std::size_t(lane.best)].fit > hyps[std::size_t(best->best)].fit))
-            best = &lane;
-        }
-        if (best) {
-          std::swap(best->fitted, fitted);
-          std::swap(best->fitted_labels, fitted_labels);
-          fitted_is_output = true;
-        }
         std::stable_sort(hyps.begin(), hyps.begin() + n_first,
                          [](const auto& a, const auto& b) { return a.fit > b.fit; });
+        it.seconds_verify = secondsSince(t_verify);
       }
       it.seconds_modes = secondsSince(t_modes);
       it.pose = hyps[0].pose;
@@ -544,14 +524,11 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
 
       // Clutter removal (paper eq. 10) with the hypothesis rendered by the training renderer.
       const auto t_removal = Clock::now();
-      if (!fitted_is_output) {
-        renderer->render(it.pose, rendered, &rendered_labels);
-        std::swap(rendered, fitted);
-        std::swap(rendered_labels, fitted_labels);
-      }
+      // The whole image: the depth gate's range comes from all of the render (eq. 10).
+      renderer->render(it.pose, rendered, &rendered_labels);
       std::vector<Eigen::Vector3f> next;
-      const bool removed = removeClutter(o.removal == ClutterRemoval::Fresh ? original : current, box, fitted,
-                                         fitted_labels, o, next);
+      const bool removed = removeClutter(o.removal == ClutterRemoval::Fresh ? original : current, box, rendered,
+                                         rendered_labels, o, next);
       if (removed && k == 0 && o.foreground_mask > 0)
         dropBackground(res.foreground, o.foreground_mask, next);
       res.iterations.back().seconds_removal = secondsSince(t_removal);
@@ -568,6 +545,7 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
         while (int(res.iterations.size()) <= o.iterations) {
           IhfIteration repeat = res.iterations.back();
           repeat.seconds = repeat.seconds_features = repeat.seconds_forest = repeat.seconds_modes = 0;
+          repeat.seconds_verify = 0;
           repeat.seconds_removal = 0;
           res.iterations.push_back(repeat);
           tops.push_back(tops.back());

@@ -160,6 +160,26 @@ CloudRenderer::CloudRenderer(const PointCloudModel& model, const Intrinsics& K, 
   initRangeImageTables();
 }
 
+void ObjectRenderer::renderBox(const Pose& pose, const Box& box_in, DepthImage& depth, LabelImage* labels) const
+{
+  const Intrinsics& K = intrinsics();
+  Box box = box_in.clipped(K.width, K.height);
+  if (box.empty())
+    box = Box{0, 0, 0, 0};
+  thread_local DepthImage full_depth;
+  thread_local LabelImage full_labels;
+  render(pose, full_depth, labels ? &full_labels : nullptr);
+  depth = DepthImage(box.width, box.height, 0.f);
+  if (labels)
+    *labels = LabelImage(box.width, box.height, 0);
+  for (int y = 0; y < box.height; ++y)
+    for (int x = 0; x < box.width; ++x) {
+      depth(x, y) = full_depth(box.x + x, box.y + y);
+      if (labels)
+        (*labels)(x, y) = full_labels(box.x + x, box.y + y);
+    }
+}
+
 void CloudRenderer::render(const Pose& pose, DepthImage& depth, LabelImage* labels) const
 {
   depth = DepthImage(K_.width, K_.height, 0.f);

@@ -69,26 +69,36 @@ DepthImage DepthRenderer::render(const Mesh& mesh, const Pose& pose) const
 void DepthRenderer::render(const std::vector<RenderItem>& items, DepthImage& depth,
                            LabelImage* labels) const
 {
+  renderBox(items, Box{0, 0, K_.width, K_.height}, depth, labels);
+}
+
+void DepthRenderer::renderBox(const std::vector<RenderItem>& items, const Box& box_in, DepthImage& depth,
+                              LabelImage* labels) const
+{
+  Box box = box_in.clipped(K_.width, K_.height);
+  if (box.empty())
+    box = Box{0, 0, 0, 0};
   const float inf = std::numeric_limits<float>::infinity();
-  if (depth.width != K_.width || depth.height != K_.height)
-    depth = DepthImage(K_.width, K_.height, inf);
+  if (depth.width != box.width || depth.height != box.height)
+    depth = DepthImage(box.width, box.height, inf);
   else
     std::fill(depth.data.begin(), depth.data.end(), inf);
   if (labels) {
-    if (labels->width != K_.width || labels->height != K_.height)
-      *labels = LabelImage(K_.width, K_.height, 0);
+    if (labels->width != box.width || labels->height != box.height)
+      *labels = LabelImage(box.width, box.height, 0);
     else
       std::fill(labels->data.begin(), labels->data.end(), 0);
   }
-  for (const auto& item : items)
-    if (item.mesh)
-      rasterize(item, depth, labels);
+  if (!box.empty())
+    for (const auto& item : items)
+      if (item.mesh)
+        rasterize(item, box, depth, labels);
   for (auto& z : depth.data)
     if (z == inf)
       z = 0.f;
 }
 
-void DepthRenderer::rasterize(const RenderItem& item, DepthImage& depth,
+void DepthRenderer::rasterize(const RenderItem& item, const Box& viewport, DepthImage& depth,
                               LabelImage* labels) const
 {
   const Mesh& mesh = *item.mesh;
@@ -108,7 +118,9 @@ void DepthRenderer::rasterize(const RenderItem& item, DepthImage& depth,
       scr[i] = {fx * p.x() / p.z() + cx, fy * p.y() / p.z() + cy, 1.0 / p.z()};
   }
   const double pc = K_.pixel_center;
-  const int W = K_.width, H = K_.height;
+  // Pixels (i, j) of the image, drawn into the viewport's buffer at (i - x0, j - y0).
+  const int x0 = viewport.x, y0 = viewport.y, W = viewport.width;
+  const int i_last = viewport.x + viewport.width - 1, j_last = viewport.y + viewport.height - 1;
   float* zbuf = depth.data.data();
   std::uint16_t* lbuf = labels ? labels->data.data() : nullptr;
   const std::uint16_t label = item.label;
@@ -121,10 +133,11 @@ void DepthRenderer::rasterize(const RenderItem& item, DepthImage& depth,
     // Pixels whose sample point (i + pc, j + pc) may lie inside the triangle.
     const double umin = std::min({a.u, b.u, c.u}), umax = std::max({a.u, b.u, c.u});
     const double vmin = std::min({a.v, b.v, c.v}), vmax = std::max({a.v, b.v, c.v});
-    const int i0 = std::max(0, int(std::ceil(umin - pc)));
-    const int i1 = std::min(W - 1, int(std::floor(umax - pc)));
-    const int j0 = std::max(0, int(std::ceil(vmin - pc)));
-    const int j1 = std::min(H - 1, int(std::floor(vmax - pc)));
+    // Clamped in double first: a vertex far off screen would overflow int.
+    const int i0 = int(std::max(double(x0), std::ceil(umin - pc)));
+    const int i1 = int(std::min(double(i_last), std::floor(umax - pc)));
+    const int j0 = int(std::max(double(y0), std::ceil(vmin - pc)));
+    const int j1 = int(std::min(double(j_last), std::floor(vmax - pc)));
     if (i0 > i1 || j0 > j1)
       return;
     const double inv_area = 1.0 / area;
@@ -144,11 +157,12 @@ void DepthRenderer::rasterize(const RenderItem& item, DepthImage& depth,
         if ((w0 == 0 && !tl0) || (w1 == 0 && !tl1) || (w2 == 0 && !tl2))
           continue;
         const float z = float(1.0 / (w0 * a.inv_z + w1 * b.inv_z + w2 * c.inv_z));
-        float& zb = zbuf[std::size_t(j) * W + i];
+        const std::size_t at = std::size_t(j - y0) * W + std::size_t(i - x0);
+        float& zb = zbuf[at];
         if (z < zb) {
           zb = z;
           if (lbuf)
-            lbuf[std::size_t(j) * W + i] = label;
+            lbuf[at] = label;
         }
       }
     }

@@ -529,7 +529,7 @@ TEST(BenchApp, MergedShardsEqualOneRunWithTwoJobs)
         sum += st.at(1).get<double>();
       }
       EXPECT_EQ(names, (std::vector<std::string>{"input checks", "hocp features", "forest votes",
-                                                 "mean shift + verify", "clutter removal"}));
+                                                 "mean shift", "verification renders", "clutter removal"}));
       EXPECT_LE(sum, j.at("seconds").get<double>() + 1e-6);
       ++with_stages;
     }

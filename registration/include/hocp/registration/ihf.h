@@ -213,6 +213,7 @@ struct IhfIteration {
   double seconds_features = 0;  ///< normalisation, lattice and HoCP of the patches
   double seconds_forest = 0;    ///< the forest pass and the votes
   double seconds_modes = 0;     ///< mean shift, and the hypotheses' rendering and fit with verify
+  double seconds_verify = 0;    ///< of seconds_modes, the hypotheses' rendering and fit
   double seconds_removal = 0;   ///< rendering the output hypothesis and removing clutter (0 after the last)
   std::size_t pixels = 0;          ///< valid crop pixels this iteration saw
   std::size_t patches = 0;         ///< valid patches voted

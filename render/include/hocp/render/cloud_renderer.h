@@ -26,6 +26,10 @@ public:
    *  \param[out] depth the full image, overwritten
    *  \param[out] labels optional; 1 on the object, 0 elsewhere. */
   virtual void render(const Pose& pose, DepthImage& depth, LabelImage* labels = nullptr) const = 0;
+  /** \brief Only the pixels of `box` (clipped to the image), in images of its size: pixel
+   *  (x, y) is render()'s pixel (box.x + x, box.y + y). This default renders the whole
+   *  image and copies the box out; the mesh renderer draws the box alone. */
+  virtual void renderBox(const Pose& pose, const Box& box, DepthImage& depth, LabelImage* labels = nullptr) const;
 };
 
 /** \brief The mesh path: DepthRenderer on one mesh. The mesh must outlive the renderer. */
@@ -38,6 +42,10 @@ public:
   void render(const Pose& pose, DepthImage& depth, LabelImage* labels = nullptr) const override
   {
     renderer_.render({RenderItem{mesh_, pose, 1}}, depth, labels);
+  }
+  void renderBox(const Pose& pose, const Box& box, DepthImage& depth, LabelImage* labels = nullptr) const override
+  {
+    renderer_.renderBox({RenderItem{mesh_, pose, 1}}, box, depth, labels);
   }
 
 private:

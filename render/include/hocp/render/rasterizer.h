@@ -33,11 +33,17 @@ public:
   void render(const std::vector<RenderItem>& items, DepthImage& depth,
               LabelImage* labels = nullptr) const;
 
+  /** \brief Renders only the pixels of `box` (clipped to the image) into images of the
+   *  clipped box's size: pixel (x, y) is render()'s pixel (box.x + x, box.y + y), exactly.
+   *  What a caller comparing a render with a crop needs, without clearing a whole frame. */
+  void renderBox(const std::vector<RenderItem>& items, const Box& box, DepthImage& depth,
+                 LabelImage* labels = nullptr) const;
+
   /** \brief Convenience: one mesh at one pose. */
   DepthImage render(const Mesh& mesh, const Pose& pose) const;
 
 private:
-  void rasterize(const RenderItem& item, DepthImage& depth, LabelImage* labels) const;
+  void rasterize(const RenderItem& item, const Box& viewport, DepthImage& depth, LabelImage* labels) const;
   Intrinsics K_;
   double near_;
 };
