@@ -318,6 +318,31 @@ headline check "$WORK/lmo_dev"
 # Where the time goes: the stages the methods report, on every check target.
 log "the stage breakdown on the check frames"
 check_run "$WORK/check_stages" "$WORK/lmo_dev" ihf,ihf+icp,ihf+refine,pcl-ppf+icp:cap=400:rot=30
+# The forest pass made faster (issue 16): the same methods with the build before the speed
+# work (bd218ae, in a worktree) and with this one, one after the other, one job each (run
+# them on an otherwise idle machine: the times are compared), then the options that trade
+# time on the tune frames.
+SPEED_BASE_COMMIT=bd218ae
+if [ ! -f "$WORK/speed_base/summary.json" ]; then
+  log "the speed comparison: building $SPEED_BASE_COMMIT"
+  [ -d "$WORK/speed_base_src" ] || git worktree add -f "$WORK/speed_base_src" "$SPEED_BASE_COMMIT" > /dev/null
+  cmake -S "$WORK/speed_base_src" -B "$WORK/speed_base_src/build" -G Ninja -DCMAKE_BUILD_TYPE=Release > /dev/null
+  ninja -C "$WORK/speed_base_src/build" hocp_bench > /dev/null
+  "$WORK/speed_base_src/build/bin/hocp_bench" --dataset "$WORK/lmo_dev" --forests "$FORESTS" --frames check --jobs 1 \
+      --methods ihf-k0,ihf,ihf+refine --out "$WORK/speed_base" --overwrite > "$WORK/speed_base.log" 2>&1
+fi
+if [ ! -f "$WORK/speed_new/summary.json" ]; then
+  log "the speed comparison: this build"
+  "$BIN/hocp_bench" --dataset "$WORK/lmo_dev" --forests "$FORESTS" --frames check --jobs 1 \
+      --methods ihf-k0,ihf,ihf+refine,ihf:threads=2,ihf+refine:threads=2 --out "$WORK/speed_new" --overwrite \
+      > "$WORK/speed_new.log" 2>&1
+fi
+if [ ! -f "$WORK/tune_speed/summary.json" ]; then
+  log "options that trade time, tune frames"
+  "$BIN/hocp_bench" --dataset "$WORK/lmo_dev" --forests "$FORESTS" --frames tune --jobs 1 \
+      --methods "ihf,ihf:converge_fraction=0.01,ihf:converge_fraction=0.03,ihf:converge_fraction=0.1,ihf:iterations=3,ihf:stride=8,ihf+refine,ihf+refine:converge_fraction=0.03,ihf+refine:iterations=3,ihf+refine:stride=8" \
+      --out "$WORK/tune_speed" --overwrite > "$WORK/tune_speed.log" 2>&1
+fi
 # The plain scene (no distractors): the protocol variant of benchmark.md.
 if [ ! -f "$WORK/lmo_dev_plain/dataset_config.json" ]; then
   "$BIN/hocp_make_dataset" --src "$DATA/lmo" --out "$WORK/lmo_dev_plain" --distractors 0

@@ -282,6 +282,11 @@ def main():
                 if versus:
                     blocks["check_clutter_vs_ppf"] = versus
                     out += ["## Training on clutter against pcl-ppf+icp (check frames)", "", versus, ""]
+    tune_speed = os.path.join(work, "tune_speed")
+    if os.path.exists(os.path.join(tune_speed, "records.jsonl")):
+        blocks["tune_speed"] = run_line(tune_speed) + "\n\n" + method_table(tune_speed, "tune",
+                                                                          pair_with=("ihf", "ihf+refine"))
+        out += ["## Options that trade time (tune frames)", "", blocks["tune_speed"], ""]
     speed_before, speed_after = os.path.join(work, "speed_base"), os.path.join(work, "speed_new")
     if all(os.path.exists(os.path.join(d, "records.jsonl")) for d in (speed_before, speed_after)):
         blocks["check_speed"] = (run_line(speed_before) + "\n\n" + run_line(speed_after) + "\n\n" +
