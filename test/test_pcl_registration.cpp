@@ -257,6 +257,39 @@ TEST(PclRegistration, SeveralRegistrationsInParallelThreadsShareOneForestAndGive
   EXPECT_GE(converged, 3);
 }
 
+// setNumberOfThreads(), as PCL's OMP classes take it: the same transformation for one
+// thread, two, and every core (0), refinement on.
+TEST(PclRegistration, NumberOfThreadsChangesNoPose)
+{
+  const std::shared_ptr<const IhfModel> forest = smallForest();
+  const Mesh object = makeDemoObject();
+  const auto source = surfaceSamples(object, 2000);
+  ClutteredSceneOptions so; // the drop-in test's plain scene: this small forest registers it
+  so.seed = 3;
+  so.table = false;
+  so.distractors = 0;
+  so.occluder = false;
+  const auto scene = makeClutteredScene(object, so);
+  const auto target = depthToCloud(scene->depth, scene->K);
+  auto run = [&](unsigned int threads) {
+    pcl::IterativeHoughForestRegistration<pcl::PointXYZ, pcl::PointXYZ> ihf;
+    ihf.setForest(forest);
+    ihf.setNumberOfThreads(threads);
+    EXPECT_EQ(ihf.getOptions().threads, int(threads));
+    ihf.setInputSource(source);
+    ihf.setInputTarget(target);
+    ihf.setBox(scene->object_box);
+    pcl::PointCloud<pcl::PointXYZ> aligned;
+    ihf.align(aligned);
+    EXPECT_TRUE(ihf.hasConverged()) << ihf.getFailureReason();
+    return Eigen::Matrix4f(ihf.getFinalTransformation());
+  };
+  const Eigen::Matrix4f one = run(1);
+  EXPECT_TRUE(one == run(2));
+  EXPECT_TRUE(one == run(0));
+  EXPECT_LT(translationError(one, scene->object_pose), 0.005) << "a right pose, not three equal wrong ones";
+}
+
 // The refinement alone, after any method: a pose 8 degrees and 1 cm off comes back within
 // 2 mm and 1 degree, with or without a box (the guess's projection is the box); bad input
 // gives a reason.

@@ -17,6 +17,7 @@
 
 #include <pcl/registration/registration.h>
 
+#include <algorithm>
 #include <memory>
 #include <string>
 
@@ -124,6 +125,13 @@ public:
   /** \brief PCL's name for setIterations(): the maximum iterations are k (also when set
    *  through a pcl::Registration pointer: align() reads them). */
   void setMaximumIterations(int k) { setIterations(k); }
+  /** \brief Threads one align() uses, as PCL's OMP classes take them (0: every core;
+   *  default 1). The pose is the same for any number (IhfOptions::threads). */
+  void setNumberOfThreads(unsigned int threads)
+  {
+    options_.threads = int(std::min(threads, 256u));
+    estimator_.reset();
+  }
 
   /** \brief Whether the forest's hypotheses are refined and re-ranked (default true). */
   void setRefinement(bool on) { refine_ = on; }
