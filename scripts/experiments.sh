@@ -337,6 +337,12 @@ if [ ! -f "$WORK/speed_new/summary.json" ]; then
       --methods ihf-k0,ihf,ihf+refine,ihf:threads=2,ihf+refine:threads=2 --out "$WORK/speed_new" --overwrite \
       > "$WORK/speed_new.log" 2>&1
 fi
+if [ ! -f "$WORK/check_ppf_ratio/summary.json" ]; then
+  log "ihf against the fair PPF baselines' time (can and driller, every second check target)"
+  "$BIN/hocp_bench" --dataset "$WORK/lmo_dev" --forests "$FORESTS" --frames check --objects 5,8 --shard 0/2 \
+      --jobs 1 --time-reference ihf --methods ihf,pcl-ppf,cv-ppf --out "$WORK/check_ppf_ratio" --overwrite \
+      > "$WORK/check_ppf_ratio.log" 2>&1
+fi
 if [ ! -f "$WORK/tune_speed/summary.json" ]; then
   log "options that trade time, tune frames"
   "$BIN/hocp_bench" --dataset "$WORK/lmo_dev" --forests "$FORESTS" --frames tune --jobs 1 \

@@ -282,6 +282,10 @@ def main():
                 if versus:
                     blocks["check_clutter_vs_ppf"] = versus
                     out += ["## Training on clutter against pcl-ppf+icp (check frames)", "", versus, ""]
+    ppf_ratio = os.path.join(work, "check_ppf_ratio")
+    if os.path.exists(os.path.join(ppf_ratio, "records.jsonl")):
+        blocks["check_ppf_ratio"] = run_line(ppf_ratio) + "\n\n" + method_table(ppf_ratio, "check", pair_with=("ihf",))
+        out += ["## ihf against the fair PPF baselines' time (check frames)", "", blocks["check_ppf_ratio"], ""]
     tune_speed = os.path.join(work, "tune_speed")
     if os.path.exists(os.path.join(tune_speed, "records.jsonl")):
         blocks["tune_speed"] = run_line(tune_speed) + "\n\n" + method_table(tune_speed, "tune",
