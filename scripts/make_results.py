@@ -296,6 +296,16 @@ def main():
         blocks["check_speed"] = (run_line(speed_before) + "\n\n" + run_line(speed_after) + "\n\n" +
                                  speed_tables(speed_before, speed_after, "check"))
         out += ["## The forest pass made faster (issue 16), check frames", "", blocks["check_speed"], ""]
+    # The vectorised mean shift (not exact): against the exact build on the check frames,
+    # and on the tune frames against tune_speed's rows of the same methods.
+    speed_ms, tune_ms = os.path.join(work, "speed_ms"), os.path.join(work, "tune_ms")
+    if all(os.path.exists(os.path.join(d, "records.jsonl")) for d in (speed_after, speed_ms)):
+        blocks["check_speed_ms"] = run_line(speed_ms) + "\n\n" + speed_tables(speed_after, speed_ms, "check")
+        out += ["## The vectorised mean shift, check frames", "", blocks["check_speed_ms"], ""]
+    if all(os.path.exists(os.path.join(d, "records.jsonl")) for d in (os.path.join(work, "tune_speed"), tune_ms)):
+        blocks["tune_speed_ms"] = run_line(tune_ms) + "\n\n" + speed_tables(os.path.join(work, "tune_speed"), tune_ms,
+                                                                             "tune").split("\n\n")[0]
+        out += ["## The vectorised mean shift, tune frames", "", blocks["tune_speed_ms"], ""]
     for name in ("bg", "occ_all", "bg_all", "bgm"):
         cost = training_cost(os.path.join(work, "forests_clutter", name))
         if cost:

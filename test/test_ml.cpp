@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include <limits>
 #include <map>
 #include <random>
 
@@ -61,6 +62,56 @@ TEST(MeanShift, FindsTheStrongestCentreAmongOutliers)
     w[i] = 3.f;
   EXPECT_LT((translationModes(votes, w, o)[0].position - b).norm(), 0.002f);
   EXPECT_TRUE(translationModes({}, {}, o).empty());
+}
+
+// The vectorised kernel (a polynomial exp in float, float sums) against the mean shift
+// done in double with std::exp, from the mode it found: one step moves it by less than
+// 1e-4 sigma, so it is the double fixed point too. Votes far away or not finite change
+// nothing and give no NaN.
+TEST(MeanShift, TranslationModeIsTheDoublePrecisionFixedPointAndFarVotesAreHarmless)
+{
+  std::mt19937 rng(11);
+  std::normal_distribution<float> n(0.f, 0.01f);
+  const Eigen::Vector3f a(0.05f, -0.02f, 0.8f);
+  std::vector<Eigen::Vector3f> votes;
+  std::vector<float> w;
+  std::uniform_real_distribution<float> weight(0.2f, 2.f);
+  for (int i = 0; i < 20000; ++i) {
+    votes.push_back(a + Eigen::Vector3f(n(rng), n(rng), n(rng)));
+    w.push_back(weight(rng));
+  }
+  MeanShiftOptions o;
+  o.sigma = 0.01;
+  o.tolerance = 1e-4;
+  o.max_iterations = 200;
+  const auto modes = translationModes(votes, w, o);
+  ASSERT_FALSE(modes.empty());
+  const Eigen::Vector3d m = modes[0].position.cast<double>();
+  Eigen::Vector3d num = Eigen::Vector3d::Zero();
+  double den = 0;
+  for (std::size_t i = 0; i < votes.size(); ++i) {
+    const double d2 = (votes[i].cast<double>() - m).squaredNorm();
+    if (d2 > std::pow(o.cutoff * o.sigma, 2))
+      continue;
+    const double k = w[i] * std::exp(-d2 / (2 * o.sigma * o.sigma));
+    num += k * votes[i].cast<double>();
+    den += k;
+  }
+  EXPECT_LT((num / den - m).norm(), 1e-4 * o.sigma) << "one double step from the mode";
+  EXPECT_NEAR(modes[0].mass, den, 1e-4 * den);
+  // Far and non-finite votes: the same mode, finite.
+  auto more = votes;
+  auto more_w = w;
+  for (const Eigen::Vector3f& far : {Eigen::Vector3f(0.05f, -0.02f, 1e6f), Eigen::Vector3f(1e30f, 0, 0),
+                                     Eigen::Vector3f(Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN())),
+                                     Eigen::Vector3f(0.05f + 0.08f, -0.02f, 0.8f)}) {
+    more.push_back(far);
+    more_w.push_back(5.f);
+  }
+  const auto again = translationModes(more, more_w, o);
+  ASSERT_FALSE(again.empty());
+  EXPECT_TRUE(again[0].position.allFinite());
+  EXPECT_LT((again[0].position - modes[0].position).norm(), 1e-3 * o.sigma);
 }
 
 TEST(MeanShift, RotationModeIgnoresQuaternionSignAndOutliers)

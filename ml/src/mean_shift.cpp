@@ -20,6 +20,73 @@ struct CellHash {
   }
 };
 
+// exp(x) for x in [-4.5, 0] (the kernel inside the 3-sigma cutoff) as p(x / 8)^8, p the
+// degree-7 Taylor polynomial: relative error below 3e-6 there, and only arithmetic, so the
+// loop over the votes vectorises (expf is a library call per vote).
+inline float kernelExp(float x)
+{
+  const float y = x * 0.125f;
+  float p = 1.f / 5040.f;
+  p = p * y + 1.f / 720.f;
+  p = p * y + 1.f / 120.f;
+  p = p * y + 1.f / 24.f;
+  p = p * y + 1.f / 6.f;
+  p = p * y + 0.5f;
+  p = p * y + 1.f;
+  p = p * y + 1.f;
+  p *= p;
+  p *= p;
+  return p * p;
+}
+
+// Votes one array per coordinate, what the vectorised loops read: the first n are the
+// votes (the arrays may be longer).
+struct VoteColumns {
+  std::vector<float> x, y, z, w;
+  std::size_t n = 0;
+  void push(float vx, float vy, float vz, float vw)
+  {
+    x.push_back(vx);
+    y.push_back(vy);
+    z.push_back(vz);
+    w.push_back(vw);
+    n = x.size();
+  }
+  void reserve(std::size_t size)
+  {
+    x.resize(std::max(x.size(), size));
+    y.resize(x.size());
+    z.resize(x.size());
+    w.resize(x.size());
+  }
+};
+
+// One mean-shift step about m: the kernel-weighted sums of the votes within the cutoff.
+// Float lanes summed apart (the order differs from a serial sum by rounding only).
+void kernelSums(const VoteColumns& v, const Eigen::Vector3f& m, float inv2s2, float cut2, Eigen::Vector3d& num,
+                double& den)
+{
+  float sx = 0, sy = 0, sz = 0, sk = 0;
+  const float mx = m.x(), my = m.y(), mz = m.z();
+  const float *x = v.x.data(), *y = v.y.data(), *z = v.z.data(), *w = v.w.data();
+  const std::size_t n = v.n;
+#pragma omp simd reduction(+ : sx, sy, sz, sk)
+  for (std::size_t i = 0; i < n; ++i) {
+    const float dx = x[i] - mx, dy = y[i] - my, dz = z[i] - mz;
+    const float d2 = dx * dx + dy * dy + dz * dz;
+    // Branch-free, so that it vectorises: outside the cutoff the weight is multiplied by 0,
+    // and the exponent is clamped to the cutoff's so that no far vote makes inf * 0.
+    const float inside = float(d2 <= cut2);
+    const float k = w[i] * inside * kernelExp(-std::min(d2 * inv2s2, cut2 * inv2s2));
+    sx += k * x[i];
+    sy += k * y[i];
+    sz += k * z[i];
+    sk += k;
+  }
+  num = Eigen::Vector3d(sx, sy, sz);
+  den = sk;
+}
+
 } // namespace
 
 double rotationAngle(const Eigen::Quaternionf& a, const Eigen::Quaternionf& b)
@@ -63,37 +130,38 @@ std::vector<TranslationMode> translationModes(const std::vector<Eigen::Vector3f>
                     [](const auto& a, const auto& b) { return a.first > b.first; });
   seeds.resize(n_seeds);
 
-  // Kernel terms in float (expf): the votes are float and this loop dominates; the sums
-  // stay double.
+  // Kernel terms and sums in float, vectorised (kernelSums): the votes are float and this
+  // loop dominates.
   const float inv2s2 = float(1.0 / (2.0 * o.sigma * o.sigma));
   const float cut2 = float(std::pow(o.cutoff * o.sigma, 2));
-  std::vector<Eigen::Vector3f> near;
-  std::vector<float> near_w;
+  // The usable votes in columns once; each seed copies those within the cutoff plus a
+  // margin (all that can reach its trajectory), so the iterations stream through them.
+  VoteColumns all, near;
+  for (std::size_t i = 0; i < votes.size(); ++i)
+    if (weights[i] > 0 && votes[i].allFinite())
+      all.push(votes[i].x(), votes[i].y(), votes[i].z(), weights[i]);
+  near.reserve(all.n);
+  const float gather2 = float(std::pow((o.cutoff + 2.0) * o.sigma, 2));
   for (const auto& seed : seeds) {
     Eigen::Vector3d m = seed.second;
-    // Votes that can influence this seed's trajectory: within the cutoff plus a margin,
-    // copied so that the iterations stream through contiguous memory.
-    near.clear();
-    near_w.clear();
-    const double gather2 = std::pow((o.cutoff + 2.0) * o.sigma, 2);
-    for (std::size_t i = 0; i < votes.size(); ++i)
-      if (weights[i] > 0 && (votes[i].cast<double>() - m).squaredNorm() < gather2) {
-        near.push_back(votes[i]);
-        near_w.push_back(weights[i]);
-      }
+    // Compacted branch-free (every vote is written, the end moves only for the near ones):
+    // whether a vote is near is data-dependent and would mispredict.
+    const float gx = float(m.x()), gy = float(m.y()), gz = float(m.z());
+    std::size_t n_near = 0;
+    for (std::size_t i = 0; i < all.n; ++i) {
+      const float dx = all.x[i] - gx, dy = all.y[i] - gy, dz = all.z[i] - gz;
+      near.x[n_near] = all.x[i];
+      near.y[n_near] = all.y[i];
+      near.z[n_near] = all.z[i];
+      near.w[n_near] = all.w[i];
+      n_near += std::size_t(dx * dx + dy * dy + dz * dz < gather2);
+    }
+    near.n = n_near;
     double mass = 0;
     for (int it = 0; it < o.max_iterations; ++it) {
-      Eigen::Vector3d num = Eigen::Vector3d::Zero();
+      Eigen::Vector3d num;
       double den = 0;
-      const Eigen::Vector3f mf = m.cast<float>();
-      for (std::size_t i = 0; i < near.size(); ++i) {
-        const float d2 = (near[i] - mf).squaredNorm();
-        if (d2 > cut2)
-          continue;
-        const double k = near_w[i] * std::exp(-d2 * inv2s2);
-        num += k * near[i].cast<double>();
-        den += k;
-      }
+      kernelSums(near, m.cast<float>(), inv2s2, cut2, num, den);
       mass = den;
       if (den <= 0)
         break;
