@@ -318,36 +318,42 @@ headline check "$WORK/lmo_dev"
 # Where the time goes: the stages the methods report, on every check target.
 log "the stage breakdown on the check frames"
 check_run "$WORK/check_stages" "$WORK/lmo_dev" ihf,ihf+icp,ihf+refine,pcl-ppf+icp:cap=400:rot=30
-# The forest pass made faster (issue 16): the same methods with the build before the speed
-# work (bd218ae, in a worktree) and with this one, one after the other, one job each (run
-# them on an otherwise idle machine: the times are compared), then the options that trade
-# time on the tune frames.
-SPEED_BASE_COMMIT=bd218ae
-if [ ! -f "$WORK/speed_base/summary.json" ]; then
-  log "the speed comparison: building $SPEED_BASE_COMMIT"
-  [ -d "$WORK/speed_base_src" ] || git worktree add -f "$WORK/speed_base_src" "$SPEED_BASE_COMMIT" > /dev/null
-  cmake -S "$WORK/speed_base_src" -B "$WORK/speed_base_src/build" -G Ninja -DCMAKE_BUILD_TYPE=Release > /dev/null
-  ninja -C "$WORK/speed_base_src/build" hocp_bench > /dev/null
-  "$WORK/speed_base_src/build/bin/hocp_bench" --dataset "$WORK/lmo_dev" --forests "$FORESTS" --frames check --jobs 1 \
-      --methods ihf-k0,ihf,ihf+refine --out "$WORK/speed_base" --overwrite > "$WORK/speed_base.log" 2>&1
+# The forest pass made faster (issue 16). Three builds: the one before the speed work
+# (bd218ae), the last one whose every speed-up is exact (b2a8b9a), and this one, whose
+# mean shift is vectorised (not exact). The older two are built in worktrees. Each run is
+# one job, one after the other: run them on an otherwise idle machine, the times are
+# compared.
+build_at() { # commit -> prints the path of its hocp_bench
+  local src=$WORK/build_$1
+  [ -d "$src" ] || git worktree add -f "$src" "$1" > /dev/null
+  cmake -S "$src" -B "$src/build" -G Ninja -DCMAKE_BUILD_TYPE=Release > /dev/null
+  ninja -C "$src/build" hocp_bench > /dev/null
+  echo "$src/build/bin/hocp_bench"
+}
+speed_run() { # out binary frames methods
+  [ -f "$WORK/$1/summary.json" ] && return 0
+  log "speed: $1"
+  "$2" --dataset "$WORK/lmo_dev" --forests "$FORESTS" --frames "$3" --jobs 1 --methods "$4" \
+      --out "$WORK/$1" --overwrite > "$WORK/$1.log" 2>&1
+}
+SPEED_METHODS=ihf-k0,ihf,ihf+refine,ihf:threads=2,ihf+refine:threads=2
+TUNE_SPEED_METHODS="ihf,ihf:converge_fraction=0.01,ihf:converge_fraction=0.03,ihf:converge_fraction=0.1,ihf:iterations=3,ihf:stride=8,ihf+refine,ihf+refine:converge_fraction=0.03,ihf+refine:iterations=3,ihf+refine:stride=8"
+if [ ! -f "$WORK/speed_base/summary.json" ] || [ ! -f "$WORK/speed_new/summary.json" ] ||
+   [ ! -f "$WORK/speed_exact/summary.json" ] || [ ! -f "$WORK/tune_speed/summary.json" ]; then
+  BEFORE_BIN=$(build_at bd218ae)
+  EXACT_BIN=$(build_at b2a8b9a)
+  speed_run speed_base "$BEFORE_BIN" check ihf-k0,ihf,ihf+refine
+  speed_run speed_new "$EXACT_BIN" check "$SPEED_METHODS"
+  speed_run speed_exact "$EXACT_BIN" check "$SPEED_METHODS"
+  speed_run tune_speed "$EXACT_BIN" tune "$TUNE_SPEED_METHODS"
 fi
-if [ ! -f "$WORK/speed_new/summary.json" ]; then
-  log "the speed comparison: this build"
-  "$BIN/hocp_bench" --dataset "$WORK/lmo_dev" --forests "$FORESTS" --frames check --jobs 1 \
-      --methods ihf-k0,ihf,ihf+refine,ihf:threads=2,ihf+refine:threads=2 --out "$WORK/speed_new" --overwrite \
-      > "$WORK/speed_new.log" 2>&1
-fi
+speed_run speed_ms "$BIN/hocp_bench" check "$SPEED_METHODS"
+speed_run tune_ms "$BIN/hocp_bench" tune ihf,ihf+refine
 if [ ! -f "$WORK/check_ppf_ratio/summary.json" ]; then
   log "ihf against the fair PPF baselines' time (can and driller, every second check target)"
   "$BIN/hocp_bench" --dataset "$WORK/lmo_dev" --forests "$FORESTS" --frames check --objects 5,8 --shard 0/2 \
       --jobs 1 --time-reference ihf --methods ihf,pcl-ppf,cv-ppf --out "$WORK/check_ppf_ratio" --overwrite \
       > "$WORK/check_ppf_ratio.log" 2>&1
-fi
-if [ ! -f "$WORK/tune_speed/summary.json" ]; then
-  log "options that trade time, tune frames"
-  "$BIN/hocp_bench" --dataset "$WORK/lmo_dev" --forests "$FORESTS" --frames tune --jobs 1 \
-      --methods "ihf,ihf:converge_fraction=0.01,ihf:converge_fraction=0.03,ihf:converge_fraction=0.1,ihf:iterations=3,ihf:stride=8,ihf+refine,ihf+refine:converge_fraction=0.03,ihf+refine:iterations=3,ihf+refine:stride=8" \
-      --out "$WORK/tune_speed" --overwrite > "$WORK/tune_speed.log" 2>&1
 fi
 # The plain scene (no distractors): the protocol variant of benchmark.md.
 if [ ! -f "$WORK/lmo_dev_plain/dataset_config.json" ]; then

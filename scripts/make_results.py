@@ -298,9 +298,13 @@ def main():
         out += ["## The forest pass made faster (issue 16), check frames", "", blocks["check_speed"], ""]
     # The vectorised mean shift (not exact): against the exact build on the check frames,
     # and on the tune frames against tune_speed's rows of the same methods.
+    # (speed_exact: the exact build run again just before speed_ms, when present.)
     speed_ms, tune_ms = os.path.join(work, "speed_ms"), os.path.join(work, "tune_ms")
-    if all(os.path.exists(os.path.join(d, "records.jsonl")) for d in (speed_after, speed_ms)):
-        blocks["check_speed_ms"] = run_line(speed_ms) + "\n\n" + speed_tables(speed_after, speed_ms, "check")
+    exact = os.path.join(work, "speed_exact")
+    exact = exact if os.path.exists(os.path.join(exact, "records.jsonl")) else speed_after
+    if all(os.path.exists(os.path.join(d, "records.jsonl")) for d in (exact, speed_ms)):
+        blocks["check_speed_ms"] = (run_line(exact) + "\n\n" + run_line(speed_ms) + "\n\n" +
+                                    speed_tables(exact, speed_ms, "check"))
         out += ["## The vectorised mean shift, check frames", "", blocks["check_speed_ms"], ""]
     if all(os.path.exists(os.path.join(d, "records.jsonl")) for d in (os.path.join(work, "tune_speed"), tune_ms)):
         blocks["tune_speed_ms"] = run_line(tune_ms) + "\n\n" + speed_tables(os.path.join(work, "tune_speed"), tune_ms,
