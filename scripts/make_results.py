@@ -256,11 +256,7 @@ def main():
                                     + "\n\n" + low_visibility_table(tune_pool, "tune", list(by_method)))
         out += ["## ihf+refine with larger pools (tune frames)", "", blocks["tune_pool_size"], ""]
     # The pool refinement's settings (tune frames).
-    tune_refine = os.path.join(work, "tune_refine")
-    if os.path.exists(os.path.join(tune_refine, "records.jsonl")):
-        blocks["tune_refine"] = run_line(tune_refine) + "\n\n" + method_table(tune_refine, "tune",
-                                                                               pair_with=("ihf+refine", "ihf+icp"))
-        out += ["## ihf+refine settings (tune frames)", "", blocks["tune_refine"], ""]
+    run_block(work, "tune_refine", "tune", ("ihf+refine", "ihf+icp"), "ihf+refine settings (tune frames)", blocks, out)
     tune_ihf = os.path.join(work, "tune_ihf_options")
     if os.path.exists(os.path.join(tune_ihf, "records.jsonl")):
         blocks["tune_ihf_options"] = method_table(tune_ihf, "tune", pair_with=("ihf",))
@@ -282,15 +278,9 @@ def main():
                 if versus:
                     blocks["check_clutter_vs_ppf"] = versus
                     out += ["## Training on clutter against pcl-ppf+icp (check frames)", "", versus, ""]
-    ppf_ratio = os.path.join(work, "check_ppf_ratio")
-    if os.path.exists(os.path.join(ppf_ratio, "records.jsonl")):
-        blocks["check_ppf_ratio"] = run_line(ppf_ratio) + "\n\n" + method_table(ppf_ratio, "check", pair_with=("ihf",))
-        out += ["## ihf against the fair PPF baselines' time (check frames)", "", blocks["check_ppf_ratio"], ""]
-    tune_speed = os.path.join(work, "tune_speed")
-    if os.path.exists(os.path.join(tune_speed, "records.jsonl")):
-        blocks["tune_speed"] = run_line(tune_speed) + "\n\n" + method_table(tune_speed, "tune",
-                                                                          pair_with=("ihf", "ihf+refine"))
-        out += ["## Options that trade time (tune frames)", "", blocks["tune_speed"], ""]
+    run_block(work, "check_ppf_ratio", "check", ("ihf",), "ihf against the fair PPF baselines' time (check frames)",
+              blocks, out)
+    run_block(work, "tune_speed", "tune", ("ihf", "ihf+refine"), "Options that trade time (tune frames)", blocks, out)
     speed_before, speed_after = os.path.join(work, "speed_base"), os.path.join(work, "speed_new")
     if all(os.path.exists(os.path.join(d, "records.jsonl")) for d in (speed_before, speed_after)):
         blocks["check_speed"] = (run_line(speed_before) + "\n\n" + run_line(speed_after) + "\n\n" +
@@ -333,6 +323,15 @@ def main():
     print("wrote", path, "and", figs + "/results_*.png")
     if a.report:
         fill_report(a.report, blocks)
+
+
+def run_block(work, name, half, pair_with, title, blocks, out):
+    """The run WORK/name, if it ran: how it ran and its method table (paired with
+    `pair_with`), as the report's block `name` and a section `title` of the tables file."""
+    folder = os.path.join(work, name)
+    if os.path.exists(os.path.join(folder, "records.jsonl")):
+        blocks[name] = run_line(folder) + "\n\n" + method_table(folder, half, pair_with=pair_with)
+        out += [f"## {title}", "", blocks[name], ""]
 
 
 def run_line(folder):
@@ -654,6 +653,9 @@ def training_cost(forests):
 def fill_report(path, blocks):
     """Replaces each <!-- BEGIN generated:NAME --> ... <!-- END generated:NAME --> block of
     the report with the table of that name (blocks without data are left as they are)."""
+    if not os.path.isfile(path):
+        # (A device or a folder is not a report: the atomic replace below would swap it out.)
+        sys.exit(f"make_results.py: the report {path} is not a regular file")
     text = open(path).read()
     for name, body in blocks.items():
         pat = re.compile(r"(<!-- BEGIN generated:%s -->\n).*?(<!-- END generated:%s -->)" % (name, name), re.S)

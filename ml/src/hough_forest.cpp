@@ -334,7 +334,8 @@ void HoughForest::leaves(const PatchStore& query, int id, std::vector<const Leaf
   if (id < 0 || std::size_t(id) >= query.size())
     throw Error("HoughForest::leaves: patch " + std::to_string(id) + " is not in the query store (" +
                 std::to_string(query.size()) + " patches)");
-  // The grown masks are missing only while a loader is between setting templates and eps.
+  // The grown masks are missing only while a loader is between mutableTemplates() and
+  // setDepthEps(): then the masks are grown test by test.
   const std::size_t cells = std::size_t(templates_.grid()) * templates_.grid();
   const bool grown = grown_.size() == templates_.size() * cells;
   for (const Tree& tree : trees_) {

@@ -52,7 +52,8 @@ struct VoteColumns {
     w.push_back(vw);
     n = x.size();
   }
-  void reserve(std::size_t size)
+  // Arrays of at least `size` (n unchanged): room to compact into.
+  void growTo(std::size_t size)
   {
     x.resize(std::max(x.size(), size));
     y.resize(x.size());
@@ -140,7 +141,7 @@ std::vector<TranslationMode> translationModes(const std::vector<Eigen::Vector3f>
   for (std::size_t i = 0; i < votes.size(); ++i)
     if (weights[i] > 0 && votes[i].allFinite())
       all.push(votes[i].x(), votes[i].y(), votes[i].z(), weights[i]);
-  near.reserve(all.n);
+  near.growTo(all.n);
   const float gather2 = float(std::pow((o.cutoff + 2.0) * o.sigma, 2));
   for (const auto& seed : seeds) {
     Eigen::Vector3d m = seed.second;

@@ -15,6 +15,26 @@ inline int slabOf(int z, int window)
   const int s = int(std::floor((double(z) / window + 0.5) * PatchStore::kSlabs));
   return std::clamp(s, 0, PatchStore::kSlabs - 1);
 }
+// The cell (along one axis) of a column at offset a in a window of side `window`: members
+// outside the window are clamped to its border cells.
+inline int cellAlong(int a, int window, int grid)
+{
+  return std::clamp((a + window / 2) * grid / (window + 1), 0, grid - 1);
+}
+// Counts above 255 are split over several entries with the same (bin, slab) key:
+// push(part) is called for each part, in order.
+template <typename Push>
+inline void splitCount(std::uint32_t count, Push&& push)
+{
+  for (; count > 0;) {
+    const std::uint32_t part = std::min<std::uint32_t>(count, 255);
+    push(std::uint8_t(part));
+    count -= part;
+  }
+}
+// F from its square, rounded the one way distance() and distanceAtMost() both use (the
+// split test's exactness rests on it).
+inline float rootOf(std::uint64_t squared) { return float(std::sqrt(double(squared))); }
 // Set bits of x. Without a -m flag x86-64 has no popcnt instruction and the builtin is a
 // library call; this is a handful of inline operations.
 inline std::uint32_t popcount(std::uint64_t x)
@@ -64,7 +84,6 @@ int PatchStore::addRuns(const ColumnRun* runs, std::size_t n_runs, int window)
   if (window < 1)
     window = 1;
   const int G = grid_;
-  const int half = window / 2;
   // Bucket the members by (cell, slab) with a counting sort, then count bins within each
   // bucket: two passes over the ~10^4 members of a patch at N = 100 and no comparison
   // sort. Entry order inside a cell does not matter to distance().
@@ -89,8 +108,8 @@ int PatchStore::addRuns(const ColumnRun* runs, std::size_t n_runs, int window)
   std::size_t k_out = 0;
   for (std::size_t r = 0; r < n_runs; ++r) {
     const ColumnRun& run = runs[r];
-    const int ca = std::clamp((run.a + half) * G / (window + 1), 0, G - 1);
-    const int cb = std::clamp((run.b + half) * G / (window + 1), 0, G - 1);
+    const int ca = cellAlong(run.a, window, G);
+    const int cb = cellAlong(run.b, window, G);
     const std::uint32_t cell_base = std::uint32_t((cb * G + ca) * kSlabs);
     for (int k = 0; k < run.len; ++k, ++k_out) {
       const std::uint16_t bin = run.bins[k];
@@ -135,13 +154,10 @@ int PatchStore::addRuns(const ColumnRun* runs, std::size_t n_runs, int window)
         if (counts[sorted[k]]++ == 0)
           touched.push_back(sorted[k]);
       for (std::uint16_t bin : touched) {
-        // Counts above 255 are split over several entries with the same key.
-        for (std::uint32_t left = bin_count[bin]; left > 0;) {
-          const std::uint32_t part = std::min<std::uint32_t>(left, 255);
-          entries.push_back({bin, std::uint8_t(slab), std::uint8_t(part)});
+        splitCount(bin_count[bin], [&](std::uint8_t part) {
+          entries.push_back({bin, std::uint8_t(slab), part});
           ++c.count;
-          left -= part;
-        }
+        });
         bin_count[bin] = 0;
       }
     }
@@ -158,15 +174,14 @@ PatchLayout::PatchLayout(int grid, int window, int half, int half_z,
   if (grid < 1 || grid > 64 || half < 0 || half_z < 0 || half > 4096 || half_z > 4096)
     throw Error("PatchLayout: grid must be 1..64 and the half sides 0..4096");
   const int G = grid_, side = 2 * half_ + 1, Z = 2 * half_z_ + 1;
-  const int wh = window_ / 2;
   // Each column's cell, as addRuns() finds it, and its bit among the cell's columns.
   std::vector<std::vector<int>> columns_of(std::size_t(G) * G);
   column_cell_.resize(std::size_t(side) * side);
   column_bit_.resize(std::size_t(side) * side);
   for (int b = -half_; b <= half_; ++b)
     for (int a = -half_; a <= half_; ++a) {
-      const int ca = std::clamp((a + wh) * G / (window_ + 1), 0, G - 1);
-      const int cb = std::clamp((b + wh) * G / (window_ + 1), 0, G - 1);
+      const int ca = cellAlong(a, window_, G);
+      const int cb = cellAlong(b, window_, G);
       const std::size_t column = std::size_t(b + half_) * side + std::size_t(a + half_);
       auto& in_cell = columns_of[std::size_t(cb * G + ca)];
       column_cell_[column] = std::uint16_t(cb * G + ca);
@@ -212,8 +227,10 @@ int PatchStore::addColumns(const PatchLayout& L, const ColumnSpan* columns, std:
   if (L.max_bin_ >= dims_)
     throw Error("PatchStore: member bin " + std::to_string(L.max_bin_) + " >= d = " + std::to_string(dims_));
   const int side = 2 * L.half_ + 1, Z = 2 * L.half_z_ + 1;
+  std::size_t members = 0;
   for (std::size_t i = 0; i < n_columns; ++i) {
     const ColumnSpan& col = columns[i];
+    members += col.len;
     if (std::abs(col.a) > L.half_ || std::abs(col.b) > L.half_ || col.z0 < -L.half_z_ || col.z0 + col.len - 1 > L.half_z_)
       throw Error("PatchStore::addColumns: column (" + std::to_string(col.a) + ", " + std::to_string(col.b) + ") z " +
                   std::to_string(col.z0) + " + " + std::to_string(col.len) + " lies outside the layout (half " +
@@ -244,9 +261,6 @@ int PatchStore::addColumns(const PatchLayout& L, const ColumnSpan* columns, std:
   }
   // Every entry holds at least one member: the members bound the entries, and the bins of
   // one slab. Raw pointers into buffers of that size keep the loops free of vector bookkeeping.
-  std::size_t members = 0;
-  for (std::size_t i = 0; i < n_columns; ++i)
-    members += columns[i].len;
   thread_local std::vector<Cell> cells;
   thread_local std::vector<Entry> entries;
   thread_local std::vector<std::uint16_t> slab_bins;
@@ -267,12 +281,7 @@ int PatchStore::addColumns(const PatchLayout& L, const ColumnSpan* columns, std:
     std::size_t n_bins = 0; // of the current slab
     const auto flush = [&] {
       for (std::size_t j = 0; j < n_bins; ++j)
-        // Counts above 255 are split over several entries with the same key.
-        for (std::uint32_t left = counts[j]; left > 0;) {
-          const std::uint32_t part = std::min<std::uint32_t>(left, 255);
-          *out++ = {bins[j], std::uint8_t(slab), std::uint8_t(part)};
-          left -= part;
-        }
+        splitCount(counts[j], [&](std::uint8_t part) { *out++ = {bins[j], std::uint8_t(slab), part}; });
       if (n_bins)
         c.slabs |= 1u << slab;
       n_bins = 0;
@@ -412,7 +421,7 @@ float PatchStore::distance(int s, const PatchStore& templates, int t, float eps_
 namespace {
 // || f_Omega(S) - f_T ||^2 from diff = f_S - f_T: the members of S that T's grown masks
 // do not allow are taken out of diff, then diff is summed.
-std::int64_t squaredDistance(std::int32_t* diff, int d, const PatchStore::Cell* cs, const std::uint32_t* grown,
+std::uint64_t squaredDistance(std::int32_t* diff, int d, const PatchStore::Cell* cs, const std::uint32_t* grown,
                              int n_cells, const PatchStore::Entry* entries)
 {
   constexpr int kSlabs = PatchStore::kSlabs;
@@ -450,7 +459,7 @@ std::int64_t squaredDistance(std::int32_t* diff, int d, const PatchStore::Cell* 
     const std::uint32_t u = std::uint32_t(diff[k]);
     sum += u * u;
   }
-  return std::int64_t(sum);
+  return sum;
 }
 } // namespace
 
@@ -464,7 +473,7 @@ float PatchStore::distance(int s, const std::uint16_t* ht, const std::uint32_t* 
   const std::uint16_t* hs = histogram(s);
   for (int k = 0; k < d; ++k)
     diff[k] = std::int32_t(hs[k]) - std::int32_t(ht[k]);
-  return float(std::sqrt(double(squaredDistance(diff, d, cells(s), grown, grid_ * grid_, entries_.data()))));
+  return rootOf(squaredDistance(diff, d, cells(s), grown, grid_ * grid_, entries_.data()));
 }
 
 bool PatchStore::distanceAtMost(int s, const std::uint16_t* ht, const std::uint32_t* grown, float threshold) const
@@ -475,7 +484,8 @@ bool PatchStore::distanceAtMost(int s, const std::uint16_t* ht, const std::uint3
   std::int32_t* diff = diff_buffer.data();
   const std::uint16_t* hs = histogram(s);
   // Where T has more than S, dropping members of S only widens the gap: the sum of those
-  // squares is a lower bound of F^2. The same rounding as distance() keeps the answer exact.
+  // squares is a lower bound of F^2. The same rounding as distance() (rootOf) keeps the
+  // answer exact.
   std::uint64_t bound = 0;
   for (int k = 0; k < d; ++k) {
     const std::int32_t v = std::int32_t(hs[k]) - std::int32_t(ht[k]);
@@ -483,10 +493,9 @@ bool PatchStore::distanceAtMost(int s, const std::uint16_t* ht, const std::uint3
     const std::uint32_t below = std::uint32_t(std::max(-v, 0)); // <= 65535: its square fits
     bound += below * below;
   }
-  if (float(std::sqrt(double(bound))) > threshold)
+  if (rootOf(bound) > threshold)
     return false;
-  return float(std::sqrt(double(squaredDistance(diff, d, cells(s), grown, grid_ * grid_, entries_.data())))) <=
-         threshold;
+  return rootOf(squaredDistance(diff, d, cells(s), grown, grid_ * grid_, entries_.data())) <= threshold;
 }
 
 } // namespace hocp::ml

@@ -388,8 +388,9 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
     std::vector<std::vector<IhfHypothesis>> tops;
     std::vector<IhfHypothesis> pool_extras; // further rotation modes of every iteration
     std::vector<Lane>& lanes = scratch->lanes;
-    if (lanes.size() < std::size_t(detail::threadsFor(o.threads, std::size_t(-1))))
-      lanes.resize(std::size_t(detail::threadsFor(o.threads, std::size_t(-1))));
+    const std::size_t most_lanes = std::size_t(detail::threadsFor(o.threads, std::size_t(-1)));
+    if (lanes.size() < most_lanes)
+      lanes.resize(most_lanes);
 
     for (int k = 0; k <= o.iterations; ++k) {
       const auto t_it = Clock::now();

@@ -121,8 +121,13 @@ public:
   // Persistence is in forest_io.h; these give it access.
   /** \brief Write access for the loader (forest_io.h). */
   std::vector<Tree>& mutableTrees() { return trees_; }
-  /** \brief Write access for the loader (forest_io.h). */
-  PatchStore& mutableTemplates() { return templates_; }
+  /** \brief Write access for the loader (forest_io.h). Forgets the templates' grown masks
+   *  until setDepthEps() grows them again, so none is used stale. */
+  PatchStore& mutableTemplates()
+  {
+    grown_.clear();
+    return templates_;
+  }
   /** \brief Set by the loader (forest_io.h), after the templates: grows their masks. */
   void setDepthEps(float eps);
 

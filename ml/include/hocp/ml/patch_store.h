@@ -63,13 +63,6 @@ public:
   /** \brief False when a cell holds over 64 columns (a grid too coarse for the window):
    *  addColumns() cannot use it. */
   bool usable() const { return usable_; }
-  ///@{
-  /** \brief What the layout was built for. */
-  int grid() const { return grid_; }
-  int window() const { return window_; }
-  int half() const { return half_; }
-  int halfZ() const { return half_z_; }
-  ///@}
 
 private:
   friend class PatchStore;
