@@ -8,6 +8,7 @@
 #include <hocp/render/pcl_conversions.h>
 #include <hocp/render/rasterizer.h>
 
+#include <pcl/common/io.h>
 #include <pcl/io/pcd_io.h>
 #include <pcl/kdtree/impl/kdtree_flann.hpp>
 #include <pcl/kdtree/kdtree_flann.h>
@@ -944,6 +945,92 @@ TEST(HoCPEstimation, ASecondComputeWithAnotherStrideIsAFreshOne)
   }
 }
 
+// setSearchSurface() as in PCL's features: the neighbourhoods (the normalised cloud and its
+// lattice) come from the surface, the centres are the input's points. A centre that is a
+// surface point gets the descriptor it has when the surface is the input; one outside the
+// surface's unit cube gets NaN.
+TEST(HoCPEstimation, SearchSurfaceGivesTheNeighbourhoods)
+{
+  const Intrinsics K = Intrinsics::linemod();
+  const Mesh obj = compoundObject();
+  const DepthImage depth = DepthRenderer(K).render(obj, makePose(Eigen::Vector3d(0.3, 1, 0), 1.1, Eigen::Vector3d(0, 0, 0.8)));
+  pcl::PointCloud<pcl::PointXYZ>::Ptr scene = depthToCloud(depth, K);
+  using Estimation = pcl::HoCPEstimation<pcl::PointXYZ, pcl::HoCPSignature128>;
+  auto same = [](const pcl::HoCPSignature128& a, const pcl::HoCPSignature128& b) {
+    for (int i = 0; i < 128; ++i)
+      if (!(a.histogram[i] == b.histogram[i] || (std::isnan(a.histogram[i]) && std::isnan(b.histogram[i]))))
+        return false;
+    return true;
+  };
+
+  // The reference: the whole scene is the input, some of its points the centres.
+  pcl::IndicesPtr picked(new pcl::Indices);
+  for (std::size_t i = 0; i < scene->size(); i += 41)
+    if (pcl::isFinite((*scene)[i]))
+      picked->push_back(int(i));
+  ASSERT_GT(picked->size(), 50u);
+  Estimation whole;
+  whole.setInputCloud(scene);
+  whole.setIndices(picked);
+  whole.setModelDiameter(obj.diameter());
+  pcl::PointCloud<pcl::HoCPSignature128> expected;
+  whole.compute(expected);
+  ASSERT_EQ(expected.size(), picked->size());
+
+  // The picked points alone as the input, the scene as the surface, and one point far away.
+  pcl::PointCloud<pcl::PointXYZ>::Ptr centres(new pcl::PointCloud<pcl::PointXYZ>);
+  for (int i : *picked)
+    centres->push_back((*scene)[std::size_t(i)]);
+  centres->push_back(pcl::PointXYZ(1.f, 1.f, 3.f));
+  Estimation on_surface;
+  on_surface.setInputCloud(centres);
+  on_surface.setSearchSurface(scene);
+  on_surface.setModelDiameter(obj.diameter());
+  pcl::PointCloud<pcl::HoCPSignature128> out;
+  on_surface.compute(out);
+  ASSERT_TRUE(on_surface.getLastError().empty()) << on_surface.getLastError();
+  ASSERT_EQ(out.size(), centres->size());
+  std::size_t described = 0;
+  for (std::size_t i = 0; i < picked->size(); ++i) {
+    EXPECT_TRUE(same(out[i], expected[i])) << "centre " << i;
+    described += !std::isnan(out[i].histogram[0]);
+  }
+  EXPECT_GT(described, picked->size() / 2);
+  EXPECT_TRUE(std::isnan(out.back().histogram[0])) << "a centre outside the surface's unit cube";
+  EXPECT_FALSE(out.is_dense);
+
+  // Without the surface the picked points are their own neighbourhoods: other descriptors.
+  Estimation alone;
+  alone.setInputCloud(centres);
+  alone.setModelDiameter(obj.diameter());
+  pcl::PointCloud<pcl::HoCPSignature128> sparse;
+  alone.compute(sparse);
+  ASSERT_EQ(sparse.size(), centres->size());
+  std::size_t differ = 0;
+  for (std::size_t i = 0; i < picked->size(); ++i)
+    differ += !same(sparse[i], expected[i]);
+  EXPECT_GT(differ, picked->size() / 2);
+
+  // A stride over an organized input with a copy of it as the surface: the same centres
+  // and descriptors as the input alone (the depth gate removes none of the object).
+  pcl::PointCloud<pcl::PointXYZ>::Ptr copy(new pcl::PointCloud<pcl::PointXYZ>(*scene));
+  Estimation strided, strided_on_copy;
+  for (Estimation* e : {&strided, &strided_on_copy}) {
+    e->setInputCloud(scene);
+    e->setModelDiameter(obj.diameter());
+    e->setPatchStride(7);
+  }
+  strided_on_copy.setSearchSurface(copy);
+  pcl::PointCloud<pcl::HoCPSignature128> a, b;
+  strided.compute(a);
+  strided_on_copy.compute(b);
+  ASSERT_GT(a.size(), 20u);
+  ASSERT_EQ(*strided.getIndices(), *strided_on_copy.getIndices());
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i)
+    EXPECT_TRUE(same(a[i], b[i])) << "stride centre " << i;
+}
+
 TEST(HoCPEstimation, PcdRoundTripAndKdTree)
 {
   const Intrinsics K = Intrinsics::linemod();
@@ -1036,6 +1123,44 @@ TEST(HoCPEstimation, FailsThePclWay)
   est.compute(out);
   EXPECT_EQ(out.size(), 0u);
   EXPECT_NE(est.getLastError().find("phi"), std::string::npos) << est.getLastError();
+  // An empty search surface.
+  est.setDepthGate(false);
+  est.setSearchSurface(empty);
+  est.compute(out);
+  EXPECT_EQ(out.size(), 0u);
+  EXPECT_NE(est.getLastError().find("search surface is empty"), std::string::npos) << est.getLastError();
+}
+
+// The coloured point types are instantiated in the library (no PCL_NO_PRECOMPILE needed) and
+// describe their x, y, z exactly as PointXYZ does.
+TEST(HoCPEstimation, ColouredInputsGiveTheXyzDescriptors)
+{
+  const Intrinsics K = Intrinsics::linemod();
+  const Mesh obj = compoundObject();
+  pcl::PointCloud<pcl::PointXYZ>::Ptr xyz =
+      depthToCloud(DepthRenderer(K).render(obj, makePose(Eigen::Vector3d(1, 1, 0), 0.7, Eigen::Vector3d(0, 0, 0.8))), K);
+  pcl::PointCloud<pcl::PointXYZRGB>::Ptr rgb(new pcl::PointCloud<pcl::PointXYZRGB>);
+  pcl::copyPointCloud(*xyz, *rgb);
+  for (auto& p : *rgb)
+    p.r = 200, p.g = 10, p.b = 90;
+  ASSERT_TRUE(rgb->isOrganized());
+  pcl::HoCPEstimation<pcl::PointXYZ, pcl::HoCPSignature128> on_xyz;
+  pcl::HoCPEstimation<pcl::PointXYZRGB, pcl::HoCPSignature128> on_rgb;
+  on_xyz.setInputCloud(xyz);
+  on_rgb.setInputCloud(rgb);
+  on_xyz.setModelDiameter(obj.diameter());
+  on_rgb.setModelDiameter(obj.diameter());
+  on_xyz.setPatchStride(9);
+  on_rgb.setPatchStride(9);
+  pcl::PointCloud<pcl::HoCPSignature128> a, b;
+  on_xyz.compute(a);
+  on_rgb.compute(b);
+  ASSERT_GT(a.size(), 20u);
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i)
+    EXPECT_TRUE(std::equal(a[i].histogram, a[i].histogram + 128, b[i].histogram,
+                           [](float x, float y) { return x == y || (std::isnan(x) && std::isnan(y)); }))
+        << "patch " << i;
 }
 
 } // namespace

@@ -355,13 +355,35 @@ void HoCPComputer::prepare(const PointsView& points)
 void HoCPComputer::computePrepared(const std::vector<int>& centre_inputs)
 {
   if (&centre_inputs != &inputs_) inputs_ = centre_inputs;
+  centresOfInputs(cloud_, inputs_, centres_);
+  describeCentres();
+}
+
+void HoCPComputer::computePreparedAt(const std::vector<Eigen::Vector3f>& centre_points)
+{
+  inputs_.assign(centre_points.size(), -1);
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  const Normalization& nm = cloud_.norm;
+  const double inv = 1.0 / (nm.scale * nm.alpha);
+  const float Nf = float(nm.N);
+  centres_.resize(centre_points.size());
+  for (std::size_t k = 0; k < centre_points.size(); ++k) {
+    // As normalize() maps a kept point (the same rounding), and the same cube [0, N)^3.
+    const Eigen::Vector3d xn = (centre_points[k].cast<double>() - nm.centre) * inv + Eigen::Vector3d::Constant(0.5);
+    const Eigen::Vector3f u = (xn * double(nm.N)).cast<float>();
+    centres_[k] = u.minCoeff() >= 0.f && u.maxCoeff() < Nf ? u : Eigen::Vector3f::Constant(nan);
+  }
+  describeCentres();
+}
+
+void HoCPComputer::describeCentres()
+{
   lattice_.build(cloud_.u, normalization.N);
   const HoCPOptions& cur = extractor_.options();
   if (cur.g != hocp.g || cur.d != hocp.d || cur.window != hocp.window || cur.depth_range != hocp.depth_range ||
       cur.r_max != hocp.r_max || cur.weighting != hocp.weighting || cur.max_abs_weight != hocp.max_abs_weight ||
       cur.keep_members != hocp.keep_members)
     extractor_.setOptions(hocp);
-  centresOfInputs(cloud_, inputs_, centres_);
   const std::vector<float>* weights = nullptr;
   if (hocp.needsWeights()) {
     if (normals_.size() != cloud_.u.size())

@@ -9,5 +9,6 @@
   template class pcl::HoCPEstimation<IN, pcl::HoCPSignature512>;
 HOCP_INSTANTIATE_ALL(pcl::PointXYZ)
 HOCP_INSTANTIATE_ALL(pcl::PointXYZI)
+HOCP_INSTANTIATE_ALL(pcl::PointXYZRGB)
 HOCP_INSTANTIATE_ALL(pcl::PointXYZRGBA)
 HOCP_INSTANTIATE_ALL(pcl::PointNormal)

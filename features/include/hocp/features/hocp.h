@@ -238,6 +238,11 @@ public:
   void prepare(const PointsView& points);
   /** \brief Step 2: active lattice and patches of the prepared crop. */
   void computePrepared(const std::vector<int>& centre_inputs);
+  /** \brief Step 2 with the centres given as camera-frame points (metres) instead of
+   *  input indices, e.g. the points of another cloud than the prepared one (PCL's search
+   *  surface). A centre outside the prepared crop's unit cube, or not finite, gets an
+   *  invalid patch. centreInputs() is -1 for each. */
+  void computePreparedAt(const std::vector<Eigen::Vector3f>& centre_points);
 
   /** \brief The normalised crop of the last prepare(). */
   const NormalizedCloud& cloud() const { return cloud_; }
@@ -263,6 +268,8 @@ private:
   std::vector<Eigen::Vector3f> centres_;
   std::vector<Eigen::Vector3f> normals_; // of the kept points, only when weights are needed
   FitResult fit_;
+
+  void describeCentres(); // lattice, weights and patches at centres_
 };
 
 } // namespace hocp

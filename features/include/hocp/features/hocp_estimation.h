@@ -20,17 +20,25 @@ namespace pcl {
  * d = PointOutT::descriptorSize() log-polar bins. An index whose point is not finite, was
  * removed by the depth gate or fell outside the unit cube gets a NaN descriptor and the
  * output's is_dense is false. No search method or radius is used: the neighbourhood is the
- * lattice window (setKSearch / setRadiusSearch are ignored).
+ * lattice window (setKSearch / setRadiusSearch are ignored, with a PCL_WARN).
+ *
+ * As in PCL's features, setSearchSurface() gives the cloud the neighbourhoods come from:
+ * the surface is normalised and its lattice built, and each input point (at the indices) is
+ * a centre in the surface's unit cube; a centre outside it gets a NaN descriptor. Without a
+ * surface the input is its own. An input point that is also a surface point gets the
+ * descriptor it has when the surface is the input.
  *
  * Without indices, every point is a centre (one descriptor per point, as in PCL); with
  * setPatchStride(k > 1) and no indices, the centres are the kept points of an organized
- * cloud on every k-th row and column, and getIndices() returns them after compute().
+ * cloud on every k-th row and column (with a search surface: the finite input points
+ * there), and getIndices() returns them after compute().
  *
  * On failure (bad option, empty or all-NaN input, stride on an unorganized cloud) compute()
  * prints PCL_ERROR, returns an empty output and getLastError() tells why.
  *
- * Instantiated in the library for PointXYZ, PointXYZI, PointXYZRGBA and PointNormal; for
- * other inputs include <hocp/features/impl/hocp_estimation.hpp>.
+ * Instantiated in the library for PointXYZ, PointXYZI, PointXYZRGB, PointXYZRGBA and
+ * PointNormal; for other inputs define PCL_NO_PRECOMPILE before including this header, or
+ * include <hocp/features/impl/hocp_estimation.hpp>, as with PCL's own classes.
  */
 template <typename PointInT, typename PointOutT = pcl::HoCPSignature256>
 class HoCPEstimation : public Feature<PointInT, PointOutT> {
@@ -116,6 +124,10 @@ protected:
 
 private:
   bool fail(const std::string& why);
+  /// The input is its own surface: centres are its kept points (no setSearchSurface()).
+  bool describesSurface() const { return surface_ == input_; }
+  /// The finite input points on every stride_-th row and column (organized input).
+  void finitePointsByStride(std::vector<int>& pixels) const;
   hocp::HoCPComputer core_;
   int stride_ = 1;
   std::string last_error_;
@@ -132,6 +144,7 @@ private:
   extern template class pcl::HoCPEstimation<IN, pcl::HoCPSignature512>;
 HOCP_EXTERN_ESTIMATION(pcl::PointXYZ)
 HOCP_EXTERN_ESTIMATION(pcl::PointXYZI)
+HOCP_EXTERN_ESTIMATION(pcl::PointXYZRGB)
 HOCP_EXTERN_ESTIMATION(pcl::PointXYZRGBA)
 HOCP_EXTERN_ESTIMATION(pcl::PointNormal)
 #undef HOCP_EXTERN_ESTIMATION

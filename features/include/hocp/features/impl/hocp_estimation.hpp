@@ -22,6 +22,17 @@ bool pcl::HoCPEstimation<PointInT, PointOutT>::fail(const std::string& why)
 }
 
 template <typename PointInT, typename PointOutT>
+void pcl::HoCPEstimation<PointInT, PointOutT>::finitePointsByStride(std::vector<int>& pixels) const
+{
+  pixels.clear();
+  for (std::uint32_t v = 0; v < input_->height; v += std::uint32_t(stride_))
+    for (std::uint32_t u = 0; u < input_->width; u += std::uint32_t(stride_)) {
+      const std::size_t i = std::size_t(v) * input_->width + u;
+      if ((*input_)[i].getVector3fMap().allFinite()) pixels.push_back(int(i));
+    }
+}
+
+template <typename PointInT, typename PointOutT>
 bool pcl::HoCPEstimation<PointInT, PointOutT>::initCompute()
 {
   last_error_.clear();
@@ -43,11 +54,13 @@ bool pcl::HoCPEstimation<PointInT, PointOutT>::initCompute()
     core_.normalization.validate();
     core_.hocp.validate();
     if (stride_ < 1) throw hocp::Error("patch stride " + std::to_string(stride_) + " must be >= 1");
-    // Organized as PCL means it (height > 1).
-    const bool organized = input_->isOrganized();
-    const hocp::PointsView view(&(*input_)[0].x, input_->size(), sizeof(PointInT) / sizeof(float),
-                                organized ? int(input_->width) : 0, organized ? int(input_->height) : 0);
-    if (fake_indices_ && stride_ > 1 && !view.organized())
+    if (surface_->empty()) throw hocp::Error("the search surface is empty");
+    // The lattice comes from the surface (the input itself unless setSearchSurface() gave
+    // another cloud); the centres are the input's points. Organized as PCL means it.
+    const bool organized = surface_->isOrganized();
+    const hocp::PointsView view(&(*surface_)[0].x, surface_->size(), sizeof(PointInT) / sizeof(float),
+                                organized ? int(surface_->width) : 0, organized ? int(surface_->height) : 0);
+    if (fake_indices_ && stride_ > 1 && !input_->isOrganized())
       throw hocp::Error("patch centres by stride need an organized cloud (width x height); got " +
                         std::to_string(input_->width) + " x " + std::to_string(input_->height));
     core_.prepare(view);
@@ -57,7 +70,10 @@ bool pcl::HoCPEstimation<PointInT, PointOutT>::initCompute()
     if (fake_indices_) {
       if (stride_ > 1) {
         std::vector<int> pixels;
-        hocp::centresByStride(core_.cloud(), stride_, pixels);
+        if (describesSurface())
+          hocp::centresByStride(core_.cloud(), stride_, pixels);
+        else
+          finitePointsByStride(pixels);
         indices_->assign(pixels.begin(), pixels.end());
       } else {
         indices_->resize(input_->size());
@@ -76,7 +92,14 @@ template <typename PointInT, typename PointOutT>
 void pcl::HoCPEstimation<PointInT, PointOutT>::computeFeature(PointCloudOut& output)
 {
   try {
-    core_.computePrepared(std::vector<int>(indices_->begin(), indices_->end()));
+    if (describesSurface()) {
+      core_.computePrepared(std::vector<int>(indices_->begin(), indices_->end()));
+    } else {
+      std::vector<Eigen::Vector3f> centres(indices_->size());
+      for (std::size_t i = 0; i < indices_->size(); ++i)
+        centres[i] = (*input_)[std::size_t((*indices_)[i])].getVector3fMap();
+      core_.computePreparedAt(centres);
+    }
   } catch (const hocp::Error& e) {
     fail(e.what());
     output.width = output.height = 0;
