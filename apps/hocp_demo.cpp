@@ -5,13 +5,13 @@
 #include "ihf_methods.h"
 
 #include <hocp/eval/method.h>
+#include <hocp/render/stopwatch.h>
 #include <hocp/eval/metrics.h>
 #include <hocp/eval/targets.h>
 #include <hocp/render/pcl_conversions.h>
 #include <hocp/render/synthetic.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -87,7 +87,7 @@ int main(int argc, char** argv)
   }
 
   try {
-    const auto t0 = std::chrono::steady_clock::now();
+    const auto t0 = StageClock::now();
     const Mesh object = makeDemoObject();
     const auto scene = makeClutteredScene(object, so);
     const double diameter = object.diameter();
@@ -109,7 +109,7 @@ int main(int argc, char** argv)
       // at one distance too). Full-size training is hocp_train's job.
       const IhfTrainingOptions to = IhfTrainingOptions::quick(so.camera_distance);
       IhfTrainingStats stats;
-      const auto t_train = std::chrono::steady_clock::now();
+      const auto t_train = StageClock::now();
       std::size_t last_views_pct = 101, last_nodes = 0;
       auto forest = trainIhf(object, to,
                              [&](const std::string& stage, std::size_t done, std::size_t total,
@@ -131,7 +131,7 @@ int main(int argc, char** argv)
                              &stats);
       std::printf("trained a %d-tree forest on %zu views, %zu patches in %.1f s\n\n", to.forest.trees,
                   stats.views, stats.patches,
-                  std::chrono::duration<double>(std::chrono::steady_clock::now() - t_train).count());
+                  secondsSince(t_train));
       forests->add(model.obj_id, forest);
     }
     else
@@ -165,7 +165,7 @@ int main(int argc, char** argv)
                   r.seconds * 1e3);
     }
     std::printf("\ncorrect = ADD <= 0.10 x diameter. Total %.1f s.\n",
-                std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+                secondsSince(t0));
   }
   catch (const std::exception& e) {
     std::fprintf(stderr, "hocp_demo: %s\n", e.what());

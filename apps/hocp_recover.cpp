@@ -9,6 +9,7 @@
 #include "inputs.h"
 
 #include <hocp/eval/bop.h>
+#include <hocp/render/stopwatch.h>
 #include <hocp/eval/metrics.h>
 #include <hocp/eval/refine.h>
 #include <hocp/registration/ihf.h>
@@ -18,7 +19,6 @@
 #include <hocp/render/pcl_conversions.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -381,9 +381,9 @@ int main(int argc, char** argv)
           else {
             r = results[ppf_index];
             if (r.ok) {
-              const auto t0 = std::chrono::steady_clock::now();
+              const auto t0 = StageClock::now();
               r.pose = eval::refineWithIcp(obj.model, *crop, r.pose).pose;
-              r.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+              r.seconds += secondsSince(t0);
             }
           }
           const double add = r.ok ? add_points.add(gt, r.pose) : std::numeric_limits<double>::infinity();

@@ -4,8 +4,8 @@
 #include "inputs.h"
 
 #include <hocp/registration/ihf.h>
+#include <hocp/render/stopwatch.h>
 
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <sstream>
@@ -157,12 +157,12 @@ int main(int argc, char** argv)
     else
       std::printf("hocp_train: '%s', %zu triangles, diameter %.1f mm\n", model_path.c_str(), mesh.triangles.size(),
                   mesh.diameter() * 1e3);
-    const auto t0 = std::chrono::steady_clock::now();
+    const auto t0 = StageClock::now();
     std::size_t last_pct = 1000, last_nodes = 0;
     IhfTrainingStats stats;
     const IhfProgress report = [&](const std::string& stage, std::size_t done, std::size_t total,
                                    const std::string& detail) {
-      const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      const double t = secondsSince(t0);
       if (stage == "views") {
         const std::size_t pct = 100 * done / std::max<std::size_t>(1, total);
         if (pct / 5 == last_pct / 5 && done != total)
@@ -181,7 +181,7 @@ int main(int argc, char** argv)
     };
     const auto model = from_cloud ? trainIhf(cloud, o, report, &stats) : trainIhf(mesh, o, report, &stats);
     model->save(out);
-    const double total = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double total = secondsSince(t0);
     std::size_t leaves = 0, votes = 0, nodes = 0;
     for (const auto& t : model->forest.trees()) {
       nodes += t.nodes.size();

@@ -4,6 +4,7 @@
 #include "view_inputs.h"
 
 #include <hocp/eval/bop.h>
+#include <hocp/render/stopwatch.h>
 #include <hocp/eval/targets.h>
 #include <hocp/features/ibs.h>
 #include <hocp/registration/ihf.h>
@@ -33,7 +34,6 @@
 #include <X11/Xlib.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -133,10 +133,10 @@ Inputs demoInputs(std::uint64_t seed)
   std::printf("demo: generated object and scene seed %llu (object %.0f%% visible); training a quick forest...\n",
               (unsigned long long)seed, 100 * scene->visible_fraction);
   std::fflush(stdout);
-  const auto t0 = std::chrono::steady_clock::now();
+  const auto t0 = StageClock::now();
   in.model = trainIhf(object, IhfTrainingOptions::quick(so.camera_distance));
   std::printf("demo: trained in %.1f s\n",
-              std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+              secondsSince(t0));
   in.scene.K = scene->K;
   in.scene.depth = scene->depth;
   in.scene.points = depthToPoints(scene->depth, scene->K);

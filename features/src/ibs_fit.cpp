@@ -1,6 +1,7 @@
 // The two weight solvers of the IBS: least squares (LSCG on the stacked sparse system) and
 // the multilevel B-spline approximation of Lee, Wolberg and Shin (1997).
 #include <hocp/features/ibs.h>
+#include <hocp/render/stopwatch.h>
 
 #include "ibs_internal.h"
 
@@ -8,7 +9,6 @@
 #include <Eigen/SparseCore>
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <string>
 
@@ -59,17 +59,12 @@ void fitErrors(const ActiveLattice& A, const std::vector<Constraint>& cs, FitRes
   r.surface_rms = ns ? std::sqrt(s2 / double(ns)) : 0.0;
 }
 
-double secondsSince(std::chrono::steady_clock::time_point t0)
-{
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-
 } // namespace
 
 FitResult fitLeastSquares(const ActiveLattice& A, const std::vector<Eigen::Vector3f>& u,
                           const std::vector<Eigen::Vector3f>& normals, const FitOptions& opt)
 {
-  const auto t0 = std::chrono::steady_clock::now();
+  const auto t0 = StageClock::now();
   std::vector<Constraint> cs;
   makeConstraints(A, u, normals, opt.delta, cs, "fitLeastSquares");
   if (!(opt.lambda >= 0)) throw Error("fitLeastSquares: lambda must be >= 0");
@@ -254,7 +249,7 @@ DenseLattice refine(const DenseLattice& C)
 FitResult fitMultilevel(const ActiveLattice& A, const std::vector<Eigen::Vector3f>& u,
                         const std::vector<Eigen::Vector3f>& normals, const FitOptions& opt)
 {
-  const auto t0 = std::chrono::steady_clock::now();
+  const auto t0 = StageClock::now();
   std::vector<Constraint> cs;
   makeConstraints(A, u, normals, opt.delta, cs, "fitMultilevel");
   const int N = A.N();
