@@ -104,10 +104,12 @@ int main(int argc, char** argv)
     ihf.setBox(box);
     Cloud aligned;
     ihf.align(aligned);
-    if (!ihf.hasConverged()) {
+    if (!ihf.hasFoundPose()) {
       std::fprintf(stderr, "ihf_icp: the forest found no pose: %s\n", ihf.getFailureReason().c_str());
       return 1;
     }
+    if (!ihf.hasConverged()) // a pose, but a refinement iteration lost the object
+      std::printf("forest: not converged (%s)\n", ihf.getFailureReason().c_str());
     const Eigen::Matrix4f T_ihf = ihf.getFinalTransformation();
     std::printf("forest: score %.3f after %zu iterations, %.0f ms\n", ihf.getScore(),
                 ihf.getResult().iterations.size(), 1e3 * ihf.getResult().seconds);

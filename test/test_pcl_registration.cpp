@@ -7,6 +7,7 @@
 
 #include "test_util.h"
 
+#include <pcl/common/io.h>
 #include <pcl/registration/icp.h>
 
 #include <gtest/gtest.h>
@@ -288,6 +289,94 @@ TEST(PclRegistration, NumberOfThreadsChangesNoPose)
   EXPECT_TRUE(one == run(2));
   EXPECT_TRUE(one == run(0));
   EXPECT_LT(translationError(one, scene->object_pose), 0.005) << "a right pose, not three equal wrong ones";
+}
+
+// hasConverged() as ICP's: the k iterations ran (CONVERGENCE_CRITERIA_ITERATIONS; a failure
+// with setFailureAfterMaximumIterations) or the crop settled (..._TRANSFORM); the forest's
+// own success is hasFoundPose(). A coloured target gives the same pose as its x, y, z.
+TEST(PclRegistration, ConvergesAsIcpDoesAndTakesColouredClouds)
+{
+  using Ihf = pcl::IterativeHoughForestRegistration<pcl::PointXYZ, pcl::PointXYZ>;
+  const std::shared_ptr<const IhfModel> forest = smallForest();
+  const Mesh object = makeDemoObject();
+  const auto source = surfaceSamples(object, 2000);
+  ClutteredSceneOptions so;
+  so.seed = 3;
+  so.distractors = 0;
+  so.occluder = false; // the table stays: clutter removal after iteration 0 drops it
+  const auto scene = makeClutteredScene(object, so);
+  const auto target = depthToCloud(scene->depth, scene->K);
+  Ihf ihf;
+  pcl::PointCloud<pcl::PointXYZ> aligned;
+  ihf.setInputSource(source);
+  ihf.setInputTarget(target);
+  ihf.align(aligned); // no forest
+  EXPECT_FALSE(ihf.hasFoundPose());
+  EXPECT_FALSE(ihf.hasConverged());
+  EXPECT_EQ(ihf.getConvergenceState(), Ihf::ConvergenceState::CONVERGENCE_CRITERIA_NOT_CONVERGED);
+
+  ihf.setForest(forest);
+  ihf.setBox(scene->object_box);
+  ihf.setRefinement(false);
+  ihf.setIterations(1);
+  ihf.align(aligned);
+  ASSERT_TRUE(ihf.hasFoundPose()) << ihf.getFailureReason();
+  ASSERT_EQ(ihf.getResult().stop, IhfStop::Iterations) << "the table's removal changes the crop";
+  EXPECT_EQ(ihf.getResult().iterations.size(), 2u);
+  EXPECT_EQ(ihf.getConvergenceState(), Ihf::ConvergenceState::CONVERGENCE_CRITERIA_ITERATIONS);
+  EXPECT_TRUE(ihf.hasConverged());
+  EXPECT_TRUE(ihf.getFailureReason().empty()) << ihf.getFailureReason();
+  const Eigen::Matrix4f pose = ihf.getFinalTransformation();
+  EXPECT_LT(translationError(pose, scene->object_pose), 0.02);
+
+  // As ICP with failure after the maximum iterations: not converged, the same pose.
+  ihf.setFailureAfterMaximumIterations(true);
+  ihf.align(aligned);
+  EXPECT_TRUE(ihf.hasFoundPose());
+  EXPECT_FALSE(ihf.hasConverged());
+  EXPECT_EQ(ihf.getConvergenceState(), Ihf::ConvergenceState::CONVERGENCE_CRITERIA_FAILURE_AFTER_MAX_ITERATIONS);
+  EXPECT_NE(ihf.getFailureReason().find("maximum 1 iterations"), std::string::npos) << ihf.getFailureReason();
+  EXPECT_TRUE(ihf.getFinalTransformation() == pose);
+
+  // Every change counts as settled (converge_fraction 1): converged after iteration 0, the
+  // later iterations its copies; the criterion that held is the transform's, so it is
+  // converged with failure after the maximum iterations too.
+  IhfOptions settled = ihf.getOptions();
+  settled.converge_fraction = 1;
+  settled.iterations = 3;
+  ihf.setOptions(settled);
+  ihf.align(aligned);
+  EXPECT_EQ(ihf.getResult().stop, IhfStop::Converged);
+  EXPECT_EQ(ihf.getConvergenceState(), Ihf::ConvergenceState::CONVERGENCE_CRITERIA_TRANSFORM);
+  EXPECT_TRUE(ihf.hasConverged());
+  ASSERT_EQ(ihf.getResult().iterations.size(), 4u);
+  for (std::size_t k = 1; k < 4; ++k)
+    EXPECT_TRUE(ihf.getResult().iterations[k].pose.matrix() == ihf.getResult().iterations[0].pose.matrix());
+
+  // A coloured target (and source): the same pose as from its x, y, z.
+  ihf.setOptions(IhfOptions{});
+  ihf.setIterations(1);
+  ihf.setFailureAfterMaximumIterations(false);
+  ihf.align(aligned);
+  const Eigen::Matrix4f plain = ihf.getFinalTransformation();
+  pcl::PointCloud<pcl::PointXYZRGB>::Ptr coloured(new pcl::PointCloud<pcl::PointXYZRGB>);
+  pcl::PointCloud<pcl::PointXYZRGB>::Ptr coloured_source(new pcl::PointCloud<pcl::PointXYZRGB>);
+  pcl::copyPointCloud(*target, *coloured);
+  pcl::copyPointCloud(*source, *coloured_source);
+  for (auto& p : *coloured)
+    p.r = 30, p.g = 140, p.b = 220;
+  pcl::IterativeHoughForestRegistration<pcl::PointXYZRGB, pcl::PointXYZRGB> rgb;
+  rgb.setForest(forest);
+  rgb.setBox(scene->object_box);
+  rgb.setRefinement(false);
+  rgb.setIterations(1);
+  rgb.setInputSource(coloured_source);
+  rgb.setInputTarget(coloured);
+  pcl::PointCloud<pcl::PointXYZRGB> rgb_aligned;
+  rgb.align(rgb_aligned);
+  ASSERT_TRUE(rgb.hasConverged()) << rgb.getFailureReason();
+  EXPECT_TRUE(rgb.getFinalTransformation() == plain);
+  ASSERT_EQ(rgb_aligned.size(), coloured_source->size());
 }
 
 // The refinement alone, after any method: a pose 8 degrees and 1 cm off comes back within

@@ -550,6 +550,40 @@ TEST(Ihf, ForestFileKeepsTheWeightOptions)
   EXPECT_EQ(back->options.hocp.solver, WeightSolver::LeastSquares);
 }
 
+// The forest's patch store bins a member by its offset and counts it: the farthest-member
+// r_max and the |w|-weighted histogram would be trained as another descriptor than the file
+// records. Training refuses them by name, and so does loading a file that records one.
+TEST(Ihf, ADescriptorThePatchStoreCannotHoldIsRefusedByName)
+{
+  auto message = [](const auto& f) {
+    try {
+      f();
+    }
+    catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  IhfTrainingOptions farthest = IhfTrainingOptions::quick(0.8);
+  farthest.hocp.r_max = RMaxMode::FarthestMember;
+  EXPECT_NE(message([&] { farthest.validate(); }).find("r_max = farthest"), std::string::npos);
+  EXPECT_NE(message([&] { trainIhf(makeDemoObject(), farthest); }).find("r_max = farthest"), std::string::npos);
+  IhfTrainingOptions weighted = IhfTrainingOptions::quick(0.8);
+  weighted.hocp.weighting = HistogramWeighting::AbsWeight;
+  EXPECT_NE(message([&] { weighted.validate(); }).find("weighting = abs_weight"), std::string::npos);
+  IhfTrainingOptions thresholded = IhfTrainingOptions::quick(0.8);
+  thresholded.hocp.max_abs_weight = 0.5f; // drops members only: the store holds it
+  EXPECT_NO_THROW(thresholded.validate());
+
+  IhfModel m = *demoForest();
+  m.options.hocp.r_max = RMaxMode::FarthestMember; // as a build before the refusal wrote it
+  const std::string path = testing::TempDir() + "/farthest.ihf";
+  m.save(path);
+  const std::string why = message([&] { IhfModel::load(path); });
+  EXPECT_NE(why.find("r_max = farthest"), std::string::npos) << why;
+  EXPECT_NE(why.find(path), std::string::npos) << why;
+}
+
 TEST(Ihf, TrainingDefaultsAreTheLmoWinnersAndQuickKeepsThePapersPatches)
 {
   // doc/results.md: g = 1/3 with the fixed window won the LM-O study; the descriptor's own
@@ -589,6 +623,40 @@ TEST(Ihf, OptionsByName)
   setIhfOptions(o, "solver=trained");
   EXPECT_FALSE(o.solver.has_value());
   EXPECT_THROW(setIhfOptions(o, "solver=slow"), Error);
+}
+
+// IhfOptions::validate() names the option out of range; setIhfOptions() checks the whole
+// list once it is applied (psi1 may pass psi2's default on the way), and estimate()
+// reports a bad option as its error instead of throwing.
+TEST(Ihf, OptionsOutOfRangeAreNamed)
+{
+  EXPECT_NO_THROW(IhfOptions().validate());
+  auto bad = [](const std::string& list, std::initializer_list<std::string> named) {
+    IhfOptions o;
+    hocp::test::expectErrorMentioning([&] { setIhfOptions(o, list); }, named);
+  };
+  bad("stride=0", {"stride = 0", ">= 1"});
+  bad("iterations=-1", {"iterations = -1"});
+  bad("psi1=1.2,psi2=1.1", {"psi1", "psi2"});
+  bad("translation_sigma=0", {"translation_sigma"});
+  bad("rotation_sigma_deg=-3", {"rotation_sigma_deg"});
+  bad("verify_tolerance=0", {"verify_tolerance"});
+  bad("converge_fraction=1.5", {"converge_fraction"});
+  bad("silhouette_dilation=-2", {"silhouette_dilation"});
+  IhfOptions o;
+  setIhfOptions(o, "psi1=1.05,psi2=1.1"); // invalid after psi1 alone, valid after both
+  EXPECT_DOUBLE_EQ(o.psi1, 1.05);
+
+  IhfOptions zero_stride;
+  zero_stride.stride = 0;
+  const IhfEstimator est(demoForest(), zero_stride);
+  ClutteredSceneOptions so;
+  so.seed = 1;
+  const auto scene = makeClutteredScene(makeDemoObject(), so);
+  const IhfResult r = est.estimate(scene->depth, scene->K, scene->object_box);
+  EXPECT_FALSE(r.ok);
+  EXPECT_EQ(r.stop, IhfStop::Failed);
+  EXPECT_NE(r.error.find("stride = 0"), std::string::npos) << r.error;
 }
 
 TEST(Ihf, OneForestSharedByParallelThreadsGivesTheSequentialPoses)

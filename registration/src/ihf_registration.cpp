@@ -80,9 +80,12 @@ DepthImage depthOfOrganized(const std::vector<Eigen::Vector3f>& pts, int width, 
 } // namespace hocp::detail
 
 template class pcl::IterativeHoughForestRegistration<pcl::PointXYZ, pcl::PointXYZ>;
+template class pcl::IterativeHoughForestRegistration<pcl::PointXYZ, pcl::PointXYZRGB>;
 template class pcl::IterativeHoughForestRegistration<pcl::PointXYZ, pcl::PointXYZRGBA>;
+template class pcl::IterativeHoughForestRegistration<pcl::PointXYZRGB, pcl::PointXYZRGB>;
 
 #include <hocp/registration/impl/projective_icp_registration.hpp>
 
 template class pcl::ProjectiveIcpRegistration<pcl::PointXYZ>;
+template class pcl::ProjectiveIcpRegistration<pcl::PointXYZRGB>;
 template class pcl::ProjectiveIcpRegistration<pcl::PointXYZRGBA>;

@@ -316,10 +316,7 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
   const IhfModel& m = *model_;
   const IhfOptions& o = options_;
   try {
-    if (o.iterations < 0 || o.stride < 1 || !(o.psi1 > 0) || !(o.psi2 >= o.psi1) ||
-        !(o.foreground_mask >= 0 && o.foreground_mask <= 1) || o.threads < 0)
-      throw Error("invalid IHF options (iterations >= 0, stride >= 1, 0 < psi1 <= psi2, 0 <= foreground_mask <= 1, "
-                  "threads >= 0)");
+    o.validate();
     // Depth sanity: the model is in metres; depth in the wrong unit is 1000x off either
     // way (millimetres given as metres, or metres stored where millimetres were expected).
     std::vector<float> z;
@@ -392,6 +389,7 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
     if (lanes.size() < most_lanes)
       lanes.resize(most_lanes);
 
+    IhfStop stop = IhfStop::Lost; // unless the loop ends by k or by convergence
     for (int k = 0; k <= o.iterations; ++k) {
       const auto t_it = Clock::now();
       IhfIteration it;
@@ -520,8 +518,10 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
       res.iterations.push_back(it);
       tops.push_back(hyps);
       pool_extras.insert(pool_extras.end(), extras.begin(), extras.end());
-      if (k == o.iterations)
+      if (k == o.iterations) {
+        stop = IhfStop::Iterations;
         break;
+      }
 
       // Clutter removal (paper eq. 10) with the hypothesis rendered by the training renderer.
       const auto t_removal = Clock::now();
@@ -551,6 +551,7 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
           res.iterations.push_back(repeat);
           tops.push_back(tops.back());
         }
+        stop = IhfStop::Converged;
         break;
       }
       current.swap(next);
@@ -576,6 +577,7 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
     for (std::size_t i = 0; i < current.size(); ++i)
       res.kept.data[i] = std::isfinite(current[i].z());
     res.ok = true;
+    res.stop = stop;
   }
   catch (const std::exception& e) {
     res.ok = false;

@@ -4,6 +4,8 @@
 #include <hocp/registration/ihf.h>
 #include <hocp/render/json_range.h>
 
+#include "patches_to_store.h"
+
 #include <nlohmann/json.hpp>
 
 #include <cmath>
@@ -221,6 +223,8 @@ bool fromJson(const json& j, IhfModel& m, const std::string& path)
     if (!(o.hocp.max_abs_weight > 0))
       throw Error("forest '" + path + "': max_abs_weight must be > 0");
   }
+  // A build before the refusal trained such a file on another descriptor than it records.
+  detail::refuseUnstorableDescriptor(o.hocp, "forest '" + path + "'");
   if (h.contains("solver"))
     o.hocp.solver = field<std::string>(h, "solver", path) == "least_squares" ? WeightSolver::LeastSquares
                                                                             : WeightSolver::Multilevel;

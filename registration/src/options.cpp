@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdlib>
+#include <string>
 
 namespace hocp {
 
@@ -100,6 +101,32 @@ void setIhfOption(IhfOptions& o, const std::string& key, const std::string& valu
                 "verify_tolerance, pool_rotations, foreground_mask, converge_fraction, threads, solver)");
 }
 
+void IhfOptions::validate() const
+{
+  auto refuse = [](const std::string& what) { throw Error("IHF options: " + what); };
+  auto num = [](double v) { return std::to_string(v); };
+  if (iterations < 0)
+    refuse("iterations = " + std::to_string(iterations) + " must be >= 0");
+  if (!(psi1 > 0) || !(psi2 >= psi1) || !std::isfinite(psi2))
+    refuse("psi1 = " + num(psi1) + ", psi2 = " + num(psi2) + " must have 0 < psi1 <= psi2");
+  if (silhouette_dilation < 0)
+    refuse("silhouette_dilation = " + std::to_string(silhouette_dilation) + " must be >= 0");
+  if (stride < 1)
+    refuse("stride = " + std::to_string(stride) + " must be >= 1");
+  if (!(translation_sigma > 0) || !std::isfinite(translation_sigma))
+    refuse("translation_sigma = " + num(translation_sigma) + " must be > 0");
+  if (!(rotation_sigma_deg > 0) || !std::isfinite(rotation_sigma_deg))
+    refuse("rotation_sigma_deg = " + num(rotation_sigma_deg) + " must be > 0");
+  if (!(verify_tolerance > 0) || !std::isfinite(verify_tolerance))
+    refuse("verify_tolerance = " + num(verify_tolerance) + " must be > 0");
+  if (!(foreground_mask >= 0 && foreground_mask <= 1))
+    refuse("foreground_mask = " + num(foreground_mask) + " must be a probability in [0, 1]");
+  if (!(converge_fraction >= 0 && converge_fraction <= 1))
+    refuse("converge_fraction = " + num(converge_fraction) + " must be a fraction in [0, 1]");
+  if (threads < 0 || threads > 256)
+    refuse("threads = " + std::to_string(threads) + " must be 0 (every core) .. 256");
+}
+
 void setIhfOptions(IhfOptions& o, const std::string& list)
 {
   std::size_t begin = 0;
@@ -114,6 +141,7 @@ void setIhfOptions(IhfOptions& o, const std::string& list)
     setIhfOption(o, item.substr(0, eq), item.substr(eq + 1));
     begin = end + 1;
   }
+  o.validate();
 }
 
 } // namespace hocp

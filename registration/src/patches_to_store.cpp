@@ -2,6 +2,18 @@
 
 namespace hocp::detail {
 
+void refuseUnstorableDescriptor(const HoCPOptions& hocp, const std::string& who)
+{
+  if (hocp.r_max == RMaxMode::FarthestMember)
+    throw Error(who + ": the farthest-member r_max (r_max = farthest) is not supported by the forest's patch store, "
+                      "which bins members with the fixed r_max; use r_max = fixed (pcl::HoCPEstimation computes "
+                      "farthest-member descriptors)");
+  if (hocp.weighting == HistogramWeighting::AbsWeight)
+    throw Error(who + ": the |w|-weighted histogram (weighting = abs_weight) is not supported by the forest's patch "
+                      "store, which counts members; use weighting = count, with max_abs_weight to drop members "
+                      "(pcl::HoCPEstimation computes |w|-weighted descriptors)");
+}
+
 const ml::PatchLayout& PatchPacker::layout(const BinTable& table, int window, int N, int grid)
 {
   for (const auto& l : layouts_)

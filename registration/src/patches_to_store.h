@@ -4,9 +4,18 @@
 #include <hocp/ml/patch_store.h>
 
 #include <memory>
+#include <string>
 #include <vector>
 
 namespace hocp::detail {
+
+/** \brief Throws, naming the option, for a descriptor the forest's patch store cannot hold:
+ *  the store bins a member by its offset alone and counts it (PatchPacker), so the
+ *  farthest-member r_max (every patch's own shells) and the |w|-weighted histogram would be
+ *  trained and voted on as another descriptor than the one the .ihf header records. The
+ *  weight threshold (max_abs_weight) only drops members: the store holds it.
+ *  \param who the message's subject ("IHF training", "forest 'x.ihf'") */
+void refuseUnstorableDescriptor(const HoCPOptions& hocp, const std::string& who);
 
 /** \brief Packs HoCP patches into a PatchStore. A member's bin is a function of its offset
  *  (the extractor's bin table), so the packer keeps one ml::PatchLayout per window size and

@@ -1,6 +1,7 @@
 #include <hocp/registration/ihf.h>
 
 #include <hocp/render/rasterizer.h>
+#include <hocp/render/stopwatch.h>
 
 #include <hocp/registration/cluttered_views.h>
 #include "patches_to_store.h"
@@ -65,6 +66,7 @@ void IhfTrainingOptions::validate() const
   if (grid < 1 || grid > 64)
     throw Error("IHF training: grid must be 1..64");
   hocp.validate();
+  detail::refuseUnstorableDescriptor(hocp, "IHF training");
   camera.validate();
   if (!(view_cone_deg > 0 && view_cone_deg <= 180))
     throw Error("IHF training: the view cone's half-angle must be in (0, 180] degrees (got " +
@@ -173,7 +175,7 @@ struct ViewSampler {
 // Everything after the object is known: views, patches, trees. `model` holds the object
 // (mesh or cloud) and its info; its renderer draws the views.
 void trainFromViews(IhfModel& model, const IhfTrainingOptions& o, const IhfProgress& progress,
-                    IhfTrainingStats* stats, std::chrono::steady_clock::time_point t0)
+                    IhfTrainingStats* stats, StageClock::time_point t0)
 {
   const std::string& name = model.info.name;
   ViewSphereOptions vo = o.views;
@@ -242,7 +244,7 @@ void trainFromViews(IhfModel& model, const IhfTrainingOptions& o, const IhfProgr
   }
   if (set.patches.size() - sampler.background_added < 2)
     throw Error("IHF training: the views of '" + name + "' gave no usable patches");
-  const auto t1 = std::chrono::steady_clock::now();
+  const auto t1 = StageClock::now();
 
   ml::ForestOptions fo = o.forest;
   fo.offset_reg = std::pow(0.01 * model.info.diameter, 2);
@@ -260,7 +262,7 @@ void trainFromViews(IhfModel& model, const IhfTrainingOptions& o, const IhfProgr
              "tree " + std::to_string(tree) + ": " + std::to_string(n) + " nodes, depth " +
                  std::to_string(depth));
   });
-  const auto t2 = std::chrono::steady_clock::now();
+  const auto t2 = StageClock::now();
   if (stats) {
     stats->views = views.size();
     stats->patches = set.patches.size();
@@ -280,7 +282,7 @@ std::shared_ptr<IhfModel> trainIhf(const Mesh& mesh, const IhfTrainingOptions& o
   o.validate();
   if (countValidTriangles(mesh) == 0)
     throw Error("IHF training: mesh '" + mesh.name + "' has no usable triangles");
-  const auto t0 = std::chrono::steady_clock::now();
+  const auto t0 = StageClock::now();
   auto model = std::make_shared<IhfModel>();
   model->options = o;
   model->mesh = mesh;
@@ -297,7 +299,7 @@ std::shared_ptr<IhfModel> trainIhf(const PointCloudModel& cloud, const IhfTraini
 {
   o.validate();
   cloud.validate(); // too few or non-finite points, no spacing
-  const auto t0 = std::chrono::steady_clock::now();
+  const auto t0 = StageClock::now();
   auto model = std::make_shared<IhfModel>();
   model->options = o;
   model->cloud = cloud;

@@ -191,6 +191,10 @@ struct IhfOptions {
   /// Weight solver at test time for a forest whose descriptor needs weights (none: the one
   /// it was trained with). Lets the exact solver be measured against the fast one.
   std::optional<WeightSolver> solver;
+
+  /** \brief Throws hocp::Error naming the first option out of its range (IhfEstimator's
+   *  estimate() reports it as its error). */
+  void validate() const;
 };
 
 /** \brief Sets one option by name, as the apps' --ihf-options key=value,... take it:
@@ -201,7 +205,8 @@ struct IhfOptions {
  *  converge_fraction, threads (0: every core), solver (trained|fast|exact). \throws hocp::Error naming an unknown key
  *  or a bad value. */
 void setIhfOption(IhfOptions& options, const std::string& key, const std::string& value);
-/** \brief Applies a comma-separated list of key=value pairs with setIhfOption(). */
+/** \brief Applies a comma-separated list of key=value pairs with setIhfOption(), then
+ *  IhfOptions::validate(). */
 void setIhfOptions(IhfOptions& options, const std::string& list);
 
 /** \brief One iteration of IhfEstimator::estimate(): the initial registration or a
@@ -229,10 +234,23 @@ struct IhfHypothesis {
   double fit = 0;   ///< depthFit() of the hypothesis (0 without verify)
 };
 
+/** \brief Why the iterations of IhfEstimator::estimate() stopped. */
+enum class IhfStop {
+  Failed,     ///< no pose (IhfResult::ok is false)
+  Iterations, ///< all k refinement iterations ran
+  /// Clutter removal stopped changing the crop (IhfOptions::converge_fraction): the later
+  /// iterations are copies of the last one computed.
+  Converged,
+  /// A refinement iteration found no hypothesis, or its hypothesis left the view: fewer
+  /// than k + 1 iterations, the output is the best of those before.
+  Lost
+};
+
 /** \brief The output of IhfEstimator::estimate(). */
 struct IhfResult {
   bool ok = false;                  ///< a pose was found
   std::string error;                ///< why not, when ok is false
+  IhfStop stop = IhfStop::Failed;   ///< why the iterations stopped
   Pose pose = Pose::Identity();     ///< model to camera
   double score = 0;                 ///< of the output iteration
   std::vector<IhfIteration> iterations; ///< [0] initial registration, then refinements

@@ -10,11 +10,15 @@
 //   ihf.align(aligned);                   // aligned = model points at the found pose
 //   if (ihf.hasConverged()) pose = ihf.getFinalTransformation();
 //
+// hasConverged() means what it means for pcl::IterativeClosestPoint (getConvergenceState()
+// says which criterion held); hasFoundPose() is the forest's own success.
+//
 // Then chain pcl::IterativeClosestPoint with getFinalTransformation() as its guess.
 #include <hocp/refine/hypothesis_pool.h>
 #include <hocp/registration/ihf.h>
 #include <hocp/registration/kdtree_on_first_search.h>
 
+#include <pcl/registration/default_convergence_criteria.h>
 #include <pcl/registration/registration.h>
 
 #include <algorithm>
@@ -57,20 +61,33 @@ namespace pcl {
  * hasConverged() is false and getFailureReason() says why (no forest, an unorganized
  * target, an empty crop, ...). A thin wrapper over hocp::IhfEstimator.
  *
+ * Convergence is ICP's (pcl::registration::DefaultConvergenceCriteria): the k iterations
+ * (getMaximumIterations()) ran (CONVERGENCE_CRITERIA_ITERATIONS; a failure instead with
+ * setFailureAfterMaximumIterations(true)), or clutter removal stopped changing the crop, so
+ * the pose stopped changing (CONVERGENCE_CRITERIA_TRANSFORM). A refinement iteration that
+ * finds no hypothesis, or whose hypothesis leaves the view, ends the iterations
+ * unconverged (CONVERGENCE_CRITERIA_NO_CORRESPONDENCES), as ICP ends without
+ * correspondences. In both unconverged cases the forest has found a pose
+ * (hasFoundPose()): getFinalTransformation() is it, as ICP leaves its last estimate.
+ *
  * By default the forest's hypotheses then go through the refine module's pool
  * (doc/refine.md): each refined on the target's depth by projective point-to-plane ICP and
  * ranked by the occlusion-aware score; the best is the output, getScore() is its score and
  * getPool() lists every member with its score. setRefinement(false) gives the forest's pose
  * as it is. A forest trained from a point cloud has no surface to sample: it is not refined.
  *
- * Instantiated in the library for the point types (PointXYZ, PointXYZ) and (PointXYZ,
- * PointXYZRGBA); for others include `hocp/registration/impl/ihf_registration.hpp`.
+ * Instantiated in the library for the point types (PointXYZ, PointXYZ), (PointXYZ,
+ * PointXYZRGB), (PointXYZ, PointXYZRGBA) and (PointXYZRGB, PointXYZRGB); for others define
+ * PCL_NO_PRECOMPILE before including this header, or include
+ * `hocp/registration/impl/ihf_registration.hpp`, as with PCL's own classes.
  */
 template <typename PointSource, typename PointTarget, typename Scalar = float>
 class IterativeHoughForestRegistration : public Registration<PointSource, PointTarget, Scalar> {
 public:
   using Base = Registration<PointSource, PointTarget, Scalar>; ///< pcl::Registration
   using typename Base::Matrix4;
+  /// ICP's convergence states (pcl::registration::DefaultConvergenceCriteria).
+  using ConvergenceState = typename registration::DefaultConvergenceCriteria<Scalar>::ConvergenceState;
   using typename Base::PointCloudSource;
   using Ptr = shared_ptr<IterativeHoughForestRegistration<PointSource, PointTarget, Scalar>>; ///< shared pointer
   using ConstPtr = shared_ptr<const IterativeHoughForestRegistration<PointSource, PointTarget, Scalar>>; ///< shared pointer to const
@@ -152,13 +169,27 @@ public:
    *  occlusion-aware score when refined, else the forest's. */
   double getScore() const { return pool_.empty() ? result_.score : pool_.front().score.score; }
   /** \brief Why the last align() did not converge (empty if it did). */
-  const std::string& getFailureReason() const { return result_.error; }
+  const std::string& getFailureReason() const { return failure_; }
+  /** \brief Whether the last align() found a pose (the forest's own success; the pose is
+   *  getFinalTransformation() even when hasConverged() is false). */
+  bool hasFoundPose() const { return result_.ok; }
+  /** \brief Which of ICP's convergence criteria ended the last align() (see the class
+   *  description). */
+  ConvergenceState getConvergenceState() const { return convergence_state_; }
+  /** \brief As ICP's criteria: whether running all k iterations without the crop settling
+   *  counts as not converged (default false: it converged, as in PCL). */
+  void setFailureAfterMaximumIterations(bool failure) { failure_after_max_iter_ = failure; }
+  /** \brief Whether k iterations without settling count as not converged. */
+  bool getFailureAfterMaximumIterations() const { return failure_after_max_iter_; }
 
 protected:
   /** \brief Runs the estimator on the target; see the class description. */
   void computeTransformation(PointCloudSource& output, const Matrix4& guess) override;
 
 private:
+  /// ICP's convergence state and hasConverged() from why the forest's iterations stopped.
+  void setConvergence();
+
   std::shared_ptr<const hocp::IhfModel> forest_;
   hocp::Box box_;
   bool has_box_ = false;
@@ -169,6 +200,9 @@ private:
   /// pool serves the next target); made by the first align() after a change.
   std::shared_ptr<const hocp::IhfEstimator> estimator_;
   hocp::IhfResult result_;
+  std::string failure_;
+  ConvergenceState convergence_state_ = ConvergenceState::CONVERGENCE_CRITERIA_NOT_CONVERGED;
+  bool failure_after_max_iter_ = false;
   bool refine_ = true;
   hocp::PoolOptions pool_options_;
   std::shared_ptr<const hocp::SurfaceSamples> samples_; ///< of the forest's mesh (null: none)
@@ -177,7 +211,12 @@ private:
 
 } // namespace pcl
 
+#ifdef PCL_NO_PRECOMPILE
+#include <hocp/registration/impl/ihf_registration.hpp>
+#else
 #include <pcl/point_types.h>
-
 extern template class pcl::IterativeHoughForestRegistration<pcl::PointXYZ, pcl::PointXYZ>;
+extern template class pcl::IterativeHoughForestRegistration<pcl::PointXYZ, pcl::PointXYZRGB>;
 extern template class pcl::IterativeHoughForestRegistration<pcl::PointXYZ, pcl::PointXYZRGBA>;
+extern template class pcl::IterativeHoughForestRegistration<pcl::PointXYZRGB, pcl::PointXYZRGB>;
+#endif

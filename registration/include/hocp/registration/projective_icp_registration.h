@@ -33,7 +33,8 @@ namespace pcl {
  * thresholds). It never throws for bad data: hasConverged() is false and
  * getFailureReason() says why (an unorganized target, a source without normals, ...).
  *
- * Instantiated for PointXYZ and PointXYZRGBA; for others include
+ * Instantiated for PointXYZ, PointXYZRGB and PointXYZRGBA; for others define
+ * PCL_NO_PRECOMPILE before including this header, or include
  * `hocp/registration/impl/projective_icp_registration.hpp`.
  */
 template <typename PointT, typename Scalar = float>
@@ -100,5 +101,10 @@ private:
 
 } // namespace pcl
 
+#ifdef PCL_NO_PRECOMPILE
+#include <hocp/registration/impl/projective_icp_registration.hpp>
+#else
 extern template class pcl::ProjectiveIcpRegistration<pcl::PointXYZ>;
+extern template class pcl::ProjectiveIcpRegistration<pcl::PointXYZRGB>;
 extern template class pcl::ProjectiveIcpRegistration<pcl::PointXYZRGBA>;
+#endif

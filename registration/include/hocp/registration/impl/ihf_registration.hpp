@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <memory>
+#include <string>
 #include <vector>
 
 namespace pcl {
@@ -18,9 +19,11 @@ void IterativeHoughForestRegistration<PointSource, PointTarget, Scalar>::compute
   this->transformation_ = Matrix4::Identity();
   result_ = hocp::IhfResult{};
   pool_.clear();
+  failure_.clear();
+  convergence_state_ = ConvergenceState::CONVERGENCE_CRITERIA_NOT_CONVERGED;
   auto fail = [&](const std::string& why) {
     result_.ok = false;
-    result_.error = why;
+    result_.error = failure_ = why;
     PCL_ERROR("[pcl::%s::computeTransformation] %s\n", this->getClassName().c_str(), why.c_str());
     pcl::transformPointCloud(*this->input_, output, this->final_transformation_);
   };
@@ -76,8 +79,35 @@ void IterativeHoughForestRegistration<PointSource, PointTarget, Scalar>::compute
   const hocp::Pose pose = pool_.empty() ? result_.pose : pool_.front().pose;
   this->final_transformation_ = pose.matrix().template cast<Scalar>();
   this->transformation_ = this->final_transformation_;
-  this->converged_ = true;
+  setConvergence();
   pcl::transformPointCloud(*this->input_, output, this->final_transformation_);
+}
+
+template <typename PointSource, typename PointTarget, typename Scalar>
+void IterativeHoughForestRegistration<PointSource, PointTarget, Scalar>::setConvergence()
+{
+  switch (result_.stop) {
+  case hocp::IhfStop::Converged:
+    convergence_state_ = ConvergenceState::CONVERGENCE_CRITERIA_TRANSFORM;
+    break;
+  case hocp::IhfStop::Iterations:
+    convergence_state_ = failure_after_max_iter_ ? ConvergenceState::CONVERGENCE_CRITERIA_FAILURE_AFTER_MAX_ITERATIONS
+                                                 : ConvergenceState::CONVERGENCE_CRITERIA_ITERATIONS;
+    if (failure_after_max_iter_)
+      failure_ = "the crop had not settled after the maximum " + std::to_string(this->max_iterations_) +
+                 " iterations (setFailureAfterMaximumIterations)";
+    break;
+  case hocp::IhfStop::Lost:
+    convergence_state_ = ConvergenceState::CONVERGENCE_CRITERIA_NO_CORRESPONDENCES;
+    failure_ = "iteration " + std::to_string(result_.iterations.size()) +
+               " found no hypothesis, or its hypothesis left the view; the pose is the best of the iterations before";
+    break;
+  case hocp::IhfStop::Failed:
+    convergence_state_ = ConvergenceState::CONVERGENCE_CRITERIA_NOT_CONVERGED;
+    break;
+  }
+  this->converged_ = convergence_state_ == ConvergenceState::CONVERGENCE_CRITERIA_TRANSFORM ||
+                     convergence_state_ == ConvergenceState::CONVERGENCE_CRITERIA_ITERATIONS;
 }
 
 } // namespace pcl
