@@ -97,33 +97,6 @@ double reprojectionError(const pcl::PointCloud<pcl::PointXYZ>& cloud, const Intr
   return e.empty() ? 0 : eval::median(e);
 }
 
-/** Least-squares fx, cx, fy, cy (pixel centre 0) that project the points onto their pixels. */
-Intrinsics fitToCloud(const pcl::PointCloud<pcl::PointXYZ>& cloud)
-{
-  Eigen::Matrix2d Au = Eigen::Matrix2d::Zero(), Av = Eigen::Matrix2d::Zero();
-  Eigen::Vector2d bu = Eigen::Vector2d::Zero(), bv = Eigen::Vector2d::Zero();
-  for (std::size_t i = 0; i < cloud.size(); ++i) {
-    const auto& p = cloud[i];
-    if (!std::isfinite(p.z) || !(p.z > 0))
-      continue;
-    const Eigen::Vector2d a(p.x / p.z, 1), b(p.y / p.z, 1);
-    Au += a * a.transpose();
-    bu += a * double(i % cloud.width);
-    Av += b * b.transpose();
-    bv += b * double(i / cloud.width);
-  }
-  const Eigen::Vector2d u = Au.ldlt().solve(bu), v = Av.ldlt().solve(bv);
-  Intrinsics K;
-  K.fx = u[0];
-  K.cx = u[1];
-  K.fy = v[0];
-  K.cy = v[1];
-  K.width = int(cloud.width);
-  K.height = int(cloud.height);
-  K.pixel_center = 0;
-  return K;
-}
-
 SceneData loadPcdScene(const cli::Args& args)
 {
   const std::string path = args.str("--scene");
@@ -182,13 +155,24 @@ SceneData loadPcdScene(const cli::Args& args)
   const double e0 = reprojectionError(*cloud, K0), e5 = reprojectionError(*cloud, K5);
   s.K = e0 <= e5 ? K0 : K5;
   if (std::min(e0, e5) > 1.0) {
-    const Intrinsics f = fitToCloud(*cloud);
     char buf[256];
     std::snprintf(buf, sizeof buf,
                   "scene '%s': the intrinsics (fx %.1f, fy %.1f, cx %.1f, cy %.1f) put its points %.1f pixels "
-                  "from their pixels; its points fit --camera %.2f,%.2f,%.2f,%.2f",
-                  path.c_str(), s.K.fx, s.K.fy, s.K.cx, s.K.cy, std::min(e0, e5), f.fx, f.fy, f.cx, f.cy);
-    throw Error(buf);
+                  "from their pixels",
+                  path.c_str(), s.K.fx, s.K.fy, s.K.cx, s.K.cy, std::min(e0, e5));
+    std::string why = buf;
+    std::vector<Eigen::Vector3f> points(cloud->size());
+    for (std::size_t i = 0; i < cloud->size(); ++i)
+      points[i] = (*cloud)[i].getVector3fMap();
+    try {
+      const Intrinsics f = fitIntrinsics(points, int(cloud->width), int(cloud->height));
+      std::snprintf(buf, sizeof buf, "; its points fit --camera %.2f,%.2f,%.2f,%.2f", f.fx, f.fy, f.cx, f.cy);
+      why += buf;
+    }
+    catch (const Error&) {
+      // too few points to suggest intrinsics: the error says what does not fit
+    }
+    throw Error(why);
   }
   s.organized = cloud;
   return s;

@@ -13,7 +13,6 @@
 #include <hocp/eval/metrics.h>
 #include <hocp/eval/refine.h>
 #include <hocp/registration/ihf.h>
-#include <hocp/registration/impl/ihf_registration.hpp> // hocp::detail::fitIntrinsics
 #include <hocp/render/atomic_file.h>
 #include <hocp/render/cloud_renderer.h>
 #include <hocp/render/pcl_conversions.h>
@@ -91,7 +90,7 @@ SceneInput loadScene(const hocp::cli::Args& args)
     if (args.has("--camera"))
       s.K = hocp::apps::readCameraArg(args.str("--camera"), s.depth.width, s.depth.height, 0.0);
     else
-      s.K = hocp::detail::fitIntrinsics(pts, s.depth.width, s.depth.height);
+      s.K = hocp::fitIntrinsics(pts, s.depth.width, s.depth.height);
   }
   else {
     const std::string path = args.required("--depth");

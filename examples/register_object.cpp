@@ -9,7 +9,7 @@
 #include <hocp/eval/bop.h>      // readDepthPng
 #include <hocp/eval/metrics.h>  // addError, isCorrect
 #include <hocp/eval/targets.h>  // coarseBox
-#include <hocp/registration/ihf.h>
+#include <hocp/registration/ihf_estimator.h>
 #include <hocp/render/synthetic.h>
 
 #include <cmath>

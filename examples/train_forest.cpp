@@ -5,7 +5,7 @@
 //
 // Without --mesh it trains on the generated demo object (hocp::makeDemoObject()), which
 // the other two examples find in their generated scene.
-#include <hocp/registration/ihf.h>
+#include <hocp/registration/ihf_training.h>
 #include <hocp/render/synthetic.h>
 
 #include <algorithm>

@@ -8,7 +8,6 @@
 #include <hocp/eval/targets.h>
 #include <hocp/features/ibs.h>
 #include <hocp/registration/ihf.h>
-#include <hocp/registration/impl/ihf_registration.hpp> // hocp::detail::fitIntrinsics
 #include <hocp/render/atomic_file.h>
 #include <hocp/render/pcl_conversions.h>
 #include <hocp/render/synthetic.h>
@@ -119,7 +118,7 @@ Scene readPcdScene(const std::string& path, const std::string& camera)
   std::nth_element(z.begin(), z.begin() + z.size() / 2, z.end());
   checkDepthUnits(z[z.size() / 2], "--scene '" + path + "' (points must be metres)");
   const int w = int(cloud.width), h = int(cloud.height);
-  s.K = camera.empty() ? hocp::detail::fitIntrinsics(s.points, w, h) : apps::readCameraArg(camera, w, h, 0.0);
+  s.K = camera.empty() ? hocp::fitIntrinsics(s.points, w, h) : apps::readCameraArg(camera, w, h, 0.0);
   return s;
 }
 

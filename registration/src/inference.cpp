@@ -1,6 +1,8 @@
-#include <hocp/registration/ihf.h>
+#include <hocp/registration/clutter_removal.h>
+#include <hocp/registration/ihf_estimator.h>
 
 #include <hocp/ml/mean_shift.h>
+#include <hocp/render/cloud_renderer.h>
 #include <hocp/render/rasterizer.h>
 #include <hocp/render/stopwatch.h>
 
@@ -209,13 +211,16 @@ void fitHypotheses(const ObjectRenderer& renderer, const std::vector<Eigen::Vect
     hyps[i].score = hyps[i].fit = depthFit(crop, in_render, rendered, tolerance);
   }
 }
-} // namespace
 
-struct IhfEstimator::Scratch {
+// One estimate()'s working memory (pooled by the estimator, IhfEstimator::Scratch).
+struct Work {
   HoCPComputer computer;
   std::vector<Lane> lanes;
   Vote votes, near; // votes: every lane's, in patch order
 };
+} // namespace
+
+struct IhfEstimator::Scratch : Work {};
 
 struct IhfEstimator::ScratchPool {
   std::mutex mutex;
@@ -309,53 +314,291 @@ IhfResult IhfEstimator::estimate(const PointsView& organized, const Intrinsics& 
   }
 }
 
+namespace {
+
+// Refuses a crop with nothing to register: depth in the wrong unit (the model is in metres;
+// millimetres given as metres are 1000x off either way), or points on a line (a one-pixel
+// box) or at one point, by the second principal spread relative to the object's size.
+void checkCrop(const std::vector<Eigen::Vector3f>& crop, double diameter)
+{
+  std::vector<float> z;
+  z.reserve(crop.size());
+  for (const auto& p : crop)
+    if (std::isfinite(p.z()) && p.z() > 0)
+      z.push_back(p.z());
+  if (z.empty())
+    throw Error("the box holds no valid depth (empty or all-NaN crop)");
+  std::nth_element(z.begin(), z.begin() + z.size() / 2, z.end());
+  checkDepthUnits(z[z.size() / 2], "the depth in the box");
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const auto& p : crop)
+    if (std::isfinite(p.z()) && p.z() > 0)
+      mean += p.cast<double>();
+  mean /= double(z.size());
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  for (const auto& p : crop)
+    if (std::isfinite(p.z()) && p.z() > 0) {
+      const Eigen::Vector3d d = p.cast<double>() - mean;
+      cov += d * d.transpose();
+    }
+  cov /= double(z.size());
+  const Eigen::Vector3d ev =
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(cov, Eigen::EigenvaluesOnly).eigenvalues(); // ascending
+  const double spread = std::sqrt(std::max(0.0, ev[1]));
+  if (!ev.allFinite() || !(spread >= 0.005 * diameter))
+    throw Error("the " + std::to_string(z.size()) + " points in the box lie on a line or at one point (" +
+                std::to_string(spread * 1e3) + " mm across it): no surface to register");
+}
+
+// What every stage of one estimate() reads, set once per call.
+struct Setting {
+  const IhfModel& m;
+  const IhfOptions& o;
+  const Box& box;
+  const ObjectRenderer& renderer;       // hypotheses are rendered as the training views were
+  Eigen::Matrix3f R_ray;                // IhfOptions::ray_correction, else identity
+  double phi;                           // the object's diameter
+  Eigen::Vector3f c_m;                  // its centre, model frame
+  ml::MeanShiftOptions translation, rotation;
+
+  Setting(const IhfModel& model, const IhfOptions& options, const Intrinsics& K, const Box& b,
+          const ObjectRenderer& r)
+    : m(model), o(options), box(b), renderer(r),
+      R_ray(options.ray_correction ? rayRotation(K, b) : Eigen::Matrix3f::Identity()),
+      phi(model.info.diameter), c_m(model.info.centre.cast<float>())
+  {
+    translation.sigma = o.translation_sigma * phi;
+    translation.max_seeds = 16;
+    rotation.sigma = o.rotation_sigma_deg * M_PI / 180.0;
+    rotation.max_seeds = 12;
+  }
+};
+
+// The HoCP settings of the forest, as the crop is described at test time (scale 1).
+void configure(HoCPComputer& computer, const Setting& s)
+{
+  computer.normalization.N = s.m.options.N;
+  computer.normalization.scale = 1.0;
+  computer.normalization.depth_gate = s.o.depth_gate;
+  computer.normalization.phi = s.phi;
+  computer.hocp = s.m.options.hocp;
+  computer.hocp.keep_members = true;
+  if (s.o.solver)
+    computer.hocp.solver = *s.o.solver;
+}
+
+// The forest pass over the described crop: the patches in contiguous ranges, one per
+// thread, their votes gathered in order (those of one thread). At iteration 0 it also
+// gives IhfResult::foreground. \throws Error when no patch votes.
+const Vote& voteOnCrop(const Setting& s, Work& w, const std::vector<Eigen::Vector3f>& current, int k,
+                       IhfIteration& it, IhfResult& res)
+{
+  const HoCPComputer& computer = w.computer;
+  const PatchSet& patches = computer.patches();
+  const BinTable& table = w.computer.extractor().table(patches.window, s.m.options.N);
+  const int n_lanes = detail::threadsFor(s.o.threads, patches.n);
+  detail::forChunks(n_lanes, patches.n, [&](int c, std::size_t begin, std::size_t end) {
+    castVotes(s.m, patches, table, computer.centreInputs(), current, s.R_ray, begin, end, w.lanes[std::size_t(c)]);
+  });
+  ForegroundCells cells(s.box, s.o.stride, k == 0);
+  for (int c = 0; c < n_lanes; ++c) {
+    it.patches += w.lanes[std::size_t(c)].patches;
+    for (const auto& [input, foreground] : w.lanes[std::size_t(c)].foreground)
+      cells.add(input, foreground);
+  }
+  if (n_lanes > 1) {
+    Vote& all = w.votes;
+    all.centres.clear();
+    all.rotations.clear();
+    all.weights.clear();
+    for (int c = 0; c < n_lanes; ++c) {
+      const Vote& v = w.lanes[std::size_t(c)].votes;
+      all.centres.insert(all.centres.end(), v.centres.begin(), v.centres.end());
+      all.rotations.insert(all.rotations.end(), v.rotations.begin(), v.rotations.end());
+      all.weights.insert(all.weights.end(), v.weights.begin(), v.weights.end());
+    }
+  }
+  if (k == 0)
+    res.foreground = cells.perPixel();
+  if (it.patches == 0)
+    throw Error("no valid patch in the crop");
+  return n_lanes > 1 ? w.votes : w.lanes[0].votes;
+}
+
+// Mean shift: one hypothesis per translation mode (top-k), each with its rotation mode;
+// the strongest centre also keeps its next rotation modes for verification, and every
+// centre its further modes for the pool (`extras`). \return how many of `hyps` are the
+// strongest centre's. \throws Error when there is no mode.
+std::size_t findHypotheses(const Setting& s, Work& w, const Vote& votes, const IhfIteration& it,
+                           std::vector<IhfHypothesis>& hyps, std::vector<IhfHypothesis>& extras)
+{
+  const IhfOptions& o = s.o;
+  const auto tmodes = ml::translationModes(votes.centres, votes.weights, s.translation);
+  if (tmodes.empty())
+    throw Error("the forest cast no vote");
+  std::size_t n_first = 0; // hypotheses of the strongest centre (hyps[0, n_first))
+  Vote& near = w.near;
+  for (std::size_t t = 0; t < tmodes.size() && int(hyps.size()) < std::max(1, o.top_k); ++t) {
+    near.rotations.clear();
+    near.weights.clear();
+    const double r2 = std::pow(2.0 * s.translation.sigma, 2);
+    for (std::size_t i = 0; i < votes.centres.size(); ++i)
+      if ((votes.centres[i] - tmodes[t].position).squaredNorm() < r2) {
+        near.rotations.push_back(votes.rotations[i]);
+        near.weights.push_back(votes.weights[i]);
+      }
+    // Bound the rotation search: an even subsample of at most 4000 votes.
+    if (near.rotations.size() > 4000) {
+      const double step = double(near.rotations.size()) / 4000.0;
+      for (std::size_t j = 0; j < 4000; ++j) {
+        near.rotations[j] = near.rotations[std::size_t(j * step)];
+        near.weights[j] = near.weights[std::size_t(j * step)];
+      }
+      near.rotations.resize(4000);
+      near.weights.resize(4000);
+    }
+    // Secondary hypotheses get fewer seeds: only the best one needs the full search.
+    ml::MeanShiftOptions rst = s.rotation;
+    if (t > 0)
+      rst.max_seeds = 4;
+    const auto rmodes = ml::rotationModes(near.rotations, near.weights, rst);
+    // With verification the strongest centre also tries its next rotation modes.
+    const std::size_t n_rot = o.verify && t == 0 ? std::size_t(std::max(1, o.verify_rotations)) : 1;
+    for (std::size_t r = 0; r < rmodes.size() && r < std::max(n_rot, std::size_t(std::max(0, o.pool_rotations))); ++r) {
+      IhfHypothesis h;
+      const Eigen::Matrix3f R = rmodes[r].rotation.toRotationMatrix();
+      h.pose.linear() = R.cast<double>();
+      h.pose.translation() = (tmodes[t].position - R * s.c_m).cast<double>();
+      h.votes = h.score = tmodes[t].mass / double(it.patches);
+      (r < n_rot ? hyps : extras).push_back(h);
+    }
+    if (n_first == 0) // the first centre that yields a rotation
+      n_first = hyps.size();
+  }
+  if (hyps.empty())
+    throw Error("no rotation mode");
+  return n_first;
+}
+
+// Verification: every hypothesis is scored by its depth fit to the original crop, but only
+// the rotations of the strongest centre are re-ranked by it: other centres can fit
+// background (a pose sunk into the table fits the table) better than a coarse pose fits
+// the object.
+void verifyHypotheses(const Setting& s, Work& w, const std::vector<Eigen::Vector3f>& original, std::size_t n_first,
+                      std::vector<IhfHypothesis>& hyps)
+{
+  const int n_lanes = detail::threadsFor(s.o.threads, hyps.size());
+  detail::forChunks(n_lanes, hyps.size(), [&](int c, std::size_t begin, std::size_t end) {
+    fitHypotheses(s.renderer, original, s.box, s.o.verify_tolerance * s.phi, begin, end, hyps,
+                  w.lanes[std::size_t(c)].rendered);
+  });
+  std::stable_sort(hyps.begin(), hyps.begin() + std::ptrdiff_t(n_first),
+                   [](const auto& a, const auto& b) { return a.fit > b.fit; });
+}
+
+// One iteration on the current crop: features, the forest's votes, the hypotheses and
+// their verification; it.pose is the best. \throws Error when a stage finds nothing.
+std::vector<IhfHypothesis> iterate(const Setting& s, Work& w, const std::vector<Eigen::Vector3f>& original,
+                                   const std::vector<Eigen::Vector3f>& current, int k, IhfIteration& it,
+                                   std::vector<IhfHypothesis>& extras, IhfResult& res)
+{
+  const auto t_it = Clock::now();
+  for (const auto& p : current)
+    it.pixels += std::isfinite(p.z());
+  if (it.pixels == 0)
+    throw Error("clutter removal left no pixel");
+  w.computer.computeStride(PointsView::of(current, s.box.width, s.box.height), s.o.stride);
+  it.seconds_features = secondsSince(t_it);
+  it.control_points = w.computer.lattice().size();
+  it.object_scale = w.computer.cloud().extent.maxCoeff();
+
+  const auto t_forest = Clock::now();
+  const Vote& votes = voteOnCrop(s, w, current, k, it, res);
+  it.seconds_forest = secondsSince(t_forest);
+
+  const auto t_modes = Clock::now();
+  std::vector<IhfHypothesis> hyps;
+  const std::size_t n_first = findHypotheses(s, w, votes, it, hyps, extras);
+  if (s.o.verify) {
+    const auto t_verify = Clock::now();
+    verifyHypotheses(s, w, original, n_first, hyps);
+    it.seconds_verify = secondsSince(t_verify);
+  }
+  it.seconds_modes = secondsSince(t_modes);
+  it.pose = hyps[0].pose;
+  it.score = hyps[0].score;
+  it.seconds = secondsSince(t_it);
+  return hyps;
+}
+
+// What clutter removal did to the crop.
+enum class Removal {
+  Changed,  ///< the next iteration has another crop
+  Settled,  ///< it changed at most IhfOptions::converge_fraction of the valid pixels
+  OutOfView ///< the hypothesis renders nothing: nothing to filter with
+};
+
+// Clutter removal (paper eq. 10) with the iteration's hypothesis, rendered whole (the
+// depth gate's range comes from all of the render); `current` becomes the next crop.
+Removal removeClutterAfter(const Setting& s, int k, const std::vector<Eigen::Vector3f>& original,
+                           std::vector<Eigen::Vector3f>& current, IhfIteration& it, const Image<float>& foreground,
+                           DepthImage& rendered, LabelImage& rendered_labels)
+{
+  const auto t_removal = Clock::now();
+  s.renderer.render(it.pose, rendered, &rendered_labels);
+  std::vector<Eigen::Vector3f> next;
+  const bool removed = removeClutter(s.o.removal == ClutterRemoval::Fresh ? original : current, s.box, rendered,
+                                     rendered_labels, s.o, next);
+  if (removed && k == 0 && s.o.foreground_mask > 0)
+    dropBackground(foreground, s.o.foreground_mask, next);
+  it.seconds_removal = secondsSince(t_removal);
+  if (!removed)
+    return Removal::OutOfView;
+  std::size_t changed = 0;
+  for (std::size_t i = 0; i < next.size(); ++i)
+    changed += std::isfinite(next[i].z()) != std::isfinite(current[i].z());
+  if (double(changed) <= s.o.converge_fraction * double(it.pixels))
+    return Removal::Settled;
+  current.swap(next);
+  return Removal::Changed;
+}
+
+// The output: the best-scoring iteration (or the last, IhfOptions::output_best), its top-k,
+// and the pool of every iteration's hypotheses (not the converged repeats).
+void chooseOutput(const IhfOptions& o, const std::vector<std::vector<IhfHypothesis>>& tops,
+                  const std::vector<IhfHypothesis>& pool_extras, IhfResult& res)
+{
+  if (res.iterations.empty())
+    throw Error("no hypothesis");
+  std::size_t out = res.iterations.size() - 1;
+  if (o.output_best)
+    for (std::size_t k = 0; k < res.iterations.size(); ++k)
+      if (res.iterations[k].score > res.iterations[out].score)
+        out = k;
+  if (!res.iterations[out].pose.matrix().allFinite())
+    throw Error("the pose is not finite (degenerate crop)");
+  res.pose = res.iterations[out].pose;
+  res.score = res.iterations[out].score;
+  res.top = tops[out];
+  res.pool = tops[out];
+  for (std::size_t k = 0; k < tops.size(); ++k)
+    if (k != out && (k == 0 || tops[k - 1].empty() || tops[k][0].pose.matrix() != tops[k - 1][0].pose.matrix()))
+      res.pool.insert(res.pool.end(), tops[k].begin(), tops[k].end());
+  res.pool.insert(res.pool.end(), pool_extras.begin(), pool_extras.end());
+}
+
+} // namespace
+
 IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const Intrinsics& K, const Box& box) const
 {
   const auto t_start = Clock::now();
   IhfResult res;
-  const IhfModel& m = *model_;
   const IhfOptions& o = options_;
   try {
     o.validate();
-    // Depth sanity: the model is in metres; depth in the wrong unit is 1000x off either
-    // way (millimetres given as metres, or metres stored where millimetres were expected).
-    std::vector<float> z;
-    z.reserve(crop.size());
-    for (const auto& p : crop)
-      if (std::isfinite(p.z()) && p.z() > 0)
-        z.push_back(p.z());
-    if (z.empty())
-      throw Error("the box holds no valid depth (empty or all-NaN crop)");
-    std::nth_element(z.begin(), z.begin() + z.size() / 2, z.end());
-    checkDepthUnits(z[z.size() / 2], "the depth in the box");
-    // Points on a line (a one-pixel-wide box) or at one point hold no surface to describe:
-    // refuse them by the second principal spread, relative to the object's size.
-    {
-      Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-      for (const auto& p : crop)
-        if (std::isfinite(p.z()) && p.z() > 0)
-          mean += p.cast<double>();
-      mean /= double(z.size());
-      Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
-      for (const auto& p : crop)
-        if (std::isfinite(p.z()) && p.z() > 0) {
-          const Eigen::Vector3d d = p.cast<double>() - mean;
-          cov += d * d.transpose();
-        }
-      cov /= double(z.size());
-      const Eigen::Vector3d ev = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(cov, Eigen::EigenvaluesOnly)
-                                     .eigenvalues(); // ascending
-      const double spread = std::sqrt(std::max(0.0, ev[1]));
-      if (!ev.allFinite() || !(spread >= 0.005 * m.info.diameter))
-        throw Error("the " + std::to_string(z.size()) + " points in the box lie on a line or at one point (" +
-                    std::to_string(spread * 1e3) + " mm across it): no surface to register");
-    }
-
+    checkCrop(crop, model_->info.diameter);
     const std::vector<Eigen::Vector3f> original = std::move(crop);
     std::vector<Eigen::Vector3f> current = original;
-    const Eigen::Matrix3f R_ray = o.ray_correction ? rayRotation(K, box) : Eigen::Matrix3f::Identity();
-    const double phi = m.info.diameter;
-    const Eigen::Vector3f c_m = m.info.centre.cast<float>();
 
     // Working memory from the pool, returned on every exit path.
     std::unique_ptr<Scratch> scratch = pool_->take();
@@ -364,223 +607,65 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
       std::unique_ptr<Scratch>& s;
       ~GiveBack() { pool.give(std::move(s)); }
     } give_back{*pool_, scratch};
-    HoCPComputer& computer = scratch->computer;
-    computer.normalization.N = m.options.N;
-    computer.normalization.scale = 1.0;
-    computer.normalization.depth_gate = o.depth_gate;
-    computer.normalization.phi = phi;
-    computer.hocp = m.options.hocp;
-    computer.hocp.keep_members = true;
-    if (o.solver)
-      computer.hocp.solver = *o.solver;
-    ml::MeanShiftOptions ts, rs;
-    ts.sigma = o.translation_sigma * phi;
-    ts.max_seeds = 16;
-    rs.sigma = o.rotation_sigma_deg * M_PI / 180.0;
-    rs.max_seeds = 12;
-    // Hypotheses are rendered as the training views were (mesh or point cloud).
-    const std::unique_ptr<ObjectRenderer> renderer = m.renderer(K);
-    DepthImage rendered;                // the output hypothesis, whole image, for clutter removal
+    Work& work = *scratch;
+    const std::unique_ptr<ObjectRenderer> renderer = model_->renderer(K);
+    const Setting setting(*model_, o, K, box, *renderer);
+    configure(work.computer, setting);
+    const std::size_t most_lanes = std::size_t(detail::threadsFor(o.threads, std::size_t(-1)));
+    if (work.lanes.size() < most_lanes)
+      work.lanes.resize(most_lanes);
+
+    DepthImage rendered; // the output hypothesis, whole image, for clutter removal
     LabelImage rendered_labels;
     std::vector<std::vector<IhfHypothesis>> tops;
     std::vector<IhfHypothesis> pool_extras; // further rotation modes of every iteration
-    std::vector<Lane>& lanes = scratch->lanes;
-    const std::size_t most_lanes = std::size_t(detail::threadsFor(o.threads, std::size_t(-1)));
-    if (lanes.size() < most_lanes)
-      lanes.resize(most_lanes);
-
-    IhfStop stop = IhfStop::Lost; // unless the loop ends by k or by convergence
     for (int k = 0; k <= o.iterations; ++k) {
-      const auto t_it = Clock::now();
       IhfIteration it;
-      for (const auto& p : current)
-        it.pixels += std::isfinite(p.z());
-      if (it.pixels == 0)
-        break; // clutter removal left nothing: keep the previous hypothesis
+      std::vector<IhfHypothesis> extras;
       try {
-        computer.computeStride(PointsView::of(current, box.width, box.height), o.stride);
+        tops.push_back(iterate(setting, work, original, current, k, it, extras, res));
       }
       catch (const Error&) {
         if (k == 0)
-          throw;
+          throw; // no pose at all
+        res.stop = IhfStop::Lost; // a refinement found nothing: keep the iterations before
         break;
       }
-      it.seconds_features = secondsSince(t_it);
-      const auto t_forest = Clock::now();
-      const PatchSet& patches = computer.patches();
-      it.control_points = computer.lattice().size();
-      it.object_scale = computer.cloud().extent.maxCoeff();
-      // The patches in contiguous ranges, one per thread; gathered in order, the votes are
-      // those of one thread.
-      const BinTable& table = computer.extractor().table(patches.window, m.options.N);
-      const int n_lanes = detail::threadsFor(o.threads, patches.n);
-      detail::forChunks(n_lanes, patches.n, [&](int c, std::size_t begin, std::size_t end) {
-        castVotes(m, patches, table, computer.centreInputs(), current, R_ray, begin, end, lanes[std::size_t(c)]);
-      });
-      ForegroundCells cells(box, o.stride, k == 0);
-      for (int c = 0; c < n_lanes; ++c) {
-        it.patches += lanes[std::size_t(c)].patches;
-        for (const auto& [input, foreground] : lanes[std::size_t(c)].foreground)
-          cells.add(input, foreground);
-      }
-      if (n_lanes > 1) {
-        Vote& all = scratch->votes;
-        all.centres.clear();
-        all.rotations.clear();
-        all.weights.clear();
-        for (int c = 0; c < n_lanes; ++c) {
-          const Vote& v = lanes[std::size_t(c)].votes;
-          all.centres.insert(all.centres.end(), v.centres.begin(), v.centres.end());
-          all.rotations.insert(all.rotations.end(), v.rotations.begin(), v.rotations.end());
-          all.weights.insert(all.weights.end(), v.weights.begin(), v.weights.end());
-        }
-      }
-      const Vote& votes = n_lanes > 1 ? scratch->votes : lanes[0].votes;
-      if (k == 0)
-        res.foreground = cells.perPixel();
-      if (it.patches == 0) {
-        if (k == 0)
-          throw Error("no valid patch in the crop");
-        break;
-      }
-      it.seconds_forest = secondsSince(t_forest);
-      const auto t_modes = Clock::now();
-      const auto tmodes = ml::translationModes(votes.centres, votes.weights, ts);
-      if (tmodes.empty()) {
-        if (k == 0)
-          throw Error("the forest cast no vote");
-        break;
-      }
-      // One hypothesis per translation mode (top-k), each with its rotation mode.
-      std::vector<IhfHypothesis> hyps, extras; // extras: only for the pool
-      std::size_t n_first = 0; // hypotheses of the strongest centre (hyps[0, n_first))
-      Vote& near = scratch->near;
-      for (std::size_t t = 0; t < tmodes.size() && int(hyps.size()) < std::max(1, o.top_k); ++t) {
-        near.rotations.clear();
-        near.weights.clear();
-        const double r2 = std::pow(2.0 * ts.sigma, 2);
-        for (std::size_t i = 0; i < votes.centres.size(); ++i)
-          if ((votes.centres[i] - tmodes[t].position).squaredNorm() < r2) {
-            near.rotations.push_back(votes.rotations[i]);
-            near.weights.push_back(votes.weights[i]);
-          }
-        // Bound the rotation search: an even subsample of at most 4000 votes.
-        if (near.rotations.size() > 4000) {
-          const double step = double(near.rotations.size()) / 4000.0;
-          for (std::size_t j = 0; j < 4000; ++j) {
-            near.rotations[j] = near.rotations[std::size_t(j * step)];
-            near.weights[j] = near.weights[std::size_t(j * step)];
-          }
-          near.rotations.resize(4000);
-          near.weights.resize(4000);
-        }
-        // Secondary hypotheses get fewer seeds: only the best one needs the full search.
-        ml::MeanShiftOptions rst = rs;
-        if (t > 0)
-          rst.max_seeds = 4;
-        const auto rmodes = ml::rotationModes(near.rotations, near.weights, rst);
-        // With verification the strongest centre also tries its next rotation modes.
-        const std::size_t n_rot = o.verify && t == 0 ? std::size_t(std::max(1, o.verify_rotations)) : 1;
-        for (std::size_t r = 0; r < rmodes.size() && r < std::max(n_rot, std::size_t(std::max(0, o.pool_rotations))); ++r) {
-          IhfHypothesis h;
-          const Eigen::Matrix3f R = rmodes[r].rotation.toRotationMatrix();
-          h.pose.linear() = R.cast<double>();
-          h.pose.translation() = (tmodes[t].position - R * c_m).cast<double>();
-          h.votes = h.score = tmodes[t].mass / double(it.patches);
-          (r < n_rot ? hyps : extras).push_back(h);
-        }
-        if (n_first == 0) // the first centre that yields a rotation
-          n_first = hyps.size();
-      }
-      if (hyps.empty()) {
-        if (k == 0)
-          throw Error("no rotation mode");
-        break;
-      }
-      if (o.verify) {
-        // Every hypothesis is scored by its fit, but only the rotations of the strongest
-        // centre are re-ranked by it: other centres can fit background (a pose sunk into
-        // the table fits the table) better than a coarse pose fits the object.
-        const auto t_verify = Clock::now();
-        const int n_lanes = detail::threadsFor(o.threads, hyps.size());
-        detail::forChunks(n_lanes, hyps.size(), [&](int c, std::size_t begin, std::size_t end) {
-          fitHypotheses(*renderer, original, box, o.verify_tolerance * phi, begin, end, hyps,
-                        lanes[std::size_t(c)].rendered);
-        });
-        std::stable_sort(hyps.begin(), hyps.begin() + n_first,
-                         [](const auto& a, const auto& b) { return a.fit > b.fit; });
-        it.seconds_verify = secondsSince(t_verify);
-      }
-      it.seconds_modes = secondsSince(t_modes);
-      it.pose = hyps[0].pose;
-      it.score = hyps[0].score;
-      it.seconds = secondsSince(t_it);
       res.iterations.push_back(it);
-      tops.push_back(hyps);
       pool_extras.insert(pool_extras.end(), extras.begin(), extras.end());
       if (k == o.iterations) {
-        stop = IhfStop::Iterations;
+        res.stop = IhfStop::Iterations;
         break;
       }
-
-      // Clutter removal (paper eq. 10) with the hypothesis rendered by the training renderer.
-      const auto t_removal = Clock::now();
-      // The whole image: the depth gate's range comes from all of the render (eq. 10).
-      renderer->render(it.pose, rendered, &rendered_labels);
-      std::vector<Eigen::Vector3f> next;
-      const bool removed = removeClutter(o.removal == ClutterRemoval::Fresh ? original : current, box, rendered,
-                                         rendered_labels, o, next);
-      if (removed && k == 0 && o.foreground_mask > 0)
-        dropBackground(res.foreground, o.foreground_mask, next);
-      res.iterations.back().seconds_removal = secondsSince(t_removal);
-      if (!removed)
-        break; // the hypothesis is not in view: nothing to filter with
+      const Removal removal = removeClutterAfter(setting, k, original, current, res.iterations.back(), res.foreground,
+                                                 rendered, rendered_labels);
+      if (removal == Removal::OutOfView) {
+        res.stop = IhfStop::Lost;
+        break;
+      }
       // The same crop again gives the same (deterministic) hypothesis: the refinement has
       // converged, so the remaining iterations repeat this one without recomputing it.
-      // With converge_fraction > 0, a crop that changed in fewer than that fraction of its
-      // valid pixels counts as the same.
-      std::size_t changed = 0;
-      for (std::size_t i = 0; i < next.size(); ++i)
-        changed += std::isfinite(next[i].z()) != std::isfinite(current[i].z());
-      if (double(changed) <= o.converge_fraction * double(it.pixels)) {
+      if (removal == Removal::Settled) {
         while (int(res.iterations.size()) <= o.iterations) {
           IhfIteration repeat = res.iterations.back();
           repeat.seconds = repeat.seconds_features = repeat.seconds_forest = repeat.seconds_modes = 0;
-          repeat.seconds_verify = 0;
-          repeat.seconds_removal = 0;
+          repeat.seconds_verify = repeat.seconds_removal = 0;
           res.iterations.push_back(repeat);
           tops.push_back(tops.back());
         }
-        stop = IhfStop::Converged;
+        res.stop = IhfStop::Converged;
         break;
       }
-      current.swap(next);
     }
-    if (res.iterations.empty())
-      throw Error("no hypothesis");
-    std::size_t out = res.iterations.size() - 1;
-    if (o.output_best)
-      for (std::size_t k = 0; k < res.iterations.size(); ++k)
-        if (res.iterations[k].score > res.iterations[out].score)
-          out = k;
-    if (!res.iterations[out].pose.matrix().allFinite())
-      throw Error("the pose is not finite (degenerate crop)");
-    res.pose = res.iterations[out].pose;
-    res.score = res.iterations[out].score;
-    res.top = tops[out];
-    res.pool = tops[out];
-    for (std::size_t k = 0; k < tops.size(); ++k)
-      if (k != out && (k == 0 || tops[k - 1].empty() || tops[k][0].pose.matrix() != tops[k - 1][0].pose.matrix()))
-        res.pool.insert(res.pool.end(), tops[k].begin(), tops[k].end()); // (not the converged repeats)
-    res.pool.insert(res.pool.end(), pool_extras.begin(), pool_extras.end());
+    chooseOutput(o, tops, pool_extras, res);
     res.kept = Image<std::uint8_t>(box.width, box.height, 0);
     for (std::size_t i = 0; i < current.size(); ++i)
       res.kept.data[i] = std::isfinite(current[i].z());
     res.ok = true;
-    res.stop = stop;
   }
   catch (const std::exception& e) {
     res.ok = false;
+    res.stop = IhfStop::Failed;
     res.error = e.what();
   }
   res.seconds = secondsSince(t_start);

@@ -1,7 +1,7 @@
 // .ihf files: the ml forest format with a JSON header describing the training and the
 // object, and the mesh (or the point-cloud model's points) as the blob.
 #include <hocp/ml/forest_io.h>
-#include <hocp/registration/ihf.h>
+#include <hocp/registration/ihf_model.h>
 #include <hocp/render/json_range.h>
 
 #include "patches_to_store.h"

@@ -1,4 +1,4 @@
-#include <hocp/registration/ihf.h>
+#include <hocp/registration/ihf_options.h>
 
 #include <cmath>
 #include <cstdlib>

@@ -1,4 +1,4 @@
-#include <hocp/registration/ihf.h>
+#include <hocp/registration/ihf_training.h>
 
 #include <hocp/render/rasterizer.h>
 #include <hocp/render/stopwatch.h>

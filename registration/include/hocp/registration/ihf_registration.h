@@ -15,7 +15,8 @@
 //
 // Then chain pcl::IterativeClosestPoint with getFinalTransformation() as its guess.
 #include <hocp/refine/hypothesis_pool.h>
-#include <hocp/registration/ihf.h>
+#include <hocp/registration/ihf_estimator.h>
+#include <hocp/registration/ihf_training.h>
 #include <hocp/registration/kdtree_on_first_search.h>
 
 #include <pcl/registration/default_convergence_criteria.h>
@@ -26,9 +27,6 @@
 #include <string>
 
 namespace hocp::detail {
-/** \brief Intrinsics that make an organized cloud's points project onto their pixels
- *  (least squares over the valid points; pixel_center 0). Throws if under-determined. */
-Intrinsics fitIntrinsics(const std::vector<Eigen::Vector3f>& organized, int width, int height);
 /** \brief The surface samples the refinement uses for a forest's object: 4000 of its mesh;
  *  null for a forest trained from a point cloud or none. */
 std::shared_ptr<const SurfaceSamples> refinementSamples(const IhfModel* forest);

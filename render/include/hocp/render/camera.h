@@ -51,6 +51,12 @@ struct Intrinsics {
   }
 };
 
+/** \brief Intrinsics that make an organized cloud's points (row-major, width x height,
+ *  camera frame, metres; NaN or z <= 0 for none) project onto their pixels: least squares
+ *  over the valid points, pixel_center 0 (PCL's convention). \throws hocp::Error if the
+ *  points do not determine them (fewer than 10, or all on one row or column). */
+Intrinsics fitIntrinsics(const std::vector<Eigen::Vector3f>& organized, int width, int height);
+
 /** \brief Rigid transform x_cam = R x_model + t (metres). */
 using Pose = Eigen::Isometry3d;
 

@@ -36,10 +36,10 @@ void IterativeHoughForestRegistration<PointSource, PointTarget, Scalar>::compute
   hocp::Intrinsics K = K_;
   try {
     if (!has_K_)
-      K = hocp::detail::fitIntrinsics(pts, int(target.width), int(target.height));
+      K = hocp::fitIntrinsics(pts, int(target.width), int(target.height));
   }
   catch (const std::exception& e) {
-    return fail(e.what());
+    return fail(std::string(e.what()) + "; call setIntrinsics()");
   }
   hocp::Box box{0, 0, int(target.width), int(target.height)};
   if (has_box_)

@@ -50,8 +50,14 @@ void ProjectiveIcpRegistration<PointT, Scalar>::computeTransformation(PointCloud
   const std::vector<Eigen::Vector3f> pts = hocp::detail::pointsOf(target);
   hocp::Intrinsics K = K_;
   try {
-    if (!has_K_)
-      K = hocp::detail::fitIntrinsics(pts, int(target.width), int(target.height));
+    if (!has_K_) {
+      try {
+        K = hocp::fitIntrinsics(pts, int(target.width), int(target.height));
+      }
+      catch (const hocp::Error& e) {
+        throw hocp::Error(std::string(e.what()) + "; call setIntrinsics()");
+      }
+    }
     K.validate();
     if (K.width != int(target.width) || K.height != int(target.height))
       throw hocp::Error("the intrinsics are for a " + std::to_string(K.width) + " x " + std::to_string(K.height) +

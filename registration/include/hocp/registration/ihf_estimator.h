@@ -1,0 +1,113 @@
+#pragma once
+// Registration of a forest's object in a depth crop given a coarse 2D box (method.md
+// section 6): the estimator and what it returns. Plain C++ core: the PCL-facing
+// pcl::IterativeHoughForestRegistration wraps it. It pulls in no renderer.
+#include <hocp/registration/ihf_model.h>
+#include <hocp/registration/ihf_options.h>
+#include <hocp/render/camera.h>
+
+#include <Eigen/Core>
+
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace hocp {
+
+/** \brief One iteration of IhfEstimator::estimate(): the initial registration or a
+ *  refinement after clutter removal. */
+struct IhfIteration {
+  Pose pose = Pose::Identity(); ///< best hypothesis, model to camera
+  double score = 0;             ///< its score (IhfHypothesis::score)
+  double seconds = 0;           ///< wall clock of the iteration, clutter removal after it not included
+  double seconds_features = 0;  ///< normalisation, lattice and HoCP of the patches
+  double seconds_forest = 0;    ///< the forest pass and the votes
+  double seconds_modes = 0;     ///< mean shift, and the hypotheses' rendering and fit with verify
+  double seconds_verify = 0;    ///< of seconds_modes, the hypotheses' rendering and fit
+  double seconds_removal = 0;   ///< rendering the output hypothesis and removing clutter (0 after the last)
+  std::size_t pixels = 0;          ///< valid crop pixels this iteration saw
+  std::size_t patches = 0;         ///< valid patches voted
+  std::size_t control_points = 0;  ///< |A| of the normalised crop
+  double object_scale = 0;         ///< max extent of the kept points in the cube (h^k)
+};
+
+/** \brief A pose hypothesis of one iteration. */
+struct IhfHypothesis {
+  Pose pose = Pose::Identity(); ///< model to camera
+  double score = 0; ///< what ranks the hypotheses: fit with verify, else votes
+  double votes = 0; ///< kernel vote mass at the mode / patches (the paper's score)
+  double fit = 0;   ///< depthFit() of the hypothesis (0 without verify)
+};
+
+/** \brief Why the iterations of IhfEstimator::estimate() stopped. */
+enum class IhfStop {
+  Failed,     ///< no pose (IhfResult::ok is false)
+  Iterations, ///< all k refinement iterations ran
+  /// Clutter removal stopped changing the crop (IhfOptions::converge_fraction): the later
+  /// iterations are copies of the last one computed.
+  Converged,
+  /// A refinement iteration found no hypothesis, or its hypothesis left the view: fewer
+  /// than k + 1 iterations, the output is the best of those before.
+  Lost
+};
+
+/** \brief The output of IhfEstimator::estimate(). */
+struct IhfResult {
+  bool ok = false;                  ///< a pose was found
+  std::string error;                ///< why not, when ok is false
+  IhfStop stop = IhfStop::Failed;   ///< why the iterations stopped
+  Pose pose = Pose::Identity();     ///< model to camera
+  double score = 0;                 ///< of the output iteration
+  std::vector<IhfIteration> iterations; ///< [0] initial registration, then refinements
+  std::vector<IhfHypothesis> top;       ///< top-k of the output iteration, best first
+  /// Every hypothesis of every iteration: the output iteration's top first, then the other
+  /// iterations' tops, then each centre's further rotation modes (IhfOptions::pool_rotations).
+  std::vector<IhfHypothesis> pool;
+  Image<std::uint8_t> kept;             ///< box-sized mask of the pixels left at the end
+  /// Box-sized: at iteration 0, the mean over the trees of the foreground probability of
+  /// the patches centred in the pixel's stride x stride cell (IhfOptions::stride); NaN in
+  /// cells without a patch. A forest trained without background patches gives 1 wherever
+  /// a patch is.
+  Image<float> foreground;
+  double seconds = 0;                   ///< wall clock of estimate()
+};
+
+/** \brief Registers one object in depth crops. Thread-safe: estimate() is const and
+ *  keeps its buffers local, so one estimator (or one model) serves many threads. */
+class IhfEstimator {
+public:
+  /** \brief An estimator for one trained forest (shared, read-only).
+   *  \throws hocp::Error if model is null, its forest is empty, or the forest was built for
+   *  another descriptor size d or grid than model->options says. */
+  IhfEstimator(std::shared_ptr<const IhfModel> model, const IhfOptions& options = {});
+  /** \brief The inference options. */
+  const IhfOptions& options() const { return options_; }
+  /** \brief Changes the inference options (not while estimate() runs). */
+  void setOptions(const IhfOptions& o) { options_ = o; }
+  /** \brief The forest and its object. */
+  const IhfModel& model() const { return *model_; }
+
+  /** \brief Registers the object inside `box` of `depth` (metres, 0 = no depth). Never
+   *  throws for bad data: ok = false with the reason (an empty box, a box wholly outside
+   *  the image, no valid depth, depth in the wrong unit, points on a line or at one point).
+   *  A box partly outside the image is clipped to it. */
+  IhfResult estimate(const DepthImage& depth, const Intrinsics& K, const Box& box) const;
+
+  /** \brief The same for an organized point image of K.width x K.height points (metres,
+   *  NaN = no depth), e.g. a Kinect cloud: only the points inside `box` are used. */
+  IhfResult estimate(const PointsView& organized, const Intrinsics& K, const Box& box) const;
+
+private:
+  /** crop: box-sized organized points (box already clipped and non-empty). */
+  IhfResult estimateCrop(std::vector<Eigen::Vector3f> crop, const Intrinsics& K, const Box& box) const;
+
+  std::shared_ptr<const IhfModel> model_;
+  IhfOptions options_;
+  /// Per-call working memory (HoCP bin tables, patch buffers), pooled so that repeated
+  /// calls do not rebuild it; one scratch per concurrent call keeps estimate() thread-safe.
+  struct Scratch;
+  struct ScratchPool;
+  std::shared_ptr<ScratchPool> pool_;
+};
+
+} // namespace hocp
