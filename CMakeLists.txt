@@ -56,8 +56,8 @@ add_subdirectory(render)
 add_subdirectory(refine)
 add_subdirectory(features)
 add_subdirectory(ml)
-add_subdirectory(eval)
 add_subdirectory(registration)
+add_subdirectory(eval) # after registration: it holds the forest's benchmark methods
 
 if(HOCP_BUILD_APPS)
   add_subdirectory(apps)

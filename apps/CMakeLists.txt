@@ -1,8 +1,4 @@
 # Command-line apps; each lands in build/bin.
-# The forest as benchmark methods (ihf-k0, ihf, ihf+icp), shared by the demo and the bench.
-add_library(hocp_ihf_methods STATIC ihf_methods.cpp)
-target_link_libraries(hocp_ihf_methods PUBLIC HoCP::eval HoCP::registration PRIVATE hocp_build_flags)
-
 # The --camera and --gt readers, shared by the apps that take a user's scene.
 add_library(hocp_app_inputs STATIC inputs.cpp)
 target_link_libraries(hocp_app_inputs PUBLIC HoCP::render PRIVATE nlohmann_json::nlohmann_json hocp_build_flags)
@@ -13,7 +9,7 @@ target_link_libraries(hocp_app_overlay PUBLIC HoCP::render PRIVATE
                       opencv_core opencv_imgproc opencv_imgcodecs hocp_build_flags)
 
 add_executable(hocp_demo hocp_demo.cpp)
-target_link_libraries(hocp_demo PRIVATE hocp_ihf_methods hocp_build_flags)
+target_link_libraries(hocp_demo PRIVATE HoCP::eval hocp_build_flags)
 # Benchmark dataset generator and its checks (doc/dataset.md).
 add_executable(hocp_make_dataset hocp_make_dataset.cpp)
 target_link_libraries(hocp_make_dataset PRIVATE HoCP::eval hocp_build_flags)
@@ -36,10 +32,6 @@ target_include_directories(hocp_app_build_id PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 add_dependencies(hocp_app_build_id hocp_build_id)
 add_executable(hocp_bench hocp_bench.cpp)
 target_link_libraries(hocp_bench PRIVATE HoCP::eval hocp_app_overlay hocp_app_build_id hocp_build_flags)
-if(TARGET hocp_ihf_methods)
-  target_link_libraries(hocp_bench PRIVATE hocp_ihf_methods)
-  target_compile_definitions(hocp_bench PRIVATE HOCP_BENCH_WITH_IHF)
-endif()
 # Training and registration with the iterative Hough forest.
 add_executable(hocp_train hocp_train.cpp)
 target_link_libraries(hocp_train PRIVATE HoCP::registration hocp_app_inputs hocp_build_flags)
@@ -48,10 +40,10 @@ target_link_libraries(hocp_register PRIVATE HoCP::registration HoCP::eval hocp_a
                       hocp_build_flags)
 # One user's scene and model: every method that can run, side by side, with overlays.
 add_executable(hocp_compare hocp_compare.cpp)
-target_link_libraries(hocp_compare PRIVATE hocp_ihf_methods hocp_app_overlay hocp_app_inputs pcl_io
+target_link_libraries(hocp_compare PRIVATE HoCP::eval hocp_app_overlay hocp_app_inputs pcl_io
                       hocp_build_flags)
 # Recovering a known pose from perturbed starts (ICP, PPF, IHF), e.g. on a real scan.
 add_executable(hocp_recover hocp_recover.cpp)
-target_link_libraries(hocp_recover PRIVATE hocp_ihf_methods hocp_app_inputs pcl_io hocp_build_flags)
+target_link_libraries(hocp_recover PRIVATE HoCP::eval hocp_app_inputs pcl_io hocp_build_flags)
 # The VTK viewer (PCLVisualizer) lives apart: only it pulls in pcl_visualization.
 add_subdirectory(viewer)

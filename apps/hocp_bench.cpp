@@ -16,9 +16,7 @@
 #include "cli.h"
 #include "overlay.h"
 
-#ifdef HOCP_BENCH_WITH_IHF
-#include "ihf_methods.h"
-#endif
+#include <hocp/eval/ihf_methods.h>
 
 #include <algorithm>
 #include <atomic>
@@ -95,9 +93,7 @@ void usage(std::ostream& os)
         "  methods (a method's settings follow its name: pcl-ppf+icp:rot=20:cap=400; doc/eval.md):";
   for (const auto& n : methodNames())
     os << ' ' << n;
-#ifdef HOCP_BENCH_WITH_IHF
   os << " ihf-k0 ihf ihf+icp ihf+refine";
-#endif
   os << "\n";
 }
 
@@ -588,14 +584,9 @@ int run(const Args& args)
   refuseToMix(args);
 
   // Methods first: an unknown name fails before any work.
-#ifdef HOCP_BENCH_WITH_IHF
   IhfOptions ihf_options;
   setIhfOptions(ihf_options, args.ihf_options);
-  apps::registerIhfMethods(std::make_shared<apps::ForestSource>(args.forests), ihf_options);
-#else
-  if (!args.forests.empty() || !args.ihf_options.empty())
-    throw Error("--forests/--ihf-options: this build has no ihf methods");
-#endif
+  eval::registerIhfMethods(std::make_shared<eval::ForestSource>(args.forests), ihf_options);
   std::vector<std::unique_ptr<RegistrationMethod>> methods;
   for (const auto& n : args.methods)
     methods.push_back(createMethod(n));

@@ -2,7 +2,7 @@
 // by side: pose, score, time and (with a ground truth) ADD, plus overlays. The methods are
 // the benchmark's (eval/method.h, ihf_methods.h): nothing is re-implemented here.
 #include "cli.h"
-#include "ihf_methods.h"
+#include <hocp/eval/ihf_methods.h>
 #include "inputs.h"
 #include "overlay.h"
 
@@ -377,7 +377,7 @@ int run(const cli::Args& args)
   // Methods: unknown names fail here, before any training.
   IhfOptions io;
   setIhfOptions(io, args.str("--ihf-options"));
-  auto forests = std::make_shared<apps::ForestSource>();
+  auto forests = std::make_shared<eval::ForestSource>();
   if (has_forest) {
     const std::string fp = args.str("--forest");
     requireFile("forest", fp);
@@ -389,7 +389,7 @@ int run(const cli::Args& args)
                   forest->info.diameter * 1e3, model.diameter * 1e3);
     forests->add(model.obj_id, forest);
   }
-  apps::registerIhfMethods(forests, io);
+  eval::registerIhfMethods(forests, io);
   std::vector<std::unique_ptr<eval::RegistrationMethod>> instances;
   for (const auto& m : methods)
     instances.push_back(eval::createMethod(m));

@@ -2,7 +2,8 @@
 // and a cluttered table scene, then registers the object with every method and prints
 // the pose error and the time of each.
 #include "cli.h"
-#include "ihf_methods.h"
+#include <hocp/eval/ihf_methods.h>
+#include <hocp/registration/ihf_training.h>
 
 #include <hocp/eval/method.h>
 #include <hocp/render/stopwatch.h>
@@ -42,7 +43,6 @@ void usage()
 int main(int argc, char** argv)
 {
   using namespace hocp;
-  using namespace hocp::apps;
   ClutteredSceneOptions so;
   so.seed = 2; // 57% visible: the forest succeeds here; seeds 1, 3, 4 (42-50%) defeat every method
   // OpenCV's PPF at its own step (0.05) trains for minutes: the demo's row takes the
@@ -50,8 +50,8 @@ int main(int argc, char** argv)
   std::vector<std::string> methods = {"ihf-k0", "ihf", "ihf+icp", "icp", "pcl-ppf+icp", "cv-ppf+icp:step=0.08",
                                       "fpfh-sac+icp"};
   bool train_forest = true;
-  auto forests = std::make_shared<ForestSource>();
-  registerIhfMethods(forests);
+  auto forests = std::make_shared<eval::ForestSource>();
+  eval::registerIhfMethods(forests);
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto value = [&]() -> std::string {

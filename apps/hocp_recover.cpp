@@ -5,7 +5,7 @@
 // forest only see the coarse box the perturbed pose projects to. Prints a markdown table
 // (method x perturbation level: success rate, median ADD, median time).
 #include "cli.h"
-#include "ihf_methods.h"
+#include <hocp/eval/ihf_methods.h>
 #include "inputs.h"
 
 #include <hocp/eval/bop.h>
@@ -287,11 +287,11 @@ int main(int argc, char** argv)
                      "hocp_recover: warning: the forest's object is %.1f mm across, the model %.1f mm: "
                      "is it the forest of this model?\n",
                      forest->info.diameter * 1e3, obj.diameter * 1e3);
-      auto source = std::make_shared<apps::ForestSource>();
+      auto source = std::make_shared<eval::ForestSource>();
       source->add(0, forest);
       IhfOptions io;
       setIhfOptions(io, args.str("--ihf-options"));
-      apps::registerIhfMethods(source, io);
+      eval::registerIhfMethods(source, io);
     }
     // With pcl-ppf also run, pcl-ppf+icp is its pose refined by the ICP that method uses
     // (eval::refineWithIcp): PPF is deterministic, so this is what pcl-ppf+icp computes,

@@ -1,8 +1,10 @@
 // An outside project's use of an installed HoCP, as a PCL user writes it: a scene from the
 // render module, HoCP descriptors with pcl::HoCPEstimation and the object registered with
 // pcl::IterativeHoughForestRegistration, for PointXYZ and PointXYZRGB clouds (instantiated
-// in the library); other_point_type.cpp takes a type the library does not instantiate
-// through PCL_NO_PRECOMPILE. Exits non-zero on the first check that fails.
+// in the library), and with the benchmark's "ihf" method from the installed registry;
+// other_point_type.cpp takes a type the library does not instantiate through
+// PCL_NO_PRECOMPILE. Exits non-zero if a check fails.
+#include <hocp/eval/ihf_methods.h>
 #include <hocp/features/hocp_estimation.h>
 #include <hocp/registration/ihf_registration.h>
 #include <hocp/render/pcl_conversions.h>
@@ -108,5 +110,24 @@ int main()
   std::printf("consumer: PointXYZ pose %.1f mm from the true one\n", 1e3 * error);
   check(converged && error < 0.01, "pcl::IterativeHoughForestRegistration<PointXYZ, PointXYZ> registers the object");
   check(converged_rgb && T_rgb == T, "pcl::IterativeHoughForestRegistration<PointXYZRGB, PointXYZRGB> gives the same pose");
+
+  // The benchmark's method interface, as a user comparing the forest with their own method
+  // runs it: "ihf" from the registry, on the crop every method gets.
+  auto forests = std::make_shared<hocp::eval::ForestSource>();
+  forests->add(1, forest);
+  hocp::eval::registerIhfMethods(forests);
+  const hocp::eval::ObjectModel object_model = hocp::eval::makeObjectModel(1, object, object.diameter());
+  hocp::eval::MethodInput in;
+  in.depth = &scene->depth;
+  in.K = scene->K;
+  in.box = scene->object_box;
+  in.crop = hocp::depthToCloud(scene->depth, scene->K, scene->object_box);
+  in.model = &object_model;
+  const auto ihf = hocp::eval::createMethod("ihf");
+  ihf->prepare(object_model);
+  const hocp::eval::MethodResult r = ihf->estimate(in);
+  const double method_error = (r.pose.translation() - scene->object_pose.translation()).norm();
+  check(r.ok && method_error < 0.01 && !r.stages.empty(),
+        "hocp::eval::createMethod(\"ihf\") registers the object and reports its stages");
   return failures == 0 ? 0 : 1;
 }

@@ -1,4 +1,4 @@
-#include "ihf_methods.h"
+#include <hocp/eval/ihf_methods.h>
 
 #include <hocp/eval/refine.h>
 #include <hocp/render/stopwatch.h>
@@ -8,7 +8,7 @@
 #include <cstdio>
 #include <filesystem>
 
-namespace hocp::apps {
+namespace hocp::eval {
 
 std::string ForestSource::pathFor(int obj_id) const
 {
@@ -178,4 +178,4 @@ void registerIhfMethods(std::shared_ptr<ForestSource> forests, const IhfOptions&
   eval::registerMethod("ihf+refine", factory("ihf+refine", false, IhfRefinement::Pool));
 }
 
-} // namespace hocp::apps
+} // namespace hocp::eval

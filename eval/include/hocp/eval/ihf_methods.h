@@ -1,16 +1,17 @@
 #pragma once
 // The iterative Hough forest as benchmark methods: ihf-k0 (initial registration only),
 // ihf (k = 5), ihf+icp and ihf+refine (the pool refined on the depth image, hocp/refine),
-// behind the eval::RegistrationMethod interface.
+// behind the eval::RegistrationMethod interface: an installed user benchmarks the forest
+// against a method of their own through the same registry (hocp/eval/method.h).
 #include <hocp/eval/method.h>
-#include <hocp/registration/ihf.h>
+#include <hocp/registration/ihf_estimator.h>
 
 #include <map>
 #include <memory>
 #include <mutex>
 #include <string>
 
-namespace hocp::apps {
+namespace hocp::eval {
 
 /** \brief Where the methods find their forests: loaded ones by object id, else
  *  <dir>/obj_XXXXXX.ihf (BOP object id). */
@@ -34,4 +35,4 @@ private:
  *  hocp::setIhfOption) and "forests=DIR" gives it its own forest folder. */
 void registerIhfMethods(std::shared_ptr<ForestSource> forests, const IhfOptions& base = {});
 
-} // namespace hocp::apps
+} // namespace hocp::eval
