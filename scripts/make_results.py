@@ -300,6 +300,21 @@ def main():
         blocks["tune_speed_ms"] = run_line(tune_ms) + "\n\n" + speed_tables(os.path.join(work, "tune_speed"), tune_ms,
                                                                              "tune").split("\n\n")[0]
         out += ["## The vectorised mean shift, tune frames", "", blocks["tune_speed_ms"], ""]
+    # estimate() as named stages (issue 17): the build before it against the build after it,
+    # alternating, twice each (refactor_before_N / refactor_after_N, N = 1, 2); the first
+    # round is the table, the second is its repeat (times move with the machine, poses not).
+    for n in (1, 2):
+        before, after = (os.path.join(work, f"refactor_{w}_{n}") for w in ("before", "after"))
+        if all(os.path.exists(os.path.join(d, "records.jsonl")) for d in (before, after)):
+            blocks[f"check_speed_refactor_{n}"] = (run_line(before) + "\n\n" + run_line(after) + "\n\n" +
+                                                   speed_tables(before, after, "check"))
+            out += [f"## estimate() as named stages, round {n}, check frames", "",
+                    blocks[f"check_speed_refactor_{n}"], ""]
+    # The default forests trained again one at a time (issue 16's training target).
+    cost = training_cost(os.path.join(work, "forests_retrained"))
+    if cost:
+        blocks["training_cost_retrained"] = cost
+        out += ["## Training cost per object, the default forests trained again", "", cost, ""]
     for name in ("bg", "occ_all", "bg_all", "bgm"):
         cost = training_cost(os.path.join(work, "forests_clutter", name))
         if cost:
