@@ -349,6 +349,19 @@ if [ ! -f "$WORK/speed_base/summary.json" ] || [ ! -f "$WORK/speed_new/summary.j
 fi
 speed_run speed_ms "$BIN/hocp_bench" check "$SPEED_METHODS"
 speed_run tune_ms "$BIN/hocp_bench" tune ihf,ihf+refine
+# estimate() as named stages (issue 17): the build before (2eb07b1) against aa07648,
+# alternating, twice; the poses must be bit for bit the same.
+if [ ! -f "$WORK/refactor_after_2/summary.json" ]; then
+  REFACTOR_BEFORE=$(build_at 2eb07b1)
+  REFACTOR_AFTER=$(build_at aa07648)
+  for n in 1 2; do
+    speed_run "refactor_before_$n" "$REFACTOR_BEFORE" check ihf-k0,ihf,ihf+refine
+    speed_run "refactor_after_$n" "$REFACTOR_AFTER" check ihf-k0,ihf,ihf+refine
+  done
+fi
+# The default forests' training cost, for make_results.py's training_cost_retrained (the
+# forests of stage 2, timed by train_one).
+[ -e "$WORK/forests_retrained" ] || ln -s "$FORESTS" "$WORK/forests_retrained"
 if [ ! -f "$WORK/check_ppf_ratio/summary.json" ]; then
   log "ihf against the fair PPF baselines' time (can and driller, every second check target)"
   "$BIN/hocp_bench" --dataset "$WORK/lmo_dev" --forests "$FORESTS" --frames check --objects 5,8 --shard 0/2 \

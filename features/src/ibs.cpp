@@ -11,22 +11,6 @@
 
 namespace hocp {
 
-std::vector<Eigen::Vector3f> depthToPoints(const DepthImage& depth, const Intrinsics& K, Box box)
-{
-  if (box.empty()) box = Box{0, 0, depth.width, depth.height};
-  box = box.clipped(depth.width, depth.height);
-  const float nan = std::numeric_limits<float>::quiet_NaN();
-  std::vector<Eigen::Vector3f> pts(std::size_t(std::max(box.width, 0)) * std::max(box.height, 0),
-                                   Eigen::Vector3f::Constant(nan));
-  for (int y = 0; y < box.height; ++y)
-    for (int x = 0; x < box.width; ++x) {
-      const float z = depth(box.x + x, box.y + y);
-      if (z > 0.f && std::isfinite(z))
-        pts[std::size_t(y) * box.width + x] = K.backproject(box.x + x, box.y + y, z).cast<float>();
-    }
-  return pts;
-}
-
 void NormalizationOptions::validate() const
 {
   if (N < 2 || N > 1000)

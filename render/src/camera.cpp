@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <string>
 
 namespace hocp {
@@ -119,6 +120,22 @@ Intrinsics fitIntrinsics(const std::vector<Eigen::Vector3f>& pts, int width, int
   K.pixel_center = 0.0;
   K.validate();
   return K;
+}
+
+std::vector<Eigen::Vector3f> depthToPoints(const DepthImage& depth, const Intrinsics& K, Box box)
+{
+  if (box.empty()) box = Box{0, 0, depth.width, depth.height};
+  box = box.clipped(depth.width, depth.height);
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  std::vector<Eigen::Vector3f> pts(std::size_t(std::max(box.width, 0)) * std::max(box.height, 0),
+                                   Eigen::Vector3f::Constant(nan));
+  for (int y = 0; y < box.height; ++y)
+    for (int x = 0; x < box.width; ++x) {
+      const float z = depth(box.x + x, box.y + y);
+      if (z > 0.f && std::isfinite(z))
+        pts[std::size_t(y) * box.width + x] = K.backproject(box.x + x, box.y + y, z).cast<float>();
+    }
+  return pts;
 }
 
 } // namespace hocp

@@ -3,6 +3,7 @@
 #include <pcl/io/pcd_io.h>
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -13,21 +14,10 @@ namespace hocp {
 
 pcl::PointCloud<pcl::PointXYZ>::Ptr depthToCloud(const DepthImage& depth, const Intrinsics& K)
 {
+  const std::vector<Eigen::Vector3f> points = depthToPoints(depth, K);
   auto cloud = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>(depth.width, depth.height);
-  const float nan = std::numeric_limits<float>::quiet_NaN();
-  for (int y = 0; y < depth.height; ++y)
-    for (int x = 0; x < depth.width; ++x) {
-      const float z = depth(x, y);
-      auto& p = cloud->at(x, y);
-      if (z > 0 && std::isfinite(z)) {
-        const Eigen::Vector3d q = K.backproject(x, y, z);
-        p.x = float(q.x());
-        p.y = float(q.y());
-        p.z = z;
-      }
-      else
-        p.x = p.y = p.z = nan;
-    }
+  for (std::size_t i = 0; i < points.size(); ++i)
+    (*cloud)[i].getVector3fMap() = points[i]; // NaN where there is no depth
   cloud->is_dense = false;
   return cloud;
 }
@@ -37,14 +27,11 @@ pcl::PointCloud<pcl::PointXYZ>::Ptr depthToCloud(const DepthImage& depth, const 
 {
   auto cloud = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
   const Box b = box.clipped(depth.width, depth.height);
-  for (int y = b.y; y < b.y + b.height; ++y)
-    for (int x = b.x; x < b.x + b.width; ++x) {
-      const float z = depth(x, y);
-      if (z > 0 && std::isfinite(z)) {
-        const Eigen::Vector3d q = K.backproject(x, y, z);
-        cloud->push_back(pcl::PointXYZ(float(q.x()), float(q.y()), z));
-      }
-    }
+  if (b.empty())
+    return cloud; // (depthToPoints reads an empty box as the whole image)
+  for (const Eigen::Vector3f& p : depthToPoints(depth, K, b))
+    if (std::isfinite(p.z()))
+      cloud->push_back(pcl::PointXYZ(p.x(), p.y(), p.z()));
   cloud->is_dense = true;
   return cloud;
 }

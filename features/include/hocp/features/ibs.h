@@ -59,11 +59,6 @@ struct PointsView {
   }
 };
 
-/** \brief Back-projects a depth crop into an organized point set (box.width x box.height,
- *  NaN where depth is 0). An empty box means the whole image. */
-std::vector<Eigen::Vector3f> depthToPoints(const DepthImage& depth, const Intrinsics& K,
-                                           Box box = {});
-
 /** \brief What the normalisation subtracts before scaling. */
 enum class CentreMode {
   Mean,     ///< paper eq. 1: subtract the mean of the points (default)

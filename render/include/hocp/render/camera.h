@@ -108,4 +108,10 @@ double medianValidDepth(const DepthImage& depth);
  *  \throws hocp::Error */
 void checkDepthUnits(double median_depth_m, const std::string& what);
 
+/** \brief Back-projects a depth crop into an organized point set (box.width x box.height,
+ *  row-major, camera frame; NaN where depth is 0 or not finite). An empty box means the
+ *  whole image; a box partly outside it is clipped. The one back-projection of a depth
+ *  image: depthToCloud() and the estimators read it. */
+std::vector<Eigen::Vector3f> depthToPoints(const DepthImage& depth, const Intrinsics& K, Box box = {});
+
 } // namespace hocp
