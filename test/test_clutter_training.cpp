@@ -296,7 +296,8 @@ TEST(ClutterTraining, BadClutterOptionsAreRefusedByName)
   o.forest.class_split_probability = 2;
   hocp::test::expectErrorMentioning([&] { o.validate(); }, {"class_split_probability"});
   IhfOptions io;
-  hocp::test::expectErrorMentioning([&] { setIhfOption(io, "foreground_mask", "1.5"); }, {"foreground_mask"});
+  hocp::test::expectErrorMentioning([&] { setIhfOptions(io, "foreground_mask=1.5"); }, {"foreground_mask"});
+  io = IhfOptions{};
   setIhfOption(io, "foreground_mask", "0.3");
   EXPECT_EQ(io.foreground_mask, 0.3);
 }

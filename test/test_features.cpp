@@ -963,8 +963,13 @@ TEST(HoCPEstimation, SearchSurfaceGivesTheNeighbourhoods)
     return true;
   };
 
+  // One background pixel gets a point far behind the object: the depth gate removes it.
+  const std::size_t far_pixel = std::size_t(10) * scene->width + 10;
+  ASSERT_FALSE(pcl::isFinite((*scene)[far_pixel]));
+  (*scene)[far_pixel] = pcl::PointXYZ(-0.3f, -0.2f, 0.8f + 3.f * float(obj.diameter()));
+
   // The reference: the whole scene is the input, some of its points the centres.
-  pcl::IndicesPtr picked(new pcl::Indices);
+  pcl::IndicesPtr picked(new pcl::Indices{int(far_pixel)});
   for (std::size_t i = 0; i < scene->size(); i += 41)
     if (pcl::isFinite((*scene)[i]))
       picked->push_back(int(i));
@@ -996,6 +1001,7 @@ TEST(HoCPEstimation, SearchSurfaceGivesTheNeighbourhoods)
     described += !std::isnan(out[i].histogram[0]);
   }
   EXPECT_GT(described, picked->size() / 2);
+  EXPECT_TRUE(std::isnan(out[0].histogram[0])) << "a centre the depth gate removes";
   EXPECT_TRUE(std::isnan(out.back().histogram[0])) << "a centre outside the surface's unit cube";
   EXPECT_FALSE(out.is_dense);
 

@@ -641,8 +641,11 @@ TEST(Ihf, OptionsOutOfRangeAreNamed)
   bad("translation_sigma=0", {"translation_sigma"});
   bad("rotation_sigma_deg=-3", {"rotation_sigma_deg"});
   bad("verify_tolerance=0", {"verify_tolerance"});
-  bad("converge_fraction=1.5", {"converge_fraction"});
-  bad("silhouette_dilation=-2", {"silhouette_dilation"});
+  bad("converge_fraction=-0.5", {"converge_fraction"});
+  bad("foreground_mask=1.5", {"foreground_mask"});
+  bad("threads=300", {"threads"});
+  IhfOptions unverified; // a tolerance that is not used is not checked
+  EXPECT_NO_THROW(setIhfOptions(unverified, "verify=0,verify_tolerance=0"));
   IhfOptions o;
   setIhfOptions(o, "psi1=1.05,psi2=1.1"); // invalid after psi1 alone, valid after both
   EXPECT_DOUBLE_EQ(o.psi1, 1.05);

@@ -160,6 +160,7 @@ void registerIhfMethods(std::shared_ptr<ForestSource> forests, const IhfOptions&
         setIhfOption(options, key, value); // names the key it does not know
       if (k0)
         options.iterations = 0; // ihf-k0 is the initial registration whatever is asked
+      options.validate(); // a value out of range fails here, not on every target
       std::shared_ptr<ForestSource> source = forests;
       if (!dir.empty()) {
         std::lock_guard<std::mutex> lock(sources->mutex);

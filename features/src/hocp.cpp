@@ -1,6 +1,8 @@
 // Patches and the HoCP histogram (method.md section 3).
 #include <hocp/features/hocp.h>
 
+#include "ibs_internal.h"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -368,10 +370,14 @@ void HoCPComputer::computePreparedAt(const std::vector<Eigen::Vector3f>& centre_
   const float Nf = float(nm.N);
   centres_.resize(centre_points.size());
   for (std::size_t k = 0; k < centre_points.size(); ++k) {
-    // As normalize() maps a kept point (the same rounding), and the same cube [0, N)^3.
-    const Eigen::Vector3d xn = (centre_points[k].cast<double>() - nm.centre) * inv + Eigen::Vector3d::Constant(0.5);
-    const Eigen::Vector3f u = (xn * double(nm.N)).cast<float>();
-    centres_[k] = u.minCoeff() >= 0.f && u.maxCoeff() < Nf ? u : Eigen::Vector3f::Constant(nan);
+    // What normalize() keeps: finite, through the depth gate, inside the cube [0, N)^3
+    // (with the same rounding).
+    const Eigen::Vector3f& X = centre_points[k];
+    centres_[k] = Eigen::Vector3f::Constant(nan);
+    if (!X.allFinite() || !(X.z() > 0.f) || !detail::keptByDepthGate(X.z(), normalization, cloud_.depth_median))
+      continue;
+    const Eigen::Vector3f u = detail::latticeOf(X.cast<double>(), nm, inv);
+    if (u.minCoeff() >= 0.f && u.maxCoeff() < Nf) centres_[k] = u;
   }
   describeCentres();
 }

@@ -52,7 +52,7 @@ void normalize(const PointsView& P, const NormalizationOptions& opt, NormalizedC
     out.depth_median = med;
   }
   auto kept_by_gate = [&](std::size_t i) {
-    return P.valid(i) && (!opt.depth_gate || std::abs(double(P.data[i * P.stride + 2]) - med) < opt.phi);
+    return P.valid(i) && detail::keptByDepthGate(double(P.data[i * P.stride + 2]), opt, med);
   };
 
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
@@ -87,8 +87,8 @@ void normalize(const PointsView& P, const NormalizationOptions& opt, NormalizedC
   out.source.reserve(n);
   for (std::size_t i = 0; i < P.count; ++i) {
     if (!kept_by_gate(i)) continue;
-    const Eigen::Vector3d xn = (P[i].cast<double>() - nm.centre) * inv + Eigen::Vector3d::Constant(0.5);
-    const Eigen::Vector3f u = (xn * double(opt.N)).cast<float>();
+    Eigen::Vector3d xn;
+    const Eigen::Vector3f u = detail::latticeOf(P[i].cast<double>(), nm, inv, &xn);
     if (!(u.minCoeff() >= 0.f) || !(u.maxCoeff() < Nf)) { ++out.n_dropped; continue; }
     elo = elo.cwiseMin(xn);
     ehi = ehi.cwiseMax(xn);

@@ -7,6 +7,23 @@
 namespace hocp {
 namespace detail {
 
+/** \brief Whether the depth gate keeps a point of depth z: |z - median| < phi (always
+ *  when the gate is off). normalize() and centres given as points use this one rule. */
+inline bool keptByDepthGate(double z, const NormalizationOptions& opt, double median)
+{
+  return !opt.depth_gate || std::abs(z - median) < opt.phi;
+}
+
+/** \brief Lattice coordinates of camera-frame point X under `nm`, rounded as normalize()
+ *  rounds every kept point; `inv` = 1 / (nm.scale nm.alpha). `unit` gets X in the unit cube. */
+inline Eigen::Vector3f latticeOf(const Eigen::Vector3d& X, const Normalization& nm, double inv,
+                                 Eigen::Vector3d* unit = nullptr)
+{
+  const Eigen::Vector3d xn = (X - nm.centre) * inv + Eigen::Vector3d::Constant(0.5);
+  if (unit) *unit = xn;
+  return (xn * double(nm.N)).cast<float>();
+}
+
 /** \brief Calls fn(slot, basis value) for every vertex of A influencing u (up to 64). */
 template <typename Fn>
 inline void forEachInfluence(const ActiveLattice& A, const Eigen::Vector3d& u, Fn&& fn)

@@ -350,6 +350,12 @@ void checkCrop(const std::vector<Eigen::Vector3f>& crop, double diameter)
                 std::to_string(spread * 1e3) + " mm across it): no surface to register");
 }
 
+// A stage found nothing to go on (no patch, no vote, no mode, no pixel left): the first
+// iteration's error, a later iteration's end (IhfStop::Lost). Other errors fail the call.
+struct NothingFound : Error {
+  explicit NothingFound(const std::string& what) : Error(what) {}
+};
+
 // What every stage of one estimate() reads, set once per call.
 struct Setting {
   const IhfModel& m;
@@ -389,7 +395,7 @@ void configure(HoCPComputer& computer, const Setting& s)
 
 // The forest pass over the described crop: the patches in contiguous ranges, one per
 // thread, their votes gathered in order (those of one thread). At iteration 0 it also
-// gives IhfResult::foreground. \throws Error when no patch votes.
+// gives IhfResult::foreground. \throws NothingFound when no patch votes.
 const Vote& voteOnCrop(const Setting& s, Work& w, const std::vector<Eigen::Vector3f>& current, int k,
                        IhfIteration& it, IhfResult& res)
 {
@@ -421,21 +427,21 @@ const Vote& voteOnCrop(const Setting& s, Work& w, const std::vector<Eigen::Vecto
   if (k == 0)
     res.foreground = cells.perPixel();
   if (it.patches == 0)
-    throw Error("no valid patch in the crop");
+    throw NothingFound("no valid patch in the crop");
   return n_lanes > 1 ? w.votes : w.lanes[0].votes;
 }
 
 // Mean shift: one hypothesis per translation mode (top-k), each with its rotation mode;
 // the strongest centre also keeps its next rotation modes for verification, and every
 // centre its further modes for the pool (`extras`). \return how many of `hyps` are the
-// strongest centre's. \throws Error when there is no mode.
+// strongest centre's. \throws NothingFound when there is no mode.
 std::size_t findHypotheses(const Setting& s, Work& w, const Vote& votes, const IhfIteration& it,
                            std::vector<IhfHypothesis>& hyps, std::vector<IhfHypothesis>& extras)
 {
   const IhfOptions& o = s.o;
   const auto tmodes = ml::translationModes(votes.centres, votes.weights, s.translation);
   if (tmodes.empty())
-    throw Error("the forest cast no vote");
+    throw NothingFound("the forest cast no vote");
   std::size_t n_first = 0; // hypotheses of the strongest centre (hyps[0, n_first))
   Vote& near = w.near;
   for (std::size_t t = 0; t < tmodes.size() && int(hyps.size()) < std::max(1, o.top_k); ++t) {
@@ -476,7 +482,7 @@ std::size_t findHypotheses(const Setting& s, Work& w, const Vote& votes, const I
       n_first = hyps.size();
   }
   if (hyps.empty())
-    throw Error("no rotation mode");
+    throw NothingFound("no rotation mode");
   return n_first;
 }
 
@@ -497,7 +503,7 @@ void verifyHypotheses(const Setting& s, Work& w, const std::vector<Eigen::Vector
 }
 
 // One iteration on the current crop: features, the forest's votes, the hypotheses and
-// their verification; it.pose is the best. \throws Error when a stage finds nothing.
+// their verification; it.pose is the best. \throws NothingFound when a stage finds nothing.
 std::vector<IhfHypothesis> iterate(const Setting& s, Work& w, const std::vector<Eigen::Vector3f>& original,
                                    const std::vector<Eigen::Vector3f>& current, int k, IhfIteration& it,
                                    std::vector<IhfHypothesis>& extras, IhfResult& res)
@@ -506,8 +512,13 @@ std::vector<IhfHypothesis> iterate(const Setting& s, Work& w, const std::vector<
   for (const auto& p : current)
     it.pixels += std::isfinite(p.z());
   if (it.pixels == 0)
-    throw Error("clutter removal left no pixel");
-  w.computer.computeStride(PointsView::of(current, s.box.width, s.box.height), s.o.stride);
+    throw NothingFound("clutter removal left no pixel");
+  try {
+    w.computer.computeStride(PointsView::of(current, s.box.width, s.box.height), s.o.stride);
+  }
+  catch (const Error& e) { // normalisation found no point to keep, or a degenerate crop
+    throw NothingFound(e.what());
+  }
   it.seconds_features = secondsSince(t_it);
   it.control_points = w.computer.lattice().size();
   it.object_scale = w.computer.cloud().extent.maxCoeff();
@@ -625,7 +636,7 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
       try {
         tops.push_back(iterate(setting, work, original, current, k, it, extras, res));
       }
-      catch (const Error&) {
+      catch (const NothingFound&) {
         if (k == 0)
           throw; // no pose at all
         res.stop = IhfStop::Lost; // a refinement found nothing: keep the iterations before

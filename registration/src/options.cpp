@@ -74,18 +74,12 @@ void setIhfOption(IhfOptions& o, const std::string& key, const std::string& valu
     o.pool_rotations = integer(key, value);
   else if (key == "verify_tolerance")
     o.verify_tolerance = number(key, value);
-  else if (key == "foreground_mask") {
+  else if (key == "foreground_mask")
     o.foreground_mask = number(key, value);
-    if (!(o.foreground_mask >= 0 && o.foreground_mask <= 1))
-      throw Error("IHF option foreground_mask: '" + value + "' is not a probability in [0, 1]");
-  }
   else if (key == "converge_fraction")
     o.converge_fraction = number(key, value);
-  else if (key == "threads") {
+  else if (key == "threads")
     o.threads = integer(key, value);
-    if (o.threads < 0 || o.threads > 256)
-      throw Error("IHF option threads: '" + value + "' is not 0 (every core) .. 256");
-  }
   else if (key == "solver") {
     if (value == "trained")
       o.solver.reset();
@@ -109,20 +103,18 @@ void IhfOptions::validate() const
     refuse("iterations = " + std::to_string(iterations) + " must be >= 0");
   if (!(psi1 > 0) || !(psi2 >= psi1) || !std::isfinite(psi2))
     refuse("psi1 = " + num(psi1) + ", psi2 = " + num(psi2) + " must have 0 < psi1 <= psi2");
-  if (silhouette_dilation < 0)
-    refuse("silhouette_dilation = " + std::to_string(silhouette_dilation) + " must be >= 0");
   if (stride < 1)
     refuse("stride = " + std::to_string(stride) + " must be >= 1");
   if (!(translation_sigma > 0) || !std::isfinite(translation_sigma))
     refuse("translation_sigma = " + num(translation_sigma) + " must be > 0");
   if (!(rotation_sigma_deg > 0) || !std::isfinite(rotation_sigma_deg))
     refuse("rotation_sigma_deg = " + num(rotation_sigma_deg) + " must be > 0");
-  if (!(verify_tolerance > 0) || !std::isfinite(verify_tolerance))
-    refuse("verify_tolerance = " + num(verify_tolerance) + " must be > 0");
+  if (verify && (!(verify_tolerance > 0) || !std::isfinite(verify_tolerance)))
+    refuse("verify_tolerance = " + num(verify_tolerance) + " must be > 0 with verify on");
   if (!(foreground_mask >= 0 && foreground_mask <= 1))
     refuse("foreground_mask = " + num(foreground_mask) + " must be a probability in [0, 1]");
-  if (!(converge_fraction >= 0 && converge_fraction <= 1))
-    refuse("converge_fraction = " + num(converge_fraction) + " must be a fraction in [0, 1]");
+  if (!(converge_fraction >= 0)) // (1 and above: any change counts as settled)
+    refuse("converge_fraction = " + num(converge_fraction) + " must be >= 0");
   if (threads < 0 || threads > 256)
     refuse("threads = " + std::to_string(threads) + " must be 0 (every core) .. 256");
 }

@@ -90,6 +90,9 @@ Box Box::clipped(int w, int h) const
 
 Intrinsics fitIntrinsics(const std::vector<Eigen::Vector3f>& pts, int width, int height)
 {
+  if (width <= 0 || height <= 0 || pts.size() != std::size_t(width) * std::size_t(height))
+    throw Error("fitIntrinsics: " + std::to_string(pts.size()) + " points are not an organized " +
+                std::to_string(width) + " x " + std::to_string(height) + " cloud");
   // u = fx (x / z) + cx for every valid point at column u: two 2-parameter line fits.
   Eigen::Matrix2d Ax = Eigen::Matrix2d::Zero(), Ay = Eigen::Matrix2d::Zero();
   Eigen::Vector2d bx = Eigen::Vector2d::Zero(), by = Eigen::Vector2d::Zero();

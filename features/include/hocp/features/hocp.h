@@ -240,8 +240,9 @@ public:
   void computePrepared(const std::vector<int>& centre_inputs);
   /** \brief Step 2 with the centres given as camera-frame points (metres) instead of
    *  input indices, e.g. the points of another cloud than the prepared one (PCL's search
-   *  surface). A centre outside the prepared crop's unit cube, or not finite, gets an
-   *  invalid patch. centreInputs() is -1 for each. */
+   *  surface). A centre that normalize() would not have kept (not finite, removed by the
+   *  depth gate, outside the unit cube) gets an invalid patch. centreInputs() is -1 for
+   *  each. */
   void computePreparedAt(const std::vector<Eigen::Vector3f>& centre_points);
 
   /** \brief The normalised crop of the last prepare(). */

@@ -24,14 +24,16 @@ namespace pcl {
  *
  * As in PCL's features, setSearchSurface() gives the cloud the neighbourhoods come from:
  * the surface is normalised and its lattice built, and each input point (at the indices) is
- * a centre in the surface's unit cube; a centre outside it gets a NaN descriptor. Without a
- * surface the input is its own. An input point that is also a surface point gets the
- * descriptor it has when the surface is the input.
+ * a centre in the surface's unit cube; a centre the surface's normalisation would not keep
+ * (outside the cube, removed by the depth gate) gets a NaN descriptor. Without a surface
+ * the input is its own. An input point that is also a surface point gets the descriptor it
+ * has when the surface is the input.
  *
  * Without indices, every point is a centre (one descriptor per point, as in PCL); with
  * setPatchStride(k > 1) and no indices, the centres are the kept points of an organized
  * cloud on every k-th row and column (with a search surface: the finite input points
- * there), and getIndices() returns them after compute().
+ * there, NaN where the depth gate removes them), and getIndices() returns them after
+ * compute().
  *
  * On failure (bad option, empty or all-NaN input, stride on an unorganized cloud) compute()
  * prints PCL_ERROR, returns an empty output and getLastError() tells why.

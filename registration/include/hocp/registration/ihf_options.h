@@ -79,7 +79,8 @@ struct IhfOptions {
  *  ray_correction (0|1), rotation_sigma_deg, top_k, verify (0|1), verify_rotations, verify_tolerance,
  *  pool_rotations, foreground_mask,
  *  converge_fraction, threads (0: every core), solver (trained|fast|exact). \throws hocp::Error naming an unknown key
- *  or a bad value. */
+ *  or a value that is not of the key's type; ranges are IhfOptions::validate()'s, which
+ *  setIhfOptions() and IhfEstimator::estimate() run. */
 void setIhfOption(IhfOptions& options, const std::string& key, const std::string& value);
 /** \brief Applies a comma-separated list of key=value pairs with setIhfOption(), then
  *  IhfOptions::validate(). */

@@ -95,9 +95,14 @@ void pcl::HoCPEstimation<PointInT, PointOutT>::computeFeature(PointCloudOut& out
     if (describesSurface()) {
       core_.computePrepared(std::vector<int>(indices_->begin(), indices_->end()));
     } else {
-      std::vector<Eigen::Vector3f> centres(indices_->size());
-      for (std::size_t i = 0; i < indices_->size(); ++i)
-        centres[i] = (*input_)[std::size_t((*indices_)[i])].getVector3fMap();
+      // An index outside the input gets a NaN centre (an invalid patch), as without a surface.
+      std::vector<Eigen::Vector3f> centres(indices_->size(),
+                                           Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN()));
+      for (std::size_t i = 0; i < indices_->size(); ++i) {
+        const auto index = (*indices_)[i];
+        if (index >= 0 && std::size_t(index) < input_->size())
+          centres[i] = (*input_)[std::size_t(index)].getVector3fMap();
+      }
       core_.computePreparedAt(centres);
     }
   } catch (const hocp::Error& e) {

@@ -99,8 +99,8 @@ void IterativeHoughForestRegistration<PointSource, PointTarget, Scalar>::setConv
     break;
   case hocp::IhfStop::Lost:
     convergence_state_ = ConvergenceState::CONVERGENCE_CRITERIA_NO_CORRESPONDENCES;
-    failure_ = "iteration " + std::to_string(result_.iterations.size()) +
-               " found no hypothesis, or its hypothesis left the view; the pose is the best of the iterations before";
+    failure_ = "a refinement iteration found no hypothesis, or its hypothesis left the view, after " +
+               std::to_string(result_.iterations.size()) + " iteration(s); the pose is the best of those";
     break;
   case hocp::IhfStop::Failed:
     convergence_state_ = ConvergenceState::CONVERGENCE_CRITERIA_NOT_CONVERGED;
