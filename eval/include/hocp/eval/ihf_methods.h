@@ -14,13 +14,17 @@
 namespace hocp::eval {
 
 /** \brief Where the methods find their forests: loaded ones by object id, else
- *  <dir>/obj_XXXXXX.ihf (BOP object id). */
+ *  DIR/obj_XXXXXX.ihf (BOP object id). get() may run on several threads; add() before. */
 class ForestSource {
 public:
+  /** \brief Forests from `dir` (none: only those given with add()). */
   explicit ForestSource(std::string dir = {}) : dir_(std::move(dir)) {}
+  /** \brief Uses `model` for object `obj_id` (not read from the folder). */
   void add(int obj_id, std::shared_ptr<const IhfModel> model) { loaded_[obj_id] = std::move(model); }
-  /** \throws hocp::Error naming the expected file when there is no forest for obj_id. */
+  /** \brief The forest of obj_id, loaded once.
+   *  \throws hocp::Error naming the expected file when there is no forest for obj_id. */
   std::shared_ptr<const IhfModel> get(int obj_id);
+  /** \brief The file the forest of obj_id is read from. */
   std::string pathFor(int obj_id) const;
 
 private:
