@@ -95,6 +95,7 @@ void usage(std::ostream& os)
     os << ' ' << n;
   os << " ihf-k0 ihf ihf+icp ihf+refine";
   os << "\n";
+  os << "  --ihf-options keys, with their defaults: " << ihfOptionsString(IhfOptions{}) << "\n";
 }
 
 struct BadArgs : std::runtime_error {

@@ -623,6 +623,45 @@ TEST(Ihf, OptionsByName)
   setIhfOptions(o, "solver=trained");
   EXPECT_FALSE(o.solver.has_value());
   EXPECT_THROW(setIhfOptions(o, "solver=slow"), Error);
+  setIhfOptions(o, "solver=least_squares"); // the .ihf header's name for exact
+  EXPECT_EQ(o.solver, WeightSolver::LeastSquares);
+}
+
+// One table declares the options: every key is listed, an unknown key's error names them
+// all, and the options written as text read back exactly.
+TEST(Ihf, OptionsWrittenByNameReadBackExactly)
+{
+  const std::vector<std::string> keys = ihfOptionKeys();
+  EXPECT_EQ(keys.size(), 21u);
+  std::string why;
+  try {
+    IhfOptions o;
+    setIhfOption(o, "strides", "6");
+  }
+  catch (const Error& e) {
+    why = e.what();
+  }
+  for (const std::string& k : keys)
+    EXPECT_NE(why.find(k), std::string::npos) << k << " is not in: " << why;
+
+  IhfOptions changed; // every option away from its default
+  setIhfOptions(changed, "iterations=3,psi1=0.951,psi2=1.0471,removal=fresh,silhouette_mask=1,"
+                         "silhouette_dilation=4,output_best=0,stride=5,depth_gate=0,ray_correction=1,"
+                         "translation_sigma=0.0812345678901234,rotation_sigma_deg=10.5,top_k=7,verify=0,"
+                         "verify_rotations=2,verify_tolerance=0.3,pool_rotations=4,foreground_mask=0.25,"
+                         "converge_fraction=0.1,threads=2,solver=exact");
+  const std::string text = ihfOptionsString(changed);
+  IhfOptions back;
+  setIhfOptions(back, text);
+  EXPECT_EQ(ihfOptionsString(back), text);
+  EXPECT_EQ(back.translation_sigma, 0.0812345678901234) << "a number reads back to the same double";
+  EXPECT_EQ(back.removal, ClutterRemoval::Fresh);
+  EXPECT_EQ(back.solver, WeightSolver::LeastSquares);
+  EXPECT_EQ(back.threads, 2);
+  EXPECT_FALSE(back.verify);
+  EXPECT_NE(ihfOptionsString(IhfOptions{}), text) << "the defaults differ in every key";
+  for (const std::string& k : keys) // and every key is written
+    EXPECT_NE(text.find(k + "="), std::string::npos) << k;
 }
 
 // IhfOptions::validate() names the option out of range; setIhfOptions() checks the whole

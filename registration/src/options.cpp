@@ -1,8 +1,10 @@
 #include <hocp/registration/ihf_options.h>
 
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <string>
+#include <vector>
 
 namespace hocp {
 
@@ -32,67 +34,125 @@ bool flag(const std::string& key, const std::string& value)
 }
 } // namespace
 
+namespace {
+
+// The shortest text that reads back as exactly v.
+std::string exactText(double v)
+{
+  char buf[40];
+  for (int digits : {6, 15, 17}) {
+    std::snprintf(buf, sizeof buf, "%.*g", digits, v);
+    if (std::strtod(buf, nullptr) == v)
+      break;
+  }
+  return buf;
+}
+
+// Every option settable by name, declared once: its key, how it is read from text and how
+// it is written back. setIhfOption(), ihfOptionKeys() and ihfOptionsString() all read this.
+struct Field {
+  const char* key;
+  void (*set)(IhfOptions&, const std::string& key, const std::string& value);
+  std::string (*get)(const IhfOptions&);
+};
+
+template <double IhfOptions::*M>
+Field numberField(const char* key)
+{
+  return {key, [](IhfOptions& o, const std::string& k, const std::string& v) { o.*M = number(k, v); },
+          [](const IhfOptions& o) { return exactText(o.*M); }};
+}
+template <int IhfOptions::*M>
+Field integerField(const char* key)
+{
+  return {key, [](IhfOptions& o, const std::string& k, const std::string& v) { o.*M = integer(k, v); },
+          [](const IhfOptions& o) { return std::to_string(o.*M); }};
+}
+template <bool IhfOptions::*M>
+Field flagField(const char* key)
+{
+  return {key, [](IhfOptions& o, const std::string& k, const std::string& v) { o.*M = flag(k, v); },
+          [](const IhfOptions& o) { return std::string(o.*M ? "1" : "0"); }};
+}
+
+const std::vector<Field>& fields()
+{
+  static const std::vector<Field> table = {
+      integerField<&IhfOptions::iterations>("iterations"),
+      numberField<&IhfOptions::psi1>("psi1"),
+      numberField<&IhfOptions::psi2>("psi2"),
+      {"removal",
+       [](IhfOptions& o, const std::string&, const std::string& v) {
+         if (v == "cumulative")
+           o.removal = ClutterRemoval::Cumulative;
+         else if (v == "fresh")
+           o.removal = ClutterRemoval::Fresh;
+         else
+           throw Error("IHF option removal: '" + v + "' is not cumulative or fresh");
+       },
+       [](const IhfOptions& o) { return std::string(o.removal == ClutterRemoval::Fresh ? "fresh" : "cumulative"); }},
+      flagField<&IhfOptions::silhouette_mask>("silhouette_mask"),
+      integerField<&IhfOptions::silhouette_dilation>("silhouette_dilation"),
+      flagField<&IhfOptions::output_best>("output_best"),
+      integerField<&IhfOptions::stride>("stride"),
+      flagField<&IhfOptions::depth_gate>("depth_gate"),
+      flagField<&IhfOptions::ray_correction>("ray_correction"),
+      numberField<&IhfOptions::translation_sigma>("translation_sigma"),
+      numberField<&IhfOptions::rotation_sigma_deg>("rotation_sigma_deg"),
+      integerField<&IhfOptions::top_k>("top_k"),
+      flagField<&IhfOptions::verify>("verify"),
+      integerField<&IhfOptions::verify_rotations>("verify_rotations"),
+      numberField<&IhfOptions::verify_tolerance>("verify_tolerance"),
+      integerField<&IhfOptions::pool_rotations>("pool_rotations"),
+      numberField<&IhfOptions::foreground_mask>("foreground_mask"),
+      numberField<&IhfOptions::converge_fraction>("converge_fraction"),
+      integerField<&IhfOptions::threads>("threads"),
+      // The solver's names: fast / exact, or the .ihf header's multilevel / least_squares.
+      {"solver",
+       [](IhfOptions& o, const std::string&, const std::string& v) {
+         if (v == "trained")
+           o.solver.reset();
+         else if (v == "fast" || v == "multilevel")
+           o.solver = WeightSolver::Multilevel;
+         else if (v == "exact" || v == "least_squares")
+           o.solver = WeightSolver::LeastSquares;
+         else
+           throw Error("IHF option solver: '" + v + "' is not trained, fast (multilevel) or exact (least_squares)");
+       },
+       [](const IhfOptions& o) {
+         return std::string(!o.solver ? "trained" : *o.solver == WeightSolver::LeastSquares ? "exact" : "fast");
+       }},
+  };
+  return table;
+}
+
+} // namespace
+
+std::vector<std::string> ihfOptionKeys()
+{
+  std::vector<std::string> keys;
+  for (const Field& f : fields())
+    keys.push_back(f.key);
+  return keys;
+}
+
 void setIhfOption(IhfOptions& o, const std::string& key, const std::string& value)
 {
-  if (key == "iterations")
-    o.iterations = integer(key, value);
-  else if (key == "psi1")
-    o.psi1 = number(key, value);
-  else if (key == "psi2")
-    o.psi2 = number(key, value);
-  else if (key == "removal") {
-    if (value == "cumulative")
-      o.removal = ClutterRemoval::Cumulative;
-    else if (value == "fresh")
-      o.removal = ClutterRemoval::Fresh;
-    else
-      throw Error("IHF option removal: '" + value + "' is not cumulative or fresh");
-  }
-  else if (key == "silhouette_mask")
-    o.silhouette_mask = flag(key, value);
-  else if (key == "silhouette_dilation")
-    o.silhouette_dilation = integer(key, value);
-  else if (key == "output_best")
-    o.output_best = flag(key, value);
-  else if (key == "stride")
-    o.stride = integer(key, value);
-  else if (key == "depth_gate")
-    o.depth_gate = flag(key, value);
-  else if (key == "ray_correction")
-    o.ray_correction = flag(key, value);
-  else if (key == "translation_sigma")
-    o.translation_sigma = number(key, value);
-  else if (key == "rotation_sigma_deg")
-    o.rotation_sigma_deg = number(key, value);
-  else if (key == "top_k")
-    o.top_k = integer(key, value);
-  else if (key == "verify")
-    o.verify = flag(key, value);
-  else if (key == "verify_rotations")
-    o.verify_rotations = integer(key, value);
-  else if (key == "pool_rotations")
-    o.pool_rotations = integer(key, value);
-  else if (key == "verify_tolerance")
-    o.verify_tolerance = number(key, value);
-  else if (key == "foreground_mask")
-    o.foreground_mask = number(key, value);
-  else if (key == "converge_fraction")
-    o.converge_fraction = number(key, value);
-  else if (key == "threads")
-    o.threads = integer(key, value);
-  else if (key == "solver") {
-    if (value == "trained")
-      o.solver.reset();
-    else if (value == "fast" || value == "exact")
-      o.solver = value == "exact" ? WeightSolver::LeastSquares : WeightSolver::Multilevel;
-    else
-      throw Error("IHF option solver: '" + value + "' is not trained, fast or exact");
-  }
-  else
-    throw Error("unknown IHF option '" + key +
-                "' (iterations, psi1, psi2, removal, silhouette_mask, silhouette_dilation, output_best, "
-                "stride, depth_gate, ray_correction, translation_sigma, rotation_sigma_deg, top_k, verify, verify_rotations, "
-                "verify_tolerance, pool_rotations, foreground_mask, converge_fraction, threads, solver)");
+  for (const Field& f : fields())
+    if (key == f.key)
+      return f.set(o, key, value);
+  std::string known;
+  for (const Field& f : fields())
+    known += (known.empty() ? "" : ", ") + std::string(f.key);
+  throw Error("unknown IHF option '" + key + "' (" + known + ")");
+}
+
+std::string ihfOptionsString(const IhfOptions& o)
+{
+  std::string out;
+  for (const Field& f : fields())
+    out += (out.empty() ? "" : ",") + std::string(f.key) + "=" + f.get(o);
+  return out;
 }
 
 void IhfOptions::validate() const

@@ -5,6 +5,7 @@
 
 #include <optional>
 #include <string>
+#include <vector>
 
 namespace hocp {
 
@@ -85,5 +86,11 @@ void setIhfOption(IhfOptions& options, const std::string& key, const std::string
 /** \brief Applies a comma-separated list of key=value pairs with setIhfOption(), then
  *  IhfOptions::validate(). */
 void setIhfOptions(IhfOptions& options, const std::string& list);
+/** \brief Every key setIhfOption() takes, in the order IhfOptions declares them (one table
+ *  serves the setter, this list and ihfOptionsString()). */
+std::vector<std::string> ihfOptionKeys();
+/** \brief Every option as key=value,... : setIhfOptions() on default options reads it back
+ *  to `options` exactly (numbers are written with the digits that round-trip). */
+std::string ihfOptionsString(const IhfOptions& options);
 
 } // namespace hocp
