@@ -32,9 +32,6 @@ bool flag(const std::string& key, const std::string& value)
     return false;
   throw Error("IHF option " + key + ": '" + value + "' is not 0/1");
 }
-} // namespace
-
-namespace {
 
 // The shortest text that reads back as exactly v.
 std::string exactText(double v)
