@@ -136,7 +136,7 @@ int main(int argc, char** argv)
 
     if (scene) {
       // ADD: mean distance between the model's vertices under the two poses.
-      const double add = hocp::eval::addError(model->mesh.vertices, scene->object_pose, result.pose);
+      const double add = hocp::eval::addError(model->points(), scene->object_pose, result.pose);
       const bool correct = hocp::eval::isCorrect(add, model->info.diameter, 0.10);
       std::printf("\nground truth: ADD %.1f mm = %.3f diameters: %s\n", 1e3 * add, add / model->info.diameter,
                   correct ? "correct (<= 0.10)" : "WRONG (> 0.10)");

@@ -59,8 +59,9 @@ int main(int argc, char** argv)
     const hocp::IhfTrainingOptions options =
         full ? hocp::IhfTrainingOptions{} : hocp::IhfTrainingOptions::quick(0.8);
 
-    // Progress: one line per quarter of the views, one per 5000 tree nodes.
-    std::size_t last_quarter = 0, last_nodes = 0;
+    // Progress: one line per quarter of the views, and of the trees' training samples
+    // that have reached a leaf.
+    std::size_t last_quarter = 0, last_tree_quarter = 0;
     auto progress = [&](const std::string& stage, std::size_t done, std::size_t total,
                         const std::string& detail) {
       if (stage == "views") {
@@ -70,9 +71,12 @@ int main(int argc, char** argv)
           std::printf("  views %zu/%zu (%s)\n", done, total, detail.c_str());
         }
       }
-      else if (stage == "trees" && done >= last_nodes + 5000) {
-        last_nodes = done;
-        std::printf("  trees: %zu nodes so far\n", done);
+      else if (stage == "trees") {
+        const std::size_t quarter = 4 * done / std::max<std::size_t>(total, 1);
+        if (quarter > last_tree_quarter) {
+          last_tree_quarter = quarter;
+          std::printf("  trees %zu%% (%s)\n", 25 * quarter, detail.c_str());
+        }
       }
       std::fflush(stdout);
     };

@@ -523,6 +523,34 @@ TEST(PatchLayout, AGridTooCoarseForTheWindowIsUnusableAndRefused)
   EXPECT_THROW(store.addColumns(wide, &one, 1), hocp::Error);
 }
 
+TEST(HoughForest, ProgressCountsEveryTreesSamplesUpToTheTotal)
+{
+  const TrainingSet set = twoClassSet(100, 7);
+  ForestOptions o;
+  o.trees = 2;
+  o.min_leaf = 5;
+  o.templates = 10;
+  o.threads = 2;
+  std::vector<TreeProgress> last(2);
+  std::vector<int> reports(2, 0);
+  HoughForest forest;
+  forest.train(set, o, [&](const TreeProgress& p) {
+    ASSERT_GE(p.tree, 0);
+    ASSERT_LT(p.tree, 2);
+    EXPECT_GE(p.settled, last[std::size_t(p.tree)].settled) << "progress never goes back";
+    EXPECT_LE(p.settled, p.samples);
+    last[std::size_t(p.tree)] = p;
+    ++reports[std::size_t(p.tree)];
+  });
+  for (int t = 0; t < 2; ++t) {
+    EXPECT_GT(reports[std::size_t(t)], 0);
+    // Every sample of the tree's subset ends in a leaf: the last report is the total.
+    EXPECT_EQ(last[std::size_t(t)].settled, last[std::size_t(t)].samples);
+    EXPECT_EQ(last[std::size_t(t)].samples, std::size_t(o.subset_fraction * double(set.patches.size())));
+    EXPECT_EQ(last[std::size_t(t)].nodes, forest.trees()[std::size_t(t)].nodes.size());
+  }
+}
+
 TEST(HoughForest, TrainsSeparatingSplitsAndLeavesVoteForTheirClass)
 {
   const TrainingSet set = twoClassSet(100, 7);

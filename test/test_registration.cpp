@@ -460,6 +460,15 @@ ClutterRun registerClutteredScenes(int n, bool occluder, double occluder_height,
     run.capped_k5 += std::min(e5, 1.0);
     for (std::size_t k = 1; k < r.iterations.size(); ++k)
       EXPECT_LE(r.iterations[k].pixels, r.iterations[k - 1].pixels) << "removal only removes";
+    // The output is the iteration output_iteration names: the best-scoring one (the last of
+    // equals: a converged refinement repeats its pose).
+    EXPECT_LT(r.output_iteration, r.iterations.size());
+    if (r.output_iteration >= r.iterations.size())
+      continue;
+    EXPECT_EQ(r.pose.matrix(), r.iterations[r.output_iteration].pose.matrix());
+    EXPECT_EQ(r.score, r.iterations[r.output_iteration].score);
+    for (std::size_t k = 0; k < r.iterations.size(); ++k)
+      EXPECT_TRUE(k > r.output_iteration ? r.iterations[k].score < r.score : r.iterations[k].score <= r.score) << k;
     EXPECT_LT(r.iterations.back().pixels, r.iterations.front().pixels) << "the table in the box was removed";
   }
   std::printf("[%s] correct %d/%d at k = 0, %d/%d at k = 5; mean capped ADD %.3f -> %.3f diam\n", tag,

@@ -39,6 +39,8 @@ public:
       std::vector<int> samples;
     };
     std::vector<Job> stack;
+    const std::size_t total = samples.size();
+    std::size_t settled = 0; // samples that reached a leaf: the share of the tree done
     stack.push_back({0, 0, std::move(samples)});
     while (!stack.empty()) {
       Job job = std::move(stack.back());
@@ -57,6 +59,7 @@ public:
       }
       if (left.empty() || right.empty()) {
         makeLeaf(tree, job.node, job.samples);
+        settled += job.samples.size();
       }
       else {
         TreeNode& n = tree.nodes[job.node];
@@ -71,10 +74,10 @@ public:
         stack.push_back({l, job.depth + 1, std::move(left)});
       }
       if (progress_ && tree.nodes.size() % 512 < 2)
-        progress_(tree_index_, tree.nodes.size(), tree.depth);
+        progress_({tree_index_, tree.nodes.size(), tree.depth, settled, total});
     }
     if (progress_)
-      progress_(tree_index_, tree.nodes.size(), tree.depth);
+      progress_({tree_index_, tree.nodes.size(), tree.depth, settled, total});
   }
 
   PatchStore& templates() { return templates_; }
@@ -237,9 +240,9 @@ void HoughForest::train(const TrainingSet& data, const ForestOptions& o,
   std::mutex progress_mutex;
   TrainingProgress safe_progress;
   if (progress)
-    safe_progress = [&](int t, std::size_t nodes, int depth) {
+    safe_progress = [&](const TreeProgress& p) {
       std::lock_guard<std::mutex> lock(progress_mutex);
-      progress(t, nodes, depth);
+      progress(p);
     };
   std::atomic<int> next{0};
   std::exception_ptr failure;

@@ -588,6 +588,7 @@ void chooseOutput(const IhfOptions& o, const std::vector<std::vector<IhfHypothes
         out = k;
   if (!res.iterations[out].pose.matrix().allFinite())
     throw Error("the pose is not finite (degenerate crop)");
+  res.output_iteration = out;
   res.pose = res.iterations[out].pose;
   res.score = res.iterations[out].score;
   res.top = tops[out];

@@ -52,6 +52,15 @@ IhfTrainingOptions IhfTrainingOptions::quick(double distance)
   return o;
 }
 
+IhfTrainingOptions IhfTrainingOptions::paper()
+{
+  IhfTrainingOptions o;
+  const HoCPOptions paper_hocp;
+  o.hocp.g = paper_hocp.g;
+  o.hocp.window = paper_hocp.window;
+  return o;
+}
+
 void IhfTrainingOptions::validate() const
 {
   if (scales.empty())
@@ -250,17 +259,19 @@ void trainFromViews(IhfModel& model, const IhfTrainingOptions& o, const IhfProgr
   fo.offset_reg = std::pow(0.01 * model.info.diameter, 2);
   fo.rotation_reg = std::pow(M_PI / 180.0, 2);
   model.options.forest = fo;
-  std::vector<std::size_t> nodes(fo.trees, 0);
-  model.forest.train(set, fo, [&](int tree, std::size_t n, int depth) {
+  std::vector<ml::TreeProgress> trees(std::size_t(fo.trees));
+  model.forest.train(set, fo, [&](const ml::TreeProgress& p) {
     if (!progress)
       return;
-    nodes[tree] = n;
-    std::size_t total = 0;
-    for (auto k : nodes)
-      total += k;
-    progress("trees", total, 0,
-             "tree " + std::to_string(tree) + ": " + std::to_string(n) + " nodes, depth " +
-                 std::to_string(depth));
+    trees[std::size_t(p.tree)] = p;
+    std::size_t settled = 0, nodes = 0;
+    for (const auto& t : trees) {
+      settled += t.settled;
+      nodes += t.nodes;
+    }
+    // Every tree draws the same number of samples; a tree that has not reported yet has p's.
+    progress("trees", settled, p.samples * trees.size(),
+             std::to_string(nodes) + " nodes; tree " + std::to_string(p.tree) + " at depth " + std::to_string(p.depth));
   });
   const auto t2 = StageClock::now();
   if (stats) {

@@ -85,8 +85,17 @@ struct Tree {
   int depth = 0;               ///< deepest leaf
 };
 
-/** \brief Progress of training: tree index, nodes so far, current depth. */
-using TrainingProgress = std::function<void(int tree, std::size_t nodes, int depth)>;
+/** \brief Progress of one tree's training: the tree is done when `settled` equals
+ *  `samples` (a measure of the work left, for an ETA). */
+struct TreeProgress {
+  int tree = 0;            ///< which tree
+  std::size_t nodes = 0;   ///< nodes so far
+  int depth = 0;           ///< the deepest so far
+  std::size_t settled = 0; ///< training samples that have reached a leaf
+  std::size_t samples = 0; ///< the tree's training samples (its subset)
+};
+/** \brief Called during HoughForest::train(), from one thread at a time. */
+using TrainingProgress = std::function<void(const TreeProgress&)>;
 
 /** \brief Trees whose splits are template tests F(S, T) <= threshold on compact patches
  *  (PatchStore::distance()) and whose leaves hold votes. Saved and loaded by forest_io.h. */

@@ -59,6 +59,9 @@ struct IhfResult {
   Pose pose = Pose::Identity();     ///< model to camera
   double score = 0;                 ///< of the output iteration
   std::vector<IhfIteration> iterations; ///< [0] initial registration, then refinements
+  /// The iteration whose pose is returned: pose == iterations[output_iteration].pose (with
+  /// IhfOptions::output_best the best-scoring one, the last of equals; else the last).
+  std::size_t output_iteration = 0;
   std::vector<IhfHypothesis> top;       ///< top-k of the output iteration, best first
   /// Every hypothesis of every iteration: the output iteration's top first, then the other
   /// iterations' tops, then each centre's further rotation modes (IhfOptions::pool_rotations).

@@ -64,6 +64,9 @@ struct IhfTrainingOptions {
    *  scales, rolls -30..30, one distance): the demo's and the tests' configuration. It keeps
    *  the paper's g = 1/2 and window: the study that chose the defaults ran at N = 100. */
   static IhfTrainingOptions quick(double distance);
+  /** \brief The paper's configuration: the defaults with the paper's g = 1/2 and patch
+   *  window (HoCPOptions' own defaults), the base of the training study (doc/results.md). */
+  static IhfTrainingOptions paper();
   /** \brief \throws hocp::Error naming the first unusable option. */
   void validate() const;
 };
@@ -87,6 +90,9 @@ struct IhfModel {
 
   /** \brief Trained from a point cloud (cloud holds the object, mesh is empty). */
   bool fromCloud() const { return !cloud.empty(); }
+  /** \brief The object's points (model frame, metres) for either kind of forest: the
+   *  cloud's points, or the mesh's vertices (e.g. for ADD, or a model cloud for ICP). */
+  const std::vector<Eigen::Vector3f>& points() const { return fromCloud() ? cloud.points : mesh.vertices; }
   /** \brief The renderer training used (CloudRenderer or the mesh's DepthRenderer), for
    *  camera K; inference renders its hypotheses with it. It points into this model. */
   std::unique_ptr<ObjectRenderer> renderer(const Intrinsics& K) const;
