@@ -31,6 +31,7 @@
 #include <limits>
 #include <map>
 #include <memory>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <string>
@@ -47,60 +48,60 @@ namespace fs = std::filesystem;
 
 namespace {
 
-void usage(std::ostream& os)
+void declareFlags(cli::CommandLine& cl)
 {
-  os << "usage: hocp_bench --dataset DIR --out DIR --methods a,b,...\n"
-        "                  [--models DIR] [--models-eval DIR] [--split NAME]\n"
-        "                  [--objects 1,5] [--frames tune|check|all|3,8,...] [--depth-range MIN,MAX]\n"
-        "                  [--max-targets N] [--seed N] [--pr-top-k K] [--time-reference NAME]\n"
-        "                  [--jobs N] [--shard I/N] [--forests DIR] [--ihf-options k=v,...]\n"
-        "                  [--overlays N] [--overwrite] [--resume]\n"
-        "       hocp_bench --merge OUT DIR... [--methods a,b,...] [--overwrite]\n"
-        "  Runs every method on every target (instances with visib_fract >= 0.1 in the\n"
-        "  chosen frames, coarse box = bbox_obj +10% per side, seeded shift <= 5%), the methods\n"
-        "  interleaved: each target by every method in turn, the order rotating from target to\n"
-        "  target. Writes DIR/records.jsonl (every target of every method, full precision),\n"
-        "  DIR/run.json, DIR/summary.json, DIR/<method>.csv, DIR/pr_curves.png, DIR/summary.md.\n"
-        "  --models       meshes in mm (default DATASET/models); --models-eval: meshes for\n"
-        "                 ADD/ADI (default DATASET/models_eval); models_info.json is read\n"
-        "                 from the models folder\n"
-        "  --split        BOP split folder (default test)\n"
-        "  --frames       image ids, or tune (ids < 300: where defaults are chosen), check\n"
-        "                 (ids >= 300: where results are reported) or all (default)\n"
-        "  --depth-range  keep targets whose ground-truth depth (z, mm) is in [MIN, MAX]; the\n"
-        "                 paper's protocol is 715,785\n"
-        "  --pr-top-k     hypotheses per target pooled into the PR curve (default 1)\n"
-        "  --time-reference  the method whose time on the same target the others' times are\n"
-        "                 divided by (default ihf when it runs, else none)\n"
-        "  --jobs N       targets in parallel on N threads (default 1); each estimate still runs\n"
-        "                 on one thread, and methods that cannot share a process with themselves\n"
-        "                 (fpfh-sac+icp) run one at a time, outside their timing\n"
-        "  --shard I/N    only the targets whose index % N == I (0 <= I < N); --merge joins the\n"
-        "                 shards' folders into the files one run would write; with --methods it\n"
-        "                 keeps only those (every shard must have run them; shards may have run\n"
-        "                 more)\n"
-        "  --forests DIR  trained forests (obj_XXXXXX.ihf) for the ihf methods\n"
-        "  --ihf-options  inference options of the ihf methods, e.g. stride=6,psi1=0.95\n"
-        "                 (see hocp::setIhfOption; ihf-k0 always uses iterations=0)\n"
-        "  --overlays N   also DIR/overlays/<method>_scene<S>_im<I>_obj<O>.png for the first N\n"
-        "                 targets of each method: ground truth white, the pose in colour,\n"
-        "                 the error in the title (default 0: none)\n"
-        "  --overwrite    replace the results of an earlier run in DIR (they are removed\n"
-        "                 only once the new run has succeeded; nothing else is touched)\n"
-        "  --resume       continue the run that was stopped in DIR (killed, out of time, or a\n"
-        "                 target that failed): the targets it finished are kept, the others\n"
-        "                 run; the same arguments are needed (--jobs may differ)\n"
-        "  methods (a method's settings follow its name: pcl-ppf+icp:rot=20:cap=400; doc/eval.md):";
+  std::string methods = "methods (a method's settings follow its name: pcl-ppf+icp:rot=20:cap=400; doc/eval.md):";
   for (const auto& n : methodNames())
-    os << ' ' << n;
-  os << " ihf-k0 ihf ihf+icp ihf+refine";
-  os << "\n";
-  os << "  --ihf-options keys, with their defaults: " << ihfOptionsString(IhfOptions{}) << "\n";
+    methods += ' ' + n;
+  methods += " ihf-k0 ihf ihf+icp ihf+refine";
+  cl.section("the targets")
+      .text("dataset", "DIR", "the BOP dataset (hocp_make_dataset)")
+      .text("models", "DIR", "meshes in mm (default DATASET/models); models_info.json is read from it")
+      .text("models-eval", "DIR", "meshes for ADD/ADI (default DATASET/models_eval)")
+      .text("split", "NAME", "BOP split folder (default test)")
+      .text("objects", "1,5,...", "object ids (default: all)")
+      .text("frames", "tune|check|all|3,8,...",
+            "image ids, or tune (ids < 300: where defaults are chosen), check (ids >= 300: where results are "
+            "reported) or all (default)")
+      .numbers("depth-range", "MIN,MAX",
+               "keep targets whose ground-truth depth (z, mm) is in [MIN, MAX]; the paper's protocol is 715,785")
+      .integer("max-targets", "N", "at most N targets, drawn with --seed (default: all)")
+      .integer("seed", "N", "seed of the target draw and of the box shifts (default 0)")
+      .section("the methods")
+      .text("methods", "a,b,...", "the methods run on every target (names below)")
+      .text("forests", "DIR", "trained forests (obj_XXXXXX.ihf) for the ihf methods")
+      .text("ihf-options", "k=v,...",
+            "inference options of the ihf methods, e.g. stride=6,psi1=0.95 (keys below; ihf-k0 always uses "
+            "iterations=0)")
+      .section("the run")
+      .integer("jobs", "N",
+               "targets in parallel on N threads (default 1); each estimate still runs on one thread, and methods "
+               "that cannot share a process with themselves (fpfh-sac+icp) run one at a time, outside their timing")
+      .text("shard", "I/N",
+            "only the targets whose index % N == I (0 <= I < N); --merge joins the shards' folders into the files "
+            "one run would write")
+      .text("time-reference", "NAME",
+            "the method whose time on the same target the others' times are divided by (default ihf when it "
+            "runs, else none)")
+      .integer("pr-top-k", "K", "hypotheses per target pooled into the PR curve (default 1)")
+      .section("output")
+      .text("out", "DIR", "the results folder")
+      .integer("overlays", "N",
+               "also DIR/overlays/<method>_scene<S>_im<I>_obj<O>.png for the first N targets of each method: "
+               "ground truth white, the pose in colour, the error in the title (default 0: none)")
+      .flag("overwrite",
+            "replace the results of an earlier run in DIR (they are removed only once the new run has "
+            "succeeded; nothing else is touched)")
+      .flag("resume",
+            "continue the run that was stopped in DIR (killed, out of time, or a target that failed): the "
+            "targets it finished are kept, the others run; the same arguments are needed (--jobs may differ)")
+      .words("merge", "OUT DIR...",
+             "join the shard folders DIR... into OUT; with --methods it keeps only those (every shard must have "
+             "run them; shards may have run more)")
+      .epilogue(methods + "\n--ihf-options keys, with their defaults: " + ihfOptionsString(IhfOptions{}));
 }
 
-struct BadArgs : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
+using BadArgs = cli::UsageError;
 
 long long parseInt(const std::string& flag, const std::string& v, long long lo)
 {
@@ -120,7 +121,7 @@ long long parseInt(const std::string& flag, const std::string& v, long long lo)
 std::vector<int> parseIntList(const std::string& flag, const std::string& v)
 {
   std::vector<int> out;
-  for (const auto& s : cli::Args::splitList(v))
+  for (const auto& s : cli::splitList(v))
     out.push_back(int(parseInt(flag, s, 0)));
   if (out.empty())
     throw BadArgs(flag + ": expected a comma-separated list of integers, got '" + v + "'");
@@ -144,118 +145,88 @@ struct Args {
   std::vector<std::string> merge_dirs; ///< --merge: the shard folders (out is OUT)
 };
 
-double parseNumber(const std::string& flag, const std::string& v)
+/** The arguments, checked; nullopt when --help or --version was answered. */
+std::optional<Args> parseArgs(int argc, char** argv)
 {
-  std::size_t pos = 0;
-  double x = 0;
-  try {
-    x = std::stod(v, &pos);
-  }
-  catch (const std::exception&) {
-    pos = 0;
-  }
-  if (pos != v.size() || v.empty() || !std::isfinite(x))
-    throw BadArgs(flag + ": expected a number, got '" + v + "'");
-  return x;
-}
-
-Args parseArgs(int argc, char** argv)
-{
+  cli::CommandLine cl("hocp_bench",
+                      "usage: hocp_bench --dataset DIR --out DIR --methods a,b,... [options]\n"
+                      "       hocp_bench --merge OUT DIR... [--methods a,b,...] [--overwrite]\n"
+                      "Runs every method on every target (instances with visib_fract >= 0.1 in the chosen frames, "
+                      "coarse box = bbox_obj +10% per side, seeded shift <= 5%), the methods interleaved: each "
+                      "target by every method in turn, the order rotating from target to target. Writes "
+                      "DIR/records.jsonl (every target of every method, full precision), DIR/run.json, "
+                      "DIR/summary.json, DIR/<method>.csv, DIR/pr_curves.png, DIR/summary.md.");
+  declareFlags(cl);
+  if (!cl.parse(argc, argv))
+    return std::nullopt;
   Args a;
-  auto value = [&](int& i) -> std::string {
-    if (i + 1 >= argc)
-      throw BadArgs(std::string(argv[i]) + " needs a value");
-    return argv[++i];
+  const auto positive = [&](const std::string& flag, long long fallback, long long lo) {
+    const long long v = cl.integer(flag, fallback);
+    if (v < lo)
+      throw BadArgs("--" + flag + ": expected an integer >= " + std::to_string(lo) + ", got " + std::to_string(v));
+    return v;
   };
-  std::vector<std::string> given; // the flags, for --merge
-  for (int i = 1; i < argc; ++i) {
-    const std::string f = argv[i];
-    given.push_back(f);
-    if (f == "--help" || f == "-h") {
-      usage(std::cout);
-      std::exit(0);
-    }
-    else if (f == "--merge") {
-      a.out = value(i);
-      while (i + 1 < argc && std::string(argv[i + 1]).rfind("--", 0) != 0)
-        a.merge_dirs.push_back(argv[++i]);
-      if (a.merge_dirs.empty())
-        throw BadArgs("--merge OUT DIR...: give the shard folders after OUT");
-    }
-    else if (f == "--dataset")
-      a.dataset = value(i);
-    else if (f == "--out")
-      a.out = value(i);
-    else if (f == "--methods")
-      a.methods = cli::Args::splitList(value(i));
-    else if (f == "--models")
-      a.models = value(i);
-    else if (f == "--models-eval")
-      a.models_eval = value(i);
-    else if (f == "--split")
-      a.split = value(i);
-    else if (f == "--objects")
-      a.targets.objects = parseIntList(f, value(i));
-    else if (f == "--frames") {
-      a.frames = value(i);
-      if (a.frames == "tune")
-        a.targets.half = FrameHalf::Tune;
-      else if (a.frames == "check")
-        a.targets.half = FrameHalf::Check;
-      else if (a.frames != "all")
-        a.targets.frames = parseIntList(f, a.frames);
-    }
-    else if (f == "--depth-range") {
-      a.depth_range = value(i);
-      const auto parts = cli::Args::splitList(a.depth_range);
-      if (parts.size() != 2)
-        throw BadArgs("--depth-range: expected MIN,MAX in mm, got '" + a.depth_range + "'");
-      const double lo = parseNumber(f, parts[0]), hi = parseNumber(f, parts[1]);
-      if (!(lo > 0 && hi > lo))
-        throw BadArgs("--depth-range: expected 0 < MIN < MAX (mm), got '" + a.depth_range + "'");
-      a.targets.min_depth = lo / 1000.0;
-      a.targets.max_depth = hi / 1000.0;
-    }
-    else if (f == "--max-targets")
-      a.targets.max_targets = std::size_t(parseInt(f, value(i), 1));
-    else if (f == "--seed")
-      a.targets.seed = std::uint64_t(parseInt(f, value(i), 0));
-    else if (f == "--pr-top-k")
-      a.pr_top_k = int(parseInt(f, value(i), 1));
-    else if (f == "--time-reference")
-      a.time_reference = value(i);
-    else if (f == "--jobs") {
-      a.jobs = int(parseInt(f, value(i), 1));
-      if (a.jobs > 256)
-        throw BadArgs("--jobs: at most 256, got " + std::to_string(a.jobs));
-    }
-    else if (f == "--shard") {
-      const std::string v = value(i);
-      const std::size_t slash = v.find('/');
-      if (slash == std::string::npos)
-        throw BadArgs("--shard: expected I/N (0 <= I < N), got '" + v + "'");
-      a.shard_index = int(parseInt(f, v.substr(0, slash), 0));
-      a.shard_count = int(parseInt(f, v.substr(slash + 1), 1));
-      if (a.shard_index >= a.shard_count)
-        throw BadArgs("--shard: expected I/N with 0 <= I < N, got '" + v + "'");
-    }
-    else if (f == "--forests")
-      a.forests = value(i);
-    else if (f == "--ihf-options")
-      a.ihf_options = value(i);
-    else if (f == "--overlays")
-      a.overlays = std::size_t(parseInt(f, value(i), 0));
-    else if (f == "--overwrite")
-      a.overwrite = true;
-    else if (f == "--resume")
-      a.resume = true;
-    else
-      throw BadArgs("unknown argument '" + f + "'");
+  const std::vector<std::string> given = cl.given(); // the flags, for --merge
+  if (cl.has("merge")) {
+    const auto words = cl.wordList("merge");
+    if (words.size() < 2)
+      throw BadArgs("--merge OUT DIR...: give the shard folders after OUT");
+    a.out = words.front();
+    a.merge_dirs.assign(words.begin() + 1, words.end());
   }
+  a.dataset = cl.str("dataset");
+  if (!cl.has("merge"))
+    a.out = cl.str("out");
+  a.methods = cli::splitList(cl.str("methods"));
+  a.models = cl.str("models");
+  a.models_eval = cl.str("models-eval");
+  a.split = cl.str("split", a.split);
+  if (cl.has("objects"))
+    a.targets.objects = parseIntList("--objects", cl.str("objects"));
+  if (cl.has("frames")) {
+    a.frames = cl.str("frames");
+    if (a.frames == "tune")
+      a.targets.half = FrameHalf::Tune;
+    else if (a.frames == "check")
+      a.targets.half = FrameHalf::Check;
+    else if (a.frames != "all")
+      a.targets.frames = parseIntList("--frames", a.frames);
+  }
+  if (cl.has("depth-range")) {
+    a.depth_range = cl.str("depth-range");
+    const auto v = cl.list("depth-range", {});
+    if (v.size() != 2 || !(v[0] > 0 && v[1] > v[0]))
+      throw BadArgs("--depth-range: expected MIN,MAX in mm with 0 < MIN < MAX, got '" + a.depth_range + "'");
+    a.targets.min_depth = v[0] / 1000.0;
+    a.targets.max_depth = v[1] / 1000.0;
+  }
+  if (cl.has("max-targets"))
+    a.targets.max_targets = std::size_t(positive("max-targets", 1, 1));
+  a.targets.seed = std::uint64_t(positive("seed", (long long)(a.targets.seed), 0));
+  a.pr_top_k = int(positive("pr-top-k", a.pr_top_k, 1));
+  a.time_reference = cl.str("time-reference");
+  a.jobs = int(positive("jobs", a.jobs, 1));
+  if (a.jobs > 256)
+    throw BadArgs("--jobs: at most 256, got " + std::to_string(a.jobs));
+  if (cl.has("shard")) {
+    const std::string v = cl.str("shard");
+    const std::size_t slash = v.find('/');
+    if (slash == std::string::npos)
+      throw BadArgs("--shard: expected I/N (0 <= I < N), got '" + v + "'");
+    a.shard_index = int(parseInt("--shard", v.substr(0, slash), 0));
+    a.shard_count = int(parseInt("--shard", v.substr(slash + 1), 1));
+    if (a.shard_index >= a.shard_count)
+      throw BadArgs("--shard: expected I/N with 0 <= I < N, got '" + v + "'");
+  }
+  a.forests = cl.str("forests");
+  a.ihf_options = cl.str("ihf-options");
+  a.overlays = std::size_t(positive("overlays", 0, 0));
+  a.overwrite = cl.has("overwrite");
+  a.resume = cl.has("resume");
   if (!a.merge_dirs.empty()) {
     for (const std::string& f : given)
-      if (f != "--merge" && f != "--overwrite" && f != "--methods")
-        throw BadArgs("--merge takes only OUT, the shard folders, --methods and --overwrite, not " + f);
+      if (f != "merge" && f != "overwrite" && f != "methods")
+        throw BadArgs("--merge takes only OUT, the shard folders, --methods and --overwrite, not --" + f);
     // (--resume is among the refused: a merge is quick and starts again.)
     return a;
   }
@@ -905,16 +876,17 @@ int run(const Args& args)
 int main(int argc, char** argv)
 {
   Args args;
-  try {
-    args = parseArgs(argc, argv);
+  const int parsed = cli::run("hocp_bench", [&] {
+    const auto a = parseArgs(argc, argv);
+    if (!a)
+      return 0;
+    args = *a;
     for (int i = 0; i < argc; ++i)
       args.command_line += (i ? " " : "") + std::string(argv[i]);
-  }
-  catch (const BadArgs& e) {
-    std::cerr << "hocp_bench: " << e.what() << "\n";
-    usage(std::cerr);
-    return 2;
-  }
+    return -1; // go on
+  });
+  if (parsed != -1)
+    return parsed;
   try {
     return args.merge_dirs.empty() ? run(args) : merge(args);
   }

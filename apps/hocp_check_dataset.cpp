@@ -6,6 +6,8 @@
 // for the dataset as generated (its scene_gt_info.json) and for variants re-rendered in
 // memory from its dataset_config.json (plain scene / distractors, with and without the
 // sensor model). Writes overlays of the rendered silhouettes on the real RGB frames.
+#include "cli.h"
+
 #include <hocp/eval/make_dataset.h>
 #include <hocp/render/atomic_file.h>
 
@@ -25,18 +27,6 @@ namespace fs = std::filesystem;
 using namespace hocp;
 
 namespace {
-
-const char* kUsage = "usage: hocp_check_dataset --src BOP_ROOT --dataset DIR --out DIR\n"
-                     "  [--split test] [--no-variants] [--overwrite]\n"
-                     "  Writes DIR/overlay_S_I.png and DIR/depth_S_I.png for each dataset frame\n"
-                     "  whose source frame has an RGB image; existing ones are replaced only\n"
-                     "  with --overwrite.\n";
-
-[[noreturn]] void fail(const std::string& msg)
-{
-  std::cerr << "hocp_check_dataset: " << msg << "\n" << kUsage;
-  std::exit(2);
-}
 
 struct Pair {
   bop::GtInfo ours, ref;
@@ -154,34 +144,30 @@ int main(int argc, char** argv)
 {
   std::string src, dataset, out, split = "test";
   bool variants = true, overwrite = false;
-  std::vector<std::string> args(argv + 1, argv + argc);
-  for (std::size_t i = 0; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    auto value = [&]() -> std::string {
-      if (i + 1 >= args.size())
-        fail(a + " needs a value");
-      return args[++i];
-    };
-    if (a == "-h" || a == "--help") {
-      std::cout << kUsage;
+  const int parsed = cli::run("hocp_check_dataset", [&] {
+    cli::CommandLine args("hocp_check_dataset",
+                          "usage: hocp_check_dataset --src BOP_ROOT --dataset DIR --out DIR [options]\n"
+                          "Compares a generated dataset with the real sequence it was made from "
+                          "(doc/dataset.md, check b): boxes, visible fractions, and DIR/overlay_S_I.png and "
+                          "DIR/depth_S_I.png for each dataset frame whose source frame has an RGB image.");
+    args.text("src", "BOP_ROOT", "the real BOP dataset (e.g. ../shared/data/lmo)")
+        .text("dataset", "DIR", "the dataset hocp_make_dataset wrote from it")
+        .text("out", "DIR", "the overlays' folder")
+        .text("split", "NAME", "split folder (default test)")
+        .flag("no-variants", "only the dataset as generated, not the variants re-rendered in memory")
+        .flag("overwrite", "replace existing overlays");
+    if (!args.parse(argc, argv))
       return 0;
-    } else if (a == "--src")
-      src = value();
-    else if (a == "--dataset")
-      dataset = value();
-    else if (a == "--out")
-      out = value();
-    else if (a == "--split")
-      split = value();
-    else if (a == "--no-variants")
-      variants = false;
-    else if (a == "--overwrite")
-      overwrite = true;
-    else
-      fail("unknown argument '" + a + "'");
-  }
-  if (src.empty() || dataset.empty() || out.empty())
-    fail("--src, --dataset and --out are required");
+    src = args.required("src");
+    dataset = args.required("dataset");
+    out = args.required("out");
+    split = args.str("split", split);
+    variants = !args.has("no-variants");
+    overwrite = args.has("overwrite");
+    return -1; // go on
+  });
+  if (parsed != -1)
+    return parsed;
 
   try {
     if (fs::exists(out) && !fs::is_directory(out))

@@ -5,6 +5,8 @@
 // and the result is compared with the real scan: valid-pixel fractions overall and near
 // depth discontinuities, the side of the missing-depth bands next to foreground edges
 // (projector shadow), and the depth step versus depth (distinct depth values).
+#include "cli.h"
+
 #include <hocp/render/pcl_conversions.h>
 #include <hocp/render/rasterizer.h>
 #include <hocp/render/sensor_model.h>
@@ -14,6 +16,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <iostream>
 #include <map>
 #include <set>
@@ -23,11 +26,6 @@
 using namespace hocp;
 
 namespace {
-
-const char* kUsage =
-    "usage: hocp_check_sensor [--pcd FILE] [--seed N] [--coefficient C] [--baseline M]\n"
-    "  --pcd FILE  organized 640x480 Kinect v1 cloud (default\n"
-    "              ../shared/data/pcl_milk/milk_cartoon_all_small_clorox.pcd)\n";
 
 struct StepRow {
   double z0, z1;
@@ -178,39 +176,46 @@ double validFraction(const DepthImage& d, const Image<std::uint8_t>* region = nu
 
 } // namespace
 
+/** The shared data folder: --data, else $HOCP_DATA, else the one beside the source tree. */
+static std::string dataFolder(const cli::CommandLine& args)
+{
+  if (args.has("data"))
+    return args.str("data");
+  if (const char* env = std::getenv("HOCP_DATA"); env && *env)
+    return env;
+  return HOCP_DEFAULT_DATA;
+}
+
 int main(int argc, char** argv)
 {
-  std::string pcd = "../shared/data/pcl_milk/milk_cartoon_all_small_clorox.pcd";
+  std::string pcd;
   KinectV1Options opt;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "-h" || a == "--help") {
-      std::cout << kUsage;
+  const int parsed = cli::run("hocp_check_sensor", [&] {
+    cli::CommandLine args("hocp_check_sensor",
+                          "usage: hocp_check_sensor [--pcd FILE] [options]\n"
+                          "Checks the Kinect v1 sensor model (the depth every benchmark scene is rendered with) "
+                          "against a real Kinect v1 scan (doc/dataset.md, check a): the scan is meshed, rendered "
+                          "from its own camera through the model, and the two are compared: valid pixels overall "
+                          "and near depth edges, the side of the projector shadow, and the depth step versus "
+                          "depth.");
+    args.text("pcd", "FILE", "organized 640x480 Kinect v1 cloud (default DATA/pcl_milk/milk_cartoon_all_small_clorox.pcd)")
+        .text("data", "DIR", "the shared data folder (default $HOCP_DATA, else " HOCP_DEFAULT_DATA ")")
+        .integer("seed", "N", "seed of the sensor noise")
+        .number("baseline", "M", "the model's projector-camera baseline, metres")
+        .number("coefficient", "C", "the model's depth quantisation coefficient");
+    if (!args.parse(argc, argv))
       return 0;
-    }
-    if (i + 1 >= argc) {
-      std::cerr << "hocp_check_sensor: " << a << " needs a value\n" << kUsage;
-      return 2;
-    }
-    const std::string v = argv[++i];
-    try {
-      if (a == "--pcd")
-        pcd = v;
-      else if (a == "--seed")
-        opt.seed = std::stoull(v);
-      else if (a == "--baseline")
-        opt.baseline = std::stod(v);
-      else if (a == "--coefficient")
-        opt.quantisation_coefficient = std::stod(v);
-      else {
-        std::cerr << "hocp_check_sensor: unknown argument '" << a << "'\n" << kUsage;
-        return 2;
-      }
-    } catch (const std::exception&) {
-      std::cerr << "hocp_check_sensor: bad value '" << v << "' for " << a << "\n";
-      return 2;
-    }
-  }
+    pcd = args.has("pcd") ? args.str("pcd") : dataFolder(args) + "/pcl_milk/milk_cartoon_all_small_clorox.pcd";
+    const long long seed = args.integer("seed", (long long)(opt.seed));
+    if (seed < 0)
+      throw cli::UsageError("--seed must be >= 0");
+    opt.seed = std::uint64_t(seed);
+    opt.baseline = args.num("baseline", opt.baseline);
+    opt.quantisation_coefficient = args.num("coefficient", opt.quantisation_coefficient);
+    return -1; // go on
+  });
+  if (parsed != -1)
+    return parsed;
 
   pcl::PointCloud<pcl::PointXYZ> cloud;
   try {

@@ -5,6 +5,7 @@
 #include <hocp/eval/ihf_methods.h>
 #include "inputs.h"
 #include "overlay.h"
+#include "scene_input.h"
 
 #include <hocp/eval/bop.h>
 #include <hocp/eval/metrics.h>
@@ -29,26 +30,28 @@ using namespace hocp;
 
 namespace {
 
-const char* kUsage =
-    "usage: hocp_compare (--scene S.pcd | --depth D.png --camera CAM) --model M --box x,y,w,h [options]\n"
-    "  --scene S.pcd        organized point cloud (x y z in metres, e.g. a Kinect capture)\n"
-    "  --scene-units m|mm   lengths in the PCD (default m; a median depth over 20 is refused)\n"
-    "  --depth D.png        16-bit depth PNG (value * --depth-scale = millimetres, default 1)\n"
-    "  --camera CAM         BOP camera.json or fx,fy,cx,cy; required with --depth; with --scene\n"
-    "                       default fx=fy=525, cx=319.5, cy=239.5 (PCL's Kinect, scaled to the size)\n"
-    "  --model M            mesh (PLY, OBJ, STL) or point cloud (PCD, or a PLY without faces)\n"
-    "  --units mm|m|auto    lengths in the model file (default auto: more than 10 across = mm)\n"
-    "  --symmetric          score with ADI instead of ADD\n"
-    "  --box x,y,w,h        coarse 2D box of the object in the image (pixels)\n"
-    "  --forest F.ihf       a forest trained on the model: adds ihf-k0, ihf, ihf+icp\n"
-    "  --ihf-options k=v,.. inference options of the ihf methods (hocp::setIhfOption)\n"
-    "  --gt R00,R01,...,R22,tx,ty,tz   ground truth, model to camera (row-major R, t)\n"
-    "  --gt-file FILE       the ground truth as a 4x4 matrix (16 numbers, row-major)\n"
-    "  --gt-units mm|m|auto translation units of the ground truth (default auto: |t| > 20 = mm)\n"
-    "  --methods a,b,...    default: icp,pcl-ppf,pcl-ppf+icp,cv-ppf,fpfh-sac+icp and, with\n"
-    "                       --forest, ihf-k0,ihf,ihf+icp\n"
-    "  --out DIR            overlays: DIR/<method>.png (ground truth white) and DIR/all.png\n"
-    "  --overwrite          replace existing overlays\n";
+void declareFlags(cli::CommandLine& cl)
+{
+  cl.section("the scene");
+  apps::declareSceneFlags(cl);
+  cl.numbers("box", "x,y,w,h", "coarse 2D box of the object in the image (pixels)")
+      .section("the object")
+      .text("model", "M", "mesh (PLY, OBJ, STL) or point cloud (PCD, or a PLY without faces)")
+      .text("units", "mm|m|auto", "lengths in the model file (default auto: more than 10 across = mm)")
+      .flag("symmetric", "score with ADI instead of ADD")
+      .text("gt", "POSE", std::string("the ground truth, ") + apps::kPoseArgHelp)
+      .text("gt-units", "m|mm|auto", apps::kPoseUnitsHelp)
+      .renamed("gt-file", "--gt takes the file now: --gt FILE (12 numbers or a 4x4 matrix)")
+      .section("the methods")
+      .text("forest", "F.ihf", "a forest trained on the model: adds ihf-k0, ihf, ihf+icp")
+      .text("ihf-options", "k=v,...", "inference options of the ihf methods (keys below)")
+      .text("methods", "a,b,...", "default: icp,pcl-ppf,pcl-ppf+icp,cv-ppf,fpfh-sac+icp and, with --forest, "
+                                  "ihf-k0,ihf,ihf+icp")
+      .section("output")
+      .text("out", "DIR", "overlays: DIR/<method>.png (ground truth white) and DIR/all.png")
+      .flag("overwrite", "replace existing overlays")
+      .epilogue("--ihf-options keys, with their defaults: " + ihfOptionsString(IhfOptions{}));
+}
 
 std::string lowerExtension(const std::string& path)
 {
@@ -64,139 +67,9 @@ std::string fixed(double v, int decimals)
   return buf;
 }
 
-void requireFile(const std::string& what, const std::string& path)
-{
-  if (!fs::exists(path))
-    throw Error(what + " '" + path + "' does not exist");
-  if (fs::is_directory(path))
-    throw Error(what + " '" + path + "' is a folder, not a file");
-}
 
 // ---------------------------------------------------------------------------------------------
 // The scene: a depth image and K, plus the crop the methods share.
-
-struct SceneData {
-  DepthImage depth;
-  Intrinsics K;
-  pcl::PointCloud<pcl::PointXYZ>::Ptr organized; ///< the PCD's points (null for a PNG)
-};
-
-/** Median distance (pixels) between the pixel of each valid point and where K projects it. */
-double reprojectionError(const pcl::PointCloud<pcl::PointXYZ>& cloud, const Intrinsics& K)
-{
-  std::vector<double> e;
-  const std::size_t step = std::max<std::size_t>(1, cloud.size() / 20000);
-  for (std::size_t i = 0; i < cloud.size(); i += step) {
-    const auto& p = cloud[i];
-    if (!std::isfinite(p.z) || !(p.z > 0))
-      continue;
-    const Eigen::Vector2d uv = K.project(Eigen::Vector3d(p.x, p.y, p.z));
-    const double col = double(i % cloud.width) + K.pixel_center, row = double(i / cloud.width) + K.pixel_center;
-    e.push_back(std::hypot(uv.x() - col, uv.y() - row));
-  }
-  return e.empty() ? 0 : eval::median(e);
-}
-
-SceneData loadPcdScene(const cli::Args& args)
-{
-  const std::string path = args.str("--scene");
-  requireFile("scene", path);
-  if (lowerExtension(path) != ".pcd")
-    throw Error("scene '" + path + "': --scene takes an organized .pcd (use --depth for a depth PNG)");
-  // The guarded loader: PCL's own can crash on a file that is not a PCD.
-  auto cloud = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>(loadPcdXyz(path, "scene"));
-  if (cloud->height <= 1 || !cloud->isOrganized())
-    throw Error("scene '" + path + "' is not organized (" + std::to_string(cloud->width) + " x " +
-                std::to_string(cloud->height) +
-                " points): hocp_compare needs an image-shaped cloud (e.g. a Kinect capture) so that the box "
-                "selects pixels");
-  const std::string units = args.str("--scene-units", "m");
-  if (units != "m" && units != "mm")
-    throw std::invalid_argument("--scene-units must be m or mm");
-  const float scale = units == "mm" ? 1e-3f : 1.f;
-  SceneData s;
-  const int w = int(cloud->width), h = int(cloud->height);
-  s.depth = DepthImage(w, h, 0.f);
-  for (auto& p : cloud->points) {
-    p.x *= scale;
-    p.y *= scale;
-    p.z *= scale;
-  }
-  for (int y = 0; y < h; ++y)
-    for (int x = 0; x < w; ++x) {
-      const auto& p = (*cloud)(x, y);
-      if (std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z) && p.z > 0)
-        s.depth(x, y) = p.z;
-    }
-  const double mz = medianValidDepth(s.depth);
-  if (mz == 0)
-    throw Error("scene '" + path + "' has no valid point (every z is NaN or <= 0)");
-  try {
-    checkDepthUnits(mz, "scene '" + path + "' (--scene-units " + units + ")");
-  }
-  catch (const Error& e) {
-    throw Error(std::string(e.what()) + (mz > 20 ? ". Pass --scene-units mm to convert it"
-                                                 : units == "mm" ? ". Drop --scene-units mm if it is in metres" : ""));
-  }
-  if (args.has("--camera"))
-    s.K = apps::readCameraArg(args.str("--camera"), w, h);
-  else {
-    s.K.fx = s.K.fy = 525.0 * w / 640.0;
-    s.K.cx = (w - 1) / 2.0;
-    s.K.cy = (h - 1) / 2.0;
-    s.K.width = w;
-    s.K.height = h;
-  }
-  // A cloud's points sit on their pixels under PCL's convention (pixel centre 0) or BOP's
-  // (0.5): take whichever fits, and refuse intrinsics that fit neither.
-  Intrinsics K0 = s.K, K5 = s.K;
-  K0.pixel_center = 0;
-  K5.pixel_center = 0.5;
-  const double e0 = reprojectionError(*cloud, K0), e5 = reprojectionError(*cloud, K5);
-  s.K = e0 <= e5 ? K0 : K5;
-  if (std::min(e0, e5) > 1.0) {
-    char buf[256];
-    std::snprintf(buf, sizeof buf,
-                  "scene '%s': the intrinsics (fx %.1f, fy %.1f, cx %.1f, cy %.1f) put its points %.1f pixels "
-                  "from their pixels",
-                  path.c_str(), s.K.fx, s.K.fy, s.K.cx, s.K.cy, std::min(e0, e5));
-    std::string why = buf;
-    std::vector<Eigen::Vector3f> points(cloud->size());
-    for (std::size_t i = 0; i < cloud->size(); ++i)
-      points[i] = (*cloud)[i].getVector3fMap();
-    try {
-      const Intrinsics f = fitIntrinsics(points, int(cloud->width), int(cloud->height));
-      std::snprintf(buf, sizeof buf, "; its points fit --camera %.2f,%.2f,%.2f,%.2f", f.fx, f.fy, f.cx, f.cy);
-      why += buf;
-    }
-    catch (const Error&) {
-      // too few points to suggest intrinsics: the error says what does not fit
-    }
-    throw Error(why);
-  }
-  s.organized = cloud;
-  return s;
-}
-
-SceneData loadPngScene(const cli::Args& args)
-{
-  const std::string path = args.str("--depth");
-  requireFile("depth image", path);
-  if (!args.has("--camera"))
-    throw std::invalid_argument("--depth needs --camera (camera.json or fx,fy,cx,cy)");
-  SceneData s;
-  const double scale = args.num("--depth-scale", 1.0);
-  if (!(scale > 0))
-    throw std::invalid_argument("--depth-scale must be positive");
-  s.depth = bop::readDepthPng(path, scale);
-  s.K = apps::readCameraArg(args.str("--camera"), s.depth.width, s.depth.height);
-  const double mz = medianValidDepth(s.depth);
-  if (mz == 0)
-    throw Error("depth image '" + path + "' has no depth (every pixel is 0)");
-  checkDepthUnits(mz, "depth image '" + path + "' with --depth-scale " + args.str("--depth-scale", "1") +
-                          " (PNG value * scale = millimetres)");
-  return s;
-}
 
 // ---------------------------------------------------------------------------------------------
 // The model: a mesh, or a point cloud with estimated normals.
@@ -230,7 +103,7 @@ eval::ObjectModel loadCloudModel(const std::string& path, LengthUnit unit, bool 
 
 eval::ObjectModel loadModel(const std::string& path, LengthUnit unit, bool symmetric)
 {
-  requireFile("model", path);
+  apps::requireFile("model", path);
   const std::string ext = lowerExtension(path);
   if (ext == ".pcd" || (ext == ".ply" && !plyHasFaces(path)))
     return loadCloudModel(path, unit, symmetric);
@@ -243,72 +116,14 @@ eval::ObjectModel loadModel(const std::string& path, LengthUnit unit, bool symme
 // ---------------------------------------------------------------------------------------------
 // The ground truth.
 
-std::vector<double> readNumbers(const std::string& path)
+Pose parseGroundTruth(const cli::CommandLine& args)
 {
-  requireFile("ground-truth file", path);
-  std::ifstream f(path);
-  std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-  std::replace_if(text.begin(), text.end(), [](char c) { return c == ',' || c == ';' || c == '[' || c == ']'; }, ' ');
-  std::istringstream ss(text);
-  std::vector<double> v;
-  for (std::string tok; ss >> tok;)
-    v.push_back(cli::Args::parseNumber("--gt-file '" + path + "'", tok));
-  return v;
-}
-
-Pose parseGroundTruth(const cli::Args& args)
-{
-  std::vector<double> v;
-  std::string what;
-  if (args.has("--gt") && args.has("--gt-file"))
-    throw std::invalid_argument("give --gt or --gt-file, not both");
-  Eigen::Matrix3d R;
-  Eigen::Vector3d t;
-  if (args.has("--gt")) {
-    what = "--gt";
-    v = args.list("--gt", {});
-    if (v.size() != 12)
-      throw std::invalid_argument("--gt takes 12 numbers R00,...,R22,tx,ty,tz (got " + std::to_string(v.size()) + ")");
-    R << v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8];
-    t << v[9], v[10], v[11];
-  }
-  else {
-    what = "--gt-file '" + args.str("--gt-file") + "'";
-    v = readNumbers(args.str("--gt-file"));
-    if (v.size() != 16)
-      throw Error(what + ": expected a 4x4 matrix (16 numbers), found " + std::to_string(v.size()));
-    if (std::abs(v[12]) > 1e-6 || std::abs(v[13]) > 1e-6 || std::abs(v[14]) > 1e-6 || std::abs(v[15] - 1) > 1e-6)
-      throw Error(what + ": the last row of the 4x4 matrix must be 0 0 0 1");
-    R << v[0], v[1], v[2], v[4], v[5], v[6], v[8], v[9], v[10];
-    t << v[3], v[7], v[11];
-  }
-  if (!R.allFinite() || !t.allFinite())
-    throw Error(what + ": not finite");
-  const double orth = (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
-  if (orth > 1e-3 || R.determinant() < 0)
-    throw Error(what + ": R is not a rotation (R^T R differs from I by " + std::to_string(orth) +
-                ", det " + std::to_string(R.determinant()) + ")");
-  const std::string units = args.str("--gt-units", "auto");
-  if (units != "mm" && units != "m" && units != "auto")
-    throw std::invalid_argument("--gt-units must be mm, m or auto");
-  if (units == "m" && t.norm() > 20)
-    throw Error(what + ": t is " + fixed(t.norm(), 1) + " m from the camera with --gt-units m: it is probably "
-                "millimetres (give --gt-units mm or auto)");
-  const bool mm = units == "mm" || (units == "auto" && t.norm() > 20);
-  if (mm)
-    t *= 1e-3;
-  if (units == "mm" && t.norm() < 0.05)
-    throw Error(what + ": t is " + fixed(t.norm() * 1e3, 2) + " mm from the camera with --gt-units mm: it is "
-                "probably metres (give --gt-units m or auto)");
-  Pose gt = Pose::Identity();
-  gt.linear() = Eigen::Quaterniond(R).normalized().toRotationMatrix(); // re-orthonormalised
-  gt.translation() = t;
-  return gt;
+  return apps::parsePoseArg("--gt", args.str("--gt"), args.str("--gt-units", "auto"));
 }
 
 // ---------------------------------------------------------------------------------------------
 
-Box parseBox(const cli::Args& args, const Intrinsics& K)
+Box parseBox(const cli::CommandLine& args, const Intrinsics& K)
 {
   const auto b = args.list("--box", {});
   if (b.size() != 4)
@@ -330,7 +145,7 @@ Box parseBox(const cli::Args& args, const Intrinsics& K)
   return c;
 }
 
-int run(const cli::Args& args)
+int run(const cli::CommandLine& args)
 {
   // Inputs, cheapest checks first.
   if (args.has("--scene") == args.has("--depth"))
@@ -341,7 +156,7 @@ int run(const cli::Args& args)
     throw std::invalid_argument("--box is required");
   const std::string out = args.str("--out");
   const bool has_forest = args.has("--forest");
-  std::vector<std::string> methods = cli::Args::splitList(args.str("--methods"));
+  std::vector<std::string> methods = cli::splitList(args.str("--methods"));
   if (methods.empty()) {
     methods = {"icp", "pcl-ppf", "pcl-ppf+icp", "cv-ppf", "fpfh-sac+icp"};
     if (has_forest)
@@ -367,10 +182,10 @@ int run(const cli::Args& args)
         throw Error("'" + o + "' exists (use --overwrite to replace it)");
   }
 
-  const SceneData scene = args.has("--scene") ? loadPcdScene(args) : loadPngScene(args);
+  const apps::SceneInput scene = apps::readSceneArgs(args);
   const Box box = parseBox(args, scene.K);
   const std::optional<Pose> gt =
-      args.has("--gt") || args.has("--gt-file") ? std::optional<Pose>(parseGroundTruth(args)) : std::nullopt;
+      args.has("--gt") ? std::optional<Pose>(parseGroundTruth(args)) : std::nullopt;
   const eval::ObjectModel model =
       loadModel(args.str("--model"), apps::parseUnitsArg(args.str("--units", "auto")), args.has("--symmetric"));
 
@@ -380,7 +195,7 @@ int run(const cli::Args& args)
   auto forests = std::make_shared<eval::ForestSource>();
   if (has_forest) {
     const std::string fp = args.str("--forest");
-    requireFile("forest", fp);
+    apps::requireFile("forest", fp);
     auto forest = IhfModel::load(fp);
     const double ratio = forest->info.diameter / model.diameter;
     if (!(ratio > 0.8 && ratio < 1.25))
@@ -396,12 +211,14 @@ int run(const cli::Args& args)
 
   // The crop every method shares: the scene's own points inside the box.
   pcl::PointCloud<pcl::PointXYZ>::Ptr crop;
-  if (scene.organized) {
+  if (scene.fromCloud()) { // the sensor's own points, not back-projected depth
     crop = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
     for (int y = box.y; y < box.y + box.height; ++y)
       for (int x = box.x; x < box.x + box.width; ++x)
-        if (scene.depth(x, y) > 0)
-          crop->push_back((*scene.organized)(x, y));
+        if (scene.depth(x, y) > 0) {
+          const Eigen::Vector3f& p = scene.points[std::size_t(y) * std::size_t(scene.K.width) + std::size_t(x)];
+          crop->push_back(pcl::PointXYZ(p.x(), p.y(), p.z()));
+        }
   }
   else
     crop = depthToCloud(scene.depth, scene.K, box);
@@ -529,24 +346,13 @@ int run(const cli::Args& args)
 
 int main(int argc, char** argv)
 {
-  try {
-    const cli::Args args(argc, argv,
-                         {"--scene", "--scene-units", "--depth", "--camera", "--depth-scale", "--model", "--units",
-                          "--box", "--forest", "--ihf-options", "--gt", "--gt-file", "--gt-units", "--methods",
-                          "--out"},
-                         {"--overwrite", "--symmetric", "--help", "-h"});
-    if (args.has("--help") || args.has("-h")) {
-      std::printf("%s", kUsage);
-      return 0;
-    }
-    return run(args);
-  }
-  catch (const std::invalid_argument& e) {
-    std::fprintf(stderr, "hocp_compare: %s\n%s", e.what(), kUsage);
-    return 2;
-  }
-  catch (const std::exception& e) {
-    std::fprintf(stderr, "hocp_compare: %s\n", e.what());
-    return 1;
-  }
+  return cli::run("hocp_compare", [&] {
+    cli::CommandLine args("hocp_compare",
+                          "usage: hocp_compare (--scene S.pcd | --depth D.png --camera CAM) --model M --box x,y,w,h "
+                          "[options]\n"
+                          "Registers one object in one scene with every method that can run, side by side: pose, "
+                          "error (with --gt) and time, and overlays.");
+    declareFlags(args);
+    return args.parse(argc, argv) ? run(args) : 0;
+  });
 }

@@ -22,22 +22,6 @@
 
 namespace {
 
-void usage()
-{
-  std::printf(
-      "usage: hocp_demo [--seed N (default 2)] [--methods a,b,...] [--distractors N] [--no-forest]\n"
-      "  Generates an object and a cluttered scene, trains a small iterative Hough forest on\n"
-      "  the object, registers it with each method and prints pose error (ADD) and time.\n"
-      "  Methods: %s\n",
-      [] {
-        std::string s;
-        for (const auto& n : hocp::eval::methodNames())
-          s += (s.empty() ? "" : ", ") + n;
-        return s;
-      }()
-          .c_str());
-}
-
 } // namespace
 
 int main(int argc, char** argv)
@@ -52,39 +36,36 @@ int main(int argc, char** argv)
   bool train_forest = true;
   auto forests = std::make_shared<eval::ForestSource>();
   eval::registerIhfMethods(forests);
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto value = [&]() -> std::string {
-      if (i + 1 >= argc) {
-        std::fprintf(stderr, "hocp_demo: %s needs a value\n", a.c_str());
-        std::exit(2);
-      }
-      return argv[++i];
-    };
-    try {
-      if (a == "--seed")
-        so.seed = std::stoull(value());
-      else if (a == "--distractors")
-        so.distractors = std::stoi(value());
-      else if (a == "--methods")
-        methods = hocp::cli::Args::splitList(value());
-      else if (a == "--no-forest")
-        train_forest = false;
-      else if (a == "-h" || a == "--help") {
-        usage();
-        return 0;
-      }
-      else {
-        std::fprintf(stderr, "hocp_demo: unknown argument '%s'\n", a.c_str());
-        usage();
-        return 2;
-      }
-    }
-    catch (const std::exception&) {
-      std::fprintf(stderr, "hocp_demo: bad value for %s\n", a.c_str());
-      return 2;
-    }
-  }
+  const int parsed = cli::run("hocp_demo", [&] {
+    std::string names;
+    for (const auto& n : eval::methodNames())
+      names += (names.empty() ? "" : ", ") + n;
+    cli::CommandLine args("hocp_demo",
+                          "usage: hocp_demo [options]\n"
+                          "Generates an object and a cluttered scene, trains a small iterative Hough forest on the "
+                          "object, registers it with each method and prints pose error (ADD) and time. Needs no "
+                          "downloaded data.");
+    args.integer("seed", "N", "the scene's seed (default 2: 57% of the object visible)")
+        .integer("distractors", "N", "distractor solids on the table (default 5)")
+        .text("methods", "a,b,...", "the methods (default ihf-k0, ihf, ihf+icp, icp, pcl-ppf+icp, "
+                                    "cv-ppf+icp:step=0.08, fpfh-sac+icp)")
+        .flag("no-forest", "no forest: only the methods that need none")
+        .epilogue("methods: " + names + ", ihf-k0, ihf, ihf+icp, ihf+refine");
+    if (!args.parse(argc, argv))
+      return 0;
+    const long long seed = args.integer("seed", (long long)(so.seed));
+    const long long distractors = args.integer("distractors", so.distractors);
+    if (seed < 0 || distractors < 0 || distractors > 100)
+      throw cli::UsageError("--seed must be >= 0 and --distractors in 0..100");
+    so.seed = std::uint64_t(seed);
+    so.distractors = int(distractors);
+    if (args.has("methods"))
+      methods = cli::splitList(args.str("methods"));
+    train_forest = !args.has("no-forest");
+    return -1; // go on
+  });
+  if (parsed != -1)
+    return parsed;
 
   try {
     const auto t0 = StageClock::now();

@@ -1,7 +1,11 @@
 // hocp_make_dataset: renders the benchmark dataset (BOP format) from a BOP source with real
 // poses and intrinsics: all objects + table + distractors + Kinect v1 sensor model.
 // See doc/dataset.md.
+#include "cli.h"
+
 #include <hocp/eval/make_dataset.h>
+
+#include <cmath>
 
 #include <cstdio>
 #include <cstdlib>
@@ -12,51 +16,34 @@
 
 namespace {
 
-const char* kUsage =
-    "usage: hocp_make_dataset --src BOP_ROOT --out DIR [options]\n"
-    "  --src DIR          BOP source dataset (e.g. ../shared/data/lmo)\n"
-    "  --out DIR          output dataset root (must be empty or absent)\n"
-    "  --split NAME       split folder (default test)\n"
-    "  --scenes LIST      comma-separated scene ids (default: all)\n"
-    "  --frames LIST      comma-separated image ids (default: all)\n"
-    "  --objects LIST     object ids rendered and annotated (default: all)\n"
-    "  --distractors N    distractor solids per frame (default 6; 0 = plain scene)\n"
-    "  --no-table         no table plane\n"
-    "  --no-sensor        clean rendered depth (no Kinect v1 model)\n"
-    "  --seed N           seed of distractors and sensor noise (default 1)\n"
-    "  --threads N        rendering threads (default 2)\n"
-    "  --overwrite        replace the dataset in a non-empty output folder\n"
-    "  --quiet            no progress output\n";
-
-[[noreturn]] void fail(const std::string& msg)
+void declareFlags(hocp::cli::CommandLine& cl)
 {
-  std::cerr << "hocp_make_dataset: " << msg << "\n" << kUsage;
-  std::exit(2);
+  cl.text("src", "DIR", "BOP source dataset (e.g. ../shared/data/lmo)")
+      .text("out", "DIR", "output dataset root (must be empty or absent)")
+      .text("split", "NAME", "split folder (default test)")
+      .text("scenes", "LIST", "comma-separated scene ids (default: all)")
+      .text("frames", "LIST", "comma-separated image ids (default: all)")
+      .text("objects", "LIST", "object ids rendered and annotated (default: all)")
+      .integer("distractors", "N", "distractor solids per frame, 0..100 (default 6; 0 = plain scene)")
+      .flag("no-table", "no table plane")
+      .flag("no-sensor", "clean rendered depth (no Kinect v1 model)")
+      .integer("seed", "N", "seed of distractors and sensor noise (default 1)")
+      .integer("threads", "N", "rendering threads, 1..64 (default 2)")
+      .flag("overwrite", "replace the dataset in a non-empty output folder")
+      .flag("quiet", "no progress output");
 }
 
-long parseInt(const std::string& s, const std::string& what)
-{
-  try {
-    std::size_t pos = 0;
-    const long v = std::stol(s, &pos);
-    if (pos != s.size())
-      throw std::invalid_argument(s);
-    return v;
-  } catch (const std::exception&) {
-    fail("bad " + what + " '" + s + "' (expected an integer)");
-  }
-}
-
-std::vector<int> parseList(const std::string& s, const std::string& what)
+std::vector<int> parseList(const std::string& flag, const std::string& s)
 {
   std::vector<int> out;
-  std::stringstream ss(s);
-  std::string item;
-  while (std::getline(ss, item, ','))
-    if (!item.empty())
-      out.push_back(int(parseInt(item, what)));
+  for (const auto& item : hocp::cli::splitList(s)) {
+    const double v = hocp::cli::parseNumber(flag, item);
+    if (v != std::floor(v) || std::abs(v) > 1e9)
+      throw hocp::cli::UsageError(flag + ": '" + item + "' is not a whole number");
+    out.push_back(int(v));
+  }
   if (out.empty())
-    fail("empty " + what + " list");
+    throw hocp::cli::UsageError(flag + ": an empty list");
   return out;
 }
 
@@ -64,61 +51,47 @@ std::vector<int> parseList(const std::string& s, const std::string& what)
 
 int main(int argc, char** argv)
 {
+  using hocp::cli::UsageError;
   hocp::dataset::MakeDatasetOptions o;
   bool quiet = false;
-  std::vector<std::string> args(argv + 1, argv + argc);
-  for (std::size_t i = 0; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    auto value = [&]() -> std::string {
-      if (i + 1 >= args.size())
-        fail(a + " needs a value");
-      return args[++i];
-    };
-    if (a == "-h" || a == "--help") {
-      std::cout << kUsage;
+  const int parsed = hocp::cli::run("hocp_make_dataset", [&] {
+    hocp::cli::CommandLine args("hocp_make_dataset",
+                                "usage: hocp_make_dataset --src BOP_ROOT --out DIR [options]\n"
+                                "Renders the benchmark dataset (BOP format) from a BOP source with real poses and "
+                                "intrinsics: all objects, a table, distractors and the Kinect v1 sensor model "
+                                "(doc/dataset.md).");
+    declareFlags(args);
+    if (!args.parse(argc, argv))
       return 0;
-    } else if (a == "--src")
-      o.src = value();
-    else if (a == "--out")
-      o.out = value();
-    else if (a == "--split")
-      o.split = value();
-    else if (a == "--scenes")
-      o.scenes = parseList(value(), "scene id");
-    else if (a == "--frames")
-      o.frames = parseList(value(), "frame id");
-    else if (a == "--objects")
-      o.objects = parseList(value(), "object id");
-    else if (a == "--distractors") {
-      const long n = parseInt(value(), "distractor count");
-      if (n < 0 || n > 100)
-        fail("--distractors must be in 0..100");
-      o.scene.distractors.count = int(n);
-    } else if (a == "--no-table")
-      o.scene.table = false;
-    else if (a == "--no-sensor")
-      o.sensor = false;
-    else if (a == "--seed") {
-      const long n = parseInt(value(), "seed");
-      if (n < 0)
-        fail("--seed must be >= 0");
-      o.seed = std::uint64_t(n);
-    } else if (a == "--threads") {
-      const long n = parseInt(value(), "thread count");
-      if (n < 1 || n > 64)
-        fail("--threads must be in 1..64");
-      o.threads = int(n);
-    } else if (a == "--overwrite")
-      o.overwrite = true;
-    else if (a == "--quiet")
-      quiet = true;
-    else
-      fail("unknown argument '" + a + "'");
-  }
-  if (o.src.empty())
-    fail("--src is required");
-  if (o.out.empty())
-    fail("--out is required");
+    o.src = args.required("src");
+    o.out = args.required("out");
+    o.split = args.str("split", o.split);
+    if (args.has("scenes"))
+      o.scenes = parseList("--scenes", args.str("scenes"));
+    if (args.has("frames"))
+      o.frames = parseList("--frames", args.str("frames"));
+    if (args.has("objects"))
+      o.objects = parseList("--objects", args.str("objects"));
+    const long long distractors = args.integer("distractors", o.scene.distractors.count);
+    if (distractors < 0 || distractors > 100)
+      throw UsageError("--distractors must be in 0..100");
+    o.scene.distractors.count = int(distractors);
+    o.scene.table = !args.has("no-table");
+    o.sensor = !args.has("no-sensor");
+    const long long seed = args.integer("seed", (long long)(o.seed));
+    if (seed < 0)
+      throw UsageError("--seed must be >= 0");
+    o.seed = std::uint64_t(seed);
+    const long long threads = args.integer("threads", o.threads);
+    if (threads < 1 || threads > 64)
+      throw UsageError("--threads must be in 1..64");
+    o.threads = int(threads);
+    o.overwrite = args.has("overwrite");
+    quiet = args.has("quiet");
+    return -1; // go on
+  });
+  if (parsed != -1)
+    return parsed;
 
   try {
     auto progress = [&](int done, int total, double s) {

@@ -7,6 +7,7 @@
 #include "cli.h"
 #include <hocp/eval/ihf_methods.h>
 #include "inputs.h"
+#include "scene_input.h"
 
 #include <hocp/eval/bop.h>
 #include <hocp/render/stopwatch.h>
@@ -27,86 +28,31 @@
 
 namespace {
 
-const char* kUsage =
-    "usage: hocp_recover (--scene SCENE.pcd | --depth D.png --camera CAM)\n"
-    "                    (--cloud-model M.pcd|ply | --model MESH) --gt POSE [options]\n"
-    "  --scene FILE.pcd      organized cloud, metres, camera frame (a Kinect capture)\n"
-    "  --depth FILE.png      16-bit depth PNG (value * --depth-scale = mm) with --camera\n"
-    "  --camera CAM          BOP camera.json or fx,fy,cx,cy; with --scene optional (fitted\n"
-    "                        to the organized points) and in PCL's pixel convention\n"
-    "  --depth-scale S       (default 1)\n"
-    "  --cloud-model FILE    the object as a point cloud (e.g. a scan), model frame\n"
-    "  --model MESH          the object as a mesh\n"
-    "  --units mm|m|auto     lengths in the model file (default auto)\n"
-    "  --gt POSE             the known model-to-camera pose: 12 numbers R11,R12,...,R33,tx,ty,tz\n"
-    "                        (rotation row by row, translation in metres) or a file with a\n"
-    "                        4x4 matrix (row by row, metres)\n"
-    "  --forest F.ihf        a forest of this object: adds ihf and ihf+icp\n"
-    "  --methods A,B,...     default icp,pcl-ppf,pcl-ppf+icp,ihf,ihf+icp (ihf* need --forest)\n"
-    "  --rotations A,...     rotation perturbations, degrees (default 5,10,20,30,45)\n"
-    "  --translations T,...  translation perturbations, mm (default 10,20,40)\n"
-    "  --trials T            trials per (rotation, translation) level (default 10)\n"
-    "  --seed S              (default 1)\n"
-    "  --threshold Z         correct = ADD below Z * diameter (default 0.10)\n"
-    "  --viewpoint X,Y,Z     a cloud model's normals point towards this model-frame point\n"
-    "                        (default: the camera at --gt, the side a scan was taken from)\n"
-    "  --ihf-options k=v,... inference options of ihf and ihf+icp\n"
-    "  --out FILE.md         also write the report (atomically)\n"
-    "  --overwrite           replace an existing --out file\n";
+void declareFlags(hocp::cli::CommandLine& cl)
+{
+  cl.section("the scene");
+  hocp::apps::declareSceneFlags(cl);
+  cl.section("the object and the trials")
+      .text("cloud-model", "FILE", "the object as a point cloud (e.g. a scan), model frame")
+      .text("model", "MESH", "the object as a mesh")
+      .text("units", "mm|m|auto", "lengths in the model file (default auto)")
+      .text("gt", "POSE", std::string("the known pose, ") + hocp::apps::kPoseArgHelp)
+      .text("gt-units", "m|mm|auto", hocp::apps::kPoseUnitsHelp)
+      .text("forest", "F.ihf", "a forest of this object: adds ihf and ihf+icp")
+      .text("methods", "A,B,...", "default icp,pcl-ppf,pcl-ppf+icp,ihf,ihf+icp (ihf* need --forest)")
+      .numbers("rotations", "A,...", "rotation perturbations, degrees (default 5,10,20,30,45)")
+      .numbers("translations", "T,...", "translation perturbations, mm (default 10,20,40)")
+      .integer("trials", "T", "trials per (rotation, translation) level (default 10)")
+      .integer("seed", "S", "seed of the perturbations (default 1)")
+      .number("threshold", "Z", "correct = ADD below Z * diameter (default 0.10)")
+      .numbers("viewpoint", "X,Y,Z", "a cloud model's normals point towards this model-frame point (default: the camera at --gt, the side a scan was taken from)")
+      .text("ihf-options", "k=v,...", "inference options of ihf and ihf+icp (keys below)")
+      .text("out", "FILE.md", "also write the report (atomically)")
+      .flag("overwrite", "replace an existing --out file")
+      .epilogue("--ihf-options keys, with their defaults: " + hocp::ihfOptionsString(hocp::IhfOptions{}));
+}
 
 using hocp::Error;
-
-struct SceneInput {
-  hocp::DepthImage depth;
-  hocp::Intrinsics K;
-};
-
-SceneInput loadScene(const hocp::cli::Args& args)
-{
-  SceneInput s;
-  if (args.has("--scene") == args.has("--depth"))
-    throw std::invalid_argument("give exactly one of --scene CLOUD.pcd and --depth DEPTH.png");
-  if (args.has("--scene")) {
-    const std::string path = args.required("--scene");
-    // The guarded loader: PCL's own can crash on a file that is not a PCD.
-    const pcl::PointCloud<pcl::PointXYZ> cloud = hocp::loadPcdXyz(path, "scene");
-    if (cloud.height <= 1 || cloud.width <= 1)
-      throw Error("scene '" + path + "' is not organized (" + std::to_string(cloud.width) + " x " +
-                  std::to_string(cloud.height) + "): an image-shaped cloud is needed");
-    s.depth = hocp::DepthImage(int(cloud.width), int(cloud.height), 0.f);
-    std::vector<Eigen::Vector3f> pts(cloud.size());
-    for (std::size_t i = 0; i < cloud.size(); ++i) {
-      const auto& p = cloud[i];
-      pts[i] = Eigen::Vector3f(p.x, p.y, p.z);
-      if (std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z) && p.z > 0)
-        s.depth.data[i] = p.z;
-      else
-        pts[i].setConstant(std::numeric_limits<float>::quiet_NaN());
-    }
-    const double median_z = hocp::medianValidDepth(s.depth);
-    if (median_z == 0)
-      throw Error("scene '" + path + "' has no valid point (every z is NaN or <= 0)");
-    hocp::checkDepthUnits(median_z, "scene '" + path + "' (points must be metres)");
-    if (args.has("--camera"))
-      s.K = hocp::apps::readCameraArg(args.str("--camera"), s.depth.width, s.depth.height, 0.0);
-    else
-      s.K = hocp::fitIntrinsics(pts, s.depth.width, s.depth.height);
-  }
-  else {
-    const std::string path = args.required("--depth");
-    const double scale = args.num("--depth-scale", 1.0);
-    if (!(scale > 0) || !std::isfinite(scale))
-      throw std::invalid_argument("--depth-scale must be a positive number (PNG value * S = millimetres)");
-    s.depth = hocp::bop::readDepthPng(path, scale);
-    const double median_z = hocp::medianValidDepth(s.depth);
-    if (median_z == 0)
-      throw Error("depth image '" + path + "' has no depth (every pixel is 0)");
-    hocp::checkDepthUnits(median_z, "depth image '" + path + "' with --depth-scale " + args.str("--depth-scale", "1") +
-                                        " (PNG value * scale = millimetres)");
-    s.K = hocp::apps::readCameraArg(args.required("--camera"), s.depth.width, s.depth.height, 0.5);
-  }
-  return s;
-}
 
 // The object for the methods: ADD points, diameter, and eval's ObjectModel (surface
 // points with normals; for a cloud, its mesh holds the points as vertices so that the
@@ -118,7 +64,7 @@ struct Object {
   hocp::eval::ObjectModel model;
 };
 
-Object loadObject(const hocp::cli::Args& args, const hocp::Pose& gt)
+Object loadObject(const hocp::cli::CommandLine& args, const hocp::Pose& gt)
 {
   if (args.has("--cloud-model") == args.has("--model"))
     throw std::invalid_argument("give exactly one of --cloud-model CLOUD and --model MESH");
@@ -223,16 +169,11 @@ std::string cellText(const Cell& c)
 int main(int argc, char** argv)
 {
   using namespace hocp;
-  try {
-    const cli::Args args(argc, argv,
-                         {"--scene", "--depth", "--camera", "--depth-scale", "--cloud-model", "--model", "--units",
-                          "--gt", "--forest", "--methods", "--rotations", "--translations", "--trials", "--seed",
-                          "--threshold", "--viewpoint", "--ihf-options", "--out"},
-                         {"--overwrite", "--help", "-h"});
-    if (args.has("--help") || args.has("-h")) {
-      std::printf("%s", kUsage);
+  return cli::run("hocp_recover", [&] {
+    cli::CommandLine args("hocp_recover", "usage: hocp_recover (--scene SCENE.pcd | --depth D.png --camera CAM)\n                    (--cloud-model M.pcd|ply | --model MESH) --gt POSE [options]\nRecovers a known pose from perturbed starts with ICP, PPF and the forest (e.g. on a real scan): how often each method gets back, and how fast.");
+    declareFlags(args);
+    if (!args.parse(argc, argv))
       return 0;
-    }
     // The report's file, checked before the trials (minutes to hours).
     const std::string out = args.str("--out");
     if (!out.empty()) {
@@ -244,11 +185,11 @@ int main(int argc, char** argv)
       if (!dir.empty() && !std::filesystem::is_directory(dir))
         throw std::invalid_argument("--out '" + out + "': no folder '" + dir.string() + "'");
     }
-    const int trials = int(args.num("--trials", 10));
+    const long long trials = args.integer("--trials", 10);
     if (trials < 1 || trials > 100000)
       throw std::invalid_argument("--trials must be 1..100000");
-    const double seed = args.num("--seed", 1);
-    if (!(seed >= 0) || seed != std::floor(seed))
+    const long long seed = args.integer("--seed", 1);
+    if (seed < 0)
       throw std::invalid_argument("--seed must be a non-negative integer");
     const double z = args.num("--threshold", 0.10);
     if (!(z > 0 && z < 10))
@@ -262,8 +203,8 @@ int main(int argc, char** argv)
       if (!(t >= 0 && t <= 10000))
         throw std::invalid_argument("--translations are millimetres in 0..10000");
 
-    const Pose gt = hocp::apps::parsePoseArg("--gt", args.required("--gt"));
-    const SceneInput scene = loadScene(args);
+    const Pose gt = hocp::apps::parsePoseArg("--gt", args.required("--gt"), args.str("--gt-units", "auto"));
+    const hocp::apps::SceneInput scene = hocp::apps::readSceneArgs(args);
     const Object obj = loadObject(args, gt);
     const Box gt_box = projectedBox(obj.points, gt, scene.K, 0.0);
     if (gt_box.empty())
@@ -445,14 +386,6 @@ int main(int argc, char** argv)
       writeStringAtomically(out, text);
       std::fprintf(stderr, "hocp_recover: wrote '%s'\n", out.c_str());
     }
-  }
-  catch (const std::invalid_argument& e) {
-    std::fprintf(stderr, "hocp_recover: %s\n%s", e.what(), kUsage);
-    return 2;
-  }
-  catch (const std::exception& e) {
-    std::fprintf(stderr, "hocp_recover: %s\n", e.what());
-    return 1;
-  }
-  return 0;
+      return 0;
+  });
 }

@@ -1,153 +1,282 @@
-// hocp_register: registers a trained object in one depth image given a coarse 2D box;
-// prints the pose (and each iteration's) and can write an overlay PNG.
+// hocp_register: registers a trained object in one scene given a coarse 2D box; prints
+// the pose (and each iteration's), and can write it as JSON, a pose file and overlays.
 #include "cli.h"
 #include "inputs.h"
 #include "overlay.h"
+#include "scene_input.h"
 
-#include <hocp/eval/bop.h>
+#include <hocp/eval/metrics.h>
 #include <hocp/registration/ihf.h>
+#include <hocp/render/atomic_file.h>
 
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
 namespace {
 
-const char* kUsage =
-    "usage: hocp_register --forest F.ihf --depth D.png --camera CAM --box x,y,w,h [options]\n"
-    "  --camera CAM          BOP camera.json (fx, fy, cx, cy, width, height) or fx,fy,cx,cy\n"
-    "  --box x,y,w,h         coarse 2D box of the object (pixels; w, h >= 1, at least partly in the image)\n"
-    "  --depth-scale S       PNG value * S = millimetres (default 1, as in BOP; depth whose median\n"
-    "                        is beyond 20 m or nearer than 5 cm is refused as the wrong unit)\n"
-    "  --iterations K        refinement iterations (default 5)\n"
-    "  --ihf-options k=v,... other inference options, e.g. stride=6,silhouette_mask=1\n"
-    "  --overlay OUT.png     depth image with the pose outline of every iteration (legend k0, k1, ...)\n"
-    "  --overlay-each PREFIX one overlay per iteration: PREFIX_k0.png, PREFIX_k1.png, ...\n"
-    "  --overwrite           replace existing overlays\n";
+using namespace hocp;
+using nlohmann::json;
+
+void declareFlags(cli::CommandLine& cl)
+{
+  cl.section("the scene");
+  apps::declareSceneFlags(cl);
+  cl.numbers("box", "x,y,w,h", "coarse 2D box of the object (pixels; w, h >= 1, at least partly in the image)")
+      .section("the forest")
+      .text("forest", "F.ihf", "the object's forest (hocp_train)")
+      .integer("iterations", "K", "refinement iterations (default 5)")
+      .text("ihf-options", "k=v,...", "other inference options, e.g. stride=6,silhouette_mask=1 (keys below)")
+      .section("the ground truth (optional)")
+      .text("gt", "POSE", std::string("the true pose, to print the error as hocp_compare does: ") + apps::kPoseArgHelp)
+      .text("gt-units", "m|mm|auto", apps::kPoseUnitsHelp)
+      .flag("symmetric", "the error is ADI instead of ADD (a symmetric object)")
+      .section("output")
+      .text("json", "FILE.json",
+            "the pose, score, every iteration and hypothesis, the timing and (with --gt) the errors, machine-readable")
+      .text("pose", "FILE.txt", "the pose as a 4x4 matrix (metres), the form --gt reads")
+      .text("overlay", "OUT.png",
+            "depth image with the pose outline of every iteration (legend k0, k1, ...; the returned pose is drawn "
+            "thickest, last, and marked \"(output)\")")
+      .text("overlay-each", "PREFIX", "one overlay per iteration: PREFIX_k0.png, PREFIX_k1.png, ...")
+      .flag("overwrite", "replace existing output files")
+      .epilogue("--ihf-options keys, with their defaults: " + ihfOptionsString(IhfOptions{}));
+}
+
+const char* stopName(IhfStop s)
+{
+  switch (s) {
+  case IhfStop::Failed:
+    return "failed";
+  case IhfStop::Iterations:
+    return "iterations";
+  case IhfStop::Converged:
+    return "converged";
+  case IhfStop::Lost:
+    return "lost";
+  }
+  return "?";
+}
+
+json poseJson(const Pose& p)
+{
+  json rows = json::array();
+  for (int r = 0; r < 4; ++r)
+    rows.push_back({p(r, 0), p(r, 1), p(r, 2), p(r, 3)});
+  return rows;
+}
+
+std::string poseText(const Pose& p)
+{
+  char buf[512];
+  std::snprintf(buf, sizeof buf,
+                "%.17g %.17g %.17g %.17g\n%.17g %.17g %.17g %.17g\n%.17g %.17g %.17g %.17g\n0 0 0 1\n", p(0, 0),
+                p(0, 1), p(0, 2), p(0, 3), p(1, 0), p(1, 1), p(1, 2), p(1, 3), p(2, 0), p(2, 1), p(2, 2), p(2, 3));
+  return buf;
+}
+
+Box parseBox(const cli::CommandLine& args)
+{
+  const auto b = args.list("--box", {});
+  if (b.size() != 4)
+    throw std::invalid_argument("--box takes x,y,w,h");
+  for (double v : b)
+    if (v != std::floor(v) || std::abs(v) > 1e6)
+      throw std::invalid_argument("--box takes whole pixels x,y,w,h");
+  const Box box{int(b[0]), int(b[1]), int(b[2]), int(b[3])};
+  if (box.empty())
+    throw std::invalid_argument("--box " + args.str("--box") + " is empty: w and h must be >= 1");
+  return box;
+}
+
+int registerObject(const cli::CommandLine& args)
+{
+  IhfOptions io;
+  setIhfOptions(io, args.str("--ihf-options"));
+  io.iterations = int(args.integer("--iterations", io.iterations));
+  if (io.iterations < 0)
+    throw std::invalid_argument("--iterations must be >= 0");
+  // Every file this run would write, checked before any work.
+  const std::string overlay = args.str("--overlay"), each = args.str("--overlay-each");
+  const std::string json_path = args.str("--json"), pose_path = args.str("--pose");
+  std::vector<std::string> outputs;
+  for (const std::string& o : {overlay, json_path, pose_path})
+    if (!o.empty())
+      outputs.push_back(o);
+  auto eachPath = [&](std::size_t k) { return each + "_k" + std::to_string(k) + ".png"; };
+  if (!each.empty())
+    for (int k = 0; k <= io.iterations; ++k)
+      outputs.push_back(eachPath(std::size_t(k)));
+  for (const auto& o : outputs) {
+    if (std::filesystem::exists(o) && !args.has("--overwrite"))
+      throw std::invalid_argument("'" + o + "' exists (use --overwrite to replace it)");
+    const auto dir = std::filesystem::path(o).parent_path();
+    if (!dir.empty() && !std::filesystem::is_directory(dir))
+      throw std::invalid_argument("'" + o + "': no folder '" + dir.string() + "'");
+  }
+  // The cheap checks first: the box and the ground truth, then the scene, then the forest.
+  const Box box = parseBox(args);
+  std::optional<Pose> gt;
+  if (args.has("--gt"))
+    gt = apps::parsePoseArg("--gt", args.str("--gt"), args.str("--gt-units", "auto"));
+  else if (args.has("--symmetric") || args.has("--gt-units"))
+    throw std::invalid_argument("--symmetric and --gt-units go with --gt");
+  const apps::SceneInput scene = apps::readSceneArgs(args);
+  const Intrinsics& K = scene.K;
+  if (box.clipped(K.width, K.height).empty())
+    throw Error("--box " + args.str("--box") + " lies outside the " + std::to_string(K.width) + "x" +
+                std::to_string(K.height) + (scene.fromCloud() ? " scene '" + args.str("--scene")
+                                                              : " depth image '" + args.str("--depth")) + "'");
+  const auto model = IhfModel::load(args.required("--forest"));
+  const IhfEstimator estimator(model, io);
+  const IhfResult r = scene.fromCloud()
+                          ? estimator.estimate(PointsView::of(scene.points, K.width, K.height), K, box)
+                          : estimator.estimate(scene.depth, K, box);
+  if (!r.ok) {
+    std::fprintf(stderr, "hocp_register: no pose: %s\n", r.error.c_str());
+    return 1;
+  }
+  // The error of a pose against --gt, as hocp_compare and hocp_bench give it.
+  const bool symmetric = args.has("--symmetric");
+  const char* error_name = symmetric ? "ADI" : "ADD";
+  auto error = [&](const Pose& p) {
+    return symmetric ? eval::adiError(model->points(), *gt, p) : eval::addError(model->points(), *gt, p);
+  };
+  const double diameter = model->info.diameter;
+  auto errorText = [&](const Pose& p) {
+    if (!gt)
+      return std::string();
+    const double e = error(p);
+    char buf[96];
+    std::snprintf(buf, sizeof buf, ", %s %.1f mm (%.3f diameters%s)", error_name, e * 1e3, e / diameter,
+                  e <= 0.1 * diameter ? ", correct" : "");
+    return std::string(buf);
+  };
+
+  json out = {{"forest", args.str("--forest")},
+              {"box", {box.x, box.y, box.width, box.height}},
+              {"ihf_options", ihfOptionsString(io)},
+              {"stop", stopName(r.stop)},
+              {"output_iteration", r.output_iteration},
+              {"pose", poseJson(r.pose)},
+              {"score", r.score},
+              {"seconds", r.seconds}};
+  json iterations = json::array(), hypotheses = json::array();
+  for (std::size_t k = 0; k < r.iterations.size(); ++k) {
+    const auto& it = r.iterations[k];
+    const Eigen::Vector3d t = it.pose.translation() * 1e3;
+    std::printf("iteration %zu: t = [%.1f %.1f %.1f] mm, score %.4f, %zu pixels, %zu patches, %.1f ms"
+                " (features %.1f, forest %.1f, modes %.1f)%s\n",
+                k, t.x(), t.y(), t.z(), it.score, it.pixels, it.patches, it.seconds * 1e3, it.seconds_features * 1e3,
+                it.seconds_forest * 1e3, it.seconds_modes * 1e3, errorText(it.pose).c_str());
+    json j = {{"pose", poseJson(it.pose)},
+              {"score", it.score},
+              {"pixels", it.pixels},
+              {"patches", it.patches},
+              {"seconds", it.seconds},
+              {"seconds_features", it.seconds_features},
+              {"seconds_forest", it.seconds_forest},
+              {"seconds_modes", it.seconds_modes},
+              {"seconds_verify", it.seconds_verify},
+              {"seconds_removal", it.seconds_removal}};
+    if (gt)
+      j["error"] = error(it.pose);
+    iterations.push_back(j);
+  }
+  for (std::size_t i = 0; i < r.top.size(); ++i) {
+    const auto& h = r.top[i];
+    const Eigen::Vector3d t = h.pose.translation() * 1e3;
+    const double angle = Eigen::AngleAxisd(h.pose.linear().transpose() * r.pose.linear()).angle();
+    std::printf("hypothesis %zu: t = [%.1f %.1f %.1f] mm, %.1f deg from the output, votes %.4f, fit %.3f%s\n", i,
+                t.x(), t.y(), t.z(), angle * 180 / M_PI, h.votes, h.fit, errorText(h.pose).c_str());
+  }
+  for (const auto& h : r.pool) {
+    json j = {{"pose", poseJson(h.pose)}, {"score", h.score}, {"votes", h.votes}, {"fit", h.fit}};
+    if (gt)
+      j["error"] = error(h.pose);
+    hypotheses.push_back(j);
+  }
+  out["iterations"] = iterations;
+  out["hypotheses"] = hypotheses; // the output iteration's top first, then the others' (IhfResult::pool)
+  if (gt) {
+    out["ground_truth"] = poseJson(*gt);
+    out["error_metric"] = error_name;
+    out["error"] = error(r.pose);
+    out["diameter"] = diameter;
+    out["correct"] = error(r.pose) <= 0.1 * diameter;
+  }
+  const Eigen::Matrix3d R = r.pose.linear();
+  const Eigen::Vector3d t = r.pose.translation() * 1e3;
+  std::printf("output: iteration %zu (%s)\n", r.output_iteration,
+              io.output_best ? "the best-scoring iteration" : "the last iteration");
+  std::printf("pose (model to camera, BOP convention):\nR = %.6f %.6f %.6f %.6f %.6f %.6f %.6f %.6f %.6f\n"
+              "t = %.3f %.3f %.3f (mm)\nscore %.4f, %.1f ms%s\n",
+              R(0, 0), R(0, 1), R(0, 2), R(1, 0), R(1, 1), R(1, 2), R(2, 0), R(2, 1), R(2, 2), t.x(), t.y(), t.z(),
+              r.score, r.seconds * 1e3, errorText(r.pose).c_str());
+  if (!json_path.empty()) {
+    writeStringAtomically(json_path, out.dump(2) + "\n");
+    std::printf("json: %s\n", json_path.c_str());
+  }
+  if (!pose_path.empty()) {
+    writeStringAtomically(pose_path, poseText(r.pose));
+    std::printf("pose: %s\n", pose_path.c_str());
+  }
+  if (!overlay.empty() || !each.empty()) {
+    const auto silhouette = apps::rendererSilhouette(model->renderer(K)); // mesh or point cloud
+    apps::Overlay o;
+    o.box = box.clipped(K.width, K.height);
+    o.ground_truth = gt;
+    const std::size_t n = r.iterations.size();
+    for (std::size_t k = 0; k < n; ++k) {
+      const bool output = k == r.output_iteration; // the pose printed above
+      o.poses.push_back({r.iterations[k].pose, "k" + std::to_string(k) + (output ? " (output)" : ""),
+                         apps::overlayColour(k), output ? 3 : 1});
+    }
+    // The output drawn last, so that no other outline hides it.
+    std::rotate(o.poses.begin() + long(r.output_iteration), o.poses.begin() + long(r.output_iteration) + 1,
+                o.poses.end());
+    if (!overlay.empty()) {
+      char title[128];
+      std::snprintf(title, sizeof title, "hocp_register: %zu iterations, output k%zu, score %.4f", n,
+                    r.output_iteration, r.score);
+      o.title = title;
+      apps::writeOverlayPng(overlay, scene.depth, K, silhouette, o);
+      std::printf("overlay: %s\n", overlay.c_str());
+    }
+    for (std::size_t k = 0; k < n && !each.empty(); ++k) {
+      apps::Overlay one;
+      one.box = o.box;
+      one.ground_truth = gt;
+      one.poses = {{r.iterations[k].pose, "k" + std::to_string(k), apps::overlayColour(k), 2}};
+      char title[128];
+      std::snprintf(title, sizeof title, "iteration k = %zu%s: score %.4f, %zu pixels kept", k,
+                    k == r.output_iteration ? " (output)" : "", r.iterations[k].score, r.iterations[k].pixels);
+      one.title = title;
+      apps::writeOverlayPng(eachPath(k), scene.depth, K, silhouette, one);
+      std::printf("overlay: %s\n", eachPath(k).c_str());
+    }
+  }
+  return 0;
+}
 
 } // namespace
 
 int main(int argc, char** argv)
 {
-  using namespace hocp;
-  try {
-    const cli::Args args(argc, argv,
-                         {"--forest", "--depth", "--camera", "--box", "--depth-scale", "--iterations", "--overlay",
-                          "--overlay-each", "--ihf-options"},
-                         {"--overwrite", "--help", "-h"});
-    if (args.has("--help") || args.has("-h")) {
-      std::printf("%s", kUsage);
-      return 0;
-    }
-    IhfOptions io;
-    setIhfOptions(io, args.str("--ihf-options"));
-    io.iterations = int(args.num("--iterations", io.iterations));
-    if (io.iterations < 0)
-      throw std::invalid_argument("--iterations must be >= 0");
-    // Every overlay this run would write, checked before any work.
-    const std::string overlay = args.str("--overlay"), each = args.str("--overlay-each");
-    std::vector<std::string> outputs;
-    if (!overlay.empty())
-      outputs.push_back(overlay);
-    auto eachPath = [&](std::size_t k) { return each + "_k" + std::to_string(k) + ".png"; };
-    if (!each.empty())
-      for (int k = 0; k <= io.iterations; ++k)
-        outputs.push_back(eachPath(std::size_t(k)));
-    for (const auto& o : outputs)
-      if (std::filesystem::exists(o) && !args.has("--overwrite"))
-        throw std::invalid_argument("'" + o + "' exists (use --overwrite to replace it)");
-    // The cheap checks first: the box, then the depth and camera, then the forest.
-    const auto b = args.list("--box", {});
-    if (b.size() != 4)
-      throw std::invalid_argument("--box takes x,y,w,h");
-    for (double v : b)
-      if (v != std::floor(v) || std::abs(v) > 1e6)
-        throw std::invalid_argument("--box takes whole pixels x,y,w,h");
-    const Box box{int(b[0]), int(b[1]), int(b[2]), int(b[3])};
-    const std::string given = args.str("--box");
-    if (box.empty())
-      throw std::invalid_argument("--box " + given + " is empty: w and h must be >= 1");
-    const double depth_scale = args.num("--depth-scale", 1.0);
-    if (!(depth_scale > 0) || !std::isfinite(depth_scale))
-      throw std::invalid_argument("--depth-scale must be a positive number (PNG value * S = millimetres)");
-    const std::string depth_path = args.required("--depth");
-    const DepthImage depth = bop::readDepthPng(depth_path, depth_scale);
-    const double median_z = medianValidDepth(depth);
-    if (median_z == 0)
-      throw Error("depth image '" + depth_path + "' has no depth (every pixel is 0)");
-    checkDepthUnits(median_z, "depth image '" + depth_path + "' with --depth-scale " + args.str("--depth-scale", "1") +
-                                  " (PNG value * scale = millimetres)");
-    const Intrinsics K = apps::readCameraArg(args.required("--camera"), depth.width, depth.height);
-    if (box.clipped(depth.width, depth.height).empty())
-      throw Error("--box " + given + " lies outside the " + std::to_string(depth.width) + "x" +
-                  std::to_string(depth.height) + " depth image '" + depth_path + "'");
-    const auto model = IhfModel::load(args.required("--forest"));
-    const IhfResult r = IhfEstimator(model, io).estimate(depth, K, box);
-    if (!r.ok) {
-      std::fprintf(stderr, "hocp_register: no pose: %s\n", r.error.c_str());
-      return 1;
-    }
-    for (std::size_t k = 0; k < r.iterations.size(); ++k) {
-      const auto& it = r.iterations[k];
-      const Eigen::Vector3d t = it.pose.translation() * 1e3;
-      std::printf("iteration %zu: t = [%.1f %.1f %.1f] mm, score %.4f, %zu pixels, %zu patches, %.1f ms"
-                  " (features %.1f, forest %.1f, modes %.1f)\n",
-                  k, t.x(), t.y(), t.z(), it.score, it.pixels, it.patches, it.seconds * 1e3,
-                  it.seconds_features * 1e3, it.seconds_forest * 1e3, it.seconds_modes * 1e3);
-    }
-    for (std::size_t i = 0; i < r.top.size(); ++i) {
-      const auto& h = r.top[i];
-      const Eigen::Vector3d t = h.pose.translation() * 1e3;
-      const double angle = Eigen::AngleAxisd(h.pose.linear().transpose() * r.pose.linear()).angle();
-      std::printf("hypothesis %zu: t = [%.1f %.1f %.1f] mm, %.1f deg from the output, votes %.4f, fit %.3f\n", i,
-                  t.x(), t.y(), t.z(), angle * 180 / M_PI, h.votes, h.fit);
-    }
-    const Eigen::Matrix3d R = r.pose.linear();
-    const Eigen::Vector3d t = r.pose.translation() * 1e3;
-    std::printf("pose (model to camera, BOP convention):\nR = %.6f %.6f %.6f %.6f %.6f %.6f %.6f %.6f %.6f\n"
-                "t = %.3f %.3f %.3f (mm)\nscore %.4f, %.1f ms\n",
-                R(0, 0), R(0, 1), R(0, 2), R(1, 0), R(1, 1), R(1, 2), R(2, 0), R(2, 1), R(2, 2), t.x(), t.y(),
-                t.z(), r.score, r.seconds * 1e3);
-    if (!overlay.empty() || !each.empty()) {
-      const auto silhouette = apps::rendererSilhouette(model->renderer(K)); // mesh or point cloud
-      apps::Overlay o;
-      o.box = box.clipped(depth.width, depth.height);
-      const std::size_t n = r.iterations.size();
-      for (std::size_t k = 0; k < n; ++k) {
-        const bool last = k + 1 == n;
-        o.poses.push_back({r.iterations[k].pose, "k" + std::to_string(k) + (last ? " (output)" : ""),
-                           apps::overlayColour(k), last ? 2 : 1});
-      }
-      if (!overlay.empty()) {
-        char title[128];
-        std::snprintf(title, sizeof title, "hocp_register: %zu iterations, output score %.4f", n, r.score);
-        o.title = title;
-        apps::writeOverlayPng(overlay, depth, K, silhouette, o);
-        std::printf("overlay: %s\n", overlay.c_str());
-      }
-      for (std::size_t k = 0; k < n && !each.empty(); ++k) {
-        apps::Overlay one;
-        one.box = o.box;
-        one.poses = {o.poses[k]};
-        one.poses[0].thickness = 2;
-        char title[128];
-        std::snprintf(title, sizeof title, "iteration k = %zu: score %.4f, %zu pixels kept", k,
-                      r.iterations[k].score, r.iterations[k].pixels);
-        one.title = title;
-        apps::writeOverlayPng(eachPath(k), depth, K, silhouette, one);
-        std::printf("overlay: %s\n", eachPath(k).c_str());
-      }
-    }
-  }
-  catch (const std::invalid_argument& e) {
-    std::fprintf(stderr, "hocp_register: %s\n%s", e.what(), kUsage);
-    return 2;
-  }
-  catch (const std::exception& e) {
-    std::fprintf(stderr, "hocp_register: %s\n", e.what());
-    return 1;
-  }
-  return 0;
+  return cli::run("hocp_register", [&] {
+    cli::CommandLine args("hocp_register",
+                          "usage: hocp_register --forest F.ihf (--depth D.png --camera CAM | --scene S.pcd) "
+                          "--box x,y,w,h [options]\n"
+                          "Registers a trained object in one scene given a coarse 2D box: prints the pose, each "
+                          "iteration's and the hypotheses (with --gt, their errors), and can write them as JSON and "
+                          "draw overlays.");
+    declareFlags(args);
+    return args.parse(argc, argv) ? registerObject(args) : 0;
+  });
 }

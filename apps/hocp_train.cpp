@@ -8,63 +8,117 @@
 
 #include <cmath>
 #include <cstdio>
-#include <sstream>
 #include <filesystem>
 
 #include <unistd.h>
 
 namespace {
 
-const char* kUsage =
-    "usage: hocp_train --model MESH --out FOREST.ihf [options]\n"
-    "       hocp_train --cloud-model CLOUD.pcd|ply --out FOREST.ihf [options]\n"
-    "  --cloud-model FILE    train from a point cloud (a scan) instead of a mesh\n"
-    "                        (doc/cloud_models.md)\n"
-    "  --units mm|m|auto     lengths in the model file (default auto: > 10 units across = mm)\n"
-    "  --view-cone X,Y,Z,DEG only views within DEG degrees of the direction X,Y,Z (model\n"
-    "                        frame, from the object to the camera), e.g. the side a partial\n"
-    "                        scan was taken from; widen --elevation if it excludes them\n"
-    "  --level L             view-sphere subdivisions 0..3 (default 2: 162 directions)\n"
-    "  --elevation MIN,MAX   degrees above the model's x-y plane (default -10,90)\n"
-    "  --rolls A,B,...       in-plane rotations, degrees (default -45,-30,...,45)\n"
-    "  --radii R,...         camera distances in metres (default 0.75)\n"
-    "  --scales S,...        scale-space factors s_i (default 1,1.19,1.41,1.68,2)\n"
-    "  --patches N           patches per view and scale (default 100)\n"
-    "  --N N --g G --d D     IBS resolution, patch size, HoCP size (default 100, 0.3333, 256)\n"
-    "  --window paper|fixed  patch window (default fixed: w = g N)\n"
-    "  --max-abs-weight T    leave out control points with |w| > T (cells; fits IBS weights)\n"
-    "  --solver fast|exact   weight solver when weights are needed (default fast: multilevel)\n"
-    "  --trees T --depth D --min-leaf M --templates K --thresholds T\n"
-    "                        forest (default 3, 25, 15, 20, 15)\n"
-    "  --occlusion F         also train on a cluttered copy of every view: on a table, beside\n"
-    "                        solids, an occluder hiding up to F (0..0.95) of the silhouette,\n"
-    "                        Kinect noise, cropped by a coarse box (default 0: the object alone)\n"
-    "  --background-patches N  patches on clutter per cluttered view and scale, labelled\n"
-    "                        background: the forest learns a foreground probability (default 0)\n"
-    "  --clutter-scales S,...  scales the cluttered copies are normalised at (default 1)\n"
-    "  --occluder-meshes A,B,...  other objects (same --units) that occlude half of the\n"
-    "                        cluttered copies instead of the box\n"
-    "  --class-split P       chance a node with both classes splits by class (default 0.5)\n"
-    "  --seed S --threads T  (same seed = same forest for any thread count)\n"
-    "  --overwrite           replace an existing output file (the output's folder must exist and\n"
-    "                        be writable; this is checked before training)\n";
+void declareFlags(hocp::cli::CommandLine& cl)
+{
+  cl.section("input and output")
+      .text("model", "MESH", "the object's mesh (.ply, .obj, .stl)")
+      .text("cloud-model", "CLOUD", "train from a point cloud (a scan, .pcd or .ply) instead of a mesh "
+                                    "(doc/cloud_models.md)")
+      .text("units", "mm|m|auto", "lengths in the model file (default auto: > 10 units across = mm)")
+      .text("out", "FOREST.ihf", "the forest file written")
+      .flag("overwrite", "replace an existing output file (the output's folder must exist and be "
+                         "writable; this is checked before training)")
+      .text("preset", "quick|default|paper",
+            "the configuration the other flags start from (default: default). "
+            "quick: trains in well under a minute (N 48, d 128, 3 scales, rolls -30..30, one distance, "
+            "the first of --radii or 0.75 m; the demo's and the tests' forest); default: the library's "
+            "defaults (g 1/3, fixed window, 679 views); paper: the defaults with the paper's g 1/2 and "
+            "window")
+      .section("views")
+      .integer("level", "L", "view-sphere subdivisions 0..3 (default 2: 162 directions)")
+      .numbers("elevation", "MIN,MAX", "degrees above the model's x-y plane (default -10,90)")
+      .numbers("rolls", "A,B,...", "in-plane rotations, degrees (default -45,-30,...,45)")
+      .numbers("radii", "R,...", "camera distances in metres (default 0.75)")
+      .numbers("view-cone", "X,Y,Z,DEG",
+               "only views within DEG degrees of the direction X,Y,Z (model frame, from the object to "
+               "the camera), e.g. the side a partial scan was taken from; widen --elevation if it "
+               "excludes them")
+      .section("descriptor")
+      .numbers("scales", "S,...", "scale-space factors s_i (default 1,1.19,1.41,1.68,2)")
+      .integer("patches", "N", "patches per view and scale (default 100)")
+      .integer("N", "N", "IBS resolution (default 100)")
+      .number("g", "G", "patch size (default 0.3333)")
+      .integer("d", "D", "HoCP size (default 256)")
+      .text("window", "paper|fixed", "patch window (default fixed: w = g N)")
+      .number("max-abs-weight", "T", "leave out control points with |w| > T (cells; fits IBS weights)")
+      .text("solver", "fast|exact", "weight solver when weights are needed (default fast: multilevel)")
+      .section("forest")
+      .integer("trees", "T", "trees (default 3)")
+      .integer("tree-depth", "D", "maximum tree depth (default 25)")
+      .renamed("depth", "--depth is a depth image in every tool; the tree depth is --tree-depth")
+      .integer("min-leaf", "M", "a node with at most M samples is a leaf (default 15)")
+      .integer("templates", "K", "template patches tried per split (default 20)")
+      .integer("thresholds", "T", "thresholds tried per template (default 15)")
+      .number("class-split", "P", "chance a node with both classes splits by class (default 0.5)")
+      .integer("seed", "S", "patch sampling and forest seed (same seed = same forest for any thread count)")
+      .integer("threads", "T", "training threads (default 0: every core)")
+      .section("clutter (issue 15)")
+      .number("occlusion", "F",
+              "also train on a cluttered copy of every view: on a table, beside solids, an occluder "
+              "hiding up to F (0..0.95) of the silhouette, Kinect noise, cropped by a coarse box "
+              "(default 0: the object alone)")
+      .integer("background-patches", "N", "patches on clutter per cluttered view and scale, labelled "
+                                           "background: the forest learns a foreground probability (default 0)")
+      .numbers("clutter-scales", "S,...", "scales the cluttered copies are normalised at (default 1)")
+      .text("occluder-meshes", "A,B,...",
+            "other objects (same --units) that occlude half of the cluttered copies instead of the box");
+}
 
-} // namespace
+hocp::IhfTrainingOptions presetOptions(const hocp::cli::CommandLine& args)
+{
+  const std::string preset = args.str("preset", "default");
+  if (preset == "default")
+    return {};
+  if (preset == "paper")
+    return hocp::IhfTrainingOptions::paper();
+  if (preset == "quick")
+    return hocp::IhfTrainingOptions::quick(args.list("radii", {0.75}).front());
+  throw hocp::cli::UsageError("--preset must be quick, default or paper, not '" + preset + "'");
+}
 
-int main(int argc, char** argv)
+/** Progress lines with the share done and an ETA, at most one per 5% of a stage. */
+class ProgressPrinter {
+public:
+  void operator()(const std::string& stage, std::size_t done, std::size_t total, const std::string& detail)
+  {
+    if (stage != stage_) {
+      stage_ = stage;
+      stage_start_ = hocp::StageClock::now();
+      last_step_ = -1;
+    }
+    const int step = int(20 * done / std::max<std::size_t>(1, total));
+    if (step == last_step_ && done != total)
+      return;
+    last_step_ = step;
+    const double t = hocp::secondsSince(stage_start_);
+    const double eta = done ? t / double(done) * double(total - done) : 0;
+    std::printf("[%6.1f s] %s %zu/%zu (%.0f%%), %s (ETA %.0f s)\n", hocp::secondsSince(start_), stage.c_str(), done,
+                total, 100.0 * double(done) / double(std::max<std::size_t>(1, total)), detail.c_str(), eta);
+    std::fflush(stdout);
+  }
+
+private:
+  std::string stage_;
+  hocp::StageClock::time_point start_ = hocp::StageClock::now(), stage_start_ = start_;
+  int last_step_ = -1;
+};
+
+int train(int argc, char** argv)
 {
   using namespace hocp;
-  try {
-    const cli::Args args(argc, argv,
-                         {"--model", "--out", "--units", "--level", "--elevation", "--rolls", "--radii",
-                          "--scales", "--patches", "--N", "--g", "--d", "--window", "--max-abs-weight", "--solver", "--trees", "--depth",
-                          "--min-leaf", "--templates", "--thresholds", "--seed", "--threads", "--cloud-model",
-                          "--view-cone", "--occlusion", "--background-patches", "--class-split", "--clutter-scales", "--occluder-meshes"},
-                         {"--overwrite", "--help", "-h"});
-    if (args.has("--help") || args.has("-h")) {
-      std::printf("%s", kUsage);
-      return 0;
-    }
+  cli::CommandLine args("hocp_train", "usage: hocp_train --model MESH --out FOREST.ihf [options]\n"
+                                      "       hocp_train --cloud-model CLOUD.pcd|ply --out FOREST.ihf [options]\n"
+                                      "Trains an iterative Hough forest for one object from rendered views of it.");
+  declareFlags(args);
+  if (!args.parse(argc, argv))
+    return 0;
+  {
     if (args.has("--model") == args.has("--cloud-model"))
       throw std::invalid_argument("give exactly one of --model MESH and --cloud-model CLOUD");
     const bool from_cloud = args.has("--cloud-model");
@@ -92,8 +146,8 @@ int main(int argc, char** argv)
       mesh = loadMesh(model_path, unit);
     apps::checkModelUnitsArg(from_cloud ? cloud.diameter() : mesh.diameter(), "model '" + model_path + "'");
 
-    IhfTrainingOptions o;
-    o.views.level = int(args.num("--level", o.views.level));
+    IhfTrainingOptions o = presetOptions(args);
+    o.views.level = int(args.integer("--level", o.views.level));
     const auto elev = args.list("--elevation", {o.views.min_elevation_deg, o.views.max_elevation_deg});
     if (elev.size() != 2)
       throw std::invalid_argument("--elevation takes MIN,MAX");
@@ -102,10 +156,10 @@ int main(int argc, char** argv)
     o.views.rolls_deg = args.list("--rolls", o.views.rolls_deg);
     o.views.radii = args.list("--radii", o.views.radii);
     o.scales = args.list("--scales", o.scales);
-    o.patches_per_view = int(args.num("--patches", o.patches_per_view));
-    o.N = int(args.num("--N", o.N));
+    o.patches_per_view = int(args.integer("--patches", o.patches_per_view));
+    o.N = int(args.integer("--N", o.N));
     o.hocp.g = args.num("--g", o.hocp.g);
-    o.hocp.d = int(args.num("--d", o.hocp.d));
+    o.hocp.d = int(args.integer("--d", o.hocp.d));
     if (args.has("--window")) { // otherwise the library's default
       const std::string window = args.str("--window", "");
       if (window != "paper" && window != "fixed")
@@ -114,30 +168,32 @@ int main(int argc, char** argv)
     }
     if (args.has("--max-abs-weight"))
       o.hocp.max_abs_weight = float(args.num("--max-abs-weight", 0));
-    const std::string solver = args.str("--solver", "fast");
-    if (solver != "fast" && solver != "exact")
-      throw std::invalid_argument("--solver must be fast or exact");
-    o.hocp.solver = solver == "exact" ? WeightSolver::LeastSquares : WeightSolver::Multilevel;
-    o.forest.trees = int(args.num("--trees", o.forest.trees));
-    o.forest.max_depth = int(args.num("--depth", o.forest.max_depth));
-    o.forest.min_leaf = int(args.num("--min-leaf", o.forest.min_leaf));
-    o.forest.templates = int(args.num("--templates", o.forest.templates));
-    o.forest.thresholds = int(args.num("--thresholds", o.forest.thresholds));
-    o.seed = std::uint64_t(args.num("--seed", double(o.seed)));
+    if (args.has("--solver")) {
+      const std::string solver = args.str("--solver");
+      if (solver != "fast" && solver != "exact")
+        throw std::invalid_argument("--solver must be fast or exact");
+      o.hocp.solver = solver == "exact" ? WeightSolver::LeastSquares : WeightSolver::Multilevel;
+    }
+    o.forest.trees = int(args.integer("--trees", o.forest.trees));
+    o.forest.max_depth = int(args.integer("--tree-depth", o.forest.max_depth));
+    o.forest.min_leaf = int(args.integer("--min-leaf", o.forest.min_leaf));
+    o.forest.templates = int(args.integer("--templates", o.forest.templates));
+    o.forest.thresholds = int(args.integer("--thresholds", o.forest.thresholds));
+    if (args.integer("--seed", 0) < 0 || args.integer("--threads", 0) < 0)
+      throw std::invalid_argument("--seed and --threads must be >= 0");
+    o.seed = std::uint64_t(args.integer("--seed", (long long)(o.seed)));
     o.occlusion = args.num("--occlusion", o.occlusion);
-    o.background_patches = int(args.num("--background-patches", o.background_patches));
+    o.background_patches = int(args.integer("--background-patches", o.background_patches));
     o.forest.class_split_probability = args.num("--class-split", o.forest.class_split_probability);
     o.clutter_scales = args.list("--clutter-scales", o.clutter_scales);
     if (args.has("--occluder-meshes")) {
-      std::stringstream names(args.str("--occluder-meshes", ""));
-      for (std::string path; std::getline(names, path, ',');)
-        if (!path.empty()) {
-          o.occluder_meshes.push_back(loadMesh(path, unit));
-          o.occluder_meshes.back().name = std::filesystem::path(path).stem().string();
-        }
+      for (const std::string& path : cli::splitList(args.str("--occluder-meshes"))) {
+        o.occluder_meshes.push_back(loadMesh(path, unit));
+        o.occluder_meshes.back().name = std::filesystem::path(path).stem().string();
+      }
     }
     o.forest.seed = o.seed;
-    o.forest.threads = int(args.num("--threads", 0));
+    o.forest.threads = int(args.integer("--threads", 0));
     for (double r : o.views.radii)
       if (r > 20)
         throw std::invalid_argument("--radii are metres: " + std::to_string(r) + " m is not a plausible distance");
@@ -158,27 +214,8 @@ int main(int argc, char** argv)
       std::printf("hocp_train: '%s', %zu triangles, diameter %.1f mm\n", model_path.c_str(), mesh.triangles.size(),
                   mesh.diameter() * 1e3);
     const auto t0 = StageClock::now();
-    std::size_t last_pct = 1000, last_nodes = 0;
     IhfTrainingStats stats;
-    const IhfProgress report = [&](const std::string& stage, std::size_t done, std::size_t total,
-                                   const std::string& detail) {
-      const double t = secondsSince(t0);
-      if (stage == "views") {
-        const std::size_t pct = 100 * done / std::max<std::size_t>(1, total);
-        if (pct / 5 == last_pct / 5 && done != total)
-          return;
-        last_pct = pct;
-        const double eta = done ? t / done * (total - done) : 0;
-        std::printf("[%6.1f s] views %zu/%zu, %s (ETA %.0f s)\n", t, done, total, detail.c_str(), eta);
-      }
-      else {
-        if (done < last_nodes + 2000)
-          return;
-        last_nodes = done;
-        std::printf("[%6.1f s] trees: %zu nodes; %s\n", t, done, detail.c_str());
-      }
-      std::fflush(stdout);
-    };
+    const IhfProgress report = ProgressPrinter();
     const auto model = from_cloud ? trainIhf(cloud, o, report, &stats) : trainIhf(mesh, o, report, &stats);
     model->save(out);
     const double total = secondsSince(t0);
@@ -198,13 +235,12 @@ int main(int argc, char** argv)
                   "%zu background patches\n",
                   stats.cluttered_views, 100 * stats.mean_hidden, stats.background_patches);
   }
-  catch (const std::invalid_argument& e) {
-    std::fprintf(stderr, "hocp_train: %s\n%s", e.what(), kUsage);
-    return 2;
-  }
-  catch (const std::exception& e) {
-    std::fprintf(stderr, "hocp_train: %s\n", e.what());
-    return 1;
-  }
   return 0;
+}
+
+} // namespace
+
+int main(int argc, char** argv)
+{
+  return hocp::cli::run("hocp_train", [&] { return train(argc, argv); });
 }

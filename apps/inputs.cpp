@@ -48,7 +48,7 @@ Intrinsics readCameraArg(const std::string& spec, int width, int height, double 
     std::vector<double> v;
     std::stringstream ss(spec);
     for (std::string item; std::getline(ss, item, ',');)
-      v.push_back(cli::Args::parseNumber("--camera", item));
+      v.push_back(cli::parseNumber("--camera", item));
     if (v.size() != 4)
       throw std::invalid_argument("--camera: '" + spec + "' is neither a file nor fx,fy,cx,cy");
     K.fx = v[0];
@@ -65,8 +65,10 @@ Intrinsics readCameraArg(const std::string& spec, int width, int height, double 
   return K;
 }
 
-Pose parsePoseArg(const std::string& key, const std::string& spec)
+Pose parsePoseArg(const std::string& key, const std::string& spec, const std::string& units)
 {
+  if (units != "m" && units != "mm" && units != "auto")
+    throw std::invalid_argument(key + "-units must be mm, m or auto, not '" + units + "'");
   const bool file = std::filesystem::is_regular_file(spec);
   const std::string what = file ? key + " file '" + spec + "'" : key;
   std::string text = spec;
@@ -82,7 +84,7 @@ Pose parsePoseArg(const std::string& key, const std::string& spec)
   std::vector<double> v;
   std::stringstream ss(text);
   for (std::string item; ss >> item;)
-    v.push_back(cli::Args::parseNumber(what, item));
+    v.push_back(cli::parseNumber(what, item));
 
   Eigen::Matrix3d R;
   Eigen::Vector3d t;
@@ -103,9 +105,14 @@ Pose parsePoseArg(const std::string& key, const std::string& spec)
     throw std::invalid_argument(what + ": not a finite number");
   if ((R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > 1e-3 || R.determinant() < 0)
     throw std::invalid_argument(what + ": R is not a rotation matrix (row-major, orthonormal, det +1)");
-  if (t.norm() > 20)
-    throw std::invalid_argument(what + ": t is " + std::to_string(t.norm()) +
-                                " from the camera; give it in metres, not millimetres");
+  if (units == "m" && t.norm() > 20)
+    throw std::invalid_argument(what + ": t is " + std::to_string(t.norm()) + " m from the camera with " + key +
+                                "-units m: it is probably millimetres (give " + key + "-units mm or auto)");
+  if (units == "mm" && t.norm() < 50)
+    throw std::invalid_argument(what + ": t is " + std::to_string(t.norm()) + " mm from the camera with " + key +
+                                "-units mm: it is probably metres (give " + key + "-units m or auto)");
+  if (units == "mm" || (units == "auto" && t.norm() > 20))
+    t *= 1e-3;
   Pose pose = Pose::Identity();
   pose.linear() = Eigen::Quaterniond(R).normalized().toRotationMatrix();
   pose.translation() = t;

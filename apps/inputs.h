@@ -15,12 +15,19 @@ namespace hocp::apps {
  *  \throws hocp::Error, std::invalid_argument naming the spec and what is wrong. */
 Intrinsics readCameraArg(const std::string& spec, int width, int height, double pixel_center = 0.5);
 
-/** \brief A model-to-camera pose from 12 numbers "R00,R01,...,R22,tx,ty,tz" (R row-major)
- *  or 16 numbers of a 4x4 matrix (last row 0 0 0 1), given inline or in a text file
- *  (separated by commas, semicolons, brackets or blanks); t in metres. R must be a rotation
- *  to 1e-3 (it is re-orthonormalised); |t| over 20 m is refused as millimetres.
+/** \brief The `--gt` of every tool: a model-to-camera pose from 12 numbers
+ *  "R00,R01,...,R22,tx,ty,tz" (R row-major) or 16 numbers of a 4x4 matrix (last row
+ *  0 0 0 1), given inline or in a text file (separated by commas, semicolons, brackets or
+ *  blanks). R must be a rotation to 1e-3 (it is re-orthonormalised).
+ *  \param units of t, as `--gt-units`: "m", "mm", or "auto" (|t| over 20 is millimetres);
+ *  with "m", |t| over 20 m is refused as millimetres, with "mm" under 20 mm as metres.
  *  \throws std::invalid_argument naming `key` (and the file) and what is wrong. */
-Pose parsePoseArg(const std::string& key, const std::string& spec);
+Pose parsePoseArg(const std::string& key, const std::string& spec, const std::string& units = "auto");
+
+/** \brief The help text of `--gt` and `--gt-units`, the same in every tool. */
+inline const char* kPoseArgHelp = "model-to-camera pose: 12 numbers R00,R01,...,R22,tx,ty,tz (R row-major) or a 4x4 "
+                                  "matrix (16), inline or in a text file";
+inline const char* kPoseUnitsHelp = "units of the pose's t: m, mm or auto (default: over 20 is mm)";
 
 /** \brief The length unit of `--units`: "mm", "m" or "auto" (guessed from the model's size).
  *  \throws std::invalid_argument for anything else. */

@@ -7,7 +7,7 @@ set -euo pipefail
 # recomputes the benchmark's figures from its records (test_eval); slurm-wlm and munge run
 # the one-node Slurm check of scripts/slurm/ (scripts/test.sh).
 PKGS=(cmake ninja-build g++ pkg-config git
-      libpcl-dev libeigen3-dev libflann-dev libboost-dev libvtk9-dev
+      libpcl-dev libeigen3-dev libflann-dev libboost-dev libboost-program-options-dev libvtk9-dev
       libopencv-dev libopencv-contrib-dev nlohmann-json3-dev
       libgtest-dev libgmock-dev libbenchmark-dev
       xvfb xauth libgl1-mesa-dri doxygen python3 slurm-wlm munge)

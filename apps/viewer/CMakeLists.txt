@@ -9,13 +9,14 @@ if(NOT PCL_VISUALIZATION_FOUND OR NOT TARGET pcl_visualization OR NOT X11_FOUND)
 else()
   add_executable(hocp_view hocp_view.cpp)
   target_include_directories(hocp_view PRIVATE ${PCL_INCLUDE_DIRS})
-  target_link_libraries(hocp_view PRIVATE HoCP::registration HoCP::eval hocp_app_inputs pcl_visualization pcl_io pcl_common
+  target_link_libraries(hocp_view PRIVATE hocp_app_cli hocp_app_scene HoCP::registration HoCP::eval hocp_app_inputs pcl_visualization pcl_io pcl_common
                         ${VTK_LIBRARIES} X11::X11 nlohmann_json::nlohmann_json opencv_core opencv_imgcodecs
                         hocp_build_flags)
   # VTK 9 registers its OpenGL and font back ends through module auto-initialisation.
   if(COMMAND vtk_module_autoinit)
     vtk_module_autoinit(TARGETS hocp_view MODULES ${VTK_LIBRARIES})
   endif()
+  install(TARGETS hocp_view RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 endif()
 
 if(HOCP_BUILD_TESTS)

@@ -1,6 +1,7 @@
 // hocp_view: shows a registration the way one debugs it, in a PCLVisualizer seen from the
 // depth sensor: the scene, the model at the hypothesis of every iteration, the ground
 // truth, and the clutter the iterations removed. --screenshot renders off-screen to a PNG.
+#include "../scene_input.h"
 #include "view_inputs.h"
 
 #include <hocp/eval/bop.h>
@@ -43,27 +44,25 @@ namespace {
 
 using namespace hocp;
 
-const char* kUsage =
-    "usage: hocp_view --forest F.ihf (--depth D.png --camera CAM | --scene S.pcd) --box x,y,w,h [options]\n"
-    "       hocp_view --demo [--seed N] [options]\n"
-    "  Registers the object as hocp_register does and shows it from the depth sensor: the\n"
-    "  scene (grey, brighter is nearer), the clutter the iterations removed from the box\n"
-    "  (magenta), the model at every iteration's pose (dim to bright orange), the output\n"
-    "  pose (green, larger points) and the ground truth (blue).\n"
-    "  --camera CAM          BOP camera.json or fx,fy,cx,cy (with --scene: fitted to the\n"
-    "                        cloud's points if not given)\n"
-    "  --depth-scale S       PNG value * S = millimetres (default 1, as in BOP)\n"
-    "  --scene S.pcd         organized cloud in metres (e.g. a Kinect capture)\n"
-    "  --iterations K        refinement iterations (default 5)\n"
-    "  --ihf-options k=v,... other inference options, e.g. stride=6,silhouette_mask=1\n"
-    "  --gt POSE             ground truth: R00,...,R22,tx,ty,tz (R row-major, t in metres)\n"
-    "                        or a text file with a 4x4 matrix\n"
-    "  --demo                generated object and scene (--seed, default 2) and a quick\n"
-    "                        forest trained on the spot (about a minute); shows the truth\n"
-    "  --screenshot OUT.png  render off-screen into OUT.png and exit (no window; needs an\n"
-    "                        X display, e.g. xvfb-run -a hocp_view ...)\n"
-    "  --size WxH            window or screenshot size (default 800x600)\n"
-    "  --overwrite           replace an existing screenshot\n";
+void declareFlags(hocp::cli::CommandLine& cl)
+{
+  cl.section("the scene")
+      .text("forest", "F.ihf", "the object's forest (hocp_train)");
+  hocp::apps::declareSceneFlags(cl);
+  cl.numbers("box", "x,y,w,h", "coarse 2D box of the object (pixels)")
+      .text("gt", "POSE", std::string("the ground truth, ") + hocp::apps::kPoseArgHelp)
+      .text("gt-units", "m|mm|auto", hocp::apps::kPoseUnitsHelp)
+      .flag("demo", "generated object and scene (--seed, default 2) and a quick forest trained on the spot (about a minute); shows the truth")
+      .integer("seed", "N", "the --demo scene's seed (default 2)")
+      .section("registration")
+      .integer("iterations", "K", "refinement iterations (default 5)")
+      .text("ihf-options", "k=v,...", "other inference options, e.g. stride=6,silhouette_mask=1 (keys below)")
+      .section("output")
+      .text("screenshot", "OUT.png", "render off-screen into OUT.png and exit (no window; needs an X display, e.g. xvfb-run -a hocp_view ...)")
+      .text("size", "WxH", "window or screenshot size (default 800x600)")
+      .flag("overwrite", "replace an existing screenshot")
+      .epilogue("--ihf-options keys, with their defaults: " + hocp::ihfOptionsString(hocp::IhfOptions{}));
+}
 
 // Colours (0-255). The test reads them back from the screenshot.
 constexpr std::uint8_t kOutput[3] = {0, 255, 0};
@@ -93,33 +92,6 @@ void checkDisplay()
   if (!d)
     throw Error(std::string("cannot open the X display '") + name + "'");
   XCloseDisplay(d);
-}
-
-Scene readPcdScene(const std::string& path, const std::string& camera)
-{
-  // The guarded loader: PCL's own can crash on a file that is not a PCD at all.
-  const pcl::PointCloud<pcl::PointXYZ> cloud = loadPcdXyz(path, "--scene");
-  if (!cloud.isOrganized() || cloud.width < 2)
-    throw Error("--scene '" + path + "' is not an organized cloud (" + std::to_string(cloud.width) + "x" +
-                std::to_string(cloud.height) + "): hocp_view needs the sensor's width x height layout");
-  Scene s;
-  s.points.resize(cloud.size());
-  std::vector<float> z;
-  for (std::size_t i = 0; i < cloud.size(); ++i) {
-    const auto& p = cloud[i];
-    s.points[i] = Eigen::Vector3f(p.x, p.y, p.z);
-    if (std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z) && p.z > 0)
-      z.push_back(p.z);
-    else
-      s.points[i].setConstant(std::numeric_limits<float>::quiet_NaN());
-  }
-  if (z.empty())
-    throw Error("--scene '" + path + "' has no valid point (every z is NaN or <= 0)");
-  std::nth_element(z.begin(), z.begin() + z.size() / 2, z.end());
-  checkDepthUnits(z[z.size() / 2], "--scene '" + path + "' (points must be metres)");
-  const int w = int(cloud.width), h = int(cloud.height);
-  s.K = camera.empty() ? hocp::fitIntrinsics(s.points, w, h) : apps::readCameraArg(camera, w, h, 0.0);
-  return s;
 }
 
 Inputs demoInputs(std::uint64_t seed)
@@ -268,15 +240,18 @@ double angleDeg(const Pose& a, const Pose& b)
 int main(int argc, char** argv)
 {
   using namespace hocp;
-  try {
-    const cli::Args args(argc, argv,
-                         {"--forest", "--depth", "--camera", "--scene", "--box", "--depth-scale", "--iterations",
-                          "--ihf-options", "--gt", "--screenshot", "--size", "--seed"},
-                         {"--demo", "--overwrite", "--help", "-h"});
-    if (args.has("--help") || args.has("-h")) {
-      std::printf("%s", kUsage);
+  return cli::run("hocp_view", [&] {
+    cli::CommandLine args("hocp_view",
+                          "usage: hocp_view --forest F.ihf (--depth D.png --camera CAM | --scene S.pcd) --box x,y,w,h "
+                          "[options]\n"
+                          "       hocp_view --demo [--seed N] [options]\n"
+                          "Registers the object as hocp_register does and shows it from the depth sensor: the scene "
+                          "(grey, brighter is nearer), the clutter the iterations removed from the box (magenta), the "
+                          "model at every iteration's pose (dim to bright orange), the output pose (green, larger "
+                          "points) and the ground truth (blue).");
+    declareFlags(args);
+    if (!args.parse(argc, argv))
       return 0;
-    }
     // Every argument is checked before the (slow) registration and the window.
     const bool demo = args.has("--demo");
     if (demo) {
@@ -307,12 +282,12 @@ int main(int argc, char** argv)
     }
     IhfOptions io;
     setIhfOptions(io, args.str("--ihf-options"));
-    io.iterations = int(args.num("--iterations", io.iterations));
+    io.iterations = int(args.integer("--iterations", io.iterations));
     if (io.iterations < 0 || io.iterations > 100)
       throw std::invalid_argument("--iterations must be 0..100");
     std::optional<Pose> gt;
     if (args.has("--gt"))
-      gt = apps::parsePoseArg("--gt", args.str("--gt"));
+      gt = apps::parsePoseArg("--gt", args.str("--gt"), args.str("--gt-units", "auto"));
     Box box;
     if (!demo) {
       const auto b = args.list("--box", {});
@@ -326,8 +301,8 @@ int main(int argc, char** argv)
     const double depth_scale = args.num("--depth-scale", 1.0);
     if (!(depth_scale > 0) || !std::isfinite(depth_scale))
       throw std::invalid_argument("--depth-scale must be a positive number (PNG value * S = millimetres)");
-    const double seed = args.num("--seed", 2);
-    if (seed < 0 || seed != std::floor(seed))
+    const long long seed = args.integer("--seed", 2);
+    if (seed < 0)
       throw std::invalid_argument("--seed takes a whole number >= 0");
     checkDisplay();
 
@@ -337,20 +312,14 @@ int main(int argc, char** argv)
     else {
       in.model = IhfModel::load(args.str("--forest"));
       in.box = box;
-      if (args.has("--depth")) {
-        const std::string path = args.str("--depth");
-        DepthImage depth = bop::readDepthPng(path, depth_scale);
-        const double median_z = medianValidDepth(depth);
-        if (median_z == 0)
-          throw Error("--depth '" + path + "' has no depth (every pixel is 0)");
-        checkDepthUnits(median_z, "--depth '" + path + "' with --depth-scale " + args.str("--depth-scale", "1") +
-                                      " (PNG value * scale = millimetres)");
-        in.scene.K = apps::readCameraArg(args.str("--camera"), depth.width, depth.height);
-        in.scene.points = depthToPoints(depth, in.scene.K);
-        in.scene.depth = std::move(depth);
+      apps::SceneInput scene = apps::readSceneArgs(args);
+      in.scene.K = scene.K;
+      if (scene.fromCloud())
+        in.scene.points = std::move(scene.points);
+      else {
+        in.scene.points = depthToPoints(scene.depth, scene.K);
+        in.scene.depth = std::move(scene.depth);
       }
-      else
-        in.scene = readPcdScene(args.str("--scene"), args.str("--camera"));
       if (in.box.clipped(in.scene.K.width, in.scene.K.height).empty())
         throw Error("--box " + args.str("--box") + " lies outside the " + std::to_string(in.scene.K.width) + "x" +
                     std::to_string(in.scene.K.height) + " scene");
@@ -367,13 +336,7 @@ int main(int argc, char** argv)
       std::fprintf(stderr, "hocp_view: no pose: %s\n", r.error.c_str());
       return 1;
     }
-    // The output iteration: the last, or with output_best the first best-scoring one (as
-    // IhfEstimator picks it).
-    std::size_t out = r.iterations.size() - 1;
-    if (io.output_best)
-      for (std::size_t k = 0; k < r.iterations.size(); ++k)
-        if (r.iterations[k].score > r.iterations[out].score)
-          out = k;
+    const std::size_t out = r.output_iteration;
     const Eigen::Vector3d c = in.model->info.centre;
     for (std::size_t k = 0; k < r.iterations.size(); ++k) {
       const auto& it = r.iterations[k];
@@ -524,14 +487,6 @@ int main(int argc, char** argv)
       throw Error("cannot encode the screenshot as PNG");
     writeStringAtomically(shot, std::string(png.begin(), png.end()));
     std::printf("screenshot: %s (%dx%d)\n", shot.c_str(), W, H);
-  }
-  catch (const std::invalid_argument& e) {
-    std::fprintf(stderr, "hocp_view: %s\n%s", e.what(), kUsage);
-    return 2;
-  }
-  catch (const std::exception& e) {
-    std::fprintf(stderr, "hocp_view: %s\n", e.what());
-    return 1;
-  }
-  return 0;
+      return 0;
+  });
 }

@@ -207,7 +207,7 @@ expect_refusal "merge.sbatch without N" "need OUT_DIR, SHARDS_DIR and N" bash "$
 
 # --- the workflow on Slurm -------------------------------------------------------------
 "$bin/test_apps" --make-data "$work/data" > "$work/log/make_data.log"
-tiny="--level 0 --rolls 0 --scales 1 --radii 0.8 --patches 20 --N 48 --d 128 --trees 1 --depth 8 --min-leaf 8 --templates 5 --thresholds 5"
+tiny="--level 0 --rolls 0 --scales 1 --radii 0.8 --patches 20 --N 48 --d 128 --trees 1 --tree-depth 8 --min-leaf 8 --templates 5 --thresholds 5"
 # shellcheck disable=SC2054 # icp,ihf is one argument
 bench_args=(--dataset "$work/data/bop" --methods icp,ihf)
 t0=$(date +%s)

@@ -9,12 +9,14 @@
 #include "overlay.h"
 
 #include <hocp/eval/bop.h>
+#include <hocp/eval/metrics.h>
 #include <hocp/eval/targets.h>
 #include <hocp/registration/ihf.h>
 #include <hocp/render/pcl_conversions.h>
 #include <hocp/render/synthetic.h>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <pcl/io/pcd_io.h>
 
@@ -37,6 +39,7 @@ namespace {
 const fs::path kData = HOCP_APPS_TEST_DATA;
 const std::string kCompare = HOCP_COMPARE_EXE, kRegister = HOCP_REGISTER_EXE, kBench = HOCP_BENCH_EXE;
 const std::string kRecover = HOCP_RECOVER_EXE, kTrain = HOCP_TRAIN_EXE, kCheckSensor = HOCP_CHECK_SENSOR_EXE;
+const std::string kMakeDataset = HOCP_MAKE_DATASET_EXE, kCheckDataset = HOCP_CHECK_DATASET_EXE;
 
 // The scene every synthetic test uses: seed, no occluder, three distractors on the table.
 constexpr std::uint64_t kSceneSeed = 3;
@@ -347,7 +350,7 @@ TEST(Compare, SyntheticDepthImageEveryMethodWithForestAndOverlays)
     list += (list.empty() ? "" : ",") + m;
   const AppRun r = run(kCompare, {"--depth", (kData / "depth.png").string(), "--camera", (kData / "camera.json").string(),
                                "--model", (kData / "object_mm.ply").string(), "--units", "mm", "--box", box(),
-                               "--forest", (kData / "forest.ihf").string(), "--gt-file",
+                               "--forest", (kData / "forest.ihf").string(), "--gt",
                                (kData / "gt_mm.txt").string(), "--methods", list, "--out", out.string()});
   ASSERT_EQ(r.rc, 0) << r.out;
   int correct = 0;
@@ -477,8 +480,9 @@ TEST(Compare, BadInputsGiveClearErrors)
           // Ground truths: not a rotation, millimetres given as metres and the reverse.
           {with(png, {{"--gt", "1,0,0,0,1,0,0,0,2,0,0,800"}}), {"--gt", "not a rotation"}},
           {with(png, {{"--gt", gt_mm}, {"--gt-units", "m"}}), {"--gt", "probably millimetres"}},
-          {with(png, {{"--gt-file", data("gt_m.txt")}, {"--gt-units", "mm"}}),
-           {"--gt-file '" + data("gt_m.txt") + "'", "probably metres"}},
+          {with(png, {{"--gt", data("gt_m.txt")}, {"--gt-units", "mm"}}),
+           {"--gt file '" + data("gt_m.txt") + "'", "probably metres"}},
+          {with(png, {{"--gt-file", data("gt_m.txt")}}), {"--gt takes the file now"}},
       },
       out);
 
@@ -627,6 +631,144 @@ TEST(Register, PlaneSceneAndABoxPartlyOutsideTheImage)
   EXPECT_NE(o.out.find("iteration 0: t = ["), std::string::npos) << o.out;
 }
 
+Pose poseOfJson(const nlohmann::json& rows)
+{
+  Pose p = Pose::Identity();
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c)
+      p.matrix()(r, c) = rows.at(std::size_t(r)).at(std::size_t(c)).get<double>();
+  return p;
+}
+
+TEST(Register, JsonAndPoseFileHoldThePrintedOutputAndTheErrorAgainstTheTruth)
+{
+  const fs::path out = outDir("register_json");
+  fs::create_directories(out);
+  const Args args{"--forest", data("forest.ihf"), "--depth", data("depth.png"), "--camera", data("camera.json"),
+                  "--box", box(), "--gt", data("gt_m.txt"), "--json", (out / "r.json").string(), "--pose",
+                  (out / "pose.txt").string()};
+  const AppRun r = run(kRegister, args);
+  ASSERT_EQ(r.rc, 0) << r.out;
+  const auto j = nlohmann::json::parse(readFile(out / "r.json"));
+  const auto& its = j.at("iterations");
+  ASSERT_EQ(its.size(), 6u); // k = 5 refinements after the first registration
+  // The output is the best-scoring iteration (the last of equals), and the file says which.
+  const std::size_t k = j.at("output_iteration").get<std::size_t>();
+  for (std::size_t i = 0; i < its.size(); ++i)
+    if (i > k)
+      EXPECT_LT(its[i].at("score").get<double>(), its[k].at("score").get<double>()) << i;
+    else
+      EXPECT_LE(its[i].at("score").get<double>(), its[k].at("score").get<double>()) << i;
+  EXPECT_EQ(poseOfJson(j.at("pose")).matrix(), poseOfJson(its[k].at("pose")).matrix());
+  EXPECT_EQ(j.at("score").get<double>(), its[k].at("score").get<double>());
+  EXPECT_NE(r.out.find("output: iteration " + std::to_string(k) + " ("), std::string::npos) << r.out;
+  // The error is ADD against --gt, as printed, and the truth read back is the scene's pose.
+  const Pose gt = poseOfJson(j.at("ground_truth"));
+  const auto model = IhfModel::load(data("forest.ihf"));
+  EXPECT_NEAR(j.at("error").get<double>(), eval::addError(model->points(), gt, poseOfJson(j.at("pose"))), 1e-12);
+  char printed[64];
+  std::snprintf(printed, sizeof printed, "ADD %.1f mm", j.at("error").get<double>() * 1e3);
+  EXPECT_NE(r.out.find(printed), std::string::npos) << printed << "\n" << r.out;
+  EXPECT_EQ(j.at("correct").get<bool>(), j.at("error").get<double>() <= 0.1 * model->info.diameter);
+  EXPECT_FALSE(j.at("hypotheses").empty());
+
+  // The pose file is the output in the form --gt reads: registering against it gives 0.
+  const AppRun again = run(kRegister, with(args, {{"--gt", (out / "pose.txt").string()},
+                                                  {"--json", (out / "again.json").string()}},
+                                           {"--pose"}));
+  ASSERT_EQ(again.rc, 0) << again.out;
+  const auto j2 = nlohmann::json::parse(readFile(out / "again.json"));
+  EXPECT_LT(j2.at("error").get<double>(), 1e-6); // printed to 17 digits, re-orthonormalised
+  EXPECT_TRUE(j2.at("correct").get<bool>());
+}
+
+TEST(Register, AnOrganizedPcdSceneAsInTheOtherTools)
+{
+  const fs::path out = outDir("register_pcd");
+  fs::create_directories(out);
+  const Args png{"--forest", data("forest.ihf"), "--depth", data("depth.png"), "--camera", data("camera.json"),
+                 "--box", box(), "--gt", data("gt_m.txt"), "--json", (out / "png.json").string()};
+  // The same scene as a cloud in metres; no --camera: fitted to its points.
+  const Args pcd = with(png, {{"--scene", data("scene_m.pcd")}, {"--json", (out / "pcd.json").string()}},
+                        {"--depth", "--camera"});
+  const AppRun a = run(kRegister, png), b = run(kRegister, pcd);
+  ASSERT_EQ(a.rc, 0) << a.out;
+  ASSERT_EQ(b.rc, 0) << b.out;
+  const auto ja = nlohmann::json::parse(readFile(out / "png.json"));
+  const auto jb = nlohmann::json::parse(readFile(out / "pcd.json"));
+  const double diameter = IhfModel::load(data("forest.ihf"))->info.diameter;
+  // Both read the same points: the poses agree to a fraction of the error tolerance.
+  const Eigen::Vector3d ta = poseOfJson(ja.at("pose")).translation(), tb = poseOfJson(jb.at("pose")).translation();
+  EXPECT_LT((ta - tb).norm(), 0.05 * diameter) << a.out << b.out;
+  EXPECT_NEAR(ja.at("error").get<double>(), jb.at("error").get<double>(), 0.05 * diameter);
+  // The cloud's failures name the file, as hocp_compare's do.
+  const Args refused = with(pcd, {{"--json", (out / "never.json").string()}});
+  expectRefusals(kRegister,
+                 {
+                     {with(refused, {{"--scene", data("unorganized.pcd")}}),
+                      {data("unorganized.pcd") + "' is not organized"}},
+                     {with(refused, {{"--scene", data("scene_mm.pcd")}}),
+                      {data("scene_mm.pcd") + "'", "millimetres given as metres", "--scene-units mm"}},
+                     {with(refused, {{"--depth", data("depth.png")}}), {"one of them"}},
+                 },
+                 out / "never.json");
+}
+
+/** Every tool answers --help and --version, and refuses what it does not take by name. */
+TEST(CommandLine, EveryToolTakesTheSameFlagForms)
+{
+  for (const std::string& exe : {kTrain, kRegister, kCompare, kRecover, kBench, kMakeDataset, kCheckDataset,
+                                 kCheckSensor}) {
+    const std::string tool = fs::path(exe).filename().string();
+    AppRun r = run(exe, {"--version"});
+    EXPECT_EQ(r.rc, 0) << tool << "\n" << r.out;
+    EXPECT_EQ(r.out.rfind(tool + ": HoCP ", 0), 0u) << r.out;
+    r = run(exe, {"--help"});
+    EXPECT_EQ(r.rc, 0) << tool << "\n" << r.out;
+    EXPECT_EQ(r.out.rfind("usage: " + tool, 0), 0u) << r.out;
+    EXPECT_NE(r.out.find("--version"), std::string::npos) << r.out;
+    EXPECT_EQ(run(exe, {"-h"}).out, r.out) << tool;
+    r = run(exe, {"--no-such-flag", "1"});
+    EXPECT_EQ(r.rc, 2) << tool << "\n" << r.out;
+    EXPECT_NE(r.out.find("unrecognised option '--no-such-flag'"), std::string::npos) << r.out;
+    r = run(exe, {"stray"});
+    EXPECT_EQ(r.rc, 2) << tool << "\n" << r.out;
+    EXPECT_NE(r.out.find("unexpected argument 'stray'"), std::string::npos) << r.out;
+    r = run(exe, {"--help=1"}); // a flag that takes no value
+    EXPECT_EQ(r.rc, 2) << tool << "\n" << r.out;
+  }
+  // --flag=value is --flag value; a flag twice, an untyped value and a prefix are refused.
+  const Args ok{"--forest", data("forest.ihf"), "--depth", data("depth.png"), "--camera", data("camera.json"),
+                "--box", box()};
+  AppRun r = run(kRegister, {"--forest=" + data("forest.ihf"), "--depth=" + data("depth.png"),
+                             "--camera=" + data("camera.json"), "--box=700,500,40,40"});
+  EXPECT_EQ(r.rc, 1) << r.out;
+  EXPECT_NE(r.out.find("--box 700,500,40,40 lies outside the 640x480"), std::string::npos) << r.out;
+  Args twice = ok;
+  twice.insert(twice.end(), {"--box", box()});
+  r = run(kRegister, twice);
+  EXPECT_EQ(r.rc, 2) << r.out;
+  EXPECT_NE(r.out.find("--box is given twice"), std::string::npos) << r.out;
+  r = run(kRegister, with(ok, {{"--iterations", "2.5"}}));
+  EXPECT_EQ(r.rc, 2) << r.out;
+  EXPECT_NE(r.out.find("--iterations: '2.5' is not a whole number"), std::string::npos) << r.out;
+  r = run(kRegister, with(ok, {{"--iter", "2"}}));
+  EXPECT_EQ(r.rc, 2) << r.out;
+  EXPECT_NE(r.out.find("unrecognised option '--iter'"), std::string::npos) << r.out;
+  // Negative numbers are values, not flags.
+  r = run(kRegister, with(ok, {{"--box", "-40,10,100,100"}, {"--iterations", "0"}}));
+  EXPECT_EQ(r.rc, 0) << r.out;
+  // The inference options' keys, with their defaults, are in --help.
+  for (const std::string& exe : {kRegister, kCompare, kRecover, kBench}) {
+    r = run(exe, {"--help"});
+    EXPECT_NE(r.out.find("stride=6"), std::string::npos) << exe << "\n" << r.out;
+  }
+  // --depth is a depth image in every tool: hocp_train's tree depth is --tree-depth.
+  r = run(kTrain, {"--depth", "8"});
+  EXPECT_EQ(r.rc, 2) << r.out;
+  EXPECT_NE(r.out.find("--tree-depth"), std::string::npos) << r.out;
+}
+
 /** hocp_recover on the generated scene with ICP only: one perturbation level, few trials. */
 Args recoverArgs(const fs::path& report, const std::string& trials = "1")
 {
@@ -671,7 +813,8 @@ TEST(Recover, BadInputsGiveClearErrors)
           {cloud, {data("five_points.pcd") + "'", "has 5 finite points"}},
           {with(cloud, {{"--cloud-model", data("foreign.pcd")}}), {data("foreign.pcd") + "'", "not a PCD file"}},
           // Ground truths: in millimetres, behind the camera.
-          {with(png, {{"--gt", data("gt_mm.txt")}}), {"--gt file '" + data("gt_mm.txt") + "'", "not millimetres"}},
+          {with(png, {{"--gt", data("gt_mm.txt")}, {"--gt-units", "m"}}),
+           {"--gt file '" + data("gt_mm.txt") + "'", "probably millimetres"}},
           {with(png, {{"--gt", "1,0,0,0,1,0,0,0,1,0,0,-0.8"}}), {"--gt does not project into the scene's image"}},
           // Forests.
           {with(png, {{"--forest", data("no_such.ihf")}}), {data("no_such.ihf") + "'", "cannot open"}},
@@ -716,7 +859,7 @@ Args trainArgs(const fs::path& forest)
 {
   return {"--model", data("object_mm.ply"), "--units", "mm", "--out", forest.string(), "--level", "0",
           "--rolls", "0", "--scales", "1", "--radii", "0.8", "--patches", "20", "--N", "48", "--d", "128",
-          "--trees", "1", "--depth", "8", "--min-leaf", "8", "--templates", "5", "--thresholds", "5"};
+          "--trees", "1", "--tree-depth", "8", "--min-leaf", "8", "--templates", "5", "--thresholds", "5"};
 }
 
 TEST(Train, BadInputsGiveClearErrors)
@@ -760,6 +903,37 @@ TEST(Train, ExistingForestIsKeptWithoutOverwriteAndReplacedWithIt)
   EXPECT_EQ(model->options.hocp.window, WindowMode::Fixed);
 }
 
+TEST(Train, PresetsNameTheConfigurationsAndTrainingShowsItsProgress)
+{
+  const fs::path out = outDir("train_presets");
+  fs::create_directories(out);
+  // The paper's g = 1/2 and window, under flags that make it train in seconds.
+  const fs::path paper = out / "paper.ihf";
+  AppRun r = run(kTrain, with(trainArgs(paper), {{"--preset", "paper"}}));
+  ASSERT_EQ(r.rc, 0) << r.out;
+  auto model = IhfModel::load(paper.string());
+  EXPECT_EQ(model->options.hocp.g, 0.5);
+  EXPECT_EQ(model->options.hocp.window, WindowMode::PaperLiteral);
+  EXPECT_EQ(model->options.hocp.d, 128); // a flag given beside the preset wins
+  // Progress: each stage up to its total, with an ETA.
+  EXPECT_TRUE(std::regex_search(r.out, std::regex(R"(views (\d+)/\1 \(100%\).*ETA)"))) << r.out;
+  EXPECT_TRUE(std::regex_search(r.out, std::regex(R"(trees (\d+)/\1 \(100%\).*ETA)"))) << r.out;
+  // quick: the library's quick configuration at the first of --radii.
+  const fs::path quick = out / "quick.ihf";
+  r = run(kTrain, {"--model", data("object_mm.ply"), "--units", "mm", "--out", quick.string(), "--preset", "quick",
+                   "--radii", "0.8", "--level", "0", "--trees", "1", "--tree-depth", "6"});
+  ASSERT_EQ(r.rc, 0) << r.out;
+  model = IhfModel::load(quick.string());
+  const IhfTrainingOptions q = IhfTrainingOptions::quick(0.8);
+  EXPECT_EQ(model->options.N, q.N);
+  EXPECT_EQ(model->options.hocp.d, q.hocp.d);
+  EXPECT_EQ(model->options.scales, q.scales);
+  EXPECT_EQ(model->options.views.radii, std::vector<double>{0.8});
+  r = run(kTrain, with(trainArgs(out / "x.ihf"), {{"--preset", "fast"}}));
+  EXPECT_EQ(r.rc, 2) << r.out;
+  EXPECT_NE(r.out.find("--preset must be quick, default or paper"), std::string::npos) << r.out;
+}
+
 TEST(CheckSensor, BadScansGiveClearErrors)
 {
   // It writes nothing; the table checks the exit and the message.
@@ -771,7 +945,7 @@ TEST(CheckSensor, BadScansGiveClearErrors)
                      {{"--pcd", data("empty.pcd")}, {"--pcd '" + data("empty.pcd") + "'", "holds no points"}},
                      {{"--pcd", data("unorganized.pcd")}, {data("unorganized.pcd") + "' is not an organized 640x480"}},
                      {{"--pcd", data("scene_mm.pcd")}, {data("scene_mm.pcd") + "'", "millimetres given as metres"}},
-                     {{"--seed", "x"}, {"bad value 'x' for --seed"}},
+                     {{"--seed", "x"}, {"--seed: 'x' is not a whole number"}},
                  },
                  none);
 }

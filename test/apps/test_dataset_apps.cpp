@@ -651,7 +651,9 @@ TEST(BenchApp, FramesDepthRangeShardAndReferenceArgumentsAreChecked)
        {std::vector<std::string>{"--shard", "2/2"}, {"--shard", "1"}, {"--depth-range", "800,700"},
         {"--time-reference", "ihf"}, {"--jobs", "0"}, {"--methods", "pcl-ppf:nope=1"},
         {"--methods", "ihf:nope=1"}}) {
-    std::vector<std::string> a{"--dataset", data.string(), "--out", out.string(), "--methods", "icp"};
+    std::vector<std::string> a{"--dataset", data.string(), "--out", out.string()};
+    if (bad[0] != "--methods")
+      a.insert(a.end(), {"--methods", "icp"});
     a.insert(a.end(), bad.begin(), bad.end());
     r = run(kBench, a);
     EXPECT_NE(r.rc, 0) << bad[0] << " " << bad[1];

@@ -10,4 +10,10 @@ cmake -S "$here" -B "$prefix/build" -G Ninja -DCMAKE_PREFIX_PATH="$prefix/instal
   || { cat "$prefix/configure.log"; exit 1; }
 cmake --build "$prefix/build" > "$prefix/build.log" || { cat "$prefix/build.log"; exit 1; }
 "$prefix/build/consumer"
-echo "consumer: 1 passed, 0 failed"
+# The tools are installed too, and run from the prefix.
+for tool in hocp_demo hocp_train hocp_register hocp_compare hocp_recover hocp_bench hocp_make_dataset \
+            hocp_check_sensor hocp_check_dataset; do
+  "$prefix/install/bin/$tool" --version | grep -q "^$tool: HoCP " || { echo "consumer: $tool is not installed"; exit 1; }
+done
+[ -f "$prefix/install/share/doc/HoCP/examples/register_object.cpp" ] || { echo "consumer: no examples installed"; exit 1; }
+echo "consumer: 2 passed, 0 failed"
