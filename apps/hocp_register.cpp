@@ -46,6 +46,9 @@ void declareFlags(cli::CommandLine& cl)
             "thickest, last, and marked \"(output)\")")
       .text("overlay-each", "PREFIX", "one overlay per iteration: PREFIX_k0.png, PREFIX_k1.png, ...")
       .flag("overwrite", "replace existing output files")
+      .flag("allow-unusual-scale",
+            "register a crop whose depth or size is off by a factor of ten or more from what the forest was "
+            "trained for (refused otherwise: depth in another unit, or a box for another object)")
       .epilogue("--ihf-options keys, with their defaults: " + ihfOptionsString(IhfOptions{}));
 }
 
@@ -138,6 +141,11 @@ int registerObject(const cli::CommandLine& args)
   const IhfResult r = scene.fromCloud()
                           ? estimator.estimate(PointsView::of(scene.points, K.width, K.height), K, box)
                           : estimator.estimate(scene.depth, K, box);
+  if (!r.warning.empty()) {
+    if (!args.has("--allow-unusual-scale"))
+      throw Error(r.warning + " (--allow-unusual-scale registers it anyway)");
+    std::fprintf(stderr, "hocp_register: warning: %s\n", r.warning.c_str());
+  }
   if (!r.ok) {
     std::fprintf(stderr, "hocp_register: no pose: %s\n", r.error.c_str());
     return 1;
@@ -163,6 +171,7 @@ int registerObject(const cli::CommandLine& args)
               {"box", {box.x, box.y, box.width, box.height}},
               {"ihf_options", ihfOptionsString(io)},
               {"stop", stopName(r.stop)},
+              {"warning", r.warning},
               {"output_iteration", r.output_iteration},
               {"pose", poseJson(r.pose)},
               {"score", r.score},

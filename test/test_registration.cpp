@@ -318,6 +318,32 @@ TEST(Ihf, RayCorrectionTurnsTheVotesOntoTheTargetsRay)
   EXPECT_LT(rotationErrorDeg(without.pose, on_axis), 10.0);
 }
 
+TEST(Ihf, DepthInAnotherUnitOrABoxForAnotherObjectIsFlagged)
+{
+  const Mesh object = makeDemoObject();
+  ClutteredSceneOptions so;
+  so.seed = 2;
+  const auto scene = makeClutteredScene(object, so);
+  Box box = scene->object_box;
+  const int mx = box.width / 10, my = box.height / 10; // the benchmark's 10% margin
+  box = Box{box.x - mx, box.y - my, box.width + 2 * mx, box.height + 2 * my};
+  const IhfEstimator est(demoForest(), IhfOptions{});
+  const IhfResult ok = est.estimate(scene->depth, scene->K, box);
+  EXPECT_TRUE(ok.ok) << ok.error;
+  EXPECT_EQ(ok.warning, "");
+  // Depth stored in 0.1 mm and read as millimetres: 8 m, inside the 5 cm - 20 m bounds.
+  DepthImage far = scene->depth;
+  for (float& z : far.data)
+    z *= 10;
+  const IhfResult r = est.estimate(far, scene->K, box);
+  EXPECT_NE(r.warning.find("over ten times farther than the distances the forest was trained at"),
+            std::string::npos)
+      << r.warning;
+  // The whole image as the box: several times the object's size at its depth.
+  const IhfResult whole = est.estimate(scene->depth, scene->K, Box{0, 0, scene->K.width, scene->K.height});
+  EXPECT_NE(whole.warning.find("times the object's"), std::string::npos) << whole.warning;
+}
+
 TEST(Ihf, ForestForAnotherDescriptorSizeIsRefused)
 {
   IhfModel other = *demoForest();

@@ -26,7 +26,8 @@ if(HOCP_BUILD_TESTS)
     add_executable(test_hocp_view test_hocp_view.cpp)
     target_link_libraries(test_hocp_view PRIVATE HoCP::registration HoCP::eval pcl_io pcl_common opencv_core
                           opencv_imgcodecs GTest::gtest GTest::gtest_main hocp_build_flags)
-    target_include_directories(test_hocp_view PRIVATE ${PROJECT_SOURCE_DIR}/test/apps) # app_test_util.h
+    target_include_directories(test_hocp_view PRIVATE ${PROJECT_SOURCE_DIR}/test/apps # app_test_util.h
+                               ${CMAKE_CURRENT_SOURCE_DIR})                # view_colours.h
     target_compile_definitions(test_hocp_view PRIVATE HOCP_VIEW_EXE="$<TARGET_FILE:hocp_view>")
     add_dependencies(test_hocp_view hocp_view)
     # A 24-bit screen: the GLX visuals of xvfb-run's default 8-bit screen may not render.

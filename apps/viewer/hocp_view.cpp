@@ -2,6 +2,7 @@
 // depth sensor: the scene, the model at the hypothesis of every iteration, the ground
 // truth, and the clutter the iterations removed. --screenshot renders off-screen to a PNG.
 #include "../scene_input.h"
+#include "view_colours.h"
 #include "view_inputs.h"
 
 #include <hocp/eval/bop.h>
@@ -61,12 +62,14 @@ void declareFlags(hocp::cli::CommandLine& cl)
       .text("screenshot", "OUT.png", "render off-screen into OUT.png and exit (no window; needs an X display, e.g. xvfb-run -a hocp_view ...)")
       .text("size", "WxH", "window or screenshot size (default 800x600)")
       .flag("overwrite", "replace an existing screenshot")
+      .flag("allow-unusual-scale", "show a crop whose depth or size is off by a factor of ten or more from what "
+                                   "the forest was trained for (refused otherwise)")
       .epilogue("--ihf-options keys, with their defaults: " + hocp::ihfOptionsString(hocp::IhfOptions{}));
 }
 
-// Colours (0-255). The test reads them back from the screenshot.
-constexpr std::uint8_t kOutput[3] = {0, 255, 0};
-constexpr std::uint8_t kTruth[3] = {40, 110, 255};
+// Colours (0-255, view_colours.h). The test reads them back from the screenshot.
+constexpr const std::uint8_t* kOutput = apps::kViewOutput.data();
+constexpr const std::uint8_t* kTruth = apps::kViewTruth.data();
 
 struct Scene {
   std::vector<Eigen::Vector3f> points; ///< organized K.width x K.height, NaN = no depth
@@ -332,6 +335,11 @@ int main(int argc, char** argv)
     const IhfResult r =
         in.scene.depth ? estimator.estimate(*in.scene.depth, K, in.box)
                        : estimator.estimate(PointsView::of(in.scene.points, K.width, K.height), K, in.box);
+    if (!r.warning.empty()) {
+      if (!args.has("--allow-unusual-scale"))
+        throw Error(r.warning + " (--allow-unusual-scale shows it anyway)");
+      std::fprintf(stderr, "hocp_view: warning: %s\n", r.warning.c_str());
+    }
     if (!r.ok) {
       std::fprintf(stderr, "hocp_view: no pose: %s\n", r.error.c_str());
       return 1;
@@ -437,8 +445,8 @@ int main(int argc, char** argv)
     for (std::size_t k = 0; k < n_it; ++k) {
       if (k == out)
         continue;
-      const double f = n_it > 2 ? double(k) / double(n_it - 2) : 1.0; // dim to bright
-      const std::uint8_t rgb[3] = {std::uint8_t(110 + 145 * f), std::uint8_t(50 + 130 * f), 0};
+      const apps::ViewColour colour = apps::iterationColour(k, out, n_it); // dim to bright
+      const std::uint8_t* rgb = colour.data();
       addCloud(viewer, placed(samples(r.iterations[k].pose, scene_size, 1), r.iterations[k].pose, rgb),
                "k" + std::to_string(k), scene_size);
       legend("k=" + std::to_string(k), rgb);

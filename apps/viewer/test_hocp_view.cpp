@@ -3,6 +3,7 @@
 // generated object; hocp_view's screenshots are read back and checked where the object
 // is known to project, and its refusals (existing output, bad arguments) are checked.
 #include "app_test_util.h"
+#include "view_colours.h"
 
 #include <hocp/eval/bop.h>
 #include <hocp/eval/targets.h>
@@ -212,6 +213,32 @@ bool isScene(const cv::Vec3b& p)
   return p[0] > 40 && std::abs(p[0] - p[1]) < 8 && std::abs(p[1] - p[2]) < 8;
 }
 bool isRemoved(const cv::Vec3b& p) { return p[2] > 40 && p[1] < 10 && std::abs(p[0] - p[2]) < 8; }
+
+cv::Vec3b bgr(const hocp::apps::ViewColour& c) { return cv::Vec3b(c[2], c[1], c[0]); }
+
+// Every iteration gets its own colour, none that the screenshot's reader takes for the
+// output, the truth, the scene or removed clutter, wherever the output iteration is.
+TEST(HocpView, EveryIterationHasItsOwnColourWhereverTheOutputIs)
+{
+  ASSERT_TRUE(isOutput(bgr(hocp::apps::kViewOutput)));
+  ASSERT_TRUE(isTruth(bgr(hocp::apps::kViewTruth)));
+  for (std::size_t n = 1; n <= 8; ++n)
+    for (std::size_t out = 0; out < n; ++out) {
+      std::vector<cv::Vec3b> seen;
+      for (std::size_t k = 0; k < n; ++k) {
+        if (k == out)
+          continue;
+        const cv::Vec3b c = bgr(hocp::apps::iterationColour(k, out, n));
+        EXPECT_FALSE(isOutput(c) || isTruth(c) || isScene(c) || isRemoved(c))
+            << "k = " << k << " of " << n << ", output " << out << ": " << c;
+        for (const cv::Vec3b& other : seen)
+          EXPECT_NE(c, other) << "k = " << k << " of " << n << ", output " << out;
+        if (!seen.empty()) // dim to bright in the order of the iterations
+          EXPECT_GT(int(c[2]) + c[1], int(seen.back()[2]) + seen.back()[1]);
+        seen.push_back(c);
+      }
+    }
+}
 
 /** An image box in screenshot pixels: the image scaled by s = min(W/w, H/h), centred. */
 cv::Rect toScreenshot(const Box& b, const Intrinsics& K, const cv::Size& size, double margin)

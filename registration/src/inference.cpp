@@ -12,6 +12,7 @@
 #include <Eigen/Eigenvalues>
 
 #include <algorithm>
+#include <cstdio>
 #include <cmath>
 #include <limits>
 #include <mutex>
@@ -271,6 +272,33 @@ Box checkedBox(const Box& box_in, int width, int height)
 }
 } // namespace
 
+std::string implausibleScale(const IhfModel& model, double median_depth, const Box& box, const Intrinsics& K)
+{
+  const auto& radii = model.options.views.radii;
+  char buf[400];
+  if (!radii.empty() && median_depth > 0) {
+    const double nearest = *std::min_element(radii.begin(), radii.end());
+    const double farthest = *std::max_element(radii.begin(), radii.end());
+    if (median_depth > 10 * farthest || median_depth < nearest / 10) {
+      std::snprintf(buf, sizeof buf,
+                    "the depth in the box (median %.3f m) is over ten times %s than the distances the forest "
+                    "was trained at (%.2f-%.2f m): depth in another unit (a wrong depth scale)?",
+                    median_depth, median_depth > farthest ? "farther" : "nearer", nearest, farthest);
+      return buf;
+    }
+  }
+  const double diameter = model.info.diameter;
+  const double extent = std::max(box.width / K.fx, box.height / K.fy) * median_depth; // metres at that depth
+  if (diameter > 0 && (extent > 5 * diameter || extent < diameter / 10)) {
+    std::snprintf(buf, sizeof buf,
+                  "the box is %.3f m across at the depth in it (%.3f m), %.1f times the object's %.3f m "
+                  "diameter: depth in another unit, or a box for another object?",
+                  extent, median_depth, extent / diameter, diameter);
+    return buf;
+  }
+  return {};
+}
+
 IhfResult IhfEstimator::estimate(const DepthImage& depth, const Intrinsics& K, const Box& box_in) const
 {
   try {
@@ -319,7 +347,8 @@ namespace {
 // Refuses a crop with nothing to register: depth in the wrong unit (the model is in metres;
 // millimetres given as metres are 1000x off either way), or points on a line (a one-pixel
 // box) or at one point, by the second principal spread relative to the object's size.
-void checkCrop(const std::vector<Eigen::Vector3f>& crop, double diameter)
+/** \returns the crop's median depth. */
+double checkCrop(const std::vector<Eigen::Vector3f>& crop, double diameter)
 {
   std::vector<float> z;
   z.reserve(crop.size());
@@ -329,7 +358,8 @@ void checkCrop(const std::vector<Eigen::Vector3f>& crop, double diameter)
   if (z.empty())
     throw Error("the box holds no valid depth (empty or all-NaN crop)");
   std::nth_element(z.begin(), z.begin() + z.size() / 2, z.end());
-  checkDepthUnits(z[z.size() / 2], "the depth in the box");
+  const double median = z[z.size() / 2];
+  checkDepthUnits(median, "the depth in the box");
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
   for (const auto& p : crop)
     if (std::isfinite(p.z()) && p.z() > 0)
@@ -348,6 +378,7 @@ void checkCrop(const std::vector<Eigen::Vector3f>& crop, double diameter)
   if (!ev.allFinite() || !(spread >= 0.005 * diameter))
     throw Error("the " + std::to_string(z.size()) + " points in the box lie on a line or at one point (" +
                 std::to_string(spread * 1e3) + " mm across it): no surface to register");
+  return median;
 }
 
 // A stage found nothing to go on (no patch, no vote, no mode, no pixel left): the first
@@ -608,7 +639,7 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
   const IhfOptions& o = options_;
   try {
     o.validate();
-    checkCrop(crop, model_->info.diameter);
+    res.warning = implausibleScale(*model_, checkCrop(crop, model_->info.diameter), box, K);
     const std::vector<Eigen::Vector3f> original = std::move(crop);
     std::vector<Eigen::Vector3f> current = original;
 

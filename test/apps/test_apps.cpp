@@ -714,6 +714,26 @@ TEST(Register, AnOrganizedPcdSceneAsInTheOtherTools)
                  out / "never.json");
 }
 
+TEST(Register, DepthInAnotherUnitIsRefusedUnlessAllowed)
+{
+  // The PNG's millimetres read as tenths of a millimetre would be 0.08 m; as ten times
+  // millimetres (--depth-scale 10), 8 m: inside the 5 cm - 20 m bounds, ten times farther
+  // than the forest's training distance.
+  const Args args{"--forest", data("forest.ihf"), "--depth", data("depth.png"), "--camera", data("camera.json"),
+                  "--box", box(), "--depth-scale", "10", "--iterations", "0"};
+  AppRun r = run(kRegister, args);
+  EXPECT_EQ(r.rc, 1) << r.out;
+  // 8 m is ten times the 0.8 m the forest was trained at; the box, 9 times the object's size.
+  EXPECT_NE(r.out.find("depth in another unit"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("--allow-unusual-scale"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("iteration 0:"), std::string::npos) << "a pose was printed\n" << r.out;
+  Args allowed = args;
+  allowed.push_back("--allow-unusual-scale");
+  r = run(kRegister, allowed);
+  EXPECT_TRUE(r.rc == 0 || r.rc == 1) << r.out;
+  EXPECT_NE(r.out.find("hocp_register: warning: "), std::string::npos) << r.out;
+}
+
 /** Every tool answers --help and --version, and refuses what it does not take by name. */
 TEST(CommandLine, EveryToolTakesTheSameFlagForms)
 {

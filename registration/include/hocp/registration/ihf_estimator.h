@@ -73,7 +73,18 @@ struct IhfResult {
   /// a patch is.
   Image<float> foreground;
   double seconds = 0;                   ///< wall clock of estimate()
+  /// Why the crop looks implausible for this forest's object (implausibleScale()), else
+  /// empty. The estimate still runs; the apps refuse such a crop unless told.
+  std::string warning;
 };
+
+/** \brief Whether a crop is plausible for the forest's object, from what the forest knows:
+ *  the distances it was trained at and the object's diameter. \returns empty if it is,
+ *  else what is off: a median depth over ten times farther or nearer than every training
+ *  distance, or a box more than 5 times or less than a tenth of the diameter across at that
+ *  depth (a coarse box is about the object's size). Depth in 0.1 mm read as millimetres,
+ *  which today's 5 cm - 20 m bounds let pass, is caught by both. */
+std::string implausibleScale(const IhfModel& model, double median_depth, const Box& box, const Intrinsics& K);
 
 /** \brief Registers one object in depth crops. Thread-safe: estimate() is const and
  *  keeps its buffers local, so one estimator (or one model) serves many threads. */

@@ -56,6 +56,10 @@ void IterativeHoughForestRegistration<PointSource, PointTarget, Scalar>::compute
     return fail(e.what());
   }
   result_ = estimator_->estimate(hocp::PointsView::of(pts, int(target.width), int(target.height)), K, box);
+  // (A box over the whole target is no coarse box: only its depth can be judged.)
+  const bool whole_target = box.width == int(target.width) && box.height == int(target.height);
+  if (!result_.warning.empty() && !(whole_target && result_.warning.rfind("the box", 0) == 0))
+    PCL_WARN("[pcl::%s::computeTransformation] %s\n", this->getClassName().c_str(), result_.warning.c_str());
   if (!result_.ok)
     return fail(result_.error);
   this->nr_iterations_ = int(result_.iterations.size()) - 1; // the refinement iterations
