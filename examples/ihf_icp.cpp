@@ -60,12 +60,11 @@ int main(int argc, char** argv)
     pcl::IterativeHoughForestRegistration<pcl::PointXYZ, pcl::PointXYZ> ihf;
     ihf.loadForest(forest_path); // throws hocp::Error for a missing or damaged file
     const hocp::IhfModel& forest = *ihf.getForest();
-    if (forest.mesh.triangles.empty())
-      throw hocp::Error("'" + forest_path + "' holds no mesh to sample the model points from");
-
-    // The source: the object's points in the model frame (here 4000 surface samples).
-    const hocp::eval::ObjectModel object =
-        hocp::eval::makeObjectModel(1, forest.mesh, forest.info.diameter);
+    // The source: the object's points in the model frame: 4000 surface samples of a mesh
+    // forest, or the scan's points of a forest trained from a point cloud.
+    const hocp::eval::ObjectModel object = forest.fromCloud()
+                                               ? hocp::eval::makeObjectModel(1, forest.cloud)
+                                               : hocp::eval::makeObjectModel(1, forest.mesh, forest.info.diameter);
     Cloud::Ptr model_points(new Cloud);
     pcl::copyPointCloud(*object.cloud, *model_points);
 

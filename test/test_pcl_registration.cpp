@@ -329,6 +329,17 @@ TEST(PclRegistration, ConvergesAsIcpDoesAndTakesColouredClouds)
   const Eigen::Matrix4f pose = ihf.getFinalTransformation();
   EXPECT_LT(translationError(pose, scene->object_pose), 0.02);
 
+  // An empty model cloud: no pose, and the failure says what to give.
+  Ihf empty;
+  empty.setForest(forest);
+  empty.setBox(scene->object_box);
+  empty.setInputSource(std::make_shared<pcl::PointCloud<pcl::PointXYZ>>());
+  empty.setInputTarget(target);
+  empty.align(aligned);
+  EXPECT_FALSE(empty.hasFoundPose());
+  EXPECT_NE(empty.getFailureReason().find("source (model) cloud is empty"), std::string::npos)
+      << empty.getFailureReason();
+
   // As ICP with failure after the maximum iterations: not converged, the same pose.
   ihf.setFailureAfterMaximumIterations(true);
   ihf.align(aligned);

@@ -98,6 +98,20 @@ public:
     this->setSearchMethodTarget(typename Base::KdTreePtr(new hocp::detail::KdTreeOnFirstSearch<PointTarget>));
   }
 
+  /** \brief The object's points in the model frame (the output is them posed). PCL's own
+   *  setter keeps the previous cloud when given an empty one; this one drops it, so that the
+   *  next align() fails and getFailureReason() says why. */
+  void setInputSource(const typename Base::PointCloudSourceConstPtr& cloud) override
+  {
+    if (cloud && !cloud->empty())
+      return Base::setInputSource(cloud);
+    this->input_.reset();
+    result_ = hocp::IhfResult{};
+    failure_ = "the source (model) cloud is empty: give the object's points in the model frame, e.g. "
+               "getForest()->points()";
+    PCL_ERROR("[pcl::%s::setInputSource] %s\n", this->getClassName().c_str(), failure_.c_str());
+  }
+
   /** \brief Uses a trained forest (shared read-only; one forest serves many threads). */
   void setForest(std::shared_ptr<const hocp::IhfModel> forest)
   {
