@@ -2,7 +2,7 @@
 # the PCL classes instantiated in the library and, through PCL_NO_PRECOMPILE, for another
 # point type.
 cmake_minimum_required(VERSION 3.16)
-project(hocp_consumer LANGUAGES C CXX)
+project(hocp_consumer LANGUAGES CXX) # as the README shows it: HoCPConfig enables C for VTK's MPI
 set(CMAKE_CXX_STANDARD 17)
 if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release) # the small forest trains in seconds, not minutes
