@@ -16,4 +16,11 @@ for tool in hocp_demo hocp_train hocp_register hocp_compare hocp_recover hocp_be
   "$prefix/install/bin/$tool" --version | grep -q "^$tool: HoCP " || { echo "consumer: $tool is not installed"; exit 1; }
 done
 [ -f "$prefix/install/share/doc/HoCP/examples/register_object.cpp" ] || { echo "consumer: no examples installed"; exit 1; }
-echo "consumer: 2 passed, 0 failed"
+# The Python module is installed beside them (when it was built).
+module=$(ls "$prefix"/install/lib/python3/dist-packages/hocp*.so 2>/dev/null || true)
+if [ -n "$module" ]; then
+  PYTHONPATH="$prefix/install/lib/python3/dist-packages" /usr/bin/python3 -c \
+    "import hocp; s = hocp.demo_scene(2); assert s['depth'].shape == (480, 640)" \
+    || { echo "consumer: the installed hocp module does not import"; exit 1; }
+fi
+echo "consumer: 2 passed, 0 failed${module:+ (and the installed Python module imports)}"
