@@ -43,8 +43,10 @@ void declareFlags(cli::CommandLine& cl)
       .text("pose", "FILE.txt", "the pose as a 4x4 matrix (metres), the form --gt reads")
       .text("overlay", "OUT.png",
             "depth image with the pose outline of every iteration (legend k0, k1, ...; the returned pose is drawn "
-            "thickest, last, and marked \"(output)\")")
+            "thickest, last, filled and shaded by its depth, and marked \"(output)\"; the pixels clutter removal "
+            "dropped tinted magenta)")
       .text("overlay-each", "PREFIX", "one overlay per iteration: PREFIX_k0.png, PREFIX_k1.png, ...")
+      .flag("overlay-full", "overlays of the whole image (default: zoomed to the box and as much around it)")
       .flag("overwrite", "replace existing output files")
       .flag("allow-unusual-scale",
             "register a crop whose depth or size is off by a factor of ten or more from what the forest was "
@@ -241,6 +243,8 @@ int registerObject(const cli::CommandLine& args)
     apps::Overlay o;
     o.box = box.clipped(K.width, K.height);
     o.ground_truth = gt;
+    o.zoom = !args.has("--overlay-full");
+    o.kept = r.kept; // what clutter removal left at the end
     const std::size_t n = r.iterations.size();
     for (std::size_t k = 0; k < n; ++k) {
       const bool output = k == r.output_iteration; // the pose printed above
@@ -250,6 +254,7 @@ int registerObject(const cli::CommandLine& args)
     // The output drawn last, so that no other outline hides it.
     std::rotate(o.poses.begin() + long(r.output_iteration), o.poses.begin() + long(r.output_iteration) + 1,
                 o.poses.end());
+    o.shaded = o.poses.size() - 1; // the output, filled and shaded by its depth
     if (!overlay.empty()) {
       char title[128];
       std::snprintf(title, sizeof title, "hocp_register: %zu iterations, output k%zu, score %.4f", n,
@@ -263,6 +268,8 @@ int registerObject(const cli::CommandLine& args)
       one.box = o.box;
       one.ground_truth = gt;
       one.poses = {{r.iterations[k].pose, "k" + std::to_string(k), apps::overlayColour(k), 2}};
+      one.shaded = 0;
+      one.zoom = o.zoom;
       char title[128];
       std::snprintf(title, sizeof title, "iteration k = %zu%s: score %.4f, %zu pixels kept", k,
                     k == r.output_iteration ? " (output)" : "", r.iterations[k].score, r.iterations[k].pixels);

@@ -8,6 +8,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <limits>
 
 namespace hocp::apps {
 
@@ -20,9 +22,9 @@ Rgb overlayColour(std::size_t i)
 
 Silhouette rendererSilhouette(std::shared_ptr<const ObjectRenderer> renderer)
 {
-  return [renderer](const Pose& pose, LabelImage& labels) {
-    DepthImage depth;
-    renderer->render(pose, depth, &labels);
+  return [renderer](const Pose& pose, LabelImage& labels, DepthImage* depth) {
+    DepthImage scratch;
+    renderer->render(pose, depth ? *depth : scratch, &labels);
   };
 }
 
@@ -33,9 +35,9 @@ Silhouette objectSilhouette(const Mesh& mesh, const Intrinsics& K)
   // The renderer points into the cloud: both live in the closure.
   auto cloud = std::make_shared<const PointCloudModel>(makePointCloudModel(mesh.vertices, mesh.name));
   auto renderer = std::make_shared<const CloudRenderer>(*cloud, K);
-  return [cloud, renderer](const Pose& pose, LabelImage& labels) {
-    DepthImage depth;
-    renderer->render(pose, depth, &labels);
+  return [cloud, renderer](const Pose& pose, LabelImage& labels, DepthImage* depth) {
+    DepthImage scratch;
+    renderer->render(pose, depth ? *depth : scratch, &labels);
   };
 }
 
@@ -58,8 +60,68 @@ void drawOutline(cv::Mat& img, const Silhouette& silhouette, const Pose& pose, c
                  int thickness)
 {
   LabelImage labels;
-  silhouette(pose, labels);
+  silhouette(pose, labels, nullptr);
   drawOutline(img, labels, colour, thickness);
+}
+
+/** Fills the silhouette in `colour`, half over the grey, brighter where it is nearer. */
+void fillShaded(cv::Mat& img, const Silhouette& silhouette, const Pose& pose, const Rgb& colour)
+{
+  LabelImage labels;
+  DepthImage depth;
+  silhouette(pose, labels, &depth);
+  if (labels.width != img.cols || labels.height != img.rows || depth.width != img.cols || depth.height != img.rows)
+    return;
+  float zmin = std::numeric_limits<float>::infinity(), zmax = 0;
+  for (std::size_t i = 0; i < labels.data.size(); ++i)
+    if (labels.data[i] && depth.data[i] > 0) {
+      zmin = std::min(zmin, depth.data[i]);
+      zmax = std::max(zmax, depth.data[i]);
+    }
+  const float range = std::max(1e-6f, zmax - zmin);
+  for (int y = 0; y < img.rows; ++y)
+    for (int x = 0; x < img.cols; ++x) {
+      const std::size_t i = std::size_t(y) * std::size_t(img.cols) + std::size_t(x);
+      if (!labels.data[i] || !(depth.data[i] > 0))
+        continue;
+      const double light = 0.35 + 0.65 * (1.0 - (depth.data[i] - zmin) / range);
+      cv::Vec3b& p = img.at<cv::Vec3b>(y, x);
+      const double c[3] = {double(colour.b), double(colour.g), double(colour.r)};
+      for (int k = 0; k < 3; ++k)
+        p[k] = cv::saturate_cast<std::uint8_t>(0.4 * p[k] + 0.6 * light * c[k]);
+    }
+}
+
+/** Tints the box's pixels with depth that the mask says were removed. */
+void tintRemoved(cv::Mat& img, const DepthImage& depth, const Box& box, const Image<std::uint8_t>& kept)
+{
+  if (kept.width != box.width || kept.height != box.height)
+    return;
+  for (int y = 0; y < box.height; ++y)
+    for (int x = 0; x < box.width; ++x) {
+      const int u = box.x + x, v = box.y + y;
+      if (u < 0 || v < 0 || u >= img.cols || v >= img.rows || kept(x, y) || !(depth(u, v) > 0))
+        continue;
+      cv::Vec3b& p = img.at<cv::Vec3b>(v, u);
+      p = cv::Vec3b(cv::saturate_cast<std::uint8_t>(0.5 * p[0] + 110), std::uint8_t(0.5 * p[1]),
+                    cv::saturate_cast<std::uint8_t>(0.5 * p[2] + 110));
+    }
+}
+
+/** The box and as much again around it, with the image's aspect, inside the image. */
+cv::Rect zoomRegion(const Box& box, const cv::Size& size)
+{
+  const double aspect = double(size.width) / size.height;
+  double w = 2.0 * box.width, h = 2.0 * box.height;
+  if (w / h < aspect)
+    w = h * aspect;
+  else
+    h = w / aspect;
+  w = std::min(w, double(size.width));
+  h = std::min(h, double(size.height));
+  const double cx = box.x + box.width / 2.0, cy = box.y + box.height / 2.0;
+  const int x0 = int(std::clamp(cx - w / 2, 0.0, size.width - w)), y0 = int(std::clamp(cy - h / 2, 0.0, size.height - h));
+  return cv::Rect(x0, y0, int(w), int(h)) & cv::Rect(0, 0, size.width, size.height);
 }
 
 } // namespace
@@ -93,6 +155,11 @@ std::vector<std::uint8_t> renderOverlay(const DepthImage& depth, const Intrinsic
   cv::Mat img;
   cv::cvtColor(gray, img, cv::COLOR_GRAY2BGR);
 
+  // Under the lines: the removed pixels' tint and the shaded silhouette.
+  if (overlay.kept && overlay.box)
+    tintRemoved(img, depth, *overlay.box, *overlay.kept);
+  if (overlay.shaded && *overlay.shaded < overlay.poses.size())
+    fillShaded(img, silhouette, overlay.poses[*overlay.shaded].pose, overlay.poses[*overlay.shaded].colour);
   if (overlay.box)
     cv::rectangle(img, cv::Rect(overlay.box->x, overlay.box->y, overlay.box->width, overlay.box->height),
                   cv::Scalar(255, 255, 0), 1);
@@ -101,18 +168,32 @@ std::vector<std::uint8_t> renderOverlay(const DepthImage& depth, const Intrinsic
   // the ground truth shows as its colour either side of a white line.
   LabelImage gt_labels;
   if (overlay.ground_truth) {
-    silhouette(*overlay.ground_truth, gt_labels);
+    silhouette(*overlay.ground_truth, gt_labels, nullptr);
     drawOutline(img, gt_labels, cv::Scalar(0, 0, 0), 3);
   }
   for (const auto& p : overlay.poses)
     drawOutline(img, silhouette, p.pose, bgr(p.colour), std::max(1, p.thickness));
   if (overlay.ground_truth)
     drawOutline(img, gt_labels, cv::Scalar(255, 255, 255), 1);
+  std::string title = overlay.title;
+  if (overlay.zoom && overlay.box) { // enlarged with whole pixels kept sharp
+    const cv::Rect region = zoomRegion(*overlay.box, img.size());
+    if (region.width < img.cols && region.height > 0) {
+      cv::Mat zoomed;
+      cv::resize(img(region), zoomed, img.size(), 0, 0, cv::INTER_NEAREST);
+      img = zoomed;
+      char z[48];
+      std::snprintf(z, sizeof z, " (zoom x%.1f)", double(img.cols) / region.width);
+      title += z;
+    }
+  }
 
   // Legend, bottom left: a colour sample and the label per entry, on a dark panel.
   std::vector<std::pair<std::string, cv::Scalar>> legend;
   if (overlay.ground_truth)
     legend.emplace_back("ground truth", cv::Scalar(255, 255, 255));
+  if (overlay.kept && overlay.box)
+    legend.emplace_back("removed clutter", cv::Scalar(200, 0, 200));
   for (const auto& p : overlay.poses)
     if (!p.label.empty())
       legend.emplace_back(p.label, bgr(p.colour));
@@ -135,10 +216,10 @@ std::vector<std::uint8_t> renderOverlay(const DepthImage& depth, const Intrinsic
                   cv::LINE_AA);
     }
   }
-  if (!overlay.title.empty()) {
+  if (!title.empty()) {
     const cv::Rect strip(0, 0, img.cols, std::min(img.rows, 22));
     img(strip).setTo(cv::Scalar(0, 0, 0));
-    cv::putText(img, overlay.title, {6, 16}, cv::FONT_HERSHEY_SIMPLEX, font, cv::Scalar(255, 255, 255), 1,
+    cv::putText(img, title, {6, 16}, cv::FONT_HERSHEY_SIMPLEX, font, cv::Scalar(255, 255, 255), 1,
                 cv::LINE_AA);
   }
   return std::vector<std::uint8_t>(img.data, img.data + img.total() * img.elemSize());

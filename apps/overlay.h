@@ -25,8 +25,8 @@ struct Rgb {
 Rgb overlayColour(std::size_t i);
 
 /** \brief Fills `labels` (the image size of K) with 1 where the object covers a pixel at
- *  `pose`, 0 elsewhere. */
-using Silhouette = std::function<void(const Pose& pose, LabelImage& labels)>;
+ *  `pose`, 0 elsewhere, and `depth` (when not null) with the object's rendered depth. */
+using Silhouette = std::function<void(const Pose& pose, LabelImage& labels, DepthImage* depth)>;
 
 /** \brief The silhouette `renderer` renders (a mesh, or a point cloud by CloudRenderer;
  *  e.g. IhfModel::renderer()). What the renderer points into must outlive the result. */
@@ -48,6 +48,16 @@ struct Overlay {
   std::optional<Box> box;           ///< cyan rectangle
   std::optional<Pose> ground_truth; ///< white outline, legend "ground truth"
   std::vector<OverlayPose> poses;   ///< drawn in order, later ones on top
+  /// The pose in `poses` whose silhouette is also filled in its colour, shaded by its
+  /// rendered depth (nearer is brighter): it shows which way the object faces, which an
+  /// outline alone does not (a box-like object turned by 180 degrees has the same one).
+  std::optional<std::size_t> shaded;
+  /// Box-sized mask of the pixels clutter removal kept (IhfResult::kept, with `box`): the
+  /// box's other pixels with depth are tinted magenta, legend "removed clutter".
+  std::optional<Image<std::uint8_t>> kept;
+  /// Show the box and as much again around it, enlarged to the image's size (the PNG keeps
+  /// the depth image's size; the title says the zoom). Needs `box`.
+  bool zoom = false;
 };
 
 /** \brief The overlay as an 8-bit BGR image (row-major, 3 bytes per pixel) of the depth

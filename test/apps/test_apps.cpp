@@ -544,6 +544,61 @@ TEST(Compare, RealKinectCloudWithAScanModel)
   expectPng(out / "all.png", 640, 480);
 }
 
+// An overlay zoomed to the box, with the output filled and shaded by its depth and the
+// pixels clutter removal dropped tinted: where each lands in the picture.
+TEST(Overlay, ZoomShadesTheOutputAndTintsTheRemovedPixels)
+{
+  const Intrinsics K = Intrinsics::linemod();
+  const DepthImage depth(K.width, K.height, 0.8f);
+  const Box box{300, 200, 40, 30};
+  // The object covers 310..329 x 205..224, nearer to the left.
+  const apps::Silhouette silhouette = [&](const Pose&, LabelImage& labels, DepthImage* d) {
+    labels = LabelImage(K.width, K.height, 0);
+    if (d)
+      *d = DepthImage(K.width, K.height, 0.f);
+    for (int y = 205; y < 225; ++y)
+      for (int x = 310; x < 330; ++x) {
+        labels(x, y) = 1;
+        if (d)
+          (*d)(x, y) = 0.7f + 0.002f * float(x - 310);
+      }
+  };
+  apps::Overlay o;
+  o.box = box;
+  o.poses = {{Pose::Identity(), "output", {0, 230, 0}, 1}};
+  o.shaded = 0;
+  Image<std::uint8_t> kept(box.width, box.height, 0);
+  for (int y = 0; y < box.height; ++y)
+    for (int x = 0; x < box.width / 2; ++x)
+      kept(x, y) = 1; // the left half kept, the right half removed
+  o.kept = kept;
+  o.zoom = true;
+  const std::vector<std::uint8_t> img = apps::renderOverlay(depth, K, silhouette, o);
+  ASSERT_EQ(img.size(), std::size_t(K.width) * K.height * 3); // the PNG keeps the image's size
+  auto at = [&](int x, int y) { return &img[(std::size_t(y) * K.width + x) * 3]; }; // BGR
+  // Twice the box (80 x 60 px) fills 640 x 480: the box spans columns 160..479.
+  int left = K.width, right = -1;
+  for (int x = 0; x < K.width; ++x) {
+    const std::uint8_t* p = at(x, 120);
+    if (p[0] == 255 && p[1] == 255 && p[2] == 0) {
+      left = std::min(left, x);
+      right = std::max(right, x);
+    }
+  }
+  EXPECT_NEAR(left, 160, 8);
+  EXPECT_NEAR(right, 479, 8);
+  // The silhouette (zoomed to 240..399 x 160..319) is green and brighter where nearer.
+  const std::uint8_t *near = at(250, 240), *far = at(390, 240);
+  EXPECT_GT(near[1], near[2] + 40);
+  EXPECT_GT(near[1], far[1] + 20);
+  // Removed pixels (the box's right half, outside the silhouette) are magenta, kept ones grey.
+  const std::uint8_t *removed = at(450, 340), *kept_px = at(200, 340);
+  EXPECT_GT(int(removed[0]), int(removed[1]) + 60);
+  EXPECT_GT(int(removed[2]), int(removed[1]) + 60);
+  EXPECT_EQ(kept_px[0], kept_px[1]);
+  EXPECT_EQ(kept_px[1], kept_px[2]);
+}
+
 TEST(Register, OverlayEachWritesOnePngPerIteration)
 {
   const fs::path out = outDir("register");
