@@ -89,12 +89,10 @@ void declareFlags(cli::CommandLine& cl)
       .integer("overlays", "N",
                "also DIR/overlays/<method>_scene<S>_im<I>_obj<O>.png for the first N targets of each method: "
                "ground truth white, the pose in colour, the error in the title (default 0: none)")
-      .flag("overwrite",
-            "replace the results of an earlier run in DIR (they are removed only once the new run has "
-            "succeeded; nothing else is touched)")
-      .flag("resume",
-            "continue the run that was stopped in DIR (killed, out of time, or a target that failed): the "
-            "targets it finished are kept, the others run; the same arguments are needed (--jobs may differ)")
+      .flag("overwrite", "replace the results of an earlier run in DIR (they are removed only once the new run has "
+                         "succeeded; nothing else is touched)")
+      .flag("resume", "continue the run that was stopped in DIR (killed, out of time, or a target that failed): the "
+                      "targets it finished are kept, the others run; the same arguments are needed (--jobs may differ)")
       .words("merge", "OUT DIR...",
              "join the shard folders DIR... into OUT; with --methods it keeps only those (every shard must have "
              "run them; shards may have run more)")
@@ -133,9 +131,9 @@ struct Args {
   std::string command_line; ///< as given, saved beside the results
   std::vector<std::string> methods;
   TargetOptions targets;
-  std::string frames = "all";   ///< as given (the selection's description)
-  std::string depth_range;      ///< as given
-  std::string time_reference;   ///< empty: ihf if it runs
+  std::string frames = "all"; ///< as given (the selection's description)
+  std::string depth_range;    ///< as given
+  std::string time_reference; ///< empty: ihf if it runs
   int pr_top_k = 1;
   int jobs = 1;
   int shard_index = 0, shard_count = 1;
@@ -529,9 +527,9 @@ void writeOverlay(const fs::path& dir, const std::string& name, std::size_t colo
                   t.obj_id, rec.result.error.c_str());
   o.title = title;
   // The instance index keeps a second instance of the object in the frame apart.
-  const std::string file = resultFileStem(name) + "_scene" + std::to_string(t.scene_id) + "_im" + std::to_string(t.im_id) + "_obj" +
-                           std::to_string(t.obj_id) + (second_instance ? "_inst" + std::to_string(t.instance) : "") +
-                           ".png";
+  const std::string file = resultFileStem(name) + "_scene" + std::to_string(t.scene_id) + "_im" +
+                           std::to_string(t.im_id) + "_obj" + std::to_string(t.obj_id) +
+                           (second_instance ? "_inst" + std::to_string(t.instance) : "") + ".png";
   apps::writeOverlayPng((dir / file).string(), depth, K, apps::objectSilhouette(od.model.mesh, K), o);
 }
 
@@ -602,13 +600,13 @@ int run(const Args& args)
   for (std::size_t i : mine) {
     const Target& t = all_targets[i];
     if (!info.count(t.obj_id))
-      throw Error("object " + std::to_string(t.obj_id) + " (" + scene_by_id.at(t.scene_id)->dir +
-                  "/scene_gt.json [" + std::to_string(t.im_id) + "]) is not in " + info_path);
+      throw Error("object " + std::to_string(t.obj_id) + " (" + scene_by_id.at(t.scene_id)->dir + "/scene_gt.json [" +
+                  std::to_string(t.im_id) + "]) is not in " + info_path);
     for (const std::string& dir : {args.models, args.models_eval}) {
       const std::string path = bop::modelPath(dir, t.obj_id);
       if (!fs::exists(path))
-        throw Error("object " + std::to_string(t.obj_id) + " (" + scene_by_id.at(t.scene_id)->dir +
-                    "/scene_gt.json [" + std::to_string(t.im_id) + "]) has no model: '" + path + "' does not exist");
+        throw Error("object " + std::to_string(t.obj_id) + " (" + scene_by_id.at(t.scene_id)->dir + "/scene_gt.json [" +
+                    std::to_string(t.im_id) + "]) has no model: '" + path + "' does not exist");
     }
   }
   std::map<std::pair<int, int>, DepthImage> depths;
@@ -715,7 +713,8 @@ int run(const Args& args)
             }
             const std::lock_guard<std::mutex> guard(lock);
             if (!failure)
-              failure = std::make_exception_ptr(Error("method " + name + ", object " + std::to_string(id) + ": " + what));
+              failure =
+                  std::make_exception_ptr(Error("method " + name + ", object " + std::to_string(id) + ": " + what));
             next_object = ids.size();
             return;
           }

@@ -34,8 +34,8 @@ struct Pair {
 
 struct Stats {
   int n = 0;
-  double bbox_equal = 0, px_all_1pct = 0, pearson = 0, ours_ge_ref = 0, mean_ours = 0,
-         mean_ref = 0, mean_abs_px_all = 0;
+  double bbox_equal = 0, px_all_1pct = 0, pearson = 0, ours_ge_ref = 0, mean_ours = 0, mean_ref = 0,
+         mean_abs_px_all = 0;
 };
 
 Stats computeStats(const std::vector<Pair>& pairs)
@@ -51,8 +51,7 @@ Stats computeStats(const std::vector<Pair>& pairs)
     if (a.x == b.x && a.y == b.y && a.width == b.width && a.height == b.height)
       s.bbox_equal += 1;
     const double rel = p.ref.px_count_all > 0
-                           ? std::abs(double(p.ours.px_count_all - p.ref.px_count_all)) /
-                                 p.ref.px_count_all
+                           ? std::abs(double(p.ours.px_count_all - p.ref.px_count_all)) / p.ref.px_count_all
                            : (p.ours.px_count_all == 0 ? 0.0 : 1.0);
     s.mean_abs_px_all += rel;
     if (rel <= 0.01)
@@ -81,15 +80,14 @@ Stats computeStats(const std::vector<Pair>& pairs)
 
 void printStats(const std::string& name, const Stats& s)
 {
-  std::printf("%-34s %5d  %9.4f  %10.4f  %8.4f  %12.4f  %9.3f  %8.3f  %9.5f\n", name.c_str(),
-              s.n, s.bbox_equal, s.px_all_1pct, s.pearson, s.ours_ge_ref, s.mean_ours,
-              s.mean_ref, s.mean_abs_px_all);
+  std::printf("%-34s %5d  %9.4f  %10.4f  %8.4f  %12.4f  %9.3f  %8.3f  %9.5f\n", name.c_str(), s.n, s.bbox_equal,
+              s.px_all_1pct, s.pearson, s.ours_ge_ref, s.mean_ours, s.mean_ref, s.mean_abs_px_all);
 }
 
 void printHeader()
 {
-  std::printf("%-34s %5s  %9s  %10s  %8s  %12s  %9s  %8s  %9s\n", "variant", "inst", "bbox_eq",
-              "px_all<=1%", "pearson", "ours>=bop-.1", "visib_us", "visib_bop", "|dpx_all|");
+  std::printf("%-34s %5s  %9s  %10s  %8s  %12s  %9s  %8s  %9s\n", "variant", "inst", "bbox_eq", "px_all<=1%", "pearson",
+              "ours>=bop-.1", "visib_us", "visib_bop", "|dpx_all|");
 }
 
 /// Instance index in the reference frame of each instance of `ours` (matched by object
@@ -192,9 +190,8 @@ int main(int argc, char** argv)
         for (std::size_t i = 0; i < of.gt.size(); ++i)
           for (bool visible : {false, true})
             if (!fs::exists(bop::maskPath(os, im_id, int(i), visible)))
-              throw Error(os.dir + "/scene_gt.json [" + std::to_string(im_id) + "]: instance " +
-                          std::to_string(i) + " has no mask '" +
-                          bop::maskPath(os, im_id, int(i), visible) + "'");
+              throw Error(os.dir + "/scene_gt.json [" + std::to_string(im_id) + "]: instance " + std::to_string(i) +
+                          " has no mask '" + bop::maskPath(os, im_id, int(i), visible) + "'");
         for (const char* prefix : {"overlay", "depth"}) {
           const fs::path p = fs::path(out) / frameFile(prefix, os.scene_id, im_id);
           if (fs::exists(p) && !overwrite)
@@ -290,8 +287,7 @@ int main(int argc, char** argv)
             }
           }
           for (std::size_t k = 0; k < r.instance_index.size(); ++k)
-            v.pairs.push_back({dataset::toGtInfo(r.render.instances[k]),
-                               rf.info[std::size_t(r.instance_index[k])]});
+            v.pairs.push_back({dataset::toGtInfo(r.render.instances[k]), rf.info[std::size_t(r.instance_index[k])]});
         }
 
         // Overlay on the real RGB frame, if there is one.
@@ -306,8 +302,8 @@ int main(int argc, char** argv)
           const cv::Mat full = cv::imread(bop::maskPath(os, im_id, int(i), false), cv::IMREAD_GRAYSCALE);
           const cv::Mat visib = cv::imread(bop::maskPath(os, im_id, int(i), true), cv::IMREAD_GRAYSCALE);
           if (full.empty() || visib.empty() || full.size() != rgb.size())
-            throw Error("masks of frame " + std::to_string(im_id) + " instance " +
-                        std::to_string(i) + " missing or of the wrong size");
+            throw Error("masks of frame " + std::to_string(im_id) + " instance " + std::to_string(i) +
+                        " missing or of the wrong size");
           const cv::Vec3b c = instanceColour(int(i));
           for (int y = 0; y < rgb.rows; ++y)
             for (int x = 0; x < rgb.cols; ++x)
@@ -373,7 +369,8 @@ int main(int argc, char** argv)
     }
     if (overlays == 0)
       std::printf("(no RGB frame of the source matches a dataset frame: no overlays)\n");
-  } catch (const std::exception& e) {
+  }
+  catch (const std::exception& e) {
     std::cerr << "hocp_check_dataset: error: " << e.what() << "\n";
     return 1;
   }

@@ -85,8 +85,7 @@ Image<std::uint8_t> nearDiscontinuity(const DepthImage& ref, int radius)
 /// Missing pixels directly left / right of foreground edges: for each row, each jump where
 /// a valid pixel is nearer by > 5 cm than the last valid pixel on the other side of a run
 /// of missing pixels; counts the missing run lengths on the left and on the right side.
-void shadowSides(const DepthImage& d, long& left, long& right, long& edges_left,
-                 long& edges_right)
+void shadowSides(const DepthImage& d, long& left, long& right, long& edges_left, long& edges_right)
 {
   left = right = edges_left = edges_right = 0;
   for (int y = 0; y < d.height; ++y) {
@@ -100,7 +99,8 @@ void shadowSides(const DepthImage& d, long& left, long& right, long& edges_left,
         if (zr < zl - 0.05f) { // foreground on the right: gap on its left side
           left += gap;
           ++edges_left;
-        } else if (zl < zr - 0.05f) {
+        }
+        else if (zl < zr - 0.05f) {
           right += gap;
           ++edges_right;
         }
@@ -198,7 +198,8 @@ int main(int argc, char** argv)
                           "from its own camera through the model, and the two are compared: valid pixels overall "
                           "and near depth edges, the side of the projector shadow, and the depth step versus "
                           "depth.");
-    args.text("pcd", "FILE", "organized 640x480 Kinect v1 cloud (default DATA/pcl_milk/milk_cartoon_all_small_clorox.pcd)")
+    args.text("pcd", "FILE",
+              "organized 640x480 Kinect v1 cloud (default DATA/pcl_milk/milk_cartoon_all_small_clorox.pcd)")
         .text("data", "DIR", "the shared data folder (default $HOCP_DATA, else " HOCP_DEFAULT_DATA ")")
         .integer("seed", "N", "seed of the sensor noise")
         .number("baseline", "M", "the model's projector-camera baseline, metres")
@@ -220,13 +221,14 @@ int main(int argc, char** argv)
   pcl::PointCloud<pcl::PointXYZ> cloud;
   try {
     cloud = loadPcdXyz(pcd, "--pcd"); // checks the header first: PCL can crash on a foreign file
-  } catch (const std::exception& e) {
+  }
+  catch (const std::exception& e) {
     std::cerr << "hocp_check_sensor: " << e.what() << "\n";
     return 1;
   }
   if (cloud.width != 640 || cloud.height != 480) {
-    std::cerr << "hocp_check_sensor: --pcd '" << pcd << "' is not an organized 640x480 cloud (it is "
-              << cloud.width << "x" << cloud.height << ")\n";
+    std::cerr << "hocp_check_sensor: --pcd '" << pcd << "' is not an organized 640x480 cloud (it is " << cloud.width
+              << "x" << cloud.height << ")\n";
     return 1;
   }
   try {
@@ -263,15 +265,12 @@ int main(int argc, char** argv)
     const DepthImage fsim = applyKinectV1(fclean, K, opt);
     const auto near_real = nearDiscontinuity(real, 3);
     std::printf("real scan: %s\n", pcd.c_str());
-    std::printf("mesh: %zu vertices, %zu triangles (filled: %zu triangles)\n\n",
-                mesh.vertices.size(), mesh.triangles.size(), fmesh.triangles.size());
+    std::printf("mesh: %zu vertices, %zu triangles (filled: %zu triangles)\n\n", mesh.vertices.size(),
+                mesh.triangles.size(), fmesh.triangles.size());
     std::printf("valid-pixel fraction        overall   within 3 px of a real discontinuity\n");
-    std::printf("  real scan                 %.4f    %.4f\n", validFraction(real),
-                validFraction(real, &near_real));
-    std::printf("  mesh render (clean)       %.4f    %.4f\n", validFraction(clean),
-                validFraction(clean, &near_real));
-    std::printf("  mesh render + sensor      %.4f    %.4f\n", validFraction(sim),
-                validFraction(sim, &near_real));
+    std::printf("  real scan                 %.4f    %.4f\n", validFraction(real), validFraction(real, &near_real));
+    std::printf("  mesh render (clean)       %.4f    %.4f\n", validFraction(clean), validFraction(clean, &near_real));
+    std::printf("  mesh render + sensor      %.4f    %.4f\n", validFraction(sim), validFraction(sim, &near_real));
     {
       // Gap-filled comparison, restricted to pixels the filled clean render covers.
       const auto near_f = nearDiscontinuity(fclean, 3);
@@ -326,15 +325,14 @@ int main(int argc, char** argv)
         flost += fclean.data[i] > 0 && !(fr.data[i] > 0);
         fvalid += fclean.data[i] > 0;
       }
-      std::printf("  %-18s %6.3f%%   (filled render: %6.3f%%)\n", p.name,
-                  100.0 * lost / std::max(1L, clean_valid), 100.0 * flost / std::max(1L, fvalid));
+      std::printf("  %-18s %6.3f%%   (filled render: %6.3f%%)\n", p.name, 100.0 * lost / std::max(1L, clean_valid),
+                  100.0 * flost / std::max(1L, fvalid));
     }
 
     long l, r, el, er;
     shadowSides(real, l, r, el, er);
     std::printf("\nmissing-pixel runs beside foreground edges (jump > 5 cm, run <= 40 px):\n");
-    std::printf("  real scan: left of foreground %ld px at %ld edges, right %ld px at %ld edges\n",
-                l, el, r, er);
+    std::printf("  real scan: left of foreground %ld px at %ld edges, right %ld px at %ld edges\n", l, el, r, er);
     {
       // The model on a clean render that has no holes of its own beside edges: the mesh
       // render's gaps are the real scan's; count only what the model adds.
@@ -372,20 +370,19 @@ int main(int argc, char** argv)
       cs.push_back(c);
       auto it = sm.find(row.z0);
       if (it != sm.end())
-        std::printf("  %.1f-%.1f        %6d  %6.1f   %.5f           %6d  %6.1f\n", row.z0, row.z1,
-                    row.levels, row.median_step_mm, c, it->second.levels,
-                    it->second.median_step_mm);
+        std::printf("  %.1f-%.1f        %6d  %6.1f   %.5f           %6d  %6.1f\n", row.z0, row.z1, row.levels,
+                    row.median_step_mm, c, it->second.levels, it->second.median_step_mm);
       else
-        std::printf("  %.1f-%.1f        %6d  %6.1f   %.5f              -       -\n", row.z0,
-                    row.z1, row.levels, row.median_step_mm, c);
+        std::printf("  %.1f-%.1f        %6d  %6.1f   %.5f              -       -\n", row.z0, row.z1, row.levels,
+                    row.median_step_mm, c);
     }
     if (!cs.empty()) {
       std::nth_element(cs.begin(), cs.begin() + cs.size() / 2, cs.end());
-      std::printf("  median c over bins (real): %.5f 1/m (model uses %.5f: %.2f mm at 1 m)\n",
-                  cs[cs.size() / 2], opt.quantisation_coefficient,
-                  opt.quantisation_coefficient * 1e3);
+      std::printf("  median c over bins (real): %.5f 1/m (model uses %.5f: %.2f mm at 1 m)\n", cs[cs.size() / 2],
+                  opt.quantisation_coefficient, opt.quantisation_coefficient * 1e3);
     }
-  } catch (const std::exception& e) {
+  }
+  catch (const std::exception& e) {
     std::cerr << "hocp_check_sensor: error: " << e.what() << "\n";
     return 1;
   }

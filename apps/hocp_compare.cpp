@@ -45,8 +45,9 @@ void declareFlags(cli::CommandLine& cl)
       .section("the methods")
       .text("forest", "F.ihf", "a forest trained on the model: adds ihf-k0, ihf, ihf+icp")
       .text("ihf-options", "k=v,...", "inference options of the ihf methods (keys below)")
-      .text("methods", "a,b,...", "default: icp,pcl-ppf,pcl-ppf+icp,cv-ppf,fpfh-sac+icp and, with --forest, "
-                                  "ihf-k0,ihf,ihf+icp")
+      .text("methods", "a,b,...",
+            "default: icp,pcl-ppf,pcl-ppf+icp,cv-ppf,fpfh-sac+icp and, with --forest, "
+            "ihf-k0,ihf,ihf+icp")
       .section("output")
       .text("out", "DIR", "overlays: DIR/<method>.png (ground truth white) and DIR/all.png")
       .flag("overwrite", "replace existing overlays")
@@ -66,7 +67,6 @@ std::string fixed(double v, int decimals)
   std::snprintf(buf, sizeof buf, "%.*f", decimals, v);
   return buf;
 }
-
 
 // ---------------------------------------------------------------------------------------------
 // The scene: a depth image and K, plus the crop the methods share.
@@ -138,8 +138,8 @@ Box parseBox(const cli::CommandLine& args, const Intrinsics& K)
     throw Error("--box " + given + " is empty (width and height must be positive)");
   const Box c = box.clipped(K.width, K.height);
   if (c.empty())
-    throw Error("--box " + given + " lies outside the " + std::to_string(K.width) + "x" +
-                std::to_string(K.height) + " image");
+    throw Error("--box " + given + " lies outside the " + std::to_string(K.width) + "x" + std::to_string(K.height) +
+                " image");
   if (c.x != box.x || c.y != box.y || c.width != box.width || c.height != box.height)
     std::printf("note: --box %s clipped to the image: %d,%d,%d,%d\n", given.c_str(), c.x, c.y, c.width, c.height);
   return c;
@@ -184,8 +184,7 @@ int run(const cli::CommandLine& args)
 
   const apps::SceneInput scene = apps::readSceneArgs(args);
   const Box box = parseBox(args, scene.K);
-  const std::optional<Pose> gt =
-      args.has("--gt") ? std::optional<Pose>(parseGroundTruth(args)) : std::nullopt;
+  const std::optional<Pose> gt = args.has("--gt") ? std::optional<Pose>(parseGroundTruth(args)) : std::nullopt;
   const eval::ObjectModel model =
       loadModel(args.str("--model"), apps::parseUnitsArg(args.str("--units", "auto")), args.has("--symmetric"));
 
@@ -223,9 +222,9 @@ int run(const cli::CommandLine& args)
   else
     crop = depthToCloud(scene.depth, scene.K, box);
   if (crop->size() < 30)
-    throw Error("the box " + std::to_string(box.x) + "," + std::to_string(box.y) + "," +
-                std::to_string(box.width) + "," + std::to_string(box.height) + " holds only " +
-                std::to_string(crop->size()) + " depth points: not enough to register an object");
+    throw Error("the box " + std::to_string(box.x) + "," + std::to_string(box.y) + "," + std::to_string(box.width) +
+                "," + std::to_string(box.height) + " holds only " + std::to_string(crop->size()) +
+                " depth points: not enough to register an object");
 
   std::printf("hocp_compare: scene %dx%d (median depth %.3f m), box %d,%d %dx%d with %zu points;\n"
               "model '%s': %zu points, diameter %.1f mm%s\n",
@@ -280,8 +279,8 @@ int run(const cli::CommandLine& args)
   }
 
   // The table.
-  std::printf("\n%-14s %-3s %8s %8s %8s %-24s %8s %-21s", "method", "ok", "score", "prep s", "time ms",
-              "t [mm]", "rot deg", "axis");
+  std::printf("\n%-14s %-3s %8s %8s %8s %-24s %8s %-21s", "method", "ok", "score", "prep s", "time ms", "t [mm]",
+              "rot deg", "axis");
   if (gt)
     std::printf(" %9s %8s %7s", (std::string(add_name) + " mm").c_str(), "/diam", "@0.10");
   std::printf("\n");

@@ -31,7 +31,7 @@ int main(int argc, char** argv)
   so.seed = 2; // 57% visible: the forest succeeds here; seeds 1, 3, 4 (42-50%) defeat every method
   // OpenCV's PPF at its own step (0.05) trains for minutes: the demo's row takes the
   // cheaper 0.08 and says so in its name (hocp_bench runs the default).
-  std::vector<std::string> methods = {"ihf-k0", "ihf", "ihf+icp", "icp", "pcl-ppf+icp", "cv-ppf+icp:step=0.08",
+  std::vector<std::string> methods = {"ihf-k0",      "ihf", "ihf+icp", "icp", "pcl-ppf+icp", "cv-ppf+icp:step=0.08",
                                       "fpfh-sac+icp"};
   bool train_forest = true;
   auto forests = std::make_shared<eval::ForestSource>();
@@ -47,8 +47,9 @@ int main(int argc, char** argv)
                           "downloaded data.");
     args.integer("seed", "N", "the scene's seed (default 2: 57% of the object visible)")
         .integer("distractors", "N", "distractor solids on the table (default 5)")
-        .text("methods", "a,b,...", "the methods (default ihf-k0, ihf, ihf+icp, icp, pcl-ppf+icp, "
-                                    "cv-ppf+icp:step=0.08, fpfh-sac+icp)")
+        .text("methods", "a,b,...",
+              "the methods (default ihf-k0, ihf, ihf+icp, icp, pcl-ppf+icp, "
+              "cv-ppf+icp:step=0.08, fpfh-sac+icp)")
         .flag("no-forest", "no forest: only the methods that need none")
         .epilogue("methods: " + names + ", ihf-k0, ihf, ihf+icp, ihf+refine");
     if (!args.parse(argc, argv))
@@ -74,16 +75,14 @@ int main(int argc, char** argv)
     const double diameter = object.diameter();
     const eval::ObjectModel model = eval::makeObjectModel(1, object, diameter);
     // The coarse 2D box a detector would give: enlarged and shifted as in the benchmark.
-    const Box box = eval::coarseBox(scene->object_box, so.seed, 0, 0, 0)
-                        .clipped(scene->K.width, scene->K.height);
+    const Box box = eval::coarseBox(scene->object_box, so.seed, 0, 0, 0).clipped(scene->K.width, scene->K.height);
     const auto crop = depthToCloud(scene->depth, scene->K, box);
-    std::printf("HoCP demo: generated object '%s' (diameter %.0f mm, %zu triangles)\n",
-                object.name.c_str(), diameter * 1e3, object.triangles.size());
+    std::printf("HoCP demo: generated object '%s' (diameter %.0f mm, %zu triangles)\n", object.name.c_str(),
+                diameter * 1e3, object.triangles.size());
     std::printf("scene seed %llu: table + %d distractors, object %.0f%% visible at %.2f m,\n"
                 "coarse box %d,%d %dx%d with %zu depth points (object and clutter)\n\n",
-                (unsigned long long)so.seed, so.distractors + (so.occluder ? 1 : 0),
-                100 * scene->visible_fraction, scene->object_pose.translation().norm(), box.x,
-                box.y, box.width, box.height, crop->size());
+                (unsigned long long)so.seed, so.distractors + (so.occluder ? 1 : 0), 100 * scene->visible_fraction,
+                scene->object_pose.translation().norm(), box.x, box.y, box.width, box.height, crop->size());
 
     if (train_forest) {
       // A small forest: the demo's object, views at the scene's distance (the paper trains
@@ -92,39 +91,38 @@ int main(int argc, char** argv)
       IhfTrainingStats stats;
       const auto t_train = StageClock::now();
       std::size_t last_views_pct = 101, last_nodes = 0;
-      auto forest = trainIhf(object, to,
-                             [&](const std::string& stage, std::size_t done, std::size_t total,
-                                 const std::string& detail) {
-                               // A line per 25% of the views and per 5000 tree nodes.
-                               if (stage == "views") {
-                                 const std::size_t pct = 100 * done / std::max<std::size_t>(1, total);
-                                 if (pct / 25 == last_views_pct / 25 && done != total)
-                                   return;
-                                 last_views_pct = pct;
-                                 std::printf("training: views %zu/%zu (%s)\n", done, total, detail.c_str());
-                               }
-                               else if (done >= last_nodes + 5000) {
-                                 last_nodes = done;
-                                 std::printf("training: trees, %zu nodes so far\n", done);
-                               }
-                               std::fflush(stdout);
-                             },
-                             &stats);
-      std::printf("trained a %d-tree forest on %zu views, %zu patches in %.1f s\n\n", to.forest.trees,
-                  stats.views, stats.patches,
-                  secondsSince(t_train));
+      auto forest = trainIhf(
+          object, to,
+          [&](const std::string& stage, std::size_t done, std::size_t total, const std::string& detail) {
+            // A line per 25% of the views and per 5000 tree nodes.
+            if (stage == "views") {
+              const std::size_t pct = 100 * done / std::max<std::size_t>(1, total);
+              if (pct / 25 == last_views_pct / 25 && done != total)
+                return;
+              last_views_pct = pct;
+              std::printf("training: views %zu/%zu (%s)\n", done, total, detail.c_str());
+            }
+            else if (done >= last_nodes + 5000) {
+              last_nodes = done;
+              std::printf("training: trees, %zu nodes so far\n", done);
+            }
+            std::fflush(stdout);
+          },
+          &stats);
+      std::printf("trained a %d-tree forest on %zu views, %zu patches in %.1f s\n\n", to.forest.trees, stats.views,
+                  stats.patches, secondsSince(t_train));
       forests->add(model.obj_id, forest);
     }
     else
-      methods.erase(std::remove_if(methods.begin(), methods.end(),
-                                   [](const std::string& m) { return m.rfind("ihf", 0) == 0; }),
-                    methods.end());
+      methods.erase(
+          std::remove_if(methods.begin(), methods.end(), [](const std::string& m) { return m.rfind("ihf", 0) == 0; }),
+          methods.end());
 
     std::vector<Eigen::Vector3f> eval_points;
     for (const auto& p : model.cloud->points)
       eval_points.emplace_back(p.x, p.y, p.z);
-    std::printf("%-22s %10s %9s %8s %10s %10s\n", "method", "ADD [mm]", "ADD/diam", "correct",
-                "train [s]", "time [ms]");
+    std::printf("%-22s %10s %9s %8s %10s %10s\n", "method", "ADD [mm]", "ADD/diam", "correct", "train [s]",
+                "time [ms]");
     for (const auto& name : methods) {
       auto method = eval::createMethod(name);
       const double train_s = method->prepare(model); // the forest was trained above
@@ -136,17 +134,15 @@ int main(int argc, char** argv)
       in.model = &model;
       const eval::MethodResult r = method->estimate(in);
       if (!r.ok) {
-        std::printf("%-22s %10s %9s %8s %10.2f %10.1f  (%s)\n", name.c_str(), "-", "-", "no",
-                    train_s, r.seconds * 1e3, r.error.c_str());
+        std::printf("%-22s %10s %9s %8s %10.2f %10.1f  (%s)\n", name.c_str(), "-", "-", "no", train_s, r.seconds * 1e3,
+                    r.error.c_str());
         continue;
       }
       const double err = eval::addError(eval_points, scene->object_pose, r.pose);
-      std::printf("%-22s %10.1f %9.3f %8s %10.2f %10.1f\n", name.c_str(), err * 1e3,
-                  err / diameter, eval::isCorrect(err, diameter, 0.10) ? "yes" : "no", train_s,
-                  r.seconds * 1e3);
+      std::printf("%-22s %10.1f %9.3f %8s %10.2f %10.1f\n", name.c_str(), err * 1e3, err / diameter,
+                  eval::isCorrect(err, diameter, 0.10) ? "yes" : "no", train_s, r.seconds * 1e3);
     }
-    std::printf("\ncorrect = ADD <= 0.10 x diameter. Total %.1f s.\n",
-                secondsSince(t0));
+    std::printf("\ncorrect = ADD <= 0.10 x diameter. Total %.1f s.\n", secondsSince(t0));
   }
   catch (const std::exception& e) {
     std::fprintf(stderr, "hocp_demo: %s\n", e.what());

@@ -104,9 +104,10 @@ int main(int argc, char** argv)
       std::fflush(stderr);
     };
     const auto sum = hocp::dataset::makeDataset(o, progress);
-    std::printf("wrote %d frames, %d instances, %d distractors to %s in %.1f s\n", sum.frames,
-                sum.instances, sum.distractors, o.out.c_str(), sum.seconds);
-  } catch (const std::exception& e) {
+    std::printf("wrote %d frames, %d instances, %d distractors to %s in %.1f s\n", sum.frames, sum.instances,
+                sum.distractors, o.out.c_str(), sum.seconds);
+  }
+  catch (const std::exception& e) {
     std::cerr << "hocp_make_dataset: error: " << e.what() << "\n";
     return 1;
   }

@@ -45,7 +45,9 @@ void declareFlags(hocp::cli::CommandLine& cl)
       .integer("trials", "T", "trials per (rotation, translation) level (default 10)")
       .integer("seed", "S", "seed of the perturbations (default 1)")
       .number("threshold", "Z", "correct = ADD below Z * diameter (default 0.10)")
-      .numbers("viewpoint", "X,Y,Z", "a cloud model's normals point towards this model-frame point (default: the camera at --gt, the side a scan was taken from)")
+      .numbers("viewpoint", "X,Y,Z",
+               "a cloud model's normals point towards this model-frame point (default: the camera at --gt, the side a "
+               "scan was taken from)")
       .text("ihf-options", "k=v,...", "inference options of ihf and ihf+icp (keys below)")
       .text("out", "FILE.md", "also write the report (atomically)")
       .flag("overwrite", "replace an existing --out file")
@@ -170,7 +172,11 @@ int main(int argc, char** argv)
 {
   using namespace hocp;
   return cli::run("hocp_recover", [&] {
-    cli::CommandLine args("hocp_recover", "usage: hocp_recover (--scene SCENE.pcd | --depth D.png --camera CAM)\n                    (--cloud-model M.pcd|ply | --model MESH) --gt POSE [options]\nRecovers a known pose from perturbed starts with ICP, PPF and the forest (e.g. on a real scan): how often each method gets back, and how fast.");
+    cli::CommandLine args(
+        "hocp_recover",
+        "usage: hocp_recover (--scene SCENE.pcd | --depth D.png --camera CAM)\n                    (--cloud-model "
+        "M.pcd|ply | --model MESH) --gt POSE [options]\nRecovers a known pose from perturbed starts with ICP, PPF and "
+        "the forest (e.g. on a real scan): how often each method gets back, and how fast.");
     declareFlags(args);
     if (!args.parse(argc, argv))
       return 0;
@@ -251,8 +257,7 @@ int main(int argc, char** argv)
       impl.push_back(ppf_derived && *it == "pcl-ppf+icp" ? nullptr : eval::createMethod(*it));
       ++it;
     }
-    const std::size_t ppf_index =
-        std::size_t(std::find(methods.begin(), methods.end(), "pcl-ppf") - methods.begin());
+    const std::size_t ppf_index = std::size_t(std::find(methods.begin(), methods.end(), "pcl-ppf") - methods.begin());
     if (!skipped.empty())
       std::fprintf(stderr, "hocp_recover: no --forest: leaving out the forest methods\n");
     if (methods.empty())
@@ -341,8 +346,8 @@ int main(int argc, char** argv)
     // Report.
     std::ostringstream md;
     md << "Scene: `" << (args.has("--scene") ? args.str("--scene") : args.str("--depth")) << "` (" << scene.K.width
-       << "x" << scene.K.height << ", fx " << fmt("%.1f", scene.K.fx) << ", fy " << fmt("%.1f", scene.K.fy)
-       << ", cx " << fmt("%.1f", scene.K.cx) << ", cy " << fmt("%.1f", scene.K.cy) << ")  \n"
+       << "x" << scene.K.height << ", fx " << fmt("%.1f", scene.K.fx) << ", fy " << fmt("%.1f", scene.K.fy) << ", cx "
+       << fmt("%.1f", scene.K.cx) << ", cy " << fmt("%.1f", scene.K.cy) << ")  \n"
        << "Model: `" << obj.name << "` (" << obj.points.size() << " points, diameter "
        << fmt("%.1f", obj.diameter * 1e3) << " mm); correct = ADD below " << fmt("%.2f", z) << " diameter ("
        << fmt("%.1f", threshold * 1e3) << " mm) over the model's points  \n";
@@ -366,8 +371,8 @@ int main(int argc, char** argv)
       md << "---|";
     md << "\n";
     for (std::size_t l = 0; l < levels.size(); ++l) {
-      md << "| " << fmt("%g", levels[l].rotation_deg) << " deg | " << fmt("%g", levels[l].translation_mm)
-         << " mm | " << start[l].correct << "/" << trials << ", " << fmt("%.1f", eval::median(start[l].add) * 1e3)
+      md << "| " << fmt("%g", levels[l].rotation_deg) << " deg | " << fmt("%g", levels[l].translation_mm) << " mm | "
+         << start[l].correct << "/" << trials << ", " << fmt("%.1f", eval::median(start[l].add) * 1e3)
          << " mm, box IoU " << fmt("%.2f", eval::median(box_iou[l])) << " |";
       for (std::size_t m = 0; m < methods.size(); ++m)
         md << " " << cellText(cells[l][m]) << " |";
@@ -386,6 +391,6 @@ int main(int argc, char** argv)
       writeStringAtomically(out, text);
       std::fprintf(stderr, "hocp_recover: wrote '%s'\n", out.c_str());
     }
-      return 0;
+    return 0;
   });
 }

@@ -80,9 +80,9 @@ json poseJson(const Pose& p)
 std::string poseText(const Pose& p)
 {
   char buf[512];
-  std::snprintf(buf, sizeof buf,
-                "%.17g %.17g %.17g %.17g\n%.17g %.17g %.17g %.17g\n%.17g %.17g %.17g %.17g\n0 0 0 1\n", p(0, 0),
-                p(0, 1), p(0, 2), p(0, 3), p(1, 0), p(1, 1), p(1, 2), p(1, 3), p(2, 0), p(2, 1), p(2, 2), p(2, 3));
+  std::snprintf(buf, sizeof buf, "%.17g %.17g %.17g %.17g\n%.17g %.17g %.17g %.17g\n%.17g %.17g %.17g %.17g\n0 0 0 1\n",
+                p(0, 0), p(0, 1), p(0, 2), p(0, 3), p(1, 0), p(1, 1), p(1, 2), p(1, 3), p(2, 0), p(2, 1), p(2, 2),
+                p(2, 3));
   return buf;
 }
 
@@ -136,13 +136,12 @@ int registerObject(const cli::CommandLine& args)
   const Intrinsics& K = scene.K;
   if (box.clipped(K.width, K.height).empty())
     throw Error("--box " + args.str("--box") + " lies outside the " + std::to_string(K.width) + "x" +
-                std::to_string(K.height) + (scene.fromCloud() ? " scene '" + args.str("--scene")
-                                                              : " depth image '" + args.str("--depth")) + "'");
+                std::to_string(K.height) +
+                (scene.fromCloud() ? " scene '" + args.str("--scene") : " depth image '" + args.str("--depth")) + "'");
   const auto model = IhfModel::load(args.required("--forest"));
   const IhfEstimator estimator(model, io);
-  const IhfResult r = scene.fromCloud()
-                          ? estimator.estimate(PointsView::of(scene.points, K.width, K.height), K, box)
-                          : estimator.estimate(scene.depth, K, box);
+  const IhfResult r = scene.fromCloud() ? estimator.estimate(PointsView::of(scene.points, K.width, K.height), K, box)
+                                        : estimator.estimate(scene.depth, K, box);
   if (!r.warning.empty()) {
     if (!args.has("--allow-unusual-scale"))
       throw Error(r.warning + " (--allow-unusual-scale registers it anyway)");
@@ -204,8 +203,8 @@ int registerObject(const cli::CommandLine& args)
     const auto& h = r.top[i];
     const Eigen::Vector3d t = h.pose.translation() * 1e3;
     const double angle = Eigen::AngleAxisd(h.pose.linear().transpose() * r.pose.linear()).angle();
-    std::printf("hypothesis %zu: t = [%.1f %.1f %.1f] mm, %.1f deg from the output, votes %.4f, fit %.3f%s\n", i,
-                t.x(), t.y(), t.z(), angle * 180 / M_PI, h.votes, h.fit, errorText(h.pose).c_str());
+    std::printf("hypothesis %zu: t = [%.1f %.1f %.1f] mm, %.1f deg from the output, votes %.4f, fit %.3f%s\n", i, t.x(),
+                t.y(), t.z(), angle * 180 / M_PI, h.votes, h.fit, errorText(h.pose).c_str());
   }
   for (const auto& h : r.pool) {
     json j = {{"pose", poseJson(h.pose)}, {"score", h.score}, {"votes", h.votes}, {"fit", h.fit}};

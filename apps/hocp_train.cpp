@@ -18,8 +18,9 @@ void declareFlags(hocp::cli::CommandLine& cl)
 {
   cl.section("input and output")
       .text("model", "MESH", "the object's mesh (.ply, .obj, .stl)")
-      .text("cloud-model", "CLOUD", "train from a point cloud (a scan, .pcd or .ply) instead of a mesh "
-                                    "(doc/cloud_models.md)")
+      .text("cloud-model", "CLOUD",
+            "train from a point cloud (a scan, .pcd or .ply) instead of a mesh "
+            "(doc/cloud_models.md)")
       .text("units", "mm|m|auto", "lengths in the model file (default auto: > 10 units across = mm)")
       .text("out", "FOREST.ihf", "the forest file written")
       .flag("overwrite", "replace an existing output file (the output's folder must exist and be "
@@ -63,8 +64,9 @@ void declareFlags(hocp::cli::CommandLine& cl)
               "also train on a cluttered copy of every view: on a table, beside solids, an occluder "
               "hiding up to F (0..0.95) of the silhouette, Kinect noise, cropped by a coarse box "
               "(default 0: the object alone)")
-      .integer("background-patches", "N", "patches on clutter per cluttered view and scale, labelled "
-                                           "background: the forest learns a foreground probability (default 0)")
+      .integer("background-patches", "N",
+               "patches on clutter per cluttered view and scale, labelled "
+               "background: the forest learns a foreground probability (default 0)")
       .numbers("clutter-scales", "S,...", "scales the cluttered copies are normalised at (default 1)")
       .text("occluder-meshes", "A,B,...",
             "other objects (same --units) that occlude half of the cluttered copies instead of the box");
@@ -228,8 +230,8 @@ int train(int argc, char** argv)
     }
     std::printf("wrote '%s' (%.1f MB): %zu views, %zu patches, %zu nodes, %zu leaves, %zu votes;\n"
                 "views %.1f s, trees %.1f s, total %.1f s\n",
-                out.c_str(), std::filesystem::file_size(out) / 1e6, stats.views, stats.patches, nodes, leaves,
-                votes, stats.seconds_views, stats.seconds_trees, total);
+                out.c_str(), std::filesystem::file_size(out) / 1e6, stats.views, stats.patches, nodes, leaves, votes,
+                stats.seconds_views, stats.seconds_trees, total);
     if (o.clutteredViews())
       std::printf("clutter: %zu cluttered views (clutter in front hid %.0f%% of the silhouette on average), "
                   "%zu background patches\n",

@@ -15,7 +15,7 @@ namespace hocp::apps {
 
 Rgb overlayColour(std::size_t i)
 {
-  static const Rgb kPalette[] = {{0, 230, 0},   {255, 140, 0},  {255, 0, 255}, {255, 230, 0},  {255, 40, 40},
+  static const Rgb kPalette[] = {{0, 230, 0},    {255, 140, 0},  {255, 0, 255},   {255, 230, 0},  {255, 40, 40},
                                  {60, 120, 255}, {160, 255, 60}, {255, 120, 180}, {170, 90, 255}, {140, 90, 40}};
   return kPalette[i % (sizeof kPalette / sizeof kPalette[0])];
 }
@@ -56,8 +56,7 @@ void drawOutline(cv::Mat& img, LabelImage& labels, const cv::Scalar& colour, int
   cv::drawContours(img, contours, -1, colour, thickness, cv::LINE_8); // crisp: exact colours
 }
 
-void drawOutline(cv::Mat& img, const Silhouette& silhouette, const Pose& pose, const cv::Scalar& colour,
-                 int thickness)
+void drawOutline(cv::Mat& img, const Silhouette& silhouette, const Pose& pose, const cv::Scalar& colour, int thickness)
 {
   LabelImage labels;
   silhouette(pose, labels, nullptr);
@@ -120,7 +119,8 @@ cv::Rect zoomRegion(const Box& box, const cv::Size& size)
   w = std::min(w, double(size.width));
   h = std::min(h, double(size.height));
   const double cx = box.x + box.width / 2.0, cy = box.y + box.height / 2.0;
-  const int x0 = int(std::clamp(cx - w / 2, 0.0, size.width - w)), y0 = int(std::clamp(cy - h / 2, 0.0, size.height - h));
+  const int x0 = int(std::clamp(cx - w / 2, 0.0, size.width - w)),
+            y0 = int(std::clamp(cy - h / 2, 0.0, size.height - h));
   return cv::Rect(x0, y0, int(w), int(h)) & cv::Rect(0, 0, size.width, size.height);
 }
 
@@ -212,15 +212,13 @@ std::vector<std::uint8_t> renderOverlay(const DepthImage& depth, const Intrinsic
     for (std::size_t i = 0; i < legend.size(); ++i) {
       const int y = panel.y + 4 + line * int(i) + line / 2;
       cv::line(img, {4, y}, {22, y}, legend[i].second, 2);
-      cv::putText(img, legend[i].first, {28, y + 5}, cv::FONT_HERSHEY_SIMPLEX, font, legend[i].second, 1,
-                  cv::LINE_AA);
+      cv::putText(img, legend[i].first, {28, y + 5}, cv::FONT_HERSHEY_SIMPLEX, font, legend[i].second, 1, cv::LINE_AA);
     }
   }
   if (!title.empty()) {
     const cv::Rect strip(0, 0, img.cols, std::min(img.rows, 22));
     img(strip).setTo(cv::Scalar(0, 0, 0));
-    cv::putText(img, title, {6, 16}, cv::FONT_HERSHEY_SIMPLEX, font, cv::Scalar(255, 255, 255), 1,
-                cv::LINE_AA);
+    cv::putText(img, title, {6, 16}, cv::FONT_HERSHEY_SIMPLEX, font, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
   }
   return std::vector<std::uint8_t>(img.data, img.data + img.total() * img.elemSize());
 }

@@ -115,8 +115,9 @@ SceneInput readCloudScene(const cli::CommandLine& args)
     checkDepthUnits(mz, "scene '" + path + "' (--scene-units " + units + ")");
   }
   catch (const Error& e) {
-    throw Error(std::string(e.what()) + (mz > 20 ? ". Pass --scene-units mm to convert it"
-                                                 : units == "mm" ? ". Drop --scene-units mm if it is in metres" : ""));
+    throw Error(std::string(e.what()) + (mz > 20         ? ". Pass --scene-units mm to convert it"
+                                         : units == "mm" ? ". Drop --scene-units mm if it is in metres"
+                                                         : ""));
   }
   s.K = cloudCamera(path, args.str("--camera"), s.points, w, h);
   return s;

@@ -28,8 +28,9 @@ const Crop& crop()
     const hocp::Mesh mesh = hocp::loadMesh(data + "/lmo/models/obj_000008.ply", hocp::LengthUnit::Millimetres);
     c.diameter = mesh.diameter();
     hocp::Pose pose = hocp::Pose::Identity();
-    pose.linear() = (Eigen::AngleAxisd(-2.0, Eigen::Vector3d::UnitX()) *
-                     Eigen::AngleAxisd(0.6, Eigen::Vector3d::UnitZ())).toRotationMatrix();
+    pose.linear() =
+        (Eigen::AngleAxisd(-2.0, Eigen::Vector3d::UnitX()) * Eigen::AngleAxisd(0.6, Eigen::Vector3d::UnitZ()))
+            .toRotationMatrix();
     pose.translation() = Eigen::Vector3d(0.02, -0.01, 0.75);
     const hocp::DepthRenderer renderer(c.K);
     c.points = hocp::depthToPoints(renderer.render(mesh, pose), c.K);
@@ -38,10 +39,7 @@ const Crop& crop()
   return c;
 }
 
-hocp::PointsView view(const Crop& c)
-{
-  return hocp::PointsView::of(c.points, c.K.width, c.K.height);
-}
+hocp::PointsView view(const Crop& c) { return hocp::PointsView::of(c.points, c.K.width, c.K.height); }
 
 void BM_LatticeAndDescriptors(benchmark::State& state)
 {
@@ -56,7 +54,8 @@ void BM_LatticeAndDescriptors(benchmark::State& state)
     benchmark::DoNotOptimize(hc.patches().histograms.data());
   }
   double members = 0;
-  for (std::size_t i = 0; i < hc.patches().n; ++i) members += hc.patches().member_count[i];
+  for (std::size_t i = 0; i < hc.patches().n; ++i)
+    members += hc.patches().member_count[i];
   state.counters["points"] = double(hc.cloud().u.size());
   state.counters["active"] = double(hc.lattice().size());
   state.counters["patches"] = double(hc.patches().n);
@@ -75,19 +74,31 @@ void BM_DescriptorOptions(benchmark::State& state)
   hc.normalization.phi = c.diameter;
   hc.hocp.keep_members = false;
   switch (state.range(0)) {
-  case 1: hc.hocp.d = 128; break;
-  case 2: hc.hocp.d = 512; break;
-  case 3: hc.hocp.depth_range = hocp::DepthRange::Column; break;
-  case 4: hc.hocp.r_max = hocp::RMaxMode::FarthestMember; break;
-  case 5: hc.hocp.window = hocp::WindowMode::Fixed; break;
-  default: break;
+  case 1:
+    hc.hocp.d = 128;
+    break;
+  case 2:
+    hc.hocp.d = 512;
+    break;
+  case 3:
+    hc.hocp.depth_range = hocp::DepthRange::Column;
+    break;
+  case 4:
+    hc.hocp.r_max = hocp::RMaxMode::FarthestMember;
+    break;
+  case 5:
+    hc.hocp.window = hocp::WindowMode::Fixed;
+    break;
+  default:
+    break;
   }
   for (auto _ : state) {
     hc.computeStride(view(c), 4);
     benchmark::DoNotOptimize(hc.patches().histograms.data());
   }
   double members = 0;
-  for (std::size_t i = 0; i < hc.patches().n; ++i) members += hc.patches().member_count[i];
+  for (std::size_t i = 0; i < hc.patches().n; ++i)
+    members += hc.patches().member_count[i];
   state.counters["members_per_patch"] = members / double(std::max<std::size_t>(1, hc.patches().n));
 }
 BENCHMARK(BM_DescriptorOptions)->DenseRange(0, 5)->ArgName("variant")->Unit(benchmark::kMillisecond);

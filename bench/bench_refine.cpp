@@ -30,7 +30,7 @@ struct Target {
   hocp::Pose truth;
   hocp::Box box;
   double diameter = 0;
-  std::vector<hocp::Pose> starts; // 24, 8 degrees and 1 cm off the truth
+  std::vector<hocp::Pose> starts;     // 24, 8 degrees and 1 cm off the truth
   std::vector<hocp::Pose> far_starts; // 24, 15 degrees and 0.1 d off (the basin's edge)
 };
 
@@ -44,8 +44,9 @@ const Target& target()
     t.diameter = mesh.diameter();
     t.samples = hocp::sampleSurface(mesh, 4000, 1);
     t.truth.setIdentity();
-    t.truth.linear() = (Eigen::AngleAxisd(-2.0, Eigen::Vector3d::UnitX()) *
-                        Eigen::AngleAxisd(0.6, Eigen::Vector3d::UnitZ())).toRotationMatrix();
+    t.truth.linear() =
+        (Eigen::AngleAxisd(-2.0, Eigen::Vector3d::UnitX()) * Eigen::AngleAxisd(0.6, Eigen::Vector3d::UnitZ()))
+            .toRotationMatrix();
     t.truth.translation() = Eigen::Vector3d(0.02, -0.01, 0.75);
     const hocp::DepthRenderer renderer(t.K);
     hocp::LabelImage labels;

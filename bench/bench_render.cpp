@@ -13,8 +13,7 @@ void BM_RenderDrillerViews(benchmark::State& state)
 {
   const char* env = std::getenv("HOCP_SHARED_DATA");
   const std::string data = env ? env : HOCP_SHARED_DATA;
-  const hocp::Mesh mesh = hocp::loadMesh(data + "/lmo/models/obj_000008.ply",
-                                         hocp::LengthUnit::Millimetres);
+  const hocp::Mesh mesh = hocp::loadMesh(data + "/lmo/models/obj_000008.ply", hocp::LengthUnit::Millimetres);
   hocp::ViewSphereOptions vo;
   vo.level = 2;
   vo.radii = {0.75};
@@ -23,12 +22,10 @@ void BM_RenderDrillerViews(benchmark::State& state)
   hocp::DepthImage depth;
   std::size_t k = 0;
   for (auto _ : state) {
-    renderer.render({hocp::RenderItem{&mesh, views[k++ % views.size()].object_to_camera, 1}},
-                    depth);
+    renderer.render({hocp::RenderItem{&mesh, views[k++ % views.size()].object_to_camera, 1}}, depth);
     benchmark::DoNotOptimize(depth.data.data());
   }
-  state.counters["views_per_s"] =
-      benchmark::Counter(double(state.iterations()), benchmark::Counter::kIsRate);
+  state.counters["views_per_s"] = benchmark::Counter(double(state.iterations()), benchmark::Counter::kIsRate);
   state.counters["triangles"] = double(mesh.triangles.size());
 }
 BENCHMARK(BM_RenderDrillerViews)->Unit(benchmark::kMillisecond)->UseRealTime();

@@ -406,8 +406,8 @@ int fuzzDepthInput(const std::uint8_t* data, std::size_t size)
       return 0;
     }
     if (depth.width < 1 || depth.height < 1 || depth.data.size() != std::size_t(depth.width) * depth.height)
-      finding("readDepthPng returned a " + std::to_string(depth.width) + "x" +
-              std::to_string(depth.height) + " image with " + std::to_string(depth.data.size()) + " values");
+      finding("readDepthPng returned a " + std::to_string(depth.width) + "x" + std::to_string(depth.height) +
+              " image with " + std::to_string(depth.data.size()) + " values");
     for (float z : depth.data)
       if (!(z >= 0) || !std::isfinite(z))
         finding("readDepthPng returned a negative or non-finite depth");
@@ -442,8 +442,8 @@ int fuzzDepthInput(const std::uint8_t* data, std::size_t size)
   const std::vector<Eigen::Vector3f> pts = depthToPoints(depth, K, box);
   const Box c = (box.empty() ? Box{0, 0, w, h} : box).clipped(w, h);
   if (pts.size() != std::size_t(c.width) * std::size_t(c.height))
-    finding("depthToPoints returned " + std::to_string(pts.size()) + " points for a " +
-            std::to_string(c.width) + "x" + std::to_string(c.height) + " box");
+    finding("depthToPoints returned " + std::to_string(pts.size()) + " points for a " + std::to_string(c.width) + "x" +
+            std::to_string(c.height) + " box");
   for (int y = 0; y < c.height; ++y)
     for (int x = 0; x < c.width; ++x) {
       const float z = depth(c.x + x, c.y + y);
@@ -463,9 +463,8 @@ int fuzzDepthInput(const std::uint8_t* data, std::size_t size)
   }
   static const bool verbose = std::getenv("HOCP_FUZZ_VERBOSE") != nullptr;
   if (verbose)
-    std::fprintf(stderr, "fuzz_depth_input: %dx%d, box %d,%d %dx%d: %s (%zu iterations) %s\n", w, h, box.x,
-                 box.y, box.width, box.height, res.ok ? "ok" : "not ok", res.iterations.size(),
-                 res.error.c_str());
+    std::fprintf(stderr, "fuzz_depth_input: %dx%d, box %d,%d %dx%d: %s (%zu iterations) %s\n", w, h, box.x, box.y,
+                 box.width, box.height, res.ok ? "ok" : "not ok", res.iterations.size(), res.error.c_str());
   if (res.ok && (!res.pose.matrix().allFinite() || !std::isfinite(res.score)))
     finding("estimate returned ok with a non-finite pose or score");
   if (!res.ok && res.error.empty())

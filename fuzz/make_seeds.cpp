@@ -74,7 +74,7 @@ void forestSeeds(const fs::path& dir)
 
 // The parameter block of fuzzDepthInput in its "derived intrinsics" form.
 struct DepthParams {
-  std::uint8_t flags = 0, w = 31, h = 31; // image 32 x 32
+  std::uint8_t flags = 0, w = 31, h = 31;                       // image 32 x 32
   std::uint8_t kmode = 0, fx = 76, fy = 76, cx = 128, cy = 128; // fx = (0.25 + 76 / 16) 32 = 160
   std::uint8_t bmode = 0;
   std::int8_t bx = 0, by = 0;
@@ -83,8 +83,8 @@ struct DepthParams {
 
   std::string bytes() const
   {
-    std::string s{char(flags), char(w), char(h), char(kmode), char(fx), char(fy), char(cx), char(cy),
-                  char(bmode), char(bx), char(by), char(bw), char(bh), char(o1), char(o2)};
+    std::string s{char(flags), char(w),  char(h),  char(kmode), char(fx), char(fy), char(cx), char(cy),
+                  char(bmode), char(bx), char(by), char(bw),    char(bh), char(o1), char(o2)};
     return s;
   }
 };
@@ -119,8 +119,7 @@ void depthSeeds(const fs::path& dir)
 
   // Float depth with NaN, inf and negative values sprinkled in.
   std::string bad = f32;
-  const float specials[3] = {std::numeric_limits<float>::quiet_NaN(),
-                             std::numeric_limits<float>::infinity(), -0.5f};
+  const float specials[3] = {std::numeric_limits<float>::quiet_NaN(), std::numeric_limits<float>::infinity(), -0.5f};
   for (std::size_t i = 0; i < depth.data.size(); i += 37)
     std::memcpy(&bad[4 * i], &specials[i % 3], 4);
   DepthParams f = p;
@@ -141,8 +140,7 @@ void depthSeeds(const fs::path& dir)
   write(dir / "raw_intrinsics", raw + u16);
 
   // A box of raw int32s that overflows when added up.
-  std::string huge{char(0x00), char(31), char(31), char(0x00), char(76), char(76), char(128), char(128),
-                   char(0x01)};
+  std::string huge{char(0x00), char(31), char(31), char(0x00), char(76), char(76), char(128), char(128), char(0x01)};
   for (std::int32_t v : {2147483600, -5, 2147483647, 40})
     put(huge, v);
   huge += std::string{char(0), char(0)};
@@ -163,8 +161,8 @@ void depthSeeds(const fs::path& dir)
   write(dir / "png8_mask", q.bytes() + readFile(tmp));
 
   // A 1 x 1 image of one depth value.
-  write(dir / "one_pixel", std::string{char(0), char(0), char(0), char(0), char(16), char(16), char(0),
-                                       char(0), char(2), char(0), char(0), char(0x20), char(0x03)});
+  write(dir / "one_pixel", std::string{char(0), char(0), char(0), char(0), char(16), char(16), char(0), char(0),
+                                       char(2), char(0), char(0), char(0x20), char(0x03)});
 }
 
 } // namespace

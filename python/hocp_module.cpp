@@ -347,13 +347,12 @@ PYBIND11_MODULE(hocp, m)
       .def_static("load", &Forest::load, py::arg("path"), "Reads a .ihf file (hocp_train writes them).")
       .def("save", &Forest::save, py::arg("path"), "Writes a .ihf file (atomically).")
       .def_property_readonly("name", [](const Forest& f) { return f.model->info.name; })
-      .def_property_readonly("diameter", [](const Forest& f) { return f.model->info.diameter; },
-                             "The object's diameter, metres.")
+      .def_property_readonly(
+          "diameter", [](const Forest& f) { return f.model->info.diameter; }, "The object's diameter, metres.")
       .def_property_readonly("from_cloud", [](const Forest& f) { return f.model->fromCloud(); })
       .def_property_readonly("points", &Forest::points,
                              "The object's points (N x 3, model frame, metres): mesh vertices or the scan's points.")
-      .def("register", &Forest::registerObject, py::arg("depth"), py::arg("K"), py::arg("box"),
-           py::arg("options") = "",
+      .def("register", &Forest::registerObject, py::arg("depth"), py::arg("K"), py::arg("box"), py::arg("options") = "",
            "Registers the object in depth (H x W float32, metres, 0 = no depth) with intrinsics K = "
            "(fx, fy, cx, cy) inside box = (x, y, w, h). options: inference options 'k=v,...' (hocp_register "
            "--ihf-options). Returns a dict: ok, error, warning, pose (4x4), score, output_iteration, stop, "
@@ -366,19 +365,22 @@ PYBIND11_MODULE(hocp, m)
   m.def("demo_scene", &demoScene, py::arg("seed") = 2,
         "The generated demo scene: a dict with depth (H x W, metres), K, box (the benchmark's coarse box), "
         "pose (the truth) and visible_fraction.");
-  m.def("descriptors", &descriptors, py::arg("points"), py::arg("stride") = 6,
-        py::arg("centres") = std::vector<int>{}, py::arg("N") = 100, py::arg("g") = 1.0 / 3.0, py::arg("d") = 256,
-        py::arg("window") = "fixed",
+  m.def("descriptors", &descriptors, py::arg("points"), py::arg("stride") = 6, py::arg("centres") = std::vector<int>{},
+        py::arg("N") = 100, py::arg("g") = 1.0 / 3.0, py::arg("d") = 256, py::arg("window") = "fixed",
         "HoCP descriptors of a cloud (N x 3, or H x W x 3 organized, metres): patches at `centres` (point "
         "indices), else on the stride grid of an organized cloud, else at every point. Returns histograms "
         "(n x d float32), valid (n bools), centres and the window side.");
-  m.def("read_depth_png", [](const std::string& path, double scale) { return depthArray(bop::readDepthPng(path, scale)); },
-        py::arg("path"), py::arg("depth_scale") = 1.0,
-        "A 16-bit depth PNG as H x W float32 metres (value * depth_scale = millimetres, as in BOP).");
-  m.def("write_depth_png", [](const std::string& path, const FloatArray& depth) { bop::writeDepthPng(path, depthOf(depth)); },
-        py::arg("path"), py::arg("depth"), "Writes H x W metres as a 16-bit millimetre PNG (BOP).");
-  m.def("run_method", &runMethod, py::arg("name"), py::arg("depth"), py::arg("K"), py::arg("box"),
-        py::arg("mesh") = "", py::arg("units") = "auto", py::arg("forest") = nullptr,
+  m.def(
+      "read_depth_png",
+      [](const std::string& path, double scale) { return depthArray(bop::readDepthPng(path, scale)); }, py::arg("path"),
+      py::arg("depth_scale") = 1.0,
+      "A 16-bit depth PNG as H x W float32 metres (value * depth_scale = millimetres, as in BOP).");
+  m.def(
+      "write_depth_png",
+      [](const std::string& path, const FloatArray& depth) { bop::writeDepthPng(path, depthOf(depth)); },
+      py::arg("path"), py::arg("depth"), "Writes H x W metres as a 16-bit millimetre PNG (BOP).");
+  m.def("run_method", &runMethod, py::arg("name"), py::arg("depth"), py::arg("K"), py::arg("box"), py::arg("mesh") = "",
+        py::arg("units") = "auto", py::arg("forest") = nullptr,
         "Runs one of the benchmark's methods (hocp_bench's names: icp, pcl-ppf+icp, ihf, ...) on one target: "
         "the object's mesh file ('' = the demo object) and, for the ihf methods, its forest.");
   m.def("method_names", [] {

@@ -24,10 +24,7 @@ std::string scratchDir(const std::string& name)
   return p.string();
 }
 
-void writeText(const std::string& path, const std::string& text)
-{
-  std::ofstream(path) << text;
-}
+void writeText(const std::string& path, const std::string& text) { std::ofstream(path) << text; }
 } // namespace
 
 TEST(Bop, ReadsLmoModelsInfoInMetres)
@@ -35,9 +32,9 @@ TEST(Bop, ReadsLmoModelsInfoInMetres)
   const auto info = bop::readModelsInfo(kLmo + "/models/models_info.json");
   ASSERT_EQ(info.size(), 8u);
   EXPECT_NEAR(info.at(1).diameter, 0.102099, 1e-9);
-  EXPECT_TRUE(info.at(10).symmetric);  // eggbox
-  EXPECT_TRUE(info.at(11).symmetric);  // glue
-  EXPECT_FALSE(info.at(8).symmetric);  // driller
+  EXPECT_TRUE(info.at(10).symmetric); // eggbox
+  EXPECT_TRUE(info.at(11).symmetric); // glue
+  EXPECT_FALSE(info.at(8).symmetric); // driller
   EXPECT_NEAR(info.at(1).min.x(), -0.0379343, 1e-9);
 }
 
@@ -87,7 +84,7 @@ TEST(Bop, DepthPngRoundTripInMillimetres)
 {
   const std::string dir = scratchDir("depth");
   DepthImage d(8, 4, 0.f);
-  d(1, 1) = 0.4567f;  // 456.7 mm -> 457 mm
+  d(1, 1) = 0.4567f; // 456.7 mm -> 457 mm
   d(2, 3) = 1.2f;
   const std::string path = dir + "/000001.png";
   bop::writeDepthPng(path, d);
@@ -113,7 +110,7 @@ TEST(Bop, BadFilesNameTheProblem)
   const std::string dir = scratchDir("bad") + "/000001";
   fs::create_directories(dir);
   writeText(dir + "/scene_camera.json", "{\"1\": {\"cam_K\": [1,0,0,0,1,0,0,0,1]}}");
-  writeText(dir + "/scene_gt.json", "{\"1\": [ {\"obj_id\": 1} ]");  // truncated JSON
+  writeText(dir + "/scene_gt.json", "{\"1\": [ {\"obj_id\": 1} ]"); // truncated JSON
   try {
     bop::readScene(dir);
     FAIL() << "malformed JSON must be refused";
@@ -121,7 +118,7 @@ TEST(Bop, BadFilesNameTheProblem)
   catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("scene_gt.json"), std::string::npos) << e.what();
   }
-  writeText(dir + "/scene_gt.json", "{\"1\": [ {\"obj_id\": 1} ]}");  // missing keys
+  writeText(dir + "/scene_gt.json", "{\"1\": [ {\"obj_id\": 1} ]}"); // missing keys
   try {
     bop::readScene(dir);
     FAIL() << "missing keys must be refused";
@@ -129,9 +126,7 @@ TEST(Bop, BadFilesNameTheProblem)
   catch (const Error& e) {
     // cam_K above is absurd (f = 1 px for 640 px) or cam_R_m2c is missing: either is named.
     const std::string msg = e.what();
-    EXPECT_TRUE(msg.find("cam_R_m2c") != std::string::npos ||
-                msg.find("intrinsics") != std::string::npos)
-        << msg;
+    EXPECT_TRUE(msg.find("cam_R_m2c") != std::string::npos || msg.find("intrinsics") != std::string::npos) << msg;
   }
   writeText(dir + "/scene_camera.json", "{\"2\": {\"cam_K\": [572,0,320,0,572,240,0,0,1]}}");
   EXPECT_THROW(bop::readScene(dir), Error); // image 1 has no camera
@@ -154,10 +149,7 @@ bop::Scene oneFrameScene(const std::string& root)
   return bop::readScene(dir);
 }
 
-bool has(const std::string& msg, const std::string& part)
-{
-  return msg.find(part) != std::string::npos;
-}
+bool has(const std::string& msg, const std::string& part) { return msg.find(part) != std::string::npos; }
 
 /** The first 33 bytes of a PNG: signature and IHDR (what checkDepthFiles reads). */
 void writePngHeader(const std::string& path, std::uint32_t w, std::uint32_t h, int bit_depth, int colour)

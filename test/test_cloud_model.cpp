@@ -95,8 +95,7 @@ Box withMargin(const Box& b)
 
 std::string tempPath(const std::string& name)
 {
-  return (std::filesystem::temp_directory_path() /
-          ("hocp_test_cloud_" + std::to_string(::getpid()) + "_" + name))
+  return (std::filesystem::temp_directory_path() / ("hocp_test_cloud_" + std::to_string(::getpid()) + "_" + name))
       .string();
 }
 
@@ -220,8 +219,8 @@ TEST(CloudRenderer, RealScanRenderedAtItsKnownPoseCoversItsPixelsInTheKinectFram
   K.height = 480;
   K.pixel_center = 0;
   Pose T = Pose::Identity();
-  T.linear() << 0.9688794141, -0.1197122098, 0.2166602590, -0.1168268333, -0.9928086356, -0.0261247812,
-      0.2182296314, 0.0000000307, -0.9758974475;
+  T.linear() << 0.9688794141, -0.1197122098, 0.2166602590, -0.1168268333, -0.9928086356, -0.0261247812, 0.2182296314,
+      0.0000000307, -0.9758974475;
   T.translation() << -0.1589655619, -0.2124980821, 0.0421253694;
   DepthImage rendered, scan(K.width, K.height, 0.f);
   LabelImage labels;

@@ -35,9 +35,8 @@ const std::shared_ptr<IhfModel>& forest(bool clutter)
     models[clutter] = trainIhf(makeDemoObject(), quickTraining(clutter), {}, &stats);
     std::printf("[ forest ] %s: %zu views (%zu cluttered, %.0f%% hidden on average), %zu patches (%zu background), "
                 "%.1f s views, %.1f s trees\n",
-                clutter ? "with clutter" : "object alone", stats.views, stats.cluttered_views,
-                100 * stats.mean_hidden, stats.patches, stats.background_patches, stats.seconds_views,
-                stats.seconds_trees);
+                clutter ? "with clutter" : "object alone", stats.views, stats.cluttered_views, 100 * stats.mean_hidden,
+                stats.patches, stats.background_patches, stats.seconds_views, stats.seconds_trees);
   }
   return models[clutter];
 }

@@ -28,10 +28,7 @@ Pose makePose(const Eigen::Matrix3d& R, const Eigen::Vector3d& t)
   return T;
 }
 
-Pose translation(double x, double y, double z)
-{
-  return makePose(Eigen::Matrix3d::Identity(), {x, y, z});
-}
+Pose translation(double x, double y, double z) { return makePose(Eigen::Matrix3d::Identity(), {x, y, z}); }
 
 KinectV1Options only(bool KinectV1Options::*flag)
 {
@@ -52,12 +49,10 @@ struct TestScene {
   static constexpr int kWallRow = 200; // image row through the box and the wall
   TestScene(bool with_floor = true)
   {
-    std::vector<RenderItem> items{{&box, translation(0, 0, 1.05), 1},
-                                  {&wall, translation(0, -0.75, 1.5), 2}};
+    std::vector<RenderItem> items{{&box, translation(0, 0, 1.05), 1}, {&wall, translation(0, -0.75, 1.5), 2}};
     // The floor: plane z = 0 rotated to y = 0.25 (below the camera), normal -y.
     const Pose floor_pose =
-        makePose(Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitX()).toRotationMatrix(),
-                 {0, 0.25, 5.25});
+        makePose(Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitX()).toRotationMatrix(), {0, 0.25, 5.25});
     if (with_floor)
       items.push_back({&floor, floor_pose, 3});
     DepthRenderer(K).render(items, depth);
@@ -180,7 +175,8 @@ TEST(SensorModel, ProjectorShadowOnTheLeftWithTheBaselineWidth)
       ++shadow_left;
       first = std::min(first, x);
       last = std::max(last, x);
-    } else if (x > right_edge)
+    }
+    else if (x > right_edge)
       ++shadow_right;
     else
       ++shadow_box;
@@ -252,12 +248,9 @@ TEST(SensorModel, EverySwitchOffIsIdentityAndEachSwitchActs)
   TestScene s;
   EXPECT_EQ(applyKinectV1(s.depth, s.K, KinectV1Options::none()).data, s.depth.data);
   const std::pair<const char*, bool KinectV1Options::*> parts[] = {
-      {"projector_shadow", &KinectV1Options::projector_shadow},
-      {"grazing_dropout", &KinectV1Options::grazing_dropout},
-      {"lateral_jitter", &KinectV1Options::lateral_jitter},
-      {"axial_noise", &KinectV1Options::axial_noise},
-      {"quantisation", &KinectV1Options::quantisation},
-      {"range_limits", &KinectV1Options::range_limits},
+      {"projector_shadow", &KinectV1Options::projector_shadow}, {"grazing_dropout", &KinectV1Options::grazing_dropout},
+      {"lateral_jitter", &KinectV1Options::lateral_jitter},     {"axial_noise", &KinectV1Options::axial_noise},
+      {"quantisation", &KinectV1Options::quantisation},         {"range_limits", &KinectV1Options::range_limits},
       {"random_dropout", &KinectV1Options::random_dropout}};
   const DepthImage full = applyKinectV1(s.depth, s.K, KinectV1Options{});
   for (const auto& [name, flag] : parts) {
@@ -334,8 +327,8 @@ struct TableFixture {
     const double gaps[] = {0.0, 0.002, 0.004, 0.003, 0.006, 0.001};
     for (int i = 0; i < 6; ++i)
       add({-0.25 + 0.1 * i, 0.1 * (i % 3) - 0.1}, gaps[i], (i % 3) - 1.0, 0.5 * i); // axes within 1 deg
-    add({0.35, 0}, -0.02, 14, 0.3);  // leaning cat: 14 degrees, 2 cm into the table
-    add({-0.35, 0}, 0.03, 0, 1.0);   // standing on something 3 cm high
+    add({0.35, 0}, -0.02, 14, 0.3); // leaning cat: 14 degrees, 2 cm into the table
+    add({-0.35, 0}, 0.03, 0, 1.0);  // standing on something 3 cm high
     finish();
   }
 };
@@ -450,8 +443,7 @@ TEST(MakeDataset, TwoRealFramesMatchBopBoxes)
       const Box a = f.info[i].bbox_obj, b = r.info[i].bbox_obj;
       bbox_equal += a.x == b.x && a.y == b.y && a.width == b.width && a.height == b.height;
       within_1px += std::abs(a.x - b.x) <= 1 && std::abs(a.y - b.y) <= 1 &&
-                    std::abs(a.x + a.width - b.x - b.width) <= 1 &&
-                    std::abs(a.y + a.height - b.y - b.height) <= 1;
+                    std::abs(a.x + a.width - b.x - b.width) <= 1 && std::abs(a.y + a.height - b.y - b.height) <= 1;
       EXPECT_NEAR(f.info[i].px_count_all, r.info[i].px_count_all, 0.01 * r.info[i].px_count_all);
       EXPECT_LE(f.info[i].px_count_visib, f.info[i].px_count_all);
       EXPECT_LE(f.info[i].px_count_valid, f.info[i].px_count_all);
@@ -504,9 +496,8 @@ TEST(MakeDataset, SameSeedSameFilesWhateverTheThreadCount)
     outs.push_back(out);
   }
   // Every frame's noise and distractors come from the seed and the frame, not the thread.
-  for (const char* f : {"test/000002/depth/000003.png", "test/000002/depth/000008.png",
-                        "test/000002/depth/000017.png", "test/000002/scene_gt.json",
-                        "test/000002/scene_gt_info.json"}) {
+  for (const char* f : {"test/000002/depth/000003.png", "test/000002/depth/000008.png", "test/000002/depth/000017.png",
+                        "test/000002/scene_gt.json", "test/000002/scene_gt_info.json"}) {
     const std::string a = slurp(outs[0] / f);
     EXPECT_FALSE(a.empty()) << f;
     EXPECT_TRUE(a == slurp(outs[1] / f)) << f << " differs between 1 and 3 threads";

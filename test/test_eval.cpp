@@ -46,8 +46,7 @@ std::vector<Eigen::Vector3f> cylinderPoints(float r, float h, int n_around, int 
   for (int k = 0; k < n_up; ++k)
     for (int i = 0; i < n_around; ++i) {
       const double a = 2 * M_PI * i / n_around;
-      pts.emplace_back(float(r * std::cos(a)), float(r * std::sin(a)),
-                       float(-h / 2 + h * k / (n_up - 1)));
+      pts.emplace_back(float(r * std::cos(a)), float(r * std::sin(a)), float(-h / 2 + h * k / (n_up - 1)));
     }
   return pts;
 }
@@ -197,7 +196,7 @@ TEST(Targets, SelectionFiltersVisibilityObjectsFramesAndCaps)
       g.obj_id = obj;
       f.gt.push_back(g);
       bop::GtInfo info;
-      info.bbox_obj = Box{600, 100, 100, 50}; // partly outside: gets clipped
+      info.bbox_obj = Box{600, 100, 100, 50};         // partly outside: gets clipped
       info.visib_fract = obj == 5 ? 0.05 : 0.1 * obj; // obj 5 invisible
       f.info.push_back(info);
     }
@@ -235,8 +234,7 @@ TEST(Targets, SelectionFiltersVisibilityObjectsFramesAndCaps)
 TEST(Methods, RegistryKnowsTheBaselinesAndRejectsUnknownNames)
 {
   const auto names = methodNames();
-  for (const char* n : {"icp", "pcl-ppf", "pcl-ppf+icp", "cv-ppf", "cv-ppf+icp",
-                        "fpfh-sac+icp"}) {
+  for (const char* n : {"icp", "pcl-ppf", "pcl-ppf+icp", "cv-ppf", "cv-ppf+icp", "fpfh-sac+icp"}) {
     EXPECT_NE(std::find(names.begin(), names.end(), n), names.end()) << n;
     EXPECT_EQ(createMethod(n)->name(), n);
   }
@@ -338,8 +336,7 @@ struct Case {
   }
 };
 
-std::unique_ptr<Case> makeCase(const Mesh& mesh, int obj_id, double diameter, std::uint64_t seed,
-                               bool table = true)
+std::unique_ptr<Case> makeCase(const Mesh& mesh, int obj_id, double diameter, std::uint64_t seed, bool table = true)
 {
   auto c = std::make_unique<Case>();
   ClutteredSceneOptions o;
@@ -350,8 +347,7 @@ std::unique_ptr<Case> makeCase(const Mesh& mesh, int obj_id, double diameter, st
   c->scene = makeClutteredScene(mesh, o);
   c->model = makeObjectModel(obj_id, mesh, diameter, false, 4000, 1);
   c->eval_points = ModelPoints(mesh.vertices);
-  c->box = coarseBox(c->scene->object_box, seed, 1, 1, 0)
-               .clipped(c->scene->depth.width, c->scene->depth.height);
+  c->box = coarseBox(c->scene->object_box, seed, 1, 1, 0).clipped(c->scene->depth.width, c->scene->depth.height);
   c->crop = depthToCloud(c->scene->depth, c->scene->K, c->box);
   return c;
 }
@@ -392,9 +388,8 @@ MethodResult runMethod(const std::string& name, const Case& c, const Pose* guess
   auto m = createMethod(name);
   const double train = m->prepare(c.model);
   const MethodResult r = m->estimate(c.input(guess));
-  std::printf("[ %s ] crop %zu pts, train %.2f s, estimate %.2f s, ok %d, ADD/diam %.4f %s\n",
-              name.c_str(), c.crop->size(), train, r.seconds, int(r.ok), c.relError(r),
-              r.error.c_str());
+  std::printf("[ %s ] crop %zu pts, train %.2f s, estimate %.2f s, ok %d, ADD/diam %.4f %s\n", name.c_str(),
+              c.crop->size(), train, r.seconds, int(r.ok), c.relError(r), r.error.c_str());
   return r;
 }
 
@@ -408,8 +403,7 @@ TEST(Baselines, IcpFromSmallPerturbation)
     if (!c)
       continue;
     // From a perturbed ground truth: 10 degrees, 2.5 cm.
-    const Pose guess = c->scene->object_pose * makePose({1, -2, 1}, 10.0 / 180 * M_PI,
-                                                        {0.02, -0.015, 0.005});
+    const Pose guess = c->scene->object_pose * makePose({1, -2, 1}, 10.0 / 180 * M_PI, {0.02, -0.015, 0.005});
     EXPECT_GT(c->eval_points.add(c->scene->object_pose, guess), 0.1 * c->model.diameter);
     const MethodResult r = runMethod("icp", *c, &guess);
     ASSERT_TRUE(r.ok) << r.error;
@@ -507,8 +501,8 @@ TEST(Report, WritesBopCsvSummaryJsonMarkdownAndPng)
   }
   const MethodSummary s = summarize("icp", recs);
   EXPECT_EQ(s.all.targets, 4);
-  EXPECT_DOUBLE_EQ(s.all.recall_010, 0.75); // errors 0, 0.01, 0.02 <= 0.02; one failure
-  EXPECT_DOUBLE_EQ(s.all.recall_008, 0.5);  // 0.016: 0 and 0.01
+  EXPECT_DOUBLE_EQ(s.all.recall_010, 0.75);              // errors 0, 0.01, 0.02 <= 0.02; one failure
+  EXPECT_DOUBLE_EQ(s.all.recall_008, 0.5);               // 0.016: 0 and 0.01
   EXPECT_NEAR(s.all.f1_008, 2 * 1.0 * 0.5 / 1.5, 1e-12); // first two accepted
   EXPECT_DOUBLE_EQ(s.all.ms_median, 2000);
   EXPECT_EQ(s.by_visibility.at("lt0.5").targets, 2);
@@ -531,9 +525,9 @@ TEST(Report, WritesBopCsvSummaryJsonMarkdownAndPng)
   EXPECT_EQ(lines, 3); // the failure has no pose
   std::ifstream js(dir / "summary.json");
   const std::string text((std::istreambuf_iterator<char>(js)), std::istreambuf_iterator<char>());
-  for (const char* key : {"\"dataset\"", "\"targets\"", "\"methods\"", "\"recall_0.10\"", "\"run\"",
-                          "\"recall_0.08\"", "\"f1_0.08\"", "\"ms_median\"", "\"ms_p90\"",
-                          "\"by_visibility\"", "\"lt0.5\"", "\"0.5-0.8\"", "\"ge0.8\""})
+  for (const char* key :
+       {"\"dataset\"", "\"targets\"", "\"methods\"", "\"recall_0.10\"", "\"run\"", "\"recall_0.08\"", "\"f1_0.08\"",
+        "\"ms_median\"", "\"ms_p90\"", "\"by_visibility\"", "\"lt0.5\"", "\"0.5-0.8\"", "\"ge0.8\""})
     EXPECT_NE(text.find(key), std::string::npos) << key;
   EXPECT_GT(std::filesystem::file_size(dir / "pr_curves.png"), 1000u);
   EXPECT_GT(std::filesystem::file_size(dir / "summary.md"), 100u);
@@ -661,8 +655,8 @@ TEST(Records, ThePythonReportComputesTheSameFiguresAsTheSummary)
   for (int top_k : {1, 3}) {
     const fs::path dir = freshDir("python" + std::to_string(top_k));
     writeResults(dir.string(), craftedInfo(top_k), {{"a", craftedRecords()}, {"b", craftedRecords(3.0, 1)}});
-    const std::string cmd = "python3 '" + std::string(HOCP_SCRIPTS_DIR) + "/bench_records.py' verify '" +
-                            dir.string() + "' > '" + (dir / "verify.txt").string() + "' 2>&1";
+    const std::string cmd = "python3 '" + std::string(HOCP_SCRIPTS_DIR) + "/bench_records.py' verify '" + dir.string() +
+                            "' > '" + (dir / "verify.txt").string() + "' 2>&1";
     const int rc = std::system(cmd.c_str());
     EXPECT_EQ(rc, 0) << "top-k " << top_k << ": " << slurp(dir / "verify.txt");
     // And the check catches a figure that does not follow from the records.
@@ -682,8 +676,8 @@ TEST(Records, ThePythonReportComputesTheSameFiguresAsTheSummary)
 
 TEST(Records, MergedShardsEqualOneRun)
 {
-  const fs::path whole = freshDir("whole"), s0 = freshDir("shard0"), s1 = freshDir("shard1"),
-                 s2 = freshDir("shard2"), merged = freshDir("merged");
+  const fs::path whole = freshDir("whole"), s0 = freshDir("shard0"), s1 = freshDir("shard1"), s2 = freshDir("shard2"),
+                 merged = freshDir("merged");
   const auto a = craftedRecords(), b = craftedRecords(3.0, 1);
   writeResults(whole.string(), craftedInfo(), {{"a", a}, {"b", b}});
   // Three shards: index % 3.
@@ -694,7 +688,7 @@ TEST(Records, MergedShardsEqualOneRun)
     info.shard_count = 3;
     info.prepare_seconds["a"][1] = 10.0 * (k + 1); // every shard prepared object 1
     if (k == 2)
-      info.prepare_seconds["a"][3] = 7.0;        // one shard alone prepared object 3
+      info.prepare_seconds["a"][3] = 7.0; // one shard alone prepared object 3
     std::vector<TargetRecord> sa, sb;
     for (std::size_t i = 0; i < a.size(); ++i)
       if (int(i % 3) == k) {
@@ -736,10 +730,16 @@ TEST(Records, MergedShardsEqualOneRun)
     kept_info.prepare_seconds.clear();
     writeResults(merged_ab.string(), kept_info, kept);
     EXPECT_EQ(slurp(merged_ab / "records.jsonl"), slurp(whole / "records.jsonl"));
-    expectErrorMentioning([&] { mergeShards({s0.string(), s1x.string(), s2.string()}, {"a", "c"}); },
-                          {"did not run method 'c'"});
-    expectErrorMentioning([&] { mergeShards({s0.string(), s1.string(), s2.string()}, {"b"}); }, // a is it
-                          {"time reference 'a'"});
+    expectErrorMentioning(
+        [&] {
+          mergeShards({s0.string(), s1x.string(), s2.string()}, {"a", "c"});
+        },
+        {"did not run method 'c'"});
+    expectErrorMentioning(
+        [&] {
+          mergeShards({s0.string(), s1.string(), s2.string()}, {"b"});
+        }, // a is it
+        {"time reference 'a'"});
     fs::remove_all(s1x);
     fs::remove_all(merged_ab);
   }

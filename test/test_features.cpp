@@ -75,16 +75,17 @@ double percentile(std::vector<double> v, double q)
 double l2(const float* a, const float* b, int d)
 {
   double s = 0;
-  for (int i = 0; i < d; ++i) s += double(a[i] - b[i]) * (a[i] - b[i]);
+  for (int i = 0; i < d; ++i)
+    s += double(a[i] - b[i]) * (a[i] - b[i]);
   return std::sqrt(s);
 }
 
 // ---- the implicit surface ----------------------------------------------------------------
 
 struct SurfaceCase {
-  std::vector<Eigen::Vector3f> points;             // organized, camera frame
-  std::vector<Eigen::Vector3d> held_out;           // true surface points not in the data
-  std::vector<Eigen::Vector3d> held_out_normal;    // true normals, towards the camera
+  std::vector<Eigen::Vector3f> points;                    // organized, camera frame
+  std::vector<Eigen::Vector3d> held_out;                  // true surface points not in the data
+  std::vector<Eigen::Vector3d> held_out_normal;           // true normals, towards the camera
   std::function<double(const Eigen::Vector3d&)> distance; // unsigned distance to the true surface (m)
 };
 
@@ -100,7 +101,8 @@ SurfaceCase sphereCase()
     Eigen::Vector3d n(g(rng), g(rng), g(rng));
     n.normalize();
     const Eigen::Vector3d p = c + R * n;
-    if (n.dot(-p.normalized()) < 0.4) continue; // clearly visible from the camera
+    if (n.dot(-p.normalized()) < 0.4)
+      continue; // clearly visible from the camera
     sc.held_out.push_back(p);
     sc.held_out_normal.push_back(n);
   }
@@ -115,7 +117,8 @@ SurfaceCase planeCase()
   sc.points = renderPoints(makePlane(0.12f, 0.10f), pose);
   Eigen::Vector3d n = pose.linear() * Eigen::Vector3d::UnitZ();
   const Eigen::Vector3d o = pose.translation();
-  if (n.dot(o) > 0) n = -n;
+  if (n.dot(o) > 0)
+    n = -n;
   std::mt19937 rng(8);
   std::uniform_real_distribution<double> ux(-0.05, 0.05), uy(-0.04, 0.04);
   for (int k = 0; k < 300; ++k) {
@@ -140,20 +143,21 @@ void checkImplicitSurface(const SurfaceCase& sc, Solver solver, const char* name
   A.build(cloud.u, no.N);
   std::vector<Eigen::Vector3f> normals;
   estimateOrganizedNormals(view, cloud, normals);
-  const FitResult fit = solver == Solver::LeastSquares ? fitLeastSquares(A, cloud.u, normals)
-                                                        : fitMultilevel(A, cloud.u, normals);
+  const FitResult fit =
+      solver == Solver::LeastSquares ? fitLeastSquares(A, cloud.u, normals) : fitMultilevel(A, cloud.u, normals);
   ASSERT_EQ(fit.weights.size(), A.size());
   const double cell = cloud.norm.cellSize();
   std::printf("[%s %s] points %zu active %zu constraints %zu: rms %.4f cells, surface rms %.4f, "
               "iterations %d, %.3f s\n",
-              name, solver == Solver::LeastSquares ? "lscg" : "mba", cloud.u.size(), A.size(),
-              fit.constraints, fit.rms_error, fit.surface_rms, fit.iterations, fit.seconds);
+              name, solver == Solver::LeastSquares ? "lscg" : "mba", cloud.u.size(), A.size(), fit.constraints,
+              fit.rms_error, fit.surface_rms, fit.iterations, fit.seconds);
 
   // f ~ 0 at held-out surface points, f > 0 on the sensor side, f < 0 behind (0.75 cell).
   std::vector<double> on, out, in;
   for (std::size_t k = 0; k < sc.held_out.size(); ++k) {
     const Eigen::Vector3d u = cloud.norm.toLattice(sc.held_out[k]);
-    if (!fullySupported(A, u)) continue;
+    if (!fullySupported(A, u))
+      continue;
     const Eigen::Vector3d du = sc.held_out_normal[k] * 0.75;
     on.push_back(std::abs(evaluateIBS(A, fit.weights, u)));
     out.push_back(evaluateIBS(A, fit.weights, u + du));
@@ -162,7 +166,8 @@ void checkImplicitSurface(const SurfaceCase& sc, Solver solver, const char* name
   ASSERT_GT(on.size(), 150u) << "held-out points should lie where f is supported";
   const double on_med = percentile(on, 0.5), on_90 = percentile(on, 0.9);
   std::size_t sign_ok = 0;
-  for (std::size_t k = 0; k < out.size(); ++k) sign_ok += (out[k] > 0 && in[k] < 0);
+  for (std::size_t k = 0; k < out.size(); ++k)
+    sign_ok += (out[k] > 0 && in[k] < 0);
   std::printf("[%s] held-out |f|: median %.3f, 90%% %.3f cells; sign correct %zu / %zu; "
               "f(+0.75) median %.3f, f(-0.75) median %.3f\n",
               name, on_med, on_90, sign_ok, out.size(), percentile(out, 0.5), percentile(in, 0.5));
@@ -177,9 +182,10 @@ void checkImplicitSurface(const SurfaceCase& sc, Solver solver, const char* name
   const std::vector<Eigen::Vector3f> zs = extractZeroSet(A, fit.weights);
   ASSERT_GT(zs.size(), 200u);
   std::vector<double> dist;
-  for (const Eigen::Vector3f& z : zs) dist.push_back(sc.distance(cloud.norm.fromLattice(z.cast<double>())) / cell);
-  std::printf("[%s] zero set: %zu points, distance to the true surface median %.3f, 95%% %.3f cells\n",
-              name, zs.size(), percentile(dist, 0.5), percentile(dist, 0.95));
+  for (const Eigen::Vector3f& z : zs)
+    dist.push_back(sc.distance(cloud.norm.fromLattice(z.cast<double>())) / cell);
+  std::printf("[%s] zero set: %zu points, distance to the true surface median %.3f, 95%% %.3f cells\n", name, zs.size(),
+              percentile(dist, 0.5), percentile(dist, 0.95));
   EXPECT_LT(percentile(dist, 0.5), 0.2);
   EXPECT_LT(percentile(dist, 0.95), 0.6);
 }
@@ -222,8 +228,8 @@ TEST(ImplicitSurface, LeastSquaresWarmStartFromMultilevel)
   o.initial_guess = &m.weights;
   const FitResult warm = fitLeastSquares(A, cloud.u, normals, o);
   const FitResult cold = fitLeastSquares(A, cloud.u, normals);
-  std::printf("lscg iterations cold %d, warm from mba %d; rms cold %.4f warm %.4f mba %.4f\n",
-              cold.iterations, warm.iterations, cold.rms_error, warm.rms_error, m.rms_error);
+  std::printf("lscg iterations cold %d, warm from mba %d; rms cold %.4f warm %.4f mba %.4f\n", cold.iterations,
+              warm.iterations, cold.rms_error, warm.rms_error, m.rms_error);
   EXPECT_NEAR(warm.rms_error, cold.rms_error, 0.2 * cold.rms_error + 1e-3);
 }
 
@@ -233,7 +239,8 @@ TEST(Normalization, UnitCubeAndDrops)
 {
   // Points on a segment of length 1 m (dyadic coordinates): alpha = 1, mean in the middle.
   std::vector<Eigen::Vector3f> pts;
-  for (int i = 0; i <= 8; ++i) pts.emplace_back(0.125f * float(i), 0.0f, 1.0f);
+  for (int i = 0; i <= 8; ++i)
+    pts.emplace_back(0.125f * float(i), 0.0f, 1.0f);
   NormalizationOptions no;
   no.N = 8;
   no.depth_gate = false;
@@ -283,7 +290,8 @@ TEST(Normalization, DepthGateRemovesFarWall)
   const Box box = labelBox(labels, 1);
   const std::vector<Eigen::Vector3f> pts = depthToPoints(depth, K, box);
   std::size_t wall_px = 0;
-  for (const auto& p : pts) wall_px += (p.allFinite() && p.z() > 1.2f);
+  for (const auto& p : pts)
+    wall_px += (p.allFinite() && p.z() > 1.2f);
   ASSERT_GT(wall_px, 100u);
   NormalizationOptions no;
   no.phi = obj.diameter();
@@ -298,8 +306,8 @@ TEST(Normalization, DepthGateRemovesFarWall)
   ActiveLattice Ag, Ao;
   Ag.build(gated.u, no.N);
   Ao.build(open.u, no.N);
-  std::printf("depth gate: %zu wall pixels gated; alpha %.3f m (gated) vs %.3f m; active %zu vs %zu\n",
-              gated.n_gated, gated.norm.alpha, open.norm.alpha, Ag.size(), Ao.size());
+  std::printf("depth gate: %zu wall pixels gated; alpha %.3f m (gated) vs %.3f m; active %zu vs %zu\n", gated.n_gated,
+              gated.norm.alpha, open.norm.alpha, Ag.size(), Ao.size());
 }
 
 TEST(ActiveLattice, NeighbourhoodsAndIndices)
@@ -309,7 +317,8 @@ TEST(ActiveLattice, NeighbourhoodsAndIndices)
   EXPECT_EQ(A.size(), 64u);
   for (int a = 1; a <= 4; ++a)
     for (int b = 2; b <= 5; ++b)
-      for (int c = -1; c <= 2; ++c) EXPECT_TRUE(A.contains({a, b, c}));
+      for (int c = -1; c <= 2; ++c)
+        EXPECT_TRUE(A.contains({a, b, c}));
   EXPECT_FALSE(A.contains({0, 3, 0}));
   EXPECT_FALSE(A.contains({2, 3, 3}));
   EXPECT_EQ(A.linearIndex({-1, -1, -1}), 0u);
@@ -337,12 +346,14 @@ TEST(HoCPComputer, WeightThresholdFitsWeightsAndLeavesOutFarControlPoints)
   const PointsView view = organizedView(pts);
   std::vector<int> centres;
   for (std::size_t i = 0; i < pts.size(); ++i)
-    if (pts[i].allFinite() && (i % 16) == 0) centres.push_back(int(i));
+    if (pts[i].allFinite() && (i % 16) == 0)
+      centres.push_back(int(i));
   ASSERT_GT(centres.size(), 50u);
   auto totalMass = [](const PatchSet& p) {
     double m = 0;
     for (std::size_t k = 0; k < p.n; ++k)
-      if (p.valid[k]) m += p.mass(k);
+      if (p.valid[k])
+        m += p.mass(k);
     return m;
   };
   for (WeightSolver solver : {WeightSolver::Multilevel, WeightSolver::LeastSquares}) {
@@ -360,7 +371,8 @@ TEST(HoCPComputer, WeightThresholdFitsWeightsAndLeavesOutFarControlPoints)
     // Control points far from the zero set (|w| > 0.5 cell) exist on any crop: the outer
     // shell of the active lattice is ~2 cells from the surface.
     std::size_t far = 0;
-    for (float w : thresholded.fit().weights) far += std::abs(w) > 0.5f;
+    for (float w : thresholded.fit().weights)
+      far += std::abs(w) > 0.5f;
     EXPECT_GT(far, thresholded.lattice().size() / 10);
     EXPECT_LT(totalMass(thresholded.patches()), 0.95 * totalMass(counts.patches()));
     EXPECT_GT(totalMass(thresholded.patches()), 0.0);
@@ -372,12 +384,14 @@ TEST(HoCPComputer, WeightThresholdFitsWeightsAndLeavesOutFarControlPoints)
   weighted.hocp.weighting = HistogramWeighting::AbsWeight;
   weighted.compute(view, centres);
   std::size_t fractional = 0;
-  for (float v : weighted.patches().histograms) fractional += std::isfinite(v) && v != std::floor(v);
+  for (float v : weighted.patches().histograms)
+    fractional += std::isfinite(v) && v != std::floor(v);
   EXPECT_GT(fractional, 0u);
   // Weights need the pixel neighbours for the normals: an unorganized cloud is refused.
   std::vector<Eigen::Vector3f> finite;
   for (const auto& p : pts)
-    if (p.allFinite()) finite.push_back(p);
+    if (p.allFinite())
+      finite.push_back(p);
   HoCPComputer unorganized;
   unorganized.hocp.max_abs_weight = 0.5f;
   EXPECT_THROW(unorganized.compute(PointsView::of(finite), {0, 1, 2}), Error);
@@ -395,7 +409,8 @@ TEST(ScaleSpace, MoreControlPointsAndMassAtSmallerScale)
   // Fixed centre pixels: every 16th foreground pixel.
   std::vector<int> centres;
   for (std::size_t i = 0; i < pts.size(); ++i)
-    if (pts[i].allFinite() && (i % 16) == 0) centres.push_back(int(i));
+    if (pts[i].allFinite() && (i % 16) == 0)
+      centres.push_back(int(i));
   ASSERT_GT(centres.size(), 50u);
   std::size_t prev_active = std::numeric_limits<std::size_t>::max();
   double prev_mass = std::numeric_limits<double>::infinity(), prev_patch = prev_mass;
@@ -406,7 +421,8 @@ TEST(ScaleSpace, MoreControlPointsAndMassAtSmallerScale)
     hc.compute(view, centres);
     double mass = 0;
     for (std::size_t k = 0; k < hc.patches().n; ++k)
-      if (hc.patches().valid[k]) mass += hc.patches().mass(k);
+      if (hc.patches().valid[k])
+        mass += hc.patches().mass(k);
     const double patch = hc.patches().mass(probe);
     std::printf("s = %.3f: active %zu, w %d, total mass %.0f, probe patch mass %.0f, dropped %zu\n",
                 hc.normalization.scale, hc.lattice().size(), hc.window(), mass, patch, hc.cloud().n_dropped);
@@ -429,7 +445,8 @@ TEST(ScaleSpace, MoreControlPointsAndMassAtSmallerScale)
 std::vector<Eigen::Vector3f> quantised(std::vector<Eigen::Vector3f> pts)
 {
   for (auto& p : pts)
-    if (p.allFinite()) p = (p * 4096.f).array().round().matrix() / 4096.f; // dyadic: sums are exact
+    if (p.allFinite())
+      p = (p * 4096.f).array().round().matrix() / 4096.f; // dyadic: sums are exact
   return pts;
 }
 
@@ -441,9 +458,11 @@ TEST(Invariance, TranslationPointOrderAndNaN)
   // Unorganized list of the valid points, and centres.
   std::vector<Eigen::Vector3f> pts;
   for (const auto& p : org)
-    if (p.allFinite()) pts.push_back(p);
+    if (p.allFinite())
+      pts.push_back(p);
   std::vector<int> centres;
-  for (int i = 0; i < int(pts.size()); i += 37) centres.push_back(i);
+  for (int i = 0; i < int(pts.size()); i += 37)
+    centres.push_back(i);
   HoCPComputer ref;
   ref.normalization.phi = obj.diameter();
   ref.compute(PointsView::of(pts), centres);
@@ -454,7 +473,8 @@ TEST(Invariance, TranslationPointOrderAndNaN)
   // Translation by a dyadic vector.
   {
     std::vector<Eigen::Vector3f> moved = pts;
-    for (auto& p : moved) p += Eigen::Vector3f(0.125f, -0.0625f, 0.25f);
+    for (auto& p : moved)
+      p += Eigen::Vector3f(0.125f, -0.0625f, 0.25f);
     HoCPComputer hc;
     hc.normalization.phi = obj.diameter();
     hc.compute(PointsView::of(moved), centres);
@@ -473,7 +493,8 @@ TEST(Invariance, TranslationPointOrderAndNaN)
       where[std::size_t(perm[k])] = int(k);
     }
     std::vector<int> c2;
-    for (int c : centres) c2.push_back(where[std::size_t(c)]);
+    for (int c : centres)
+      c2.push_back(where[std::size_t(c)]);
     HoCPComputer hc;
     hc.normalization.phi = obj.diameter();
     hc.compute(PointsView::of(shuffled), c2);
@@ -486,8 +507,10 @@ TEST(Invariance, TranslationPointOrderAndNaN)
     std::vector<int> c3;
     std::size_t next = 0;
     for (std::size_t k = 0; k < pts.size(); ++k) {
-      if (k % 5 == 0) noisy.emplace_back(kNaN, 0.f, 0.f);
-      if (k % 7 == 0) noisy.emplace_back(0.f, 0.f, kNaN);
+      if (k % 5 == 0)
+        noisy.emplace_back(kNaN, 0.f, 0.f);
+      if (k % 7 == 0)
+        noisy.emplace_back(0.f, 0.f, kNaN);
       if (next < centres.size() && int(k) == centres[next]) {
         c3.push_back(int(noisy.size()));
         ++next;
@@ -522,12 +545,13 @@ TEST(Histogram, HandBuiltConfiguration)
   // (17,0,0): outside the window (|a| > 16). (0,0,17): outside the depth cube; with the whole
   // column: r = 17, floor(3.587) = 3, t_theta 7, t_phi 4 -> 252.
   const Eigen::Vector3i c0(20, 20, 20);
-  const std::vector<Eigen::Vector3i> offs = {{0, 0, 0},  {3, 0, 0},   {0, 5, 0}, {-4, 0, 0}, {0, 0, -5}, {0, 0, 7},
+  const std::vector<Eigen::Vector3i> offs = {{0, 0, 0},   {3, 0, 0},  {0, 5, 0}, {-4, 0, 0}, {0, 0, -5}, {0, 0, 7},
                                              {15, 14, 0}, {2, -1, 2}, {1, 0, 0}, {3, 0, 0},  {17, 0, 0}, {0, 0, 17}};
-  const std::map<int, float> expected = {{32, 1}, {100, 1}, {102, 1}, {96, 1}, {68, 1},
+  const std::map<int, float> expected = {{32, 1},  {100, 1}, {102, 1}, {96, 1}, {68, 1},
                                          {188, 1}, {228, 1}, {115, 1}, {36, 1}};
   std::vector<Eigen::Vector3i> verts;
-  for (const auto& o : offs) verts.push_back(c0 + o);
+  for (const auto& o : offs)
+    verts.push_back(c0 + o);
   ActiveLattice A;
   A.buildFromVertices(verts, 40);
   EXPECT_EQ(A.size(), offs.size() - 1); // the duplicate is merged
@@ -544,9 +568,11 @@ TEST(Histogram, HandBuiltConfiguration)
     EXPECT_EQ(P.centre[0], c0);
     std::map<int, float> got;
     for (int b = 0; b < 256; ++b)
-      if (P.histogram(0)[b] != 0) got[b] = P.histogram(0)[b];
+      if (P.histogram(0)[b] != 0)
+        got[b] = P.histogram(0)[b];
     std::map<int, float> want = expected;
-    if (range == DepthRange::Column) want[252] = 1;
+    if (range == DepthRange::Column)
+      want[252] = 1;
     EXPECT_EQ(got, want);
     EXPECT_EQ(P.member_count[0], want.size());
     // The member list holds exactly the counted offsets.
@@ -582,10 +608,12 @@ TEST(Histogram, EmptyAndInvalidPatches)
   // A valid centre with no member: all-zero histogram.
   EXPECT_TRUE(P.valid[0]);
   EXPECT_EQ(P.member_count[0], 0u);
-  for (int b = 0; b < P.d; ++b) EXPECT_EQ(P.histogram(0)[b], 0.f);
+  for (int b = 0; b < P.d; ++b)
+    EXPECT_EQ(P.histogram(0)[b], 0.f);
   // An invalid centre: NaN histogram, no members.
   EXPECT_FALSE(P.valid[1]);
-  for (int b = 0; b < P.d; ++b) EXPECT_TRUE(std::isnan(P.histogram(1)[b]));
+  for (int b = 0; b < P.d; ++b)
+    EXPECT_TRUE(std::isnan(P.histogram(1)[b]));
   EXPECT_EQ(P.run_begin[1], P.run_begin[2]);
   EXPECT_EQ(P.mass(2), 2.f);
 }
@@ -643,10 +671,11 @@ TEST(Histogram, FastPathMatchesReferenceFormula)
                      (range == DepthRange::Column || std::abs(v.z()) <= half);
           }
           EXPECT_EQ(brute, P.member_count[i]);
-          for (int b = 0; b < d; ++b) mismatches += ref[std::size_t(b)] != P.histogram(i)[b];
+          for (int b = 0; b < d; ++b)
+            mismatches += ref[std::size_t(b)] != P.histogram(i)[b];
         }
-        EXPECT_EQ(mismatches, 0u) << "d " << d << " column " << (range == DepthRange::Column)
-                                  << " farthest " << (rm == RMaxMode::FarthestMember);
+        EXPECT_EQ(mismatches, 0u) << "d " << d << " column " << (range == DepthRange::Column) << " farthest "
+                                  << (rm == RMaxMode::FarthestMember);
       }
 }
 
@@ -703,7 +732,8 @@ TEST(Histogram, WeightedVariantAndThreshold)
   o.max_abs_weight = 1e-30f;
   ex.setOptions(o);
   ex.compute(A, centres, w, P, &fit.weights);
-  for (std::size_t i = 0; i < P.n; ++i) EXPECT_EQ(P.mass(i), 0.f);
+  for (std::size_t i = 0; i < P.n; ++i)
+    EXPECT_EQ(P.mass(i), 0.f);
 }
 
 // ---- discriminativeness --------------------------------------------------------------------
@@ -741,10 +771,13 @@ Discrimination discriminate(const Mesh& mesh, const char* name)
       ok = d.inside(x, y) && d(x, y) > 0 && std::abs(d(x, y) - c.z()) < 0.002;
       pix[k] = y * K.width + x;
     }
-    if (!ok) continue;
+    if (!ok)
+      continue;
     bool far = true;
-    for (const auto& q : parts) far &= (q - mesh.vertices[v]).norm() > 0.04 * phi;
-    if (!far) continue;
+    for (const auto& q : parts)
+      far &= (q - mesh.vertices[v]).norm() > 0.04 * phi;
+    if (!far)
+      continue;
     parts.push_back(mesh.vertices[v]);
     px1.push_back(pix[0]);
     px2.push_back(pix[1]);
@@ -757,16 +790,24 @@ Discrimination discriminate(const Mesh& mesh, const char* name)
   std::size_t nd = 0, hits = 0;
   const int d = h1.patches().d;
   for (std::size_t i = 0; i < parts.size(); ++i) {
-    if (!h1.patches().valid[i] || !h2.patches().valid[i]) continue;
+    if (!h1.patches().valid[i] || !h2.patches().valid[i])
+      continue;
     ++res.parts;
     res.same += l2(h1.patches().histogram(i), h2.patches().histogram(i), d);
     double best = std::numeric_limits<double>::infinity();
     std::size_t best_j = 0;
     for (std::size_t j = 0; j < parts.size(); ++j) {
-      if (!h2.patches().valid[j]) continue;
+      if (!h2.patches().valid[j])
+        continue;
       const double dist = l2(h1.patches().histogram(i), h2.patches().histogram(j), d);
-      if (dist < best) { best = dist; best_j = j; }
-      if ((parts[i] - parts[j]).norm() > 0.3 * phi) { res.diff += dist; ++nd; }
+      if (dist < best) {
+        best = dist;
+        best_j = j;
+      }
+      if ((parts[i] - parts[j]).norm() > 0.3 * phi) {
+        res.diff += dist;
+        ++nd;
+      }
     }
     hits += (parts[i] - parts[best_j]).norm() < 0.1 * phi;
   }
@@ -815,7 +856,8 @@ TEST(Errors, CoreReportsBadInputAndOptions)
   try {
     normalize(PointsView::of(line), no, c);
     ADD_FAILURE() << "expected hocp::Error";
-  } catch (const Error& e) {
+  }
+  catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("phi"), std::string::npos) << e.what();
   }
   no.depth_gate = false;
@@ -854,11 +896,13 @@ TEST(HoCPEstimation, MatchesCoreAndMarksInvalidCentres)
 {
   const Intrinsics K = Intrinsics::linemod();
   const Mesh obj = compoundObject();
-  const DepthImage depth = DepthRenderer(K).render(obj, makePose(Eigen::Vector3d(1, 0.2, 0), 2.3, Eigen::Vector3d(0, 0, 0.75)));
+  const DepthImage depth =
+      DepthRenderer(K).render(obj, makePose(Eigen::Vector3d(1, 0.2, 0), 2.3, Eigen::Vector3d(0, 0, 0.75)));
   pcl::PointCloud<pcl::PointXYZ>::Ptr cloud = depthToCloud(depth, K);
   ASSERT_TRUE(cloud->isOrganized());
   pcl::IndicesPtr idx(new pcl::Indices);
-  for (int i = 0; i < int(cloud->size()); i += 97) idx->push_back(i); // many NaN background pixels
+  for (int i = 0; i < int(cloud->size()); i += 97)
+    idx->push_back(i); // many NaN background pixels
 
   pcl::HoCPEstimation<pcl::PointXYZ, pcl::HoCPSignature256> est;
   EXPECT_EQ(est.getDimension(), 256);
@@ -882,7 +926,8 @@ TEST(HoCPEstimation, MatchesCoreAndMarksInvalidCentres)
     const bool finite = pcl::isFinite((*cloud)[std::size_t((*idx)[k])]);
     if (!finite) {
       ++invalid;
-      for (float v : out[k].histogram) EXPECT_TRUE(std::isnan(v));
+      for (float v : out[k].histogram)
+        EXPECT_TRUE(std::isnan(v));
       continue;
     }
     ++valid;
@@ -916,7 +961,8 @@ TEST(HoCPEstimation, ASecondComputeWithAnotherStrideIsAFreshOne)
 {
   const Intrinsics K = Intrinsics::linemod();
   const Mesh obj = compoundObject();
-  const DepthImage depth = DepthRenderer(K).render(obj, makePose(Eigen::Vector3d(1, 0.2, 0), 2.3, Eigen::Vector3d(0, 0, 0.75)));
+  const DepthImage depth =
+      DepthRenderer(K).render(obj, makePose(Eigen::Vector3d(1, 0.2, 0), 2.3, Eigen::Vector3d(0, 0, 0.75)));
   pcl::PointCloud<pcl::PointXYZ>::Ptr cloud = depthToCloud(depth, K);
   auto configured = [&](pcl::HoCPEstimation<pcl::PointXYZ, pcl::HoCPSignature128>& e, int stride) {
     e.setInputCloud(cloud);
@@ -953,7 +999,8 @@ TEST(HoCPEstimation, SearchSurfaceGivesTheNeighbourhoods)
 {
   const Intrinsics K = Intrinsics::linemod();
   const Mesh obj = compoundObject();
-  const DepthImage depth = DepthRenderer(K).render(obj, makePose(Eigen::Vector3d(0.3, 1, 0), 1.1, Eigen::Vector3d(0, 0, 0.8)));
+  const DepthImage depth =
+      DepthRenderer(K).render(obj, makePose(Eigen::Vector3d(0.3, 1, 0), 1.1, Eigen::Vector3d(0, 0, 0.8)));
   pcl::PointCloud<pcl::PointXYZ>::Ptr scene = depthToCloud(depth, K);
   using Estimation = pcl::HoCPEstimation<pcl::PointXYZ, pcl::HoCPSignature128>;
   auto same = [](const pcl::HoCPSignature128& a, const pcl::HoCPSignature128& b) {
@@ -1041,8 +1088,8 @@ TEST(HoCPEstimation, PcdRoundTripAndKdTree)
 {
   const Intrinsics K = Intrinsics::linemod();
   const Mesh obj = compoundObject();
-  pcl::PointCloud<pcl::PointXYZ>::Ptr cloud =
-      depthToCloud(DepthRenderer(K).render(obj, makePose(Eigen::Vector3d(0, 1, 0.3), 2.0, Eigen::Vector3d(0, 0, 0.75))), K);
+  pcl::PointCloud<pcl::PointXYZ>::Ptr cloud = depthToCloud(
+      DepthRenderer(K).render(obj, makePose(Eigen::Vector3d(0, 1, 0.3), 2.0, Eigen::Vector3d(0, 0, 0.75))), K);
   pcl::HoCPEstimation<pcl::PointXYZ, pcl::HoCPSignature512> est;
   est.setInputCloud(cloud);
   est.setModelDiameter(obj.diameter());
@@ -1093,7 +1140,8 @@ TEST(HoCPEstimation, FailsThePclWay)
   EXPECT_NE(est.getLastError().find("no valid point"), std::string::npos) << est.getLastError();
   // Stride on an unorganized cloud.
   pcl::PointCloud<pcl::PointXYZ>::Ptr line(new pcl::PointCloud<pcl::PointXYZ>);
-  for (int i = 0; i < 50; ++i) line->push_back(pcl::PointXYZ(0.01f * i, 0.002f * i, 0.8f));
+  for (int i = 0; i < 50; ++i)
+    line->push_back(pcl::PointXYZ(0.01f * i, 0.002f * i, 0.8f));
   est.setInputCloud(line);
   est.setPatchStride(4);
   est.compute(out);
@@ -1143,8 +1191,8 @@ TEST(HoCPEstimation, ColouredInputsGiveTheXyzDescriptors)
 {
   const Intrinsics K = Intrinsics::linemod();
   const Mesh obj = compoundObject();
-  pcl::PointCloud<pcl::PointXYZ>::Ptr xyz =
-      depthToCloud(DepthRenderer(K).render(obj, makePose(Eigen::Vector3d(1, 1, 0), 0.7, Eigen::Vector3d(0, 0, 0.8))), K);
+  pcl::PointCloud<pcl::PointXYZ>::Ptr xyz = depthToCloud(
+      DepthRenderer(K).render(obj, makePose(Eigen::Vector3d(1, 1, 0), 0.7, Eigen::Vector3d(0, 0, 0.8))), K);
   pcl::PointCloud<pcl::PointXYZRGB>::Ptr rgb(new pcl::PointCloud<pcl::PointXYZRGB>);
   pcl::copyPointCloud(*xyz, *rgb);
   for (auto& p : *rgb)

@@ -25,7 +25,8 @@ Eigen::Quaternionf perturb(const Eigen::Quaternionf& q, double sigma_rad, std::m
 {
   std::normal_distribution<double> n(0, sigma_rad);
   const Eigen::Vector3d w(n(rng), n(rng), n(rng));
-  const Eigen::Quaternionf d(Eigen::AngleAxisd(w.norm(), w.norm() > 0 ? w.normalized() : Eigen::Vector3d::UnitX()).cast<float>());
+  const Eigen::Quaternionf d(
+      Eigen::AngleAxisd(w.norm(), w.norm() > 0 ? w.normalized() : Eigen::Vector3d::UnitX()).cast<float>());
   return (q * d).normalized();
 }
 } // namespace
@@ -102,9 +103,10 @@ TEST(MeanShift, TranslationModeIsTheDoublePrecisionFixedPointAndFarVotesAreHarml
   // Far and non-finite votes: the same mode, finite.
   auto more = votes;
   auto more_w = w;
-  for (const Eigen::Vector3f& far : {Eigen::Vector3f(0.05f, -0.02f, 1e6f), Eigen::Vector3f(1e30f, 0, 0),
-                                     Eigen::Vector3f(Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN())),
-                                     Eigen::Vector3f(0.05f + 0.08f, -0.02f, 0.8f)}) {
+  for (const Eigen::Vector3f& far :
+       {Eigen::Vector3f(0.05f, -0.02f, 1e6f), Eigen::Vector3f(1e30f, 0, 0),
+        Eigen::Vector3f(Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN())),
+        Eigen::Vector3f(0.05f + 0.08f, -0.02f, 0.8f)}) {
     more.push_back(far);
     more_w.push_back(5.f);
   }
@@ -729,8 +731,9 @@ TEST(HoughForest, QueryPatchesOfAnotherSizeAreRefused)
     PatchStore query(dims, grid); // the forest's templates are d = 64, grid 4
     const auto m = flatPatch(20, 0, 0, rng);
     const int id = query.add(m.data(), m.size(), 20);
-    hocp::test::expectErrorMentioning([&] { forest.leaves(query, id, leaves); },
-                                      {"d = " + std::to_string(dims) + ", grid " + std::to_string(grid), "d = 64, grid 4"});
+    hocp::test::expectErrorMentioning(
+        [&] { forest.leaves(query, id, leaves); },
+        {"d = " + std::to_string(dims) + ", grid " + std::to_string(grid), "d = 64, grid 4"});
   }
   // A patch id the query store does not hold.
   EXPECT_THROW(forest.leaves(set.patches, int(set.patches.size()), leaves), hocp::Error);
@@ -758,8 +761,7 @@ struct PayloadWriter {
 };
 
 // Refused with a hocp::Error naming the file and containing one of `expect`.
-void expectRefused(const std::string& file_bytes, std::initializer_list<const char*> expect,
-                   const std::string& what)
+void expectRefused(const std::string& file_bytes, std::initializer_list<const char*> expect, const std::string& what)
 {
   HoughForest f;
   try {
@@ -793,23 +795,23 @@ std::vector<std::size_t> sectionBoundaries(const std::string& p, std::uint32_t v
     pos += n;
     at.push_back(pos);
   };
-  skip(u32());            // header
-  skip(u32());            // blob
+  skip(u32()); // header
+  skip(u32()); // blob
   const auto dims = u32();
   const auto grid = u32();
-  skip(4);                // eps
+  skip(4); // eps
   const auto n_templates = u32();
   for (std::uint32_t k = 0; k < n_templates; ++k)
     skip(4 + std::size_t(dims) * 2 + std::size_t(grid) * grid * 4);
   const auto n_trees = u32();
   for (std::uint32_t t = 0; t < n_trees; ++t) {
-    skip(4);              // depth
+    skip(4); // depth
     skip(std::size_t(u32()) * 20);
     const auto n_leaves = u32();
     for (std::uint32_t l = 0; l < n_leaves; ++l) {
-      skip(4);            // weight
+      skip(4); // weight
       if (version >= 2)
-        skip(4);          // foreground probability
+        skip(4); // foreground probability
       const auto n_votes = u32();
       for (std::uint32_t v = 0; v < n_votes; ++v)
         skip(28);
@@ -850,8 +852,8 @@ TEST(ForestIo, HugeCountsAreRefusedBeforeAllocating)
   {
     PayloadWriter w;
     w.put(huge);
-    expectRefused(frameForestPayload(w.bytes + pad, 1), {"the header claims 4294967295 entries, more than the file holds"},
-                  "a header of 4 GB");
+    expectRefused(frameForestPayload(w.bytes + pad, 1),
+                  {"the header claims 4294967295 entries, more than the file holds"}, "a header of 4 GB");
   }
   {
     PayloadWriter w = start();

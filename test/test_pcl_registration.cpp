@@ -155,7 +155,8 @@ TEST(PclRegistration, DropInForIcpAndChainsIcpAfterIt)
   ASSERT_EQ(ihf.getResult().iterations.size(), 3u);
   ASSERT_EQ(first_points.size(), 4u);
   for (std::size_t k = 0; k < 3; ++k) {
-    const Eigen::Vector3f expected = (ihf.getResult().iterations[k].pose * (*source)[0].getVector3fMap().cast<double>()).cast<float>();
+    const Eigen::Vector3f expected =
+        (ihf.getResult().iterations[k].pose * (*source)[0].getVector3fMap().cast<double>()).cast<float>();
     EXPECT_LT((first_points[k + 1] - expected).norm(), 1e-6f) << "iteration " << k;
   }
   ihf.setRefinement(true);
@@ -404,8 +405,8 @@ TEST(PclRegistration, ProjectiveIcpRefinesAGuessOnAnOrganizedCloud)
   const auto source = surfaceSamples(object, 4000);
   const auto normals = surfaceNormals(object, 4000);
   Pose guess = scene->object_pose;
-  guess.linear() = Eigen::AngleAxisd(8 * M_PI / 180, Eigen::Vector3d(1, 2, 0.5).normalized()).toRotationMatrix() *
-                   guess.linear();
+  guess.linear() =
+      Eigen::AngleAxisd(8 * M_PI / 180, Eigen::Vector3d(1, 2, 0.5).normalized()).toRotationMatrix() * guess.linear();
   guess.translation() += Eigen::Vector3d(0.006, -0.004, 0.007);
 
   pcl::ProjectiveIcpRegistration<pcl::PointXYZ> refine;

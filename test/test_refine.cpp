@@ -74,7 +74,8 @@ double recovered(const Scene& s, double deg, double frac, int n, double* worst =
   double w = 0;
   for (int i = 0; i < n; ++i) {
     const Pose start = perturbed(s.scene->object_pose, deg, frac, s.model.diameter, rng);
-    const ProjectiveIcpResult r = refineProjective(s.samples, s.model.diameter, s.scene->depth, s.scene->K, s.box, start);
+    const ProjectiveIcpResult r =
+        refineProjective(s.samples, s.model.diameter, s.scene->depth, s.scene->K, s.box, start);
     const double e = errorDiam(s, r.pose);
     ok += e < 0.05;
     w = std::max(w, e);
@@ -223,7 +224,9 @@ TEST(HypothesisPool, DeterministicAndTheRightPoseWins)
   const std::vector<Pose> candidates = {perturbed(truth, 8, 0.04, s->model.diameter, rng),
                                         turnedAbout(truth, 2, s->samples),
                                         perturbed(truth, 60, 0.5, s->model.diameter, rng)};
-  auto run = [&] { return refinePool(s->samples, s->model.diameter, s->scene->depth, s->scene->K, s->box, candidates); };
+  auto run = [&] {
+    return refinePool(s->samples, s->model.diameter, s->scene->depth, s->scene->K, s->box, candidates);
+  };
   const std::vector<PoolMember> alone = run();
   ASSERT_FALSE(alone.empty());
   EXPECT_LT(errorDiam(*s, alone.front().pose), 0.05);
@@ -249,14 +252,17 @@ TEST(ProjectiveIcp, BadInputReturnsTheStartUnconverged)
 {
   const auto s = makeScene(false);
   const Pose truth = s->scene->object_pose;
-  const ProjectiveIcpResult none = refineProjective(SurfaceSamples{}, s->model.diameter, s->scene->depth, s->scene->K, s->box, truth);
+  const ProjectiveIcpResult none =
+      refineProjective(SurfaceSamples{}, s->model.diameter, s->scene->depth, s->scene->K, s->box, truth);
   EXPECT_FALSE(none.converged);
   EXPECT_TRUE(none.pose.matrix() == truth.matrix());
-  const ProjectiveIcpResult small = refineProjective(s->samples, s->model.diameter, DepthImage(10, 10, 0.8f), s->scene->K, s->box, truth);
+  const ProjectiveIcpResult small =
+      refineProjective(s->samples, s->model.diameter, DepthImage(10, 10, 0.8f), s->scene->K, s->box, truth);
   EXPECT_FALSE(small.converged);
   Pose nan = truth;
   nan.translation().x() = std::numeric_limits<double>::quiet_NaN();
-  const ProjectiveIcpResult bad = refineProjective(s->samples, s->model.diameter, s->scene->depth, s->scene->K, s->box, nan);
+  const ProjectiveIcpResult bad =
+      refineProjective(s->samples, s->model.diameter, s->scene->depth, s->scene->K, s->box, nan);
   EXPECT_FALSE(bad.converged);
   EXPECT_EQ(scoreOcclusionAware(s->samples, s->model.diameter, s->scene->depth, s->scene->K, s->box, nan).score, 0.0);
   EXPECT_TRUE(refinePool(s->samples, s->model.diameter, s->scene->depth, s->scene->K, s->box, {nan}).empty());

@@ -28,8 +28,8 @@ const std::shared_ptr<IhfModel>& demoForest()
   static std::shared_ptr<IhfModel> model = [] {
     IhfTrainingStats stats;
     auto m = trainIhf(makeDemoObject(), smallTraining(), {}, &stats);
-    std::printf("[ forest ] %zu views, %zu patches, %.1f s views, %.1f s trees\n", stats.views,
-                stats.patches, stats.seconds_views, stats.seconds_trees);
+    std::printf("[ forest ] %zu views, %zu patches, %.1f s views, %.1f s trees\n", stats.views, stats.patches,
+                stats.seconds_views, stats.seconds_trees);
     return m;
   }();
   return model;
@@ -160,9 +160,9 @@ TEST(Ihf, BadInputGivesAReasonNotACrash)
   for (const Box& empty_box : {Box{100, 100, 0, 50}, Box{100, 100, 50, 0}, Box{100, 100, -5, 50}}) {
     r = est.estimate(DepthImage(K.width, K.height, 0.8f), K, empty_box);
     EXPECT_FALSE(r.ok);
-    EXPECT_NE(r.error.find("is empty (" + std::to_string(empty_box.width) + " x " +
-                           std::to_string(empty_box.height) + ")"),
-              std::string::npos)
+    EXPECT_NE(
+        r.error.find("is empty (" + std::to_string(empty_box.width) + " x " + std::to_string(empty_box.height) + ")"),
+        std::string::npos)
         << r.error;
     EXPECT_EQ(r.error.find("no pixel inside"), std::string::npos) << r.error;
   }
@@ -336,8 +336,7 @@ TEST(Ihf, DepthInAnotherUnitOrABoxForAnotherObjectIsFlagged)
   for (float& z : far.data)
     z *= 10;
   const IhfResult r = est.estimate(far, scene->K, box);
-  EXPECT_NE(r.warning.find("over ten times farther than the distances the forest was trained at"),
-            std::string::npos)
+  EXPECT_NE(r.warning.find("over ten times farther than the distances the forest was trained at"), std::string::npos)
       << r.warning;
   // The whole image as the box: several times the object's size at its depth.
   const IhfResult whole = est.estimate(scene->depth, scene->K, Box{0, 0, scene->K.width, scene->K.height});
@@ -477,9 +476,8 @@ ClutterRun registerClutteredScenes(int n, bool occluder, double occluder_height,
       continue;
     const double e0 = addFraction(r.iterations.front().pose, scene->object_pose);
     const double e5 = addFraction(r.pose, scene->object_pose);
-    std::printf("[%s] seed %d (%.0f%% visible): ADD %.3f diam at k = 0, %.3f at k = 5; pixels %zu -> %zu\n",
-                tag, s, 100 * scene->visible_fraction, e0, e5, r.iterations.front().pixels,
-                r.iterations.back().pixels);
+    std::printf("[%s] seed %d (%.0f%% visible): ADD %.3f diam at k = 0, %.3f at k = 5; pixels %zu -> %zu\n", tag, s,
+                100 * scene->visible_fraction, e0, e5, r.iterations.front().pixels, r.iterations.back().pixels);
     run.correct_k0 += e0 < 0.1;
     run.correct_k5 += e5 < 0.1;
     run.capped_k0 += std::min(e0, 1.0); // one lost scene must not decide the mean
@@ -497,8 +495,8 @@ ClutterRun registerClutteredScenes(int n, bool occluder, double occluder_height,
       EXPECT_TRUE(k > r.output_iteration ? r.iterations[k].score < r.score : r.iterations[k].score <= r.score) << k;
     EXPECT_LT(r.iterations.back().pixels, r.iterations.front().pixels) << "the table in the box was removed";
   }
-  std::printf("[%s] correct %d/%d at k = 0, %d/%d at k = 5; mean capped ADD %.3f -> %.3f diam\n", tag,
-              run.correct_k0, n, run.correct_k5, n, run.capped_k0 / n, run.capped_k5 / n);
+  std::printf("[%s] correct %d/%d at k = 0, %d/%d at k = 5; mean capped ADD %.3f -> %.3f diam\n", tag, run.correct_k0,
+              n, run.correct_k5, n, run.capped_k0 / n, run.capped_k5 / n);
   return run;
 }
 } // namespace

@@ -28,8 +28,7 @@ Pose makePose(const Eigen::Vector3d& axis, double angle, const Eigen::Vector3d& 
 }
 
 // Exact ray cast against an oriented box (slab method); returns the depth z of the hit.
-std::optional<double> rayBoxDepth(const Intrinsics& K, int i, int j, const Pose& pose,
-                                  const Eigen::Vector3d& half)
+std::optional<double> rayBoxDepth(const Intrinsics& K, int i, int j, const Pose& pose, const Eigen::Vector3d& half)
 {
   const Eigen::Vector3d dir_cam = K.backproject(i, j, 1.0); // z = 1 along the ray
   const Pose inv = pose.inverse();
@@ -152,7 +151,7 @@ TEST(Renderer, BoxRenderIsTheWholeRenderInsideTheBox)
         object_pixels += part(x, y) > 0;
       }
   }
-  EXPECT_GT(object_pixels, 1000u); // the boxes hold the objects, not only background
+  EXPECT_GT(object_pixels, 1000u);                              // the boxes hold the objects, not only background
   r.renderBox(items, Box{700, 10, 50, 50}, part, &part_labels); // outside the image
   EXPECT_TRUE(part.empty());
   EXPECT_TRUE(part_labels.empty());
@@ -345,7 +344,7 @@ TEST(Camera, DepthUnitsAreCheckedBothWays)
   auto refused = [](double z, const std::string& expect) {
     expectErrorMentioning([&] { checkDepthUnits(z, "scene.png"); }, {"scene.png", expect});
   };
-  refused(800.0, "millimetres given as metres");       // 0.8 m in mm, read as metres
+  refused(800.0, "millimetres given as metres");      // 0.8 m in mm, read as metres
   refused(0.0008, "metres stored where millimetres"); // 0.8 m in metres, read as mm
   // medianValidDepth ignores holes and NaN, and is not moved by a few outliers.
   DepthImage d(10, 10, 0.f);
@@ -441,8 +440,7 @@ TEST(Pcd, LoadPcdXyzChecksTheFileFirst)
 
 TEST(Mesh, LmoModelLoadsInMetresWithItsDiameter)
 {
-  const Mesh ape = loadMesh(std::string(HOCP_SHARED_DATA) + "/lmo/models/obj_000001.ply",
-                            LengthUnit::Millimetres);
+  const Mesh ape = loadMesh(std::string(HOCP_SHARED_DATA) + "/lmo/models/obj_000001.ply", LengthUnit::Millimetres);
   EXPECT_GT(ape.triangles.size(), 1000u);
   EXPECT_NEAR(ape.diameter(), 0.102099, 0.102099 * 0.02); // models_info.json
 }

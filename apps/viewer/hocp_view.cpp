@@ -47,19 +47,20 @@ using namespace hocp;
 
 void declareFlags(hocp::cli::CommandLine& cl)
 {
-  cl.section("the scene")
-      .text("forest", "F.ihf", "the object's forest (hocp_train)");
+  cl.section("the scene").text("forest", "F.ihf", "the object's forest (hocp_train)");
   hocp::apps::declareSceneFlags(cl);
   cl.numbers("box", "x,y,w,h", "coarse 2D box of the object (pixels)")
       .text("gt", "POSE", std::string("the ground truth, ") + hocp::apps::kPoseArgHelp)
       .text("gt-units", "m|mm|auto", hocp::apps::kPoseUnitsHelp)
-      .flag("demo", "generated object and scene (--seed, default 2) and a quick forest trained on the spot (about a minute); shows the truth")
+      .flag("demo", "generated object and scene (--seed, default 2) and a quick forest trained on the spot (about a "
+                    "minute); shows the truth")
       .integer("seed", "N", "the --demo scene's seed (default 2)")
       .section("registration")
       .integer("iterations", "K", "refinement iterations (default 5)")
       .text("ihf-options", "k=v,...", "other inference options, e.g. stride=6,silhouette_mask=1 (keys below)")
       .section("output")
-      .text("screenshot", "OUT.png", "render off-screen into OUT.png and exit (no window; needs an X display, e.g. xvfb-run -a hocp_view ...)")
+      .text("screenshot", "OUT.png",
+            "render off-screen into OUT.png and exit (no window; needs an X display, e.g. xvfb-run -a hocp_view ...)")
       .text("size", "WxH", "window or screenshot size (default 800x600)")
       .flag("overwrite", "replace an existing screenshot")
       .flag("allow-unusual-scale", "show a crop whose depth or size is off by a factor of ten or more from what "
@@ -74,7 +75,7 @@ constexpr const std::uint8_t* kTruth = apps::kViewTruth.data();
 struct Scene {
   std::vector<Eigen::Vector3f> points; ///< organized K.width x K.height, NaN = no depth
   Intrinsics K;
-  std::optional<DepthImage> depth;     ///< when read from a depth image
+  std::optional<DepthImage> depth; ///< when read from a depth image
 };
 
 struct Inputs {
@@ -109,8 +110,7 @@ Inputs demoInputs(std::uint64_t seed)
   std::fflush(stdout);
   const auto t0 = StageClock::now();
   in.model = trainIhf(object, IhfTrainingOptions::quick(so.camera_distance));
-  std::printf("demo: trained in %.1f s\n",
-              secondsSince(t0));
+  std::printf("demo: trained in %.1f s\n", secondsSince(t0));
   in.scene.K = scene->K;
   in.scene.depth = scene->depth;
   in.scene.points = depthToPoints(scene->depth, scene->K);
@@ -136,8 +136,8 @@ std::vector<Eigen::Vector3f> surfaceSamples(const Mesh& m, std::size_t n, std::u
   std::vector<Eigen::Vector3f> out;
   out.reserve(n);
   for (std::size_t i = 0; i < n; ++i) {
-    const auto k = std::min<std::size_t>(std::lower_bound(cum.begin(), cum.end(), u(rng) * total) - cum.begin(),
-                                         cum.size() - 1);
+    const auto k =
+        std::min<std::size_t>(std::lower_bound(cum.begin(), cum.end(), u(rng) * total) - cum.begin(), cum.size() - 1);
     const auto& t = m.triangles[k];
     float a = float(u(rng)), b = float(u(rng));
     if (a + b > 1) {
@@ -332,9 +332,9 @@ int main(int argc, char** argv)
     const Intrinsics& K = in.scene.K;
 
     const IhfEstimator estimator(in.model, io);
-    const IhfResult r =
-        in.scene.depth ? estimator.estimate(*in.scene.depth, K, in.box)
-                       : estimator.estimate(PointsView::of(in.scene.points, K.width, K.height), K, in.box);
+    const IhfResult r = in.scene.depth
+                            ? estimator.estimate(*in.scene.depth, K, in.box)
+                            : estimator.estimate(PointsView::of(in.scene.points, K.width, K.height), K, in.box);
     if (!r.warning.empty()) {
       if (!args.has("--allow-unusual-scale"))
         throw Error(r.warning + " (--allow-unusual-scale shows it anyway)");
@@ -352,8 +352,8 @@ int main(int argc, char** argv)
       std::printf("k=%zu: t = [%.1f %.1f %.1f] mm, score %.4f, %zu pixels", k, t.x(), t.y(), t.z(), it.score,
                   it.pixels);
       if (in.gt) // centre distance: the model frame's origin may lie far from the object
-        std::printf(", centre %.1f mm / %.1f deg from the truth",
-                    (it.pose * c - *in.gt * c).norm() * 1e3, angleDeg(it.pose, *in.gt));
+        std::printf(", centre %.1f mm / %.1f deg from the truth", (it.pose * c - *in.gt * c).norm() * 1e3,
+                    angleDeg(it.pose, *in.gt));
       std::printf("%s\n", k == out ? " (output)" : "");
     }
     if (in.gt) { // to check a box against the truth
@@ -495,6 +495,6 @@ int main(int argc, char** argv)
       throw Error("cannot encode the screenshot as PNG");
     writeStringAtomically(shot, std::string(png.begin(), png.end()));
     std::printf("screenshot: %s (%dx%d)\n", shot.c_str(), W, H);
-      return 0;
+    return 0;
   });
 }

@@ -59,10 +59,10 @@ std::string boxArg(const Box& b)
 
 /** One way of giving hocp_view the scene: its arguments and where the object is in it. */
 struct SceneInput {
-  std::string args;  ///< --forest, the scene and --box
-  Intrinsics K;      ///< of the image hocp_view sees
-  Box object_box;    ///< the object's full silhouette in that image
-  Box box;           ///< the coarse box given to hocp_view
+  std::string args; ///< --forest, the scene and --box
+  Intrinsics K;     ///< of the image hocp_view sees
+  Box object_box;   ///< the object's full silhouette in that image
+  Box box;          ///< the coarse box given to hocp_view
 };
 
 // The scene of hocp_demo's default (seed 2: 57% visible behind an occluder) and its files.
@@ -195,8 +195,8 @@ const Data& data()
 Outcome view(const std::string& arguments, const std::string& env = {})
 {
   const std::string log = (data().dir / "stderr.txt").string();
-  const std::string cmd = env + (env.empty() ? "" : " ") + quoted(kView) + " " + arguments + " > /dev/null 2> " +
-                          quoted(log);
+  const std::string cmd =
+      env + (env.empty() ? "" : " ") + quoted(kView) + " " + arguments + " > /dev/null 2> " + quoted(log);
   const int status = std::system(cmd.c_str());
   Outcome r;
   r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
@@ -208,10 +208,7 @@ Outcome view(const std::string& arguments, const std::string& env = {})
 // blue truth, magenta removed clutter).
 bool isOutput(const cv::Vec3b& p) { return p[1] > 200 && p[2] < 80 && p[0] < 80; }
 bool isTruth(const cv::Vec3b& p) { return p[0] > 200 && p[2] < 90 && p[1] > 70 && p[1] < 150; }
-bool isScene(const cv::Vec3b& p)
-{
-  return p[0] > 40 && std::abs(p[0] - p[1]) < 8 && std::abs(p[1] - p[2]) < 8;
-}
+bool isScene(const cv::Vec3b& p) { return p[0] > 40 && std::abs(p[0] - p[1]) < 8 && std::abs(p[1] - p[2]) < 8; }
 bool isRemoved(const cv::Vec3b& p) { return p[2] > 40 && p[1] < 10 && std::abs(p[0] - p[2]) < 8; }
 
 cv::Vec3b bgr(const hocp::apps::ViewColour& c) { return cv::Vec3b(c[2], c[1], c[0]); }
@@ -360,8 +357,8 @@ TEST(HocpView, BadInputIsRefusedWithAReasonAndNoOutput)
   const std::string box = boxArg(d.depth.box);
   auto file = [&](const std::string& name) { return (d.dir / name).string(); };
   auto named = [&](const std::string& name) { return "'" + file(name) + "'"; }; // as messages quote it
-  const std::string forest = depth + camera + box + to; // all but the forest
-  const std::string scene = d.forest + box + to;         // all but the scene
+  const std::string forest = depth + camera + box + to;                         // all but the forest
+  const std::string scene = d.forest + box + to;                                // all but the scene
   struct Case {
     std::string args;
     int code;
@@ -395,20 +392,25 @@ TEST(HocpView, BadInputIsRefusedWithAReasonAndNoOutput)
       {scene + " --scene " + quoted(file("scene_mm.pcd")), 1, {named("scene_mm.pcd"), "millimetres given as metres"}},
       {scene + " --scene " + quoted(file("unorganized.pcd")), 1, {named("unorganized.pcd"), "is not organized"}},
       {scene + camera + " --depth " + quoted(file("zero.png")), 1, {named("zero.png"), "has no depth"}},
-      {scene + camera + " --depth " + quoted(file("m_as_mm.png")), 1,
+      {scene + camera + " --depth " + quoted(file("m_as_mm.png")),
+       1,
        {named("m_as_mm.png"), "nearer than 5 cm", "metres stored where millimetres"}},
       {d.depth.args + " --depth-scale 1000" + to, 1, {named("depth.png"), "--depth-scale 1000", "more than 20 m"}},
       // Boxes.
       {d.forest + depth + camera + " --box 10,10,0,40" + to, 2, {"--box", "w, h >= 1"}},
       {d.forest + depth + camera + " --box 5000,10,40,40" + to, 1, {"--box 5000,10,40,40 lies outside the"}},
       // Cameras.
-      {d.forest + depth + box + to + " --camera " + quoted(file("camera_malformed.json")), 1,
+      {d.forest + depth + box + to + " --camera " + quoted(file("camera_malformed.json")),
+       1,
        {named("camera_malformed.json"), "parse error"}},
-      {d.forest + depth + box + to + " --camera " + quoted(file("camera_nokeys.json")), 1,
+      {d.forest + depth + box + to + " --camera " + quoted(file("camera_nokeys.json")),
+       1,
        {named("camera_nokeys.json"), "'cx' not found"}},
-      {d.forest + depth + box + to + " --camera " + quoted(file("camera_fx_neg.json")), 1,
+      {d.forest + depth + box + to + " --camera " + quoted(file("camera_fx_neg.json")),
+       1,
        {named("camera_fx_neg.json"), "focal lengths must be positive"}},
-      {d.forest + depth + box + to + " --camera " + quoted(file("camera_cx_huge.json")), 1,
+      {d.forest + depth + box + to + " --camera " + quoted(file("camera_cx_huge.json")),
+       1,
        {named("camera_cx_huge.json"), "principal point"}},
       // Forests.
       {forest + " --forest " + quoted(file("foreign.ihf")), 1, {named("foreign.ihf"), "not a HoCP forest file"}},

@@ -9,8 +9,8 @@ namespace hocp::apps {
 
 using ViewColour = std::array<std::uint8_t, 3>;
 
-constexpr ViewColour kViewOutput = {0, 255, 0};    ///< the returned pose
-constexpr ViewColour kViewTruth = {40, 110, 255};  ///< --gt
+constexpr ViewColour kViewOutput = {0, 255, 0};   ///< the returned pose
+constexpr ViewColour kViewTruth = {40, 110, 255}; ///< --gt
 
 /** \brief Iteration `k` of `n` when iteration `output` is returned (drawn in kViewOutput):
  *  the other iterations, in order, go from dim to bright orange, each its own colour. */

@@ -97,7 +97,6 @@ Eigen::Vector3d modelCentre(const ObjectModel& model);
 
 /** \brief The points of `cloud` within 0.5 + margin diameters of the model centre at
  *  `pose`: the scene an ICP started from that pose may use (refineIcp's gate). */
-CloudPN::Ptr gateToModel(const ObjectModel& model, const CloudPN& cloud, const Pose& pose,
-                         double margin);
+CloudPN::Ptr gateToModel(const ObjectModel& model, const CloudPN& cloud, const Pose& pose, double margin);
 
 } // namespace hocp::eval::detail

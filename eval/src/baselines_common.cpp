@@ -85,8 +85,7 @@ Eigen::Vector3d modelCentre(const ObjectModel& model)
   return b.center().cast<double>();
 }
 
-CloudPN::Ptr gateToModel(const ObjectModel& model, const CloudPN& cloud, const Pose& pose,
-                         double margin)
+CloudPN::Ptr gateToModel(const ObjectModel& model, const CloudPN& cloud, const Pose& pose, double margin)
 {
   const Eigen::Vector3d c = pose * modelCentre(model);
   const double gate = (0.5 + margin) * model.diameter;
@@ -98,8 +97,7 @@ CloudPN::Ptr gateToModel(const ObjectModel& model, const CloudPN& cloud, const P
   return out;
 }
 
-RefineResult refineIcp(const ObjectModel& model, const CloudXYZ& crop, const Pose& initial,
-                       double start_distance)
+RefineResult refineIcp(const ObjectModel& model, const CloudXYZ& crop, const Pose& initial, double start_distance)
 {
   RefineResult res;
   res.pose = initial;
@@ -176,9 +174,7 @@ double supportScore(const ObjectModel& model, const CloudXYZ& crop, const Pose& 
   std::size_t hits = 0;
   for (const auto& p : scene->points) {
     const Eigen::Vector3d q = inv * p.getVector3fMap().cast<double>();
-    if (tree.nearestKSearch(pcl::PointXYZ(float(q.x()), float(q.y()), float(q.z())), 1, idx,
-                            d2) > 0 &&
-        d2[0] <= eps2)
+    if (tree.nearestKSearch(pcl::PointXYZ(float(q.x()), float(q.y()), float(q.z())), 1, idx, d2) > 0 && d2[0] <= eps2)
       ++hits;
   }
   return double(hits) / double(scene->size());

@@ -27,7 +27,7 @@ constexpr std::size_t kMinScenePoints = 20;
 constexpr std::size_t kTopK = 3;
 
 struct CvSettings {
-  double step = 0.05;       ///< OpenCV's default relative sampling / distance step
+  double step = 0.05; ///< OpenCV's default relative sampling / distance step
   bool gated_icp_scene = true;
 };
 
@@ -61,7 +61,7 @@ Pose toPose(const cv::Matx44d& T)
 struct CvModel {
   std::shared_ptr<cv::ppf_match_3d::PPF3DDetector> detector;
   std::unique_ptr<std::mutex> match_mutex = std::make_unique<std::mutex>(); ///< match() writes members
-  cv::Mat icp_model; ///< model samples (0.02 diameter) for ICP
+  cv::Mat icp_model;                                                        ///< model samples (0.02 diameter) for ICP
 };
 
 SharedPreparations<CvModel>& sharedModels()
@@ -88,10 +88,7 @@ std::shared_ptr<const CvModel> trainCvPpf(const ObjectModel& model, const CvSett
 class CvPpfMethod : public RegistrationMethod {
 public:
   CvPpfMethod(int refine, const CvSettings& settings) : refine_(refine), settings_(settings) {}
-  std::string name() const override
-  {
-    return refine_ == 0 ? "cv-ppf" : refine_ == 1 ? "cv-ppf+icp" : "cv-ppf+pcl-icp";
-  }
+  std::string name() const override { return refine_ == 0 ? "cv-ppf" : refine_ == 1 ? "cv-ppf+icp" : "cv-ppf+pcl-icp"; }
   // Only PPF3DDetector::match() writes shared state (the detector's members); it runs
   // under the model's mutex, whose wait is not timed.
   bool concurrentEstimates() const override { return true; }
@@ -99,7 +96,8 @@ public:
 protected:
   void train(const ObjectModel& model) override
   {
-    auto trained = sharedModels().get(model, std::to_string(settings_.step), [&] { return trainCvPpf(model, settings_); });
+    auto trained =
+        sharedModels().get(model, std::to_string(settings_.step), [&] { return trainCvPpf(model, settings_); });
     const auto lock = preparationLock();
     models_[model.obj_id] = std::move(trained);
   }
@@ -114,8 +112,8 @@ protected:
     // own scene sampling is relative to the scene's extent, which the crop makes arbitrary.
     auto scene = sceneWithNormals(*in.crop, 0.05 * d, 0.05 * d);
     if (scene->size() < kMinScenePoints) {
-      r.error = "cv-ppf: scene has " + std::to_string(scene->size()) +
-                " points with normals (< " + std::to_string(kMinScenePoints) + ")";
+      r.error = "cv-ppf: scene has " + std::to_string(scene->size()) + " points with normals (< " +
+                std::to_string(kMinScenePoints) + ")";
       return r;
     }
     const cv::Mat scene_mat = toMat(*scene);

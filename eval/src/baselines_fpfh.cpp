@@ -58,8 +58,7 @@ protected:
     FpfhModel m;
     m.cloud = downsample(*model.cloud, kLeaf * model.diameter);
     if (m.cloud->size() < 10)
-      throw Error("fpfh-sac: model " + std::to_string(model.obj_id) +
-                  " has too few points after downsampling");
+      throw Error("fpfh-sac: model " + std::to_string(model.obj_id) + " has too few points after downsampling");
     m.features = computeFpfh(m.cloud, kFeatureRadius * model.diameter);
     const auto lock = preparationLock();
     models_[model.obj_id] = m;
@@ -82,9 +81,7 @@ protected:
     // consensus sets such as the table win: measured on the demo object).
     Eigen::Matrix4f T = Eigen::Matrix4f::Identity();
     for (float inlier_fraction : {0.25f, 0.12f}) {
-      pcl::SampleConsensusPrerejective<pcl::PointNormal, pcl::PointNormal,
-                                       pcl::FPFHSignature33>
-          sac;
+      pcl::SampleConsensusPrerejective<pcl::PointNormal, pcl::PointNormal, pcl::FPFHSignature33> sac;
       sac.setInputSource(m.cloud);
       sac.setSourceFeatures(m.features);
       sac.setInputTarget(scene);

@@ -39,16 +39,13 @@ constexpr std::size_t kMinScenePoints = 20;
 constexpr double kDefaultRotationDeg = 12;
 
 struct PpfSettings {
-  double leaf = 0.05;           ///< diameters
-  std::size_t max_points = 0;   ///< 0: no cap
+  double leaf = 0.05;         ///< diameters
+  std::size_t max_points = 0; ///< 0: no cap
   double rotation_deg = kDefaultRotationDeg;
   int reference_rate = 5;
 
   /** What the trained model depends on (the key of the shared preparations). */
-  std::string trainingKey() const
-  {
-    return std::to_string(leaf) + "/" + std::to_string(max_points);
-  }
+  std::string trainingKey() const { return std::to_string(leaf) + "/" + std::to_string(max_points); }
 };
 
 struct PpfModel {
@@ -72,8 +69,7 @@ std::shared_ptr<const PpfModel> trainPpf(const ObjectModel& model, const PpfSett
     m->cloud = downsample(*model.cloud, leaf);
   }
   if (m->cloud->size() < 10)
-    throw Error("pcl-ppf: model " + std::to_string(model.obj_id) +
-                " has too few points after downsampling");
+    throw Error("pcl-ppf: model " + std::to_string(model.obj_id) + " has too few points after downsampling");
   pcl::PointCloud<pcl::PPFSignature>::Ptr features(new pcl::PointCloud<pcl::PPFSignature>);
   pcl::PPFEstimation<pcl::PointNormal, pcl::PointNormal, pcl::PPFSignature> est;
   est.setInputCloud(m->cloud);
@@ -87,11 +83,14 @@ std::shared_ptr<const PpfModel> trainPpf(const ObjectModel& model, const PpfSett
 class PclPpfMethod : public RegistrationMethod {
 public:
   PclPpfMethod(PpfRefinement refinement, const PpfSettings& settings, const PoolOptions& pool)
-    : refinement_(refinement), settings_(settings), pool_(pool)
-  {}
+      : refinement_(refinement), settings_(settings), pool_(pool)
+  {
+  }
   std::string name() const override
   {
-    return refinement_ == PpfRefinement::Icp ? "pcl-ppf+icp" : refinement_ == PpfRefinement::Pool ? "pcl-ppf+refine" : "pcl-ppf";
+    return refinement_ == PpfRefinement::Icp    ? "pcl-ppf+icp"
+           : refinement_ == PpfRefinement::Pool ? "pcl-ppf+refine"
+                                                : "pcl-ppf";
   }
   // One PPFRegistration per call; the trained hash map is only read.
   bool concurrentEstimates() const override { return true; }
@@ -115,8 +114,8 @@ protected:
     const double d = model.diameter;
     auto scene = sceneWithNormals(*in.crop, settings_.leaf * d, 0.05 * d);
     if (scene->size() < kMinScenePoints) {
-      r.error = "pcl-ppf: scene has " + std::to_string(scene->size()) +
-                " points with normals (< " + std::to_string(kMinScenePoints) + ")";
+      r.error = "pcl-ppf: scene has " + std::to_string(scene->size()) + " points with normals (< " +
+                std::to_string(kMinScenePoints) + ")";
       return r;
     }
     pcl::PPFRegistration<pcl::PointNormal, pcl::PointNormal> reg;

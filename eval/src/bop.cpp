@@ -36,9 +36,11 @@ json readJson(const std::string& path)
 }
 
 template <typename T>
-struct IsVector : std::false_type {};
+struct IsVector : std::false_type {
+};
 template <typename E>
-struct IsVector<std::vector<E>> : std::true_type {};
+struct IsVector<std::vector<E>> : std::true_type {
+};
 
 // json::get<int>() casts without a range check (found by fuzz/fuzz_bop_reader):
 // integers are range-checked with jsonIntegerFits, lists element by element.
@@ -107,10 +109,7 @@ std::string imName(int im_id)
   return buf;
 }
 
-void writeJson(const std::string& path, const json& j)
-{
-  writeStringAtomically(path, j.dump(1) + "\n");
-}
+void writeJson(const std::string& path, const json& j) { writeStringAtomically(path, j.dump(1) + "\n"); }
 
 } // namespace
 
@@ -128,9 +127,11 @@ std::map<int, ObjectInfo> readModelsInfo(const std::string& path)
     if (!(o.diameter > 0) || !std::isfinite(o.diameter))
       throw Error(where + ": diameter must be positive");
     o.min = Eigen::Vector3d(get<double>(v, "min_x", where), get<double>(v, "min_y", where),
-                            get<double>(v, "min_z", where)) * 1e-3;
+                            get<double>(v, "min_z", where)) *
+            1e-3;
     o.size = Eigen::Vector3d(get<double>(v, "size_x", where), get<double>(v, "size_y", where),
-                             get<double>(v, "size_z", where)) * 1e-3;
+                             get<double>(v, "size_z", where)) *
+             1e-3;
     o.symmetric = v.contains("symmetries_discrete") || v.contains("symmetries_continuous");
     out[o.id] = o;
   }
@@ -187,8 +188,7 @@ Scene readScene(const std::string& scene_dir, int width, int height)
       // rotation, refuse what is not one at all.
       if (!Rm.allFinite() || std::abs(Rm.determinant() - 1.0) > 0.05 ||
           (Rm * Rm.transpose() - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > 0.05)
-        throw Error(where + ": cam_R_m2c is not a rotation matrix (det " +
-                    std::to_string(Rm.determinant()) + ")");
+        throw Error(where + ": cam_R_m2c is not a rotation matrix (det " + std::to_string(Rm.determinant()) + ")");
       Eigen::JacobiSVD<Eigen::Matrix3d> svd(Rm, Eigen::ComputeFullU | Eigen::ComputeFullV);
       g.pose.linear() = svd.matrixU() * svd.matrixV().transpose();
       g.pose.translation() = Eigen::Vector3d(t[0], t[1], t[2]) * 1e-3;
@@ -242,20 +242,13 @@ std::vector<Scene> readSplit(const std::string& root, const std::string& split)
   return scenes;
 }
 
-std::string depthPath(const Scene& scene, int im_id)
-{
-  return scene.dir + "/depth/" + imName(im_id) + ".png";
-}
+std::string depthPath(const Scene& scene, int im_id) { return scene.dir + "/depth/" + imName(im_id) + ".png"; }
 
-std::string rgbPath(const Scene& scene, int im_id)
-{
-  return scene.dir + "/rgb/" + imName(im_id) + ".png";
-}
+std::string rgbPath(const Scene& scene, int im_id) { return scene.dir + "/rgb/" + imName(im_id) + ".png"; }
 
 std::string maskPath(const Scene& scene, int im_id, int instance, bool visible_only)
 {
-  return scene.dir + (visible_only ? "/mask_visib/" : "/mask/") + imName(im_id) + "_" +
-         imName(instance) + ".png";
+  return scene.dir + (visible_only ? "/mask_visib/" : "/mask/") + imName(im_id) + "_" + imName(instance) + ".png";
 }
 
 std::string modelPath(const std::string& models_dir, int obj_id)
@@ -269,8 +262,7 @@ void writeScene(const Scene& scene)
   bool has_info = false;
   for (const auto& [im_id, f] : scene.frames) {
     const std::string key = std::to_string(im_id);
-    cam[key] = {{"cam_K", {f.K.fx, 0.0, f.K.cx, 0.0, f.K.fy, f.K.cy, 0.0, 0.0, 1.0}},
-                {"depth_scale", f.depth_scale}};
+    cam[key] = {{"cam_K", {f.K.fx, 0.0, f.K.cx, 0.0, f.K.fy, f.K.cy, 0.0, 0.0, 1.0}}, {"depth_scale", f.depth_scale}};
     json list = json::array();
     for (const auto& g : f.gt) {
       std::vector<double> R(9), t(3);
@@ -287,8 +279,7 @@ void writeScene(const Scene& scene)
       json il = json::array();
       for (const auto& i : f.info)
         il.push_back({{"bbox_obj", {i.bbox_obj.x, i.bbox_obj.y, i.bbox_obj.width, i.bbox_obj.height}},
-                      {"bbox_visib",
-                       {i.bbox_visib.x, i.bbox_visib.y, i.bbox_visib.width, i.bbox_visib.height}},
+                      {"bbox_visib", {i.bbox_visib.x, i.bbox_visib.y, i.bbox_visib.width, i.bbox_visib.height}},
                       {"px_count_all", i.px_count_all},
                       {"px_count_valid", i.px_count_valid},
                       {"px_count_visib", i.px_count_visib},
@@ -303,8 +294,7 @@ void writeScene(const Scene& scene)
     writeJson(scene.dir + "/scene_gt_info.json", info);
 }
 
-DepthImage readDepthPng(const std::string& path, double depth_scale, int expected_width,
-                        int expected_height)
+DepthImage readDepthPng(const std::string& path, double depth_scale, int expected_width, int expected_height)
 {
   if (!fs::exists(path))
     throw Error("depth image '" + path + "' does not exist");
@@ -313,13 +303,10 @@ DepthImage readDepthPng(const std::string& path, double depth_scale, int expecte
     throw Error("depth image '" + path + "' could not be decoded");
   if (m.type() != CV_16UC1)
     throw Error("depth image '" + path + "' must be 16-bit single-channel (BOP depth), got " +
-                std::to_string(m.channels()) + " channel(s) of " +
-                (m.depth() == CV_8U ? "8-bit" : "other") + " data");
-  if ((expected_width > 0 && m.cols != expected_width) ||
-      (expected_height > 0 && m.rows != expected_height))
-    throw Error("depth image '" + path + "' is " + std::to_string(m.cols) + "x" +
-                std::to_string(m.rows) + ", the camera says " + std::to_string(expected_width) +
-                "x" + std::to_string(expected_height));
+                std::to_string(m.channels()) + " channel(s) of " + (m.depth() == CV_8U ? "8-bit" : "other") + " data");
+  if ((expected_width > 0 && m.cols != expected_width) || (expected_height > 0 && m.rows != expected_height))
+    throw Error("depth image '" + path + "' is " + std::to_string(m.cols) + "x" + std::to_string(m.rows) +
+                ", the camera says " + std::to_string(expected_width) + "x" + std::to_string(expected_height));
   DepthImage d(m.cols, m.rows, 0.f);
   const double to_m = depth_scale * 1e-3;
   for (int y = 0; y < m.rows; ++y) {
@@ -349,14 +336,13 @@ PngHeader readPngHeader(const std::string& path, const std::string& what)
       std::string(reinterpret_cast<char*>(b + 12), 4) != "IHDR")
     throw Error(what + " '" + path + "' is not a PNG file");
   auto be32 = [&](int o) {
-    return (std::uint32_t(b[o]) << 24) | (std::uint32_t(b[o + 1]) << 16) |
-           (std::uint32_t(b[o + 2]) << 8) | std::uint32_t(b[o + 3]);
+    return (std::uint32_t(b[o]) << 24) | (std::uint32_t(b[o + 1]) << 16) | (std::uint32_t(b[o + 2]) << 8) |
+           std::uint32_t(b[o + 3]);
   };
   PngHeader h;
   const std::uint32_t w = be32(16), hh = be32(20);
   if (w == 0 || hh == 0 || w > 1u << 16 || hh > 1u << 16)
-    throw Error(what + " '" + path + "' claims a size of " + std::to_string(w) + "x" +
-                std::to_string(hh));
+    throw Error(what + " '" + path + "' claims a size of " + std::to_string(w) + "x" + std::to_string(hh));
   h.width = int(w);
   h.height = int(hh);
   h.bit_depth = b[24];
@@ -398,9 +384,8 @@ void checkDepthFiles(const Scene& scene, const std::vector<int>& im_ids)
                   std::to_string(h.bit_depth) + "-bit " + kind);
     }
     if (h.width != f.K.width || h.height != f.K.height)
-      throw Error(what + " '" + path + "' is " + std::to_string(h.width) + "x" +
-                  std::to_string(h.height) + ", the camera says " + std::to_string(f.K.width) +
-                  "x" + std::to_string(f.K.height));
+      throw Error(what + " '" + path + "' is " + std::to_string(h.width) + "x" + std::to_string(h.height) +
+                  ", the camera says " + std::to_string(f.K.width) + "x" + std::to_string(f.K.height));
   }
 }
 
@@ -419,8 +404,8 @@ DepthImage readFrameDepth(const Scene& scene, int im_id)
   }
 }
 
-void checkModelDiameter(const std::string& model_path, double mesh_diameter,
-                        const std::string& info_path, double info_diameter)
+void checkModelDiameter(const std::string& model_path, double mesh_diameter, const std::string& info_path,
+                        double info_diameter)
 {
   if (!(info_diameter > 0) || !std::isfinite(mesh_diameter))
     throw Error("'" + model_path + "': cannot compare its diameter with " + info_path);
@@ -443,8 +428,7 @@ void checkModelDiameter(const std::string& model_path, double mesh_diameter,
   char buf[256];
   std::snprintf(buf, sizeof buf, "read as millimetres its diameter is %.4g mm, %s says %.4g mm (ratio %.3g)",
                 mesh_diameter * 1e3, info_path.c_str(), info_diameter * 1e3, ratio);
-  throw Error("model '" + model_path + "': " + buf + "; " + unit +
-              ", but BOP models are in millimetres");
+  throw Error("model '" + model_path + "': " + buf + "; " + unit + ", but BOP models are in millimetres");
 }
 
 void writeDepthPng(const std::string& path, const DepthImage& depth)
@@ -453,8 +437,7 @@ void writeDepthPng(const std::string& path, const DepthImage& depth)
   for (int y = 0; y < depth.height; ++y)
     for (int x = 0; x < depth.width; ++x) {
       const double mm = std::round(double(depth(x, y)) * 1e3);
-      m.at<std::uint16_t>(y, x) =
-          (std::isfinite(mm) && mm > 0) ? std::uint16_t(std::min(mm, 65535.0)) : 0;
+      m.at<std::uint16_t>(y, x) = (std::isfinite(mm) && mm > 0) ? std::uint16_t(std::min(mm, 65535.0)) : 0;
     }
   writeFileAtomically(path, [&](const std::string& tmp) {
     if (!cv::imwrite(tmp + ".png", m))

@@ -63,8 +63,9 @@ class IhfMethod : public eval::RegistrationMethod {
 public:
   IhfMethod(std::string name, IhfOptions options, IhfRefinement refinement, PoolOptions pool,
             std::shared_ptr<ForestSource> forests)
-    : name_(std::move(name)), options_(options), refinement_(refinement), pool_(pool), forests_(std::move(forests))
-  {}
+      : name_(std::move(name)), options_(options), refinement_(refinement), pool_(pool), forests_(std::move(forests))
+  {
+  }
   std::string name() const override { return name_; }
   // estimate() is const and thread-safe (ihf.h); the estimators are only read.
   bool concurrentEstimates() const override { return true; }
@@ -160,7 +161,7 @@ void registerIhfMethods(std::shared_ptr<ForestSource> forests, const IhfOptions&
         setIhfOption(options, key, value); // names the key it does not know
       if (k0)
         options.iterations = 0; // ihf-k0 is the initial registration whatever is asked
-      options.validate(); // a value out of range fails here, not on every target
+      options.validate();       // a value out of range fails here, not on every target
       std::shared_ptr<ForestSource> source = forests;
       if (!dir.empty()) {
         std::lock_guard<std::mutex> lock(sources->mutex);

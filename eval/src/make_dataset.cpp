@@ -23,10 +23,7 @@ using json = nlohmann::json;
 
 namespace {
 
-bool contains(const std::vector<int>& v, int x)
-{
-  return std::find(v.begin(), v.end(), x) != v.end();
-}
+bool contains(const std::vector<int>& v, int x) { return std::find(v.begin(), v.end(), x) != v.end(); }
 
 std::string name6(int id)
 {
@@ -47,8 +44,7 @@ void linkTo(const fs::path& link, const fs::path& target)
     fs::remove(link, ec);
   fs::create_symlink(fs::weakly_canonical(fs::absolute(target)), link, ec);
   if (ec)
-    throw Error("cannot create the link '" + link.string() + "' -> '" + target.string() +
-                "': " + ec.message());
+    throw Error("cannot create the link '" + link.string() + "' -> '" + target.string() + "': " + ec.message());
 }
 
 } // namespace
@@ -100,8 +96,8 @@ bop::GtInfo toGtInfo(const InstanceStats& s)
   return g;
 }
 
-FrameResult renderBopFrame(const bop::Frame& frame, int scene_id, const MeshMap& meshes,
-                           const MakeDatasetOptions& o, const std::vector<bool>& keep)
+FrameResult renderBopFrame(const bop::Frame& frame, int scene_id, const MeshMap& meshes, const MakeDatasetOptions& o,
+                           const std::vector<bool>& keep)
 {
   FrameResult r;
   std::vector<SceneObject> all;
@@ -165,9 +161,12 @@ std::string datasetConfigJson(const MakeDatasetOptions& o)
                 {"min_spread_m", s.table_fit.min_spread},
                 {"height_quantile", s.table_fit.height_quantile}};
   const auto& d = s.distractors;
-  j["distractors"] = {{"count", d.count},           {"min_size_m", d.min_size},
-                      {"max_size_m", d.max_size},   {"clearance_m", d.clearance},
-                      {"side_margin_m", d.side_margin}, {"behind_margin_m", d.behind_margin},
+  j["distractors"] = {{"count", d.count},
+                      {"min_size_m", d.min_size},
+                      {"max_size_m", d.max_size},
+                      {"clearance_m", d.clearance},
+                      {"side_margin_m", d.side_margin},
+                      {"behind_margin_m", d.behind_margin},
                       {"max_attempts", d.max_attempts}};
   j["sensor"] = {{"enabled", o.sensor},
                  {"model", "Kinect v1"},
@@ -203,7 +202,8 @@ MakeDatasetOptions readDatasetConfig(const std::string& path)
   json j;
   try {
     in >> j;
-  } catch (const std::exception& e) {
+  }
+  catch (const std::exception& e) {
     throw Error("'" + path + "' is not valid JSON: " + e.what());
   }
   MakeDatasetOptions o;
@@ -221,12 +221,9 @@ MakeDatasetOptions readDatasetConfig(const std::string& path)
     s.table_size = t.value("size_m", s.table_size);
     s.table_cutout_depth = t.value("cutout_depth_m", s.table_cutout_depth);
     s.table_fit.up_axis = t.value("up_axis", s.table_fit.up_axis);
-    s.table_fit.max_axis_deviation_deg =
-        t.value("max_axis_deviation_deg", s.table_fit.max_axis_deviation_deg);
-    s.table_fit.min_height_tolerance =
-        t.value("min_height_tolerance_m", s.table_fit.min_height_tolerance);
-    s.table_fit.max_height_tolerance =
-        t.value("max_height_tolerance_m", s.table_fit.max_height_tolerance);
+    s.table_fit.max_axis_deviation_deg = t.value("max_axis_deviation_deg", s.table_fit.max_axis_deviation_deg);
+    s.table_fit.min_height_tolerance = t.value("min_height_tolerance_m", s.table_fit.min_height_tolerance);
+    s.table_fit.max_height_tolerance = t.value("max_height_tolerance_m", s.table_fit.max_height_tolerance);
     s.table_fit.height_quantile = t.value("height_quantile", s.table_fit.height_quantile);
     s.table_fit.max_refine_deg = t.value("max_refine_deg", s.table_fit.max_refine_deg);
     s.table_fit.min_spread = t.value("min_spread_m", s.table_fit.min_spread);
@@ -257,14 +254,14 @@ MakeDatasetOptions readDatasetConfig(const std::string& path)
     K.noise_sigma2 = k.value("noise_sigma2_m_per_m2", K.noise_sigma2);
     K.noise_z0 = k.value("noise_z0_m", K.noise_z0);
     K.quantisation = k.value("quantisation", K.quantisation);
-    K.quantisation_coefficient =
-        k.value("quantisation_coefficient_per_m", K.quantisation_coefficient);
+    K.quantisation_coefficient = k.value("quantisation_coefficient_per_m", K.quantisation_coefficient);
     K.range_limits = k.value("range_limits", K.range_limits);
     K.min_depth = k.value("min_depth_m", K.min_depth);
     K.max_depth = k.value("max_depth_m", K.max_depth);
     K.random_dropout = k.value("random_dropout", K.random_dropout);
     K.dropout_probability = k.value("dropout_probability", K.dropout_probability);
-  } catch (const json::exception& e) {
+  }
+  catch (const json::exception& e) {
     throw Error("'" + path + "': " + e.what());
   }
   return o;
@@ -287,8 +284,7 @@ MakeDatasetSummary makeDataset(const MakeDatasetOptions& o, const Progress& prog
   if (fs::exists(out) && !fs::is_directory(out))
     throw Error("output '" + out.string() + "' exists and is not a folder");
   if (isNonEmptyDir(out) && !o.overwrite)
-    throw Error("output '" + out.string() +
-                "' exists and is not empty (use --overwrite to replace the dataset in it)");
+    throw Error("output '" + out.string() + "' exists and is not empty (use --overwrite to replace the dataset in it)");
   {
     // Refuse to write into the source.
     std::error_code ec;
@@ -316,8 +312,8 @@ MakeDatasetSummary makeDataset(const MakeDatasetOptions& o, const Progress& prog
   for (std::size_t s = 0; s < scenes.size(); ++s) {
     for (int f : o.frames)
       if (!scenes[s].frames.count(f))
-        throw Error("frame " + std::to_string(f) + " is not in scene " +
-                    std::to_string(scenes[s].scene_id) + " (" + scenes[s].dir + "/scene_gt.json)");
+        throw Error("frame " + std::to_string(f) + " is not in scene " + std::to_string(scenes[s].scene_id) + " (" +
+                    scenes[s].dir + "/scene_gt.json)");
     for (const auto& [im_id, fr] : scenes[s].frames) {
       if (!o.frames.empty() && !contains(o.frames, im_id))
         continue;
@@ -338,8 +334,7 @@ MakeDatasetSummary makeDataset(const MakeDatasetOptions& o, const Progress& prog
       if (!info.count(id))
         throw Error("object " + std::to_string(id) + " is not in " + info_path);
   }
-  const MeshMap meshes =
-      loadModels(models_dir.string(), std::vector<int>(obj_ids.begin(), obj_ids.end()));
+  const MeshMap meshes = loadModels(models_dir.string(), std::vector<int>(obj_ids.begin(), obj_ids.end()));
 
   // Output folders. Scenes are rendered into a staging folder inside `out` (the same file
   // system, so a rename moves them) and swapped in once every frame is written: a failed
@@ -409,9 +404,9 @@ MakeDatasetSummary makeDataset(const MakeDatasetOptions& o, const Progress& prog
         std::lock_guard<std::mutex> lock(mutex);
         ++done;
         if (progress)
-          progress(done, int(jobs.size()),
-                   secondsSince(t0));
-      } catch (...) {
+          progress(done, int(jobs.size()), secondsSince(t0));
+      }
+      catch (...) {
         std::lock_guard<std::mutex> lock(mutex);
         if (!error)
           error = std::current_exception();

@@ -15,14 +15,12 @@
 
 namespace hocp::eval {
 
-ObjectModel makeObjectModel(int obj_id, Mesh mesh, double diameter, bool symmetric,
-                            int num_samples, unsigned seed)
+ObjectModel makeObjectModel(int obj_id, Mesh mesh, double diameter, bool symmetric, int num_samples, unsigned seed)
 {
   if (mesh.triangles.empty())
     throw Error("makeObjectModel: object " + std::to_string(obj_id) + " has an empty mesh");
   if (!(diameter > 0))
-    throw Error("makeObjectModel: object " + std::to_string(obj_id) +
-                " has a non-positive diameter");
+    throw Error("makeObjectModel: object " + std::to_string(obj_id) + " has a non-positive diameter");
   ObjectModel m;
   m.obj_id = obj_id;
   m.diameter = diameter;

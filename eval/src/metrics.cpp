@@ -71,8 +71,7 @@ double adiError(const std::vector<Eigen::Vector3f>& points, const Pose& gt, cons
   return ModelPoints(points).adi(gt, est);
 }
 
-double recall(const std::vector<double>& errors, const std::vector<double>& diameters,
-              double z)
+double recall(const std::vector<double>& errors, const std::vector<double>& diameters, double z)
 {
   if (errors.empty())
     return 0;
@@ -89,9 +88,7 @@ PrCurve prCurve(std::vector<ScoredHypothesis> hyps, int num_targets)
   if (num_targets <= 0)
     return curve;
   std::stable_sort(hyps.begin(), hyps.end(),
-                   [](const ScoredHypothesis& a, const ScoredHypothesis& b) {
-                     return a.score > b.score;
-                   });
+                   [](const ScoredHypothesis& a, const ScoredHypothesis& b) { return a.score > b.score; });
   std::map<int, bool> matched;
   std::size_t accepted = 0, tp = 0;
   for (std::size_t i = 0; i < hyps.size();) {
@@ -109,9 +106,7 @@ PrCurve prCurve(std::vector<ScoredHypothesis> hyps, int num_targets)
     p.score = hyps[i].score;
     p.precision = double(tp) / double(accepted);
     p.recall = double(tp) / double(num_targets);
-    p.f1 = (p.precision + p.recall > 0)
-               ? 2 * p.precision * p.recall / (p.precision + p.recall)
-               : 0;
+    p.f1 = (p.precision + p.recall > 0) ? 2 * p.precision * p.recall / (p.precision + p.recall) : 0;
     curve.points.push_back(p);
     if (p.f1 > curve.max_f1) {
       curve.max_f1 = p.f1;

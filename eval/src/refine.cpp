@@ -7,8 +7,7 @@
 
 namespace hocp::eval {
 
-IcpRefinement refineWithIcp(const ObjectModel& model, const pcl::PointCloud<pcl::PointXYZ>& crop,
-                            const Pose& initial)
+IcpRefinement refineWithIcp(const ObjectModel& model, const pcl::PointCloud<pcl::PointXYZ>& crop, const Pose& initial)
 {
   const detail::RefineResult r = detail::refineIcp(model, crop, initial);
   IcpRefinement out;
@@ -55,8 +54,8 @@ PoolOptions poolOptionsFrom(MethodOptions& o)
   return p;
 }
 
-MethodResult refineCandidates(const MethodInput& in, const SurfaceSamples& samples,
-                              const std::vector<Pose>& candidates, const PoolOptions& options)
+MethodResult refineCandidates(const MethodInput& in, const SurfaceSamples& samples, const std::vector<Pose>& candidates,
+                              const PoolOptions& options)
 {
   const auto t_pool = StageClock::now();
   MethodResult r;

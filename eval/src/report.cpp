@@ -51,8 +51,7 @@ Stats computeStats(const std::vector<TargetRecord>& records, int pr_top_k)
     ms.push_back(1000.0 * r.result.seconds);
     if (!r.result.ok)
       continue;
-    const std::size_t k = std::min<std::size_t>(std::size_t(std::max(pr_top_k, 1)),
-                                                r.result.hypotheses.size());
+    const std::size_t k = std::min<std::size_t>(std::size_t(std::max(pr_top_k, 1)), r.result.hypotheses.size());
     if (k == 0)
       hyps.push_back({int(i), rankable(r.result.score), isCorrect(r.error, r.diameter, 0.08)});
     for (std::size_t h = 0; h < k; ++h)
@@ -68,8 +67,8 @@ Stats computeStats(const std::vector<TargetRecord>& records, int pr_top_k)
   return s;
 }
 
-MethodSummary summarize(const std::string& name, const std::vector<TargetRecord>& records,
-                        int pr_top_k, const std::vector<TargetRecord>* reference)
+MethodSummary summarize(const std::string& name, const std::vector<TargetRecord>& records, int pr_top_k,
+                        const std::vector<TargetRecord>* reference)
 {
   MethodSummary m;
   m.name = name;
@@ -108,8 +107,7 @@ void writeBopCsv(const std::string& path, const std::vector<TargetRecord>& recor
       continue;
     const Eigen::Matrix3d R = r.result.pose.rotation();
     const Eigen::Vector3d t = r.result.pose.translation() * 1000.0;
-    os << r.target.scene_id << ',' << r.target.im_id << ',' << r.target.obj_id << ','
-       << r.result.score << ',';
+    os << r.target.scene_id << ',' << r.target.im_id << ',' << r.target.obj_id << ',' << r.result.score << ',';
     for (int i = 0; i < 3; ++i)
       for (int j = 0; j < 3; ++j)
         os << R(i, j) << ((i == 2 && j == 2) ? ',' : ' ');
@@ -120,16 +118,12 @@ void writeBopCsv(const std::string& path, const std::vector<TargetRecord>& recor
 
 namespace {
 
-nlohmann::json num(double v)
-{
-  return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
-}
+nlohmann::json num(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
 
 nlohmann::json statsJson(const Stats& s)
 {
-  return {{"targets", s.targets},        {"recall_0.10", num(s.recall_010)},
-          {"recall_0.08", num(s.recall_008)}, {"f1_0.08", num(s.f1_008)},
-          {"ms_median", num(s.ms_median)},   {"ms_p90", num(s.ms_p90)}};
+  return {{"targets", s.targets},     {"recall_0.10", num(s.recall_010)}, {"recall_0.08", num(s.recall_008)},
+          {"f1_0.08", num(s.f1_008)}, {"ms_median", num(s.ms_median)},    {"ms_p90", num(s.ms_p90)}};
 }
 
 nlohmann::json poseJson(const Pose& p)
@@ -256,9 +250,9 @@ void writeSummaryMarkdown(const std::string& path, const RunInfo& info, int num_
         "interleaved, each target by every method in turn";
   if (!info.time_reference.empty())
     os << "; time ratio = median over targets of the method's time / " << info.time_reference << "'s";
-  os << ".\n\nRun: " << info.jobs << " job(s) on " << info.cpus << " CPUs, 1-minute load "
-     << fmt(info.load_start, 1) << " at the start, " << fmt(info.load_mean, 1) << " mean, "
-     << fmt(info.load_max, 1) << " max; " << fmt(info.wall_seconds / 60, 1) << " min";
+  os << ".\n\nRun: " << info.jobs << " job(s) on " << info.cpus << " CPUs, 1-minute load " << fmt(info.load_start, 1)
+     << " at the start, " << fmt(info.load_mean, 1) << " mean, " << fmt(info.load_max, 1) << " max; "
+     << fmt(info.wall_seconds / 60, 1) << " min";
   if (!info.merged_from.empty())
     os << " (summed over " << info.merged_from.size() << " merged shards)";
   if (info.sessions > 1)
@@ -271,22 +265,21 @@ void writeSummaryMarkdown(const std::string& path, const RunInfo& info, int num_
   os << ".\n\n";
   os << "| method | targets | recall_0.10 | recall_0.08 | f1_0.08 | ms_median | ms_p90 | time ratio |";
   for (const auto& bin : visibilityBinNames())
-    os << " " << bin << " n | " << bin << " r_0.10 | " << bin << " r_0.08 | " << bin
-       << " f1_0.08 |";
+    os << " " << bin << " n | " << bin << " r_0.10 | " << bin << " r_0.08 | " << bin << " f1_0.08 |";
   os << "\n|---|---|---|---|---|---|---|---|";
   for (std::size_t i = 0; i < visibilityBinNames().size(); ++i)
     os << "---|---|---|---|";
   os << "\n";
   for (const auto& m : methods) {
     const Stats& s = m.all;
-    os << "| " << m.name << " | " << s.targets << " | " << fmt(s.recall_010, 3) << " | "
-       << fmt(s.recall_008, 3) << " | " << fmt(s.f1_008, 3) << " | " << fmt(s.ms_median, 1)
-       << " | " << fmt(s.ms_p90, 1) << " | " << fmt(m.time_ratio_median, 2) << " |";
+    os << "| " << m.name << " | " << s.targets << " | " << fmt(s.recall_010, 3) << " | " << fmt(s.recall_008, 3)
+       << " | " << fmt(s.f1_008, 3) << " | " << fmt(s.ms_median, 1) << " | " << fmt(s.ms_p90, 1) << " | "
+       << fmt(m.time_ratio_median, 2) << " |";
     for (const auto& bin : visibilityBinNames()) {
       const auto it = m.by_visibility.find(bin);
       const Stats b = it == m.by_visibility.end() ? Stats{} : it->second;
-      os << " " << b.targets << " | " << fmt(b.recall_010, 3) << " | "
-         << fmt(b.recall_008, 3) << " | " << fmt(b.f1_008, 3) << " |";
+      os << " " << b.targets << " | " << fmt(b.recall_010, 3) << " | " << fmt(b.recall_008, 3) << " | "
+         << fmt(b.f1_008, 3) << " |";
     }
     os << "\n";
   }
@@ -322,28 +315,24 @@ void writePrCurvesPng(const std::string& path, const std::vector<MethodSummary>&
     cv::line(img, px(0, v), px(1, v), cv::Scalar(225, 225, 225), 1);
     char buf[16];
     std::snprintf(buf, sizeof buf, "%.1f", v);
-    cv::putText(img, buf, px(v, 0) + cv::Point(-12, 22), font, 0.45, cv::Scalar(0, 0, 0), 1,
-                cv::LINE_AA);
-    cv::putText(img, buf, px(0, v) + cv::Point(-38, 5), font, 0.45, cv::Scalar(0, 0, 0), 1,
-                cv::LINE_AA);
+    cv::putText(img, buf, px(v, 0) + cv::Point(-12, 22), font, 0.45, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+    cv::putText(img, buf, px(0, v) + cv::Point(-38, 5), font, 0.45, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
   }
   cv::rectangle(img, px(0, 1), px(1, 0), cv::Scalar(0, 0, 0), 1);
-  cv::putText(img, "recall", cv::Point(left + pw / 2 - 25, H - 20), font, 0.6,
-              cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+  cv::putText(img, "recall", cv::Point(left + pw / 2 - 25, H - 20), font, 0.6, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
   {
     // Rotated y label: draw on a small image and rotate.
     cv::Mat lab(30, 120, CV_8UC3, cv::Scalar(255, 255, 255));
-    cv::putText(lab, "precision", cv::Point(5, 22), font, 0.6, cv::Scalar(0, 0, 0), 1,
-                cv::LINE_AA);
+    cv::putText(lab, "precision", cv::Point(5, 22), font, 0.6, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
     cv::Mat rot;
     cv::rotate(lab, rot, cv::ROTATE_90_COUNTERCLOCKWISE);
     rot.copyTo(img(cv::Rect(8, top + ph / 2 - 60, rot.cols, rot.rows)));
   }
-  cv::putText(img, "PR curves, correct at 0.08 diameter (ADD / ADI)", cv::Point(left, 32),
-              font, 0.6, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
-  static const cv::Scalar colours[] = {
-      {180, 119, 31}, {14, 127, 255}, {44, 160, 44},  {40, 39, 214},  {189, 103, 148},
-      {75, 86, 140},  {194, 119, 227}, {127, 127, 127}, {34, 189, 188}, {207, 190, 23}};
+  cv::putText(img, "PR curves, correct at 0.08 diameter (ADD / ADI)", cv::Point(left, 32), font, 0.6,
+              cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+  static const cv::Scalar colours[] = {{180, 119, 31},  {14, 127, 255}, {44, 160, 44},   {40, 39, 214},
+                                       {189, 103, 148}, {75, 86, 140},  {194, 119, 227}, {127, 127, 127},
+                                       {34, 189, 188},  {207, 190, 23}};
   int li = 0;
   for (const auto& m : methods) {
     const cv::Scalar col = colours[li % 10];
@@ -359,14 +348,12 @@ void writePrCurvesPng(const std::string& path, const std::vector<MethodSummary>&
     if (pts.size() >= 2)
       cv::polylines(img, pts, false, col, 2, cv::LINE_AA);
     if (m.all.pr.max_f1 > 0)
-      cv::circle(img, px(m.all.pr.recall_at_max_f1, m.all.pr.precision_at_max_f1), 5, col, -1,
-                 cv::LINE_AA);
+      cv::circle(img, px(m.all.pr.recall_at_max_f1, m.all.pr.precision_at_max_f1), 5, col, -1, cv::LINE_AA);
     const cv::Point lp(left + pw + 20, top + 20 + 26 * li);
     cv::line(img, lp, lp + cv::Point(28, 0), col, 3, cv::LINE_AA);
     char buf[128];
     std::snprintf(buf, sizeof buf, "%s  F1 %.3f", m.name.c_str(), m.all.f1_008);
-    cv::putText(img, buf, lp + cv::Point(36, 5), font, 0.45, cv::Scalar(0, 0, 0), 1,
-                cv::LINE_AA);
+    cv::putText(img, buf, lp + cv::Point(36, 5), font, 0.45, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
     ++li;
   }
   std::vector<uchar> buf;
@@ -565,7 +552,7 @@ std::vector<MethodSummary> writeResults(const std::string& dir, const RunInfo& i
 }
 
 std::pair<RunInfo, std::vector<MethodRecords>> mergeShards(const std::vector<std::string>& dirs,
-                                                          const std::vector<std::string>& methods)
+                                                           const std::vector<std::string>& methods)
 {
   if (dirs.empty())
     throw Error("merge: no shard folders given");
@@ -580,7 +567,8 @@ std::pair<RunInfo, std::vector<MethodRecords>> mergeShards(const std::vector<std
   for (std::size_t k = 0; k < dirs.size(); ++k) {
     const std::string& dir = dirs[k];
     if (std::filesystem::exists(progressLogPath(dir)))
-      throw Error("merge: '" + dir + "' holds a stopped run (.hocp_bench.partial/progress.jsonl): finish it with "
+      throw Error("merge: '" + dir +
+                  "' holds a stopped run (.hocp_bench.partial/progress.jsonl): finish it with "
                   "--resume, or remove it, before merging");
     RunInfo info = readRunInfo(dir + "/run.json");
     auto records = readRecords(dir + "/records.jsonl");
@@ -599,8 +587,9 @@ std::pair<RunInfo, std::vector<MethodRecords>> mergeShards(const std::vector<std
       info.methods = methods;
       for (auto it = info.prepare_seconds.begin(); it != info.prepare_seconds.end();)
         it = kept(it->first) ? std::next(it) : info.prepare_seconds.erase(it);
-      records.erase(std::remove_if(records.begin(), records.end(), [&](const MethodRecords& r) { return !kept(r.name); }),
-                    records.end());
+      records.erase(
+          std::remove_if(records.begin(), records.end(), [&](const MethodRecords& r) { return !kept(r.name); }),
+          records.end());
     }
     if (k == 0) {
       merged = info;
@@ -615,8 +604,7 @@ std::pair<RunInfo, std::vector<MethodRecords>> mergeShards(const std::vector<std
     }
     else {
       auto differs = [&](const std::string& what) {
-        return Error("merge: '" + dir + "' is not a shard of the same run as '" + dirs[0] + "' (" + what +
-                     " differ)");
+        return Error("merge: '" + dir + "' is not a shard of the same run as '" + dirs[0] + "' (" + what + " differ)");
       };
       if (info.dataset != merged.dataset)
         throw differs("datasets");
@@ -674,8 +662,9 @@ std::pair<RunInfo, std::vector<MethodRecords>> mergeShards(const std::vector<std
     for (std::size_t i = 0; i < run.records.size(); ++i)
       if (run.records[i].index != i)
         throw Error("merge: method '" + run.name + "' has " +
-                    (i > 0 && run.records[i].index == run.records[i - 1].index ? "target " + std::to_string(i - 1) + " twice"
-                                                                                 : "no record of target " + std::to_string(i)));
+                    (i > 0 && run.records[i].index == run.records[i - 1].index
+                         ? "target " + std::to_string(i - 1) + " twice"
+                         : "no record of target " + std::to_string(i)));
     if (run.records.size() != merged.targets_total)
       throw Error("merge: method '" + run.name + "' has " + std::to_string(run.records.size()) + " of " +
                   std::to_string(merged.targets_total) + " targets");

@@ -32,8 +32,7 @@ double hashUniform(std::uint64_t seed, int a, int b, int c, int stream)
   return double(hashKey(seed, a, b, c, stream) >> 11) * 0x1.0p-53;
 }
 
-Box coarseBox(const Box& b, std::uint64_t seed, int scene_id, int im_id, int instance,
-              double enlarge, double max_shift)
+Box coarseBox(const Box& b, std::uint64_t seed, int scene_id, int im_id, int instance, double enlarge, double max_shift)
 {
   const double w = b.width, h = b.height;
   const double sx = (2 * hashUniform(seed, scene_id, im_id, instance, 1) - 1) * max_shift;
@@ -48,8 +47,7 @@ Box coarseBox(const Box& b, std::uint64_t seed, int scene_id, int im_id, int ins
   return out;
 }
 
-std::vector<Target> selectTargets(const std::vector<bop::Scene>& scenes,
-                                  const TargetOptions& o)
+std::vector<Target> selectTargets(const std::vector<bop::Scene>& scenes, const TargetOptions& o)
 {
   const std::set<int> objects(o.objects.begin(), o.objects.end());
   const std::set<int> frames(o.frames.begin(), o.frames.end());
@@ -66,8 +64,7 @@ std::vector<Target> selectTargets(const std::vector<bop::Scene>& scenes,
         if (!objects.empty() && !objects.count(gt.obj_id))
           continue;
         if (frame.info.size() != frame.gt.size())
-          throw Error("scene " + std::to_string(scene.scene_id) + " image " +
-                      std::to_string(im_id) +
+          throw Error("scene " + std::to_string(scene.scene_id) + " image " + std::to_string(im_id) +
                       ": scene_gt_info.json is missing or does not match scene_gt.json "
                       "(visibility is needed to choose targets)");
         const auto& info = frame.info[i];
@@ -84,23 +81,19 @@ std::vector<Target> selectTargets(const std::vector<bop::Scene>& scenes,
         t.gt_pose = gt.pose;
         t.visib_fract = info.visib_fract;
         t.bbox_obj = info.bbox_obj;
-        t.box = coarseBox(info.bbox_obj, o.seed, t.scene_id, im_id, t.instance, o.enlarge,
-                          o.max_shift)
+        t.box = coarseBox(info.bbox_obj, o.seed, t.scene_id, im_id, t.instance, o.enlarge, o.max_shift)
                     .clipped(frame.K.width, frame.K.height);
         if (!t.box.empty())
           out.push_back(t);
       }
     }
   auto key = [](const Target& t) { return std::tie(t.scene_id, t.im_id, t.instance); };
-  std::sort(out.begin(), out.end(),
-            [&](const Target& a, const Target& b) { return key(a) < key(b); });
+  std::sort(out.begin(), out.end(), [&](const Target& a, const Target& b) { return key(a) < key(b); });
   if (o.max_targets > 0 && out.size() > o.max_targets) {
     auto h = [&](const Target& t) { return hashKey(o.seed, t.scene_id, t.im_id, t.instance, 7); };
-    std::stable_sort(out.begin(), out.end(),
-                     [&](const Target& a, const Target& b) { return h(a) < h(b); });
+    std::stable_sort(out.begin(), out.end(), [&](const Target& a, const Target& b) { return h(a) < h(b); });
     out.resize(o.max_targets);
-    std::sort(out.begin(), out.end(),
-              [&](const Target& a, const Target& b) { return key(a) < key(b); });
+    std::sort(out.begin(), out.end(), [&](const Target& a, const Target& b) { return key(a) < key(b); });
   }
   return out;
 }

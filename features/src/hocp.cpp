@@ -13,9 +13,12 @@ namespace hocp {
 HistogramSplit HistogramSplit::forDimension(int d)
 {
   switch (d) {
-  case 128: return {4, 4, 8};
-  case 256: return {4, 8, 8};
-  case 512: return {4, 8, 16};
+  case 128:
+    return {4, 4, 8};
+  case 256:
+    return {4, 8, 8};
+  case 512:
+    return {4, 8, 16};
   default:
     throw Error("HoCP: descriptor dimension d = " + std::to_string(d) + " is not supported (128, 256 or 512)");
   }
@@ -23,9 +26,11 @@ HistogramSplit HistogramSplit::forDimension(int d)
 
 void HoCPOptions::validate() const
 {
-  if (!(g > 0) || !(g <= 1)) throw Error("HoCP: patch size g = " + std::to_string(g) + " must be in (0, 1]");
+  if (!(g > 0) || !(g <= 1))
+    throw Error("HoCP: patch size g = " + std::to_string(g) + " must be in (0, 1]");
   HistogramSplit::forDimension(d);
-  if (!(max_abs_weight > 0)) throw Error("HoCP: max_abs_weight must be > 0");
+  if (!(max_abs_weight > 0))
+    throw Error("HoCP: max_abs_weight must be > 0");
 }
 
 int windowSize(const HoCPOptions& opt, int N, const Eigen::Vector3d& extent)
@@ -44,7 +49,8 @@ int hocpBin(const Eigen::Vector3i& v, double r_min, double r_max, const Histogra
 {
   const double pi = 3.14159265358979323846;
   const double r = v.cast<double>().norm();
-  if (r == 0) return (0 * sp.h_theta + sp.h_theta / 2) * sp.h_phi + 0;
+  if (r == 0)
+    return (0 * sp.h_theta + sp.h_theta / 2) * sp.h_phi + 0;
   int tr = 0;
   if (r_max > r_min) {
     tr = int(std::floor(sp.h_r * std::log(std::max(r, r_min) / r_min) / std::log(r_max / r_min)));
@@ -66,16 +72,19 @@ void BinTable::build(int half, int half_z, const HistogramSplit& split, bool ang
   r2_.resize(angular_only ? n : 0);
   double r_min, r_max;
   hocpRadii(w, r_min, r_max);
-  if (angular_only) r_max = r_min; // shell 0: the bin is the angular part only
+  if (angular_only)
+    r_max = r_min; // shell 0: the bin is the angular part only
   for (int a = -half; a <= half; ++a)
     for (int b = -half; b <= half; ++b) {
       const std::size_t base = columnOffset(a, b);
       for (int z = -half_z; z <= half_z; ++z) {
         bin_[base + z] = std::uint16_t(hocpBin(Eigen::Vector3i(a, b, z), r_min, r_max, split));
-        if (angular_only) r2_[base + z] = a * a + b * b + z * z;
+        if (angular_only)
+          r2_[base + z] = a * a + b * b + z * z;
       }
     }
-  if (2 * half_z + 1 > 2047 || split.dim() > 1024) throw Error("HoCP: window too large for the bin table");
+  if (2 * half_z + 1 > 2047 || split.dim() > 1024)
+    throw Error("HoCP: window too large for the bin table");
   seg_at_.resize(n);
   for (int a = -half; a <= half; ++a)
     for (int b = -half; b <= half; ++b) {
@@ -84,7 +93,8 @@ void BinTable::build(int half, int half_z, const HistogramSplit& split, bool ang
       for (int z = -half_z; z <= half_z; ++z)
         if (z == half_z || bin_[base + z + 1] != bin_[base + z]) {
           for (int q = lo; q <= z; ++q)
-            seg_at_[base + q] = std::uint32_t(bin_[base + z]) | (std::uint32_t(z - q) << 10) | (std::uint32_t(q - lo) << 21);
+            seg_at_[base + q] =
+                std::uint32_t(bin_[base + z]) | (std::uint32_t(z - q) << 10) | (std::uint32_t(q - lo) << 21);
           lo = z + 1;
         }
     }
@@ -93,7 +103,8 @@ void BinTable::build(int half, int half_z, const HistogramSplit& split, bool ang
 float PatchSet::mass(std::size_t i) const
 {
   float m = 0;
-  for (int k = 0; k < d; ++k) m += histogram(i)[k];
+  for (int k = 0; k < d; ++k)
+    m += histogram(i)[k];
   return m;
 }
 
@@ -110,8 +121,10 @@ void HoCPExtractor::setOptions(const HoCPOptions& opt)
 const BinTable& HoCPExtractor::table(int w, int N)
 {
   for (const Entry& e : cache_)
-    if (e.w == w && e.N == N) return e.table;
-  if (cache_.size() >= 32) cache_.pop_front();
+    if (e.w == w && e.N == N)
+      return e.table;
+  if (cache_.size() >= 32)
+    cache_.pop_front();
   cache_.push_back(Entry{w, N, BinTable{}});
   const int half = w / 2;
   const int half_z = opt_.depth_range == DepthRange::Cube ? half : N + 2;
@@ -148,13 +161,15 @@ void plainPatch(const ActiveLattice& A, const BinTable& T, const Eigen::Vector3i
     const int ya = std::max(y0, A.rowMinY(x)), yb = std::min(y1, A.rowMaxY(x));
     for (int y = ya; y <= yb; ++y) {
       const std::uint32_t rb = RB[lat + y], re = RB[lat + y + 1];
-      if (rb == re) continue;
+      if (rb == re)
+        continue;
       const std::uint32_t* E = SA + (tcol + y) * H + half_z;
       std::uint32_t* h = hc + std::size_t(y & (kCopies - 1)) * (d + 4);
       for (std::uint32_t j = rb; j < re; ++j) {
         const ActiveLattice::Run R = runs[j];
         const int lo = std::max(int(R.z0), zlo) - cz, hi = std::min(int(R.z1), zhi) - cz;
-        if (lo > hi) continue;
+        if (lo > hi)
+          continue;
         // The segments of the run's two ends are loaded independently; a third (middle)
         // one without a branch; more in a loop (a run crosses 2.6 segments on average).
         const std::uint32_t e0 = E[lo], e1 = E[hi];
@@ -176,8 +191,8 @@ void plainPatch(const ActiveLattice& A, const BinTable& T, const Eigen::Vector3i
           z = e_hi + 1;
         }
         if (kKeep)
-          out_runs.push_back({std::int16_t(a), std::int16_t(y - c0.y()), std::int16_t(lo),
-                              std::uint16_t(hi - lo + 1), R.slot0 + std::uint32_t(lo + cz - R.z0)});
+          out_runs.push_back({std::int16_t(a), std::int16_t(y - c0.y()), std::int16_t(lo), std::uint16_t(hi - lo + 1),
+                              R.slot0 + std::uint32_t(lo + cz - R.z0)});
       }
     }
   }
@@ -185,10 +200,11 @@ void plainPatch(const ActiveLattice& A, const BinTable& T, const Eigen::Vector3i
 
 } // namespace
 
-void HoCPExtractor::compute(const ActiveLattice& A, const std::vector<Eigen::Vector3f>& centres, int w,
-                            PatchSet& out, const std::vector<float>* weights)
+void HoCPExtractor::compute(const ActiveLattice& A, const std::vector<Eigen::Vector3f>& centres, int w, PatchSet& out,
+                            const std::vector<float>* weights)
 {
-  if (w < 0) throw Error("HoCP: window size w = " + std::to_string(w) + " must be >= 0");
+  if (w < 0)
+    throw Error("HoCP: window size w = " + std::to_string(w) + " must be >= 0");
   const bool filter = std::isfinite(opt_.max_abs_weight);
   const bool weighted = opt_.weighting == HistogramWeighting::AbsWeight;
   if ((weighted || filter) && (!weights || weights->size() != A.size()))
@@ -232,17 +248,21 @@ void HoCPExtractor::compute(const ActiveLattice& A, const std::vector<Eigen::Vec
     out.centre[i] = c0;
     out.valid[i] = 1;
     std::fill(hist, hist + d, 0.f);
-    if (plain) std::fill(hc, hc + kCopies * (d + 4), 0u);
+    if (plain)
+      std::fill(hc, hc + kCopies * (d + 4), 0u);
     std::uint32_t count = 0;
     const int x0 = std::max(c0.x() - half, -1), x1 = std::min(c0.x() + half, N + 1);
     const int y0 = std::max(c0.y() - half, -1), y1 = std::min(c0.y() + half, N + 1);
     const int zlo = c0.z() - half_z, zhi = c0.z() + half_z, cz = c0.z();
     if (plain) {
-      if (keep) plainPatch<true>(A, T, c0, d, hc, out.runs);
-      else plainPatch<false>(A, T, c0, d, hc, out.runs);
+      if (keep)
+        plainPatch<true>(A, T, c0, d, hc, out.runs);
+      else
+        plainPatch<false>(A, T, c0, d, hc, out.runs);
       for (int q = 0; q < d; ++q) {
         std::uint32_t sum = 0;
-        for (int k = 0; k < kCopies; ++k) sum += hc[std::size_t(k) * (d + 4) + q];
+        for (int k = 0; k < kCopies; ++k)
+          sum += hc[std::size_t(k) * (d + 4) + q];
         hist[q] = float(sum);
         count += sum;
       }
@@ -258,8 +278,10 @@ void HoCPExtractor::compute(const ActiveLattice& A, const std::vector<Eigen::Vec
         const std::uint16_t* bins = T.bins(a, b);
         std::uint32_t s = A.columnBegin(x, y);
         const std::uint32_t e = A.columnEnd(x, y);
-        if (s == e) continue;
-        while (s < e && Z[s] < zlo) ++s;
+        if (s == e)
+          continue;
+        while (s < e && Z[s] < zlo)
+          ++s;
         const std::int32_t* r2 = farthest ? T.r2(a, b) : nullptr;
         std::uint32_t r0 = s, last = s; // current run [r0, last)
         for (; s < e && Z[s] <= zhi; ++s) {
@@ -267,25 +289,30 @@ void HoCPExtractor::compute(const ActiveLattice& A, const std::vector<Eigen::Vec
           float inc = 1.f;
           if (W) {
             const float aw = std::abs(W[s]);
-            if (filter && aw > thr) continue;
-            if (weighted) inc = aw;
+            if (filter && aw > thr)
+              continue;
+            if (weighted)
+              inc = aw;
           }
           if (farthest) {
             pending_.push_back({bins[dz], r2[dz], inc});
             max_r2 = std::max(max_r2, r2[dz]);
-          } else {
+          }
+          else {
             hist[bins[dz]] += inc;
           }
           ++count;
           if (keep) {
             if (s != last || (s > r0 && Z[s] != Z[s - 1] + 1)) {
-              if (last > r0) out.runs.push_back({a, b, std::int16_t(Z[r0] - cz), std::uint16_t(last - r0), r0});
+              if (last > r0)
+                out.runs.push_back({a, b, std::int16_t(Z[r0] - cz), std::uint16_t(last - r0), r0});
               r0 = s;
             }
             last = s + 1;
           }
         }
-        if (keep && last > r0) out.runs.push_back({a, b, std::int16_t(Z[r0] - cz), std::uint16_t(last - r0), r0});
+        if (keep && last > r0)
+          out.runs.push_back({a, b, std::int16_t(Z[r0] - cz), std::uint16_t(last - r0), r0});
       }
     }
     if (farthest && !pending_.empty()) {
@@ -294,14 +321,15 @@ void HoCPExtractor::compute(const ActiveLattice& A, const std::vector<Eigen::Vec
       double t2[16];
       const int hr = split_.h_r;
       for (int q = 1; q < hr; ++q) {
-        const double rk = r_max > r_min ? r_min * std::pow(r_max / r_min, double(q) / hr)
-                                        : std::numeric_limits<double>::infinity();
+        const double rk =
+            r_max > r_min ? r_min * std::pow(r_max / r_min, double(q) / hr) : std::numeric_limits<double>::infinity();
         t2[q] = rk * rk;
       }
       const int shell_stride = split_.h_theta * split_.h_phi;
       for (const Pending& p : pending_) {
         int tr = 0;
-        while (tr + 1 < hr && double(p.r2) >= t2[tr + 1]) ++tr;
+        while (tr + 1 < hr && double(p.r2) >= t2[tr + 1])
+          ++tr;
         hist[(p.r2 == 0 ? 0 : tr * shell_stride) + p.bin] += p.inc; // r = 0 stays in shell 0
       }
     }
@@ -312,14 +340,16 @@ void HoCPExtractor::compute(const ActiveLattice& A, const std::vector<Eigen::Vec
 
 void centresByStride(const NormalizedCloud& cloud, int stride, std::vector<int>& pixels)
 {
-  if (stride < 1) throw Error("HoCP: patch stride " + std::to_string(stride) + " must be >= 1");
+  if (stride < 1)
+    throw Error("HoCP: patch stride " + std::to_string(stride) + " must be >= 1");
   if (cloud.width <= 0 || cloud.height <= 0)
     throw Error("HoCP: patch centres by stride need an organized cloud (width x height)");
   pixels.clear();
   for (int y = 0; y < cloud.height; y += stride)
     for (int x = 0; x < cloud.width; x += stride) {
       const int i = y * cloud.width + x;
-      if (cloud.kept_of_input[std::size_t(i)] >= 0) pixels.push_back(i);
+      if (cloud.kept_of_input[std::size_t(i)] >= 0)
+        pixels.push_back(i);
     }
 }
 
@@ -339,7 +369,8 @@ void centresOfInputs(const NormalizedCloud& cloud, const std::vector<int>& input
   // Unorganized: source is increasing, so look the inputs up by binary search.
   for (std::size_t k = 0; k < inputs.size(); ++k) {
     const auto it = std::lower_bound(cloud.source.begin(), cloud.source.end(), inputs[k]);
-    if (it != cloud.source.end() && *it == inputs[k]) centres[k] = cloud.u[std::size_t(it - cloud.source.begin())];
+    if (it != cloud.source.end() && *it == inputs[k])
+      centres[k] = cloud.u[std::size_t(it - cloud.source.begin())];
   }
 }
 
@@ -356,7 +387,8 @@ void HoCPComputer::prepare(const PointsView& points)
 
 void HoCPComputer::computePrepared(const std::vector<int>& centre_inputs)
 {
-  if (&centre_inputs != &inputs_) inputs_ = centre_inputs;
+  if (&centre_inputs != &inputs_)
+    inputs_ = centre_inputs;
   centresOfInputs(cloud_, inputs_, centres_);
   describeCentres();
 }
@@ -377,7 +409,8 @@ void HoCPComputer::computePreparedAt(const std::vector<Eigen::Vector3f>& centre_
     if (!X.allFinite() || !(X.z() > 0.f) || !detail::keptByDepthGate(X.z(), normalization, cloud_.depth_median))
       continue;
     const Eigen::Vector3f u = detail::latticeOf(X.cast<double>(), nm, inv);
-    if (u.minCoeff() >= 0.f && u.maxCoeff() < Nf) centres_[k] = u;
+    if (u.minCoeff() >= 0.f && u.maxCoeff() < Nf)
+      centres_[k] = u;
   }
   describeCentres();
 }
@@ -409,8 +442,10 @@ void HoCPComputer::compute(const PointsView& points, const std::vector<int>& cen
 
 void HoCPComputer::computeStride(const PointsView& points, int stride)
 {
-  if (stride < 1) throw Error("HoCP: patch stride " + std::to_string(stride) + " must be >= 1");
-  if (!points.organized()) throw Error("HoCP: patch centres by stride need an organized cloud (width x height)");
+  if (stride < 1)
+    throw Error("HoCP: patch stride " + std::to_string(stride) + " must be >= 1");
+  if (!points.organized())
+    throw Error("HoCP: patch centres by stride need an organized cloud (width x height)");
   prepare(points);
   centresByStride(cloud_, stride, inputs_);
   computePrepared(inputs_);

@@ -3,9 +3,9 @@
 
 #include <pcl/features/impl/feature.hpp>
 
-#define HOCP_INSTANTIATE_ALL(IN)                                   \
-  template class pcl::HoCPEstimation<IN, pcl::HoCPSignature128>;   \
-  template class pcl::HoCPEstimation<IN, pcl::HoCPSignature256>;   \
+#define HOCP_INSTANTIATE_ALL(IN)                                                                                       \
+  template class pcl::HoCPEstimation<IN, pcl::HoCPSignature128>;                                                       \
+  template class pcl::HoCPEstimation<IN, pcl::HoCPSignature256>;                                                       \
   template class pcl::HoCPEstimation<IN, pcl::HoCPSignature512>;
 HOCP_INSTANTIATE_ALL(pcl::PointXYZ)
 HOCP_INSTANTIATE_ALL(pcl::PointXYZI)

@@ -21,28 +21,33 @@ struct Constraint {
 };
 
 void makeConstraints(const ActiveLattice& A, const std::vector<Eigen::Vector3f>& u,
-                     const std::vector<Eigen::Vector3f>& normals, double delta,
-                     std::vector<Constraint>& out, const char* who)
+                     const std::vector<Eigen::Vector3f>& normals, double delta, std::vector<Constraint>& out,
+                     const char* who)
 {
-  if (A.empty()) throw Error(std::string(who) + ": the active lattice is empty");
+  if (A.empty())
+    throw Error(std::string(who) + ": the active lattice is empty");
   if (normals.size() != u.size())
-    throw Error(std::string(who) + ": " + std::to_string(normals.size()) + " normals for " +
-                std::to_string(u.size()) + " points");
-  if (!(delta > 0)) throw Error(std::string(who) + ": delta must be > 0");
+    throw Error(std::string(who) + ": " + std::to_string(normals.size()) + " normals for " + std::to_string(u.size()) +
+                " points");
+  if (!(delta > 0))
+    throw Error(std::string(who) + ": delta must be > 0");
   out.clear();
   out.reserve(3 * u.size());
   for (std::size_t k = 0; k < u.size(); ++k) {
-    if (!u[k].allFinite()) continue;
+    if (!u[k].allFinite())
+      continue;
     const Eigen::Vector3d p = u[k].cast<double>();
     out.push_back({p, 0.0});
     const Eigen::Vector3d n = normals[k].cast<double>();
     const double len = n.norm();
-    if (!(len > 0) || !std::isfinite(len)) continue;
+    if (!(len > 0) || !std::isfinite(len))
+      continue;
     const Eigen::Vector3d d = n * (delta / len);
     out.push_back({p + d, delta});
     out.push_back({p - d, -delta});
   }
-  if (out.empty()) throw Error(std::string(who) + ": no finite data point");
+  if (out.empty())
+    throw Error(std::string(who) + ": no finite data point");
 }
 
 void fitErrors(const ActiveLattice& A, const std::vector<Constraint>& cs, FitResult& r)
@@ -52,7 +57,10 @@ void fitErrors(const ActiveLattice& A, const std::vector<Constraint>& cs, FitRes
   for (const Constraint& c : cs) {
     const double f = evaluateIBS(A, r.weights, c.u);
     e2 += (f - c.t) * (f - c.t);
-    if (c.t == 0.0) { s2 += f * f; ++ns; }
+    if (c.t == 0.0) {
+      s2 += f * f;
+      ++ns;
+    }
   }
   r.constraints = cs.size();
   r.rms_error = std::sqrt(e2 / double(cs.size()));
@@ -67,7 +75,8 @@ FitResult fitLeastSquares(const ActiveLattice& A, const std::vector<Eigen::Vecto
   const auto t0 = StageClock::now();
   std::vector<Constraint> cs;
   makeConstraints(A, u, normals, opt.delta, cs, "fitLeastSquares");
-  if (!(opt.lambda >= 0)) throw Error("fitLeastSquares: lambda must be >= 0");
+  if (!(opt.lambda >= 0))
+    throw Error("fitLeastSquares: lambda must be >= 0");
   const std::size_t M = cs.size(), nA = A.size();
 
   using Triplet = Eigen::Triplet<double, int>;
@@ -127,16 +136,20 @@ FitResult fitLeastSquares(const ActiveLattice& A, const std::vector<Eigen::Vecto
   lscg.compute(S);
   Eigen::VectorXd x;
   if (opt.initial_guess) {
-    if (opt.initial_guess->size() != nA) throw Error("fitLeastSquares: the initial guess does not match the lattice");
+    if (opt.initial_guess->size() != nA)
+      throw Error("fitLeastSquares: the initial guess does not match the lattice");
     Eigen::VectorXd g(static_cast<Eigen::Index>(nA));
-    for (std::size_t s = 0; s < nA; ++s) g[Eigen::Index(s)] = (*opt.initial_guess)[s];
+    for (std::size_t s = 0; s < nA; ++s)
+      g[Eigen::Index(s)] = (*opt.initial_guess)[s];
     x = lscg.solveWithGuess(rhs, g);
-  } else {
+  }
+  else {
     x = lscg.solve(rhs);
   }
   FitResult r;
   r.weights.resize(nA);
-  for (std::size_t s = 0; s < nA; ++s) r.weights[s] = float(x[Eigen::Index(s)]);
+  for (std::size_t s = 0; s < nA; ++s)
+    r.weights[s] = float(x[Eigen::Index(s)]);
   r.iterations = int(lscg.iterations());
   r.solver_error = lscg.error();
   fitErrors(A, cs, r);
@@ -164,7 +177,8 @@ void bsplineApproximation(const std::vector<Eigen::Vector3d>& x, const std::vect
   for (std::size_t k = 0; k < x.size(); ++k) {
     const Eigen::Vector3d& p = x[k];
     const double fx = std::floor(p.x()), fy = std::floor(p.y()), fz = std::floor(p.z());
-    if (fx < 0 || fy < 0 || fz < 0 || fx > L.Nc - 1 || fy > L.Nc - 1 || fz > L.Nc - 1) continue;
+    if (fx < 0 || fy < 0 || fz < 0 || fx > L.Nc - 1 || fy > L.Nc - 1 || fz > L.Nc - 1)
+      continue;
     double bx[4], by[4], bz[4];
     bsplineWeights(p.x() - fx, bx);
     bsplineWeights(p.y() - fy, by);
@@ -189,13 +203,15 @@ void bsplineApproximation(const std::vector<Eigen::Vector3d>& x, const std::vect
         }
       }
   }
-  for (std::size_t i = 0; i < L.phi.size(); ++i) L.phi[i] = omega[i] > 0 ? delta[i] / omega[i] : 0.0;
+  for (std::size_t i = 0; i < L.phi.size(); ++i)
+    L.phi[i] = omega[i] > 0 ? delta[i] / omega[i] : 0.0;
 }
 
 double evalDense(const DenseLattice& L, const Eigen::Vector3d& p)
 {
   const double fx = std::floor(p.x()), fy = std::floor(p.y()), fz = std::floor(p.z());
-  if (fx < 0 || fy < 0 || fz < 0 || fx > L.Nc - 1 || fy > L.Nc - 1 || fz > L.Nc - 1) return 0.0;
+  if (fx < 0 || fy < 0 || fz < 0 || fx > L.Nc - 1 || fy > L.Nc - 1 || fz > L.Nc - 1)
+    return 0.0;
   double bx[4], by[4], bz[4];
   bsplineWeights(p.x() - fx, bx);
   bsplineWeights(p.y() - fy, by);
@@ -221,8 +237,11 @@ DenseLattice refine(const DenseLattice& C)
       double v;
       if (cf % 2 == 0) {
         const int i = cf / 2;
-        v = (in[std::size_t(i) * in_stride] + 6 * in[std::size_t(i + 1) * in_stride] + in[std::size_t(i + 2) * in_stride]) / 8;
-      } else {
+        v = (in[std::size_t(i) * in_stride] + 6 * in[std::size_t(i + 1) * in_stride] +
+             in[std::size_t(i + 2) * in_stride]) /
+            8;
+      }
+      else {
         const int i = (cf - 1) / 2; // cf = 2i + 1, i >= -1
         v = (in[std::size_t(i + 1) * in_stride] + in[std::size_t(i + 2) * in_stride]) / 2;
       }
@@ -240,7 +259,8 @@ DenseLattice refine(const DenseLattice& C)
   DenseLattice F(Nf);
   for (int y = 0; y < Df; ++y)
     for (int z = 0; z < Df; ++z)
-      refine1(&t2[std::size_t(y) * Df + z], std::size_t(Df) * Df, &F.phi[std::size_t(y) * Df + z], std::size_t(Df) * Df, C.Nc);
+      refine1(&t2[std::size_t(y) * Df + z], std::size_t(Df) * Df, &F.phi[std::size_t(y) * Df + z], std::size_t(Df) * Df,
+              C.Nc);
   return F;
 }
 
@@ -255,21 +275,26 @@ FitResult fitMultilevel(const ActiveLattice& A, const std::vector<Eigen::Vector3
   const int N = A.N();
   // Levels N / 2^(L-1), ..., N / 2, N (each must be an integer >= 4 cells).
   int max_levels = 1;
-  for (int n = N; n % 2 == 0 && n / 2 >= 4 && max_levels < 4; n /= 2) ++max_levels;
+  for (int n = N; n % 2 == 0 && n / 2 >= 4 && max_levels < 4; n /= 2)
+    ++max_levels;
   const int levels = opt.mba_levels > 0 ? std::min(opt.mba_levels, max_levels) : max_levels;
   int Nc = N >> (levels - 1);
 
   std::vector<double> res(cs.size());
-  for (std::size_t k = 0; k < cs.size(); ++k) res[k] = cs[k].t;
+  for (std::size_t k = 0; k < cs.size(); ++k)
+    res[k] = cs[k].t;
   std::vector<Eigen::Vector3d> x(cs.size());
   DenseLattice psi(Nc);
   for (int l = 0; l < levels; ++l) {
     const double f = double(Nc) / N;
-    for (std::size_t k = 0; k < cs.size(); ++k) x[k] = cs[k].u * f;
+    for (std::size_t k = 0; k < cs.size(); ++k)
+      x[k] = cs[k].u * f;
     DenseLattice phi(Nc);
     bsplineApproximation(x, res, phi);
-    for (std::size_t k = 0; k < cs.size(); ++k) res[k] -= evalDense(phi, x[k]);
-    for (std::size_t i = 0; i < psi.phi.size(); ++i) psi.phi[i] += phi.phi[i];
+    for (std::size_t k = 0; k < cs.size(); ++k)
+      res[k] -= evalDense(phi, x[k]);
+    for (std::size_t i = 0; i < psi.phi.size(); ++i)
+      psi.phi[i] += phi.phi[i];
     if (l + 1 < levels) {
       psi = refine(psi);
       Nc *= 2;
@@ -278,7 +303,8 @@ FitResult fitMultilevel(const ActiveLattice& A, const std::vector<Eigen::Vector3
   FitResult r;
   r.weights.resize(A.size());
   // psi has the same linear layout as A's indices (N cells, z fastest).
-  for (std::size_t s = 0; s < A.size(); ++s) r.weights[s] = float(psi.phi[A.indices()[s]]);
+  for (std::size_t s = 0; s < A.size(); ++s)
+    r.weights[s] = float(psi.phi[A.indices()[s]]);
   r.iterations = levels;
   fitErrors(A, cs, r);
   r.seconds = secondsSince(t0);

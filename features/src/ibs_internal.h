@@ -20,7 +20,8 @@ inline Eigen::Vector3f latticeOf(const Eigen::Vector3d& X, const Normalization& 
                                  Eigen::Vector3d* unit = nullptr)
 {
   const Eigen::Vector3d xn = (X - nm.centre) * inv + Eigen::Vector3d::Constant(0.5);
-  if (unit) *unit = xn;
+  if (unit)
+    *unit = xn;
   return (xn * double(nm.N)).cast<float>();
 }
 
@@ -28,7 +29,8 @@ inline Eigen::Vector3f latticeOf(const Eigen::Vector3d& X, const Normalization& 
 template <typename Fn>
 inline void forEachInfluence(const ActiveLattice& A, const Eigen::Vector3d& u, Fn&& fn)
 {
-  if (!u.allFinite()) return;
+  if (!u.allFinite())
+    return;
   const double fx = std::floor(u.x()), fy = std::floor(u.y()), fz = std::floor(u.z());
   double bx[4], by[4], bz[4];
   bsplineWeights(u.x() - fx, bx);
@@ -39,16 +41,20 @@ inline void forEachInfluence(const ActiveLattice& A, const Eigen::Vector3d& u, F
   const auto& Z = A.slotZ();
   for (int a = 0; a < 4; ++a) {
     const int x = ix - 1 + a;
-    if (x < -1 || x > N + 1) continue;
+    if (x < -1 || x > N + 1)
+      continue;
     for (int b = 0; b < 4; ++b) {
       const int y = iy - 1 + b;
-      if (y < -1 || y > N + 1) continue;
+      if (y < -1 || y > N + 1)
+        continue;
       const double bxy = bx[a] * by[b];
       const std::uint32_t e = A.columnEnd(x, y);
       for (std::uint32_t s = A.columnBegin(x, y); s < e; ++s) {
         const int dz = Z[s] - (iz - 1);
-        if (dz < 0) continue;
-        if (dz > 3) break;
+        if (dz < 0)
+          continue;
+        if (dz > 3)
+          break;
         fn(s, bxy * bz[dz]);
       }
     }

@@ -42,8 +42,9 @@ private:
 class Reader {
 public:
   Reader(const char* data, std::size_t size, std::size_t base, const std::string& name)
-    : p_(data), size_(size), base_(base), name_(name)
-  {}
+      : p_(data), size_(size), base_(base), name_(name)
+  {
+  }
   [[noreturn]] void fail(const std::string& what) const
   {
     throw Error("forest file '" + name_ + "': " + what + " (at byte " + std::to_string(base_ + pos_) + ")");
@@ -145,8 +146,8 @@ std::string frameForestPayload(const std::string& payload, std::uint32_t version
   return file.str();
 }
 
-std::string loadForestFromBytes(const std::string& bytes, const std::string& name,
-                                HoughForest& forest, std::string* blob)
+std::string loadForestFromBytes(const std::string& bytes, const std::string& name, HoughForest& forest,
+                                std::string* blob)
 {
   Reader head(bytes.data(), bytes.size(), 0, name);
   char magic[8];

@@ -20,8 +20,8 @@ class TreeBuilder {
 public:
   TreeBuilder(const TrainingSet& data, const ForestOptions& o, std::uint64_t seed, int tree_index,
               const TrainingProgress& progress)
-    : data_(data), o_(o), rng_(seed), tree_index_(tree_index), progress_(progress),
-      templates_(data.patches.dims(), data.patches.grid())
+      : data_(data), o_(o), rng_(seed), tree_index_(tree_index), progress_(progress),
+        templates_(data.patches.dims(), data.patches.grid())
   {
     for (std::size_t i = 0; i < data.patches.size(); ++i)
       (data.isForeground(i) ? total_foreground_ : total_background_) += 1;
@@ -49,8 +49,8 @@ public:
       float threshold = 0;
       int tmpl = -1;
       std::vector<int> left, right;
-      if (int(job.samples.size()) > o_.min_leaf && job.depth < o_.max_depth &&
-          countForeground(job.samples) > 0 && findSplit(job.samples, tmpl, threshold)) {
+      if (int(job.samples.size()) > o_.min_leaf && job.depth < o_.max_depth && countForeground(job.samples) > 0 &&
+          findSplit(job.samples, tmpl, threshold)) {
         std::vector<std::uint32_t> grown(std::size_t(templates_.grid()) * templates_.grid());
         templates_.grownSlabs(tmpl, o_.depth_eps_cells, grown.data());
         const std::uint16_t* ht = templates_.histogram(tmpl);
@@ -139,8 +139,7 @@ private:
     // Children must not be tiny: the Gaussian entropy of a handful of votes is dominated
     // by the regulariser and would reward splitting off single samples.
     const std::size_t scored = by_class ? eval.size() : fg.size();
-    const int min_child = std::max(
-        3, int(std::lround(o_.min_leaf / 3.0 * double(scored) / double(samples.size()))));
+    const int min_child = std::max(3, int(std::lround(o_.min_leaf / 3.0 * double(scored) / double(samples.size()))));
     std::uniform_int_distribution<std::size_t> pick(0, samples.size() - 1);
     std::uniform_real_distribution<float> unit(0.f, 1.f);
     SplitScore best;
@@ -217,8 +216,7 @@ private:
 
 } // namespace
 
-void HoughForest::train(const TrainingSet& data, const ForestOptions& o,
-                        const TrainingProgress& progress)
+void HoughForest::train(const TrainingSet& data, const ForestOptions& o, const TrainingProgress& progress)
 {
   const std::size_t n = data.patches.size();
   if (n == 0)
@@ -331,8 +329,8 @@ void HoughForest::leaves(const PatchStore& query, int id, std::vector<const Leaf
   // distance() indexes both histograms with the query's d and both cell grids with its G:
   // a store of another size would read out of bounds, so it is refused here.
   if (query.dims() != templates_.dims() || query.grid() != templates_.grid())
-    throw Error("HoughForest::leaves: the query patches have d = " + std::to_string(query.dims()) +
-                ", grid " + std::to_string(query.grid()) + " but the forest was trained for d = " +
+    throw Error("HoughForest::leaves: the query patches have d = " + std::to_string(query.dims()) + ", grid " +
+                std::to_string(query.grid()) + " but the forest was trained for d = " +
                 std::to_string(templates_.dims()) + ", grid " + std::to_string(templates_.grid()));
   if (id < 0 || std::size_t(id) >= query.size())
     throw Error("HoughForest::leaves: patch " + std::to_string(id) + " is not in the query store (" +

@@ -97,8 +97,7 @@ double rotationAngle(const Eigen::Quaternionf& a, const Eigen::Quaternionf& b)
 }
 
 std::vector<TranslationMode> translationModes(const std::vector<Eigen::Vector3f>& votes,
-                                              const std::vector<float>& weights,
-                                              const MeanShiftOptions& o)
+                                              const std::vector<float>& weights, const MeanShiftOptions& o)
 {
   std::vector<TranslationMode> modes;
   if (votes.empty() || votes.size() != weights.size() || !(o.sigma > 0))
@@ -197,8 +196,7 @@ std::vector<TranslationMode> translationModes(const std::vector<Eigen::Vector3f>
   return modes;
 }
 
-std::vector<RotationMode> rotationModes(const std::vector<Eigen::Quaternionf>& votes,
-                                        const std::vector<float>& weights,
+std::vector<RotationMode> rotationModes(const std::vector<Eigen::Quaternionf>& votes, const std::vector<float>& weights,
                                         const MeanShiftOptions& o)
 {
   std::vector<RotationMode> modes;
@@ -207,8 +205,7 @@ std::vector<RotationMode> rotationModes(const std::vector<Eigen::Quaternionf>& v
   // Seeds: the heaviest votes, skipping any within sigma of a chosen one.
   std::vector<std::size_t> order(votes.size());
   std::iota(order.begin(), order.end(), 0);
-  std::stable_sort(order.begin(), order.end(),
-                   [&](std::size_t a, std::size_t b) { return weights[a] > weights[b]; });
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return weights[a] > weights[b]; });
   std::vector<Eigen::Quaterniond> seeds;
   for (std::size_t i : order) {
     if (int(seeds.size()) >= std::max(1, o.max_seeds) || !(weights[i] > 0))

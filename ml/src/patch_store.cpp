@@ -169,7 +169,7 @@ int PatchStore::addRuns(const ColumnRun* runs, std::size_t n_runs, int window)
 
 PatchLayout::PatchLayout(int grid, int window, int half, int half_z,
                          const std::function<const std::uint16_t*(int a, int b)>& column_bins)
-  : grid_(grid), window_(std::max(1, window)), half_(half), half_z_(half_z)
+    : grid_(grid), window_(std::max(1, window)), half_(half), half_z_(half_z)
 {
   if (grid < 1 || grid > 64 || half < 0 || half_z < 0 || half > 4096 || half_z > 4096)
     throw Error("PatchLayout: grid must be 1..64 and the half sides 0..4096");
@@ -222,8 +222,8 @@ PatchLayout::PatchLayout(int grid, int window, int half, int half_z,
 int PatchStore::addColumns(const PatchLayout& L, const ColumnSpan* columns, std::size_t n_columns)
 {
   if (!L.usable_ || L.grid_ != grid_)
-    throw Error("PatchStore::addColumns: the layout is for grid " + std::to_string(L.grid_) + (L.usable_ ? "" : " and unusable") +
-                ", the store has grid " + std::to_string(grid_));
+    throw Error("PatchStore::addColumns: the layout is for grid " + std::to_string(L.grid_) +
+                (L.usable_ ? "" : " and unusable") + ", the store has grid " + std::to_string(grid_));
   if (L.max_bin_ >= dims_)
     throw Error("PatchStore: member bin " + std::to_string(L.max_bin_) + " >= d = " + std::to_string(dims_));
   const int side = 2 * L.half_ + 1, Z = 2 * L.half_z_ + 1;
@@ -231,7 +231,8 @@ int PatchStore::addColumns(const PatchLayout& L, const ColumnSpan* columns, std:
   for (std::size_t i = 0; i < n_columns; ++i) {
     const ColumnSpan& col = columns[i];
     members += col.len;
-    if (std::abs(col.a) > L.half_ || std::abs(col.b) > L.half_ || col.z0 < -L.half_z_ || col.z0 + col.len - 1 > L.half_z_)
+    if (std::abs(col.a) > L.half_ || std::abs(col.b) > L.half_ || col.z0 < -L.half_z_ ||
+        col.z0 + col.len - 1 > L.half_z_)
       throw Error("PatchStore::addColumns: column (" + std::to_string(col.a) + ", " + std::to_string(col.b) + ") z " +
                   std::to_string(col.z0) + " + " + std::to_string(col.len) + " lies outside the layout (half " +
                   std::to_string(L.half_) + ", depth " + std::to_string(L.half_z_) + ")");
@@ -422,7 +423,7 @@ namespace {
 // || f_Omega(S) - f_T ||^2 from diff = f_S - f_T: the members of S that T's grown masks
 // do not allow are taken out of diff, then diff is summed.
 std::uint64_t squaredDistance(std::int32_t* diff, int d, const PatchStore::Cell* cs, const std::uint32_t* grown,
-                             int n_cells, const PatchStore::Entry* entries)
+                              int n_cells, const PatchStore::Entry* entries)
 {
   constexpr int kSlabs = PatchStore::kSlabs;
   for (int c = 0; c < n_cells; ++c) {

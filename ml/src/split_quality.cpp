@@ -19,8 +19,7 @@ double Moments3::logDetCovariance(double reg) const
   return std::log(std::max(det, reg * reg * reg));
 }
 
-Eigen::Quaternionf meanRotation(const std::vector<Eigen::Quaternionf>& q,
-                                const std::vector<int>& subset)
+Eigen::Quaternionf meanRotation(const std::vector<Eigen::Quaternionf>& q, const std::vector<int>& subset)
 {
   if (subset.empty())
     return Eigen::Quaternionf::Identity();
@@ -87,11 +86,9 @@ SplitScore bestOfThresholds(const std::vector<float>& sorted, const std::vector<
 
 } // namespace
 
-SplitScore bestThreshold(const std::vector<float>& responses,
-                         const std::vector<Eigen::Vector3d>& offsets,
-                         const std::vector<Eigen::Vector3d>& rotation_logs,
-                         const std::vector<float>& thresholds, int min_child,
-                         double offset_reg, double rotation_reg)
+SplitScore bestThreshold(const std::vector<float>& responses, const std::vector<Eigen::Vector3d>& offsets,
+                         const std::vector<Eigen::Vector3d>& rotation_logs, const std::vector<float>& thresholds,
+                         int min_child, double offset_reg, double rotation_reg)
 {
   const std::size_t n = responses.size();
   if (n == 0 || offsets.size() != n || rotation_logs.size() != n)
@@ -110,9 +107,8 @@ SplitScore bestThreshold(const std::vector<float>& responses,
   return bestOfThresholds(sorted, thresholds, min_child, [&](int left) {
     const Moments3 ro = po[n] - po[left], rr = pr[n] - pr[left];
     const double wl = double(left) / n, wr = double(n - left) / n;
-    const double children =
-        wl * (po[left].logDetCovariance(offset_reg) + pr[left].logDetCovariance(rotation_reg)) +
-        wr * (ro.logDetCovariance(offset_reg) + rr.logDetCovariance(rotation_reg));
+    const double children = wl * (po[left].logDetCovariance(offset_reg) + pr[left].logDetCovariance(rotation_reg)) +
+                            wr * (ro.logDetCovariance(offset_reg) + rr.logDetCovariance(rotation_reg));
     return parent - children;
   });
 }
@@ -129,8 +125,7 @@ double binaryEntropy(double foreground, double n)
 }
 } // namespace
 
-SplitScore bestClassThreshold(const std::vector<float>& responses,
-                              const std::vector<std::uint8_t>& foreground,
+SplitScore bestClassThreshold(const std::vector<float>& responses, const std::vector<std::uint8_t>& foreground,
                               const std::vector<float>& thresholds, int min_child)
 {
   const std::size_t n = responses.size();

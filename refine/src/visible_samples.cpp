@@ -51,8 +51,9 @@ void visibleSamples(const SurfaceSamples& model, const Pose& pose, const Intrins
   for (const auto& s : out)
     cell(s) = std::min(cell(s), float(s.point.z()));
   const double margin = 0.1 * diameter;
-  out.erase(std::remove_if(out.begin(), out.end(), [&](const VisibleSample& s) { return s.point.z() > cell(s) + margin; }),
-            out.end());
+  out.erase(
+      std::remove_if(out.begin(), out.end(), [&](const VisibleSample& s) { return s.point.z() > cell(s) + margin; }),
+      out.end());
 }
 
 } // namespace hocp::detail

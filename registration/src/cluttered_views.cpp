@@ -12,8 +12,8 @@ namespace {
 
 // A thin box in front of the object covering the silhouette pixels beyond a line of
 // random direction, placed so that `hide` of them are covered.
-bool addOccluder(const LabelImage& object_labels, const DepthImage& object_depth, const Intrinsics& K,
-                 double hide, std::mt19937_64& rng, std::vector<Mesh>& meshes, std::vector<Pose>& poses)
+bool addOccluder(const LabelImage& object_labels, const DepthImage& object_depth, const Intrinsics& K, double hide,
+                 std::mt19937_64& rng, std::vector<Mesh>& meshes, std::vector<Pose>& poses)
 {
   std::vector<Eigen::Vector2d> sil;
   float z_near = 1e9f;
@@ -52,8 +52,7 @@ bool addOccluder(const LabelImage& object_labels, const DepthImage& object_depth
   const Eigen::Vector3d edge = K.backproject(edge_px.x() - K.pixel_center, edge_px.y() - K.pixel_center, z);
   Pose pose = Pose::Identity();
   pose.linear() = Eigen::AngleAxisd(angle, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-  pose.translation() = edge + 0.5 * length * Eigen::Vector3d(u.x(), u.y(), 0) +
-                       Eigen::Vector3d(0, 0, 0.5 * thickness);
+  pose.translation() = edge + 0.5 * length * Eigen::Vector3d(u.x(), u.y(), 0) + Eigen::Vector3d(0, 0, 0.5 * thickness);
   meshes.push_back(makeBox(Eigen::Vector3f(float(length), float(width), float(thickness))));
   poses.push_back(pose);
   return true;
@@ -92,8 +91,8 @@ bool addMeshOccluder(const std::vector<Mesh>& meshes_in, const LabelImage& objec
                              std::sqrt(1 - u1) * std::cos(u2), std::sqrt(u1) * std::sin(u3));
   const Eigen::Vector3d centre = mesh.bounds().center().cast<double>();
   const double half_depth = 0.5 * double(mesh.diameter());
-  const double z = std::max(0.45 + half_depth, double(z_near) - half_depth -
-                                                   std::uniform_real_distribution<double>(0.01, 0.15)(rng));
+  const double z = std::max(0.45 + half_depth,
+                            double(z_near) - half_depth - std::uniform_real_distribution<double>(0.01, 0.15)(rng));
   const double angle = 2 * M_PI * unit(rng);
   const Eigen::Vector2d dir(std::cos(angle), std::sin(angle));
   DepthRenderer renderer(K);
@@ -132,8 +131,8 @@ Box coarseBoxAbout(const Box& b, std::mt19937_64& rng, int width, int height)
 
 } // namespace
 
-bool renderClutteredView(const ObjectRenderer& object, const Pose& T, const Intrinsics& K,
-                         const ClutterSpec& spec, std::uint64_t seed, ClutteredView& out)
+bool renderClutteredView(const ObjectRenderer& object, const Pose& T, const Intrinsics& K, const ClutterSpec& spec,
+                         std::uint64_t seed, ClutteredView& out)
 {
   std::mt19937_64 rng(seed);
   DepthImage object_depth;
@@ -143,8 +142,8 @@ bool renderClutteredView(const ObjectRenderer& object, const Pose& T, const Intr
   if (object_depth.width != K.width || object_depth.height != K.height || object_labels.width != K.width ||
       object_labels.height != K.height)
     throw Error("renderClutteredView: the object's renderer draws " + std::to_string(object_depth.width) + "x" +
-                std::to_string(object_depth.height) + " images but the camera is " + std::to_string(K.width) +
-                "x" + std::to_string(K.height));
+                std::to_string(object_depth.height) + " images but the camera is " + std::to_string(K.width) + "x" +
+                std::to_string(K.height));
   const Box silhouette = labelBox(object_labels, kObject);
   if (silhouette.empty())
     return false;

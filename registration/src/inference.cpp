@@ -44,7 +44,7 @@ struct Vote {
 class ForegroundCells {
 public:
   ForegroundCells(const Box& box, int stride, bool active)
-    : box_(box), stride_(stride), cols_((box.width + stride - 1) / stride), active_(active)
+      : box_(box), stride_(stride), cols_((box.width + stride - 1) / stride), active_(active)
   {
     if (active_) {
       sum_.assign(std::size_t(cols_) * ((box.height + stride - 1) / stride), 0.f);
@@ -118,16 +118,15 @@ bool removeClutter(const std::vector<Eigen::Vector3f>& in, const Box& box, const
   const Eigen::Vector3f nan = Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN());
   for (std::size_t i = 0; i < in.size(); ++i) {
     const float z = in[i].z();
-    const bool keep = std::isfinite(z) && z > gamma * o.psi1 && z < beta * o.psi2 &&
-                      (!o.silhouette_mask || sil.data[i]);
+    const bool keep =
+        std::isfinite(z) && z > gamma * o.psi1 && z < beta * o.psi2 && (!o.silhouette_mask || sil.data[i]);
     if (!keep)
       out[i] = nan;
   }
   return true;
 }
 
-double depthFit(const std::vector<Eigen::Vector3f>& crop, const Box& box, const DepthImage& rendered,
-                double tolerance)
+double depthFit(const std::vector<Eigen::Vector3f>& crop, const Box& box, const DepthImage& rendered, double tolerance)
 {
   if (crop.size() != std::size_t(box.width) * box.height || !(tolerance > 0))
     return 0;
@@ -244,7 +243,7 @@ struct IhfEstimator::ScratchPool {
 };
 
 IhfEstimator::IhfEstimator(std::shared_ptr<const IhfModel> model, const IhfOptions& options)
-  : model_(std::move(model)), options_(options), pool_(std::make_shared<ScratchPool>())
+    : model_(std::move(model)), options_(options), pool_(std::make_shared<ScratchPool>())
 {
   if (!model_ || model_->forest.empty())
     throw Error("IhfEstimator: no trained forest");
@@ -266,8 +265,8 @@ Box checkedBox(const Box& box_in, int width, int height)
   const Box box = box_in.clipped(width, height);
   if (box.empty())
     throw Error("the box " + std::to_string(box_in.x) + "," + std::to_string(box_in.y) + " " +
-                std::to_string(box_in.width) + "x" + std::to_string(box_in.height) +
-                " has no pixel inside the " + std::to_string(width) + "x" + std::to_string(height) + " image");
+                std::to_string(box_in.width) + "x" + std::to_string(box_in.height) + " has no pixel inside the " +
+                std::to_string(width) + "x" + std::to_string(height) + " image");
   return box;
 }
 } // namespace
@@ -321,8 +320,8 @@ IhfResult IhfEstimator::estimate(const PointsView& organized, const Intrinsics& 
   try {
     K.validate();
     if (!organized.organized() || organized.width != K.width || organized.height != K.height)
-      throw Error("the cloud must be organized with the intrinsics' size " + std::to_string(K.width) +
-                  "x" + std::to_string(K.height) + " (got " + std::to_string(organized.width) + "x" +
+      throw Error("the cloud must be organized with the intrinsics' size " + std::to_string(K.width) + "x" +
+                  std::to_string(K.height) + " (got " + std::to_string(organized.width) + "x" +
                   std::to_string(organized.height) + ", " + std::to_string(organized.count) + " points)");
     const Box box = checkedBox(box_in, K.width, K.height);
     std::vector<Eigen::Vector3f> crop(std::size_t(box.width) * box.height,
@@ -392,17 +391,16 @@ struct Setting {
   const IhfModel& m;
   const IhfOptions& o;
   const Box& box;
-  const ObjectRenderer& renderer;       // hypotheses are rendered as the training views were
-  Eigen::Matrix3f R_ray;                // IhfOptions::ray_correction, else identity
-  double phi;                           // the object's diameter
-  Eigen::Vector3f c_m;                  // its centre, model frame
+  const ObjectRenderer& renderer; // hypotheses are rendered as the training views were
+  Eigen::Matrix3f R_ray;          // IhfOptions::ray_correction, else identity
+  double phi;                     // the object's diameter
+  Eigen::Vector3f c_m;            // its centre, model frame
   ml::MeanShiftOptions translation, rotation;
 
-  Setting(const IhfModel& model, const IhfOptions& options, const Intrinsics& K, const Box& b,
-          const ObjectRenderer& r)
-    : m(model), o(options), box(b), renderer(r),
-      R_ray(options.ray_correction ? rayRotation(K, b) : Eigen::Matrix3f::Identity()),
-      phi(model.info.diameter), c_m(model.info.centre.cast<float>())
+  Setting(const IhfModel& model, const IhfOptions& options, const Intrinsics& K, const Box& b, const ObjectRenderer& r)
+      : m(model), o(options), box(b), renderer(r),
+        R_ray(options.ray_correction ? rayRotation(K, b) : Eigen::Matrix3f::Identity()), phi(model.info.diameter),
+        c_m(model.info.centre.cast<float>())
   {
     translation.sigma = o.translation_sigma * phi;
     translation.max_seeds = 16;
@@ -427,8 +425,8 @@ void configure(HoCPComputer& computer, const Setting& s)
 // The forest pass over the described crop: the patches in contiguous ranges, one per
 // thread, their votes gathered in order (those of one thread). At iteration 0 it also
 // gives IhfResult::foreground. \throws NothingFound when no patch votes.
-const Vote& voteOnCrop(const Setting& s, Work& w, const std::vector<Eigen::Vector3f>& current, int k,
-                       IhfIteration& it, IhfResult& res)
+const Vote& voteOnCrop(const Setting& s, Work& w, const std::vector<Eigen::Vector3f>& current, int k, IhfIteration& it,
+                       IhfResult& res)
 {
   const HoCPComputer& computer = w.computer;
   const PatchSet& patches = computer.patches();
@@ -670,7 +668,7 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
       }
       catch (const NothingFound&) {
         if (k == 0)
-          throw; // no pose at all
+          throw;                  // no pose at all
         res.stop = IhfStop::Lost; // a refinement found nothing: keep the iterations before
         break;
       }

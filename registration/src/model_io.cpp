@@ -66,10 +66,7 @@ Mesh meshFromBlob(const std::string& b, const std::string& path)
 const char* windowName(WindowMode w) { return w == WindowMode::Fixed ? "fixed" : "paper"; }
 const char* rangeName(DepthRange r) { return r == DepthRange::Column ? "column" : "cube"; }
 const char* rmaxName(RMaxMode r) { return r == RMaxMode::FarthestMember ? "farthest" : "fixed"; }
-const char* weightingName(HistogramWeighting w)
-{
-  return w == HistogramWeighting::AbsWeight ? "abs_weight" : "count";
-}
+const char* weightingName(HistogramWeighting w) { return w == HistogramWeighting::AbsWeight ? "abs_weight" : "count"; }
 
 // A forest trained from a point cloud says so in its format name: readers from before
 // point-cloud models refuse it ("not an iterative Hough forest") instead of loading a mesh
@@ -94,35 +91,48 @@ json toJson(const IhfModel& m)
     views["cone_axis"] = {o.view_cone_axis.x(), o.view_cone_axis.y(), o.view_cone_axis.z()};
     views["cone_deg"] = o.view_cone_deg;
   }
-  json forest = {{"trees", o.forest.trees}, {"max_depth", o.forest.max_depth},
-                 {"min_leaf", o.forest.min_leaf}, {"subset_fraction", o.forest.subset_fraction},
-                 {"templates", o.forest.templates}, {"thresholds", o.forest.thresholds},
+  json forest = {{"trees", o.forest.trees},
+                 {"max_depth", o.forest.max_depth},
+                 {"min_leaf", o.forest.min_leaf},
+                 {"subset_fraction", o.forest.subset_fraction},
+                 {"templates", o.forest.templates},
+                 {"thresholds", o.forest.thresholds},
                  {"max_split_samples", o.forest.max_split_samples},
-                 {"depth_eps_cells", o.forest.depth_eps_cells}, {"seed", o.forest.seed}};
+                 {"depth_eps_cells", o.forest.depth_eps_cells},
+                 {"seed", o.forest.seed}};
   json header = {
       {"format", m.fromCloud() ? kFormatCloud : kFormatMesh},
       {"model", model},
       {"views", views},
-      {"camera", {{"fx", o.camera.fx}, {"fy", o.camera.fy}, {"cx", o.camera.cx}, {"cy", o.camera.cy},
-                  {"width", o.camera.width}, {"height", o.camera.height},
-                  {"pixel_center", o.camera.pixel_center}}},
+      {"camera",
+       {{"fx", o.camera.fx},
+        {"fy", o.camera.fy},
+        {"cx", o.camera.cx},
+        {"cy", o.camera.cy},
+        {"width", o.camera.width},
+        {"height", o.camera.height},
+        {"pixel_center", o.camera.pixel_center}}},
       {"scales", o.scales},
       {"patches_per_view", o.patches_per_view},
       {"N", o.N},
-      {"hocp", {{"g", o.hocp.g}, {"d", o.hocp.d}, {"window", windowName(o.hocp.window)},
-                {"depth_range", rangeName(o.hocp.depth_range)}, {"r_max", rmaxName(o.hocp.r_max)},
-                {"weighting", weightingName(o.hocp.weighting)},
-                // JSON has no infinity: a threshold is written only when there is one.
-                {"max_abs_weight", o.hocp.needsWeights() && std::isfinite(o.hocp.max_abs_weight)
-                                       ? json(o.hocp.max_abs_weight) : json(nullptr)},
-                {"solver", o.hocp.solver == WeightSolver::LeastSquares ? "least_squares" : "multilevel"}}},
+      {"hocp",
+       {{"g", o.hocp.g},
+        {"d", o.hocp.d},
+        {"window", windowName(o.hocp.window)},
+        {"depth_range", rangeName(o.hocp.depth_range)},
+        {"r_max", rmaxName(o.hocp.r_max)},
+        {"weighting", weightingName(o.hocp.weighting)},
+        // JSON has no infinity: a threshold is written only when there is one.
+        {"max_abs_weight",
+         o.hocp.needsWeights() && std::isfinite(o.hocp.max_abs_weight) ? json(o.hocp.max_abs_weight) : json(nullptr)},
+        {"solver", o.hocp.solver == WeightSolver::LeastSquares ? "least_squares" : "multilevel"}}},
       {"grid", o.grid},
       {"forest", forest},
       {"seed", o.seed}};
   // Absent: trained on the object alone (and files from before clutter training).
   if (o.clutteredViews()) {
-    header["clutter"] = {{"occlusion", o.occlusion}, {"background_patches", o.background_patches},
-                         {"scales", o.clutter_scales}};
+    header["clutter"] = {
+        {"occlusion", o.occlusion}, {"background_patches", o.background_patches}, {"scales", o.clutter_scales}};
     if (!o.occluder_meshes.empty()) {
       std::vector<std::string> names;
       for (const Mesh& mesh : o.occluder_meshes)
@@ -216,7 +226,7 @@ bool fromJson(const json& j, IhfModel& m, const std::string& path)
   o.hocp.depth_range = field<std::string>(h, "depth_range", path) == "column" ? DepthRange::Column : DepthRange::Cube;
   o.hocp.r_max = field<std::string>(h, "r_max", path) == "farthest" ? RMaxMode::FarthestMember : RMaxMode::Fixed;
   o.hocp.weighting = field<std::string>(h, "weighting", path) == "abs_weight" ? HistogramWeighting::AbsWeight
-                                                                             : HistogramWeighting::Count;
+                                                                              : HistogramWeighting::Count;
   // Optional (files written before the weight options existed have neither).
   if (h.contains("max_abs_weight") && !h.at("max_abs_weight").is_null()) {
     o.hocp.max_abs_weight = field<float>(h, "max_abs_weight", path);
@@ -227,7 +237,7 @@ bool fromJson(const json& j, IhfModel& m, const std::string& path)
   detail::refuseUnstorableDescriptor(o.hocp, "forest '" + path + "'");
   if (h.contains("solver"))
     o.hocp.solver = field<std::string>(h, "solver", path) == "least_squares" ? WeightSolver::LeastSquares
-                                                                            : WeightSolver::Multilevel;
+                                                                             : WeightSolver::Multilevel;
   o.grid = field<int>(j, "grid", path);
   const json& f = j.at("forest");
   o.forest.trees = field<int>(f, "trees", path);
@@ -310,10 +320,10 @@ std::shared_ptr<IhfModel> IhfModel::load(const std::string& path)
     }
   }
   if (m->forest.templates().dims() != m->options.hocp.d || m->forest.templates().grid() != m->options.grid)
-    throw Error("forest file '" + path + "': the trees were built for d = " +
-                std::to_string(m->forest.templates().dims()) + ", grid " +
-                std::to_string(m->forest.templates().grid()) + " but the header says d = " +
-                std::to_string(m->options.hocp.d) + ", grid " + std::to_string(m->options.grid));
+    throw Error(
+        "forest file '" + path + "': the trees were built for d = " + std::to_string(m->forest.templates().dims()) +
+        ", grid " + std::to_string(m->forest.templates().grid()) +
+        " but the header says d = " + std::to_string(m->options.hocp.d) + ", grid " + std::to_string(m->options.grid));
   if (m->forest.empty())
     throw Error("forest file '" + path + "' holds no trees");
   return m;

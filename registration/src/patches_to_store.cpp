@@ -27,8 +27,7 @@ const ml::PatchLayout& PatchPacker::layout(const BinTable& table, int window, in
   return layouts_.back()->layout;
 }
 
-void PatchPacker::add(const PatchSet& patches, HoCPExtractor& bins, int N, ml::PatchStore& store,
-                      std::vector<int>& ids)
+void PatchPacker::add(const PatchSet& patches, HoCPExtractor& bins, int N, ml::PatchStore& store, std::vector<int>& ids)
 {
   add(patches, 0, patches.n, bins.table(patches.window, N), N, store, ids);
 }

@@ -183,8 +183,8 @@ struct ViewSampler {
 
 // Everything after the object is known: views, patches, trees. `model` holds the object
 // (mesh or cloud) and its info; its renderer draws the views.
-void trainFromViews(IhfModel& model, const IhfTrainingOptions& o, const IhfProgress& progress,
-                    IhfTrainingStats* stats, StageClock::time_point t0)
+void trainFromViews(IhfModel& model, const IhfTrainingOptions& o, const IhfProgress& progress, IhfTrainingStats* stats,
+                    StageClock::time_point t0)
 {
   const std::string& name = model.info.name;
   ViewSphereOptions vo = o.views;
@@ -195,9 +195,9 @@ void trainFromViews(IhfModel& model, const IhfTrainingOptions& o, const IhfProgr
   if (o.view_cone_deg < 180) {
     const Eigen::Vector3d axis = o.view_cone_axis.normalized();
     const double cos_max = std::cos(o.view_cone_deg * M_PI / 180.0);
-    views.erase(std::remove_if(views.begin(), views.end(),
-                               [&](const ViewPose& v) { return v.direction.dot(axis) < cos_max; }),
-                views.end());
+    views.erase(
+        std::remove_if(views.begin(), views.end(), [&](const ViewPose& v) { return v.direction.dot(axis) < cos_max; }),
+        views.end());
     if (views.empty())
       throw Error("IHF training: no view of the sphere lies within " + std::to_string(o.view_cone_deg) +
                   " degrees of the view cone's axis (widen the cone, the elevation range or the level)");
@@ -287,8 +287,8 @@ void trainFromViews(IhfModel& model, const IhfTrainingOptions& o, const IhfProgr
 
 } // namespace
 
-std::shared_ptr<IhfModel> trainIhf(const Mesh& mesh, const IhfTrainingOptions& o,
-                                   const IhfProgress& progress, IhfTrainingStats* stats)
+std::shared_ptr<IhfModel> trainIhf(const Mesh& mesh, const IhfTrainingOptions& o, const IhfProgress& progress,
+                                   IhfTrainingStats* stats)
 {
   o.validate();
   if (countValidTriangles(mesh) == 0)
@@ -317,8 +317,7 @@ std::shared_ptr<IhfModel> trainIhf(const PointCloudModel& cloud, const IhfTraini
   model->info.name = cloud.name;
   model->info.diameter = cloud.diameter();
   model->info.centre = cloud.bounds().center().cast<double>();
-  checkModelSize(model->info.diameter, "IHF training: point cloud '" + cloud.name + "'", kMetresHint,
-                 kMillimetresHint);
+  checkModelSize(model->info.diameter, "IHF training: point cloud '" + cloud.name + "'", kMetresHint, kMillimetresHint);
   trainFromViews(*model, o, progress, stats, t0);
   return model;
 }

@@ -8,8 +8,7 @@
 
 namespace hocp {
 
-void writeFileAtomically(const std::string& path,
-                         const std::function<void(const std::string&)>& write)
+void writeFileAtomically(const std::string& path, const std::function<void(const std::string&)>& write)
 {
   std::random_device rd;
   const std::string tmp = path + ".tmp" + std::to_string(rd() % 1000000);

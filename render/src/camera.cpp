@@ -32,14 +32,11 @@ void Intrinsics::validate() const
   if (!(std::isfinite(fx) && std::isfinite(fy) && std::isfinite(cx) && std::isfinite(cy)))
     bad("fx, fy, cx, cy must be finite");
   if (fx <= 0 || fy <= 0)
-    bad("focal lengths must be positive (fx " + std::to_string(fx) + ", fy " +
-        std::to_string(fy) + ")");
+    bad("focal lengths must be positive (fx " + std::to_string(fx) + ", fy " + std::to_string(fy) + ")");
   if (width <= 0 || height <= 0 || width > 16384 || height > 16384)
-    bad("image size " + std::to_string(width) + "x" + std::to_string(height) +
-        " is outside 1..16384");
+    bad("image size " + std::to_string(width) + "x" + std::to_string(height) + " is outside 1..16384");
   if (fx > 100.0 * width || fy > 100.0 * height || fx < 0.01 * width || fy < 0.01 * height)
-    bad("focal length " + std::to_string(fx) + " px is absurd for a " +
-        std::to_string(width) + " px wide image");
+    bad("focal length " + std::to_string(fx) + " px is absurd for a " + std::to_string(width) + " px wide image");
   // A crop of an image keeps the image's principal point, which may then lie far outside the
   // crop: only a point beyond any sensor's image (4 x 16384 px) is absurd.
   if (std::abs(cx) > kMaxPrincipalPoint || std::abs(cy) > kMaxPrincipalPoint)
@@ -127,7 +124,8 @@ Intrinsics fitIntrinsics(const std::vector<Eigen::Vector3f>& pts, int width, int
 
 std::vector<Eigen::Vector3f> depthToPoints(const DepthImage& depth, const Intrinsics& K, Box box)
 {
-  if (box.empty()) box = Box{0, 0, depth.width, depth.height};
+  if (box.empty())
+    box = Box{0, 0, depth.width, depth.height};
   box = box.clipped(depth.width, depth.height);
   const float nan = std::numeric_limits<float>::quiet_NaN();
   std::vector<Eigen::Vector3f> pts(std::size_t(std::max(box.width, 0)) * std::max(box.height, 0),

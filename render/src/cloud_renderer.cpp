@@ -36,8 +36,8 @@ void PointCloudModel::validate() const
 {
   const std::string what = "point-cloud model '" + name + "'";
   if (points.size() < kMinPoints)
-    throw Error(what + " has " + std::to_string(points.size()) + " points; at least " +
-                std::to_string(kMinPoints) + " are needed to stand for a surface");
+    throw Error(what + " has " + std::to_string(points.size()) + " points; at least " + std::to_string(kMinPoints) +
+                " are needed to stand for a surface");
   for (const auto& p : points)
     if (!p.allFinite())
       throw Error(what + " has a non-finite point");
@@ -81,8 +81,7 @@ double estimatePointSpacing(const std::vector<Eigen::Vector3f>& points)
   return nn[nn.size() / 2];
 }
 
-PointCloudModel makePointCloudModel(const std::vector<Eigen::Vector3f>& points, const std::string& name,
-                                    double scale)
+PointCloudModel makePointCloudModel(const std::vector<Eigen::Vector3f>& points, const std::string& name, double scale)
 {
   PointCloudModel m;
   m.name = name;
@@ -151,7 +150,7 @@ void initRangeImageTables()
 } // namespace
 
 CloudRenderer::CloudRenderer(const PointCloudModel& model, const Intrinsics& K, double near_plane)
-  : model_(&model), K_(K), near_(near_plane)
+    : model_(&model), K_(K), near_(near_plane)
 {
   K_.validate();
   model.validate();

@@ -146,8 +146,8 @@ Mesh loadMesh(const std::string& path, LengthUnit unit)
   const std::size_t n_faces = mesh.triangles.size();
   mesh.triangles.swap(kept);
   if (mesh.triangles.empty())
-    throw Error("mesh file '" + path + "' has no usable triangles (" +
-                std::to_string(n_faces) + " faces, none with a non-zero area); a point cloud is not a mesh");
+    throw Error("mesh file '" + path + "' has no usable triangles (" + std::to_string(n_faces) +
+                " faces, none with a non-zero area); a point cloud is not a mesh");
   double scale = 1.0;
   if (unit == LengthUnit::Millimetres)
     scale = 1e-3;
@@ -175,8 +175,7 @@ Mesh makeBox(const Eigen::Vector3f& size)
   m.name = "box";
   const Eigen::Vector3f h = size / 2;
   for (int i = 0; i < 8; ++i)
-    m.vertices.emplace_back((i & 1) ? h.x() : -h.x(), (i & 2) ? h.y() : -h.y(),
-                            (i & 4) ? h.z() : -h.z());
+    m.vertices.emplace_back((i & 1) ? h.x() : -h.x(), (i & 2) ? h.y() : -h.y(), (i & 4) ? h.z() : -h.z());
   // Outward-facing quads (counter-clockwise seen from outside).
   addQuad(m, 0, 2, 3, 1); // -z
   addQuad(m, 4, 5, 7, 6); // +z
@@ -197,8 +196,7 @@ Mesh makeUVSphere(float radius, int stacks, int slices)
     const double th = M_PI * i / stacks;
     for (int j = 0; j < slices; ++j) {
       const double ph = 2 * M_PI * j / slices;
-      m.vertices.emplace_back(float(radius * std::sin(th) * std::cos(ph)),
-                              float(radius * std::sin(th) * std::sin(ph)),
+      m.vertices.emplace_back(float(radius * std::sin(th) * std::cos(ph)), float(radius * std::sin(th) * std::sin(ph)),
                               float(radius * std::cos(th)));
     }
   }
@@ -217,8 +215,7 @@ Mesh makeCylinder(float radius, float height, int slices)
   for (int k = 0; k < 2; ++k)
     for (int j = 0; j < slices; ++j) {
       const double ph = 2 * M_PI * j / slices;
-      m.vertices.emplace_back(float(radius * std::cos(ph)), float(radius * std::sin(ph)),
-                              k ? height / 2 : -height / 2);
+      m.vertices.emplace_back(float(radius * std::cos(ph)), float(radius * std::sin(ph)), k ? height / 2 : -height / 2);
     }
   const int bottom = int(m.vertices.size());
   m.vertices.emplace_back(0.f, 0.f, -height / 2);
@@ -236,8 +233,10 @@ Mesh makePlane(float size_x, float size_y)
 {
   Mesh m;
   m.name = "plane";
-  m.vertices = {{-size_x / 2, -size_y / 2, 0}, {size_x / 2, -size_y / 2, 0},
-                {size_x / 2, size_y / 2, 0}, {-size_x / 2, size_y / 2, 0}};
+  m.vertices = {{-size_x / 2, -size_y / 2, 0},
+                {size_x / 2, -size_y / 2, 0},
+                {size_x / 2, size_y / 2, 0},
+                {-size_x / 2, size_y / 2, 0}};
   addQuad(m, 0, 1, 2, 3);
   return m;
 }

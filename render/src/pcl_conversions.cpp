@@ -22,8 +22,7 @@ pcl::PointCloud<pcl::PointXYZ>::Ptr depthToCloud(const DepthImage& depth, const 
   return cloud;
 }
 
-pcl::PointCloud<pcl::PointXYZ>::Ptr depthToCloud(const DepthImage& depth, const Intrinsics& K,
-                                                 const Box& box)
+pcl::PointCloud<pcl::PointXYZ>::Ptr depthToCloud(const DepthImage& depth, const Intrinsics& K, const Box& box)
 {
   auto cloud = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
   const Box b = box.clipped(depth.width, depth.height);
@@ -41,9 +40,8 @@ pcl::RangeImagePlanar::Ptr depthToRangeImagePlanar(const DepthImage& depth, cons
   auto ri = std::make_shared<pcl::RangeImagePlanar>();
   // RangeImagePlanar back-projects pixel x with (x - cx): shift the principal point so
   // that it sees the same rays as our pixel-centre convention.
-  ri->setDepthImage(depth.data.data(), depth.width, depth.height,
-                    float(K.cx - K.pixel_center), float(K.cy - K.pixel_center), float(K.fx),
-                    float(K.fy));
+  ri->setDepthImage(depth.data.data(), depth.width, depth.height, float(K.cx - K.pixel_center),
+                    float(K.cy - K.pixel_center), float(K.fx), float(K.fy));
   return ri;
 }
 

@@ -12,8 +12,8 @@ namespace {
 // Double precision: a clipped table plane projects to coordinates of 1e5 px and more,
 // where float edge functions would crack shared edges.
 struct ScreenVertex {
-  double u, v;   // continuous image coordinates
-  double inv_z;  // 1 / depth: affine in screen space, so interpolating it is exact
+  double u, v;  // continuous image coordinates
+  double inv_z; // 1 / depth: affine in screen space, so interpolating it is exact
 };
 
 // Edge function: twice the signed area of (a, b, p).
@@ -32,8 +32,7 @@ inline bool isTopLeft(double ax, double ay, double bx, double by, bool ccw)
 }
 
 // Clips a camera-frame triangle against z >= near. Returns 0, 3 or 4 vertices (a polygon).
-int clipNear(const std::array<Eigen::Vector3f, 3>& in, float near,
-             std::array<Eigen::Vector3f, 4>& out)
+int clipNear(const std::array<Eigen::Vector3f, 3>& in, float near, std::array<Eigen::Vector3f, 4>& out)
 {
   int n = 0;
   for (int k = 0; k < 3; ++k) {
@@ -66,8 +65,7 @@ DepthImage DepthRenderer::render(const Mesh& mesh, const Pose& pose) const
   return depth;
 }
 
-void DepthRenderer::render(const std::vector<RenderItem>& items, DepthImage& depth,
-                           LabelImage* labels) const
+void DepthRenderer::render(const std::vector<RenderItem>& items, DepthImage& depth, LabelImage* labels) const
 {
   renderBox(items, Box{0, 0, K_.width, K_.height}, depth, labels);
 }
@@ -98,8 +96,7 @@ void DepthRenderer::renderBox(const std::vector<RenderItem>& items, const Box& b
       z = 0.f;
 }
 
-void DepthRenderer::rasterize(const RenderItem& item, const Box& viewport, DepthImage& depth,
-                              LabelImage* labels) const
+void DepthRenderer::rasterize(const RenderItem& item, const Box& viewport, DepthImage& depth, LabelImage* labels) const
 {
   const Mesh& mesh = *item.mesh;
   const Eigen::Matrix3f R = item.pose.linear().cast<float>();
@@ -170,8 +167,7 @@ void DepthRenderer::rasterize(const RenderItem& item, const Box& viewport, Depth
 
   for (const auto& tri : mesh.triangles) {
     const int ia = tri[0], ib = tri[1], ic = tri[2];
-    const bool in_a = cam[ia].z() >= near, in_b = cam[ib].z() >= near,
-               in_c = cam[ic].z() >= near;
+    const bool in_a = cam[ia].z() >= near, in_b = cam[ib].z() >= near, in_c = cam[ic].z() >= near;
     if (in_a && in_b && in_c) {
       drawTriangle(scr[ia], scr[ib], scr[ic]);
       continue;

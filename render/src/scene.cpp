@@ -96,9 +96,15 @@ Obb distractorObb(const Distractor& d)
 {
   Eigen::Vector3d h;
   switch (d.shape) {
-  case DistractorShape::Box: h = 0.5 * d.dims; break;
-  case DistractorShape::Cylinder: h = {d.dims[0], d.dims[0], 0.5 * d.dims[2]}; break;
-  case DistractorShape::Sphere: h = Eigen::Vector3d::Constant(d.dims[0]); break;
+  case DistractorShape::Box:
+    h = 0.5 * d.dims;
+    break;
+  case DistractorShape::Cylinder:
+    h = {d.dims[0], d.dims[0], 0.5 * d.dims[2]};
+    break;
+  case DistractorShape::Sphere:
+    h = Eigen::Vector3d::Constant(d.dims[0]);
+    break;
   }
   return {d.pose.translation(), d.pose.linear(), h};
 }
@@ -201,8 +207,7 @@ TablePlane fitTablePlane(const std::vector<SceneObject>& objects, const TableFit
     std::vector<double> dev;
     for (double h : cand)
       dev.push_back(std::abs(h - med));
-    const double tol = std::clamp(3.0 * 1.4826 * median(dev), o.min_height_tolerance,
-                                  o.max_height_tolerance);
+    const double tol = std::clamp(3.0 * 1.4826 * median(dev), o.min_height_tolerance, o.max_height_tolerance);
     plane.height_inlier.assign(n, false);
     int count = 0;
     for (std::size_t i = 0; i < n; ++i)
@@ -290,9 +295,8 @@ bool distractorContains(const Distractor& d, const Eigen::Vector3d& p)
   return false;
 }
 
-std::vector<Distractor> placeDistractors(const std::vector<SceneObject>& objects,
-                                         const TablePlane& table, const Intrinsics& K,
-                                         const DistractorOptions& o)
+std::vector<Distractor> placeDistractors(const std::vector<SceneObject>& objects, const TablePlane& table,
+                                         const Intrinsics& K, const DistractorOptions& o)
 {
   std::vector<Distractor> out;
   if (o.count <= 0)
@@ -310,10 +314,14 @@ std::vector<Distractor> placeDistractors(const std::vector<SceneObject>& objects
     blocked.push_back(grown(meshObb(*objects[i].mesh, objects[i].pose), o.clearance));
     const Eigen::Vector3d c = objects[i].pose.translation() - table.centre;
     const double s = c.dot(side), f = c.dot(away);
-    if (i == 0 || s < s0) s0 = s;
-    if (i == 0 || s > s1) s1 = s;
-    if (i == 0 || f < f0) f0 = f;
-    if (i == 0 || f > f1) f1 = f;
+    if (i == 0 || s < s0)
+      s0 = s;
+    if (i == 0 || s > s1)
+      s1 = s;
+    if (i == 0 || f < f0)
+      f0 = f;
+    if (i == 0 || f > f1)
+      f1 = f;
   }
   s0 -= o.side_margin;
   s1 += o.side_margin;
@@ -363,7 +371,8 @@ std::vector<Distractor> placeDistractors(const std::vector<SceneObject>& objects
             ok = false;
             break;
           }
-      } else {
+      }
+      else {
         const Obb me = distractorObb(d);
         for (const auto& b : blocked)
           if (obbIntersect(me, b)) {
@@ -374,11 +383,15 @@ std::vector<Distractor> placeDistractors(const std::vector<SceneObject>& objects
       if (!ok)
         continue;
       switch (d.shape) {
-      case DistractorShape::Box: d.mesh = makeBox(d.dims.cast<float>()); break;
+      case DistractorShape::Box:
+        d.mesh = makeBox(d.dims.cast<float>());
+        break;
       case DistractorShape::Cylinder:
         d.mesh = makeCylinder(float(d.dims[0]), float(d.dims[2]), 32);
         break;
-      case DistractorShape::Sphere: d.mesh = makeUVSphere(float(d.dims[0]), 16, 32); break;
+      case DistractorShape::Sphere:
+        d.mesh = makeUVSphere(float(d.dims[0]), 16, 32);
+        break;
       }
       d.mesh.transform(d.pose.cast<float>());
       d.mesh.name = "distractor";
@@ -401,8 +414,7 @@ std::vector<RenderItem> ComposedScene::items() const
   return items;
 }
 
-ComposedScene composeScene(const std::vector<SceneObject>& objects, const Intrinsics& K,
-                           const SceneOptions& options)
+ComposedScene composeScene(const std::vector<SceneObject>& objects, const Intrinsics& K, const SceneOptions& options)
 {
   ComposedScene scene;
   scene.objects = objects;
@@ -464,8 +476,8 @@ ObjectRender renderObjectAlone(const Mesh& mesh, const Pose& pose, const Intrins
   return r;
 }
 
-InstanceStats computeInstanceStats(const ObjectRender& alone, const DepthImage& scene_depth,
-                                   const Intrinsics& K, double delta)
+InstanceStats computeInstanceStats(const ObjectRender& alone, const DepthImage& scene_depth, const Intrinsics& K,
+                                   double delta)
 {
   InstanceStats s;
   const int W = K.width, H = K.height;
@@ -473,8 +485,7 @@ InstanceStats computeInstanceStats(const ObjectRender& alone, const DepthImage& 
   s.mask_visib = Image<std::uint8_t>(W, H, 0);
   if (scene_depth.width != W || scene_depth.height != H)
     throw Error("computeInstanceStats: scene depth size differs from the intrinsics");
-  int ax0 = std::numeric_limits<int>::max(), ay0 = ax0, ax1 = std::numeric_limits<int>::min(),
-      ay1 = ax1;
+  int ax0 = std::numeric_limits<int>::max(), ay0 = ax0, ax1 = std::numeric_limits<int>::min(), ay1 = ax1;
   int vx0 = ax0, vy0 = ax0, vx1 = ax1, vy1 = ax1;
   const double pc = K.pixel_center;
   for (int j = 0; j < alone.depth.height; ++j)
@@ -515,8 +526,8 @@ InstanceStats computeInstanceStats(const ObjectRender& alone, const DepthImage& 
   return s;
 }
 
-RenderedFrame renderFrame(const ComposedScene& scene, const Intrinsics& K,
-                          const KinectV1Options* sensor, double visib_delta)
+RenderedFrame renderFrame(const ComposedScene& scene, const Intrinsics& K, const KinectV1Options* sensor,
+                          double visib_delta)
 {
   RenderedFrame f;
   DepthRenderer renderer(K);
@@ -549,8 +560,7 @@ RenderedFrame renderFrame(const ComposedScene& scene, const Intrinsics& K,
   for (const auto& o : scene.objects) {
     if (!o.mesh)
       throw Error("renderFrame: object " + std::to_string(o.obj_id) + " has no mesh");
-    f.instances.push_back(
-        computeInstanceStats(renderObjectAlone(*o.mesh, o.pose, K), f.depth, K, visib_delta));
+    f.instances.push_back(computeInstanceStats(renderObjectAlone(*o.mesh, o.pose, K), f.depth, K, visib_delta));
   }
   return f;
 }

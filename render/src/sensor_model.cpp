@@ -36,13 +36,7 @@ inline double gaussian(std::uint64_t seed, std::uint64_t stream, std::uint64_t i
   return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * M_PI * u2);
 }
 
-enum Stream : std::uint64_t {
-  kGrazing = 1,
-  kJitterX = 2,
-  kJitterY = 3,
-  kNoise = 4,
-  kDropout = 5
-};
+enum Stream : std::uint64_t { kGrazing = 1, kJitterX = 2, kJitterY = 3, kNoise = 4, kDropout = 5 };
 
 void requirePositive(double v, const char* name)
 {
@@ -99,8 +93,8 @@ double kinectAxialSigma(double z, const KinectV1Options& o)
   return o.noise_sigma0 + o.noise_sigma2 * d * d;
 }
 
-Image<std::uint8_t> projectorShadowMask(const DepthImage& depth, const Intrinsics& K,
-                                        double baseline, double tolerance_px)
+Image<std::uint8_t> projectorShadowMask(const DepthImage& depth, const Intrinsics& K, double baseline,
+                                        double tolerance_px)
 {
   Image<std::uint8_t> mask(depth.width, depth.height, 0);
   if (!(baseline > 0))
@@ -122,8 +116,7 @@ Image<std::uint8_t> projectorShadowMask(const DepthImage& depth, const Intrinsic
   return mask;
 }
 
-Image<float> viewingAngleDeg(const DepthImage& depth, const Intrinsics& K, double edge_jump,
-                             int step_px)
+Image<float> viewingAngleDeg(const DepthImage& depth, const Intrinsics& K, double edge_jump, int step_px)
 {
   const float nan = std::numeric_limits<float>::quiet_NaN();
   Image<float> angle(depth.width, depth.height, nan);
@@ -185,9 +178,8 @@ DepthImage applyKinectV1(const DepthImage& clean, const Intrinsics& K, const Kin
   o.validate();
   if (clean.width != K.width || clean.height != K.height ||
       clean.data.size() != std::size_t(clean.width) * clean.height)
-    throw Error("applyKinectV1: depth image is " + std::to_string(clean.width) + "x" +
-                std::to_string(clean.height) + ", intrinsics are " + std::to_string(K.width) +
-                "x" + std::to_string(K.height));
+    throw Error("applyKinectV1: depth image is " + std::to_string(clean.width) + "x" + std::to_string(clean.height) +
+                ", intrinsics are " + std::to_string(K.width) + "x" + std::to_string(K.height));
   const int W = clean.width, H = clean.height;
   const std::uint64_t seed = o.seed;
   DepthImage out = clean;
@@ -256,8 +248,7 @@ DepthImage applyKinectV1(const DepthImage& clean, const Intrinsics& K, const Kin
       zd = quantiseKinectDepth(zd, o.quantisation_coefficient);
     if (o.range_limits && (zd < o.min_depth || zd > o.max_depth))
       zd = 0;
-    if (o.random_dropout && o.dropout_probability > 0 &&
-        uniform(seed, kDropout, i) < o.dropout_probability)
+    if (o.random_dropout && o.dropout_probability > 0 && uniform(seed, kDropout, i) < o.dropout_probability)
       zd = 0;
     z = zd > 0 ? float(zd) : 0.f;
   }

@@ -23,8 +23,7 @@ Mesh makeWedge(float sx, float sy, float sz)
   Mesh m;
   m.name = "wedge";
   m.vertices = {{0, 0, 0}, {sx, 0, 0}, {0, 0, sz}, {0, sy, 0}, {sx, sy, 0}, {0, sy, sz}};
-  m.triangles = {{0, 2, 1}, {3, 4, 5}, {0, 1, 4}, {0, 4, 3}, {0, 3, 5}, {0, 5, 2},
-                 {1, 2, 5}, {1, 5, 4}};
+  m.triangles = {{0, 2, 1}, {3, 4, 5}, {0, 1, 4}, {0, 4, 3}, {0, 3, 5}, {0, 5, 2}, {1, 2, 5}, {1, 5, 4}};
   return m;
 }
 
@@ -36,7 +35,7 @@ Mesh makeDemoObject()
   m.name = "demo_bracket";
   m.append(placed(makeBox({0.14f, 0.06f, 0.02f}), {0.0f, 0.0f, 0.01f}));   // base plate
   m.append(placed(makeBox({0.02f, 0.06f, 0.10f}), {-0.06f, 0.0f, 0.07f})); // upright
-  m.append(placed(makeCylinder(0.018f, 0.05f), {0.04f, 0.0f, 0.045f}));   // knob
+  m.append(placed(makeCylinder(0.018f, 0.05f), {0.04f, 0.0f, 0.045f}));    // knob
   m.append(placed(makeWedge(0.05f, 0.03f, 0.05f), {-0.05f, 0.0f, 0.02f})); // gusset, one side
   // Origin at the bounding-box centre, standing on z_min.
   const Eigen::Vector3f c = m.bounds().center();
@@ -44,8 +43,7 @@ Mesh makeDemoObject()
   return m;
 }
 
-std::unique_ptr<ClutteredScene> makeClutteredScene(const Mesh& object,
-                                                   const ClutteredSceneOptions& o)
+std::unique_ptr<ClutteredScene> makeClutteredScene(const Mesh& object, const ClutteredSceneOptions& o)
 {
   auto scene = std::make_unique<ClutteredScene>();
   ClutteredScene& s = *scene;
@@ -56,8 +54,7 @@ std::unique_ptr<ClutteredScene> makeClutteredScene(const Mesh& object,
   // World frame: table plane z = 0, the object stands at the origin with a random yaw.
   const float zmin = object.bounds().min().z();
   Pose world_from_object = Pose::Identity();
-  world_from_object.linear() =
-      Eigen::AngleAxisd(2 * M_PI * uni(rng), Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  world_from_object.linear() = Eigen::AngleAxisd(2 * M_PI * uni(rng), Eigen::Vector3d::UnitZ()).toRotationMatrix();
   world_from_object.translation() = Eigen::Vector3d(0, 0, -zmin);
 
   // Camera: looking at the object centre from the given elevation, a random azimuth.
@@ -103,15 +100,13 @@ std::unique_ptr<ClutteredScene> makeClutteredScene(const Mesh& object,
     // Occluder faces the camera (its thin side along the line of sight).
     const double yaw = occ ? ang : 2 * M_PI * uni(rng);
     p.linear() = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-    p.translation() = Eigen::Vector3d(rad * std::cos(ang), rad * std::sin(ang),
-                                      h / 2 - m.bounds().center().z());
+    p.translation() = Eigen::Vector3d(rad * std::cos(ang), rad * std::sin(ang), h / 2 - m.bounds().center().z());
     m.name = "distractor";
     s.meshes.push_back(std::move(m));
     world_poses.push_back(p);
   }
   for (std::size_t k = 0; k < s.meshes.size(); ++k)
-    s.items.push_back(RenderItem{&s.meshes[k], camera_from_world * world_poses[k],
-                                 std::uint16_t(k + 1)});
+    s.items.push_back(RenderItem{&s.meshes[k], camera_from_world * world_poses[k], std::uint16_t(k + 1)});
 
   const DepthRenderer renderer(s.K);
   renderer.render(s.items, s.depth, &s.labels);

@@ -10,15 +10,13 @@ std::vector<Eigen::Vector3d> icosphereDirections(int level)
   if (level < 0 || level > 5)
     throw Error("icosphere level must be 0..5, got " + std::to_string(level));
   const double p = (1.0 + std::sqrt(5.0)) / 2.0;
-  std::vector<Eigen::Vector3d> v = {{-1, p, 0}, {1, p, 0}, {-1, -p, 0}, {1, -p, 0},
-                                    {0, -1, p}, {0, 1, p}, {0, -1, -p}, {0, 1, -p},
-                                    {p, 0, -1}, {p, 0, 1}, {-p, 0, -1}, {-p, 0, 1}};
+  std::vector<Eigen::Vector3d> v = {{-1, p, 0},  {1, p, 0},  {-1, -p, 0}, {1, -p, 0}, {0, -1, p},  {0, 1, p},
+                                    {0, -1, -p}, {0, 1, -p}, {p, 0, -1},  {p, 0, 1},  {-p, 0, -1}, {-p, 0, 1}};
   for (auto& x : v)
     x.normalize();
-  std::vector<Eigen::Vector3i> f = {{0, 11, 5}, {0, 5, 1},  {0, 1, 7},   {0, 7, 10}, {0, 10, 11},
-                                    {1, 5, 9},  {5, 11, 4}, {11, 10, 2}, {10, 7, 6}, {7, 1, 8},
-                                    {3, 9, 4},  {3, 4, 2},  {3, 2, 6},   {3, 6, 8},  {3, 8, 9},
-                                    {4, 9, 5},  {2, 4, 11}, {6, 2, 10},  {8, 6, 7},  {9, 8, 1}};
+  std::vector<Eigen::Vector3i> f = {{0, 11, 5},  {0, 5, 1},  {0, 1, 7},  {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4},
+                                    {11, 10, 2}, {10, 7, 6}, {7, 1, 8},  {3, 9, 4},  {3, 4, 2},   {3, 2, 6}, {3, 6, 8},
+                                    {3, 8, 9},   {4, 9, 5},  {2, 4, 11}, {6, 2, 10}, {8, 6, 7},   {9, 8, 1}};
   for (int l = 0; l < level; ++l) {
     std::map<std::pair<int, int>, int> mid;
     auto midpoint = [&](int a, int b) {
@@ -43,8 +41,7 @@ std::vector<Eigen::Vector3d> icosphereDirections(int level)
   return v;
 }
 
-Pose lookAtPose(const Eigen::Vector3d& direction, double radius, double roll_deg,
-                const Eigen::Vector3d& centre)
+Pose lookAtPose(const Eigen::Vector3d& direction, double radius, double roll_deg, const Eigen::Vector3d& centre)
 {
   const Eigen::Vector3d d = direction.normalized();
   const Eigen::Vector3d eye = centre + radius * d;
@@ -57,8 +54,7 @@ Pose lookAtPose(const Eigen::Vector3d& direction, double radius, double roll_deg
   const Eigen::Vector3d y = z.cross(x);
   Eigen::Matrix3d R_cam_to_model;
   R_cam_to_model << x, y, z;
-  const Eigen::Matrix3d roll =
-      Eigen::AngleAxisd(roll_deg * M_PI / 180.0, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const Eigen::Matrix3d roll = Eigen::AngleAxisd(roll_deg * M_PI / 180.0, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   Pose T = Pose::Identity();
   T.linear() = roll * R_cam_to_model.transpose();
   T.translation() = -T.linear() * eye;

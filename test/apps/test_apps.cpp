@@ -20,7 +20,6 @@
 #include <opencv2/imgcodecs.hpp>
 #include <pcl/io/pcd_io.h>
 
-
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -233,10 +232,10 @@ int makeData(const fs::path& dir)
 // ---------------------------------------------------------------------------------------------
 
 using apptest::AppRun;
+using apptest::expectKeptThenReplaced;
 using apptest::quote;
 using apptest::readFile;
 using apptest::run;
-using apptest::expectKeptThenReplaced;
 
 /** A fresh output folder for one test. */
 fs::path outDir(const std::string& name)
@@ -343,15 +342,14 @@ TEST(Compare, SyntheticDepthImageEveryMethodWithForestAndOverlays)
 {
   const fs::path out = outDir("compare_png");
   // Every default method but cv-ppf (its training alone takes ~15 s on one core).
-  const std::vector<std::string> methods{"icp", "pcl-ppf", "pcl-ppf+icp", "fpfh-sac+icp", "ihf-k0", "ihf",
-                                         "ihf+icp"};
+  const std::vector<std::string> methods{"icp", "pcl-ppf", "pcl-ppf+icp", "fpfh-sac+icp", "ihf-k0", "ihf", "ihf+icp"};
   std::string list;
   for (const auto& m : methods)
     list += (list.empty() ? "" : ",") + m;
-  const AppRun r = run(kCompare, {"--depth", (kData / "depth.png").string(), "--camera", (kData / "camera.json").string(),
-                               "--model", (kData / "object_mm.ply").string(), "--units", "mm", "--box", box(),
-                               "--forest", (kData / "forest.ihf").string(), "--gt",
-                               (kData / "gt_mm.txt").string(), "--methods", list, "--out", out.string()});
+  const AppRun r = run(kCompare, {"--depth", (kData / "depth.png").string(), "--camera",
+                                  (kData / "camera.json").string(), "--model", (kData / "object_mm.ply").string(),
+                                  "--units", "mm", "--box", box(), "--forest", (kData / "forest.ihf").string(), "--gt",
+                                  (kData / "gt_mm.txt").string(), "--methods", list, "--out", out.string()});
   ASSERT_EQ(r.rc, 0) << r.out;
   int correct = 0;
   std::string best;
@@ -401,8 +399,11 @@ TEST(Compare, MillimetrePcdIsRefusedThenConverted)
     const Intrinsics K = Intrinsics::linemod();
     return std::to_string(K.fx) + "," + std::to_string(K.fy) + "," + std::to_string(K.cx) + "," + std::to_string(K.cy);
   }();
-  const std::vector<std::string> common{"--scene", (kData / "scene_mm.pcd").string(), "--camera", cam, "--model",
-                                        (kData / "object_mm.ply").string(), "--box", box(), "--methods", "icp"};
+  const std::vector<std::string> common{"--scene",   (kData / "scene_mm.pcd").string(),
+                                        "--camera",  cam,
+                                        "--model",   (kData / "object_mm.ply").string(),
+                                        "--box",     box(),
+                                        "--methods", "icp"};
   const AppRun bad = run(kCompare, common);
   EXPECT_NE(bad.rc, 0) << bad.out;
   EXPECT_NE(bad.out.find("millimetres"), std::string::npos) << bad.out;
@@ -423,8 +424,13 @@ TEST(Compare, MillimetrePcdIsRefusedThenConverted)
 TEST(Compare, BadInputsGiveClearErrors)
 {
   const fs::path out = outDir("compare_refused");
-  const Args png{"--depth", data("depth.png"), "--camera", data("camera.json"), "--model", data("object_mm.ply"),
-                 "--units", "mm", "--box", box(), "--methods", "icp", "--out", out.string()};
+  const Args png{"--depth",   data("depth.png"),
+                 "--camera",  data("camera.json"),
+                 "--model",   data("object_mm.ply"),
+                 "--units",   "mm",
+                 "--box",     box(),
+                 "--methods", "icp",
+                 "--out",     out.string()};
   const Args pcd = with(png, {{"--scene", data("scene_m.pcd")}}, {"--depth", "--camera"});
   // A rotation about z by 90 degrees and t = 800 mm given as metres.
   const std::string gt_mm = "0,-1,0,1,0,0,0,0,1,0,0,800";
@@ -433,7 +439,8 @@ TEST(Compare, BadInputsGiveClearErrors)
       {
           // Scenes.
           {with(pcd, {{"--scene", data("empty.pcd")}}), {"scene '" + data("empty.pcd") + "'", "holds no points"}},
-          {with(pcd, {{"--scene", data("scene_nan.pcd")}}), {"scene '" + data("scene_nan.pcd") + "'", "no valid point"}},
+          {with(pcd, {{"--scene", data("scene_nan.pcd")}}),
+           {"scene '" + data("scene_nan.pcd") + "'", "no valid point"}},
           {with(png, {{"--depth", data("depth_zero.png")}}), {data("depth_zero.png") + "'", "has no depth"}},
           {with(png, {{"--depth", data("depth_m_as_mm.png")}}),
            {data("depth_m_as_mm.png") + "'", "nearer than 5 cm", "metres stored where millimetres"}},
@@ -452,7 +459,8 @@ TEST(Compare, BadInputsGiveClearErrors)
           {with(png, {{"--box", "700,500,40,40"}}), {"--box 700,500,40,40 lies outside the 640x480 image"}},
           {with(png, {}, {"--box"}), {"--box is required"}},
           // Cameras.
-          {with(png, {{"--camera", data("camera_malformed.json")}}), {data("camera_malformed.json") + "'", "parse error"}},
+          {with(png, {{"--camera", data("camera_malformed.json")}}),
+           {data("camera_malformed.json") + "'", "parse error"}},
           {with(png, {{"--camera", data("camera_nokeys.json")}}), {data("camera_nokeys.json") + "'", "'cx' not found"}},
           {with(png, {{"--camera", data("camera_fx_neg.json")}}),
            {data("camera_fx_neg.json") + "'", "focal lengths must be positive"}},
@@ -488,8 +496,8 @@ TEST(Compare, BadInputsGiveClearErrors)
 
   // A forest of another object (the model 1.6 times larger) is a warning, not an error:
   // the methods that do not use it still run.
-  const AppRun r = run(kCompare, with(png, {{"--model", data("object_big_mm.ply")}, {"--forest", data("forest.ihf")}},
-                                      {"--out"}));
+  const AppRun r =
+      run(kCompare, with(png, {{"--model", data("object_big_mm.ply")}, {"--forest", data("forest.ihf")}}, {"--out"}));
   EXPECT_EQ(r.rc, 0) << r.out;
   EXPECT_NE(r.out.find("warning: the forest's object is"), std::string::npos) << r.out;
   EXPECT_FALSE(tableRow(r.out, "icp").empty()) << r.out;
@@ -499,9 +507,12 @@ TEST(Compare, ExistingOverlayIsKeptWithoutOverwrite)
 {
   const fs::path out = outDir("compare_overwrite");
   fs::create_directories(out);
-  const std::vector<std::string> args{"--depth", (kData / "depth.png").string(), "--camera",
-                                      (kData / "camera.json").string(), "--model", (kData / "object_mm.ply").string(),
-                                      "--box", box(), "--methods", "icp", "--out", out.string()};
+  const std::vector<std::string> args{"--depth",   (kData / "depth.png").string(),
+                                      "--camera",  (kData / "camera.json").string(),
+                                      "--model",   (kData / "object_mm.ply").string(),
+                                      "--box",     box(),
+                                      "--methods", "icp",
+                                      "--out",     out.string()};
   fs::remove(out / "all.png");
   const AppRun ok = expectKeptThenReplaced(kCompare, args, out / "icp.png", 1).replaced;
   ASSERT_EQ(ok.rc, 0) << ok.out;
@@ -527,12 +538,11 @@ TEST(Compare, RealKinectCloudWithAScanModel)
   const double mx = 0.1 * (x1 - x0), my = 0.1 * (y1 - y0);
   const Box b{int(x0 - mx), int(y0 - my), int(x1 - x0 + 2 * mx), int(y1 - y0 + 2 * my)};
   const fs::path out = outDir("compare_milk");
-  const AppRun r = run(kCompare,
-                    {"--scene", (milk / "milk_cartoon_all_small_clorox.pcd").string(), "--model",
-                     (milk / "milk_model_frame.pcd").string(), "--box", boxArg(b), "--gt",
-                     "0.9688794141,-0.1197122098,0.2166602590,-0.1168268333,-0.9928086356,-0.0261247812,"
-                     "0.2182296314,0.0000000307,-0.9758974475,-0.1589655619,-0.2124980821,0.0421253694",
-                     "--methods", "pcl-ppf+icp", "--out", out.string()});
+  const AppRun r = run(kCompare, {"--scene", (milk / "milk_cartoon_all_small_clorox.pcd").string(), "--model",
+                                  (milk / "milk_model_frame.pcd").string(), "--box", boxArg(b), "--gt",
+                                  "0.9688794141,-0.1197122098,0.2166602590,-0.1168268333,-0.9928086356,-0.0261247812,"
+                                  "0.2182296314,0.0000000307,-0.9758974475,-0.1589655619,-0.2124980821,0.0421253694",
+                                  "--methods", "pcl-ppf+icp", "--out", out.string()});
   ASSERT_EQ(r.rc, 0) << r.out;
   EXPECT_NE(r.out.find("(point cloud)"), std::string::npos) << r.out;
   const auto row = tableRow(r.out, "pcl-ppf+icp");
@@ -574,7 +584,7 @@ TEST(Overlay, ZoomShadesTheOutputAndTintsTheRemovedPixels)
   o.kept = kept;
   o.zoom = true;
   const std::vector<std::uint8_t> img = apps::renderOverlay(depth, K, silhouette, o);
-  ASSERT_EQ(img.size(), std::size_t(K.width) * K.height * 3); // the PNG keeps the image's size
+  ASSERT_EQ(img.size(), std::size_t(K.width) * K.height * 3);                       // the PNG keeps the image's size
   auto at = [&](int x, int y) { return &img[(std::size_t(y) * K.width + x) * 3]; }; // BGR
   // Twice the box (80 x 60 px) fills 640 x 480: the box spans columns 160..479.
   int left = K.width, right = -1;
@@ -603,10 +613,13 @@ TEST(Register, OverlayEachWritesOnePngPerIteration)
 {
   const fs::path out = outDir("register");
   fs::create_directories(out);
-  const std::vector<std::string> args{"--forest", (kData / "forest.ihf").string(), "--depth",
-                                      (kData / "depth.png").string(), "--camera", (kData / "camera.json").string(),
-                                      "--box", box(), "--iterations", "2", "--overlay-each",
-                                      (out / "it").string(), "--overlay", (out / "all.png").string()};
+  const std::vector<std::string> args{"--forest",       (kData / "forest.ihf").string(),
+                                      "--depth",        (kData / "depth.png").string(),
+                                      "--camera",       (kData / "camera.json").string(),
+                                      "--box",          box(),
+                                      "--iterations",   "2",
+                                      "--overlay-each", (out / "it").string(),
+                                      "--overlay",      (out / "all.png").string()};
   const AppRun r = run(kRegister, args);
   ASSERT_EQ(r.rc, 0) << r.out;
   for (int k = 0; k <= 2; ++k)
@@ -627,8 +640,9 @@ TEST(Register, BadInputsGiveClearErrors)
   const fs::path out = outDir("register_refused");
   fs::create_directories(out);
   const fs::path overlay = out / "overlay.png";
-  const Args ok{"--forest", data("forest.ihf"), "--depth", data("depth.png"), "--camera", data("camera.json"),
-                "--box", box(), "--overlay", overlay.string()};
+  const Args ok{"--forest",  data("forest.ihf"),  "--depth", data("depth.png"),
+                "--camera",  data("camera.json"), "--box",   box(),
+                "--overlay", overlay.string()};
   expectRefusals(
       kRegister,
       {
@@ -649,7 +663,8 @@ TEST(Register, BadInputsGiveClearErrors)
           {with(ok, {{"--box", "10.5,10,40,40"}}), {"--box takes whole pixels"}},
           {with(ok, {{"--box", "10,10,40"}}), {"--box takes x,y,w,h"}},
           // Cameras.
-          {with(ok, {{"--camera", data("camera_malformed.json")}}), {data("camera_malformed.json") + "'", "parse error"}},
+          {with(ok, {{"--camera", data("camera_malformed.json")}}),
+           {data("camera_malformed.json") + "'", "parse error"}},
           {with(ok, {{"--camera", data("camera_nokeys.json")}}), {data("camera_nokeys.json") + "'", "'cx' not found"}},
           {with(ok, {{"--camera", data("camera_fx_neg.json")}}),
            {data("camera_fx_neg.json") + "'", "focal lengths must be positive"}},
@@ -679,8 +694,8 @@ TEST(Register, PlaneSceneAndABoxPartlyOutsideTheImage)
   for (std::string item; std::getline(b, item, ',');)
     v.push_back(std::stoi(item));
   ASSERT_EQ(v.size(), 4u);
-  const std::string outside = "-40," + std::to_string(v[1]) + "," + std::to_string(v[0] + v[2] + 40) + "," +
-                              std::to_string(v[3]);
+  const std::string outside =
+      "-40," + std::to_string(v[1]) + "," + std::to_string(v[0] + v[2] + 40) + "," + std::to_string(v[3]);
   const AppRun o = run(kRegister, with(base, {{"--depth", data("depth.png")}, {"--box", outside}}));
   EXPECT_EQ(o.rc, 0) << o.out;
   EXPECT_NE(o.out.find("iteration 0: t = ["), std::string::npos) << o.out;
@@ -699,9 +714,10 @@ TEST(Register, JsonAndPoseFileHoldThePrintedOutputAndTheErrorAgainstTheTruth)
 {
   const fs::path out = outDir("register_json");
   fs::create_directories(out);
-  const Args args{"--forest", data("forest.ihf"), "--depth", data("depth.png"), "--camera", data("camera.json"),
-                  "--box", box(), "--gt", data("gt_m.txt"), "--json", (out / "r.json").string(), "--pose",
-                  (out / "pose.txt").string()};
+  const Args args{"--forest", data("forest.ihf"),         "--depth", data("depth.png"),
+                  "--camera", data("camera.json"),        "--box",   box(),
+                  "--gt",     data("gt_m.txt"),           "--json",  (out / "r.json").string(),
+                  "--pose",   (out / "pose.txt").string()};
   const AppRun r = run(kRegister, args);
   ASSERT_EQ(r.rc, 0) << r.out;
   const auto j = nlohmann::json::parse(readFile(out / "r.json"));
@@ -728,9 +744,9 @@ TEST(Register, JsonAndPoseFileHoldThePrintedOutputAndTheErrorAgainstTheTruth)
   EXPECT_FALSE(j.at("hypotheses").empty());
 
   // The pose file is the output in the form --gt reads: registering against it gives 0.
-  const AppRun again = run(kRegister, with(args, {{"--gt", (out / "pose.txt").string()},
-                                                  {"--json", (out / "again.json").string()}},
-                                           {"--pose"}));
+  const AppRun again =
+      run(kRegister,
+          with(args, {{"--gt", (out / "pose.txt").string()}, {"--json", (out / "again.json").string()}}, {"--pose"}));
   ASSERT_EQ(again.rc, 0) << again.out;
   const auto j2 = nlohmann::json::parse(readFile(out / "again.json"));
   EXPECT_LT(j2.at("error").get<double>(), 1e-6); // printed to 17 digits, re-orthonormalised
@@ -741,11 +757,12 @@ TEST(Register, AnOrganizedPcdSceneAsInTheOtherTools)
 {
   const fs::path out = outDir("register_pcd");
   fs::create_directories(out);
-  const Args png{"--forest", data("forest.ihf"), "--depth", data("depth.png"), "--camera", data("camera.json"),
-                 "--box", box(), "--gt", data("gt_m.txt"), "--json", (out / "png.json").string()};
+  const Args png{"--forest", data("forest.ihf"),  "--depth", data("depth.png"),
+                 "--camera", data("camera.json"), "--box",   box(),
+                 "--gt",     data("gt_m.txt"),    "--json",  (out / "png.json").string()};
   // The same scene as a cloud in metres; no --camera: fitted to its points.
-  const Args pcd = with(png, {{"--scene", data("scene_m.pcd")}, {"--json", (out / "pcd.json").string()}},
-                        {"--depth", "--camera"});
+  const Args pcd =
+      with(png, {{"--scene", data("scene_m.pcd")}, {"--json", (out / "pcd.json").string()}}, {"--depth", "--camera"});
   const AppRun a = run(kRegister, png), b = run(kRegister, pcd);
   ASSERT_EQ(a.rc, 0) << a.out;
   ASSERT_EQ(b.rc, 0) << b.out;
@@ -758,15 +775,15 @@ TEST(Register, AnOrganizedPcdSceneAsInTheOtherTools)
   EXPECT_NEAR(ja.at("error").get<double>(), jb.at("error").get<double>(), 0.05 * diameter);
   // The cloud's failures name the file, as hocp_compare's do.
   const Args refused = with(pcd, {{"--json", (out / "never.json").string()}});
-  expectRefusals(kRegister,
-                 {
-                     {with(refused, {{"--scene", data("unorganized.pcd")}}),
-                      {data("unorganized.pcd") + "' is not organized"}},
-                     {with(refused, {{"--scene", data("scene_mm.pcd")}}),
-                      {data("scene_mm.pcd") + "'", "millimetres given as metres", "--scene-units mm"}},
-                     {with(refused, {{"--depth", data("depth.png")}}), {"one of them"}},
-                 },
-                 out / "never.json");
+  expectRefusals(
+      kRegister,
+      {
+          {with(refused, {{"--scene", data("unorganized.pcd")}}), {data("unorganized.pcd") + "' is not organized"}},
+          {with(refused, {{"--scene", data("scene_mm.pcd")}}),
+           {data("scene_mm.pcd") + "'", "millimetres given as metres", "--scene-units mm"}},
+          {with(refused, {{"--depth", data("depth.png")}}), {"one of them"}},
+      },
+      out / "never.json");
 }
 
 TEST(Register, DepthInAnotherUnitIsRefusedUnlessAllowed)
@@ -774,8 +791,9 @@ TEST(Register, DepthInAnotherUnitIsRefusedUnlessAllowed)
   // The PNG's millimetres read as tenths of a millimetre would be 0.08 m; as ten times
   // millimetres (--depth-scale 10), 8 m: inside the 5 cm - 20 m bounds, ten times farther
   // than the forest's training distance.
-  const Args args{"--forest", data("forest.ihf"), "--depth", data("depth.png"), "--camera", data("camera.json"),
-                  "--box", box(), "--depth-scale", "10", "--iterations", "0"};
+  const Args args{
+      "--forest", data("forest.ihf"), "--depth", data("depth.png"), "--camera", data("camera.json"), "--box",
+      box(),      "--depth-scale",    "10",      "--iterations",    "0"};
   AppRun r = run(kRegister, args);
   EXPECT_EQ(r.rc, 1) << r.out;
   // 8 m is ten times the 0.8 m the forest was trained at; the box, 9 times the object's size.
@@ -792,8 +810,8 @@ TEST(Register, DepthInAnotherUnitIsRefusedUnlessAllowed)
 /** Every tool answers --help and --version, and refuses what it does not take by name. */
 TEST(CommandLine, EveryToolTakesTheSameFlagForms)
 {
-  for (const std::string& exe : {kTrain, kRegister, kCompare, kRecover, kBench, kMakeDataset, kCheckDataset,
-                                 kCheckSensor}) {
+  for (const std::string& exe :
+       {kTrain, kRegister, kCompare, kRecover, kBench, kMakeDataset, kCheckDataset, kCheckSensor}) {
     const std::string tool = fs::path(exe).filename().string();
     AppRun r = run(exe, {"--version"});
     EXPECT_EQ(r.rc, 0) << tool << "\n" << r.out;
@@ -813,8 +831,8 @@ TEST(CommandLine, EveryToolTakesTheSameFlagForms)
     EXPECT_EQ(r.rc, 2) << tool << "\n" << r.out;
   }
   // --flag=value is --flag value; a flag twice, an untyped value and a prefix are refused.
-  const Args ok{"--forest", data("forest.ihf"), "--depth", data("depth.png"), "--camera", data("camera.json"),
-                "--box", box()};
+  const Args ok{"--forest", data("forest.ihf"),  "--depth", data("depth.png"),
+                "--camera", data("camera.json"), "--box",   box()};
   AppRun r = run(kRegister, {"--forest=" + data("forest.ihf"), "--depth=" + data("depth.png"),
                              "--camera=" + data("camera.json"), "--box=700,500,40,40"});
   EXPECT_EQ(r.rc, 1) << r.out;
@@ -847,9 +865,16 @@ TEST(CommandLine, EveryToolTakesTheSameFlagForms)
 /** hocp_recover on the generated scene with ICP only: one perturbation level, few trials. */
 Args recoverArgs(const fs::path& report, const std::string& trials = "1")
 {
-  return {"--depth", data("depth.png"), "--camera", data("camera.json"), "--model", data("object_mm.ply"),
-          "--units", "mm", "--gt", data("gt_m.txt"), "--methods", "icp", "--trials", trials, "--rotations", "5",
-          "--translations", "10", "--out", report.string()};
+  return {"--depth",        data("depth.png"),
+          "--camera",       data("camera.json"),
+          "--model",        data("object_mm.ply"),
+          "--units",        "mm",
+          "--gt",           data("gt_m.txt"),
+          "--methods",      "icp",
+          "--trials",       trials,
+          "--rotations",    "5",
+          "--translations", "10",
+          "--out",          report.string()};
 }
 
 TEST(Recover, BadInputsGiveClearErrors)
@@ -865,7 +890,8 @@ TEST(Recover, BadInputsGiveClearErrors)
       {
           // Scenes.
           {with(pcd, {{"--scene", data("empty.pcd")}}), {"scene '" + data("empty.pcd") + "'", "holds no points"}},
-          {with(pcd, {{"--scene", data("scene_nan.pcd")}}), {"scene '" + data("scene_nan.pcd") + "'", "no valid point"}},
+          {with(pcd, {{"--scene", data("scene_nan.pcd")}}),
+           {"scene '" + data("scene_nan.pcd") + "'", "no valid point"}},
           {with(pcd, {{"--scene", data("scene_mm.pcd")}}), {data("scene_mm.pcd") + "'", "millimetres given as metres"}},
           {with(pcd, {{"--scene", data("foreign.pcd")}}), {data("foreign.pcd") + "'", "not a PCD file"}},
           {with(pcd, {{"--scene", data("unorganized.pcd")}}), {data("unorganized.pcd") + "' is not organized"}},
@@ -874,7 +900,8 @@ TEST(Recover, BadInputsGiveClearErrors)
            {data("depth_m_as_mm.png") + "'", "nearer than 5 cm", "metres stored where millimetres"}},
           {with(png, {{"--depth-scale", "1000"}}), {data("depth.png") + "'", "--depth-scale 1000", "more than 20 m"}},
           // Cameras.
-          {with(png, {{"--camera", data("camera_malformed.json")}}), {data("camera_malformed.json") + "'", "parse error"}},
+          {with(png, {{"--camera", data("camera_malformed.json")}}),
+           {data("camera_malformed.json") + "'", "parse error"}},
           {with(png, {{"--camera", data("camera_nokeys.json")}}), {data("camera_nokeys.json") + "'", "'cx' not found"}},
           {with(png, {{"--camera", data("camera_fx_neg.json")}}),
            {data("camera_fx_neg.json") + "'", "focal lengths must be positive"}},
@@ -923,8 +950,8 @@ TEST(Recover, FindsTheKnownPoseAndKeepsAnExistingReport)
   EXPECT_NE(r.out.find(text), std::string::npos) << "the report differs from what was printed";
 
   // A forest of another object (the model 1.6 times larger) is a warning; the run goes on.
-  const AppRun w = run(kRecover, with(recoverArgs(out / "big.md"), {{"--model", data("object_big_mm.ply")},
-                                                                     {"--forest", data("forest.ihf")}}));
+  const AppRun w = run(kRecover, with(recoverArgs(out / "big.md"),
+                                      {{"--model", data("object_big_mm.ply")}, {"--forest", data("forest.ihf")}}));
   EXPECT_EQ(w.rc, 0) << w.out;
   EXPECT_NE(w.out.find("is it the forest of this model?"), std::string::npos) << w.out;
 }
@@ -932,9 +959,21 @@ TEST(Recover, FindsTheKnownPoseAndKeepsAnExistingReport)
 /** hocp_train with a configuration small enough to train in seconds. */
 Args trainArgs(const fs::path& forest)
 {
-  return {"--model", data("object_mm.ply"), "--units", "mm", "--out", forest.string(), "--level", "0",
-          "--rolls", "0", "--scales", "1", "--radii", "0.8", "--patches", "20", "--N", "48", "--d", "128",
-          "--trees", "1", "--tree-depth", "8", "--min-leaf", "8", "--templates", "5", "--thresholds", "5"};
+  return {"--model",      data("object_mm.ply"),
+          "--units",      "mm",
+          "--out",        forest.string(),
+          "--level",      "0",
+          "--rolls",      "0",
+          "--scales",     "1",
+          "--radii",      "0.8",
+          "--patches",    "20",
+          "--N",          "48",
+          "--d",          "128",
+          "--trees",      "1",
+          "--tree-depth", "8",
+          "--min-leaf",   "8",
+          "--templates",  "5",
+          "--thresholds", "5"};
 }
 
 TEST(Train, BadInputsGiveClearErrors)
@@ -944,22 +983,23 @@ TEST(Train, BadInputsGiveClearErrors)
   const fs::path forest = out / "forest.ihf";
   const Args ok = trainArgs(forest);
   const Args cloud = with(ok, {{"--cloud-model", data("five_points.pcd")}}, {"--model"});
-  expectRefusals(kTrain,
-                 {
-                     {with(ok, {{"--model", data("no_such.ply")}}), {data("no_such.ply") + "'", "cannot open"}},
-                     {with(ok, {{"--model", data("no_faces.ply")}}), {data("no_faces.ply") + "'", "no usable triangles"}},
-                     {with(ok, {{"--model", data("object_m.ply")}}), {data("object_m.ply") + "'", "probably in metres"}},
-                     {with(ok, {{"--units", "m"}}), {data("object_mm.ply") + "'", "probably in millimetres"}},
-                     {with(ok, {{"--units", "cm"}}), {"--units must be mm, m or auto"}},
-                     {cloud, {data("five_points.pcd") + "'", "has 5 finite points"}},
-                     {with(cloud, {{"--cloud-model", data("foreign.pcd")}}), {data("foreign.pcd") + "'", "not a PCD file"}},
-                     {with(cloud, {{"--cloud-model", data("no_faces.ply")}, {"--units", "m"}}),
-                      {data("no_faces.ply") + "'", "probably in millimetres"}},
-                     {with(ok, {{"--out", out.string()}}), {"--out '" + out.string() + "' is a folder"}},
-                     {with(ok, {{"--out", (out / "no/such/forest.ihf").string()}}), {"no folder '"}},
-                     {with(ok, {{"--radii", "800"}}), {"--radii are metres"}},
-                 },
-                 forest);
+  expectRefusals(
+      kTrain,
+      {
+          {with(ok, {{"--model", data("no_such.ply")}}), {data("no_such.ply") + "'", "cannot open"}},
+          {with(ok, {{"--model", data("no_faces.ply")}}), {data("no_faces.ply") + "'", "no usable triangles"}},
+          {with(ok, {{"--model", data("object_m.ply")}}), {data("object_m.ply") + "'", "probably in metres"}},
+          {with(ok, {{"--units", "m"}}), {data("object_mm.ply") + "'", "probably in millimetres"}},
+          {with(ok, {{"--units", "cm"}}), {"--units must be mm, m or auto"}},
+          {cloud, {data("five_points.pcd") + "'", "has 5 finite points"}},
+          {with(cloud, {{"--cloud-model", data("foreign.pcd")}}), {data("foreign.pcd") + "'", "not a PCD file"}},
+          {with(cloud, {{"--cloud-model", data("no_faces.ply")}, {"--units", "m"}}),
+           {data("no_faces.ply") + "'", "probably in millimetres"}},
+          {with(ok, {{"--out", out.string()}}), {"--out '" + out.string() + "' is a folder"}},
+          {with(ok, {{"--out", (out / "no/such/forest.ihf").string()}}), {"no folder '"}},
+          {with(ok, {{"--radii", "800"}}), {"--radii are metres"}},
+      },
+      forest);
 }
 
 TEST(Train, ExistingForestIsKeptWithoutOverwriteAndReplacedWithIt)
@@ -1029,7 +1069,7 @@ TEST(Bench, OverlaysForTheFirstTargetsOfEachMethod)
 {
   const fs::path out = outDir("bench");
   const AppRun r = run(kBench, {"--dataset", (kData / "bop").string(), "--out", out.string(), "--methods",
-                             "icp,pcl-ppf+icp", "--overlays", "1"});
+                                "icp,pcl-ppf+icp", "--overlays", "1"});
   ASSERT_EQ(r.rc, 0) << r.out;
   for (const char* f : {"summary.json", "summary.md", "pr_curves.png", "command.txt", "icp.csv", "pcl-ppf+icp.csv"})
     EXPECT_TRUE(fs::exists(out / f)) << f;

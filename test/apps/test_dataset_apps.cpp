@@ -10,7 +10,6 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
-
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
@@ -29,8 +28,7 @@ namespace fs = std::filesystem;
 namespace {
 
 const fs::path kData = HOCP_APPS_TEST_DATA;
-const std::string kBench = HOCP_BENCH_EXE, kMake = HOCP_MAKE_DATASET_EXE,
-                  kCheck = HOCP_CHECK_DATASET_EXE;
+const std::string kBench = HOCP_BENCH_EXE, kMake = HOCP_MAKE_DATASET_EXE, kCheck = HOCP_CHECK_DATASET_EXE;
 
 using hocp::apptest::AppRun;
 using hocp::apptest::quote;
@@ -167,8 +165,7 @@ Damage wrongSizeDepth()
 {
   return {"depth of the wrong size",
           [](const fs::path& root) {
-            cv::imwrite((root / kScene / "depth/000001.png").string(),
-                        cv::Mat(240, 320, CV_16UC1, cv::Scalar(800)));
+            cv::imwrite((root / kScene / "depth/000001.png").string(), cv::Mat(240, 320, CV_16UC1, cv::Scalar(800)));
           },
           {"depth/000001.png", "320x240", "640x480"}};
 }
@@ -188,8 +185,8 @@ void expectMessage(const AppRun& r, const Damage& d)
   EXPECT_NE(r.rc, 0) << d.name << ":\n" << r.out;
   EXPECT_NE(r.rc, -1) << d.name << ": the app did not exit normally:\n" << r.out;
   for (const auto& part : d.message)
-    EXPECT_NE(r.out.find(part), std::string::npos)
-        << d.name << ": the message does not say '" << part << "':\n" << r.out;
+    EXPECT_NE(r.out.find(part), std::string::npos) << d.name << ": the message does not say '" << part << "':\n"
+                                                   << r.out;
 }
 
 /** Every file under dir (relative paths), to compare folders before and after a run. */
@@ -226,8 +223,8 @@ fs::path sourceWithRgb(const std::string& name)
 fs::path makeDataset(const fs::path& src, const std::string& name)
 {
   const fs::path out = scratch(name);
-  const AppRun r = run(kMake, {"--src", src.string(), "--out", out.string(), "--distractors", "0",
-                               "--no-sensor", "--threads", "1", "--quiet"});
+  const AppRun r = run(kMake, {"--src", src.string(), "--out", out.string(), "--distractors", "0", "--no-sensor",
+                               "--threads", "1", "--quiet"});
   EXPECT_EQ(r.rc, 0) << r.out;
   return out;
 }
@@ -343,8 +340,8 @@ TEST(MakeDatasetApp, DamagedSourcesAreRefusedWithTheFileAndNoDataset)
     const fs::path src = copyDataset("make_case" + std::to_string(i));
     d.apply(src);
     const fs::path out = scratch("make_case_out" + std::to_string(i));
-    const AppRun r = run(kMake, {"--src", src.string(), "--out", out.string(), "--distractors", "0",
-                                 "--no-sensor", "--threads", "1", "--quiet"});
+    const AppRun r = run(kMake, {"--src", src.string(), "--out", out.string(), "--distractors", "0", "--no-sensor",
+                                 "--threads", "1", "--quiet"});
     expectMessage(r, d);
     EXPECT_FALSE(fs::exists(out)) << d.name << ": a failed run left " << out;
   }
@@ -407,8 +404,7 @@ TEST(CheckDatasetApp, RefusesToOverwriteItsOutputsWithoutOverwrite)
   const fs::path src = sourceWithRgb("check_ow_src");
   const fs::path data = makeDataset(src, "check_ow_dataset");
   const fs::path out = scratch("check_ow_out");
-  AppRun r = run(kCheck, {"--src", src.string(), "--dataset", data.string(), "--out", out.string(),
-                          "--no-variants"});
+  AppRun r = run(kCheck, {"--src", src.string(), "--dataset", data.string(), "--out", out.string(), "--no-variants"});
   ASSERT_EQ(r.rc, 0) << r.out;
   const fs::path overlay = out / "overlay_000001_000000.png", depth = out / "depth_000001_000001.png";
   for (const fs::path& p : {overlay, depth}) {
@@ -442,8 +438,8 @@ TEST(CheckDatasetApp, RefusesToOverwriteItsOutputsWithoutOverwrite)
   EXPECT_TRUE(snapshot(out) == before);
 
   // With --overwrite it replaces them.
-  r = run(kCheck, {"--src", src.string(), "--dataset", data.string(), "--out", out.string(), "--no-variants",
-                   "--overwrite"});
+  r = run(kCheck,
+          {"--src", src.string(), "--dataset", data.string(), "--out", out.string(), "--no-variants", "--overwrite"});
   ASSERT_EQ(r.rc, 0) << r.out;
   EXPECT_FALSE(cv::imread(overlay.string(), cv::IMREAD_COLOR).empty());
   expectNoTemporaries(out);
@@ -500,8 +496,8 @@ TEST(BenchApp, MergedShardsEqualOneRunWithTwoJobs)
   fs::copy_file(kData / "forest.ihf", kData / "forests/obj_000001.ihf", fs::copy_options::overwrite_existing);
   const fs::path one = scratch("bench_one"), s0 = scratch("bench_shard0"), s1 = scratch("bench_shard1"),
                  merged = scratch("bench_merged");
-  AppRun r = run(kBench, {"--dataset", data.string(), "--out", one.string(), "--methods", methods, "--forests",
-                          forests, "--jobs", "2"});
+  AppRun r = run(kBench, {"--dataset", data.string(), "--out", one.string(), "--methods", methods, "--forests", forests,
+                          "--jobs", "2"});
   ASSERT_EQ(r.rc, 0) << r.out;
   for (const auto& [dir, shard] : {std::pair{s0, "0/2"}, std::pair{s1, "1/2"}}) {
     r = run(kBench, {"--dataset", data.string(), "--out", dir.string(), "--methods", methods, "--forests", forests,
@@ -528,8 +524,8 @@ TEST(BenchApp, MergedShardsEqualOneRunWithTwoJobs)
         EXPECT_GE(st.at(1).get<double>(), 0.0);
         sum += st.at(1).get<double>();
       }
-      EXPECT_EQ(names, (std::vector<std::string>{"input checks", "hocp features", "forest votes",
-                                                 "mean shift", "verification renders", "clutter removal"}));
+      EXPECT_EQ(names, (std::vector<std::string>{"input checks", "hocp features", "forest votes", "mean shift",
+                                                 "verification renders", "clutter removal"}));
       EXPECT_LE(sum, j.at("seconds").get<double>() + 1e-6);
       ++with_stages;
     }
@@ -541,8 +537,8 @@ TEST(BenchApp, MergedShardsEqualOneRunWithTwoJobs)
   ASSERT_EQ(r.rc, 0) << r.out;
   EXPECT_TRUE(fs::exists(merged_two / "ihf.csv"));
   EXPECT_FALSE(fs::exists(merged_two / "fpfh-sac+icp.csv"));
-  r = run(kBench, {"--merge", scratch("bench_merged_bad_method").string(), s0.string(), s1.string(), "--methods",
-                   "ihf,nope"});
+  r = run(kBench,
+          {"--merge", scratch("bench_merged_bad_method").string(), s0.string(), s1.string(), "--methods", "ihf,nope"});
   EXPECT_NE(r.rc, 0);
   EXPECT_NE(r.out.find("did not run method 'nope'"), std::string::npos) << r.out;
   const auto figures = {"recall", "f1_0.08", "\"targets\"", "failures"};
@@ -582,10 +578,14 @@ TEST(BenchApp, AStoppedRunResumesToTheSameResults)
   // The stopped run: its first target finished, the second cut short while being written.
   const nlohmann::json info = nlohmann::json::parse(readFile(one / "run.json"));
   nlohmann::json header = {{"hocp_bench_progress", 1}};
-  for (const char* k : {"dataset", "selection", "targets_total", "targets_hash", "methods", "shard", "pr_top_k",
-                        "time_reference"})
+  for (const char* k :
+       {"dataset", "selection", "targets_total", "targets_hash", "methods", "shard", "pr_top_k", "time_reference"})
     header[k] = info.at(k);
-  nlohmann::json first = {{"place", 0}, {"load", 0.5}, {"elapsed", 30.0}, {"session", 1}, {"build", "an earlier build"},
+  nlohmann::json first = {{"place", 0},
+                          {"load", 0.5},
+                          {"elapsed", 30.0},
+                          {"session", 1},
+                          {"build", "an earlier build"},
                           {"records", nlohmann::json::array()}};
   std::istringstream records(readFile(one / "records.jsonl"));
   for (std::string line; std::getline(records, line);) {
@@ -608,7 +608,8 @@ TEST(BenchApp, AStoppedRunResumesToTheSameResults)
   EXPECT_NE(r.rc, 0);
   EXPECT_NE(r.out.find("holds a stopped run"), std::string::npos) << r.out;
   // Other methods are another run.
-  std::vector<std::string> other = {"--dataset", data.string(), "--out", stopped.string(), "--methods", "icp", "--resume"};
+  std::vector<std::string> other = {"--dataset", data.string(), "--out",   stopped.string(),
+                                    "--methods", "icp",         "--resume"};
   r = run(kBench, other);
   EXPECT_EQ(r.rc, 1);
   EXPECT_NE(r.out.find("another run: its methods"), std::string::npos) << r.out;
@@ -647,10 +648,13 @@ TEST(BenchApp, FramesDepthRangeShardAndReferenceArgumentsAreChecked)
   r = run(kBench, {"--dataset", data.string(), "--out", out.string(), "--methods", "icp", "--depth-range", "100,200"});
   EXPECT_EQ(r.rc, 1);
   EXPECT_NE(r.out.find("depths (100,200 mm)"), std::string::npos) << r.out;
-  for (const std::vector<std::string>& bad :
-       {std::vector<std::string>{"--shard", "2/2"}, {"--shard", "1"}, {"--depth-range", "800,700"},
-        {"--time-reference", "ihf"}, {"--jobs", "0"}, {"--methods", "pcl-ppf:nope=1"},
-        {"--methods", "ihf:nope=1"}}) {
+  for (const std::vector<std::string>& bad : {std::vector<std::string>{"--shard", "2/2"},
+                                              {"--shard", "1"},
+                                              {"--depth-range", "800,700"},
+                                              {"--time-reference", "ihf"},
+                                              {"--jobs", "0"},
+                                              {"--methods", "pcl-ppf:nope=1"},
+                                              {"--methods", "ihf:nope=1"}}) {
     std::vector<std::string> a{"--dataset", data.string(), "--out", out.string()};
     if (bad[0] != "--methods")
       a.insert(a.end(), {"--methods", "icp"});

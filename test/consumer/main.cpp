@@ -105,11 +105,13 @@ int main()
   pcl::copyPointCloud(*model, *model_rgb);
   bool converged = false, converged_rgb = false;
   const Eigen::Matrix4f T = registerObject<pcl::PointXYZ>(forest, model, xyz, scene->object_box, converged);
-  const Eigen::Matrix4f T_rgb = registerObject<pcl::PointXYZRGB>(forest, model_rgb, rgb, scene->object_box, converged_rgb);
+  const Eigen::Matrix4f T_rgb =
+      registerObject<pcl::PointXYZRGB>(forest, model_rgb, rgb, scene->object_box, converged_rgb);
   const double error = (T.block<3, 1>(0, 3).cast<double>() - scene->object_pose.translation()).norm();
   std::printf("consumer: PointXYZ pose %.1f mm from the true one\n", 1e3 * error);
   check(converged && error < 0.01, "pcl::IterativeHoughForestRegistration<PointXYZ, PointXYZ> registers the object");
-  check(converged_rgb && T_rgb == T, "pcl::IterativeHoughForestRegistration<PointXYZRGB, PointXYZRGB> gives the same pose");
+  check(converged_rgb && T_rgb == T,
+        "pcl::IterativeHoughForestRegistration<PointXYZRGB, PointXYZRGB> gives the same pose");
 
   // The benchmark's method interface, as a user comparing the forest with their own method
   // runs it: "ihf" from the registry, on the crop every method gets.

@@ -13,11 +13,11 @@ namespace hocp::bop {
 
 /** \brief One entry of models_info.json. */
 struct ObjectInfo {
-  int id = 0;                   ///< BOP object id
-  double diameter = 0;          ///< metres
-  Eigen::Vector3d min{0, 0, 0}; ///< bounding-box corner, metres
+  int id = 0;                    ///< BOP object id
+  double diameter = 0;           ///< metres
+  Eigen::Vector3d min{0, 0, 0};  ///< bounding-box corner, metres
   Eigen::Vector3d size{0, 0, 0}; ///< bounding-box size, metres
-  bool symmetric = false;       ///< has symmetries_discrete or symmetries_continuous
+  bool symmetric = false;        ///< has symmetries_discrete or symmetries_continuous
 };
 
 /** \brief One annotated instance (scene_gt.json entry). */
@@ -39,18 +39,18 @@ struct GtInfo {
 
 /** \brief One image of a scene: camera and annotations. */
 struct Frame {
-  int im_id = 0;                 ///< BOP image id
-  Intrinsics K;                  ///< from scene_camera.json
-  double depth_scale = 1.0;      ///< depth PNG value * depth_scale = millimetres
-  std::vector<GtInstance> gt;    ///< scene_gt.json entries, in file order
-  std::vector<GtInfo> info;      ///< same order as gt; empty if scene_gt_info.json is absent
+  int im_id = 0;              ///< BOP image id
+  Intrinsics K;               ///< from scene_camera.json
+  double depth_scale = 1.0;   ///< depth PNG value * depth_scale = millimetres
+  std::vector<GtInstance> gt; ///< scene_gt.json entries, in file order
+  std::vector<GtInfo> info;   ///< same order as gt; empty if scene_gt_info.json is absent
 };
 
 /** \brief One scene folder and its frames. */
 struct Scene {
-  int scene_id = 0;              ///< BOP scene id (the folder name)
-  std::string dir;               ///< e.g. `root/test/000002`
-  std::map<int, Frame> frames;   ///< by im_id
+  int scene_id = 0;            ///< BOP scene id (the folder name)
+  std::string dir;             ///< e.g. `root/test/000002`
+  std::map<int, Frame> frames; ///< by im_id
 };
 
 /** \brief Reads models_info.json. \throws hocp::Error naming the file and key on bad input. */
@@ -79,8 +79,8 @@ void writeScene(const Scene& scene);
 /** \brief 16-bit PNG depth: value * depth_scale millimetres; 0 = no depth.
  *  \throws hocp::Error if the file is missing, not 16-bit single channel, or of
  *  another size than expected (when expected_width/height > 0). */
-DepthImage readDepthPng(const std::string& path, double depth_scale = 1.0,
-                        int expected_width = 0, int expected_height = 0);
+DepthImage readDepthPng(const std::string& path, double depth_scale = 1.0, int expected_width = 0,
+                        int expected_height = 0);
 /** \brief Checks, from the PNG headers only, that every frame of the scene has its depth
  *  PNG and that it is 16-bit single-channel of the camera's width x height (frame.K).
  *  im_ids: the frames to check (empty: all).
@@ -94,8 +94,8 @@ DepthImage readFrameDepth(const Scene& scene, int im_id);
 /** \brief Refuses a model whose loaded diameter (metres, read as millimetres) is not within
  *  0.5..2 times models_info.json's, naming the model file and the unit it looks like
  *  (metres, centimetres, ...). \throws hocp::Error */
-void checkModelDiameter(const std::string& model_path, double mesh_diameter,
-                        const std::string& info_path, double info_diameter);
+void checkModelDiameter(const std::string& model_path, double mesh_diameter, const std::string& info_path,
+                        double info_diameter);
 
 /** \brief Writes depth (metres) as uint16 millimetres (depth_scale 1), atomically. */
 void writeDepthPng(const std::string& path, const DepthImage& depth);

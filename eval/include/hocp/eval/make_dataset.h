@@ -19,21 +19,21 @@ namespace hocp::dataset {
 
 /** \brief What makeDataset() renders and where it writes. */
 struct MakeDatasetOptions {
-  std::string src;               ///< BOP dataset root (`models/`, `split/scene/...`)
-  std::string out;               ///< output dataset root
-  std::string split = "test";    ///< the BOP split read and written
-  std::vector<int> scenes;       ///< scene ids; empty = every scene of the split
-  std::vector<int> frames;       ///< image ids; empty = every frame
+  std::string src;            ///< BOP dataset root (`models/`, `split/scene/...`)
+  std::string out;            ///< output dataset root
+  std::string split = "test"; ///< the BOP split read and written
+  std::vector<int> scenes;    ///< scene ids; empty = every scene of the split
+  std::vector<int> frames;    ///< image ids; empty = every frame
   /// Object ids rendered and annotated; empty = all. The table is always fitted from all
   /// annotated instances of the frame, so it does not move with this choice.
   std::vector<int> objects;
-  bool sensor = true;            ///< apply the Kinect v1 model (false: clean depth)
-  KinectV1Options kinect;        ///< seed is replaced per frame (see frameSeed)
-  SceneOptions scene;            ///< table and distractors; distractor seed per frame
-  std::uint64_t seed = 1;        ///< dataset seed (frameSeed() derives the frames' seeds)
-  double visib_delta = 0.015;    ///< BOP calc_gt_info delta (metres)
-  bool overwrite = false;        ///< allow a non-empty output folder (see makeDataset())
-  int threads = 2;               ///< frames rendered in parallel
+  bool sensor = true;         ///< apply the Kinect v1 model (false: clean depth)
+  KinectV1Options kinect;     ///< seed is replaced per frame (see frameSeed)
+  SceneOptions scene;         ///< table and distractors; distractor seed per frame
+  std::uint64_t seed = 1;     ///< dataset seed (frameSeed() derives the frames' seeds)
+  double visib_delta = 0.015; ///< BOP calc_gt_info delta (metres)
+  bool overwrite = false;     ///< allow a non-empty output folder (see makeDataset())
+  int threads = 2;            ///< frames rendered in parallel
   ///@{
   int width = 640, height = 480; ///< image size
   ///@}
@@ -54,14 +54,13 @@ MeshMap loadModels(const std::string& models_dir, const std::vector<int>& obj_id
  *  instance i of frame.gt is rendered (empty: all). The result's objects / instances are
  *  the kept ones, in order. */
 struct FrameResult {
-  ComposedScene scene;   ///< what was rendered
-  RenderedFrame render;  ///< depth, labels and per-instance statistics
+  ComposedScene scene;             ///< what was rendered
+  RenderedFrame render;            ///< depth, labels and per-instance statistics
   std::vector<int> instance_index; ///< index in frame.gt of each kept instance
 };
 /** \brief Composes and renders one BOP frame as makeDataset() does (see FrameResult). */
 FrameResult renderBopFrame(const bop::Frame& frame, int scene_id, const MeshMap& meshes,
-                           const MakeDatasetOptions& options,
-                           const std::vector<bool>& keep = {});
+                           const MakeDatasetOptions& options, const std::vector<bool>& keep = {});
 
 /** \brief GtInfo from the renderer's statistics. */
 bop::GtInfo toGtInfo(const InstanceStats& s);

@@ -24,18 +24,18 @@ namespace hocp::eval {
 
 /** \brief Everything a method may know about an object. */
 struct ObjectModel {
-  int obj_id = 0;                                 ///< BOP object id
-  Mesh mesh;                                      ///< metres, model frame
-  pcl::PointCloud<pcl::PointNormal>::Ptr cloud;   ///< surface samples with outward normals
-  double diameter = 0;                            ///< metres (models_info)
-  bool symmetric = false;                         ///< scored with ADI instead of ADD
+  int obj_id = 0;                               ///< BOP object id
+  Mesh mesh;                                    ///< metres, model frame
+  pcl::PointCloud<pcl::PointNormal>::Ptr cloud; ///< surface samples with outward normals
+  double diameter = 0;                          ///< metres (models_info)
+  bool symmetric = false;                       ///< scored with ADI instead of ADD
 };
 
 /** \brief Builds an ObjectModel: `num_samples` area-uniform surface samples of the mesh
  *  (seeded, deterministic) with the triangle normals. \throws hocp::Error on an empty mesh
  *  or a non-positive diameter. */
-ObjectModel makeObjectModel(int obj_id, Mesh mesh, double diameter, bool symmetric = false,
-                            int num_samples = 4000, unsigned seed = 1);
+ObjectModel makeObjectModel(int obj_id, Mesh mesh, double diameter, bool symmetric = false, int num_samples = 4000,
+                            unsigned seed = 1);
 
 /** \brief Builds an ObjectModel from a point-cloud model (a scan): its points with normals
  *  estimated over 0.05 of the diameter (as the baselines' scene normals) and its points as
@@ -49,12 +49,12 @@ ObjectModel makeObjectModel(int obj_id, const PointCloudModel& cloud, bool symme
 
 /** \brief The input of one estimate. Pointers are non-owning and must outlive the call. */
 struct MethodInput {
-  const DepthImage* depth = nullptr;  ///< full organized depth image (metres, 0 = none)
-  Intrinsics K;                       ///< of the depth image
-  Box box;                            ///< coarse box (clipped to the image)
+  const DepthImage* depth = nullptr;             ///< full organized depth image (metres, 0 = none)
+  Intrinsics K;                                  ///< of the depth image
+  Box box;                                       ///< coarse box (clipped to the image)
   pcl::PointCloud<pcl::PointXYZ>::ConstPtr crop; ///< valid points inside box (metres)
-  const ObjectModel* model = nullptr; ///< the object to find
-  const Pose* initial_guess = nullptr; ///< optional; methods may ignore it
+  const ObjectModel* model = nullptr;            ///< the object to find
+  const Pose* initial_guess = nullptr;           ///< optional; methods may ignore it
 };
 
 /** \brief One pose hypothesis with its score. */
@@ -71,15 +71,15 @@ struct StageTime {
 
 /** \brief The output of RegistrationMethod::estimate(). */
 struct MethodResult {
-  bool ok = false;               ///< a pose was found
-  Pose pose = Pose::Identity();  ///< model to camera
-  double score = 0;              ///< higher = more confident (comparable within a method)
+  bool ok = false;                    ///< a pose was found
+  Pose pose = Pose::Identity();       ///< model to camera
+  double score = 0;                   ///< higher = more confident (comparable within a method)
   std::vector<Hypothesis> hypotheses; ///< optional top-k, best first (includes pose)
-  double seconds = 0;            ///< wall clock of estimate()
+  double seconds = 0;                 ///< wall clock of estimate()
   /// Where the time went, in pipeline order, for methods that say (the ihf methods);
   /// seconds minus their sum is what no stage claims (the call, the crop's conversion).
   std::vector<StageTime> stages;
-  std::string error;             ///< why ok is false
+  std::string error; ///< why ok is false
 };
 
 /** \brief A registration method. Subclasses implement train() and run(); callers use

@@ -50,15 +50,11 @@ double addError(const std::vector<Eigen::Vector3f>& points, const Pose& gt, cons
 double adiError(const std::vector<Eigen::Vector3f>& points, const Pose& gt, const Pose& est);
 
 /** \brief Correct iff error <= z * diameter (z = 0.10 BOP, 0.08 the paper). */
-inline bool isCorrect(double error, double diameter, double z)
-{
-  return error <= z * diameter;
-}
+inline bool isCorrect(double error, double diameter, double z) { return error <= z * diameter; }
 
 /** \brief Fraction of errors (one per target, +inf or NaN for "no pose") that are correct
  *  at z * diameter. errors and diameters have the same length; 0 if there are none. */
-double recall(const std::vector<double>& errors, const std::vector<double>& diameters,
-              double z);
+double recall(const std::vector<double>& errors, const std::vector<double>& diameters, double z);
 
 /** \brief One scored hypothesis of the pooled set. target indexes the ground-truth target;
  *  correct says whether its pose error is within the threshold. */

@@ -15,26 +15,26 @@ namespace hocp::eval {
 
 /** \brief One finished target of a progress log: every method's record. */
 struct ProgressEntry {
-  std::size_t place = 0;  ///< the target's place among the shard's targets
-  double load = 0;        ///< 1-minute load average when it finished
-  double elapsed = 0;     ///< seconds since the run's first session started
-  int session = 1;        ///< 1 for the first process, 2 after the first --resume, ...
-  std::string build;      ///< the build of hocp_bench that estimated it
+  std::size_t place = 0; ///< the target's place among the shard's targets
+  double load = 0;       ///< 1-minute load average when it finished
+  double elapsed = 0;    ///< seconds since the run's first session started
+  int session = 1;       ///< 1 for the first process, 2 after the first --resume, ...
+  std::string build;     ///< the build of hocp_bench that estimated it
   std::vector<std::pair<std::string, TargetRecord>> records; ///< per method, in the run's order
 };
 
 /** \brief A session's first line in a progress log: a session that finishes no target is
  *  still counted, with its build. */
 struct ProgressSession {
-  int session = 1;    ///< 1 for the first process, 2 after the first --resume, ...
-  std::string build;  ///< the build of hocp_bench
-  int jobs = 1;       ///< its --jobs
+  int session = 1;   ///< 1 for the first process, 2 after the first --resume, ...
+  std::string build; ///< the build of hocp_bench
+  int jobs = 1;      ///< its --jobs
 };
 
 /** \brief What a progress log holds. */
 struct Progress {
-  std::vector<ProgressEntry> entries;     ///< the finished targets
-  std::vector<ProgressSession> sessions;  ///< the sessions that started
+  std::vector<ProgressEntry> entries;    ///< the finished targets
+  std::vector<ProgressSession> sessions; ///< the sessions that started
   /** Bytes of the log up to the end of its last whole line: a line cut short by a kill is
    *  cut off there before the log is appended to. */
   std::uintmax_t whole_bytes = 0;

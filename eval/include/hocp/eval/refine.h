@@ -11,13 +11,12 @@ namespace hocp::eval {
 struct IcpRefinement {
   Pose pose = Pose::Identity(); ///< refined model-to-camera pose
   bool converged = false;       ///< PCL's hasConverged()
-  double score = 0; ///< fraction of crop points supported by the posed model
+  double score = 0;             ///< fraction of crop points supported by the posed model
 };
 
 /** \brief PCL point-to-point ICP of the crop onto the model's surface samples from
  *  `initial`, with a shrinking correspondence distance relative to the diameter. */
-IcpRefinement refineWithIcp(const ObjectModel& model, const pcl::PointCloud<pcl::PointXYZ>& crop,
-                            const Pose& initial);
+IcpRefinement refineWithIcp(const ObjectModel& model, const pcl::PointCloud<pcl::PointXYZ>& crop, const Pose& initial);
 
 /** \brief The model's surface samples (ObjectModel::cloud) as the refine module takes them. */
 SurfaceSamples surfaceSamples(const ObjectModel& model);

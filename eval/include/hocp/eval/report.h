@@ -18,30 +18,30 @@ namespace hocp::eval {
 
 /** \brief One method's outcome on one target, with its pose errors (metres). */
 struct TargetRecord {
-  std::size_t index = 0; ///< the target's place in the run's whole target list (all shards)
-  Target target;         ///< the target and its ground truth
-  MethodResult result;   ///< what the method returned
-  double diameter = 0;   ///< of the object (metres)
-  double error = 0;                  ///< of result.pose; +inf when !result.ok
-  std::vector<double> hyp_errors;    ///< one per result.hypotheses
+  std::size_t index = 0;          ///< the target's place in the run's whole target list (all shards)
+  Target target;                  ///< the target and its ground truth
+  MethodResult result;            ///< what the method returned
+  double diameter = 0;            ///< of the object (metres)
+  double error = 0;               ///< of result.pose; +inf when !result.ok
+  std::vector<double> hyp_errors; ///< one per result.hypotheses
 };
 
 /** \brief Benchmark statistics of a set of targets (computeStats()). */
 struct Stats {
-  int targets = 0;  ///< number of targets
+  int targets = 0; ///< number of targets
   ///@{
   double recall_010 = 0, recall_008 = 0, f1_008 = 0; ///< recall at 0.10 and 0.08 diameter, best F1 at 0.08
   ///@}
   ///@{
-  double ms_median = 0, ms_p90 = 0;  ///< time per target, milliseconds; NaN without targets
+  double ms_median = 0, ms_p90 = 0; ///< time per target, milliseconds; NaN without targets
   ///@}
-  PrCurve pr;                        ///< at 0.08 diameter
+  PrCurve pr; ///< at 0.08 diameter
 };
 
 /** \brief One method's statistics overall and by visibility (summarize()). */
 struct MethodSummary {
-  std::string name;  ///< the method's name
-  Stats all;         ///< over every target
+  std::string name;                           ///< the method's name
+  Stats all;                                  ///< over every target
   std::map<std::string, Stats> by_visibility; ///< keys of visibilityBinNames()
   std::map<int, double> train_seconds;        ///< per object
   int failures = 0;                           ///< targets with ok = false
@@ -52,25 +52,26 @@ struct MethodSummary {
 
 /** \brief How a run was made: what run.json holds and summary.json repeats. */
 struct RunInfo {
-  std::string dataset;                  ///< the dataset folder
-  std::string command;                  ///< the command line
-  std::string selection;                ///< what chose the targets (frames, objects, depth range, seed...)
-  std::vector<std::string> methods;     ///< in the order given
-  std::size_t targets_total = 0;        ///< targets of the whole run (every shard)
-  std::string targets_hash;             ///< targetsHash() of the whole target list
+  std::string dataset;              ///< the dataset folder
+  std::string command;              ///< the command line
+  std::string selection;            ///< what chose the targets (frames, objects, depth range, seed...)
+  std::vector<std::string> methods; ///< in the order given
+  std::size_t targets_total = 0;    ///< targets of the whole run (every shard)
+  std::string targets_hash;         ///< targetsHash() of the whole target list
   ///@{
   int shard_index = 0, shard_count = 1; ///< this part of the targets: index % count == shard_index
   ///@}
-  int jobs = 1;                         ///< parallel targets
-  int pr_top_k = 1;                     ///< hypotheses per target in the PR curve
-  std::string time_reference;           ///< method the time ratios divide by ("" none)
+  int jobs = 1;               ///< parallel targets
+  int pr_top_k = 1;           ///< hypotheses per target in the PR curve
+  std::string time_reference; ///< method the time ratios divide by ("" none)
   /** Per method and object: seconds of preparation (training a PPF model, loading a forest).
    *  Methods that share a preparation (pcl-ppf and pcl-ppf+icp) show it once, at the first. */
   std::map<std::string, std::map<int, double>> prepare_seconds;
-  double wall_seconds = 0;              ///< of the whole run
-  int cpus = 0;                         ///< std::thread::hardware_concurrency()
+  double wall_seconds = 0; ///< of the whole run
+  int cpus = 0;            ///< std::thread::hardware_concurrency()
   ///@{
-  double load_start = 0, load_mean = 0, load_max = 0; ///< 1-minute load average: at the start, mean and max at target ends
+  double load_start = 0, load_mean = 0,
+         load_max = 0; ///< 1-minute load average: at the start, mean and max at target ends
   ///@}
   std::vector<std::string> merged_from; ///< the shard folders a merge read
   /** The builds of hocp_bench that wrote the records (git describe at build time), each
@@ -82,7 +83,7 @@ struct RunInfo {
 
 /** \brief The results of one method over a run's targets, ordered by TargetRecord::index. */
 struct MethodRecords {
-  std::string name;                 ///< the method's name as given
+  std::string name;                  ///< the method's name as given
   std::vector<TargetRecord> records; ///< one per target
 };
 
@@ -98,7 +99,8 @@ std::string resultFileStem(const std::string& method);
 /** \brief Writes every results file into `dir` (which exists): records.jsonl, run.json,
  *  summary.json, summary.md, METHOD.csv and pr_curves.png, all computed from `runs`.
  *  \return the methods' summaries it wrote. */
-std::vector<MethodSummary> writeResults(const std::string& dir, const RunInfo& info, const std::vector<MethodRecords>& runs);
+std::vector<MethodSummary> writeResults(const std::string& dir, const RunInfo& info,
+                                        const std::vector<MethodRecords>& runs);
 
 /** \brief One line of records.jsonl: the record at full precision (poses as 16 numbers,
  *  errors in metres and diameters, +inf as null). */
@@ -122,15 +124,15 @@ RunInfo readRunInfo(const std::string& path);
  *  target selections or shard counts, a shard missing or given twice, a kept method a
  *  shard did not run, or records that do not cover the run's targets exactly once. */
 std::pair<RunInfo, std::vector<MethodRecords>> mergeShards(const std::vector<std::string>& dirs,
-                                                          const std::vector<std::string>& methods = {});
+                                                           const std::vector<std::string>& methods = {});
 
 /** \brief Statistics of a set of records. The PR curve pools the first `pr_top_k`
  *  hypotheses of each target (1 = the returned pose only). */
 Stats computeStats(const std::vector<TargetRecord>& records, int pr_top_k = 1);
 /** \brief computeStats() over all records and per visibility bin, with the failures, and
  *  the median time ratio against `reference` (matched by TargetRecord::index) when given. */
-MethodSummary summarize(const std::string& name, const std::vector<TargetRecord>& records,
-                        int pr_top_k = 1, const std::vector<TargetRecord>* reference = nullptr);
+MethodSummary summarize(const std::string& name, const std::vector<TargetRecord>& records, int pr_top_k = 1,
+                        const std::vector<TargetRecord>* reference = nullptr);
 
 /** \brief BOP results CSV: scene_id,im_id,obj_id,score,R,t,time (R row-major, t in mm,
  *  time in s); one line per target with a pose. */

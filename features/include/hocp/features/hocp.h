@@ -54,8 +54,8 @@ enum class WeightSolver {
 
 /** \brief Options of the patches and the histogram. */
 struct HoCPOptions {
-  double g = 0.5; ///< patch size relative to the normalised extent, in (0, 1]
-  int d = 256;    ///< 128, 256 or 512
+  double g = 0.5;                                           ///< patch size relative to the normalised extent, in (0, 1]
+  int d = 256;                                              ///< 128, 256 or 512
   WindowMode window = WindowMode::PaperLiteral;             ///< window side rule
   DepthRange depth_range = DepthRange::Cube;                ///< members kept along depth
   RMaxMode r_max = RMaxMode::Fixed;                         ///< outer shell radius rule
@@ -145,11 +145,11 @@ struct MemberRun {
 
 /** \brief Descriptors of a set of patches (reusable buffers). */
 struct PatchSet {
-  int d = 0;      ///< histogram dimension
-  int window = 0; ///< w (lattice units)
-  std::size_t n = 0;   ///< number of patches
-  std::vector<Eigen::Vector3i> centre; ///< c0: the centre snapped to the nearest vertex
-  std::vector<std::uint8_t> valid;     ///< 0: invalid centre (NaN histogram, no members)
+  int d = 0;                               ///< histogram dimension
+  int window = 0;                          ///< w (lattice units)
+  std::size_t n = 0;                       ///< number of patches
+  std::vector<Eigen::Vector3i> centre;     ///< c0: the centre snapped to the nearest vertex
+  std::vector<std::uint8_t> valid;         ///< 0: invalid centre (NaN histogram, no members)
   std::vector<std::uint32_t> member_count; ///< members of each patch
   /** Members of patch i (only with keep_members): runs [run_begin[i], run_begin[i+1]),
    *  ordered by column (a, then b), then by z. */
@@ -187,8 +187,8 @@ public:
    *  A valid patch with no member has an all-zero histogram. weights (per slot of A) are
    *  needed for AbsWeight and for max_abs_weight.
    *  \throws hocp::Error if w < 0 or the weights are needed but missing / of wrong size. */
-  void compute(const ActiveLattice& A, const std::vector<Eigen::Vector3f>& centres, int w,
-               PatchSet& out, const std::vector<float>* weights = nullptr);
+  void compute(const ActiveLattice& A, const std::vector<Eigen::Vector3f>& centres, int w, PatchSet& out,
+               const std::vector<float>* weights = nullptr);
 
   /** \brief The bin table of window size w at resolution N (built on first use, cached). */
   const BinTable& table(int w, int N);
@@ -206,7 +206,7 @@ private:
     std::int32_t r2;
     float inc;
   };
-  std::vector<Pending> pending_;   ///< farthest-member mode scratch
+  std::vector<Pending> pending_;    ///< farthest-member mode scratch
   std::vector<std::uint32_t> hist_; ///< integer counts of the plain path
 };
 

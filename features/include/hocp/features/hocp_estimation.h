@@ -140,9 +140,9 @@ private:
 #ifdef PCL_NO_PRECOMPILE
 #include <hocp/features/impl/hocp_estimation.hpp>
 #else
-#define HOCP_EXTERN_ESTIMATION(IN)                                                  \
-  extern template class pcl::HoCPEstimation<IN, pcl::HoCPSignature128>;             \
-  extern template class pcl::HoCPEstimation<IN, pcl::HoCPSignature256>;             \
+#define HOCP_EXTERN_ESTIMATION(IN)                                                                                     \
+  extern template class pcl::HoCPEstimation<IN, pcl::HoCPSignature128>;                                                \
+  extern template class pcl::HoCPEstimation<IN, pcl::HoCPSignature256>;                                                \
   extern template class pcl::HoCPEstimation<IN, pcl::HoCPSignature512>;
 HOCP_EXTERN_ESTIMATION(pcl::PointXYZ)
 HOCP_EXTERN_ESTIMATION(pcl::PointXYZI)

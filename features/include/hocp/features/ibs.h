@@ -29,7 +29,7 @@ namespace hocp {
 struct PointsView {
   const float* data = nullptr; ///< x of point 0; not owned
   std::size_t count = 0;       ///< number of points
-  std::size_t stride = 3; ///< in floats
+  std::size_t stride = 3;      ///< in floats
   ///@{
   int width = 0, height = 0; ///< image size of an organized set (0: unorganized)
   ///@}
@@ -37,7 +37,9 @@ struct PointsView {
   PointsView() = default;
   /** \brief n points of s floats each from d; w x h if organized. */
   PointsView(const float* d, std::size_t n, std::size_t s, int w = 0, int h = 0)
-      : data(d), count(n), stride(s), width(w), height(h) {}
+      : data(d), count(n), stride(s), width(w), height(h)
+  {
+  }
   /** \brief View of a vector of Eigen::Vector3f (unorganized unless w, h given). */
   static PointsView of(const std::vector<Eigen::Vector3f>& pts, int w = 0, int h = 0)
   {
@@ -67,12 +69,12 @@ enum class CentreMode {
 
 /** \brief Options of the normalisation (paper eq. 1-2, method.md section 1). */
 struct NormalizationOptions {
-  int N = 100;         ///< IBS resolution (lattice cells per unit-cube side), >= 2
-  double scale = 1.0;  ///< s_i (> 0); s > 1 shrinks the object inside the cube
+  int N = 100;                          ///< IBS resolution (lattice cells per unit-cube side), >= 2
+  double scale = 1.0;                   ///< s_i (> 0); s > 1 shrinks the object inside the cube
   CentreMode centre = CentreMode::Mean; ///< what is subtracted
   /** Test-time depth gate: keep only points with |z - median(z)| < phi. Needs phi > 0. */
   bool depth_gate = true;
-  double phi = 0.0;    ///< model diameter in metres (for the depth gate)
+  double phi = 0.0; ///< model diameter in metres (for the depth gate)
 
   /** \brief Throws hocp::Error naming the bad field. */
   void validate() const;
@@ -81,9 +83,9 @@ struct NormalizationOptions {
 /** \brief The similarity transform of a normalisation: X (metres) <-> u (lattice units). */
 struct Normalization {
   Eigen::Vector3d centre = Eigen::Vector3d::Zero(); ///< subtracted point (metres)
-  double alpha = 1.0; ///< max extent of the points (metres)
-  double scale = 1.0; ///< s_i
-  int N = 100;        ///< lattice resolution
+  double alpha = 1.0;                               ///< max extent of the points (metres)
+  double scale = 1.0;                               ///< s_i
+  int N = 100;                                      ///< lattice resolution
 
   double cellSize() const { return scale * alpha / N; } ///< metres per lattice unit
   /** \brief Lattice coordinates of a camera-frame point X (metres). */
@@ -128,8 +130,12 @@ void normalize(const PointsView& points, const NormalizationOptions& opt, Normal
 inline double bsplineBasis(double t)
 {
   t = t < 0 ? -t : t;
-  if (t < 1) return (4.0 - 6.0 * t * t + 3.0 * t * t * t) / 6.0;
-  if (t < 2) { const double a = 2.0 - t; return a * a * a / 6.0; }
+  if (t < 1)
+    return (4.0 - 6.0 * t * t + 3.0 * t * t * t) / 6.0;
+  if (t < 2) {
+    const double a = 2.0 - t;
+    return a * a * a / 6.0;
+  }
   return 0.0;
 }
 
@@ -183,15 +189,9 @@ public:
     return {int(i / (D * D)) - 1, int((i / D) % D) - 1, int(i % D) - 1};
   }
   /** \brief c is a control vertex of the lattice: every coordinate in -1 .. N + 1. */
-  bool inRange(const Eigen::Vector3i& c) const
-  {
-    return c.minCoeff() >= -1 && c.maxCoeff() <= N_ + 1;
-  }
+  bool inRange(const Eigen::Vector3i& c) const { return c.minCoeff() >= -1 && c.maxCoeff() <= N_ + 1; }
   /** \brief c is in A. */
-  bool contains(const Eigen::Vector3i& c) const
-  {
-    return inRange(c) && grid_[linearIndex(c)] != 0;
-  }
+  bool contains(const Eigen::Vector3i& c) const { return inRange(c) && grid_[linearIndex(c)] != 0; }
   /** \brief Slot of vertex c, or -1 if c is not in A. */
   long slotOf(const Eigen::Vector3i& c) const;
 
@@ -240,8 +240,7 @@ private:
 
 /** \brief f at lattice coordinates u with the weights of A's slots (vertices outside A
  *  count as weight 0). */
-double evaluateIBS(const ActiveLattice& A, const std::vector<float>& weights,
-                   const Eigen::Vector3d& u);
+double evaluateIBS(const ActiveLattice& A, const std::vector<float>& weights, const Eigen::Vector3d& u);
 
 /** \brief True if all 64 vertices that influence u are in A (f is fully supported there). */
 bool fullySupported(const ActiveLattice& A, const Eigen::Vector3d& u);
@@ -255,24 +254,24 @@ void estimateOrganizedNormals(const PointsView& points, const NormalizedCloud& c
 
 /** \brief Options of the weight solvers (method.md section 2). */
 struct FitOptions {
-  double delta = 1.0;      ///< offset of the +/- constraint points along the normal (cells)
-  double lambda = 1.0;     ///< thin-plate weight (least squares only)
-  double tolerance = 1e-6; ///< LSCG relative tolerance
+  double delta = 1.0;        ///< offset of the +/- constraint points along the normal (cells)
+  double lambda = 1.0;       ///< thin-plate weight (least squares only)
+  double tolerance = 1e-6;   ///< LSCG relative tolerance
   int max_iterations = 2000; ///< LSCG iteration cap
-  int mba_levels = 0;      ///< multilevel: number of levels (0 = as many as N allows, <= 4)
+  int mba_levels = 0;        ///< multilevel: number of levels (0 = as many as N allows, <= 4)
   /** Least squares only: initial guess (weights per slot), e.g. the multilevel result. */
   const std::vector<float>* initial_guess = nullptr;
 };
 
 /** \brief Result of a weight fit. Errors are in lattice cells. */
 struct FitResult {
-  std::vector<float> weights; ///< one per slot of A
-  double rms_error = 0;       ///< RMS of f - t over all constraint points
-  double surface_rms = 0;     ///< RMS of f at the data points (target 0)
+  std::vector<float> weights;  ///< one per slot of A
+  double rms_error = 0;        ///< RMS of f - t over all constraint points
+  double surface_rms = 0;      ///< RMS of f at the data points (target 0)
   std::size_t constraints = 0; ///< constraint points: 3 per finite point with a normal, else 1
-  int iterations = 0;         ///< LSCG iterations (least squares) or levels (multilevel)
-  double solver_error = 0;    ///< LSCG's estimated relative error
-  double seconds = 0;         ///< wall clock of the fit
+  int iterations = 0;          ///< LSCG iterations (least squares) or levels (multilevel)
+  double solver_error = 0;     ///< LSCG's estimated relative error
+  double seconds = 0;          ///< wall clock of the fit
 };
 
 /** \brief Least-squares fit of the weights (method.md section 2): the "3L" constraints

@@ -8,19 +8,20 @@
 
 namespace pcl {
 
-#define HOCP_DEFINE_SIGNATURE(D)                                                          \
-  /** \brief HoCP descriptor, d = D raw control-point counts (NaN for invalid centres). */ \
-  struct HoCPSignature##D {                                                                \
-    float histogram[D] = {0.f}; /**< the d bins */                                         \
-    /** \brief d, as PCL's feature point types report it. */                              \
-    static constexpr int descriptorSize() { return D; }                                    \
-    inline constexpr HoCPSignature##D() = default;                                         \
-    friend std::ostream& operator<<(std::ostream& os, const HoCPSignature##D& p)          \
-    {                                                                                      \
-      os << "(";                                                                           \
-      for (int i = 0; i < D; ++i) os << (i ? ", " : "") << p.histogram[i];                \
-      return os << ")";                                                                    \
-    }                                                                                      \
+#define HOCP_DEFINE_SIGNATURE(D)                                                                                       \
+  /** \brief HoCP descriptor, d = D raw control-point counts (NaN for invalid centres). */                             \
+  struct HoCPSignature##D {                                                                                            \
+    float histogram[D] = {0.f}; /**< the d bins */                                                                     \
+    /** \brief d, as PCL's feature point types report it. */                                                           \
+    static constexpr int descriptorSize() { return D; }                                                                \
+    inline constexpr HoCPSignature##D() = default;                                                                     \
+    friend std::ostream& operator<<(std::ostream& os, const HoCPSignature##D& p)                                       \
+    {                                                                                                                  \
+      os << "(";                                                                                                       \
+      for (int i = 0; i < D; ++i)                                                                                      \
+        os << (i ? ", " : "") << p.histogram[i];                                                                       \
+      return os << ")";                                                                                                \
+    }                                                                                                                  \
   };
 
 HOCP_DEFINE_SIGNATURE(128)
@@ -37,9 +38,12 @@ POINT_CLOUD_REGISTER_POINT_STRUCT(pcl::HoCPSignature512, (float[512], histogram,
 namespace pcl {
 // The generic DefaultPointRepresentation keeps only the first 3 floats: use all of them.
 template <>
-class DefaultPointRepresentation<HoCPSignature128> : public DefaultFeatureRepresentation<HoCPSignature128> {};
+class DefaultPointRepresentation<HoCPSignature128> : public DefaultFeatureRepresentation<HoCPSignature128> {
+};
 template <>
-class DefaultPointRepresentation<HoCPSignature256> : public DefaultFeatureRepresentation<HoCPSignature256> {};
+class DefaultPointRepresentation<HoCPSignature256> : public DefaultFeatureRepresentation<HoCPSignature256> {
+};
 template <>
-class DefaultPointRepresentation<HoCPSignature512> : public DefaultFeatureRepresentation<HoCPSignature512> {};
+class DefaultPointRepresentation<HoCPSignature512> : public DefaultFeatureRepresentation<HoCPSignature512> {
+};
 } // namespace pcl

@@ -37,7 +37,7 @@ std::string frameForestPayload(const std::string& payload, std::uint32_t version
 
 /** \brief The same from bytes in memory (the fuzzer's entry point); `name` is used in
  *  error messages. */
-std::string loadForestFromBytes(const std::string& bytes, const std::string& name,
-                                HoughForest& forest, std::string* blob = nullptr);
+std::string loadForestFromBytes(const std::string& bytes, const std::string& name, HoughForest& forest,
+                                std::string* blob = nullptr);
 
 } // namespace hocp::ml

@@ -19,18 +19,18 @@ namespace hocp::ml {
 
 /** \brief Forest training parameters (method.md section 5, doc/registration.md). */
 struct ForestOptions {
-  int trees = 3;                  ///< trees, each on its own random subset
-  int max_depth = 25;             ///< a node at this depth becomes a leaf
-  int min_leaf = 15;              ///< a node with <= min_leaf samples becomes a leaf
-  double subset_fraction = 0.6;   ///< random subset of the patches per tree
-  int templates = 20;             ///< candidate templates per node
-  int thresholds = 15;            ///< thresholds per template, uniform in the observed range
-  int max_split_samples = 1500;   ///< candidates are scored on at most this many samples
-  float depth_eps_cells = 2.f;    ///< depth-check tolerance (lattice cells)
-  double offset_reg = 1e-6;       ///< (0.01 Phi)^2, metres^2: set from the diameter
-  double rotation_reg = 3.05e-4;  ///< (1 degree)^2 in rad^2
-  std::uint64_t seed = 1;         ///< tree i uses a seed derived from this and i
-  int threads = 0;                ///< 0 = all cores; the forest is the same for any count
+  int trees = 3;                 ///< trees, each on its own random subset
+  int max_depth = 25;            ///< a node at this depth becomes a leaf
+  int min_leaf = 15;             ///< a node with <= min_leaf samples becomes a leaf
+  double subset_fraction = 0.6;  ///< random subset of the patches per tree
+  int templates = 20;            ///< candidate templates per node
+  int thresholds = 15;           ///< thresholds per template, uniform in the observed range
+  int max_split_samples = 1500;  ///< candidates are scored on at most this many samples
+  float depth_eps_cells = 2.f;   ///< depth-check tolerance (lattice cells)
+  double offset_reg = 1e-6;      ///< (0.01 Phi)^2, metres^2: set from the diameter
+  double rotation_reg = 3.05e-4; ///< (1 degree)^2 in rad^2
+  std::uint64_t seed = 1;        ///< tree i uses a seed derived from this and i
+  int threads = 0;               ///< 0 = all cores; the forest is the same for any count
   /// With background patches: the chance that a node holding both classes is split by the
   /// class entropy rather than by the votes' information gain (Gall and Lempitsky draw
   /// one or the other per node: 0.5). A node whose scored samples (max_split_samples of
@@ -55,7 +55,7 @@ struct TrainingSet {
 
 /** \brief What one training patch stored in a leaf says about the object. */
 struct Vote {
-  Eigen::Vector3f offset = Eigen::Vector3f::Zero();            ///< object centre minus patch centre (metres)
+  Eigen::Vector3f offset = Eigen::Vector3f::Zero();             ///< object centre minus patch centre (metres)
   Eigen::Quaternionf rotation = Eigen::Quaternionf::Identity(); ///< model to camera
 };
 
@@ -64,15 +64,15 @@ struct TreeNode {
   ///@{
   std::int32_t left = -1, right = -1; ///< children; -1 for a leaf
   ///@}
-  std::int32_t template_id = -1;      ///< into the forest's template store
-  float threshold = 0;                ///< go left iff F(S, T) <= threshold
-  std::int32_t leaf = -1;             ///< into the tree's leaves, for a leaf node
+  std::int32_t template_id = -1; ///< into the forest's template store
+  float threshold = 0;           ///< go left iff F(S, T) <= threshold
+  std::int32_t leaf = -1;        ///< into the tree's leaves, for a leaf node
 };
 
 /** \brief The votes of the object patches that reached a leaf. */
 struct Leaf {
   std::vector<Vote> votes; ///< one per object (foreground) training patch
-  float weight = 0; ///< per vote: 1 / (votes * trees)
+  float weight = 0;        ///< per vote: 1 / (votes * trees)
   /// Probability that a patch reaching this leaf shows the object, with the classes
   /// weighted to equal totals (1 for a forest trained without background patches).
   float foreground = 1;
@@ -105,8 +105,7 @@ public:
 
   /** \brief Trains options.trees trees in parallel. Deterministic for options.seed,
    *  whatever options.threads is. \throws hocp::Error on an empty or inconsistent set. */
-  void train(const TrainingSet& data, const ForestOptions& options,
-             const TrainingProgress& progress = {});
+  void train(const TrainingSet& data, const ForestOptions& options, const TrainingProgress& progress = {});
 
   /** \brief The leaf reached in each tree by patch `id` of `query`.
    *  \throws hocp::Error if `query` has another d or grid than the templates, or no patch `id`. */

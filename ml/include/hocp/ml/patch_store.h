@@ -146,7 +146,7 @@ public:
   };
   /** \brief Members of one cell in one depth slab and one bin. */
   struct Entry {
-    std::uint16_t bin = 0;  ///< histogram bin
+    std::uint16_t bin = 0; ///< histogram bin
     ///@{
     std::uint8_t slab = 0, count = 0; ///< depth slab (0..kSlabs-1) and member count
     ///@}
@@ -167,8 +167,8 @@ private:
 
   int dims_ = 0, grid_ = 0;
   std::vector<std::int32_t> window_;
-  std::vector<Cell> cells_;        // grid^2 per patch
-  std::vector<Entry> entries_;     // cells point into this
+  std::vector<Cell> cells_;         // grid^2 per patch
+  std::vector<Entry> entries_;      // cells point into this
   std::vector<std::uint16_t> hist_; // dims per patch
 };
 

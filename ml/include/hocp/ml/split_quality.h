@@ -12,9 +12,9 @@ namespace hocp::ml {
 
 /** \brief Running first and second moments of 3-vectors. */
 struct Moments3 {
-  double n = 0;                                     ///< count
-  Eigen::Vector3d sum = Eigen::Vector3d::Zero();    ///< sum of v
-  Eigen::Matrix3d outer = Eigen::Matrix3d::Zero();  ///< sum of v v^T
+  double n = 0;                                    ///< count
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();   ///< sum of v
+  Eigen::Matrix3d outer = Eigen::Matrix3d::Zero(); ///< sum of v v^T
 
   /** \brief Adds one vector. */
   void add(const Eigen::Vector3d& v)
@@ -31,8 +31,7 @@ struct Moments3 {
 
 /** \brief Mean of unit quaternions (sign-aligned, normalised average): the rotation the
  *  log maps of a node are taken about. */
-Eigen::Quaternionf meanRotation(const std::vector<Eigen::Quaternionf>& q,
-                                const std::vector<int>& subset);
+Eigen::Quaternionf meanRotation(const std::vector<Eigen::Quaternionf>& q, const std::vector<int>& subset);
 
 /** \brief Angle-axis vector (radians) of mean^-1 * q, the shortest way round. */
 Eigen::Vector3d rotationLog(const Eigen::Quaternionf& mean, const Eigen::Quaternionf& q);
@@ -48,17 +47,14 @@ struct SplitScore {
  *  offsets and rotation_logs are per sample (same order as responses). A threshold is
  *  valid when both children get at least min_child samples. Regularisers are variances
  *  added to the diagonals: offset_reg in m^2, rotation_reg in rad^2. */
-SplitScore bestThreshold(const std::vector<float>& responses,
-                         const std::vector<Eigen::Vector3d>& offsets,
-                         const std::vector<Eigen::Vector3d>& rotation_logs,
-                         const std::vector<float>& thresholds, int min_child,
-                         double offset_reg, double rotation_reg);
+SplitScore bestThreshold(const std::vector<float>& responses, const std::vector<Eigen::Vector3d>& offsets,
+                         const std::vector<Eigen::Vector3d>& rotation_logs, const std::vector<float>& thresholds,
+                         int min_child, double offset_reg, double rotation_reg);
 
 /** \brief The best threshold among `thresholds` by the foreground/background entropy:
  *  gain = H(parent) - sum over the children of their share times H(child), with H the
  *  binary entropy of the foreground fraction. foreground[i] is 1 for object samples. */
-SplitScore bestClassThreshold(const std::vector<float>& responses,
-                              const std::vector<std::uint8_t>& foreground,
+SplitScore bestClassThreshold(const std::vector<float>& responses, const std::vector<std::uint8_t>& foreground,
                               const std::vector<float>& thresholds, int min_child);
 
 } // namespace hocp::ml

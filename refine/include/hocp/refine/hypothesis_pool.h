@@ -11,12 +11,12 @@ namespace hocp {
 
 /** \brief Options of refinePool(). */
 struct PoolOptions {
-  int max_candidates = 24;     ///< members refined at most (after merging), in the order given
-  bool add_turns = true;       ///< add the best candidate's 180-degree turns about the model axes
+  int max_candidates = 24;         ///< members refined at most (after merging), in the order given
+  bool add_turns = true;           ///< add the best candidate's 180-degree turns about the model axes
   double merge_translation = 0.05; ///< candidates closer than this (fraction of the diameter) ...
   double merge_rotation_deg = 10;  ///< ... and this are one (the first given is kept)
-  ProjectiveIcpOptions icp;    ///< the refinement
-  OcclusionScoreOptions score; ///< the ranking
+  ProjectiveIcpOptions icp;        ///< the refinement
+  OcclusionScoreOptions score;     ///< the ranking
 };
 
 /** \brief One refined member of the pool. */

@@ -8,15 +8,15 @@ namespace hocp {
 
 /** \brief Options of scoreOcclusionAware(); the tolerance is a fraction of the diameter. */
 struct OcclusionScoreOptions {
-  double tolerance = 0.03;   ///< |scene - model| depth within this: an inlier
-  double seen_weight = 0.5;  ///< score = inlier fraction x seen fraction ^ seen_weight
+  double tolerance = 0.03;  ///< |scene - model| depth within this: an inlier
+  double seen_weight = 0.5; ///< score = inlier fraction x seen fraction ^ seen_weight
 };
 
 /** \brief How the posed model's visible samples meet the depth image. */
 struct OcclusionScore {
-  double score = 0;            ///< inlier_fraction * seen_fraction ^ seen_weight, in [0, 1]
-  double inlier_fraction = 0;  ///< inliers / (inliers + conflicts): of the model pixels not occluded
-  double seen_fraction = 0;    ///< (inliers + conflicts) / visible: how much of the model is seen
+  double score = 0;           ///< inlier_fraction * seen_fraction ^ seen_weight, in [0, 1]
+  double inlier_fraction = 0; ///< inliers / (inliers + conflicts): of the model pixels not occluded
+  double seen_fraction = 0;   ///< (inliers + conflicts) / visible: how much of the model is seen
   ///@{
   int visible = 0, inliers = 0, occluded = 0, conflicts = 0; ///< sample counts
   ///@}

@@ -14,19 +14,19 @@ namespace hocp {
 
 /** \brief Options of refineProjective(); distances are fractions of the diameter. */
 struct ProjectiveIcpOptions {
-  int max_iterations = 20;      ///< Gauss-Newton steps at most
-  int coarse_iterations = 5;    ///< the first steps use coarse_points pairs at most
-  int coarse_points = 150;      ///< point budget of the coarse steps
-  int fine_points = 500;        ///< point budget of the later steps
+  int max_iterations = 20;   ///< Gauss-Newton steps at most
+  int coarse_iterations = 5; ///< the first steps use coarse_points pairs at most
+  int coarse_points = 150;   ///< point budget of the coarse steps
+  int fine_points = 500;     ///< point budget of the later steps
   /// The coarse steps pair a sample with the nearest scene point (3D) among the pixels
   /// within this many pixels of its own (every window_step-th pixel), which widens the
   /// basin when the start is off sideways; the later steps take the pixel itself.
   int coarse_window = 8;
-  int window_step = 4;          ///< pixel step of the coarse window search
-  double max_distance = 0.3;    ///< pairs farther apart are dropped (first step)
-  double min_distance = 0.03;   ///< the pairing distance shrinks to this (x 0.7 a step)
-  double huber = 0.01;          ///< robust weights: residuals beyond this are down-weighted
-  int min_pairs = 20;           ///< fewer pairs: stop, not converged
+  int window_step = 4;                  ///< pixel step of the coarse window search
+  double max_distance = 0.3;            ///< pairs farther apart are dropped (first step)
+  double min_distance = 0.03;           ///< the pairing distance shrinks to this (x 0.7 a step)
+  double huber = 0.01;                  ///< robust weights: residuals beyond this are down-weighted
+  int min_pairs = 20;                   ///< fewer pairs: stop, not converged
   double converged_rotation_deg = 0.02; ///< an update smaller than this (and below) ends it
   double converged_translation = 1e-4;  ///< the object's centre moving less: fraction of the diameter
 };

@@ -15,8 +15,7 @@ namespace hocp {
  *  rendered hypothesis (and, with silhouette_mask, inside its dilated silhouette); the rest
  *  become NaN. \return false (and leaves `out` = `in`) if the hypothesis renders nothing. */
 bool removeClutter(const std::vector<Eigen::Vector3f>& in, const Box& box, const DepthImage& rendered,
-                   const LabelImage& rendered_labels, const IhfOptions& options,
-                   std::vector<Eigen::Vector3f>& out);
+                   const LabelImage& rendered_labels, const IhfOptions& options, std::vector<Eigen::Vector3f>& out);
 
 /** \brief How well a rendered hypothesis explains a crop, in [0, 1]: over the box pixels
  *  the hypothesis covers and the crop has depth for, the mean of max(0, 1 - (r / tol)^2)
@@ -25,7 +24,6 @@ bool removeClutter(const std::vector<Eigen::Vector3f>& in, const Box& box, const
  *  \param box the crop's box in the image
  *  \param rendered the hypothesis rendered on the full image (0 = not covered)
  *  \param tolerance scale of the depth residual r (metres) */
-double depthFit(const std::vector<Eigen::Vector3f>& crop, const Box& box, const DepthImage& rendered,
-                double tolerance);
+double depthFit(const std::vector<Eigen::Vector3f>& crop, const Box& box, const DepthImage& rendered, double tolerance);
 
 } // namespace hocp

@@ -22,21 +22,21 @@ enum ClutterLabel : std::uint16_t {
 
 /** \brief One cluttered training view. */
 struct ClutteredView {
-  DepthImage depth;   ///< sensor-model depth of the whole view
+  DepthImage depth; ///< sensor-model depth of the whole view
   /// kObject where the object is the nearest surface, kClutter where clutter is, kNothing
   /// where no surface is. From the clean render: the sensor model may move edge depths, so
   /// a pixel or two along the object's outline can be labelled object and hold clutter.
   LabelImage labels;
-  Box box;            ///< coarse box about the object's full silhouette, clipped to the image
-  double hidden = 0;  ///< share of the silhouette something nearer covers (occluder, solids, table)
+  Box box;              ///< coarse box about the object's full silhouette, clipped to the image
+  double hidden = 0;    ///< share of the silhouette something nearer covers (occluder, solids, table)
   std::string occluder; ///< "box", the name of the occluder mesh used, or "" (none)
 };
 
 /** \brief What the object is and how much clutter it gets. */
 struct ClutterSpec {
-  double diameter = 0;                                ///< metres
-  Eigen::Vector3d centre = Eigen::Vector3d::Zero();   ///< model frame
-  double floor_z = 0;      ///< model-frame height the object stands on (the table's)
+  double diameter = 0;                              ///< metres
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero(); ///< model frame
+  double floor_z = 0;                               ///< model-frame height the object stands on (the table's)
   /// The box occluder hides U(0, max_hidden) of the silhouette; a mesh occluder at most
   /// about max_hidden + 0.05; a solid beside the object may hide more.
   double max_hidden = 0.7;

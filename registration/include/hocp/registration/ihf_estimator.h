@@ -17,26 +17,26 @@ namespace hocp {
 /** \brief One iteration of IhfEstimator::estimate(): the initial registration or a
  *  refinement after clutter removal. */
 struct IhfIteration {
-  Pose pose = Pose::Identity(); ///< best hypothesis, model to camera
-  double score = 0;             ///< its score (IhfHypothesis::score)
-  double seconds = 0;           ///< wall clock of the iteration, clutter removal after it not included
-  double seconds_features = 0;  ///< normalisation, lattice and HoCP of the patches
-  double seconds_forest = 0;    ///< the forest pass and the votes
-  double seconds_modes = 0;     ///< mean shift, and the hypotheses' rendering and fit with verify
-  double seconds_verify = 0;    ///< of seconds_modes, the hypotheses' rendering and fit
-  double seconds_removal = 0;   ///< rendering the output hypothesis and removing clutter (0 after the last)
-  std::size_t pixels = 0;          ///< valid crop pixels this iteration saw
-  std::size_t patches = 0;         ///< valid patches voted
-  std::size_t control_points = 0;  ///< |A| of the normalised crop
-  double object_scale = 0;         ///< max extent of the kept points in the cube (h^k)
+  Pose pose = Pose::Identity();   ///< best hypothesis, model to camera
+  double score = 0;               ///< its score (IhfHypothesis::score)
+  double seconds = 0;             ///< wall clock of the iteration, clutter removal after it not included
+  double seconds_features = 0;    ///< normalisation, lattice and HoCP of the patches
+  double seconds_forest = 0;      ///< the forest pass and the votes
+  double seconds_modes = 0;       ///< mean shift, and the hypotheses' rendering and fit with verify
+  double seconds_verify = 0;      ///< of seconds_modes, the hypotheses' rendering and fit
+  double seconds_removal = 0;     ///< rendering the output hypothesis and removing clutter (0 after the last)
+  std::size_t pixels = 0;         ///< valid crop pixels this iteration saw
+  std::size_t patches = 0;        ///< valid patches voted
+  std::size_t control_points = 0; ///< |A| of the normalised crop
+  double object_scale = 0;        ///< max extent of the kept points in the cube (h^k)
 };
 
 /** \brief A pose hypothesis of one iteration. */
 struct IhfHypothesis {
   Pose pose = Pose::Identity(); ///< model to camera
-  double score = 0; ///< what ranks the hypotheses: fit with verify, else votes
-  double votes = 0; ///< kernel vote mass at the mode / patches (the paper's score)
-  double fit = 0;   ///< depthFit() of the hypothesis (0 without verify)
+  double score = 0;             ///< what ranks the hypotheses: fit with verify, else votes
+  double votes = 0;             ///< kernel vote mass at the mode / patches (the paper's score)
+  double fit = 0;               ///< depthFit() of the hypothesis (0 without verify)
 };
 
 /** \brief Why the iterations of IhfEstimator::estimate() stopped. */
@@ -53,26 +53,26 @@ enum class IhfStop {
 
 /** \brief The output of IhfEstimator::estimate(). */
 struct IhfResult {
-  bool ok = false;                  ///< a pose was found
-  std::string error;                ///< why not, when ok is false
-  IhfStop stop = IhfStop::Failed;   ///< why the iterations stopped
-  Pose pose = Pose::Identity();     ///< model to camera
-  double score = 0;                 ///< of the output iteration
+  bool ok = false;                      ///< a pose was found
+  std::string error;                    ///< why not, when ok is false
+  IhfStop stop = IhfStop::Failed;       ///< why the iterations stopped
+  Pose pose = Pose::Identity();         ///< model to camera
+  double score = 0;                     ///< of the output iteration
   std::vector<IhfIteration> iterations; ///< [0] initial registration, then refinements
   /// The iteration whose pose is returned: pose == iterations[output_iteration].pose (with
   /// IhfOptions::output_best the best-scoring one, the last of equals; else the last).
   std::size_t output_iteration = 0;
-  std::vector<IhfHypothesis> top;       ///< top-k of the output iteration, best first
+  std::vector<IhfHypothesis> top; ///< top-k of the output iteration, best first
   /// Every hypothesis of every iteration: the output iteration's top first, then the other
   /// iterations' tops, then each centre's further rotation modes (IhfOptions::pool_rotations).
   std::vector<IhfHypothesis> pool;
-  Image<std::uint8_t> kept;             ///< box-sized mask of the pixels left at the end
+  Image<std::uint8_t> kept; ///< box-sized mask of the pixels left at the end
   /// Box-sized: at iteration 0, the mean over the trees of the foreground probability of
   /// the patches centred in the pixel's stride x stride cell (IhfOptions::stride); NaN in
   /// cells without a patch. A forest trained without background patches gives 1 wherever
   /// a patch is.
   Image<float> foreground;
-  double seconds = 0;                   ///< wall clock of estimate()
+  double seconds = 0; ///< wall clock of estimate()
   /// Why the crop looks implausible for this forest's object (implausibleScale()), else
   /// empty. The estimate still runs; the apps refuse such a crop unless told.
   std::string warning;

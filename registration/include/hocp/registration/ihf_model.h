@@ -18,15 +18,15 @@ class ObjectRenderer; // hocp/render/cloud_renderer.h
 /** \brief How a forest is trained. Defaults follow method.md, except the patches
  *  (defaultHoCP(): g = 1/3 and the fixed window, which won on LM-O). */
 struct IhfTrainingOptions {
-  ViewSphereOptions views = defaultViews(); ///< camera poses the views are rendered from
+  ViewSphereOptions views = defaultViews();                           ///< camera poses the views are rendered from
   std::vector<double> scales{1.0, 1.189207, 1.414214, 1.681793, 2.0}; ///< s_i = 2^(i/4)
-  int patches_per_view = 100;   ///< random patch centres per view and scale
-  int N = 100;                  ///< IBS resolution
-  HoCPOptions hocp = defaultHoCP(); ///< g, d, window, depth range, histogram
-  int grid = 8;                 ///< depth-check cells per window side (ml/patch_store.h)
-  ml::ForestOptions forest;     ///< trees, depth, split search, threads
+  int patches_per_view = 100;                                         ///< random patch centres per view and scale
+  int N = 100;                                                        ///< IBS resolution
+  HoCPOptions hocp = defaultHoCP();                                   ///< g, d, window, depth range, histogram
+  int grid = 8;                              ///< depth-check cells per window side (ml/patch_store.h)
+  ml::ForestOptions forest;                  ///< trees, depth, split search, threads
   Intrinsics camera = Intrinsics::linemod(); ///< camera the views are rendered with
-  std::uint64_t seed = 1;       ///< patch sampling and forest seed: same seed, same file
+  std::uint64_t seed = 1;                    ///< patch sampling and forest seed: same seed, same file
   /// Only the views whose direction (model frame, from the centre to the camera) is within
   /// view_cone_deg of view_cone_axis are rendered: a partial scan is only valid near the
   /// side it was scanned from. 180 (the default) keeps every view.
@@ -73,20 +73,20 @@ struct IhfTrainingOptions {
 
 /** \brief What the forest knows of its object. */
 struct IhfModelInfo {
-  std::string name;                                   ///< the object's (mesh) name
-  double diameter = 0;                                ///< metres
-  Eigen::Vector3d centre = Eigen::Vector3d::Zero();   ///< model frame point the votes aim at
+  std::string name;                                 ///< the object's (mesh) name
+  double diameter = 0;                              ///< metres
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero(); ///< model frame point the votes aim at
 };
 
 /** \brief A trained forest with its configuration and its object (mesh or point cloud
  *  included, so one file is enough to register). Immutable after training/loading: share
  *  it read-only between estimators and threads. */
 struct IhfModel {
-  ml::HoughForest forest;      ///< the trees
-  IhfTrainingOptions options;  ///< how it was trained
-  IhfModelInfo info;           ///< diameter and vote centre of the object
-  Mesh mesh;             ///< the object, when trained from a mesh
-  PointCloudModel cloud; ///< the object, when trained from a point cloud (mesh is then empty)
+  ml::HoughForest forest;     ///< the trees
+  IhfTrainingOptions options; ///< how it was trained
+  IhfModelInfo info;          ///< diameter and vote centre of the object
+  Mesh mesh;                  ///< the object, when trained from a mesh
+  PointCloudModel cloud;      ///< the object, when trained from a point cloud (mesh is then empty)
 
   /** \brief Trained from a point cloud (cloud holds the object, mesh is empty). */
   bool fromCloud() const { return !cloud.empty(); }

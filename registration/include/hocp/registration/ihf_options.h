@@ -17,7 +17,7 @@ enum class ClutterRemoval {
 
 /** \brief Inference options (method.md section 6). */
 struct IhfOptions {
-  int iterations = 5;          ///< k: refinement iterations after the initial registration
+  int iterations = 5; ///< k: refinement iterations after the initial registration
   ///@{
   double psi1 = 0.97, psi2 = 1.03; ///< clutter removal keeps gamma psi1 < z < beta psi2 (eq. 10)
   ///@}
@@ -26,12 +26,12 @@ struct IhfOptions {
   /// default: its gain on LM-O is within the targets' spread, and on the examples' scene
   /// it leads to a wrong pose that fits the crop better (doc/results.md).
   bool silhouette_mask = false;
-  int silhouette_dilation = 6;  ///< pixels
+  int silhouette_dilation = 6; ///< pixels
   /// Output the best-scoring iteration (default: it won on LM-O, doc/results.md); false
   /// outputs the last one, as the paper does.
   bool output_best = true;
-  int stride = 6;               ///< patch centres every stride pixels (6: LM-O, doc/registration.md)
-  bool depth_gate = true;       ///< |D - median| < diameter before normalising
+  int stride = 6;         ///< patch centres every stride pixels (6: LM-O, doc/registration.md)
+  bool depth_gate = true; ///< |D - median| < diameter before normalising
   /// Not in the paper: the training views have the object on the optical axis, so a target
   /// seen along another ray can have its votes turned by the rotation taking +z to that ray
   /// (the box centre's). Off by default, as in the paper: on the LM-O tune frames it lost
@@ -49,12 +49,12 @@ struct IhfOptions {
   /// from the front or the back) takes the rotation the depth supports, not the one with
   /// most votes. The output score is then the fit.
   bool verify = true;
-  int verify_rotations = 3;       ///< rotation modes of the strongest centre tried
+  int verify_rotations = 3; ///< rotation modes of the strongest centre tried
   /// Rotation modes per centre kept in IhfResult::pool (beyond those ranked above), for a
   /// refinement that tries every hypothesis (hocp/refine, ihf+refine). Free: the modes are
   /// found anyway.
   int pool_rotations = 3;
-  double verify_tolerance = 0.2;  ///< depth residual scale, fraction of the diameter
+  double verify_tolerance = 0.2; ///< depth residual scale, fraction of the diameter
   /// With a forest trained on background patches (IhfTrainingOptions::background_patches):
   /// the clutter removal after iteration 0 also drops the pixels whose foreground
   /// probability (IhfResult::foreground) is below this. 0: off. A forest without background

@@ -88,7 +88,8 @@ public:
   using ConvergenceState = typename registration::DefaultConvergenceCriteria<Scalar>::ConvergenceState;
   using typename Base::PointCloudSource;
   using Ptr = shared_ptr<IterativeHoughForestRegistration<PointSource, PointTarget, Scalar>>; ///< shared pointer
-  using ConstPtr = shared_ptr<const IterativeHoughForestRegistration<PointSource, PointTarget, Scalar>>; ///< shared pointer to const
+  using ConstPtr =
+      shared_ptr<const IterativeHoughForestRegistration<PointSource, PointTarget, Scalar>>; ///< shared pointer to const
 
   IterativeHoughForestRegistration()
   {
@@ -127,13 +128,21 @@ public:
   /** \brief The coarse 2D box of the object in the target's image. Without one, the box
    *  is the projection of the source under the guess given to align(), or else the
    *  whole image. */
-  void setBox(const hocp::Box& box) { box_ = box; has_box_ = true; }
+  void setBox(const hocp::Box& box)
+  {
+    box_ = box;
+    has_box_ = true;
+  }
   /** \brief Forgets the box set by setBox(). */
   void clearBox() { has_box_ = false; }
 
   /** \brief Intrinsics of the target. Without them they are fitted to the organized
    *  target cloud (its points project to their pixels). */
-  void setIntrinsics(const hocp::Intrinsics& K) { K_ = K; has_K_ = true; }
+  void setIntrinsics(const hocp::Intrinsics& K)
+  {
+    K_ = K;
+    has_K_ = true;
+  }
 
   /** \brief Inference options (k, psi, stride, verification, ...). */
   void setOptions(const hocp::IhfOptions& o)

@@ -11,8 +11,8 @@ namespace hocp {
 
 /** \brief Training progress: a stage with counts. "views": views rendered of `total`;
  *  "trees": training samples that reached a leaf, summed over the trees, of `total`. */
-using IhfProgress = std::function<void(const std::string& stage, std::size_t done, std::size_t total,
-                                       const std::string& detail)>;
+using IhfProgress =
+    std::function<void(const std::string& stage, std::size_t done, std::size_t total, const std::string& detail)>;
 
 /** \brief What trainIhf() did. */
 struct IhfTrainingStats {

@@ -13,10 +13,10 @@ template <typename PointT>
 class KdTreeOnFirstSearch : public pcl::search::KdTree<PointT> {
 public:
   using Base = pcl::search::KdTree<PointT>; ///< the tree it is
-  using typename Base::PointCloudConstPtr;
-  using typename Base::IndicesConstPtr;
   using Base::nearestKSearch;
   using Base::radiusSearch;
+  using typename Base::IndicesConstPtr;
+  using typename Base::PointCloudConstPtr;
 
   /** \brief Keeps the cloud; the index is built by the first search. */
   void setInputCloud(const PointCloudConstPtr& cloud, const IndicesConstPtr& indices = IndicesConstPtr()) override

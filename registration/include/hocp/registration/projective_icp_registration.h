@@ -43,7 +43,7 @@ public:
   using Base = Registration<PointT, PointT, Scalar>; ///< pcl::Registration
   using typename Base::Matrix4;
   using typename Base::PointCloudSource;
-  using Ptr = shared_ptr<ProjectiveIcpRegistration<PointT, Scalar>>; ///< shared pointer
+  using Ptr = shared_ptr<ProjectiveIcpRegistration<PointT, Scalar>>;            ///< shared pointer
   using ConstPtr = shared_ptr<const ProjectiveIcpRegistration<PointT, Scalar>>; ///< shared pointer to const
 
   ProjectiveIcpRegistration()
@@ -59,11 +59,19 @@ public:
   PointCloud<Normal>::ConstPtr getSourceNormals() const { return normals_; }
 
   /** \brief The 2D box of the object in the target's image (pixels used). */
-  void setBox(const hocp::Box& box) { box_ = box; has_box_ = true; }
+  void setBox(const hocp::Box& box)
+  {
+    box_ = box;
+    has_box_ = true;
+  }
   /** \brief Forgets the box set by setBox(). */
   void clearBox() { has_box_ = false; }
   /** \brief Intrinsics of the target; without them they are fitted to the organized target. */
-  void setIntrinsics(const hocp::Intrinsics& K) { K_ = K; has_K_ = true; }
+  void setIntrinsics(const hocp::Intrinsics& K)
+  {
+    K_ = K;
+    has_K_ = true;
+  }
   /** \brief The object's diameter (metres), which the distances scale with; without it, the
    *  diagonal of the source's bounding box. */
   void setDiameter(double d) { diameter_ = d; }

@@ -10,8 +10,7 @@ namespace hocp {
 /** \brief Calls write(tmp_path) and, if it returns without throwing, renames tmp_path to
  *  path. On failure the temporary file is removed and the exception propagates.
  *  \throws hocp::Error if the rename fails. */
-void writeFileAtomically(const std::string& path,
-                         const std::function<void(const std::string& tmp_path)>& write);
+void writeFileAtomically(const std::string& path, const std::function<void(const std::string& tmp_path)>& write);
 
 /** \brief writeFileAtomically for a text or binary blob. */
 void writeStringAtomically(const std::string& path, const std::string& content);

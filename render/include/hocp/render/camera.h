@@ -40,10 +40,7 @@ struct Intrinsics {
   void validate() const;
 
   /** \brief Image coordinates (u, v) of the camera-frame point p (z > 0). */
-  Eigen::Vector2d project(const Eigen::Vector3d& p) const
-  {
-    return {fx * p.x() / p.z() + cx, fy * p.y() / p.z() + cy};
-  }
+  Eigen::Vector2d project(const Eigen::Vector3d& p) const { return {fx * p.x() / p.z() + cx, fy * p.y() / p.z() + cy}; }
   /** \brief The camera-frame point seen at pixel (i, j) with depth z (along the axis). */
   Eigen::Vector3d backproject(double i, double j, double z) const
   {

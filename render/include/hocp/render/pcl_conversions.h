@@ -13,8 +13,7 @@ namespace hocp {
 pcl::PointCloud<pcl::PointXYZ>::Ptr depthToCloud(const DepthImage& depth, const Intrinsics& K);
 
 /** \brief Only the valid points inside `box` (unorganized, dense). */
-pcl::PointCloud<pcl::PointXYZ>::Ptr depthToCloud(const DepthImage& depth, const Intrinsics& K,
-                                                 const Box& box);
+pcl::PointCloud<pcl::PointXYZ>::Ptr depthToCloud(const DepthImage& depth, const Intrinsics& K, const Box& box);
 
 /** \brief A pcl::RangeImagePlanar with the same intrinsics. PCL's planar range image
  *  samples pixels at integer coordinates, so cx, cy are shifted by pixel_center. */

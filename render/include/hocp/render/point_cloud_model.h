@@ -17,7 +17,7 @@ struct PointCloudModel {
   /** Typical distance between neighbouring points (median nearest-neighbour distance),
    *  metres: sets how far each point is splatted when rendered. */
   double spacing = 0;
-  std::string name;  ///< e.g. the file's stem
+  std::string name; ///< e.g. the file's stem
 
   /** Fewer points than this cannot stand for a surface (validate() refuses them). */
   static constexpr std::size_t kMinPoints = 100;

@@ -9,9 +9,9 @@ namespace hocp {
 
 /** \brief One mesh at one pose in a scene. label is written into the label image. */
 struct RenderItem {
-  const Mesh* mesh = nullptr;    ///< not owned; must outlive the render call
-  Pose pose = Pose::Identity();  ///< model to camera
-  std::uint16_t label = 1;       ///< written where this item is the nearest surface
+  const Mesh* mesh = nullptr;   ///< not owned; must outlive the render call
+  Pose pose = Pose::Identity(); ///< model to camera
+  std::uint16_t label = 1;      ///< written where this item is the nearest surface
 };
 
 /** \brief Renders depth (z along the optical axis, metres) and instance labels.
@@ -30,8 +30,7 @@ public:
    *  \param items meshes and their poses (items without a mesh are skipped)
    *  \param[out] depth resized to the image and overwritten
    *  \param[out] labels optional per-pixel label of the nearest item. */
-  void render(const std::vector<RenderItem>& items, DepthImage& depth,
-              LabelImage* labels = nullptr) const;
+  void render(const std::vector<RenderItem>& items, DepthImage& depth, LabelImage* labels = nullptr) const;
 
   /** \brief Renders only the pixels of `box` (clipped to the image) into images of the
    *  clipped box's size: pixel (x, y) is render()'s pixel (box.x + x, box.y + y), exactly.

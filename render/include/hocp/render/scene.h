@@ -14,21 +14,21 @@ namespace hocp {
 
 /** \brief An annotated object in a scene (camera frame, metres). */
 struct SceneObject {
-  int obj_id = 0;                ///< BOP object id
-  const Mesh* mesh = nullptr;    ///< not owned
-  Pose pose = Pose::Identity();  ///< model to camera
+  int obj_id = 0;               ///< BOP object id
+  const Mesh* mesh = nullptr;   ///< not owned
+  Pose pose = Pose::Identity(); ///< model to camera
 };
 
 /** \brief The plane {x : normal . x = offset}; normal points up (towards the objects). */
 struct TablePlane {
   Eigen::Vector3d normal{0, -1, 0}; ///< unit, camera frame
   double offset = 0;                ///< metres
-  Eigen::Vector3d centre{0, 0, 1};   ///< foot of the objects' centroid on the plane
+  Eigen::Vector3d centre{0, 0, 1};  ///< foot of the objects' centroid on the plane
   /// Per object (same order as the input): lowest model point along the normal, minus
   /// offset (> 0: floats above the table, < 0: sinks into it).
   std::vector<double> gaps;
-  std::vector<bool> axis_inlier;     ///< +z axis used for the normal
-  std::vector<bool> height_inlier;   ///< lowest point used for the offset
+  std::vector<bool> axis_inlier;   ///< +z axis used for the normal
+  std::vector<bool> height_inlier; ///< lowest point used for the offset
 
   /** \brief Signed height of p above the plane (metres). */
   double height(const Eigen::Vector3d& p) const { return normal.dot(p) - offset; }
@@ -64,8 +64,7 @@ struct TableFitOptions {
  *  are dropped; the normal is refined by a plane through the remaining support points
  *  (see max_refine_deg) and the offset is the chosen quantile of their heights. The
  *  plane is never put at the single lowest point of all objects. */
-TablePlane fitTablePlane(const std::vector<SceneObject>& objects,
-                         const TableFitOptions& options = {});
+TablePlane fitTablePlane(const std::vector<SceneObject>& objects, const TableFitOptions& options = {});
 
 /** \brief A square table of side `size`, centred at plane.centre, in the plane. */
 Mesh makeTableMesh(const TablePlane& plane, double size);
@@ -76,19 +75,19 @@ enum class DistractorShape { Box, Cylinder, Sphere };
 /** \brief A simple solid standing on the table. mesh is in the camera frame. */
 struct Distractor {
   DistractorShape shape = DistractorShape::Box; ///< which solid
-  Eigen::Vector3d dims{0, 0, 0}; ///< box: x, y, z sizes; cylinder: (r, r, height); sphere: (r, r, r)
-  Pose pose = Pose::Identity();  ///< solid's frame (centred, its z along the table normal)
-  Mesh mesh;                     ///< posed, camera frame
+  Eigen::Vector3d dims{0, 0, 0};                ///< box: x, y, z sizes; cylinder: (r, r, height); sphere: (r, r, r)
+  Pose pose = Pose::Identity();                 ///< solid's frame (centred, its z along the table normal)
+  Mesh mesh;                                    ///< posed, camera frame
 };
 
 /** \brief How many distractors placeDistractors() places, how large, and where. */
 struct DistractorOptions {
-  int count = 6;           ///< distractors wanted (0: none)
-  std::uint64_t seed = 1;  ///< the same seed places the same solids
+  int count = 6;          ///< distractors wanted (0: none)
+  std::uint64_t seed = 1; ///< the same seed places the same solids
   ///@{
   double min_size = 0.04, max_size = 0.14; ///< extent of a solid (metres)
   ///@}
-  double clearance = 0.005;                ///< minimum gap to any object or distractor
+  double clearance = 0.005; ///< minimum gap to any object or distractor
   /// Placement region in the table plane: the objects' footprint, widened sideways by
   /// side_margin and extended away from the camera by behind_margin; never nearer to the
   /// camera than the nearest object centre ("between and behind").
@@ -102,9 +101,8 @@ struct DistractorOptions {
  *  spheres), grown by the clearance, intersects the oriented bounding box of any object's
  *  mesh or of an already placed distractor, or if its centre projects outside the image.
  *  Deterministic for a seed. */
-std::vector<Distractor> placeDistractors(const std::vector<SceneObject>& objects,
-                                         const TablePlane& table, const Intrinsics& K,
-                                         const DistractorOptions& options);
+std::vector<Distractor> placeDistractors(const std::vector<SceneObject>& objects, const TablePlane& table,
+                                         const Intrinsics& K, const DistractorOptions& options);
 
 /** \brief True if the solid (exact shape for spheres and cylinders, box otherwise)
  *  contains the camera-frame point p. */
@@ -112,8 +110,8 @@ bool distractorContains(const Distractor& d, const Eigen::Vector3d& p);
 
 /** \brief What composeScene() adds around the annotated objects. */
 struct SceneOptions {
-  bool table = true;        ///< add the fitted table plane
-  double table_size = 2.0;  ///< side of the square table (metres)
+  bool table = true;       ///< add the fitted table plane
+  double table_size = 2.0; ///< side of the square table (metres)
   /// The table never hides an annotated object that sinks into it by up to this much
   /// (metres; 0: off). Some real poses sit a few cm below the fitted plane (the glue in
   /// frames 417 - 603 of LM-O: 2.5 - 3 cm; the real table was not flat there or the object
@@ -131,7 +129,7 @@ struct ComposedScene {
   TablePlane table;                    ///< fitted whenever a table or distractors are needed
   Mesh table_mesh;                     ///< camera frame
   std::vector<Distractor> distractors; ///< placed on `table`
-  double table_cutout_depth = 0.05; ///< see SceneOptions
+  double table_cutout_depth = 0.05;    ///< see SceneOptions
 
   /** Render items: objects get labels 1..n (their index + 1), the table kTableLabel,
    *  distractors kDistractorLabel. The items point into this struct. */
@@ -142,8 +140,7 @@ struct ComposedScene {
 
 /** \brief The table under the objects (fitTablePlane()) and the distractors on it
  *  (placeDistractors()), as options asks; nothing is added for no object. */
-ComposedScene composeScene(const std::vector<SceneObject>& objects, const Intrinsics& K,
-                           const SceneOptions& options);
+ComposedScene composeScene(const std::vector<SceneObject>& objects, const Intrinsics& K, const SceneOptions& options);
 
 /** \brief BOP scene_gt_info statistics of one instance, computed as the BOP toolkit's
  *  calc_gt_info.py does (visib_mode "bop19"): the object is rendered alone (on a canvas
@@ -159,7 +156,7 @@ struct InstanceStats {
   ///@{
   int px_count_all = 0, px_count_valid = 0, px_count_visib = 0; ///< BOP's pixel counts
   ///@}
-  double visib_fract = 0; ///< px_count_visib / px_count_all (0 if nothing is rendered)
+  double visib_fract = 0;         ///< px_count_visib / px_count_all (0 if nothing is rendered)
   Image<std::uint8_t> mask;       ///< full silhouette inside the image (1/0)
   Image<std::uint8_t> mask_visib; ///< visible part (1/0)
 };
@@ -178,20 +175,20 @@ ObjectRender renderObjectAlone(const Mesh& mesh, const Pose& pose, const Intrins
 
 /** \brief The statistics of one instance from its render alone and the scene's depth
  *  (see InstanceStats); delta in metres. */
-InstanceStats computeInstanceStats(const ObjectRender& alone, const DepthImage& scene_depth,
-                                   const Intrinsics& K, double delta = 0.015);
+InstanceStats computeInstanceStats(const ObjectRender& alone, const DepthImage& scene_depth, const Intrinsics& K,
+                                   double delta = 0.015);
 
 /** \brief One rendered frame. */
 struct RenderedFrame {
-  DepthImage clean;      ///< noiseless scene depth
-  DepthImage depth;      ///< after the sensor model (== clean without one)
-  LabelImage labels;     ///< of the clean render
+  DepthImage clean;                     ///< noiseless scene depth
+  DepthImage depth;                     ///< after the sensor model (== clean without one)
+  LabelImage labels;                    ///< of the clean render
   std::vector<InstanceStats> instances; ///< per object, visibility against `depth`
 };
 
 /** \brief Renders the composed scene, applies the sensor model (if given) and computes the
  *  statistics of every object against the final depth. */
-RenderedFrame renderFrame(const ComposedScene& scene, const Intrinsics& K,
-                          const KinectV1Options* sensor, double visib_delta = 0.015);
+RenderedFrame renderFrame(const ComposedScene& scene, const Intrinsics& K, const KinectV1Options* sensor,
+                          double visib_delta = 0.015);
 
 } // namespace hocp

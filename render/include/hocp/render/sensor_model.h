@@ -40,25 +40,25 @@ struct KinectV1Options {
 
   /// Projector shadow (see the file comment).
   bool projector_shadow = true;
-  double baseline = 0.075;              ///< projector offset along +x, metres
-  double shadow_tolerance_px = 0.25;    ///< occluder must be nearer by this much (px)
+  double baseline = 0.075;           ///< projector offset along +x, metres
+  double shadow_tolerance_px = 0.25; ///< occluder must be nearer by this much (px)
 
   /// Missing depth where the surface is seen at a grazing angle.
   bool grazing_dropout = true;
-  double grazing_start_deg = 75;        ///< dropout probability 0 below this angle ...
-  double grazing_full_deg = 88;         ///< ... rising linearly to 1 at this angle
-  int normal_step_px = 2;               ///< normals from neighbours this many pixels away
+  double grazing_start_deg = 75; ///< dropout probability 0 below this angle ...
+  double grazing_full_deg = 88;  ///< ... rising linearly to 1 at this angle
+  int normal_step_px = 2;        ///< normals from neighbours this many pixels away
 
   /// Lateral jitter at depth discontinuities.
   bool lateral_jitter = true;
-  double lateral_sigma_px = 0.6;        ///< std. dev. of the pixel shift at edges
-  double edge_jump = 0.02;              ///< a jump > edge_jump * z to a 4-neighbour is an edge
+  double lateral_sigma_px = 0.6; ///< std. dev. of the pixel shift at edges
+  double edge_jump = 0.02;       ///< a jump > edge_jump * z to a 4-neighbour is an edge
 
   /// Axial noise, sigma(z) = noise_sigma0 + noise_sigma2 * (z - noise_z0)^2 (metres).
   bool axial_noise = true;
-  double noise_sigma0 = 0.0012;         ///< metres, sigma at noise_z0
-  double noise_sigma2 = 0.0019;         ///< metres per metre^2
-  double noise_z0 = 0.4;                ///< metres
+  double noise_sigma0 = 0.0012; ///< metres, sigma at noise_z0
+  double noise_sigma2 = 0.0019; ///< metres per metre^2
+  double noise_z0 = 0.4;        ///< metres
 
   /// Disparity quantisation: depth step ~ quantisation_coefficient * z^2.
   bool quantisation = true;
@@ -75,7 +75,7 @@ struct KinectV1Options {
 
   /// Independent random missing pixels.
   bool random_dropout = true;
-  double dropout_probability = 0.003;   ///< per pixel
+  double dropout_probability = 0.003; ///< per pixel
 
   /** \brief All parts off: applyKinectV1 returns its input unchanged. */
   static KinectV1Options none();
@@ -91,17 +91,15 @@ double kinectAxialSigma(double z, const KinectV1Options& options);
 
 /** \brief Pixels the projector does not illuminate (1 = shadowed), see the file comment.
  *  Pixels without depth are never marked. */
-Image<std::uint8_t> projectorShadowMask(const DepthImage& depth, const Intrinsics& K,
-                                        double baseline, double tolerance_px = 0.25);
+Image<std::uint8_t> projectorShadowMask(const DepthImage& depth, const Intrinsics& K, double baseline,
+                                        double tolerance_px = 0.25);
 
 /** \brief Angle (degrees) between the surface normal estimated from the depth image and
  *  the viewing ray; NaN where it cannot be estimated (no depth or isolated pixel). */
-Image<float> viewingAngleDeg(const DepthImage& depth, const Intrinsics& K, double edge_jump = 0.02,
-                             int step_px = 1);
+Image<float> viewingAngleDeg(const DepthImage& depth, const Intrinsics& K, double edge_jump = 0.02, int step_px = 1);
 
 /** \brief Applies the sensor model to a clean depth image (metres, 0 = no depth).
  *  Deterministic for a given seed. \throws hocp::Error on bad options or a size mismatch. */
-DepthImage applyKinectV1(const DepthImage& clean, const Intrinsics& K,
-                         const KinectV1Options& options);
+DepthImage applyKinectV1(const DepthImage& clean, const Intrinsics& K, const KinectV1Options& options);
 
 } // namespace hocp

@@ -28,19 +28,18 @@ struct ClutteredSceneOptions {
 
 /** \brief A table, the object standing on it at a random yaw, and distractors. */
 struct ClutteredScene {
-  Intrinsics K;                    ///< the camera (Intrinsics::linemod())
-  Pose object_pose;                ///< model to camera (ground truth)
-  std::vector<Mesh> meshes;        ///< [0] object, then table and distractors
-  std::vector<RenderItem> items;   ///< label 1 = object, 2 = table, 3.. = distractors
-  DepthImage depth;                ///< clean render of the whole scene
-  LabelImage labels;               ///< the items' labels of the clean render
-  Box object_box;                  ///< bbox of the object's full silhouette (alone)
-  double visible_fraction = 0;     ///< visible / full silhouette pixels
+  Intrinsics K;                  ///< the camera (Intrinsics::linemod())
+  Pose object_pose;              ///< model to camera (ground truth)
+  std::vector<Mesh> meshes;      ///< [0] object, then table and distractors
+  std::vector<RenderItem> items; ///< label 1 = object, 2 = table, 3.. = distractors
+  DepthImage depth;              ///< clean render of the whole scene
+  LabelImage labels;             ///< the items' labels of the clean render
+  Box object_box;                ///< bbox of the object's full silhouette (alone)
+  double visible_fraction = 0;   ///< visible / full silhouette pixels
 };
 
 /** \brief Builds and renders the scene (Intrinsics::linemod()). Items point into
  *  scene.meshes, so keep the returned object where it is (it is not copyable). */
-std::unique_ptr<ClutteredScene> makeClutteredScene(const Mesh& object,
-                                                   const ClutteredSceneOptions& options = {});
+std::unique_ptr<ClutteredScene> makeClutteredScene(const Mesh& object, const ClutteredSceneOptions& options = {});
 
 } // namespace hocp

@@ -8,17 +8,17 @@ namespace hocp {
 
 /** \brief Which camera poses sampleViewSphere() returns. */
 struct ViewSphereOptions {
-  int level = 2;                  ///< icosahedron subdivisions: 0..3 -> 12, 42, 162, 642 dirs
-  double min_elevation_deg = -10; ///< elevation above the object's x-y plane (+z is up)
-  double max_elevation_deg = 90;  ///< upper elevation limit (90: straight above)
-  std::vector<double> rolls_deg{0};   ///< in-plane rotations about the optical axis
-  std::vector<double> radii{0.75};    ///< camera distances to the centre (metres)
+  int level = 2;                                    ///< icosahedron subdivisions: 0..3 -> 12, 42, 162, 642 dirs
+  double min_elevation_deg = -10;                   ///< elevation above the object's x-y plane (+z is up)
+  double max_elevation_deg = 90;                    ///< upper elevation limit (90: straight above)
+  std::vector<double> rolls_deg{0};                 ///< in-plane rotations about the optical axis
+  std::vector<double> radii{0.75};                  ///< camera distances to the centre (metres)
   Eigen::Vector3d centre = Eigen::Vector3d::Zero(); ///< point the camera looks at (model frame)
 };
 
 /** \brief One training view: the pose and the sphere sample it came from. */
 struct ViewPose {
-  Pose object_to_camera;  ///< x_cam = R x_model + t
+  Pose object_to_camera;     ///< x_cam = R x_model + t
   Eigen::Vector3d direction; ///< unit vector from the centre to the camera (model frame)
   ///@{
   double roll_deg = 0, radius = 0; ///< roll about the optical axis (degrees), distance (metres)

@@ -28,7 +28,8 @@ void pcl::HoCPEstimation<PointInT, PointOutT>::finitePointsByStride(std::vector<
   for (std::uint32_t v = 0; v < input_->height; v += std::uint32_t(stride_))
     for (std::uint32_t u = 0; u < input_->width; u += std::uint32_t(stride_)) {
       const std::size_t i = std::size_t(v) * input_->width + u;
-      if ((*input_)[i].getVector3fMap().allFinite()) pixels.push_back(int(i));
+      if ((*input_)[i].getVector3fMap().allFinite())
+        pixels.push_back(int(i));
     }
 }
 
@@ -37,7 +38,8 @@ bool pcl::HoCPEstimation<PointInT, PointOutT>::initCompute()
 {
   last_error_.clear();
   // Not Feature::initCompute: HoCP needs no search tree or radius.
-  if (!PCLBase<PointInT>::initCompute()) return fail("init failed (no input cloud?)");
+  if (!PCLBase<PointInT>::initCompute())
+    return fail("init failed (no input cloud?)");
   if (!surface_) {
     fake_surface_ = true;
     surface_ = input_;
@@ -49,12 +51,15 @@ bool pcl::HoCPEstimation<PointInT, PointOutT>::initCompute()
              getClassName().c_str());
   std::string why;
   try {
-    if (input_->empty()) throw hocp::Error("the input cloud is empty");
+    if (input_->empty())
+      throw hocp::Error("the input cloud is empty");
     core_.hocp.d = kDimension;
     core_.normalization.validate();
     core_.hocp.validate();
-    if (stride_ < 1) throw hocp::Error("patch stride " + std::to_string(stride_) + " must be >= 1");
-    if (surface_->empty()) throw hocp::Error("the search surface is empty");
+    if (stride_ < 1)
+      throw hocp::Error("patch stride " + std::to_string(stride_) + " must be >= 1");
+    if (surface_->empty())
+      throw hocp::Error("the search surface is empty");
     // The lattice comes from the surface (the input itself unless setSearchSurface() gave
     // another cloud); the centres are the input's points. Organized as PCL means it.
     const bool organized = surface_->isOrganized();
@@ -75,15 +80,18 @@ bool pcl::HoCPEstimation<PointInT, PointOutT>::initCompute()
         else
           finitePointsByStride(pixels);
         indices_->assign(pixels.begin(), pixels.end());
-      } else {
+      }
+      else {
         indices_->resize(input_->size());
         std::iota(indices_->begin(), indices_->end(), 0);
       }
     }
-  } catch (const hocp::Error& e) {
+  }
+  catch (const hocp::Error& e) {
     why = e.what();
   }
-  if (why.empty()) return true;
+  if (why.empty())
+    return true;
   this->deinitCompute(); // the one undo: the fake surface and PCLBase's state
   return fail(why);
 }
@@ -94,7 +102,8 @@ void pcl::HoCPEstimation<PointInT, PointOutT>::computeFeature(PointCloudOut& out
   try {
     if (describesSurface()) {
       core_.computePrepared(std::vector<int>(indices_->begin(), indices_->end()));
-    } else {
+    }
+    else {
       // An index outside the input gets a NaN centre (an invalid patch), as without a surface.
       std::vector<Eigen::Vector3f> centres(indices_->size(),
                                            Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN()));
@@ -105,7 +114,8 @@ void pcl::HoCPEstimation<PointInT, PointOutT>::computeFeature(PointCloudOut& out
       }
       core_.computePreparedAt(centres);
     }
-  } catch (const hocp::Error& e) {
+  }
+  catch (const hocp::Error& e) {
     fail(e.what());
     output.width = output.height = 0;
     output.clear();
@@ -125,4 +135,3 @@ void pcl::HoCPEstimation<PointInT, PointOutT>::computeFeature(PointCloudOut& out
   }
   output.is_dense = dense;
 }
-

@@ -11,8 +11,8 @@
 namespace pcl {
 
 template <typename PointSource, typename PointTarget, typename Scalar>
-void IterativeHoughForestRegistration<PointSource, PointTarget, Scalar>::computeTransformation(
-    PointCloudSource& output, const Matrix4& guess)
+void IterativeHoughForestRegistration<PointSource, PointTarget, Scalar>::computeTransformation(PointCloudSource& output,
+                                                                                               const Matrix4& guess)
 {
   this->converged_ = false;
   this->final_transformation_ = guess;

@@ -68,7 +68,8 @@ void ProjectiveIcpRegistration<PointT, Scalar>::computeTransformation(PointCloud
     return fail(e.what());
   }
   const hocp::Box whole{0, 0, int(target.width), int(target.height)};
-  const hocp::Box box = has_box_ ? box_ : hocp::detail::boxOfProjection(samples.points, guess.template cast<double>(), K, whole);
+  const hocp::Box box =
+      has_box_ ? box_ : hocp::detail::boxOfProjection(samples.points, guess.template cast<double>(), K, whole);
   const hocp::DepthImage depth = hocp::detail::depthOfOrganized(pts, int(target.width), int(target.height));
   hocp::Pose start;
   start.matrix() = guess.template cast<double>();
