@@ -22,6 +22,16 @@ option(HOCP_BUILD_PYTHON "Build the hocp Python module (pybind11; doc/python.md)
 option(HOCP_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 option(HOCP_TSAN "Build with ThreadSanitizer (not together with HOCP_SANITIZE)" OFF)
 option(HOCP_BUILD_FUZZERS "Build the libFuzzer targets in fuzz/ (clang; instruments every library)" OFF)
+# Shared, as PCL's: a module's private dependencies (pcl_io, VTK through PCL, OpenCV) then
+# stay off its users' link lines. The fuzzers link them statically (libFuzzer's coverage).
+if(HOCP_BUILD_FUZZERS)
+  set(HOCP_SHARED_DEFAULT OFF)
+else()
+  set(HOCP_SHARED_DEFAULT ON)
+endif()
+option(HOCP_SHARED_LIBS "Build the HoCP modules as shared libraries" ${HOCP_SHARED_DEFAULT})
+# Installed tools find the installed modules beside them.
+set(CMAKE_INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
 
 list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake)
 include(HoCPWarnings)

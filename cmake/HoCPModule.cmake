@@ -4,7 +4,14 @@
 function(hocp_add_module name)
   cmake_parse_arguments(M "" "" "SOURCES;PUBLIC_DEPS;PRIVATE_DEPS" ${ARGN})
   set(target hocp_${name})
-  add_library(${target} ${M_SOURCES})
+  if(HOCP_SHARED_LIBS)
+    add_library(${target} SHARED ${M_SOURCES})
+    # Calls inside a module are not interposable: -fPIC then costs no inlining.
+    target_compile_options(${target} PRIVATE $<$<CXX_COMPILER_ID:GNU>:-fno-semantic-interposition>)
+    set_target_properties(${target} PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})
+  else()
+    add_library(${target} STATIC ${M_SOURCES})
+  endif()
   add_library(HoCP::${name} ALIAS ${target})
   set_target_properties(${target} PROPERTIES EXPORT_NAME ${name} OUTPUT_NAME hocp_${name})
   target_include_directories(${target} PUBLIC

@@ -17,7 +17,7 @@ add_executable(register_object register_object.cpp)
 target_link_libraries(register_object PRIVATE HoCP::registration HoCP::eval)
 
 add_executable(ihf_icp ihf_icp.cpp)
-target_link_libraries(ihf_icp PRIVATE HoCP::registration HoCP::eval)
+target_link_libraries(ihf_icp PRIVATE HoCP::registration HoCP::eval pcl_io) # pcl::io::loadPCDFile
 
 if(TARGET hocp_registration AND HOCP_BUILD_TESTS) # HoCP's own build: run them as tests
   include(tests.cmake)

@@ -19,7 +19,7 @@ function(hocp_add_test name)
   endif()
 endfunction()
 
-hocp_add_test(test_render SOURCES test_render.cpp LIBS HoCP::render)
+hocp_add_test(test_render SOURCES test_render.cpp LIBS HoCP::render pcl_io)
 hocp_add_test(test_bop SOURCES test_bop.cpp LIBS HoCP::eval)
 hocp_add_test(test_synthetic SOURCES test_synthetic.cpp LIBS HoCP::render)
 hocp_add_test(test_ml SOURCES test_ml.cpp LIBS HoCP::ml)
@@ -29,7 +29,7 @@ target_compile_definitions(test_eval PRIVATE HOCP_SCRIPTS_DIR="${PROJECT_SOURCE_
 hocp_add_test(test_dataset SOURCES test_dataset.cpp LIBS HoCP::render HoCP::eval)
 hocp_add_test(test_registration SOURCES test_registration.cpp LIBS HoCP::registration)
 hocp_add_test(test_clutter_training SOURCES test_clutter_training.cpp LIBS HoCP::registration)
-hocp_add_test(test_features SOURCES test_features.cpp LIBS HoCP::features)
+hocp_add_test(test_features SOURCES test_features.cpp LIBS HoCP::features pcl_io)
 hocp_add_test(test_pcl_registration SOURCES test_pcl_registration.cpp LIBS HoCP::registration)
 # Replays fuzz/regressions and the fuzz seed corpora through the fuzzers' entry functions.
 hocp_add_test(test_fuzz_regressions SOURCES test_fuzz_regressions.cpp ${PROJECT_SOURCE_DIR}/fuzz/fuzz_entries.cpp
