@@ -8,6 +8,7 @@
 #include <hocp/render/pcl_conversions.h>
 #include <hocp/render/rasterizer.h>
 
+#include <pcl/common/point_tests.h> // pcl::isFinite
 #include <pcl/common/io.h>
 #include <pcl/io/pcd_io.h>
 #include <pcl/kdtree/impl/kdtree_flann.hpp>

@@ -4,6 +4,7 @@
 #include <hocp/render/view_sphere.h>
 
 #include <pcl/io/pcd_io.h>
+#include <pcl/range_image/range_image_planar.h>
 
 #include "test_util.h"
 

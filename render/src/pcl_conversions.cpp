@@ -1,5 +1,7 @@
 #include <hocp/render/pcl_conversions.h>
 
+#include <pcl/range_image/range_image_planar.h>
+
 #include <pcl/io/pcd_io.h>
 
 #include <algorithm>
@@ -35,7 +37,7 @@ pcl::PointCloud<pcl::PointXYZ>::Ptr depthToCloud(const DepthImage& depth, const 
   return cloud;
 }
 
-pcl::RangeImagePlanar::Ptr depthToRangeImagePlanar(const DepthImage& depth, const Intrinsics& K)
+std::shared_ptr<pcl::RangeImagePlanar> depthToRangeImagePlanar(const DepthImage& depth, const Intrinsics& K)
 {
   auto ri = std::make_shared<pcl::RangeImagePlanar>();
   // RangeImagePlanar back-projects pixel x with (x - cx): shift the principal point so

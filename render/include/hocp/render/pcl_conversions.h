@@ -5,7 +5,13 @@
 
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
-#include <pcl/range_image/range_image_planar.h>
+
+#include <memory>
+#include <string>
+
+namespace pcl {
+class RangeImagePlanar; // <pcl/range_image/range_image_planar.h>: 1.5 s of every includer's build
+} // namespace pcl
 
 namespace hocp {
 
@@ -15,9 +21,10 @@ pcl::PointCloud<pcl::PointXYZ>::Ptr depthToCloud(const DepthImage& depth, const 
 /** \brief Only the valid points inside `box` (unorganized, dense). */
 pcl::PointCloud<pcl::PointXYZ>::Ptr depthToCloud(const DepthImage& depth, const Intrinsics& K, const Box& box);
 
-/** \brief A pcl::RangeImagePlanar with the same intrinsics. PCL's planar range image
- *  samples pixels at integer coordinates, so cx, cy are shifted by pixel_center. */
-pcl::RangeImagePlanar::Ptr depthToRangeImagePlanar(const DepthImage& depth, const Intrinsics& K);
+/** \brief A pcl::RangeImagePlanar with the same intrinsics (include
+ *  <pcl/range_image/range_image_planar.h> to use it). PCL's planar range image samples
+ *  pixels at integer coordinates, so cx, cy are shifted by pixel_center. */
+std::shared_ptr<pcl::RangeImagePlanar> depthToRangeImagePlanar(const DepthImage& depth, const Intrinsics& K);
 
 /** \brief The x, y, z points of a PCD file, organized as stored. The header is read and
  *  checked first (PCL's loader can crash on a file that is not a PCD, and allocates what a
