@@ -45,7 +45,9 @@ void declareFlags(cli::CommandLine& cl)
             "depth image with the pose outline of every iteration (legend k0, k1, ...; the returned pose is drawn "
             "thickest, last, filled and shaded by its depth, and marked \"(output)\"; the pixels clutter removal "
             "dropped tinted magenta)")
-      .text("overlay-each", "PREFIX", "one overlay per iteration: PREFIX_k0.png, PREFIX_k1.png, ...")
+      .text("overlay-each", "PREFIX",
+            "one overlay per iteration: PREFIX_k0.png, PREFIX_k1.png, ... (the pixels removed before that iteration "
+            "tinted)")
       .flag("overlay-full", "overlays of the whole image (default: zoomed to the box and as much around it)")
       .flag("overwrite", "replace existing output files")
       .flag("allow-unusual-scale",
@@ -269,6 +271,7 @@ int registerObject(const cli::CommandLine& args)
       one.poses = {{r.iterations[k].pose, "k" + std::to_string(k), apps::overlayColour(k), 2}};
       one.shaded = 0;
       one.zoom = o.zoom;
+      one.kept = r.iterations[k].seen; // what this iteration saw: the clutter removed before it tinted
       char title[128];
       std::snprintf(title, sizeof title, "iteration k = %zu%s: score %.4f, %zu pixels kept", k,
                     k == r.output_iteration ? " (output)" : "", r.iterations[k].score, r.iterations[k].pixels);

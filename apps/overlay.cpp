@@ -15,8 +15,9 @@ namespace hocp::apps {
 
 Rgb overlayColour(std::size_t i)
 {
-  static const Rgb kPalette[] = {{0, 230, 0},    {255, 140, 0},  {255, 0, 255},   {255, 230, 0},  {255, 40, 40},
-                                 {60, 120, 255}, {160, 255, 60}, {255, 120, 180}, {170, 90, 255}, {140, 90, 40}};
+  // No magenta: it marks the removed clutter (as in hocp_view).
+  static const Rgb kPalette[] = {{0, 230, 0},    {255, 140, 0},  {0, 160, 160},   {255, 230, 0},  {255, 40, 40},
+                                 {60, 120, 255}, {160, 255, 60}, {255, 120, 180}, {120, 60, 200}, {140, 90, 40}};
   return kPalette[i % (sizeof kPalette / sizeof kPalette[0])];
 }
 

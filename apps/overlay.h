@@ -20,8 +20,8 @@ struct Rgb {
   std::uint8_t r = 0, g = 0, b = 0;
 };
 
-/** \brief Colour i of a palette of distinct colours (none white, none the box's cyan);
- *  cycles after 10. */
+/** \brief Colour i of a palette of distinct colours (none white, none the box's cyan, none
+ *  the removed clutter's magenta); cycles after 10. */
 Rgb overlayColour(std::size_t i);
 
 /** \brief Fills `labels` (the image size of K) with 1 where the object covers a pixel at

@@ -117,6 +117,10 @@ py::dict resultDict(const IhfResult& r)
     d["seconds_forest"] = it.seconds_forest;
     d["seconds_modes"] = it.seconds_modes;
     d["seconds_removal"] = it.seconds_removal;
+    py::array_t<bool> seen({py::ssize_t(it.seen.height), py::ssize_t(it.seen.width)});
+    for (std::size_t i = 0; i < it.seen.data.size(); ++i)
+      seen.mutable_data()[i] = it.seen.data[i] != 0;
+    d["seen"] = seen; // box-sized: where this iteration's crop had depth
     iterations.append(d);
   }
   for (const auto& h : r.pool) {

@@ -484,6 +484,17 @@ ClutterRun registerClutteredScenes(int n, bool occluder, double occluder_height,
     run.capped_k5 += std::min(e5, 1.0);
     for (std::size_t k = 1; k < r.iterations.size(); ++k)
       EXPECT_LE(r.iterations[k].pixels, r.iterations[k - 1].pixels) << "removal only removes";
+    // Each iteration's mask of what it saw: its pixels, within what the one before saw.
+    for (std::size_t k = 0; k < r.iterations.size(); ++k) {
+      const auto& seen = r.iterations[k].seen.data;
+      EXPECT_EQ(std::size_t(std::count(seen.begin(), seen.end(), 1)), r.iterations[k].pixels) << k;
+      if (k > 0)
+        for (std::size_t i = 0; i < seen.size(); ++i)
+          if (seen[i] && !r.iterations[k - 1].seen.data[i]) {
+            ADD_FAILURE() << "iteration " << k << " saw pixel " << i << " that iteration " << k - 1 << " did not";
+            break;
+          }
+    }
     // The output is the iteration output_iteration names: the best-scoring one (the last of
     // equals: a converged refinement repeats its pose).
     EXPECT_LT(r.output_iteration, r.iterations.size());

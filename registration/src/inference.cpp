@@ -538,8 +538,12 @@ std::vector<IhfHypothesis> iterate(const Setting& s, Work& w, const std::vector<
                                    std::vector<IhfHypothesis>& extras, IhfResult& res)
 {
   const auto t_it = Clock::now();
-  for (const auto& p : current)
-    it.pixels += std::isfinite(p.z());
+  it.seen = Image<std::uint8_t>(s.box.width, s.box.height, 0);
+  for (std::size_t i = 0; i < current.size(); ++i)
+    if (std::isfinite(current[i].z())) {
+      ++it.pixels;
+      it.seen.data[i] = 1;
+    }
   if (it.pixels == 0)
     throw NothingFound("clutter removal left no pixel");
   try {

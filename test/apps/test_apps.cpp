@@ -609,6 +609,20 @@ TEST(Overlay, ZoomShadesTheOutputAndTintsTheRemovedPixels)
   EXPECT_EQ(kept_px[1], kept_px[2]);
 }
 
+TEST(Overlay, ThePosesColoursAreNotTheRemovedCluttersNorTheBoxsNorTheTruths)
+{
+  for (std::size_t i = 0; i < 10; ++i) {
+    const apps::Rgb c = apps::overlayColour(i);
+    const bool magenta = c.r > 150 && c.b > 150 && c.g<100, white = c.r> 200 && c.g > 200 && c.b > 200;
+    const bool cyan = c.r < 60 && c.g > 200 && c.b > 200;
+    EXPECT_FALSE(magenta || white || cyan) << "colour " << i << ": " << int(c.r) << "," << int(c.g) << "," << int(c.b);
+    for (std::size_t j = 0; j < i; ++j) {
+      const apps::Rgb d = apps::overlayColour(j);
+      EXPECT_GT(std::abs(c.r - d.r) + std::abs(c.g - d.g) + std::abs(c.b - d.b), 60) << i << " vs " << j;
+    }
+  }
+}
+
 TEST(Register, OverlayEachWritesOnePngPerIteration)
 {
   const fs::path out = outDir("register");

@@ -17,15 +17,18 @@ namespace hocp {
 /** \brief One iteration of IhfEstimator::estimate(): the initial registration or a
  *  refinement after clutter removal. */
 struct IhfIteration {
-  Pose pose = Pose::Identity();   ///< best hypothesis, model to camera
-  double score = 0;               ///< its score (IhfHypothesis::score)
-  double seconds = 0;             ///< wall clock of the iteration, clutter removal after it not included
-  double seconds_features = 0;    ///< normalisation, lattice and HoCP of the patches
-  double seconds_forest = 0;      ///< the forest pass and the votes
-  double seconds_modes = 0;       ///< mean shift, and the hypotheses' rendering and fit with verify
-  double seconds_verify = 0;      ///< of seconds_modes, the hypotheses' rendering and fit
-  double seconds_removal = 0;     ///< rendering the output hypothesis and removing clutter (0 after the last)
-  std::size_t pixels = 0;         ///< valid crop pixels this iteration saw
+  Pose pose = Pose::Identity(); ///< best hypothesis, model to camera
+  double score = 0;             ///< its score (IhfHypothesis::score)
+  double seconds = 0;           ///< wall clock of the iteration, clutter removal after it not included
+  double seconds_features = 0;  ///< normalisation, lattice and HoCP of the patches
+  double seconds_forest = 0;    ///< the forest pass and the votes
+  double seconds_modes = 0;     ///< mean shift, and the hypotheses' rendering and fit with verify
+  double seconds_verify = 0;    ///< of seconds_modes, the hypotheses' rendering and fit
+  double seconds_removal = 0;   ///< rendering the output hypothesis and removing clutter (0 after the last)
+  std::size_t pixels = 0;       ///< valid crop pixels this iteration saw
+  /// Box-sized: 1 where this iteration's crop had depth, i.e. what clutter removal before
+  /// it left (all of the box's depth at k = 0); `pixels` counts the ones.
+  Image<std::uint8_t> seen;
   std::size_t patches = 0;        ///< valid patches voted
   std::size_t control_points = 0; ///< |A| of the normalised crop
   double object_scale = 0;        ///< max extent of the kept points in the cube (h^k)
