@@ -4,6 +4,12 @@ include(GoogleTest)
 # hocp_add_test(<name> SOURCES ... LIBS ...): one gtest executable in build/bin, run by ctest.
 # HOCP_SHARED_DATA points the tests at ../shared/data (never copied into the repo).
 set(HOCP_SHARED_DATA "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH "The shared data folder")
+# Each build's tests write their temporary files in its own folder (gtest's TempDir() reads
+# TEST_TMPDIR; the tests use it, not /tmp): two builds running their tests at once (CI
+# beside a developer's build) must not share files.
+set(HOCP_TEST_TMPDIR ${PROJECT_BINARY_DIR}/test-tmp)
+file(MAKE_DIRECTORY ${HOCP_TEST_TMPDIR})
+set(HOCP_TEST_ENVIRONMENT "TEST_TMPDIR=${HOCP_TEST_TMPDIR}/")
 function(hocp_add_test name)
   cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
@@ -13,9 +19,10 @@ function(hocp_add_test name)
     # Sanitizer builds run each executable as one test: the forests the tests share are
     # trained once per process (static fixtures), not once per test case.
     add_test(NAME ${name} COMMAND ${name})
-    set_tests_properties(${name} PROPERTIES TIMEOUT 1800)
+    set_tests_properties(${name} PROPERTIES TIMEOUT 1800 ENVIRONMENT "${HOCP_TEST_ENVIRONMENT}")
   else()
-    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600
+                         ENVIRONMENT "${HOCP_TEST_ENVIRONMENT}")
   endif()
 endfunction()
 

@@ -479,7 +479,7 @@ TEST(Baselines, FpfhSacPlusIcpFromScratch)
 
 TEST(Report, WritesBopCsvSummaryJsonMarkdownAndPng)
 {
-  const auto dir = std::filesystem::temp_directory_path() / "hocp_test_eval_report";
+  const auto dir = std::filesystem::path(testing::TempDir()) / "hocp_test_eval_report";
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
   std::vector<TargetRecord> recs;
@@ -592,7 +592,7 @@ RunInfo craftedInfo(int top_k = 1)
 
 fs::path freshDir(const std::string& name)
 {
-  const fs::path dir = fs::temp_directory_path() / ("hocp_test_eval_" + name);
+  const fs::path dir = fs::path(testing::TempDir()) / ("hocp_test_eval_" + name);
   fs::remove_all(dir);
   fs::create_directories(dir);
   return dir;

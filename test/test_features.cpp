@@ -1099,7 +1099,7 @@ TEST(HoCPEstimation, PcdRoundTripAndKdTree)
   est.compute(*out);
   ASSERT_GT(out->size(), 20u);
 
-  const std::string file = (std::filesystem::temp_directory_path() / "hocp_test_descriptors.pcd").string();
+  const std::string file = testing::TempDir() + "hocp_test_descriptors.pcd";
   ASSERT_EQ(pcl::io::savePCDFileBinary(file, *out), 0);
   pcl::PointCloud<pcl::HoCPSignature512> back;
   ASSERT_EQ(pcl::io::loadPCDFile(file, back), 0);

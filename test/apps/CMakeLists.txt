@@ -31,8 +31,10 @@ hocp_add_app_test(test_apps)
 target_link_libraries(test_apps PRIVATE nlohmann_json::nlohmann_json)
 add_test(NAME apps_make_data COMMAND test_apps --make-data ${HOCP_APPS_TEST_DATA})
 set_tests_properties(apps_make_data PROPERTIES FIXTURES_SETUP apps_data TIMEOUT 300)
-gtest_discover_tests(test_apps DISCOVERY_TIMEOUT 60 PROPERTIES FIXTURES_REQUIRED apps_data TIMEOUT 300)
+gtest_discover_tests(test_apps DISCOVERY_TIMEOUT 60 PROPERTIES FIXTURES_REQUIRED apps_data TIMEOUT 300
+                     ENVIRONMENT "${HOCP_TEST_ENVIRONMENT}")
 
 hocp_add_app_test(test_dataset_apps)
 target_link_libraries(test_dataset_apps PRIVATE GTest::gtest_main nlohmann_json::nlohmann_json)
-gtest_discover_tests(test_dataset_apps DISCOVERY_TIMEOUT 60 PROPERTIES FIXTURES_REQUIRED apps_data TIMEOUT 300)
+gtest_discover_tests(test_dataset_apps DISCOVERY_TIMEOUT 60 PROPERTIES FIXTURES_REQUIRED apps_data TIMEOUT 300
+                     ENVIRONMENT "${HOCP_TEST_ENVIRONMENT}")

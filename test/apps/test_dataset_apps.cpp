@@ -42,10 +42,11 @@ void writeText(const fs::path& p, const std::string& s)
   ASSERT_TRUE(bool(f)) << "cannot write " << p;
 }
 
-/** A fresh, not yet existing path under the test's temporary folder. */
+/** A fresh, not yet existing path in this build's test data folder (not /tmp: two builds
+ *  running their tests at once must not share it). */
 fs::path scratch(const std::string& name)
 {
-  const fs::path d = fs::path(testing::TempDir()) / "hocp_dataset_apps" / name;
+  const fs::path d = fs::path(HOCP_APPS_TEST_DATA) / "scratch" / name;
   fs::remove_all(d);
   fs::create_directories(d.parent_path());
   return d;
