@@ -1063,6 +1063,23 @@ TEST(Train, PresetsNameTheConfigurationsAndTrainingShowsItsProgress)
   EXPECT_NE(r.out.find("--preset must be quick, default or paper"), std::string::npos) << r.out;
 }
 
+TEST(CheckSensor, FindsItsScanInTheDataFolderWhereverItRuns)
+{
+  // The default scan is DATA/pcl_milk/..., DATA being --data, $HOCP_DATA or the build's
+  // data folder: not a path relative to the working directory.
+  const std::string expected = (kData / "pcl_milk" / "milk_cartoon_all_small_clorox.pcd").string();
+  AppRun r =
+      run("/bin/sh", {"-c", "cd / && " + apptest::quote(kCheckSensor) + " --data " + apptest::quote(kData.string())});
+  EXPECT_EQ(r.rc, 1) << r.out;
+  EXPECT_NE(r.out.find("--pcd '" + expected + "'"), std::string::npos) << r.out;
+  r = run("/usr/bin/env", {"HOCP_DATA=" + kData.string(), kCheckSensor});
+  EXPECT_EQ(r.rc, 1) << r.out;
+  EXPECT_NE(r.out.find("--pcd '" + expected + "'"), std::string::npos) << r.out;
+  // --help says what it is for.
+  r = run(kCheckSensor, {"--help"});
+  EXPECT_NE(r.out.find("Checks the Kinect v1 sensor model"), std::string::npos) << r.out;
+}
+
 TEST(CheckSensor, BadScansGiveClearErrors)
 {
   // It writes nothing; the table checks the exit and the message.
