@@ -46,7 +46,7 @@ int main(int argc, char** argv)
                           "object, registers it with each method and prints pose error (ADD) and time. Needs no "
                           "downloaded data.");
     args.integer("seed", "N", "the scene's seed (default 2: 57% of the object visible)")
-        .integer("distractors", "N", "distractor solids on the table (default 5)")
+        .integer("distractors", "N", "distractor solids on the table (default 5; the occluder comes on top)")
         .text("methods", "a,b,...",
               "the methods (default ihf-k0, ihf, ihf+icp, icp, pcl-ppf+icp, "
               "cv-ppf+icp:step=0.08, fpfh-sac+icp)")
@@ -90,22 +90,17 @@ int main(int argc, char** argv)
       const IhfTrainingOptions to = IhfTrainingOptions::quick(so.camera_distance);
       IhfTrainingStats stats;
       const auto t_train = StageClock::now();
-      std::size_t last_views_pct = 101, last_nodes = 0;
+      std::size_t last_views_pct = 101, last_trees_pct = 101;
       auto forest = trainIhf(
           object, to,
           [&](const std::string& stage, std::size_t done, std::size_t total, const std::string& detail) {
-            // A line per 25% of the views and per 5000 tree nodes.
-            if (stage == "views") {
-              const std::size_t pct = 100 * done / std::max<std::size_t>(1, total);
-              if (pct / 25 == last_views_pct / 25 && done != total)
-                return;
-              last_views_pct = pct;
-              std::printf("training: views %zu/%zu (%s)\n", done, total, detail.c_str());
-            }
-            else if (done >= last_nodes + 5000) {
-              last_nodes = done;
-              std::printf("training: trees, %zu nodes so far\n", done);
-            }
+            // A line per 25% of the views and of the trees' training samples.
+            const std::size_t pct = 100 * done / std::max<std::size_t>(1, total);
+            std::size_t& last = stage == "views" ? last_views_pct : last_trees_pct;
+            if (pct / 25 == last / 25 && done != total)
+              return;
+            last = pct;
+            std::printf("training: %s %zu%% (%s)\n", stage.c_str(), pct, detail.c_str());
             std::fflush(stdout);
           },
           &stats);
