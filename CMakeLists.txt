@@ -30,12 +30,13 @@ else()
   set(HOCP_SHARED_DEFAULT ON)
 endif()
 option(HOCP_SHARED_LIBS "Build the HoCP modules as shared libraries" ${HOCP_SHARED_DEFAULT})
-# Installed tools find the installed modules beside them.
-set(CMAKE_INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
 
 list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake)
 include(HoCPWarnings)
 include(GNUInstallDirs)
+# Installed tools and modules find the installed modules beside them (after GNUInstallDirs:
+# CMAKE_INSTALL_LIBDIR is empty before it on a fresh configure).
+set(CMAKE_INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
 include(HoCPModule)
 if(HOCP_BUILD_FUZZERS)
   if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
