@@ -1,5 +1,6 @@
 // The iterative Hough forest end to end: a small forest trained on the generated demo
 // object recovers known poses in clean and in cluttered, occluded renders.
+#include <hocp/ml/forest_io.h>
 #include <hocp/registration/ihf.h>
 #include <hocp/render/rasterizer.h>
 #include <hocp/render/synthetic.h>
@@ -9,6 +10,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <iterator>
 #include <limits>
@@ -374,6 +376,26 @@ TEST(Ihf, TrainingRefusesAMeshInTheWrongUnit)
   tiny.name = "demo_tiny";
   expectErrorMentioning([&] { trainIhf(mm, o); }, {"demo_mm", "probably in millimetres", "LengthUnit::Millimetres"});
   expectErrorMentioning([&] { trainIhf(tiny, o); }, {"demo_tiny", "probably in metres", "LengthUnit::Metres"});
+}
+
+TEST(Ihf, AForestFileWithAnUnknownChoiceIsRefusedByName)
+{
+  // The demo forest's file with its header's window changed to a name this build does not
+  // know (a newer build's): refused, not read as the paper window.
+  const std::string path = testing::TempDir() + "/choice.ihf", changed = testing::TempDir() + "/choice_new.ihf";
+  demoForest()->save(path);
+  ml::HoughForest forest;
+  std::string blob;
+  std::string header = ml::loadForest(path, forest, &blob);
+  for (const char* key : {"\"window\":\"paper\"", "\"window\":\"fixed\""}) {
+    const std::size_t at = header.find(key);
+    if (at != std::string::npos)
+      header.replace(at, std::strlen(key), "\"window\":\"adaptive\"");
+  }
+  ASSERT_NE(header.find("adaptive"), std::string::npos) << header;
+  ml::saveForest(changed, forest, header, blob);
+  hocp::test::expectErrorMentioning([&] { IhfModel::load(changed); },
+                                    {"choice_new.ihf", "'window' is 'adaptive'", "not one of fixed, paper"});
 }
 
 TEST(Ihf, ForestFileRoundTripGivesTheSamePose)

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include <cmath>
+#include <initializer_list>
 #include <cstdint>
 #include <cstring>
 #include <limits>
@@ -175,6 +176,23 @@ T field(const json& j, const char* key, const std::string& path)
   }
 }
 
+/** A named choice: one of `names`, or an error naming the field, the value and the
+ *  choices (a file from a newer build must not load as another descriptor). */
+template <typename E>
+E choiceField(const json& j, const char* key, std::initializer_list<std::pair<const char*, E>> names,
+              const std::string& path)
+{
+  const std::string v = field<std::string>(j, key, path);
+  std::string known;
+  for (const auto& [name, value] : names) {
+    if (v == name)
+      return value;
+    known += std::string(known.empty() ? "" : ", ") + name;
+  }
+  throw Error("forest file '" + path + "': header field '" + key + "' is '" + v + "', not one of " + known +
+              " (a file from a newer build?)");
+}
+
 // Returns true for a point-cloud model (the blob then holds its points).
 bool fromJson(const json& j, IhfModel& m, const std::string& path)
 {
@@ -222,11 +240,14 @@ bool fromJson(const json& j, IhfModel& m, const std::string& path)
   const json& h = j.at("hocp");
   o.hocp.g = field<double>(h, "g", path);
   o.hocp.d = field<int>(h, "d", path);
-  o.hocp.window = field<std::string>(h, "window", path) == "fixed" ? WindowMode::Fixed : WindowMode::PaperLiteral;
-  o.hocp.depth_range = field<std::string>(h, "depth_range", path) == "column" ? DepthRange::Column : DepthRange::Cube;
-  o.hocp.r_max = field<std::string>(h, "r_max", path) == "farthest" ? RMaxMode::FarthestMember : RMaxMode::Fixed;
-  o.hocp.weighting = field<std::string>(h, "weighting", path) == "abs_weight" ? HistogramWeighting::AbsWeight
-                                                                              : HistogramWeighting::Count;
+  o.hocp.window =
+      choiceField<WindowMode>(h, "window", {{"fixed", WindowMode::Fixed}, {"paper", WindowMode::PaperLiteral}}, path);
+  o.hocp.depth_range =
+      choiceField<DepthRange>(h, "depth_range", {{"column", DepthRange::Column}, {"cube", DepthRange::Cube}}, path);
+  o.hocp.r_max =
+      choiceField<RMaxMode>(h, "r_max", {{"farthest", RMaxMode::FarthestMember}, {"fixed", RMaxMode::Fixed}}, path);
+  o.hocp.weighting = choiceField<HistogramWeighting>(
+      h, "weighting", {{"abs_weight", HistogramWeighting::AbsWeight}, {"count", HistogramWeighting::Count}}, path);
   // Optional (files written before the weight options existed have neither).
   if (h.contains("max_abs_weight") && !h.at("max_abs_weight").is_null()) {
     o.hocp.max_abs_weight = field<float>(h, "max_abs_weight", path);
@@ -236,8 +257,8 @@ bool fromJson(const json& j, IhfModel& m, const std::string& path)
   // A build before the refusal trained such a file on another descriptor than it records.
   detail::refuseUnstorableDescriptor(o.hocp, "forest '" + path + "'");
   if (h.contains("solver"))
-    o.hocp.solver = field<std::string>(h, "solver", path) == "least_squares" ? WeightSolver::LeastSquares
-                                                                             : WeightSolver::Multilevel;
+    o.hocp.solver = choiceField<WeightSolver>(
+        h, "solver", {{"least_squares", WeightSolver::LeastSquares}, {"multilevel", WeightSolver::Multilevel}}, path);
   o.grid = field<int>(j, "grid", path);
   const json& f = j.at("forest");
   o.forest.trees = field<int>(f, "trees", path);
