@@ -56,21 +56,6 @@ void declareFlags(cli::CommandLine& cl)
       .epilogue("--ihf-options keys, with their defaults: " + ihfOptionsString(IhfOptions{}));
 }
 
-const char* stopName(IhfStop s)
-{
-  switch (s) {
-  case IhfStop::Failed:
-    return "failed";
-  case IhfStop::Iterations:
-    return "iterations";
-  case IhfStop::Converged:
-    return "converged";
-  case IhfStop::Lost:
-    return "lost";
-  }
-  return "?";
-}
-
 json poseJson(const Pose& p)
 {
   json rows = json::array();
@@ -156,9 +141,8 @@ int registerObject(const cli::CommandLine& args)
   // The error of a pose against --gt, as hocp_compare and hocp_bench give it.
   const bool symmetric = args.has("--symmetric");
   const char* error_name = symmetric ? "ADI" : "ADD";
-  auto error = [&](const Pose& p) {
-    return symmetric ? eval::adiError(model->points(), *gt, p) : eval::addError(model->points(), *gt, p);
-  };
+  const eval::ModelPoints error_points(gt ? model->points() : std::vector<Eigen::Vector3f>{}); // one k-d tree
+  auto error = [&](const Pose& p) { return error_points.error(*gt, p, symmetric); };
   const double diameter = model->info.diameter;
   auto errorText = [&](const Pose& p) {
     if (!gt)
@@ -166,14 +150,14 @@ int registerObject(const cli::CommandLine& args)
     const double e = error(p);
     char buf[96];
     std::snprintf(buf, sizeof buf, ", %s %.1f mm (%.3f diameters%s)", error_name, e * 1e3, e / diameter,
-                  e <= 0.1 * diameter ? ", correct" : "");
+                  eval::isCorrect(e, diameter, 0.10) ? ", correct" : "");
     return std::string(buf);
   };
 
   json out = {{"forest", args.str("--forest")},
               {"box", {box.x, box.y, box.width, box.height}},
               {"ihf_options", ihfOptionsString(io)},
-              {"stop", stopName(r.stop)},
+              {"stop", ihfStopName(r.stop)},
               {"warning", r.warning},
               {"output_iteration", r.output_iteration},
               {"pose", poseJson(r.pose)},
@@ -219,9 +203,10 @@ int registerObject(const cli::CommandLine& args)
   if (gt) {
     out["ground_truth"] = poseJson(*gt);
     out["error_metric"] = error_name;
-    out["error"] = error(r.pose);
+    const double e = error(r.pose);
+    out["error"] = e;
     out["diameter"] = diameter;
-    out["correct"] = error(r.pose) <= 0.1 * diameter;
+    out["correct"] = eval::isCorrect(e, diameter, 0.10);
   }
   const Eigen::Matrix3d R = r.pose.linear();
   const Eigen::Vector3d t = r.pose.translation() * 1e3;

@@ -74,14 +74,12 @@ void declareFlags(hocp::cli::CommandLine& cl)
 
 hocp::IhfTrainingOptions presetOptions(const hocp::cli::CommandLine& args)
 {
-  const std::string preset = args.str("preset", "default");
-  if (preset == "default")
-    return {};
-  if (preset == "paper")
-    return hocp::IhfTrainingOptions::paper();
-  if (preset == "quick")
-    return hocp::IhfTrainingOptions::quick(args.list("radii", {0.75}).front());
-  throw hocp::cli::UsageError("--preset must be quick, default or paper, not '" + preset + "'");
+  try {
+    return hocp::IhfTrainingOptions::preset(args.str("preset", "default"), args.list("radii", {0.75}).front());
+  }
+  catch (const std::invalid_argument& e) {
+    throw hocp::cli::UsageError(std::string("--") + e.what());
+  }
 }
 
 /** Progress lines with the share done and an ETA, at most one per 5% of a stage. */

@@ -3,6 +3,7 @@
 #include "inputs.h"
 
 #include <hocp/eval/bop.h>
+#include <hocp/eval/metrics.h>
 #include <hocp/render/pcl_conversions.h>
 
 #include <algorithm>
@@ -25,14 +26,6 @@ std::string lowerExtension(const std::string& path)
   return e;
 }
 
-double median(std::vector<double> v)
-{
-  if (v.empty())
-    return 0;
-  std::nth_element(v.begin(), v.begin() + long(v.size() / 2), v.end());
-  return v[v.size() / 2];
-}
-
 /** Median distance (pixels) between the pixel of each valid point and where K projects it. */
 double reprojectionError(const std::vector<Eigen::Vector3f>& points, int width, const Intrinsics& K)
 {
@@ -47,7 +40,7 @@ double reprojectionError(const std::vector<Eigen::Vector3f>& points, int width, 
     const double row = double(i / std::size_t(width)) + K.pixel_center;
     e.push_back(std::hypot(uv.x() - col, uv.y() - row));
   }
-  return median(std::move(e));
+  return e.empty() ? 0 : eval::median(std::move(e));
 }
 
 /** The cloud's camera: --camera in the pixel convention its points fit, else fitted. */

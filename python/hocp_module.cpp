@@ -79,21 +79,6 @@ FloatArray depthArray(const DepthImage& d)
   return a;
 }
 
-const char* stopName(IhfStop s)
-{
-  switch (s) {
-  case IhfStop::Failed:
-    return "failed";
-  case IhfStop::Iterations:
-    return "iterations";
-  case IhfStop::Converged:
-    return "converged";
-  case IhfStop::Lost:
-    return "lost";
-  }
-  return "?";
-}
-
 py::dict resultDict(const IhfResult& r)
 {
   py::dict out;
@@ -103,7 +88,7 @@ py::dict resultDict(const IhfResult& r)
   out["pose"] = poseArray(r.pose);
   out["score"] = r.score;
   out["output_iteration"] = r.output_iteration;
-  out["stop"] = stopName(r.stop);
+  out["stop"] = ihfStopName(r.stop);
   out["seconds"] = r.seconds;
   py::list iterations, hypotheses;
   for (const auto& it : r.iterations) {
@@ -185,17 +170,6 @@ private:
   }
 };
 
-IhfTrainingOptions presetOptions(const std::string& preset, double distance)
-{
-  if (preset == "quick")
-    return IhfTrainingOptions::quick(distance);
-  if (preset == "default")
-    return {};
-  if (preset == "paper")
-    return IhfTrainingOptions::paper();
-  throw std::invalid_argument("preset must be quick, default or paper, not '" + preset + "'");
-}
-
 LengthUnit unitOf(const std::string& units)
 {
   if (units == "mm")
@@ -211,7 +185,7 @@ Forest train(const std::string& mesh_path, const std::string& units, const std::
              std::uint64_t seed, int threads)
 {
   const Mesh mesh = mesh_path.empty() ? makeDemoObject() : loadMesh(mesh_path, unitOf(units));
-  IhfTrainingOptions o = presetOptions(preset, distance);
+  IhfTrainingOptions o = IhfTrainingOptions::preset(preset, distance);
   o.seed = o.forest.seed = seed;
   o.forest.threads = threads;
   py::gil_scoped_release release;

@@ -271,6 +271,21 @@ Box checkedBox(const Box& box_in, int width, int height)
 }
 } // namespace
 
+const char* ihfStopName(IhfStop stop)
+{
+  switch (stop) {
+  case IhfStop::Failed:
+    return "failed";
+  case IhfStop::Iterations:
+    return "iterations";
+  case IhfStop::Converged:
+    return "converged";
+  case IhfStop::Lost:
+    return "lost";
+  }
+  return "?";
+}
+
 std::string implausibleScale(const IhfModel& model, double median_depth, const Box& box, const Intrinsics& K)
 {
   const auto& radii = model.options.views.radii;

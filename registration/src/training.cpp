@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cmath>
 #include <random>
+#include <stdexcept>
 
 namespace hocp {
 
@@ -59,6 +60,17 @@ IhfTrainingOptions IhfTrainingOptions::paper()
   o.hocp.g = paper_hocp.g;
   o.hocp.window = paper_hocp.window;
   return o;
+}
+
+IhfTrainingOptions IhfTrainingOptions::preset(const std::string& name, double distance)
+{
+  if (name == "quick")
+    return quick(distance);
+  if (name == "default")
+    return {};
+  if (name == "paper")
+    return paper();
+  throw std::invalid_argument("preset must be quick, default or paper, not '" + name + "'");
 }
 
 void IhfTrainingOptions::validate() const

@@ -54,6 +54,10 @@ enum class IhfStop {
   Lost
 };
 
+/** \brief "failed", "iterations", "converged" or "lost": the name the tools' JSON and the
+ *  Python module give an IhfStop. */
+const char* ihfStopName(IhfStop stop);
+
 /** \brief The output of IhfEstimator::estimate(). */
 struct IhfResult {
   bool ok = false;                      ///< a pose was found

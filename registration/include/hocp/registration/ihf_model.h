@@ -67,6 +67,10 @@ struct IhfTrainingOptions {
   /** \brief The paper's configuration: the defaults with the paper's g = 1/2 and patch
    *  window (HoCPOptions' own defaults), the base of the training study (doc/results.md). */
   static IhfTrainingOptions paper();
+  /** \brief A configuration by name, as hocp_train --preset and the Python module take it:
+   *  "quick" (quick(distance)), "default" or "paper".
+   *  \throws std::invalid_argument "preset must be quick, default or paper, not '...'". */
+  static IhfTrainingOptions preset(const std::string& name, double distance);
   /** \brief \throws hocp::Error naming the first unusable option. */
   void validate() const;
 };
