@@ -52,7 +52,7 @@ endif()
 
 # PCL 1.13 on Debian has no PCL:: targets; link the plain imported ones (pcl_common, ...)
 # rather than ${PCL_LIBRARIES}, which drags VTK and Qt into every binary.
-set(HOCP_PCL_COMPONENTS common io kdtree search features filters sample_consensus registration)
+set(HOCP_PCL_COMPONENTS common io kdtree search features filters sample_consensus registration segmentation)
 find_package(PCL 1.12 REQUIRED COMPONENTS ${HOCP_PCL_COMPONENTS})
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs surface_matching)
@@ -70,6 +70,7 @@ add_subdirectory(features)
 add_subdirectory(ml)
 add_subdirectory(registration)
 add_subdirectory(eval) # after registration: it holds the forest's benchmark methods
+add_subdirectory(detect) # after registration and refine: detection without a box
 
 if(HOCP_BUILD_APPS)
   add_subdirectory(apps)
@@ -102,7 +103,7 @@ find_package(Doxygen QUIET)
 set(HOCP_DOXYGEN_HEADERS
   "${PROJECT_SOURCE_DIR}/render/include ${PROJECT_SOURCE_DIR}/features/include \
 ${PROJECT_SOURCE_DIR}/ml/include ${PROJECT_SOURCE_DIR}/refine/include ${PROJECT_SOURCE_DIR}/registration/include \
-${PROJECT_SOURCE_DIR}/eval/include")
+${PROJECT_SOURCE_DIR}/eval/include ${PROJECT_SOURCE_DIR}/detect/include")
 if(DOXYGEN_FOUND)
   set(HOCP_DOXYGEN_INPUT "${HOCP_DOXYGEN_HEADERS} ${PROJECT_SOURCE_DIR}/doc")
   set(HOCP_DOXYGEN_OUTPUT "${PROJECT_BINARY_DIR}/doc")

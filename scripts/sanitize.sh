@@ -20,7 +20,7 @@ shift || true
 jobs=${HOCP_SANITIZE_JOBS:-$(nproc)}
 
 CORE_TESTS=(test_render test_bop test_synthetic test_ml test_eval test_dataset test_registration
-            test_features test_pcl_registration test_fuzz_regressions test_cloud_model test_refine)
+            test_features test_pcl_registration test_fuzz_regressions test_cloud_model test_refine test_detect)
 # The tests that run threads: a forest shared by parallel estimators, training and dataset
 # rendering with several threads.
 TSAN_TESTS=(test_ml test_registration test_pcl_registration test_dataset)

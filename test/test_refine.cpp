@@ -267,3 +267,29 @@ TEST(ProjectiveIcp, BadInputReturnsTheStartUnconverged)
   EXPECT_EQ(scoreOcclusionAware(s->samples, s->model.diameter, s->scene->depth, s->scene->K, s->box, nan).score, 0.0);
   EXPECT_TRUE(refinePool(s->samples, s->model.diameter, s->scene->depth, s->scene->K, s->box, {nan}).empty());
 }
+
+// A negative depth is evidence neither way (the detector marks removed planes and found
+// instances so): the samples there count as occluded, not as conflicts, and the inlier
+// fraction of the right pose stays what the rest of the object gives.
+TEST(OcclusionScore, NegativeDepthIsNeitherSupportNorConflict)
+{
+  const auto s = makeScene(false, 3, 3);
+  const Pose& truth = s->scene->object_pose;
+  const auto before = scoreOcclusionAware(s->samples, s->model.diameter, s->scene->depth, s->scene->K, s->box, truth);
+  DepthImage marked = s->scene->depth, missing = s->scene->depth;
+  // The lower half of the box marked (-1) in one copy, without depth (0) in the other.
+  for (int y = s->box.y + s->box.height / 2; y < s->box.y + s->box.height; ++y)
+    for (int x = s->box.x; x < s->box.x + s->box.width; ++x)
+      if (marked.inside(x, y)) {
+        marked(x, y) = -1;
+        missing(x, y) = 0;
+      }
+  const auto m = scoreOcclusionAware(s->samples, s->model.diameter, marked, s->scene->K, s->box, truth);
+  const auto z = scoreOcclusionAware(s->samples, s->model.diameter, missing, s->scene->K, s->box, truth);
+  EXPECT_EQ(m.visible, before.visible);
+  EXPECT_GT(m.occluded, before.occluded + before.visible / 5);
+  EXPECT_LE(m.conflicts, before.conflicts);
+  EXPECT_NEAR(m.inlier_fraction, before.inlier_fraction, 0.1);
+  EXPECT_GT(z.conflicts, before.conflicts + before.visible / 5); // no depth where the model is seen: conflicts
+  EXPECT_GT(m.score, z.score);
+}

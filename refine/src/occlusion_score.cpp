@@ -24,7 +24,9 @@ OcclusionScore scoreOcclusionAware(const SurfaceSamples& model, double diameter,
       continue; // not seen: outside the crop
     const float z = depth(v.x, v.y);
     const double zm = v.point.z();
-    if (!(z > 0) || !std::isfinite(z))
+    if (z < 0)
+      ++s.occluded; // marked as no evidence either way (a removed plane, another instance)
+    else if (!(z > 0) || !std::isfinite(z))
       ++s.conflicts; // nothing measured where the model should be seen
     else if (std::abs(double(z) - zm) <= tol)
       ++s.inliers;

@@ -23,8 +23,10 @@ struct OcclusionScore {
 };
 
 /** \brief Scores `pose` against the depth image inside `box`. Visible samples outside the
- *  box count as not seen (a pose that leaves the box loses seen fraction). Never throws;
- *  deterministic and thread-safe. */
+ *  box count as not seen (a pose that leaves the box loses seen fraction). A negative
+ *  depth marks a pixel that is evidence neither way (the detector's removed planes and
+ *  found instances): a sample there counts as occluded. Never throws; deterministic and
+ *  thread-safe. */
 OcclusionScore scoreOcclusionAware(const SurfaceSamples& model, double diameter, const DepthImage& depth,
                                    const Intrinsics& K, const Box& box, const Pose& pose,
                                    const OcclusionScoreOptions& options = {});
