@@ -70,7 +70,7 @@ add_subdirectory(features)
 add_subdirectory(ml)
 add_subdirectory(registration)
 add_subdirectory(eval) # after registration: it holds the forest's benchmark methods
-add_subdirectory(detect) # after registration and refine: detection without a box
+add_subdirectory(detection) # after registration and refine: detection without a box
 
 if(HOCP_BUILD_APPS)
   add_subdirectory(apps)
@@ -103,7 +103,7 @@ find_package(Doxygen QUIET)
 set(HOCP_DOXYGEN_HEADERS
   "${PROJECT_SOURCE_DIR}/render/include ${PROJECT_SOURCE_DIR}/features/include \
 ${PROJECT_SOURCE_DIR}/ml/include ${PROJECT_SOURCE_DIR}/refine/include ${PROJECT_SOURCE_DIR}/registration/include \
-${PROJECT_SOURCE_DIR}/eval/include ${PROJECT_SOURCE_DIR}/detect/include")
+${PROJECT_SOURCE_DIR}/eval/include ${PROJECT_SOURCE_DIR}/detection/include")
 if(DOXYGEN_FOUND)
   set(HOCP_DOXYGEN_INPUT "${HOCP_DOXYGEN_HEADERS} ${PROJECT_SOURCE_DIR}/doc")
   set(HOCP_DOXYGEN_OUTPUT "${PROJECT_BINARY_DIR}/doc")

@@ -50,6 +50,10 @@ target_link_libraries(hocp_train PRIVATE hocp_app_cli HoCP::registration hocp_ap
 add_executable(hocp_register hocp_register.cpp)
 target_link_libraries(hocp_register PRIVATE hocp_app_cli hocp_app_scene HoCP::registration HoCP::eval hocp_app_overlay hocp_app_inputs
                       nlohmann_json::nlohmann_json hocp_build_flags)
+# Detection without a box: every instance of every known object in one image (issue 19).
+add_executable(hocp_detect hocp_detect.cpp)
+target_link_libraries(hocp_detect PRIVATE hocp_app_cli hocp_app_scene HoCP::detection HoCP::eval hocp_app_overlay
+                      nlohmann_json::nlohmann_json hocp_build_flags)
 # One user's scene and model: every method that can run, side by side, with overlays.
 add_executable(hocp_compare hocp_compare.cpp)
 target_link_libraries(hocp_compare PRIVATE hocp_app_cli hocp_app_scene HoCP::eval hocp_app_overlay hocp_app_inputs pcl_io
@@ -63,5 +67,5 @@ add_subdirectory(viewer)
 # cmake --install puts the tools beside the libraries (bin/) and the examples' sources
 # with the documentation.
 install(TARGETS hocp_demo hocp_train hocp_register hocp_compare hocp_recover hocp_bench hocp_make_dataset
-                hocp_check_sensor hocp_check_dataset RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+                hocp_check_sensor hocp_check_dataset hocp_detect RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/examples/ DESTINATION ${CMAKE_INSTALL_DOCDIR}/examples)

@@ -518,7 +518,7 @@ void writeOverlay(const fs::path& dir, const std::string& name, std::size_t colo
   o.zoom = true; // the box and as much around it: a target is a few dozen pixels
   if (rec.result.ok) {
     o.poses.push_back({rec.result.pose, name, apps::overlayColour(colour), 2});
-    o.shaded = 0; // which way the pose faces
+    o.shaded = {0}; // which way the pose faces
     std::snprintf(title, sizeof title, "%s scene %d im %d obj %d: err %.3f diam (%s), score %.3f, %.0f ms",
                   name.c_str(), t.scene_id, t.im_id, t.obj_id, rec.error / rec.diameter,
                   isCorrect(rec.error, rec.diameter, 0.10) ? "ok" : "wrong", rec.result.score,

@@ -321,7 +321,7 @@ int run(const cli::CommandLine& args)
       one.box = box;
       one.ground_truth = gt;
       one.zoom = true; // the box and as much around it
-      one.shaded = 0;  // the method's pose, filled and shaded by its depth (when it found one)
+      one.shaded = {0};  // the method's pose, filled and shaded by its depth (when it found one)
       std::string title = row.name + ": ";
       if (!row.r.ok)
         title += "failed: " + row.r.error;

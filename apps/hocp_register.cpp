@@ -240,7 +240,7 @@ int registerObject(const cli::CommandLine& args)
     // The output drawn last, so that no other outline hides it.
     std::rotate(o.poses.begin() + long(r.output_iteration), o.poses.begin() + long(r.output_iteration) + 1,
                 o.poses.end());
-    o.shaded = o.poses.size() - 1; // the output, filled and shaded by its depth
+    o.shaded = {o.poses.size() - 1}; // the output, filled and shaded by its depth
     if (!overlay.empty()) {
       char title[128];
       std::snprintf(title, sizeof title, "hocp_register: %zu iterations, output k%zu, score %.4f", n,
@@ -254,7 +254,7 @@ int registerObject(const cli::CommandLine& args)
       one.box = o.box;
       one.ground_truth = gt;
       one.poses = {{r.iterations[k].pose, "k" + std::to_string(k), apps::overlayColour(k), 2}};
-      one.shaded = 0;
+      one.shaded = {0};
       one.zoom = o.zoom;
       one.kept = r.iterations[k].seen; // what this iteration saw: the clutter removed before it tinted
       char title[128];

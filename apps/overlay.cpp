@@ -159,8 +159,12 @@ std::vector<std::uint8_t> renderOverlay(const DepthImage& depth, const Intrinsic
   // Under the lines: the removed pixels' tint and the shaded silhouette.
   if (overlay.kept && overlay.box)
     tintRemoved(img, depth, *overlay.box, *overlay.kept);
-  if (overlay.shaded && *overlay.shaded < overlay.poses.size())
-    fillShaded(img, silhouette, overlay.poses[*overlay.shaded].pose, overlay.poses[*overlay.shaded].colour);
+  const auto silhouetteOf = [&](std::size_t k) -> const Silhouette& {
+    return k < overlay.pose_silhouettes.size() ? overlay.pose_silhouettes[k] : silhouette;
+  };
+  for (const std::size_t k : overlay.shaded)
+    if (k < overlay.poses.size())
+      fillShaded(img, silhouetteOf(k), overlay.poses[k].pose, overlay.poses[k].colour);
   if (overlay.box)
     cv::rectangle(img, cv::Rect(overlay.box->x, overlay.box->y, overlay.box->width, overlay.box->height),
                   cv::Scalar(255, 255, 0), 1);
@@ -172,8 +176,9 @@ std::vector<std::uint8_t> renderOverlay(const DepthImage& depth, const Intrinsic
     silhouette(*overlay.ground_truth, gt_labels, nullptr);
     drawOutline(img, gt_labels, cv::Scalar(0, 0, 0), 3);
   }
-  for (const auto& p : overlay.poses)
-    drawOutline(img, silhouette, p.pose, bgr(p.colour), std::max(1, p.thickness));
+  for (std::size_t k = 0; k < overlay.poses.size(); ++k)
+    drawOutline(img, silhouetteOf(k), overlay.poses[k].pose, bgr(overlay.poses[k].colour),
+                std::max(1, overlay.poses[k].thickness));
   if (overlay.ground_truth)
     drawOutline(img, gt_labels, cv::Scalar(255, 255, 255), 1);
   std::string title = overlay.title;

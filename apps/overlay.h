@@ -48,10 +48,13 @@ struct Overlay {
   std::optional<Box> box;           ///< cyan rectangle
   std::optional<Pose> ground_truth; ///< white outline, legend "ground truth"
   std::vector<OverlayPose> poses;   ///< drawn in order, later ones on top
-  /// The pose in `poses` whose silhouette is also filled in its colour, shaded by its
-  /// rendered depth (nearer is brighter): it shows which way the object faces, which an
-  /// outline alone does not (a box-like object turned by 180 degrees has the same one).
-  std::optional<std::size_t> shaded;
+  /// When the poses are of several objects (hocp_detect): the silhouette of each pose's
+  /// object, one per pose. Empty: every pose is the silhouette's given to renderOverlay().
+  std::vector<Silhouette> pose_silhouettes;
+  /// The poses in `poses` whose silhouettes are also filled in their colour, shaded by
+  /// their rendered depth (nearer is brighter): it shows which way the object faces, which
+  /// an outline alone does not (a box-like object turned by 180 degrees has the same one).
+  std::vector<std::size_t> shaded;
   /// Box-sized mask of the pixels clutter removal kept (IhfResult::kept, with `box`): the
   /// box's other pixels with depth are tinted magenta, legend "removed clutter".
   std::optional<Image<std::uint8_t>> kept;

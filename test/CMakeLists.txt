@@ -47,4 +47,4 @@ target_compile_definitions(test_fuzz_regressions PRIVATE HOCP_FUZZ_DIR="${PROJEC
 hocp_add_test(test_cloud_model SOURCES test_cloud_model.cpp LIBS HoCP::registration)
 add_subdirectory(apps)
 hocp_add_test(test_refine SOURCES test_refine.cpp LIBS HoCP::eval HoCP::refine)
-hocp_add_test(test_detect SOURCES test_detect.cpp LIBS HoCP::detect HoCP::eval)
+hocp_add_test(test_detect SOURCES test_detect.cpp LIBS HoCP::detection HoCP::eval)

@@ -3,7 +3,8 @@
 // calibration.
 #include "test_util.h"
 
-#include <hocp/detect/detector.h>
+#include <hocp/detection/detector.h>
+#include <hocp/detection/evaluation.h>
 #include <hocp/eval/metrics.h>
 #include <hocp/registration/ihf_training.h>
 #include <hocp/render/sensor_model.h>
@@ -377,6 +378,76 @@ TEST(ScoreCalibration, BadInputIsRefusedByName)
       [&] { ScoreCalibration::load(write("noslope.json", "{\"format\": \"hocp-score-calibration\", \"offset\": 1}")); },
       {"noslope.json", "\"slope\""});
   expectErrorMentioning([&] { reliabilityDiagram({0.5}, {true}, 0); }, {"bins"});
+}
+
+} // namespace
+
+namespace {
+using namespace hocp;
+
+// ---- evaluation ------------------------------------------------------------------------
+
+/** Two images: in the first, object 1 twice (one of them 30% visible) and object 2 once; in
+ *  the second, object 1 once (5% visible: not a target). */
+std::vector<ImageEstimates> evaluationImages()
+{
+  const double inf = std::numeric_limits<double>::infinity();
+  ImageEstimates a;
+  a.truth = {{1, 0.9}, {1, 0.3}, {2, 0.6}};
+  a.estimates = {
+      {1, 0.9, 0.9, {0.02, 0.5, inf}}, // right: instance 0
+      {1, 0.8, 0.8, {0.04, 0.3, inf}}, // instance 0 is taken, 0.3 is too far: wrong
+      {2, 0.7, 0.7, {inf, inf, 0.09}}, // right: instance 2
+      {1, 0.4, 0.4, {0.5, 0.05, inf}}, // right: instance 1, but ranked third for object 1
+  };
+  ImageEstimates b;
+  b.truth = {{1, 0.05}};
+  b.estimates = {{1, 0.6, 0.6, {0.01}}, // matched to an instance that is no target: neither way
+                 {2, 0.5, 0.5, {}}};    // no object 2 here: wrong
+  return {a, b};
+}
+
+TEST(DetectionEvaluation, MatchesBestConfidenceFirstToTheNearestFreeInstance)
+{
+  const auto images = evaluationImages();
+  EXPECT_EQ(matchEstimates(images[0]), (std::vector<int>{0, -1, 2, 1}));
+  EXPECT_EQ(matchEstimates(images[1]), (std::vector<int>{0, -1}));
+}
+
+TEST(DetectionEvaluation, LocalizationTakesAsManyEstimatesAsTargets)
+{
+  const LocalizationStats s = localizationStats(evaluationImages());
+  // Targets: instances 0, 1, 2 of image a (b's is 5% visible). Object 1 has two targets in
+  // a, so its two best estimates count: instance 0 found, the second estimate wrong, the
+  // third (which would find instance 1) not taken.
+  EXPECT_EQ(s.targets, 3);
+  EXPECT_EQ(s.found, 2);
+  EXPECT_EQ(s.per_object.at(1), std::make_pair(1, 2));
+  EXPECT_EQ(s.per_object.at(2), std::make_pair(1, 1));
+  EXPECT_EQ(s.per_visibility[0], std::make_pair(0, 1)); // the 30% visible one
+  EXPECT_EQ(s.per_visibility[1], std::make_pair(1, 1));
+  EXPECT_EQ(s.per_visibility[2], std::make_pair(1, 1));
+}
+
+TEST(DetectionEvaluation, PrecisionAndRecallAtAThreshold)
+{
+  const auto images = evaluationImages();
+  const DetectionPoint all = detectionAt(images, 0.0);
+  EXPECT_EQ(all.targets, 3);
+  EXPECT_EQ(all.true_positives, 3);  // instances 0, 2 and 1
+  EXPECT_EQ(all.false_positives, 2); // a's second estimate, b's object 2
+  EXPECT_DOUBLE_EQ(all.precision(), 0.6);
+  EXPECT_DOUBLE_EQ(all.recall(), 1.0);
+  const DetectionPoint high = detectionAt(images, 0.75);
+  EXPECT_EQ(high.true_positives, 1);
+  EXPECT_EQ(high.false_positives, 1);
+  // Precision 1 holds only above the 0.8 estimate: from 0.9 up.
+  EXPECT_DOUBLE_EQ(thresholdForPrecision(images, 1.0), 0.9);
+  // Precision by threshold, from the top: 0.9: 1/1, 0.8: 1/2, 0.7: 2/3, 0.6: 2/3 (b's match
+  // counts neither way), 0.5: 2/4, 0.4: 3/5. Every one holds 0.5; 0.55 fails at 0.8.
+  EXPECT_DOUBLE_EQ(thresholdForPrecision(images, 0.5), 0.4);
+  EXPECT_DOUBLE_EQ(thresholdForPrecision(images, 0.55), 0.9);
+  EXPECT_TRUE(std::isinf(thresholdForPrecision({}, 0.9)));
 }
 
 } // namespace

@@ -11,6 +11,8 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iomanip>
+#include <sstream>
 #include <algorithm>
 #include <limits>
 #include <type_traits>
@@ -457,6 +459,23 @@ void writeMaskPng(const std::string& path, const Image<std::uint8_t>& mask)
       throw Error("cannot write '" + path + "'");
     fs::rename(tmp + ".png", tmp);
   });
+}
+
+void writeResultsCsv(const std::string& path, const std::vector<Estimate>& estimates)
+{
+  std::ostringstream os;
+  os << "scene_id,im_id,obj_id,score,R,t,time\n";
+  os << std::setprecision(9);
+  for (const auto& e : estimates) {
+    const Eigen::Matrix3d R = e.pose.rotation();
+    const Eigen::Vector3d t = e.pose.translation() * 1000.0;
+    os << e.scene_id << ',' << e.im_id << ',' << e.obj_id << ',' << e.score << ',';
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j)
+        os << R(i, j) << ((i == 2 && j == 2) ? ',' : ' ');
+    os << t.x() << ' ' << t.y() << ' ' << t.z() << ',' << e.seconds << '\n';
+  }
+  writeStringAtomically(path, os.str());
 }
 
 } // namespace hocp::bop

@@ -99,21 +99,12 @@ MethodSummary summarize(const std::string& name, const std::vector<TargetRecord>
 
 void writeBopCsv(const std::string& path, const std::vector<TargetRecord>& records)
 {
-  std::ostringstream os;
-  os << "scene_id,im_id,obj_id,score,R,t,time\n";
-  os << std::setprecision(9);
-  for (const auto& r : records) {
-    if (!r.result.ok)
-      continue;
-    const Eigen::Matrix3d R = r.result.pose.rotation();
-    const Eigen::Vector3d t = r.result.pose.translation() * 1000.0;
-    os << r.target.scene_id << ',' << r.target.im_id << ',' << r.target.obj_id << ',' << r.result.score << ',';
-    for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < 3; ++j)
-        os << R(i, j) << ((i == 2 && j == 2) ? ',' : ' ');
-    os << t.x() << ' ' << t.y() << ' ' << t.z() << ',' << r.result.seconds << '\n';
-  }
-  writeStringAtomically(path, os.str());
+  std::vector<bop::Estimate> estimates;
+  for (const auto& r : records)
+    if (r.result.ok)
+      estimates.push_back(
+          {r.target.scene_id, r.target.im_id, r.target.obj_id, r.result.score, r.result.pose, r.result.seconds});
+  bop::writeResultsCsv(path, estimates);
 }
 
 namespace {

@@ -576,7 +576,7 @@ TEST(Overlay, ZoomShadesTheOutputAndTintsTheRemovedPixels)
   apps::Overlay o;
   o.box = box;
   o.poses = {{Pose::Identity(), "output", {0, 230, 0}, 1}};
-  o.shaded = 0;
+  o.shaded = {0};
   Image<std::uint8_t> kept(box.width, box.height, 0);
   for (int y = 0; y < box.height; ++y)
     for (int x = 0; x < box.width / 2; ++x)

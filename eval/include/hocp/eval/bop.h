@@ -102,4 +102,18 @@ void writeDepthPng(const std::string& path, const DepthImage& depth);
 /** \brief Writes an 8-bit mask (255 where mask(x, y)), atomically. */
 void writeMaskPng(const std::string& path, const Image<std::uint8_t>& mask);
 
+/** \brief One line of a BOP results file: an estimated pose of an object in an image. */
+struct Estimate {
+  ///@{
+  int scene_id = 0, im_id = 0, obj_id = 0; ///< which image and object
+  ///@}
+  double score = 0;             ///< the method's confidence
+  Pose pose = Pose::Identity(); ///< model to camera (metres; written in millimetres)
+  double seconds = 0;           ///< time of the image (BOP: the same for all its estimates)
+};
+
+/** \brief Writes a BOP results CSV (scene_id,im_id,obj_id,score,R,t,time: R row-major, t in
+ *  mm, time in s), atomically. \throws hocp::Error naming the path when it cannot be written. */
+void writeResultsCsv(const std::string& path, const std::vector<Estimate>& estimates);
+
 } // namespace hocp::bop

@@ -134,8 +134,7 @@ Stats computeStats(const std::vector<TargetRecord>& records, int pr_top_k = 1);
 MethodSummary summarize(const std::string& name, const std::vector<TargetRecord>& records, int pr_top_k = 1,
                         const std::vector<TargetRecord>* reference = nullptr);
 
-/** \brief BOP results CSV: scene_id,im_id,obj_id,score,R,t,time (R row-major, t in mm,
- *  time in s); one line per target with a pose. */
+/** \brief BOP results CSV (bop::writeResultsCsv()): one line per target with a pose. */
 void writeBopCsv(const std::string& path, const std::vector<TargetRecord>& records);
 /** \brief summary.json: the keys of benchmark.md, plus per method failures,
  *  time_ratio_median and prepare_seconds, and the run's information under "run". */

@@ -1,4 +1,4 @@
-#include <hocp/detect/detector.h>
+#include <hocp/detection/detector.h>
 #include <hocp/render/cloud_renderer.h>
 
 #include <algorithm>
@@ -273,23 +273,19 @@ DetectionResult Detector::detect(const DepthImage& depth, const Intrinsics& K) c
   }
   std::stable_sort(out.candidates.begin(), out.candidates.end(),
                    [](const DetectedInstance& a, const DetectedInstance& b) { return a.confidence > b.confidence; });
-  // The later rounds can find, beside an instance accepted earlier, one that explains many
-  // of the same pixels and more of the image (a wrong object's pose on part of an object
-  // that touched another, then that object): the instances suppress each other once more,
-  // the one that explains the most pixels first (as hypothesis verification keeps the set
-  // of poses that explains the scene).
+  // The later rounds can find, beside an instance accepted earlier, a better one that
+  // explains many of the same pixels (a wrong object's pose on part of an object that
+  // touched another, then that object): the instances suppress each other once more,
+  // best confidence first.
   const auto t3 = Clock::now();
   std::vector<DetectedInstance> found = std::move(out.instances);
   out.instances.clear();
   std::fill(taken.data.begin(), taken.data.end(), std::uint8_t(0));
-  std::stable_sort(found.begin(), found.end(), [](const DetectedInstance& a, const DetectedInstance& b) {
-    return a.explained_pixels > b.explained_pixels;
-  });
+  std::stable_sort(found.begin(), found.end(),
+                   [](const DetectedInstance& a, const DetectedInstance& b) { return a.confidence > b.confidence; });
   for (auto& d : found)
     if (takePixels(d, options_.suppression_overlap, taken))
       out.instances.push_back(std::move(d));
-  std::stable_sort(out.instances.begin(), out.instances.end(),
-                   [](const DetectedInstance& a, const DetectedInstance& b) { return a.confidence > b.confidence; });
   out.seconds_suppression += secondsSince(t3);
   out.seconds = secondsSince(t0);
   return out;

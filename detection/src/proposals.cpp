@@ -1,4 +1,4 @@
-#include <hocp/detect/proposals.h>
+#include <hocp/detection/proposals.h>
 
 #include <pcl/features/integral_image_normal.h>
 #include <pcl/point_types.h>

@@ -1,4 +1,4 @@
-#include <hocp/detect/calibration.h>
+#include <hocp/detection/calibration.h>
 #include <hocp/render/atomic_file.h>
 #include <hocp/render/camera.h> // hocp::Error
 #include <hocp/render/json_range.h>

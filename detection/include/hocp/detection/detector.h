@@ -5,8 +5,8 @@
 // the occlusion-aware score (hocp/refine), one answer per instance (hypotheses that explain
 // the same pixels suppressed, across objects too), and a confidence: the score mapped to
 // the probability of a correct pose (calibration.h). Plain C++; PCL only in the .cpp.
-#include <hocp/detect/calibration.h>
-#include <hocp/detect/proposals.h>
+#include <hocp/detection/calibration.h>
+#include <hocp/detection/proposals.h>
 #include <hocp/refine/hypothesis_pool.h>
 #include <hocp/registration/ihf_estimator.h>
 
