@@ -6,12 +6,19 @@
 #include "scene_input.h"
 
 #include <hocp/detection/detector.h>
+#include <hocp/detection/evaluation.h>
 #include <hocp/eval/bop.h>
+#include <hocp/eval/metrics.h>
+#include <hocp/eval/targets.h>
 #include <hocp/render/atomic_file.h>
 
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <map>
 #include <cstdio>
 #include <filesystem>
 #include <regex>
@@ -37,6 +44,13 @@ void declareFlags(cli::CommandLine& cl)
       .section("detection")
       .number("min-confidence", "P", "instances below this confidence are not returned (default 0.65)")
       .text("ihf-options", "k=v,...", "the forest's inference options per proposal (default iterations=2)")
+      .section("a dataset instead of one image (the localization and detection tasks)")
+      .text("dataset", "DIR",
+            "a BOP dataset (hocp_make_dataset): every image of --frames, each instance matched to the ground truth "
+            "(ADD, ADI for symmetric objects, <= 0.1 diameter); writes --out DIR/records.jsonl and summary.json")
+      .text("frames", "tune|check|all", "the images of --dataset (default all; tune: image id < 300, check: the rest)")
+      .text("out", "DIR", "where --dataset writes its records and summary (created; refused if it holds them)")
+      .text("fit-calibration", "FILE.json", "with --dataset: fit the score calibration on its images and write it")
       .section("output")
       .text("json", "FILE.json", "every instance (object, confidence, score, pose, explained pixels) and the timing")
       .text("bop-csv", "FILE.csv", "the instances as a BOP results file (scene_id,im_id,obj_id,score,R,t,time)")
@@ -117,6 +131,9 @@ int detectInstances(const cli::CommandLine& args)
     if (!dir.empty() && !std::filesystem::is_directory(dir))
       throw std::invalid_argument("'" + o + "': no folder '" + dir.string() + "'");
   }
+  for (const char* f : {"--frames", "--out", "--fit-calibration"})
+    if (args.has(f))
+      throw std::invalid_argument(std::string(f) + " goes with --dataset");
   if ((args.has("--scene-id") || args.has("--im-id")) && csv_path.empty())
     throw std::invalid_argument("--scene-id and --im-id go with --bop-csv");
   DetectorOptions options;
@@ -207,6 +224,205 @@ int detectInstances(const cli::CommandLine& args)
   return 0;
 }
 
+/** One object of a dataset run: its points for the error, and whether the error is ADI. */
+struct EvalObject {
+  eval::ModelPoints points;
+  double diameter = 0;
+  bool symmetric = false;
+};
+
+json summaryJson(const std::vector<ImageEstimates>& images, double min_confidence, bool calibrated)
+{
+  const LocalizationStats loc = localizationStats(images);
+  const DetectionPoint at = detectionAt(images, min_confidence);
+  const auto frac = [](const std::pair<int, int>& p) { return p.second ? json(double(p.first) / p.second) : json(); };
+  json per_object = json::object();
+  for (const auto& [obj, p] : loc.per_object)
+    per_object[std::to_string(obj)] = {{"recall_0.10", frac(p)}, {"targets", p.second}};
+  std::vector<double> seconds;
+  for (const auto& im : images)
+    seconds.push_back(im.seconds);
+  json out = {
+      {"images", images.size()},
+      {"targets", loc.targets},
+      {"localization",
+       {{"recall_0.10", loc.recall()},
+        {"recall_0.10_visib", {frac(loc.per_visibility[0]), frac(loc.per_visibility[1]), frac(loc.per_visibility[2])}},
+        {"visib_bins", {"<0.5", "0.5-0.8", ">=0.8"}},
+        {"per_object", per_object}}},
+      {"detection",
+       {{"min_confidence", min_confidence},
+        {"precision", at.precision()},
+        {"recall", at.recall()},
+        {"true_positives", at.true_positives},
+        {"false_positives", at.false_positives},
+        {"threshold_for_precision_0.95", thresholdForPrecision(images, 0.95)}}},
+      {"seconds_per_image", {{"median", eval::median(seconds)}, {"p90", eval::percentile(seconds, 90)}}},
+      {"calibrated", calibrated}};
+  if (calibrated) {
+    std::vector<double> p;
+    std::vector<bool> right;
+    for (const auto& im : images) {
+      const std::vector<int> match = matchEstimates(im);
+      for (std::size_t e = 0; e < im.estimates.size(); ++e) {
+        p.push_back(im.estimates[e].confidence);
+        right.push_back(match[e] >= 0);
+      }
+    }
+    json bins = json::array();
+    for (const auto& b : reliabilityDiagram(p, right, 10))
+      bins.push_back({{"lower", b.lower},
+                      {"upper", b.upper},
+                      {"count", b.count},
+                      {"predicted", b.mean_predicted},
+                      {"observed", b.observed}});
+    out["reliability"] = bins;
+  }
+  return out;
+}
+
+/** --dataset: every image of the frames, its instances matched to the ground truth. */
+int detectDataset(const cli::CommandLine& args)
+{
+  for (const char* f : {"--depth", "--scene", "--camera", "--json", "--bop-csv", "--overlay", "--scene-id", "--im-id"})
+    if (args.has(f))
+      throw std::invalid_argument(std::string(f) + " is for one image; --dataset reads its own");
+  const std::string dataset = args.str("--dataset"), out = args.required("--out");
+  const std::string frames = args.str("--frames", "all");
+  if (frames != "tune" && frames != "check" && frames != "all")
+    throw std::invalid_argument("--frames takes tune, check or all, not '" + frames + "'");
+  const std::string records_path = out + "/records.jsonl", summary_path = out + "/summary.json";
+  const std::string calibration_out = args.str("--fit-calibration");
+  for (const std::string& f : {records_path, summary_path, calibration_out})
+    if (!f.empty() && std::filesystem::exists(f) && !args.has("--overwrite"))
+      throw std::invalid_argument("'" + f + "' exists (use --overwrite to replace it)");
+  if (!calibration_out.empty() && !std::filesystem::path(calibration_out).parent_path().empty() &&
+      !std::filesystem::is_directory(std::filesystem::path(calibration_out).parent_path()))
+    throw std::invalid_argument("--fit-calibration '" + calibration_out + "': no such folder");
+
+  DetectorOptions options;
+  setIhfOptions(options.ihf, args.str("--ihf-options"));
+  options.min_confidence = args.num("--min-confidence", options.min_confidence);
+  const double reported_threshold = options.min_confidence;
+  options.min_confidence = -1; // every instance is recorded; the threshold is applied in the summary
+  ScoreCalibration calibration;
+  if (args.has("--calibration"))
+    calibration = ScoreCalibration::load(args.str("--calibration"));
+  const auto info = bop::readModelsInfo(dataset + "/models/models_info.json"); // as hocp_bench reads it
+  const std::vector<bop::Scene> scenes = bop::readSplit(dataset, "test");
+  std::vector<std::pair<const bop::Scene*, int>> images;
+  for (const auto& sc : scenes)
+    for (const auto& [im_id, frame] : sc.frames)
+      if (frames == "all" || (frames == "tune") == (im_id < eval::kFirstCheckImageId))
+        images.push_back({&sc, im_id});
+  if (images.empty())
+    throw Error("--dataset '" + dataset + "' has no " + frames + " frames");
+
+  Detector detector(options);
+  std::map<int, EvalObject> objects;
+  for (const auto& f : forestFiles(args)) {
+    detector.addObject(f.obj_id, IhfModel::load(f.path), calibration);
+    const auto it = info.find(f.obj_id);
+    if (it == info.end())
+      throw Error("object " + std::to_string(f.obj_id) + " (" + f.path + ") is not in " + dataset +
+                  "/models/models_info.json");
+    EvalObject& o = objects[f.obj_id];
+    o.points = eval::ModelPoints(
+        loadMesh(bop::modelPath(dataset + "/models_eval", f.obj_id), LengthUnit::Millimetres).vertices);
+    o.diameter = it->second.diameter;
+    o.symmetric = it->second.symmetric;
+  }
+  std::filesystem::create_directories(out);
+
+  std::vector<ImageEstimates> results;
+  std::string records;
+  const auto t0 = std::chrono::steady_clock::now();
+  for (std::size_t i = 0; i < images.size(); ++i) {
+    const bop::Scene& sc = *images[i].first;
+    const bop::Frame& frame = sc.frames.at(images[i].second);
+    const DetectionResult r = detector.detect(bop::readFrameDepth(sc, frame.im_id), frame.K);
+    ImageEstimates im;
+    im.scene_id = sc.scene_id;
+    im.im_id = frame.im_id;
+    im.seconds = r.seconds;
+    json truth = json::array(), estimates = json::array();
+    for (std::size_t g = 0; g < frame.gt.size(); ++g) {
+      const double visib = g < frame.info.size() ? frame.info[g].visib_fract : 0.0;
+      im.truth.push_back({frame.gt[g].obj_id, visib});
+      truth.push_back({{"obj_id", frame.gt[g].obj_id}, {"visib_fract", visib}});
+    }
+    for (const auto& d : r.instances) {
+      ImageEstimates::Estimate e{d.obj_id, d.confidence, d.score, {}};
+      json errors = json::array();
+      for (std::size_t g = 0; g < frame.gt.size(); ++g) {
+        const EvalObject& o = objects.at(d.obj_id);
+        const double err = frame.gt[g].obj_id == d.obj_id
+                               ? o.points.error(frame.gt[g].pose, d.pose, o.symmetric) / o.diameter
+                               : std::numeric_limits<double>::infinity();
+        e.errors.push_back(err);
+        errors.push_back(std::isfinite(err) ? json(err) : json());
+      }
+      im.estimates.push_back(e);
+      estimates.push_back({{"obj_id", d.obj_id},
+                           {"confidence", d.confidence},
+                           {"score", d.score},
+                           {"pose", poseJson(d.pose)},
+                           {"errors", errors},
+                           {"round", d.round}});
+    }
+    records += json{{"scene_id", im.scene_id},
+                    {"im_id", im.im_id},
+                    {"seconds", r.seconds},
+                    {"registrations", r.registrations},
+                    {"proposals", r.proposals.size()},
+                    {"truth", truth},
+                    {"estimates", estimates}}
+                   .dump(-1, ' ', false, json::error_handler_t::replace) +
+               "\n";
+    results.push_back(std::move(im));
+    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    std::printf(
+        "[%zu/%zu] scene %d image %d: %zu instances above %.2f of %zu, %.2f s; ETA %.0f s\n", i + 1, images.size(),
+        sc.scene_id, frame.im_id,
+        std::size_t(std::count_if(r.instances.begin(), r.instances.end(),
+                                  [&](const DetectedInstance& d) { return d.confidence >= reported_threshold; })),
+        reported_threshold, r.instances.size(), r.seconds, elapsed / double(i + 1) * double(images.size() - i - 1));
+    std::fflush(stdout);
+  }
+  writeStringAtomically(records_path, records);
+  json summary = summaryJson(results, reported_threshold, calibration.fitted);
+  summary["dataset"] = dataset;
+  summary["frames"] = frames;
+  summary["ihf_options"] = ihfOptionsString(options.ihf);
+  summary["calibration"] = args.str("--calibration");
+  writeStringAtomically(summary_path, summary.dump(2) + "\n");
+  const auto& loc = summary["localization"];
+  const auto& det = summary["detection"];
+  std::printf("localization recall_0.10 %.3f over %d targets; detection at confidence >= %.2f: precision %.3f, recall "
+              "%.3f (%d false instances); precision 0.95 from %.3f; %.2f s per image (median)\n",
+              loc["recall_0.10"].get<double>(), summary["targets"].get<int>(), reported_threshold,
+              det["precision"].get<double>(), det["recall"].get<double>(), det["false_positives"].get<int>(),
+              det["threshold_for_precision_0.95"].get<double>(), summary["seconds_per_image"]["median"].get<double>());
+  std::printf("records: %s\nsummary: %s\n", records_path.c_str(), summary_path.c_str());
+  if (!calibration_out.empty()) {
+    std::vector<double> scores;
+    std::vector<bool> right;
+    for (const auto& im : results) {
+      const std::vector<int> match = matchEstimates(im);
+      for (std::size_t e = 0; e < im.estimates.size(); ++e) {
+        scores.push_back(im.estimates[e].score);
+        right.push_back(match[e] >= 0);
+      }
+    }
+    ScoreCalibration fit = fitScoreCalibration(scores, right);
+    fit.source = dataset + ", " + frames + " frames, " + std::to_string(results.size()) + " images";
+    fit.save(calibration_out);
+    std::printf("calibration: %s (p = 1 / (1 + exp(-(%.3f score %+.3f))), %d instances)\n", calibration_out.c_str(),
+                fit.slope, fit.offset, fit.samples);
+  }
+  return 0;
+}
+
 } // namespace
 
 int main(int argc, char** argv)
@@ -219,6 +435,8 @@ int main(int argc, char** argv)
                           "box: prints each with its confidence and pose, and can write them as JSON, a BOP results "
                           "CSV and an overlay.");
     declareFlags(args);
-    return args.parse(argc, argv) ? detectInstances(args) : 0;
+    if (!args.parse(argc, argv))
+      return 0;
+    return args.has("--dataset") ? detectDataset(args) : detectInstances(args);
   });
 }

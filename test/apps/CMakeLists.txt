@@ -3,7 +3,7 @@
 # hocp_recover, hocp_train), test_dataset_apps the ones that take a BOP dataset
 # (hocp_bench, hocp_make_dataset, hocp_check_dataset). Each test runs the built app.
 set(HOCP_TESTED_APPS hocp_compare hocp_register hocp_bench hocp_train hocp_recover hocp_make_dataset
-                     hocp_check_dataset hocp_check_sensor)
+                     hocp_check_dataset hocp_check_sensor hocp_detect)
 foreach(app IN LISTS HOCP_TESTED_APPS)
   if(NOT TARGET ${app})
     return()

@@ -39,6 +39,7 @@ const fs::path kData = HOCP_APPS_TEST_DATA;
 const std::string kCompare = HOCP_COMPARE_EXE, kRegister = HOCP_REGISTER_EXE, kBench = HOCP_BENCH_EXE;
 const std::string kRecover = HOCP_RECOVER_EXE, kTrain = HOCP_TRAIN_EXE, kCheckSensor = HOCP_CHECK_SENSOR_EXE;
 const std::string kMakeDataset = HOCP_MAKE_DATASET_EXE, kCheckDataset = HOCP_CHECK_DATASET_EXE;
+const std::string kDetect = HOCP_DETECT_EXE;
 
 // The scene every synthetic test uses: seed, no occluder, three distractors on the table.
 constexpr std::uint64_t kSceneSeed = 3;
@@ -825,7 +826,7 @@ TEST(Register, DepthInAnotherUnitIsRefusedUnlessAllowed)
 TEST(CommandLine, EveryToolTakesTheSameFlagForms)
 {
   for (const std::string& exe :
-       {kTrain, kRegister, kCompare, kRecover, kBench, kMakeDataset, kCheckDataset, kCheckSensor}) {
+       {kTrain, kRegister, kCompare, kRecover, kBench, kMakeDataset, kCheckDataset, kCheckSensor, kDetect}) {
     const std::string tool = fs::path(exe).filename().string();
     AppRun r = run(exe, {"--version"});
     EXPECT_EQ(r.rc, 0) << tool << "\n" << r.out;
@@ -1134,4 +1135,63 @@ int main(int argc, char** argv)
   }
   ::testing::InitGoogleTest(&argc, argv);
   return RUN_ALL_TESTS();
+}
+
+// hocp_detect on the generated scene: the instances printed, written as JSON and as a BOP
+// CSV with the same poses, an overlay; its arguments checked before any work.
+TEST(DetectApp, WritesTheInstancesItPrintsAndChecksItsArguments)
+{
+  const fs::path out = outDir("detect");
+  fs::create_directories(out);
+  const Args scene{"--forest", data("forest.ihf"), "--depth", data("depth.png"), "--camera", data("camera.json")};
+  // The fixture's forest is tiny: a threshold of 0 returns whatever it finds.
+  AppRun r = run(kDetect, with(scene, {{"--min-confidence", "0"},
+                                       {"--json", (out / "d.json").string()},
+                                       {"--bop-csv", (out / "d.csv").string()},
+                                       {"--scene-id", "7"},
+                                       {"--im-id", "3"},
+                                       {"--overlay", (out / "d.png").string()}}));
+  ASSERT_EQ(r.rc, 0) << r.out;
+  const auto j = nlohmann::json::parse(readFile(out / "d.json"));
+  const auto& inst = j.at("instances");
+  ASSERT_GE(inst.size(), 1u) << r.out;
+  EXPECT_NE(r.out.find(std::to_string(inst.size()) + " instance(s) of 1 object(s)"), std::string::npos) << r.out;
+  // One CSV line per instance, scene 7 image 3 object 1, translation in millimetres.
+  std::istringstream csv(readFile(out / "d.csv"));
+  std::string line;
+  std::getline(csv, line);
+  EXPECT_EQ(line, "scene_id,im_id,obj_id,score,R,t,time");
+  std::size_t lines = 0;
+  while (std::getline(csv, line)) {
+    EXPECT_EQ(line.rfind("7,3,1,", 0), 0u) << line;
+    if (lines == 0) { // fields: scene, image, object, score, R, t, time
+      std::vector<std::string> fields;
+      std::istringstream f(line);
+      for (std::string field; std::getline(f, field, ',');)
+        fields.push_back(field);
+      ASSERT_EQ(fields.size(), 7u) << line;
+      EXPECT_NEAR(std::stod(fields[5]), inst[0].at("pose")[0][3].get<double>() * 1e3, 1e-3) << line;
+    }
+    ++lines;
+  }
+  EXPECT_EQ(lines, inst.size());
+  const cv::Mat overlay = cv::imread((out / "d.png").string());
+  EXPECT_EQ(overlay.cols, 640);
+  // The output is never replaced without --overwrite, and nothing is done then.
+  r = run(kDetect, with(scene, {{"--json", (out / "d.json").string()}}));
+  EXPECT_EQ(r.rc, 2) << r.out;
+  EXPECT_NE(r.out.find("exists (use --overwrite"), std::string::npos) << r.out;
+  // One way to give the objects; the dataset flags go with --dataset; a missing forest.
+  r = run(kDetect, with(scene, {{"--forests", kData.string()}}));
+  EXPECT_EQ(r.rc, 2) << r.out;
+  EXPECT_NE(r.out.find("one of the two"), std::string::npos) << r.out;
+  r = run(kDetect, with(scene, {{"--out", (out / "x").string()}}));
+  EXPECT_EQ(r.rc, 2) << r.out;
+  EXPECT_NE(r.out.find("--out goes with --dataset"), std::string::npos) << r.out;
+  r = run(kDetect, {"--forest", data("no_such.ihf"), "--depth", data("depth.png"), "--camera", data("camera.json")});
+  EXPECT_NE(r.rc, 0) << r.out;
+  EXPECT_NE(r.out.find("no_such.ihf"), std::string::npos) << r.out;
+  r = run(kDetect, with(scene, {{"--calibration", data("camera.json")}}));
+  EXPECT_EQ(r.rc, 1) << r.out;
+  EXPECT_NE(r.out.find("not a score calibration"), std::string::npos) << r.out;
 }

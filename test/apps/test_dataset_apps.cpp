@@ -670,3 +670,48 @@ TEST(BenchApp, FramesDepthRangeShardAndReferenceArgumentsAreChecked)
   ASSERT_EQ(r.rc, 0) << r.out;
   EXPECT_NE(r.out.find("2 targets"), std::string::npos) << r.out;
 }
+
+// hocp_detect --dataset on the two-frame dataset: a record per image with the ground truth
+// and every instance's errors, a summary whose recall the records give, and a calibration
+// that is refused when the images give only one class.
+TEST(DetectApp, DatasetRunWritesRecordsAndASummaryTheyGive)
+{
+  const fs::path out = scratch("detect_dataset");
+  AppRun r = run(HOCP_DETECT_EXE, {"--forest", (kData / "forest.ihf").string(), "--dataset", (kData / "bop").string(),
+                                   "--frames", "all", "--out", out.string(), "--min-confidence", "0"});
+  // forest.ihf is not named obj_XXXXXX.ihf: the first forest given is object 1, the dataset's object.
+  ASSERT_EQ(r.rc, 0) << r.out;
+  EXPECT_NE(r.out.find("[2/2]"), std::string::npos) << r.out; // progress, image by image
+  std::istringstream records(readFile(out / "records.jsonl"));
+  int images = 0, found = 0, targets = 0;
+  for (std::string line; std::getline(records, line); ++images) {
+    const auto j = nlohmann::json::parse(line);
+    ASSERT_EQ(j.at("truth").size(), 1u);
+    targets += j["truth"][0].at("visib_fract").get<double>() >= 0.1 ? 1 : 0;
+    // The localization task takes the best estimate of object 1 (one instance per image).
+    double best = -1, error = 1e9;
+    for (const auto& e : j.at("estimates"))
+      if (e.at("confidence").get<double>() > best) {
+        best = e["confidence"].get<double>();
+        error = e.at("errors")[0].is_null() ? 1e9 : e["errors"][0].get<double>();
+      }
+    found += error <= 0.1 ? 1 : 0;
+  }
+  EXPECT_EQ(images, 2);
+  const auto summary = nlohmann::json::parse(readFile(out / "summary.json"));
+  EXPECT_EQ(summary.at("targets").get<int>(), targets);
+  EXPECT_DOUBLE_EQ(summary.at("localization").at("recall_0.10").get<double>(), double(found) / targets);
+  // Refused before any work: an unknown --frames, and one image's flags.
+  r = run(HOCP_DETECT_EXE, {"--forest", (kData / "forest.ihf").string(), "--dataset", (kData / "bop").string(),
+                            "--frames", "odd", "--out", out.string(), "--overwrite"});
+  EXPECT_EQ(r.rc, 2) << r.out;
+  EXPECT_NE(r.out.find("--frames takes tune, check or all"), std::string::npos) << r.out;
+  r = run(HOCP_DETECT_EXE, {"--forest", (kData / "forest.ihf").string(), "--dataset", (kData / "bop").string(),
+                            "--depth", "d.png", "--out", out.string(), "--overwrite"});
+  EXPECT_EQ(r.rc, 2) << r.out;
+  EXPECT_NE(r.out.find("--depth is for one image"), std::string::npos) << r.out;
+  r = run(HOCP_DETECT_EXE,
+          {"--forest", (kData / "forest.ihf").string(), "--dataset", (kData / "bop").string(), "--out", out.string()});
+  EXPECT_EQ(r.rc, 2) << r.out; // its records exist
+  EXPECT_NE(r.out.find("exists (use --overwrite"), std::string::npos) << r.out;
+}

@@ -36,10 +36,12 @@ ScoreCalibration fitScoreCalibration(const std::vector<double>& scores, const st
 /** \brief One bin of a reliability diagram: the predicted probabilities that fell in it
  *  and how often those poses were correct. */
 struct ReliabilityBin {
+  ///@{
   double lower = 0, upper = 0; ///< the bin's range of predicted probability
-  int count = 0;               ///< predictions in the bin
-  double mean_predicted = 0;   ///< their mean predicted probability
-  double observed = 0;         ///< the fraction of them that were correct
+  ///@}
+  int count = 0;             ///< predictions in the bin
+  double mean_predicted = 0; ///< their mean predicted probability
+  double observed = 0;       ///< the fraction of them that were correct
 };
 
 /** \brief The reliability diagram of `probabilities` against `correct` in `bins` equal
