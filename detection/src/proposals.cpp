@@ -147,8 +147,11 @@ std::vector<Proposal> proposeBoxes(const Regions& regions, const Intrinsics& K, 
           ++p.pixels;
     p.depth = regions.depths[std::size_t(label - 1)];
   };
+  const double max_pixels = o.max_region_fraction * double(K.width) * double(K.height);
   for (std::size_t k = 0; k < regions.boxes.size(); ++k) {
     const int label = int(k) + 1;
+    if (regions.pixels[k] > max_pixels)
+      continue; // a surface, not an object
     const Box& rb = regions.boxes[k];
     Proposal own;
     own.region = label;

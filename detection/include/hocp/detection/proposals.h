@@ -12,13 +12,18 @@ namespace hocp {
 
 /** \brief Options of proposeRegions() (metres, pixels). */
 struct ProposalOptions {
-  int min_plane_pixels = 6000;  ///< a plane with fewer inliers is not removed
-  double plane_angle_deg = 3;   ///< normals within this angle belong to one plane
+  int min_plane_pixels = 6000; ///< a plane with fewer inliers is not removed
+  /// Normals within this angle belong to one plane. 5: at 3 degrees the table of 3 of the
+  /// 51 LM-O tune frames went unfound (Kinect-model noise), at 5 none did.
+  double plane_angle_deg = 5;
   double plane_distance = 0.02; ///< plane inlier distance (PCL's relative threshold, per metre of depth)
   double plane_margin = 0.008;  ///< every point this close to a removed plane goes too (its edges, what stands on it)
   double neighbour_distance = 0.01; ///< neighbouring pixels farther apart (3D) start another region
   int min_region_pixels = 150;      ///< smaller regions are dropped (sensor noise, far specks)
-  double max_depth = 2.5;           ///< points farther than this are ignored
+  /// Larger regions (a fraction of the image) are a surface the plane segmentation missed
+  /// (a wall, a table seen at a grazing angle), not objects: no proposal is made in them.
+  double max_region_fraction = 0.25;
+  double max_depth = 2.5; ///< points farther than this are ignored
   /// A region wider or taller than this many of an object's projected diameters gets
   /// windows of that object's size (stride half a window) besides its own box.
   double window_above = 1.3;
