@@ -14,7 +14,7 @@ else()
   pybind11_add_module(hocp_python NO_EXTRAS hocp_module.cpp) # NO_EXTRAS: no LTO (link time)
   set_target_properties(hocp_python PROPERTIES OUTPUT_NAME hocp
                         LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/python)
-  target_link_libraries(hocp_python PRIVATE HoCP::registration HoCP::eval HoCP::features hocp_build_flags)
+  target_link_libraries(hocp_python PRIVATE HoCP::registration HoCP::detection HoCP::eval HoCP::features hocp_build_flags)
   # Installed in lib/python3/dist-packages: the modules are two folders up.
   set_target_properties(hocp_python PROPERTIES INSTALL_RPATH "$ORIGIN/../..")
   install(TARGETS hocp_python LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/python3/dist-packages)

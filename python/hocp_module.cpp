@@ -1,6 +1,7 @@
 // The `hocp` Python module (pybind11): forests, registration in a depth image, HoCP
 // descriptors and the benchmark's methods on one target. numpy in and out, metres,
 // poses as 4x4 model-to-camera matrices (BOP convention), as in the C++ API.
+#include <hocp/detection/detector.h>
 #include <hocp/eval/bop.h>
 #include <hocp/eval/ihf_methods.h>
 #include <hocp/eval/method.h>
@@ -258,6 +259,59 @@ py::dict descriptors(const FloatArray& points, int stride, const std::vector<int
   return out;
 }
 
+/** Detection without a box: several forests, every instance in a depth image. */
+struct PyDetector {
+  std::unique_ptr<Detector> detector;
+
+  PyDetector(const std::vector<Forest>& forests, std::vector<int> ids, double min_confidence,
+             const std::string& options)
+  {
+    if (forests.empty())
+      throw std::invalid_argument("Detector needs at least one forest");
+    if (ids.empty())
+      for (std::size_t i = 0; i < forests.size(); ++i)
+        ids.push_back(int(i) + 1);
+    if (ids.size() != forests.size())
+      throw std::invalid_argument("Detector: " + std::to_string(forests.size()) + " forests but " +
+                                  std::to_string(ids.size()) + " ids");
+    DetectorOptions o;
+    o.min_confidence = min_confidence;
+    setIhfOptions(o.ihf, options);
+    detector = std::make_unique<Detector>(o);
+    for (std::size_t i = 0; i < forests.size(); ++i)
+      detector->addObject(ids[i], forests[i].model);
+  }
+
+  py::dict detect(const FloatArray& depth, const std::vector<double>& K) const
+  {
+    const DepthImage d = depthOf(depth);
+    const Intrinsics in = intrinsicsOf(K, d.width, d.height);
+    DetectionResult r;
+    {
+      py::gil_scoped_release release;
+      r = detector->detect(d, in);
+    }
+    py::list instances;
+    for (const auto& i : r.instances) {
+      py::dict one;
+      one["obj_id"] = i.obj_id;
+      one["name"] = i.name;
+      one["pose"] = poseArray(i.pose);
+      one["confidence"] = i.confidence;
+      one["calibrated"] = i.calibrated;
+      one["score"] = i.score;
+      one["explained_pixels"] = i.explained_pixels;
+      instances.append(one);
+    }
+    py::dict out;
+    out["instances"] = instances;
+    out["proposals"] = r.proposals.size();
+    out["registrations"] = r.registrations;
+    out["seconds"] = r.seconds;
+    return out;
+  }
+};
+
 /** One benchmark method (eval's registry, as hocp_bench runs it) on one target. */
 py::dict runMethod(const std::string& name, const FloatArray& depth, const std::vector<double>& K,
                    const std::vector<int>& box, const std::string& mesh_path, const std::string& units,
@@ -335,6 +389,18 @@ PYBIND11_MODULE(hocp, m)
            "(fx, fy, cx, cy) inside box = (x, y, w, h). options: inference options 'k=v,...' (hocp_register "
            "--ihf-options). Returns a dict: ok, error, warning, pose (4x4), score, output_iteration, stop, "
            "seconds, iterations and hypotheses (each a dict with its pose).");
+
+  py::class_<PyDetector>(m, "Detector", "Detection without a box: every instance of several objects in a depth image.")
+      .def(py::init<const std::vector<Forest>&, std::vector<int>, double, const std::string&>(), py::arg("forests"),
+           py::arg("ids") = std::vector<int>{}, py::arg("min_confidence") = DetectorOptions{}.min_confidence,
+           py::arg("options") = "",
+           "forests: the objects' Forest; ids: their object ids (default 1, 2, ...); min_confidence: instances "
+           "below it are not returned (uncalibrated, the confidence is the score); options: the forest's inference "
+           "options per proposal, 'k=v,...'.")
+      .def("detect", &PyDetector::detect, py::arg("depth"), py::arg("K"),
+           "Every instance in depth (H x W float32, metres, 0 = no depth) with intrinsics K = (fx, fy, cx, cy). "
+           "Returns a dict: instances (best confidence first, each a dict with obj_id, name, pose (4x4), "
+           "confidence, calibrated, score, explained_pixels), proposals, registrations, seconds.");
 
   m.def("train", &train, py::arg("mesh") = "", py::arg("units") = "auto", py::arg("preset") = "quick",
         py::arg("distance") = 0.75, py::arg("seed") = 1, py::arg("threads") = 0,

@@ -124,3 +124,19 @@ def test_bad_input_is_an_exception_that_names_it(scene, forest):
     # Depth of nothing: no pose and a reason, not an exception.
     r = forest.register(np.zeros_like(scene["depth"]), scene["K"], scene["box"])
     assert not r["ok"] and "no valid depth" in r["error"]
+
+
+def test_the_detector_finds_the_demo_object_without_a_box(scene, forest):
+    forest, _ = forest
+    det = hocp.Detector([forest], ids=[7], min_confidence=0.0)
+    r = det.detect(scene["depth"], scene["K"])
+    assert r["instances"], r
+    best = r["instances"][0]
+    assert best["obj_id"] == 7 and best["pose"].shape == (4, 4)
+    confidences = [i["confidence"] for i in r["instances"]]
+    assert confidences == sorted(confidences, reverse=True)
+    # The object is among the instances (the score does not always rank it above a pose
+    # fitted to a distractor: doc/detection.md).
+    assert min(centre_error(forest, i["pose"], scene["pose"]) for i in r["instances"]) < 0.1 * forest.diameter
+    with pytest.raises(ValueError, match="1 forests but 2 ids"):
+        hocp.Detector([forest], ids=[1, 2])
