@@ -5,6 +5,8 @@
 
 #include <hocp/detection/detector.h>
 #include <hocp/detection/evaluation.h>
+#include <hocp/detection/hough_forest_detection.h>
+#include <hocp/render/pcl_conversions.h>
 #include <hocp/eval/metrics.h>
 #include <hocp/registration/ihf_training.h>
 #include <hocp/render/sensor_model.h>
@@ -448,6 +450,36 @@ TEST(DetectionEvaluation, PrecisionAndRecallAtAThreshold)
   EXPECT_DOUBLE_EQ(thresholdForPrecision(images, 0.5), 0.4);
   EXPECT_DOUBLE_EQ(thresholdForPrecision(images, 0.55), 0.9);
   EXPECT_TRUE(std::isinf(thresholdForPrecision({}, 0.9)));
+}
+
+} // namespace
+
+namespace {
+using namespace hocp;
+
+TEST_F(DetectTest, ThePclClassDetectsInAnOrganizedCloud)
+{
+  const TableScene s = makeTableScene(*objects_, {{0, 0.0, 0.0, 40}});
+  pcl::HoughForestDetection<pcl::PointXYZ> detection;
+  std::vector<DetectedInstance> found;
+  EXPECT_FALSE(detection.detect(found));
+  EXPECT_NE(detection.getFailureReason().find("addForest"), std::string::npos);
+  detection.addForest(1, (*forests_)[0]);
+  EXPECT_FALSE(detection.detect(found));
+  EXPECT_NE(detection.getFailureReason().find("setInputCloud"), std::string::npos);
+  // The cloud's camera is fitted to its points: the same instance as from the depth image.
+  detection.setInputCloud(depthToCloud(s.depth, s.K));
+  ASSERT_TRUE(detection.detect(found)) << detection.getFailureReason();
+  ASSERT_EQ(found.size(), 1u);
+  EXPECT_LT(addError(s, 0, found[0].pose), 0.1);
+  EXPECT_EQ(found[0].obj_id, 1);
+  // An unorganized cloud is refused with the reason.
+  auto flat = depthToCloud(s.depth, s.K);
+  flat->width = std::uint32_t(flat->size());
+  flat->height = 1;
+  detection.setInputCloud(flat);
+  EXPECT_FALSE(detection.detect(found));
+  EXPECT_NE(detection.getFailureReason().find("organized"), std::string::npos);
 }
 
 } // namespace
