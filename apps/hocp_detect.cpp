@@ -42,8 +42,8 @@ void declareFlags(cli::CommandLine& cl)
             "the score calibration of every object (hocp::ScoreCalibration::save() writes one); without it the "
             "confidence is the score")
       .section("detection")
-      .number("min-confidence", "P", "instances below this confidence are not returned (default 0.65)")
-      .text("ihf-options", "k=v,...", "the forest's inference options per proposal (default iterations=2)")
+      .number("min-confidence", "P", "instances below this confidence are not returned (default 0.8)")
+      .text("ihf-options", "k=v,...", "the forest's inference options per proposal (default iterations=0)")
       .section("a dataset instead of one image (the localization and detection tasks)")
       .text("dataset", "DIR",
             "a BOP dataset (hocp_make_dataset): every image of --frames, each instance matched to the ground truth "

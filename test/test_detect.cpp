@@ -95,7 +95,16 @@ protected:
     delete objects_;
     delete forests_;
   }
-  static Detector detectorFor(std::initializer_list<int> which, const DetectorOptions& o = {})
+  /** The generated scenes' threshold: their right poses score above it and the wrong ones
+   *  below (measured at k = 2: 0.66-0.88 against at most 0.64). It is under LM-O's default
+   *  (0.8, chosen on its tune frames), whose scenes and objects differ. */
+  static DetectorOptions sceneOptions()
+  {
+    DetectorOptions o;
+    o.min_confidence = 0.65;
+    return o;
+  }
+  static Detector detectorFor(std::initializer_list<int> which, const DetectorOptions& o = sceneOptions())
   {
     Detector d(o);
     for (const int k : which)
@@ -209,7 +218,7 @@ TEST_F(DetectTest, OneInstanceIsFoundAtItsPose)
   const DetectionResult r = detectorFor({0}).detect(s.depth, s.K);
   ASSERT_EQ(r.instances.size(), 1u);
   EXPECT_LT(addError(s, 0, r.instances[0].pose), 0.1);
-  EXPECT_GE(r.instances[0].confidence, 0.5);
+  EXPECT_GE(r.instances[0].confidence, sceneOptions().min_confidence);
   EXPECT_GT(r.instances[0].explained_pixels, 500);
   EXPECT_GT(r.registrations, 0);
 }
@@ -460,7 +469,7 @@ using namespace hocp;
 TEST_F(DetectTest, ThePclClassDetectsInAnOrganizedCloud)
 {
   const TableScene s = makeTableScene(*objects_, {{0, 0.0, 0.0, 40}});
-  pcl::HoughForestDetection<pcl::PointXYZ> detection;
+  pcl::HoughForestDetection<pcl::PointXYZ> detection(sceneOptions());
   std::vector<DetectedInstance> found;
   EXPECT_FALSE(detection.detect(found));
   EXPECT_NE(detection.getFailureReason().find("addForest"), std::string::npos);

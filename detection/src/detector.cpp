@@ -26,7 +26,7 @@ struct Detector::Object {
 IhfOptions DetectorOptions::defaultInference()
 {
   IhfOptions o;
-  o.iterations = 2;
+  o.iterations = 0;
   return o;
 }
 

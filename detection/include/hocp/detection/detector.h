@@ -20,15 +20,17 @@ namespace hocp {
 /** \brief Options of Detector. */
 struct DetectorOptions {
   ProposalOptions proposals; ///< where to look
-  /// The forest's inference per proposal. Two refinement iterations: the pool refinement
-  /// after it does what more iterations would.
+  /// The forest's inference per proposal: the initial registration only (k = 0). The pool
+  /// refinement after it does what the iterations would: on the 51 LM-O tune frames k = 0
+  /// and k = 2 found 0.833 and 0.828 of the targets (3 / 1 targets, p 0.62), k = 0 in 0.89
+  /// of the time per image (doc/detection.md).
   IhfOptions ihf = defaultInference();
   PoolOptions pool; ///< the hypotheses' refinement and score
   /// Instances whose confidence is below this are not returned (DetectionResult::candidates
-  /// keeps them). With a calibration it is a probability; uncalibrated, the score. On the
-  /// generated scenes of test_detect the right poses score 0.66-0.88 and the wrong ones at
-  /// most 0.64: 0.65 is between them, not yet chosen on LM-O.
-  double min_confidence = 0.65;
+  /// keeps them). With a calibration it is a probability; uncalibrated, the score. 0.8: on
+  /// the 51 LM-O tune frames precision stays at 0.95 or more from a score of 0.805 up
+  /// (doc/detection.md), and the calibration fitted there gives that score p = 0.83.
+  double min_confidence = 0.8;
   /// A candidate whose explained pixels are covered by better instances' for more than this
   /// fraction of its own is suppressed (one answer per instance, across objects).
   double suppression_overlap = 0.3;
@@ -45,7 +47,7 @@ struct DetectorOptions {
   /// is left of their regions is registered again, this many times (objects that touch).
   int explain_rounds = 2;
 
-  /** \brief The inference options a proposal gets by default (IhfOptions with k = 2). */
+  /** \brief The inference options a proposal gets by default (IhfOptions with k = 0). */
   static IhfOptions defaultInference();
 };
 
