@@ -1,14 +1,15 @@
 #!/usr/bin/env python3
 """Tables and figures of doc/results.md from the outputs of scripts/experiments.sh.
 
-    python3 scripts/make_results.py WORK_DIR [--figures DIR] [--report doc/results.md]
+    python3 scripts/make_results.py WORK_DIR [--figures DIR] [--report doc/results.md] [--only a,b]
 
 Reads the full-precision records (records.jsonl, run.json) of every hocp_bench output under
 WORK_DIR and computes every figure with the definitions of hocp_bench's summary.json
 (scripts/bench_records.py, tested against it). Writes WORK_DIR/results_tables.md, the
 figures results_*.png into --figures (default WORK_DIR/figures) and, with --report, the
-generated blocks of the report. Study and option tables use the tune frames (image id < 300),
-the headline tables the check frames; each table says which.
+generated blocks of the report that WORK_DIR has data for (with --only, only the blocks named:
+a WORK_DIR that holds some runs only fills their blocks). Study and option tables use the tune
+frames (image id < 300), the headline tables the check frames; each table says which.
 """
 import argparse
 import math
@@ -129,6 +130,8 @@ def main():
     ap.add_argument("--report", default=None, help="markdown file with generated blocks to fill (doc/results.md)")
     ap.add_argument("--forests", default=None, help="the interclass forests with their training logs "
                     "(default WORK/forests)")
+    ap.add_argument("--only", default=None, help="comma-separated block names: fill only these blocks of "
+                    "--report (the others are left as they are even where WORK has data for them)")
     a = ap.parse_args()
     work = os.path.abspath(a.work)
     figs = a.figures or os.path.join(work, "figures")
@@ -238,10 +241,27 @@ def main():
     if os.path.exists(os.path.join(stages, "records.jsonl")):
         blocks["check_stages"] = run_line(stages) + "\n\n" + stage_table(stages, "check")
         out += ["## Where the time goes (check frames)", "", blocks["check_stages"], ""]
+    # The plain scene (no distractors): the headline methods, and the fair PPF on one shard.
     plain = os.path.join(work, "check_plain")
     if os.path.exists(os.path.join(plain, "records.jsonl")):
-        blocks["check_plain"] = method_table(plain, "check")
+        blocks["check_plain"] = run_line(plain) + "\n\n" + method_table(
+            plain, "check", pair_with=("ihf", "pcl-ppf+icp", "pcl-ppf+icp:cap=400:rot=30"))
         out += ["## The plain scene (no distractors), check frames", "", blocks["check_plain"], ""]
+    run_block(work, "check_plain_ppf_s0", "check", ("ihf", "pcl-ppf+icp"),
+              "The plain scene, the fair pcl-ppf+icp on shard 0 of 4 (check frames)", blocks, out)
+    # The paper's configuration (its forests: g 1/2, the paper window; its inference) and our
+    # additions one at a time, beside ihf on the default forests (check frames, one run).
+    paper_forests = os.path.join(work, "check_paper_forests")
+    if os.path.exists(os.path.join(paper_forests, "records.jsonl")):
+        _, by_method = br.load(paper_forests)
+        blocks["check_paper_forests"] = run_line(paper_forests) + "\n\n" + method_table(
+            paper_forests, "check", pair_with=("ihf",) + tuple(m for m in by_method if is_paper_row(m)))
+        out += ["## The paper's forests and inference, and our additions (check frames)", "",
+                blocks["check_paper_forests"], ""]
+    cost = training_cost(os.path.join(work, "forests_paper"))
+    if cost:
+        blocks["training_cost_paper"] = cost
+        out += ["## Training cost per object, the paper's configuration forests", "", cost, ""]
     # The paper's inference and our additions one by one, on both halves (one run each).
     for name, half in (("tune_paper_rows", "tune"), ("check_paper_rows", "check")):
         folder = os.path.join(work, name)
@@ -337,7 +357,27 @@ def main():
     os.replace(path + ".tmp", path)
     print("wrote", path, "and", figs + "/results_*.png")
     if a.report:
+        if a.only:
+            only = [n for n in a.only.split(",") if n]
+            for n in only:
+                if n not in blocks:
+                    print(f"note: no data in {work} for block generated:{n}; left as it is")
+            blocks = {n: b for n, b in blocks.items() if n in only}
         fill_report(a.report, blocks)
+
+
+PAPER_INFERENCE = {"output_best": "0", "verify": "0", "depth_gate": "0", "ray_correction": "0"}
+
+
+def is_paper_row(method):
+    """ihf with the paper's inference (the last iteration, no verification, no depth gate, no
+    ray correction) on forests of another folder (forests=DIR): the paper's method, the row
+    its configuration's others are paired with."""
+    name, *settings = method.split(":")
+    options = dict(s.split("=", 1) for s in settings if "=" in s)
+    return (name == "ihf" and "forests" in options
+            and all(options.get(k) == v for k, v in PAPER_INFERENCE.items())
+            and set(options) == set(PAPER_INFERENCE) | {"forests"})
 
 
 def run_block(work, name, half, pair_with, title, blocks, out):
