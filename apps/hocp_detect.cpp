@@ -231,6 +231,21 @@ struct EvalObject {
   bool symmetric = false;
 };
 
+/** Precision and recall of the detection task at every threshold 0, 0.05, ..., 1. */
+json detectionCurve(const std::vector<ImageEstimates>& images)
+{
+  json curve = json::array();
+  for (int k = 0; k <= 20; ++k) {
+    const DetectionPoint p = detectionAt(images, 0.05 * k);
+    curve.push_back({{"threshold", p.threshold},
+                     {"precision", p.precision()},
+                     {"recall", p.recall()},
+                     {"true_positives", p.true_positives},
+                     {"false_positives", p.false_positives}});
+  }
+  return curve;
+}
+
 json summaryJson(const std::vector<ImageEstimates>& images, double min_confidence, bool calibrated)
 {
   const LocalizationStats loc = localizationStats(images);
@@ -257,6 +272,7 @@ json summaryJson(const std::vector<ImageEstimates>& images, double min_confidenc
         {"true_positives", at.true_positives},
         {"false_positives", at.false_positives},
         {"threshold_for_precision_0.95", thresholdForPrecision(images, 0.95)}}},
+      {"detection_curve", detectionCurve(images)},
       {"seconds_per_image", {{"median", eval::median(seconds)}, {"p90", eval::percentile(seconds, 90)}}},
       {"calibrated", calibrated}};
   if (calibrated) {
@@ -370,6 +386,10 @@ int detectDataset(const cli::CommandLine& args)
                            {"errors", errors},
                            {"round", d.round}});
     }
+    // Whether the localization task finds each instance: what paired comparisons read.
+    const std::vector<bool> found = localizationFound(im);
+    for (std::size_t g = 0; g < found.size(); ++g)
+      truth[g]["found"] = bool(found[g]);
     records += json{{"scene_id", im.scene_id},
                     {"im_id", im.im_id},
                     {"seconds", r.seconds},

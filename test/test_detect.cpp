@@ -438,6 +438,8 @@ TEST(DetectionEvaluation, LocalizationTakesAsManyEstimatesAsTargets)
   EXPECT_EQ(s.per_visibility[0], std::make_pair(0, 1)); // the 30% visible one
   EXPECT_EQ(s.per_visibility[1], std::make_pair(1, 1));
   EXPECT_EQ(s.per_visibility[2], std::make_pair(1, 1));
+  EXPECT_EQ(localizationFound(evaluationImages()[0]), (std::vector<bool>{true, false, true}));
+  EXPECT_EQ(localizationFound(evaluationImages()[1]), (std::vector<bool>{false})); // no target
 }
 
 TEST(DetectionEvaluation, PrecisionAndRecallAtAThreshold)

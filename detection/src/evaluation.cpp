@@ -53,28 +53,33 @@ std::vector<int> matchEstimates(const ImageEstimates& image, double max_error)
   return matchInOrder(image, byConfidence(image), max_error);
 }
 
+std::vector<bool> localizationFound(const ImageEstimates& image, double max_error, double min_visib)
+{
+  std::map<int, int> wanted; // obj_id -> targets in this image
+  for (const auto& t : image.truth)
+    if (t.visib_fract >= min_visib)
+      ++wanted[t.obj_id];
+  std::map<int, int> used;
+  std::vector<std::size_t> order;
+  for (const std::size_t e : byConfidence(image)) {
+    const int obj = image.estimates[e].obj_id;
+    if (used[obj] < wanted[obj]) {
+      ++used[obj];
+      order.push_back(e);
+    }
+  }
+  std::vector<bool> found(image.truth.size(), false);
+  for (const int m : matchInOrder(image, order, max_error))
+    if (m >= 0 && image.truth[std::size_t(m)].visib_fract >= min_visib)
+      found[std::size_t(m)] = true;
+  return found;
+}
+
 LocalizationStats localizationStats(const std::vector<ImageEstimates>& images, double max_error, double min_visib)
 {
   LocalizationStats s;
   for (const auto& image : images) {
-    std::map<int, int> wanted; // obj_id -> targets in this image
-    for (const auto& t : image.truth)
-      if (t.visib_fract >= min_visib)
-        ++wanted[t.obj_id];
-    std::map<int, int> used;
-    std::vector<std::size_t> order;
-    for (const std::size_t e : byConfidence(image)) {
-      const int obj = image.estimates[e].obj_id;
-      if (used[obj] < wanted[obj]) {
-        ++used[obj];
-        order.push_back(e);
-      }
-    }
-    const std::vector<int> match = matchInOrder(image, order, max_error);
-    std::vector<bool> found(image.truth.size(), false);
-    for (const int m : match)
-      if (m >= 0)
-        found[std::size_t(m)] = true;
+    const std::vector<bool> found = localizationFound(image, max_error, min_visib);
     for (std::size_t t = 0; t < image.truth.size(); ++t) {
       if (image.truth[t].visib_fract < min_visib)
         continue;

@@ -38,6 +38,11 @@ struct ImageEstimates {
  *  if that is at most max_error. */
 std::vector<int> matchEstimates(const ImageEstimates& image, double max_error = 0.1);
 
+/** \brief The localization task on one image: per annotated instance (index into `truth`),
+ *  whether one of the n best estimates of its object is matched to it (n: that object's
+ *  targets in the image). Instances below min_visib are false: they are no targets. */
+std::vector<bool> localizationFound(const ImageEstimates& image, double max_error = 0.1, double min_visib = 0.1);
+
 /** \brief Recall of the localization task: per image and object, the first n estimates by
  *  confidence where n is the number of annotated instances with visib_fract >= min_visib
  *  (the targets), matched to them. */
