@@ -164,7 +164,8 @@ int detectInstances(const cli::CommandLine& args)
   for (const auto& d : r.instances) {
     const Eigen::Vector3d t = d.pose.translation();
     std::printf("  obj %d (%s): confidence %.3f, score %.3f, t = (%.4f, %.4f, %.4f) m, %d pixels explained\n", d.obj_id,
-                d.name.c_str(), d.confidence, d.score, t.x(), t.y(), t.z(), d.explained_pixels);
+                std::filesystem::path(d.name).stem().c_str(), d.confidence, d.score, t.x(), t.y(), t.z(),
+                d.explained_pixels);
     const Box& b = d.explained_box;
     instances.push_back({{"obj_id", d.obj_id},
                          {"name", d.name},
@@ -209,7 +210,8 @@ int detectInstances(const cli::CommandLine& args)
     for (std::size_t i = 0; i < r.instances.size(); ++i) {
       const auto& d = r.instances[i];
       char label[160];
-      std::snprintf(label, sizeof label, "obj %d %s %.2f", d.obj_id, d.name.c_str(), d.confidence);
+      std::snprintf(label, sizeof label, "obj %d %s %.2f", d.obj_id, std::filesystem::path(d.name).stem().c_str(),
+                    d.confidence);
       o.poses.push_back({d.pose, label, apps::overlayColour(i), 2});
       o.pose_silhouettes.push_back(silhouettes[std::size_t(d.object)]);
       o.shaded.push_back(i);
