@@ -320,8 +320,8 @@ int run(const cli::CommandLine& args)
       apps::Overlay one;
       one.box = box;
       one.ground_truth = gt;
-      one.zoom = true; // the box and as much around it
-      one.shaded = {0};  // the method's pose, filled and shaded by its depth (when it found one)
+      one.zoom = true;  // the box and as much around it
+      one.shaded = {0}; // the method's pose, filled and shaded by its depth (when it found one)
       std::string title = row.name + ": ";
       if (!row.r.ok)
         title += "failed: " + row.r.error;
