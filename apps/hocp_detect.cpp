@@ -155,9 +155,9 @@ int detectInstances(const cli::CommandLine& args)
   const DetectionResult r = detector.detect(scene.depth, K);
 
   std::printf("%zu instance(s) of %zu object(s) in %.3f s (%zu proposals from %zu regions, %d registrations; "
-              "proposals %.3f s, registration %.3f s, suppression %.3f s)%s\n",
+              "proposals %.3f s, registration %.3f s (forest %.3f s, pool refinement %.3f s), suppression %.3f s)%s\n",
               r.instances.size(), files.size(), r.seconds, r.proposals.size(), r.regions.boxes.size(), r.registrations,
-              r.seconds_proposals, r.seconds_registration, r.seconds_suppression,
+              r.seconds_proposals, r.seconds_registration, r.seconds_forest, r.seconds_refine, r.seconds_suppression,
               calibration.fitted ? "" : "; uncalibrated: the confidence is the score");
   json instances = json::array();
   std::vector<bop::Estimate> estimates;
@@ -194,6 +194,8 @@ int detectInstances(const cli::CommandLine& args)
                       {"seconds", r.seconds},
                       {"seconds_proposals", r.seconds_proposals},
                       {"seconds_registration", r.seconds_registration},
+                      {"seconds_forest", r.seconds_forest},
+                      {"seconds_refine", r.seconds_refine},
                       {"seconds_suppression", r.seconds_suppression}};
     writeStringAtomically(json_path, out.dump(2) + "\n");
     std::printf("json: %s\n", json_path.c_str());
@@ -395,6 +397,10 @@ int detectDataset(const cli::CommandLine& args)
     records += json{{"scene_id", im.scene_id},
                     {"im_id", im.im_id},
                     {"seconds", r.seconds},
+                    {"seconds_proposals", r.seconds_proposals},
+                    {"seconds_forest", r.seconds_forest},
+                    {"seconds_refine", r.seconds_refine},
+                    {"seconds_suppression", r.seconds_suppression},
                     {"registrations", r.registrations},
                     {"proposals", r.proposals.size()},
                     {"truth", truth},

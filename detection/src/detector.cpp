@@ -166,16 +166,20 @@ bool Detector::tries(const Object& obj, std::size_t k, const Proposal& p, const 
 
 std::optional<DetectedInstance> Detector::registerProposal(std::size_t k, const DepthImage& forest_input,
                                                            const DepthImage& search, const DepthImage& depth,
-                                                           const Intrinsics& K, const Box& box) const
+                                                           const Intrinsics& K, const Box& box,
+                                                           DetectionResult& timing) const
 {
   const Object& obj = *objects_[k];
   const IhfResult r = obj.estimator->estimate(forest_input, K, box);
+  timing.seconds_forest += r.seconds;
   if (!r.ok)
     return std::nullopt;
   std::vector<Pose> poses;
   for (const auto& h : r.pool)
     poses.push_back(h.pose);
+  const auto t_refine = Clock::now();
   const std::vector<PoolMember> members = refinePool(obj.samples, obj.diameter, search, K, box, poses, options_.pool);
+  timing.seconds_refine += secondsSince(t_refine);
   if (members.empty())
     return std::nullopt;
   DetectedInstance d;
@@ -242,7 +246,7 @@ DetectionResult Detector::detect(const DepthImage& depth, const Intrinsics& K) c
         if (!tries(*objects_[k], k, out.proposals[p], out.regions, K))
           continue;
         ++out.registrations;
-        if (auto d = registerProposal(k, forest_input, search, scene, K, out.proposals[p].box)) {
+        if (auto d = registerProposal(k, forest_input, search, scene, K, out.proposals[p].box, out)) {
           d->proposal = int(p);
           d->round = round;
           out.candidates.push_back(std::move(*d));

@@ -81,6 +81,11 @@ struct DetectionResult {
   ///@{
   double seconds = 0, seconds_proposals = 0, seconds_registration = 0, seconds_suppression = 0; ///< wall clock
   ///@}
+  ///@{
+  /// Of seconds_registration: the forest's passes (IhfResult::seconds) and the pools'
+  /// refinement and scoring.
+  double seconds_forest = 0, seconds_refine = 0;
+  ///@}
 };
 
 /** \brief Finds the instances of several objects in depth images, each object by its
@@ -107,10 +112,10 @@ private:
   /** Whether object k is tried in proposal p: a window of its size, or a region box of about its size. */
   bool tries(const Object& obj, std::size_t k, const Proposal& p, const Regions& regions, const Intrinsics& K) const;
   /** Object k's forest on `forest_input` inside `box`, its pool refined on `search`, the
-   *  best member scored on `depth` over the whole image. */
+   *  best member scored on `depth` over the whole image; the times added to `timing`. */
   std::optional<DetectedInstance> registerProposal(std::size_t k, const DepthImage& forest_input,
                                                    const DepthImage& search, const DepthImage& depth,
-                                                   const Intrinsics& K, const Box& box) const;
+                                                   const Intrinsics& K, const Box& box, DetectionResult& timing) const;
   /** Candidates [first, end) best first into `instances`: each above the threshold whose
    *  explained pixels the `taken` ones cover little; takes its pixels. */
   void suppress(std::vector<DetectedInstance>& candidates, std::size_t first, const DepthImage& depth,
