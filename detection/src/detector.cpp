@@ -85,6 +85,9 @@ void explainPixels(const ObjectRenderer& renderer, const DepthImage& depth, doub
   d.explained_box = x1 >= 0 ? Box{x0, y0, x1 - x0 + 1, y1 - y0 + 1} : Box{};
 }
 
+/** The order of instances and candidates: best confidence first (stable: ties keep their order). */
+bool moreConfident(const DetectedInstance& a, const DetectedInstance& b) { return a.confidence > b.confidence; }
+
 /** `depth` with the removed planes' pixels marked -1: no evidence either way. */
 DepthImage withoutPlanes(const DepthImage& depth, const Regions& regions)
 {
@@ -199,8 +202,7 @@ std::optional<DetectedInstance> Detector::registerProposal(std::size_t k, const 
 void Detector::suppress(std::vector<DetectedInstance>& candidates, std::size_t first, const DepthImage& depth,
                         const Intrinsics& K, Image<std::uint8_t>& taken, std::vector<DetectedInstance>& instances) const
 {
-  std::stable_sort(candidates.begin() + std::ptrdiff_t(first), candidates.end(),
-                   [](const DetectedInstance& a, const DetectedInstance& b) { return a.confidence > b.confidence; });
+  std::stable_sort(candidates.begin() + std::ptrdiff_t(first), candidates.end(), moreConfident);
   for (std::size_t c = first; c < candidates.size(); ++c) {
     DetectedInstance& d = candidates[c];
     if (d.confidence < options_.min_confidence)
@@ -230,9 +232,9 @@ DetectionResult Detector::detect(const DepthImage& depth, const Intrinsics& K) c
   // 2. Each proposal registered by the objects it fits; 3. one answer per instance. Then
   // the pixels the instances explain are taken out and what is left of their regions is
   // registered again (objects that touch, where the windows found one of them twice).
-  // The planes' pixels are no evidence from here on (depth -1, occluderScore's "neither
-  // way"): a pose that sinks into the table finds no support there, and an object's foot
-  // beside it no conflict. The forest sees no depth there: it does not vote on the table.
+  // The planes' pixels are no evidence from here on (depth -1, scoreOcclusionAware()'s
+  // "neither way"): a pose that sinks into the table finds no support there, and an
+  // object's foot beside it no conflict. The forest sees no depth there: no votes on it.
   const DepthImage scene = withoutPlanes(depth, out.regions);
   Image<std::uint8_t> taken(K.width, K.height, 0);
   DepthImage search = scene;
@@ -275,8 +277,7 @@ DetectionResult Detector::detect(const DepthImage& depth, const Intrinsics& K) c
     if (first_proposal == out.proposals.size())
       break;
   }
-  std::stable_sort(out.candidates.begin(), out.candidates.end(),
-                   [](const DetectedInstance& a, const DetectedInstance& b) { return a.confidence > b.confidence; });
+  std::stable_sort(out.candidates.begin(), out.candidates.end(), moreConfident);
   // The later rounds can find, beside an instance accepted earlier, a better one that
   // explains many of the same pixels (a wrong object's pose on part of an object that
   // touched another, then that object): the instances suppress each other once more,
@@ -285,8 +286,7 @@ DetectionResult Detector::detect(const DepthImage& depth, const Intrinsics& K) c
   std::vector<DetectedInstance> found = std::move(out.instances);
   out.instances.clear();
   std::fill(taken.data.begin(), taken.data.end(), std::uint8_t(0));
-  std::stable_sort(found.begin(), found.end(),
-                   [](const DetectedInstance& a, const DetectedInstance& b) { return a.confidence > b.confidence; });
+  std::stable_sort(found.begin(), found.end(), moreConfident);
   for (auto& d : found)
     if (takePixels(d, options_.suppression_overlap, taken))
       out.instances.push_back(std::move(d));
