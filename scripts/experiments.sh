@@ -13,7 +13,8 @@
 #      on the tune frames (image id < 300)
 #   5. the pcl-ppf rotation clustering threshold on the tune frames; the forests trained on
 #      clutter (issue 15) against the default ones, tune and check frames; the paper's
-#      configuration forests; then the headline, interleaved per target on the check frames
+#      configuration forests, and they and the single-change arms against the defaults on
+#      the tune frames; then the headline, interleaved per target on the check frames
 #      (image id >= 300): every method on a quarter of the targets (with the cheaper
 #      baseline settings of earlier reports and the paper's inference and configuration
 #      as extra rows), the headline methods on all of them; the stage breakdown; the same
@@ -283,6 +284,30 @@ done
 log "the paper's configuration forests"
 # shellcheck disable=SC2016
 xargs -P "$JOBS" -L 1 bash -c 'train_one "$@"' _ < "$jobs_file"
+
+# 5b'. The training defaults against the paper's on the tune frames: all objects, and on the
+# study objects each change alone (g = 1/3 with the paper window, g = 1/2 with the fixed one).
+: > "$jobs_file"
+for obj in "${STUDY_OBJECTS[@]}"; do
+  echo "$WORK/forests_g13_paperwin/obj_$(printf %06d "$obj").ihf $obj --g 0.3333 --window paper" >> "$jobs_file"
+  echo "$WORK/forests_g12_fixed/obj_$(printf %06d "$obj").ihf $obj --g 0.5 --window fixed" >> "$jobs_file"
+done
+log "the single-change training arms"
+# shellcheck disable=SC2016
+xargs -P "$JOBS" -L 1 bash -c 'train_one "$@"' _ < "$jobs_file"
+if [ ! -f "$WORK/tune_paper_forests/summary.json" ]; then
+  log "the training defaults against the paper's, tune frames"
+  "$BIN/hocp_bench" --dataset "$WORK/lmo_dev" --forests "$FORESTS" --frames tune --jobs 1 --time-reference ihf \
+      --methods "ihf,ihf:forests=$PAPER_FORESTS" --out "$WORK/tune_paper_forests" --overwrite \
+      > "$WORK/tune_paper_forests.log" 2>&1
+fi
+if [ ! -f "$WORK/tune_g_window/summary.json" ]; then
+  log "g and the window one at a time, tune frames"
+  "$BIN/hocp_bench" --dataset "$WORK/lmo_dev" --forests "$FORESTS" --frames tune --objects "$study_objs" --jobs 1 \
+      --time-reference ihf --out "$WORK/tune_g_window" --overwrite \
+      --methods "ihf,ihf:forests=$PAPER_FORESTS,ihf:forests=$WORK/forests_g13_paperwin,ihf:forests=$WORK/forests_g12_fixed" \
+      > "$WORK/tune_g_window.log" 2>&1
+fi
 
 # 5c. The headline, interleaved per target, JOBS targets at a time (each estimate on one
 # core), on the check frames. Every method is costly to run on every target (PPF takes up

@@ -249,6 +249,13 @@ def main():
         out += ["## The plain scene (no distractors), check frames", "", blocks["check_plain"], ""]
     run_block(work, "check_plain_ppf_s0", "check", ("ihf", "pcl-ppf+icp"),
               "The plain scene, the fair pcl-ppf+icp on shard 0 of 4 (check frames)", blocks, out)
+    # The training defaults (g 1/3, the fixed window) against the paper's (g 1/2, its
+    # window) on the tune frames: all objects, and on ape and driller each change alone.
+    paper = "ihf:forests=" + os.path.join(work, "forests_paper")
+    run_block(work, "tune_paper_forests", "tune", ("ihf", paper),
+              "The training defaults against the paper's, tune frames", blocks, out)
+    run_block(work, "tune_g_window", "tune", ("ihf", paper),
+              "g and the window one at a time, ape and driller, tune frames", blocks, out)
     # The paper's configuration (its forests: g 1/2, the paper window; its inference) and our
     # additions one at a time, beside ihf on the default forests (check frames, one run).
     paper_forests = os.path.join(work, "check_paper_forests")
