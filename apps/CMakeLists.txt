@@ -52,7 +52,7 @@ target_link_libraries(hocp_register PRIVATE hocp_app_cli hocp_app_scene HoCP::re
                       nlohmann_json::nlohmann_json hocp_build_flags)
 # Detection without a box: every instance of every known object in one image (issue 19).
 add_executable(hocp_detect hocp_detect.cpp)
-target_link_libraries(hocp_detect PRIVATE hocp_app_cli hocp_app_scene HoCP::detection HoCP::eval hocp_app_overlay
+target_link_libraries(hocp_detect PRIVATE hocp_app_cli hocp_app_scene hocp_app_inputs HoCP::detection HoCP::eval hocp_app_overlay
                       nlohmann_json::nlohmann_json hocp_build_flags)
 # One user's scene and model: every method that can run, side by side, with overlays.
 add_executable(hocp_compare hocp_compare.cpp)

@@ -2,6 +2,7 @@
 // (issue 19): prints each instance (object, confidence, pose) and can write them as JSON,
 // as a BOP results CSV and as an overlay with each instance in its colour.
 #include "cli.h"
+#include "inputs.h"
 #include "overlay.h"
 #include "scene_input.h"
 
@@ -110,27 +111,11 @@ std::vector<ForestFile> forestFiles(const cli::CommandLine& args)
   return out;
 }
 
-json poseJson(const Pose& p)
-{
-  json rows = json::array();
-  for (int r = 0; r < 4; ++r)
-    rows.push_back({p(r, 0), p(r, 1), p(r, 2), p(r, 3)});
-  return rows;
-}
-
 int detectInstances(const cli::CommandLine& args)
 {
   // Every file this run would write, checked before any work.
   const std::string json_path = args.str("--json"), csv_path = args.str("--bop-csv"), overlay = args.str("--overlay");
-  for (const std::string& o : {json_path, csv_path, overlay}) {
-    if (o.empty())
-      continue;
-    if (std::filesystem::exists(o) && !args.has("--overwrite"))
-      throw std::invalid_argument("'" + o + "' exists (use --overwrite to replace it)");
-    const auto dir = std::filesystem::path(o).parent_path();
-    if (!dir.empty() && !std::filesystem::is_directory(dir))
-      throw std::invalid_argument("'" + o + "': no folder '" + dir.string() + "'");
-  }
+  apps::checkOutputFiles({json_path, csv_path, overlay}, args.has("--overwrite"));
   for (const char* f : {"--frames", "--out", "--fit-calibration"})
     if (args.has(f))
       throw std::invalid_argument(std::string(f) + " goes with --dataset");
@@ -172,7 +157,7 @@ int detectInstances(const cli::CommandLine& args)
                          {"confidence", d.confidence},
                          {"calibrated", d.calibrated},
                          {"score", d.score},
-                         {"pose", poseJson(d.pose)},
+                         {"pose", apps::poseRows(d.pose)},
                          {"explained_pixels", d.explained_pixels},
                          {"explained_box", {b.x, b.y, b.width, b.height}},
                          {"round", d.round}});
@@ -235,6 +220,25 @@ struct EvalObject {
   bool symmetric = false;
 };
 
+/** Every estimate of a run, judged: what the reliability diagram and the calibration fit read. */
+struct Judged {
+  std::vector<double> confidences, scores;
+  std::vector<bool> right; ///< matched to an annotated instance (matchEstimates())
+};
+Judged judge(const std::vector<ImageEstimates>& images)
+{
+  Judged j;
+  for (const auto& im : images) {
+    const std::vector<int> match = matchEstimates(im);
+    for (std::size_t e = 0; e < im.estimates.size(); ++e) {
+      j.confidences.push_back(im.estimates[e].confidence);
+      j.scores.push_back(im.estimates[e].score);
+      j.right.push_back(match[e] >= 0);
+    }
+  }
+  return j;
+}
+
 /** Precision and recall of the detection task at every threshold 0, 0.05, ..., 1. */
 json detectionCurve(const std::vector<ImageEstimates>& images)
 {
@@ -280,17 +284,9 @@ json summaryJson(const std::vector<ImageEstimates>& images, double min_confidenc
       {"seconds_per_image", {{"median", eval::median(seconds)}, {"p90", eval::percentile(seconds, 90)}}},
       {"calibrated", calibrated}};
   if (calibrated) {
-    std::vector<double> p;
-    std::vector<bool> right;
-    for (const auto& im : images) {
-      const std::vector<int> match = matchEstimates(im);
-      for (std::size_t e = 0; e < im.estimates.size(); ++e) {
-        p.push_back(im.estimates[e].confidence);
-        right.push_back(match[e] >= 0);
-      }
-    }
+    const Judged judged = judge(images);
     json bins = json::array();
-    for (const auto& b : reliabilityDiagram(p, right, 10))
+    for (const auto& b : reliabilityDiagram(judged.confidences, judged.right, 10))
       bins.push_back({{"lower", b.lower},
                       {"upper", b.upper},
                       {"count", b.count},
@@ -313,12 +309,11 @@ int detectDataset(const cli::CommandLine& args)
     throw std::invalid_argument("--frames takes tune, check or all, not '" + frames + "'");
   const std::string records_path = out + "/records.jsonl", summary_path = out + "/summary.json";
   const std::string calibration_out = args.str("--fit-calibration");
-  for (const std::string& f : {records_path, summary_path, calibration_out})
-    if (!f.empty() && std::filesystem::exists(f) && !args.has("--overwrite"))
+  apps::checkOutputFiles({calibration_out}, args.has("--overwrite"));
+  // (--out itself is made when the run starts: only its files must not exist.)
+  for (const std::string& f : {records_path, summary_path})
+    if (std::filesystem::exists(f) && !args.has("--overwrite"))
       throw std::invalid_argument("'" + f + "' exists (use --overwrite to replace it)");
-  if (!calibration_out.empty() && !std::filesystem::path(calibration_out).parent_path().empty() &&
-      !std::filesystem::is_directory(std::filesystem::path(calibration_out).parent_path()))
-    throw std::invalid_argument("--fit-calibration '" + calibration_out + "': no such folder");
 
   DetectorOptions options;
   setIhfOptions(options.ihf, args.str("--ihf-options"));
@@ -386,7 +381,7 @@ int detectDataset(const cli::CommandLine& args)
       estimates.push_back({{"obj_id", d.obj_id},
                            {"confidence", d.confidence},
                            {"score", d.score},
-                           {"pose", poseJson(d.pose)},
+                           {"pose", apps::poseRows(d.pose)},
                            {"errors", errors},
                            {"round", d.round}});
     }
@@ -433,16 +428,8 @@ int detectDataset(const cli::CommandLine& args)
               det["threshold_for_precision_0.95"].get<double>(), summary["seconds_per_image"]["median"].get<double>());
   std::printf("records: %s\nsummary: %s\n", records_path.c_str(), summary_path.c_str());
   if (!calibration_out.empty()) {
-    std::vector<double> scores;
-    std::vector<bool> right;
-    for (const auto& im : results) {
-      const std::vector<int> match = matchEstimates(im);
-      for (std::size_t e = 0; e < im.estimates.size(); ++e) {
-        scores.push_back(im.estimates[e].score);
-        right.push_back(match[e] >= 0);
-      }
-    }
-    ScoreCalibration fit = fitScoreCalibration(scores, right);
+    const Judged judged = judge(results);
+    ScoreCalibration fit = fitScoreCalibration(judged.scores, judged.right);
     fit.source = dataset + ", " + frames + " frames, " + std::to_string(results.size()) + " images";
     fit.save(calibration_out);
     std::printf("calibration: %s (p = 1 / (1 + exp(-(%.3f score %+.3f))), %d instances)\n", calibration_out.c_str(),

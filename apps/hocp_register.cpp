@@ -56,14 +56,6 @@ void declareFlags(cli::CommandLine& cl)
       .epilogue("--ihf-options keys, with their defaults: " + ihfOptionsString(IhfOptions{}));
 }
 
-json poseJson(const Pose& p)
-{
-  json rows = json::array();
-  for (int r = 0; r < 4; ++r)
-    rows.push_back({p(r, 0), p(r, 1), p(r, 2), p(r, 3)});
-  return rows;
-}
-
 std::string poseText(const Pose& p)
 {
   char buf[512];
@@ -105,13 +97,7 @@ int registerObject(const cli::CommandLine& args)
   if (!each.empty())
     for (int k = 0; k <= io.iterations; ++k)
       outputs.push_back(eachPath(std::size_t(k)));
-  for (const auto& o : outputs) {
-    if (std::filesystem::exists(o) && !args.has("--overwrite"))
-      throw std::invalid_argument("'" + o + "' exists (use --overwrite to replace it)");
-    const auto dir = std::filesystem::path(o).parent_path();
-    if (!dir.empty() && !std::filesystem::is_directory(dir))
-      throw std::invalid_argument("'" + o + "': no folder '" + dir.string() + "'");
-  }
+  apps::checkOutputFiles(outputs, args.has("--overwrite"));
   // The cheap checks first: the box and the ground truth, then the scene, then the forest.
   const Box box = parseBox(args);
   std::optional<Pose> gt;
@@ -160,7 +146,7 @@ int registerObject(const cli::CommandLine& args)
               {"stop", ihfStopName(r.stop)},
               {"warning", r.warning},
               {"output_iteration", r.output_iteration},
-              {"pose", poseJson(r.pose)},
+              {"pose", apps::poseRows(r.pose)},
               {"score", r.score},
               {"seconds", r.seconds}};
   json iterations = json::array(), hypotheses = json::array();
@@ -171,7 +157,7 @@ int registerObject(const cli::CommandLine& args)
                 " (features %.1f, forest %.1f, modes %.1f)%s\n",
                 k, t.x(), t.y(), t.z(), it.score, it.pixels, it.patches, it.seconds * 1e3, it.seconds_features * 1e3,
                 it.seconds_forest * 1e3, it.seconds_modes * 1e3, errorText(it.pose).c_str());
-    json j = {{"pose", poseJson(it.pose)},
+    json j = {{"pose", apps::poseRows(it.pose)},
               {"score", it.score},
               {"pixels", it.pixels},
               {"patches", it.patches},
@@ -193,7 +179,7 @@ int registerObject(const cli::CommandLine& args)
                 t.y(), t.z(), angle * 180 / M_PI, h.votes, h.fit, errorText(h.pose).c_str());
   }
   for (const auto& h : r.pool) {
-    json j = {{"pose", poseJson(h.pose)}, {"score", h.score}, {"votes", h.votes}, {"fit", h.fit}};
+    json j = {{"pose", apps::poseRows(h.pose)}, {"score", h.score}, {"votes", h.votes}, {"fit", h.fit}};
     if (gt)
       j["error"] = error(h.pose);
     hypotheses.push_back(j);
@@ -201,7 +187,7 @@ int registerObject(const cli::CommandLine& args)
   out["iterations"] = iterations;
   out["hypotheses"] = hypotheses; // the output iteration's top first, then the others' (IhfResult::pool)
   if (gt) {
-    out["ground_truth"] = poseJson(*gt);
+    out["ground_truth"] = apps::poseRows(*gt);
     out["error_metric"] = error_name;
     const double e = error(r.pose);
     out["error"] = e;

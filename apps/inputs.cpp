@@ -135,4 +135,13 @@ void checkModelUnitsArg(double diameter_m, const std::string& what)
   checkModelSize(diameter_m, what, "give --units m or auto", "give --units mm or auto");
 }
 
+std::vector<std::vector<double>> poseRows(const Pose& pose)
+{
+  std::vector<std::vector<double>> rows(4, std::vector<double>(4));
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c)
+      rows[std::size_t(r)][std::size_t(c)] = pose(r, c);
+  return rows;
+}
+
 } // namespace hocp::apps

@@ -5,6 +5,7 @@
 #include <hocp/render/mesh.h>
 
 #include <string>
+#include <vector>
 
 namespace hocp::apps {
 
@@ -23,6 +24,10 @@ Intrinsics readCameraArg(const std::string& spec, int width, int height, double 
  *  with "m", |t| over 20 m is refused as millimetres, with "mm" under 20 mm as metres.
  *  \throws std::invalid_argument naming `key` (and the file) and what is wrong. */
 Pose parsePoseArg(const std::string& key, const std::string& spec, const std::string& units = "auto");
+
+/** \brief The pose as its four rows of four numbers: how the tools' JSON writes a pose (and
+ *  the 4x4 form --gt reads back). */
+std::vector<std::vector<double>> poseRows(const Pose& pose);
 
 /** \brief The help text of `--gt` and `--gt-units`, the same in every tool. */
 inline const char* kPoseArgHelp = "model-to-camera pose: 12 numbers R00,R01,...,R22,tx,ty,tz (R row-major) or a 4x4 "

@@ -165,4 +165,17 @@ void requireFile(const std::string& what, const std::string& path)
     throw Error(what + " '" + path + "' is a folder, not a file");
 }
 
+void checkOutputFiles(const std::vector<std::string>& paths, bool overwrite)
+{
+  for (const auto& p : paths) {
+    if (p.empty())
+      continue;
+    if (fs::exists(p) && !overwrite)
+      throw std::invalid_argument("'" + p + "' exists (use --overwrite to replace it)");
+    const auto dir = fs::path(p).parent_path();
+    if (!dir.empty() && !fs::is_directory(dir))
+      throw std::invalid_argument("'" + p + "': no folder '" + dir.string() + "'");
+  }
+}
+
 } // namespace hocp::apps

@@ -35,4 +35,10 @@ SceneInput readSceneArgs(const cli::CommandLine& args);
 /** \brief `path` exists and is a file. \throws hocp::Error "what 'path' does not exist". */
 void requireFile(const std::string& what, const std::string& path);
 
+/** \brief The files a run would write, checked before any work: none may exist unless
+ *  `overwrite` (--overwrite), and each one's folder must. Empty paths are skipped.
+ *  \throws std::invalid_argument "'path' exists (use --overwrite to replace it)" or
+ *  "'path': no folder 'dir'". */
+void checkOutputFiles(const std::vector<std::string>& paths, bool overwrite);
+
 } // namespace hocp::apps

@@ -36,7 +36,7 @@ struct Proposal {
   Box box;             ///< in the image, clipped
   int region = 0;      ///< the connected component (1-based index into Regions::boxes)
   int window_for = -1; ///< a window sized for object index window_for; -1: the region's own box
-  double depth = 0;    ///< median depth of the region's pixels in the box (metres)
+  double depth = 0;    ///< median depth of its region's pixels (metres)
   int pixels = 0;      ///< region pixels in the box
   /// What was left of the region once the instances found in it were taken out
   /// (Detector's later rounds).
