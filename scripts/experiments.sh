@@ -25,7 +25,8 @@
 # Environment: HOCP_BIN (binaries; default: build with scripts/build.sh and use build/bin),
 # HOCP_JOBS (parallel training/bench jobs, default 2), HOCP_FORESTS (a folder of
 # obj_XXXXXX.ihf trained at the defaults, to reuse instead of stage 2), HOCP_PAPER_FORESTS
-# (the same at the paper's g = 1/2 and window, for stage 5b).
+# (the same at the paper's g = 1/2 and window, for stage 5b), HOCP_STUDY_ONLY (stop after
+# stage 4 and write the study tables alone).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$PWD
@@ -195,6 +196,17 @@ log "training the late study forests"
 xargs -P "$JOBS" -L 1 bash -c 'train_one "$@"' _ < "$jobs_file"
 # shellcheck disable=SC2016
 xargs -P "$JOBS" -L 1 bash -c 'bench "$@"' _ < "$bench_file"
+
+# HOCP_STUDY_ONLY=1 stops here: the intraclass study tables alone (stages 1-4), written into
+# doc/results.md. The full run takes hours; the study alone about an hour on two cores.
+if [ -n "${HOCP_STUDY_ONLY:-}" ]; then
+  log "study tables"
+  PY=python3; [ -x /usr/bin/python3 ] && PY=/usr/bin/python3 # Debian's, with matplotlib
+  "$PY" scripts/make_results.py "$WORK" --figures doc/figures --report doc/results.md \
+      --only patch_size,n_d,iterations,options,solver,defaults
+  log "done: the study tables of doc/results.md"
+  exit 0
+fi
 
 # 5a. The pcl-ppf rotation clustering threshold (12, 20, 30 degrees), chosen on tune frames.
 if [ ! -f "$WORK/tune_ppf_rot/summary.json" ]; then
