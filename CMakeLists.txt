@@ -64,6 +64,7 @@ if(HOCP_BUILD_TESTS)
   enable_testing()
 endif()
 
+add_subdirectory(core)
 add_subdirectory(render)
 add_subdirectory(refine)
 add_subdirectory(features)
@@ -101,7 +102,7 @@ endif()
 # error, so an undocumented or wrongly documented public class, function or member fails.
 find_package(Doxygen QUIET)
 set(HOCP_DOXYGEN_HEADERS
-  "${PROJECT_SOURCE_DIR}/render/include ${PROJECT_SOURCE_DIR}/features/include \
+  "${PROJECT_SOURCE_DIR}/core/include ${PROJECT_SOURCE_DIR}/render/include ${PROJECT_SOURCE_DIR}/features/include \
 ${PROJECT_SOURCE_DIR}/ml/include ${PROJECT_SOURCE_DIR}/refine/include ${PROJECT_SOURCE_DIR}/registration/include \
 ${PROJECT_SOURCE_DIR}/eval/include ${PROJECT_SOURCE_DIR}/detection/include")
 if(DOXYGEN_FOUND)

@@ -3,13 +3,13 @@
 // results format), pr_curves.png and summary.md, each written atomically. Finished targets
 // go to a progress log as the run goes, so that a stopped run continues with --resume.
 #include <hocp/eval/bop.h>
-#include <hocp/render/stopwatch.h>
+#include <hocp/core/stopwatch.h>
 #include <hocp/eval/method.h>
 #include <hocp/eval/metrics.h>
 #include <hocp/eval/progress.h>
 #include <hocp/eval/report.h>
 #include <hocp/eval/targets.h>
-#include <hocp/render/atomic_file.h>
+#include <hocp/core/atomic_file.h>
 #include <hocp/render/pcl_conversions.h>
 
 #include "build_id.h"

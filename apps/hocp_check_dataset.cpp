@@ -9,7 +9,7 @@
 #include "cli.h"
 
 #include <hocp/eval/make_dataset.h>
-#include <hocp/render/atomic_file.h>
+#include <hocp/core/atomic_file.h>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>

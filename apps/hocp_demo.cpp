@@ -6,7 +6,7 @@
 #include <hocp/registration/ihf_training.h>
 
 #include <hocp/eval/method.h>
-#include <hocp/render/stopwatch.h>
+#include <hocp/core/stopwatch.h>
 #include <hocp/eval/metrics.h>
 #include <hocp/eval/targets.h>
 #include <hocp/render/pcl_conversions.h>

@@ -11,7 +11,7 @@
 #include <hocp/eval/bop.h>
 #include <hocp/eval/metrics.h>
 #include <hocp/eval/targets.h>
-#include <hocp/render/atomic_file.h>
+#include <hocp/core/atomic_file.h>
 
 #include <nlohmann/json.hpp>
 

@@ -10,11 +10,11 @@
 #include "scene_input.h"
 
 #include <hocp/eval/bop.h>
-#include <hocp/render/stopwatch.h>
+#include <hocp/core/stopwatch.h>
 #include <hocp/eval/metrics.h>
 #include <hocp/eval/refine.h>
 #include <hocp/registration/ihf.h>
-#include <hocp/render/atomic_file.h>
+#include <hocp/core/atomic_file.h>
 #include <hocp/render/cloud_renderer.h>
 #include <hocp/render/pcl_conversions.h>
 
@@ -96,30 +96,6 @@ Object loadObject(const hocp::cli::CommandLine& args, const hocp::Pose& gt)
   }
   hocp::apps::checkModelUnitsArg(o.diameter, "model '" + o.name + "'");
   return o;
-}
-
-// The projected bounding box of `points` at pose P, grown by `grow` of its size per side,
-// clipped to the image (empty if nothing is in front of the camera or in view).
-hocp::Box projectedBox(const std::vector<Eigen::Vector3f>& points, const hocp::Pose& P, const hocp::Intrinsics& K,
-                       double grow)
-{
-  double u0 = 1e300, v0 = 1e300, u1 = -1e300, v1 = -1e300;
-  for (const auto& p : points) {
-    const Eigen::Vector3d q = P * p.cast<double>();
-    if (!(q.z() > 0.05))
-      return {};
-    const Eigen::Vector2d uv = K.project(q);
-    u0 = std::min(u0, uv.x() - K.pixel_center);
-    u1 = std::max(u1, uv.x() - K.pixel_center);
-    v0 = std::min(v0, uv.y() - K.pixel_center);
-    v1 = std::max(v1, uv.y() - K.pixel_center);
-  }
-  if (!(u1 >= u0))
-    return {};
-  const double gx = grow * (u1 - u0), gy = grow * (v1 - v0);
-  const int x0 = int(std::floor(u0 - gx)), y0 = int(std::floor(v0 - gy));
-  const int x1 = int(std::ceil(u1 + gx)), y1 = int(std::ceil(v1 + gy));
-  return hocp::Box{x0, y0, x1 - x0 + 1, y1 - y0 + 1}.clipped(K.width, K.height);
 }
 
 Eigen::Vector3d randomDirection(std::mt19937_64& rng)
@@ -212,7 +188,7 @@ int main(int argc, char** argv)
     const Pose gt = hocp::apps::parsePoseArg("--gt", args.required("--gt"), args.str("--gt-units", "auto"));
     const hocp::apps::SceneInput scene = hocp::apps::readSceneArgs(args);
     const Object obj = loadObject(args, gt);
-    const Box gt_box = projectedBox(obj.points, gt, scene.K, 0.0);
+    const Box gt_box = hocp::projectedBox(obj.points, gt, scene.K, 0.0).clipped(scene.K.width, scene.K.height);
     if (gt_box.empty())
       throw Error("the model at --gt does not project into the scene's image: wrong pose or units?");
 
@@ -281,7 +257,7 @@ int main(int argc, char** argv)
     std::vector<std::vector<Cell>> cells(levels.size(), std::vector<Cell>(methods.size()));
     std::vector<Cell> start(levels.size()), totals(methods.size());
     std::vector<std::vector<double>> box_iou(levels.size()); // perturbed box vs the true one
-    const Box true_box = projectedBox(obj.points, gt, scene.K, 0.10);
+    const Box true_box = hocp::projectedBox(obj.points, gt, scene.K, 0.10).clipped(scene.K.width, scene.K.height);
     const double threshold = z * obj.diameter;
     for (std::size_t l = 0; l < levels.size(); ++l) {
       for (int k = 0; k < trials; ++k) {
@@ -298,7 +274,7 @@ int main(int argc, char** argv)
         start[l].seconds.push_back(0);
         start[l].correct += start_add < threshold;
 
-        const Box box = projectedBox(obj.points, P, scene.K, 0.10);
+        const Box box = hocp::projectedBox(obj.points, P, scene.K, 0.10).clipped(scene.K.width, scene.K.height);
         box_iou[l].push_back(boxIoU(box, true_box));
         const auto crop = depthToCloud(scene.depth, scene.K, box);
         std::vector<eval::MethodResult> results(impl.size());

@@ -7,7 +7,7 @@
 
 #include <hocp/eval/metrics.h>
 #include <hocp/registration/ihf.h>
-#include <hocp/render/atomic_file.h>
+#include <hocp/core/atomic_file.h>
 
 #include <nlohmann/json.hpp>
 

@@ -4,7 +4,7 @@
 #include "inputs.h"
 
 #include <hocp/registration/ihf.h>
-#include <hocp/render/stopwatch.h>
+#include <hocp/core/stopwatch.h>
 
 #include <cmath>
 #include <cstdio>

@@ -1,7 +1,7 @@
 #pragma once
 // Readers of the command-line arguments the apps share: the camera (--camera) and a
 // model-to-camera pose (--gt). No PCL, VTK or OpenCV headers: any app can link them.
-#include <hocp/render/camera.h>
+#include <hocp/core/camera.h>
 #include <hocp/render/mesh.h>
 
 #include <string>

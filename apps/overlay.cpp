@@ -1,6 +1,6 @@
 #include "overlay.h"
 
-#include <hocp/render/atomic_file.h>
+#include <hocp/core/atomic_file.h>
 #include <hocp/render/rasterizer.h>
 
 #include <opencv2/imgcodecs.hpp>

@@ -3,7 +3,7 @@
 // grey, the box, the model silhouette outline of each pose in its own colour with a legend,
 // optionally the ground truth outline (white) and a title strip. The PNG has the depth
 // image's size and is written atomically. OpenCV stays in overlay.cpp.
-#include <hocp/render/camera.h>
+#include <hocp/core/camera.h>
 #include <hocp/render/cloud_renderer.h>
 #include <hocp/render/mesh.h>
 

@@ -4,7 +4,7 @@
 // messages in each.
 #include "cli.h"
 
-#include <hocp/render/camera.h>
+#include <hocp/core/camera.h>
 
 #include <Eigen/Core>
 

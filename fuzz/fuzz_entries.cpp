@@ -5,7 +5,7 @@
 #include <hocp/features/ibs.h>
 #include <hocp/ml/forest_io.h>
 #include <hocp/registration/ihf.h>
-#include <hocp/render/camera.h>
+#include <hocp/core/camera.h>
 #include <hocp/render/synthetic.h>
 
 #include <unistd.h>

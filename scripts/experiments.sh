@@ -53,6 +53,16 @@ ALL_OBJECTS=(1 5 6 8 9 10 11 12)
 # The study's base: the paper's g = 1/2 and window, and (STUDY_INFER) the paper's output of
 # the last iteration without the silhouette mask. Each row changes one thing from it.
 STUDY_TRAIN="--rolls -30,0,30 --g 0.5 --window paper"
+# The base's flags with a configuration's own in place of the ones it changes (hocp_train
+# refuses a flag given twice). Every flag here takes one value.
+study_train() { # config-args
+  local -a base=($STUDY_TRAIN) own=($1) out=()
+  local i
+  for ((i = 0; i < ${#base[@]}; i += 2)); do
+    [[ " ${own[*]} " == *" ${base[i]} "* ]] || out+=("${base[i]}" "${base[i+1]}")
+  done
+  echo "${out[*]} ${own[*]}"
+}
 STUDY_INFER="output_best=0,silhouette_mask=0"
 
 # Study configurations: name and the hocp_train options that differ from the base.
@@ -128,7 +138,7 @@ done
 for cfg in "${STUDY_CONFIGS[@]}"; do
   name=${cfg%%|*}; args=${cfg#*|}
   for obj in "${STUDY_OBJECTS[@]}"; do
-    echo "$WORK/study/$name/obj_$(printf %06d "$obj").ihf $obj $STUDY_TRAIN $args" >> "$jobs_file"
+    echo "$WORK/study/$name/obj_$(printf %06d "$obj").ihf $obj $(study_train "$args")" >> "$jobs_file"
   done
 done
 todo=$(while read -r out _; do [ -f "$out" ] || echo x; done < "$jobs_file" | wc -l)
@@ -187,7 +197,7 @@ xargs -P "$JOBS" -L 1 bash -c 'bench "$@"' _ < "$bench_file"
 for cfg in "${LATE_CONFIGS[@]}"; do
   name=${cfg%%|*}; args=${cfg#*|}
   for obj in "${STUDY_OBJECTS[@]}"; do
-    echo "$WORK/study/$name/obj_$(printf %06d "$obj").ihf $obj $STUDY_TRAIN $args" >> "$jobs_file"
+    echo "$WORK/study/$name/obj_$(printf %06d "$obj").ihf $obj $(study_train "$args")" >> "$jobs_file"
   done
   echo "$WORK/study/$name/bench $WORK/study/$name $study_objs ihf-k0,ihf $STUDY_INFER" >> "$bench_file"
 done

@@ -36,7 +36,7 @@ target_compile_definitions(test_eval PRIVATE HOCP_SCRIPTS_DIR="${PROJECT_SOURCE_
 hocp_add_test(test_dataset SOURCES test_dataset.cpp LIBS HoCP::render HoCP::eval)
 hocp_add_test(test_registration SOURCES test_registration.cpp LIBS HoCP::registration)
 hocp_add_test(test_clutter_training SOURCES test_clutter_training.cpp LIBS HoCP::registration)
-hocp_add_test(test_features SOURCES test_features.cpp LIBS HoCP::features pcl_io)
+hocp_add_test(test_features SOURCES test_features.cpp LIBS HoCP::features HoCP::render pcl_io)
 hocp_add_test(test_pcl_registration SOURCES test_pcl_registration.cpp LIBS HoCP::registration)
 # Replays fuzz/regressions and the fuzz seed corpora through the fuzzers' entry functions.
 hocp_add_test(test_fuzz_regressions SOURCES test_fuzz_regressions.cpp ${PROJECT_SOURCE_DIR}/fuzz/fuzz_entries.cpp

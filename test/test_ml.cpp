@@ -1,7 +1,7 @@
 // Hough-forest building blocks: mean shift on votes with outliers, split quality.
 #include <hocp/ml/mean_shift.h>
 #include <hocp/ml/split_quality.h>
-#include <hocp/render/camera.h>
+#include <hocp/core/camera.h>
 
 #include "test_util.h"
 

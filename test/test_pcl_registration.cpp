@@ -8,6 +8,7 @@
 #include "test_util.h"
 
 #include <pcl/common/io.h>
+#include <pcl/common/transforms.h>
 #include <pcl/registration/icp.h>
 
 #include <gtest/gtest.h>
@@ -191,6 +192,25 @@ TEST(PclRegistration, DropInForIcpAndChainsIcpAfterIt)
   ihf.align(aligned, T);
   ASSERT_TRUE(ihf.hasConverged()) << ihf.getFailureReason();
   EXPECT_LT(translationError(ihf.getFinalTransformation(), scene->object_pose), 0.02);
+
+  // The identity is a guess too, as for ICP (align() without one passes it): a source
+  // already in the camera frame (the model at the truth) localises the object with no box,
+  // and one that the identity puts 3 m to the side gives a box outside the image, which
+  // is refused by name, rather than the whole image.
+  pcl::PointCloud<pcl::PointXYZ>::Ptr posed(new pcl::PointCloud<pcl::PointXYZ>);
+  pcl::transformPointCloud(*source, *posed, Eigen::Matrix4f(scene->object_pose.matrix().cast<float>()));
+  ihf.setInputSource(posed);
+  ihf.align(aligned);
+  ASSERT_TRUE(ihf.hasConverged()) << ihf.getFailureReason();
+  EXPECT_LT(translationError(ihf.getFinalTransformation(), scene->object_pose), 0.02);
+  pcl::PointCloud<pcl::PointXYZ>::Ptr aside(new pcl::PointCloud<pcl::PointXYZ>(*posed));
+  for (auto& p : *aside)
+    p.x += 3.0f;
+  ihf.setInputSource(aside);
+  ihf.align(aligned);
+  EXPECT_FALSE(ihf.hasConverged());
+  EXPECT_NE(ihf.getFailureReason().find("the box"), std::string::npos) << ihf.getFailureReason();
+  ihf.setInputSource(source);
 
   // An unorganized target is refused with a reason.
   pcl::PointCloud<pcl::PointXYZ>::Ptr flat(new pcl::PointCloud<pcl::PointXYZ>(*object_points));

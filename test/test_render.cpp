@@ -391,6 +391,61 @@ TEST(Camera, PrincipalPointFarOutsideTheImageIsRefused)
   EXPECT_NO_THROW(K.validate());
 }
 
+TEST(Camera, ProjectedBoxOfKnownPoints)
+{
+  // A camera with f = 100 and the principal point at (50.5, 40.5): a point at (x, y, 1 m)
+  // lands at pixel index (100 x + 50, 100 y + 40) (BOP's pixel centre 0.5).
+  Intrinsics K;
+  K.fx = K.fy = 100;
+  K.cx = 50.5;
+  K.cy = 40.5;
+  K.width = 100;
+  K.height = 80;
+  const std::vector<Eigen::Vector3f> square = {{-0.1f, -0.1f, 0}, {0.1f, -0.1f, 0}, {0.1f, 0.2f, 0}, {-0.1f, 0.2f, 0}};
+  Pose at_1m = Pose::Identity();
+  at_1m.translation() = Eigen::Vector3d(0, 0, 1);
+  const Box b = projectedBox(square, at_1m, K);
+  EXPECT_EQ(b.x, 40);
+  EXPECT_EQ(b.y, 30);
+  EXPECT_EQ(b.width, 21);  // pixels 40..60
+  EXPECT_EQ(b.height, 31); // pixels 30..60
+  // Grown by 10% of the 20 x 30 pixel extent on each side.
+  const Box g = projectedBox(square, at_1m, K, 0.1);
+  EXPECT_EQ(g.x, 38);
+  EXPECT_EQ(g.y, 27);
+  EXPECT_EQ(g.width, 25);
+  EXPECT_EQ(g.height, 37);
+  // Not clipped: the caller clips (the box of an object partly out of view).
+  Pose aside = at_1m;
+  aside.translation().x() = 0.5;
+  EXPECT_EQ(projectedBox(square, aside, K).x, 90);
+  EXPECT_EQ(projectedBox(square, aside, K).clipped(K.width, K.height).width, 10);
+  // At or behind the camera there is no box; non-finite points are skipped.
+  EXPECT_TRUE(projectedBox(square, Pose::Identity(), K).empty());
+  Pose behind = at_1m;
+  behind.translation().z() = -1;
+  EXPECT_TRUE(projectedBox(square, behind, K).empty());
+  EXPECT_TRUE(projectedBox({}, at_1m, K).empty());
+  std::vector<Eigen::Vector3f> with_nan = square;
+  with_nan.push_back(Eigen::Vector3f::Constant(std::nanf("")));
+  EXPECT_EQ(projectedBox(with_nan, at_1m, K).width, 21);
+}
+
+TEST(Camera, PointsToDepthInvertsDepthToPoints)
+{
+  const Intrinsics K = Intrinsics::linemod();
+  DepthImage depth(K.width, K.height, 0.f);
+  for (int y = 100; y < 200; ++y)
+    for (int x = 300; x < 420; ++x)
+      depth(x, y) = 0.7f + 0.001f * float(x - 300);
+  const DepthImage back = pointsToDepth(depthToPoints(depth, K), K.width, K.height);
+  ASSERT_EQ(back.width, K.width);
+  ASSERT_EQ(back.height, K.height);
+  for (std::size_t i = 0; i < depth.data.size(); ++i)
+    ASSERT_NEAR(back.data[i], depth.data[i], 1e-6f) << "pixel " << i;
+  expectErrorMentioning([&] { pointsToDepth(std::vector<Eigen::Vector3f>(10), 4, 3); }, {"10 points", "4 x 3"});
+}
+
 TEST(Pcd, LoadPcdXyzChecksTheFileFirst)
 {
   const std::string dir = testing::TempDir();

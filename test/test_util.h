@@ -1,7 +1,7 @@
 #pragma once
 // What the library's tests share: checking that a call is refused with a hocp::Error whose
 // message names the input and the fault (doc/reliability.md).
-#include <hocp/render/camera.h> // hocp::Error, hocp::Pose
+#include <hocp/core/camera.h> // hocp::Error, hocp::Pose
 
 #include <Eigen/Geometry>
 

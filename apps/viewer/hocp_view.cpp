@@ -6,11 +6,11 @@
 #include "view_inputs.h"
 
 #include <hocp/eval/bop.h>
-#include <hocp/render/stopwatch.h>
+#include <hocp/core/stopwatch.h>
 #include <hocp/eval/targets.h>
 #include <hocp/features/ibs.h>
 #include <hocp/registration/ihf.h>
-#include <hocp/render/atomic_file.h>
+#include <hocp/core/atomic_file.h>
 #include <hocp/render/pcl_conversions.h>
 #include <hocp/render/synthetic.h>
 
@@ -357,20 +357,10 @@ int main(int argc, char** argv)
       std::printf("%s\n", k == out ? " (output)" : "");
     }
     if (in.gt) { // to check a box against the truth
-      double x0 = 1e9, y0 = 1e9, x1 = -1e9, y1 = -1e9;
-      for (const auto& p : modelSamples(*in.model, 5000, 4)) {
-        const Eigen::Vector3d q = *in.gt * p.cast<double>();
-        if (!(q.z() > 0))
-          continue;
-        const Eigen::Vector2d uv = K.project(q);
-        x0 = std::min(x0, uv.x() - K.pixel_center);
-        y0 = std::min(y0, uv.y() - K.pixel_center);
-        x1 = std::max(x1, uv.x() - K.pixel_center);
-        y1 = std::max(y1, uv.y() - K.pixel_center);
-      }
-      if (x1 >= x0)
-        std::printf("the truth projects into the box %d,%d,%d,%d (x,y,w,h)\n", int(std::floor(x0)), int(std::floor(y0)),
-                    int(std::floor(x1) - std::floor(x0)) + 1, int(std::floor(y1) - std::floor(y0)) + 1);
+      const Box truth = hocp::projectedBox(modelSamples(*in.model, 5000, 4), *in.gt, K);
+      if (!truth.empty())
+        std::printf("the truth projects into the box %d,%d,%d,%d (x,y,w,h)\n", truth.x, truth.y, truth.width,
+                    truth.height);
     }
 
     // The scene, grey by depth (nearer is brighter); the removed clutter of the box in magenta.

@@ -1,7 +1,7 @@
 #include <hocp/detection/calibration.h>
-#include <hocp/render/atomic_file.h>
-#include <hocp/render/camera.h> // hocp::Error
-#include <hocp/render/json_range.h>
+#include <hocp/core/atomic_file.h>
+#include <hocp/core/camera.h> // hocp::Error
+#include <hocp/core/json_range.h>
 
 #include <nlohmann/json.hpp>
 

@@ -54,7 +54,7 @@ void Detector::addObject(int obj_id, std::shared_ptr<const IhfModel> forest, con
   o->obj_id = obj_id;
   o->forest = forest;
   o->estimator = std::make_unique<IhfEstimator>(forest, options_.ihf);
-  o->samples = sampleSurface(forest->mesh, 4000, 1);
+  o->samples = *refinementSamples(*forest); // a mesh forest (checked above): never null
   o->calibration = calibration;
   o->diameter = forest->info.diameter;
   objects_.push_back(std::move(o));

@@ -18,7 +18,7 @@
 #include "baselines.h"
 
 #include <hocp/eval/refine.h>
-#include <hocp/render/stopwatch.h>
+#include <hocp/core/stopwatch.h>
 
 #include <pcl/console/print.h>
 #include <pcl/features/ppf.h>

@@ -1,6 +1,6 @@
 #include <hocp/eval/bop.h>
-#include <hocp/render/atomic_file.h>
-#include <hocp/render/json_range.h>
+#include <hocp/core/atomic_file.h>
+#include <hocp/core/json_range.h>
 
 #include <Eigen/SVD>
 #include <nlohmann/json.hpp>

@@ -1,7 +1,7 @@
 #include <hocp/eval/ihf_methods.h>
 
 #include <hocp/eval/refine.h>
-#include <hocp/render/stopwatch.h>
+#include <hocp/core/stopwatch.h>
 
 #include <algorithm>
 #include <cmath>

@@ -1,7 +1,7 @@
 #include <hocp/eval/make_dataset.h>
-#include <hocp/render/stopwatch.h>
+#include <hocp/core/stopwatch.h>
 #include <hocp/eval/targets.h>
-#include <hocp/render/atomic_file.h>
+#include <hocp/core/atomic_file.h>
 
 #include <nlohmann/json.hpp>
 

@@ -1,7 +1,7 @@
 #include "baselines.h"
 
 #include <hocp/eval/method.h>
-#include <hocp/render/stopwatch.h>
+#include <hocp/core/stopwatch.h>
 #include <hocp/refine/surface_samples.h>
 
 #include <pcl/common/centroid.h>

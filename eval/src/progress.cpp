@@ -1,6 +1,6 @@
 #include <hocp/eval/progress.h>
 
-#include <hocp/render/camera.h> // hocp::Error
+#include <hocp/core/camera.h> // hocp::Error
 
 #include <nlohmann/json.hpp>
 

@@ -1,5 +1,5 @@
 #include <hocp/eval/refine.h>
-#include <hocp/render/stopwatch.h>
+#include <hocp/core/stopwatch.h>
 
 #include "baselines.h"
 

@@ -1,6 +1,6 @@
 #include <hocp/eval/progress.h>
 #include <hocp/eval/report.h>
-#include <hocp/render/atomic_file.h>
+#include <hocp/core/atomic_file.h>
 
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>

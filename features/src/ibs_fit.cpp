@@ -1,7 +1,7 @@
 // The two weight solvers of the IBS: least squares (LSCG on the stacked sparse system) and
 // the multilevel B-spline approximation of Lee, Wolberg and Shin (1997).
 #include <hocp/features/ibs.h>
-#include <hocp/render/stopwatch.h>
+#include <hocp/core/stopwatch.h>
 
 #include "ibs_internal.h"
 

@@ -1,7 +1,7 @@
 #include <hocp/ml/forest_io.h>
 
-#include <hocp/render/atomic_file.h>
-#include <hocp/render/camera.h>
+#include <hocp/core/atomic_file.h>
+#include <hocp/core/camera.h>
 
 #include <cstring>
 #include <fstream>

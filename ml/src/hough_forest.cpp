@@ -1,7 +1,7 @@
 #include <hocp/ml/hough_forest.h>
 #include <hocp/ml/split_quality.h>
 
-#include <hocp/render/camera.h>
+#include <hocp/core/camera.h>
 
 #include <algorithm>
 #include <atomic>

@@ -1,6 +1,6 @@
 #include <hocp/ml/patch_store.h>
 
-#include <hocp/render/camera.h>
+#include <hocp/core/camera.h>
 
 #include <algorithm>
 #include <cmath>

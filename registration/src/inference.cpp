@@ -4,7 +4,7 @@
 #include <hocp/ml/mean_shift.h>
 #include <hocp/render/cloud_renderer.h>
 #include <hocp/render/rasterizer.h>
-#include <hocp/render/stopwatch.h>
+#include <hocp/core/stopwatch.h>
 
 #include "parallel.h"
 #include "patches_to_store.h"

@@ -2,7 +2,7 @@
 // object, and the mesh (or the point-cloud model's points) as the blob.
 #include <hocp/ml/forest_io.h>
 #include <hocp/registration/ihf_model.h>
-#include <hocp/render/json_range.h>
+#include <hocp/core/json_range.h>
 
 #include "patches_to_store.h"
 

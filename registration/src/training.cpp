@@ -1,7 +1,7 @@
 #include <hocp/registration/ihf_training.h>
 
 #include <hocp/render/rasterizer.h>
-#include <hocp/render/stopwatch.h>
+#include <hocp/core/stopwatch.h>
 
 #include <hocp/registration/cluttered_views.h>
 #include "patches_to_store.h"

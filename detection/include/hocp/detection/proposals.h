@@ -4,7 +4,7 @@
 // into connected components by PCL's organized connected-component segmentation, and each
 // component's box a proposal; a component larger than an object gets windows of the
 // object's size too, for objects that touch each other. PCL stays in the .cpp.
-#include <hocp/render/camera.h>
+#include <hocp/core/camera.h>
 
 #include <vector>
 

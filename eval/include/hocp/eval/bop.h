@@ -1,7 +1,7 @@
 #pragma once
 // BOP dataset I/O (https://github.com/thodan/bop_toolkit docs/bop_datasets_format.md).
 // Files store millimetres; everything returned here is in metres (see camera.h).
-#include <hocp/render/camera.h>
+#include <hocp/core/camera.h>
 
 #include <map>
 #include <string>

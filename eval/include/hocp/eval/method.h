@@ -5,7 +5,7 @@
 // K, the coarse box, the crop cloud (the valid points inside the box, shared by all
 // methods) and the object model. Heavy PCL headers (features, registration) stay in the
 // .cpp files; only point types appear here.
-#include <hocp/render/camera.h>
+#include <hocp/core/camera.h>
 #include <hocp/render/cloud_renderer.h>
 #include <hocp/render/mesh.h>
 

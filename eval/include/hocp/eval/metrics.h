@@ -3,7 +3,7 @@
 // ADD / ADI, correctness at z * diameter, recall, the PR curve over pooled scored
 // hypotheses with its maximum F1, visibility bins and time percentiles.
 // Lengths in metres, like the rest of the API.
-#include <hocp/render/camera.h>
+#include <hocp/core/camera.h>
 
 #include <Eigen/Core>
 

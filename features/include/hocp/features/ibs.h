@@ -12,7 +12,7 @@
 //    one (x, y) column are contiguous);
 //  - f(u) = sum_c w_c b(u_x - c_x) b(u_y - c_y) b(u_z - c_z), uniform cubic B-spline b;
 //    vertices outside A have weight 0.
-#include <hocp/render/camera.h>
+#include <hocp/core/camera.h>
 
 #include <Eigen/Core>
 

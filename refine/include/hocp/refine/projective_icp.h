@@ -4,7 +4,7 @@
 // association), so no k-d tree is built. A few hundred pairs per iteration and a few
 // iterations: a fraction of a millisecond per hypothesis on LM-O crops.
 #include <hocp/refine/surface_samples.h>
-#include <hocp/render/camera.h>
+#include <hocp/core/camera.h>
 
 #include <Eigen/Core>
 

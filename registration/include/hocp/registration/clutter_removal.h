@@ -2,7 +2,7 @@
 // The two image comparisons of inference: clutter removal with a rendered hypothesis
 // (paper eq. 10) and how well a rendered hypothesis explains a crop.
 #include <hocp/registration/ihf_options.h>
-#include <hocp/render/camera.h>
+#include <hocp/core/camera.h>
 
 #include <Eigen/Core>
 

@@ -4,7 +4,7 @@
 // pcl::IterativeHoughForestRegistration wraps it. It pulls in no renderer.
 #include <hocp/registration/ihf_model.h>
 #include <hocp/registration/ihf_options.h>
-#include <hocp/render/camera.h>
+#include <hocp/core/camera.h>
 
 #include <Eigen/Core>
 

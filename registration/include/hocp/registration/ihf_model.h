@@ -107,4 +107,11 @@ struct IhfModel {
   static std::shared_ptr<IhfModel> load(const std::string& path);
 };
 
+struct SurfaceSamples; // hocp/refine/surface_samples.h
+
+/** \brief The surface samples a forest's poses are refined and scored with (the PCL
+ *  wrapper's pool, the detector): 4000 points of the mesh with normals, seed 1; null for a
+ *  forest trained from a point cloud, which has no surface to sample. */
+std::shared_ptr<const SurfaceSamples> refinementSamples(const IhfModel& forest);
+
 } // namespace hocp

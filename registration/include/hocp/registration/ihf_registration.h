@@ -27,15 +27,6 @@
 #include <string>
 
 namespace hocp::detail {
-/** \brief The surface samples the refinement uses for a forest's object: 4000 of its mesh;
- *  null for a forest trained from a point cloud or none. */
-std::shared_ptr<const SurfaceSamples> refinementSamples(const IhfModel* forest);
-/** \brief The depth image (z, 0 where not finite) of an organized cloud's points. */
-DepthImage depthOfOrganized(const std::vector<Eigen::Vector3f>& organized, int width, int height);
-/** \brief The box of `points` (model frame) projected under `pose`, enlarged by 10% per
- *  side; `fallback` when none projects. */
-Box boxOfProjection(const std::vector<Eigen::Vector3f>& points, const Eigen::Matrix4d& pose, const Intrinsics& K,
-                    const Box& fallback);
 /** \brief The x, y, z of a cloud's points. */
 template <typename Point>
 std::vector<Eigen::Vector3f> pointsOf(const pcl::PointCloud<Point>& cloud)
@@ -117,7 +108,7 @@ public:
   void setForest(std::shared_ptr<const hocp::IhfModel> forest)
   {
     forest_ = std::move(forest);
-    samples_ = hocp::detail::refinementSamples(forest_.get());
+    samples_ = forest_ ? hocp::refinementSamples(*forest_) : nullptr;
     estimator_.reset();
   }
   /** \brief Loads a .ihf file. \throws hocp::Error if it is missing or damaged. */
@@ -126,8 +117,9 @@ public:
   std::shared_ptr<const hocp::IhfModel> getForest() const { return forest_; }
 
   /** \brief The coarse 2D box of the object in the target's image. Without one, the box
-   *  is the projection of the source under the guess given to align(), or else the
-   *  whole image. */
+   *  is the projection of the source under the guess given to align() (the identity
+   *  too, as ICP takes it), or else, when that puts the source at or behind the camera,
+   *  the whole image. */
   void setBox(const hocp::Box& box)
   {
     box_ = box;

@@ -1,6 +1,6 @@
 #pragma once
 // Triangle meshes: loading (PLY, OBJ, ... through PCL), units and simple solids.
-#include <hocp/render/camera.h>
+#include <hocp/core/camera.h>
 
 #include <Eigen/Core>
 

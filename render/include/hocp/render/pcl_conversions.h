@@ -1,7 +1,7 @@
 #pragma once
 // Depth images to PCL types. Kept out of the renderer's header so that code which only
 // renders does not compile PCL's point-type headers.
-#include <hocp/render/camera.h>
+#include <hocp/core/camera.h>
 
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>

@@ -1,6 +1,6 @@
 #pragma once
 // Software z-buffer rasteriser: headless, deterministic, perspective-correct depth.
-#include <hocp/render/camera.h>
+#include <hocp/core/camera.h>
 #include <hocp/render/mesh.h>
 
 #include <vector>

@@ -2,7 +2,7 @@
 // Benchmark scene composition: annotated objects at their poses, a table plane fitted
 // robustly from those poses, seeded distractor solids on the table; rendering of a frame
 // and BOP-style per-instance statistics (scene_gt_info.json) computed by the renderer.
-#include <hocp/render/camera.h>
+#include <hocp/core/camera.h>
 #include <hocp/render/mesh.h>
 #include <hocp/render/rasterizer.h>
 #include <hocp/render/sensor_model.h>

@@ -26,7 +26,7 @@
 // Its only blind spots: occluders outside the image to the right, and occluders hidden
 // from the camera itself, which in practice are rare with a 7.5 cm baseline. Shadows
 // therefore appear on the -x (left) side of foreground objects.
-#include <hocp/render/camera.h>
+#include <hocp/core/camera.h>
 
 #include <cstdint>
 

@@ -1,6 +1,6 @@
 #pragma once
 // Camera poses around an object for training views: a subdivided icosahedron view sphere.
-#include <hocp/render/camera.h>
+#include <hocp/core/camera.h>
 
 #include <vector>
 

@@ -30,7 +30,7 @@ void IterativeHoughForestRegistration<PointSource, PointTarget, Scalar>::compute
   if (!forest_)
     return fail("no forest: call setForest() or loadForest() first");
   const auto& target = *this->target_;
-  if (!target.isOrganized())
+  if (!target.isOrganized() || std::size_t(target.width) * target.height != target.size())
     return fail("the target cloud must be organized (width x height image of points)");
   const std::vector<Eigen::Vector3f> pts = hocp::detail::pointsOf(target);
   hocp::Intrinsics K = K_;
@@ -41,11 +41,19 @@ void IterativeHoughForestRegistration<PointSource, PointTarget, Scalar>::compute
   catch (const std::exception& e) {
     return fail(std::string(e.what()) + "; call setIntrinsics()");
   }
+  // The box: the one given, else the source's projection under the guess (the identity is
+  // a guess too, as for ICP), else, when that puts the source at or behind the camera, the
+  // whole image.
   hocp::Box box{0, 0, int(target.width), int(target.height)};
   if (has_box_)
     box = box_;
-  else if (guess != Matrix4::Identity() && !this->input_->empty())
-    box = hocp::detail::boxOfProjection(hocp::detail::pointsOf(*this->input_), guess.template cast<double>(), K, box);
+  else {
+    hocp::Pose at;
+    at.matrix() = guess.template cast<double>();
+    const hocp::Box projected = hocp::projectedBox(hocp::detail::pointsOf(*this->input_), at, K, 0.1);
+    if (!projected.empty())
+      box = projected;
+  }
   if (this->max_iterations_ != options_.iterations) // set through pcl::Registration
     setIterations(this->max_iterations_);
   try {
@@ -77,8 +85,8 @@ void IterativeHoughForestRegistration<PointSource, PointTarget, Scalar>::compute
     for (const auto& h : result_.pool)
       candidates.push_back(h.pose);
     pool_ = hocp::refinePool(*samples_, forest_->info.diameter,
-                             hocp::detail::depthOfOrganized(pts, int(target.width), int(target.height)), K, box,
-                             candidates, pool_options_);
+                             hocp::pointsToDepth(pts, int(target.width), int(target.height)), K, box, candidates,
+                             pool_options_);
   }
   const hocp::Pose pose = pool_.empty() ? result_.pose : pool_.front().pose;
   this->final_transformation_ = pose.matrix().template cast<Scalar>();

@@ -23,7 +23,7 @@ void ProjectiveIcpRegistration<PointT, Scalar>::computeTransformation(PointCloud
     pcl::transformPointCloud(*this->input_, output, this->final_transformation_);
   };
   const auto& target = *this->target_;
-  if (!target.isOrganized())
+  if (!target.isOrganized() || std::size_t(target.width) * target.height != target.size())
     return fail("the target cloud must be organized (width x height image of points)");
   if (!guess.allFinite())
     return fail("the guess is not finite");
@@ -67,12 +67,16 @@ void ProjectiveIcpRegistration<PointT, Scalar>::computeTransformation(PointCloud
   catch (const std::exception& e) {
     return fail(e.what());
   }
-  const hocp::Box whole{0, 0, int(target.width), int(target.height)};
-  const hocp::Box box =
-      has_box_ ? box_ : hocp::detail::boxOfProjection(samples.points, guess.template cast<double>(), K, whole);
-  const hocp::DepthImage depth = hocp::detail::depthOfOrganized(pts, int(target.width), int(target.height));
   hocp::Pose start;
   start.matrix() = guess.template cast<double>();
+  // The box: the one given, else the source's projection at the guess, else the whole image.
+  hocp::Box box = box_;
+  if (!has_box_) {
+    box = hocp::projectedBox(samples.points, start, K, 0.1);
+    if (box.empty())
+      box = hocp::Box{0, 0, int(target.width), int(target.height)};
+  }
+  const hocp::DepthImage depth = hocp::pointsToDepth(pts, int(target.width), int(target.height));
   result_ = hocp::refineProjective(samples, diameter, depth, K, box, start, options_);
   if (result_.iterations == 0)
     return fail("too few pairs between the source under the guess and the target (" + std::to_string(result_.pairs) +

@@ -111,4 +111,16 @@ void checkDepthUnits(double median_depth_m, const std::string& what);
  *  image: depthToCloud() and the estimators read it. */
 std::vector<Eigen::Vector3f> depthToPoints(const DepthImage& depth, const Intrinsics& K, Box box = {});
 
+/** \brief The pixel box of `points` (model frame) seen at `pose`: the pixels that the
+ *  extreme projections fall in, after growing the extent by `grow` times its width and
+ *  height on each side; not clipped to the image. Empty when there is no finite point, or when a point lies behind the camera
+ *  or within 5 cm of its plane (an object at the camera has no box). The one projected
+ *  box: the PCL wrappers' box from a guess and the apps' boxes read it. */
+Box projectedBox(const std::vector<Eigen::Vector3f>& points, const Pose& pose, const Intrinsics& K, double grow = 0);
+
+/** \brief The depth image (z; 0 where a point is not finite or not in front of the camera)
+ *  of an organized point set, row-major, width x height: the inverse of depthToPoints().
+ *  \throws hocp::Error if there are not width x height points. */
+DepthImage pointsToDepth(const std::vector<Eigen::Vector3f>& organized, int width, int height);
+
 } // namespace hocp

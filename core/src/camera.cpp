@@ -1,4 +1,4 @@
-#include <hocp/render/camera.h>
+#include <hocp/core/camera.h>
 
 #include <Eigen/Dense>
 
@@ -137,6 +137,46 @@ std::vector<Eigen::Vector3f> depthToPoints(const DepthImage& depth, const Intrin
         pts[std::size_t(y) * box.width + x] = K.backproject(box.x + x, box.y + y, z).cast<float>();
     }
   return pts;
+}
+
+Box projectedBox(const std::vector<Eigen::Vector3f>& points, const Pose& pose, const Intrinsics& K, double grow)
+{
+  constexpr double kNearest = 0.05; // metres in front of the camera's plane
+  double u0 = std::numeric_limits<double>::infinity(), v0 = u0, u1 = -u0, v1 = -u0;
+  for (const auto& p : points) {
+    if (!p.allFinite())
+      continue;
+    const Eigen::Vector3d q = pose * p.cast<double>();
+    if (!(q.z() > kNearest))
+      return {};
+    const Eigen::Vector2d uv = K.project(q);
+    u0 = std::min(u0, uv.x() - K.pixel_center);
+    u1 = std::max(u1, uv.x() - K.pixel_center);
+    v0 = std::min(v0, uv.y() - K.pixel_center);
+    v1 = std::max(v1, uv.y() - K.pixel_center);
+  }
+  if (!(u1 >= u0) || !(v1 >= v0) || !std::isfinite(u0 + u1 + v0 + v1) || !(grow >= 0))
+    return {};
+  const double gx = grow * (u1 - u0), gy = grow * (v1 - v0);
+  // Beyond int's range the box means nothing: none rather than an overflow.
+  if (std::max({std::abs(u0 - gx), std::abs(u1 + gx), std::abs(v0 - gy), std::abs(v1 + gy)}) > 1e8)
+    return {};
+  // The pixels the extremes fall in: pixel i spans [i - 0.5, i + 0.5) here.
+  const int x0 = int(std::floor(u0 - gx + 0.5)), y0 = int(std::floor(v0 - gy + 0.5));
+  const int x1 = int(std::floor(u1 + gx + 0.5)), y1 = int(std::floor(v1 + gy + 0.5));
+  return Box{x0, y0, x1 - x0 + 1, y1 - y0 + 1};
+}
+
+DepthImage pointsToDepth(const std::vector<Eigen::Vector3f>& organized, int width, int height)
+{
+  if (width < 0 || height < 0 || organized.size() != std::size_t(width) * std::size_t(height))
+    throw Error("pointsToDepth: " + std::to_string(organized.size()) + " points are not a " + std::to_string(width) +
+                " x " + std::to_string(height) + " image");
+  DepthImage depth(width, height, 0.f);
+  for (std::size_t i = 0; i < organized.size(); ++i)
+    if (organized[i].allFinite() && organized[i].z() > 0)
+      depth.data[i] = organized[i].z();
+  return depth;
 }
 
 } // namespace hocp

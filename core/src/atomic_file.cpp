@@ -1,5 +1,5 @@
-#include <hocp/render/atomic_file.h>
-#include <hocp/render/camera.h>
+#include <hocp/core/atomic_file.h>
+#include <hocp/core/camera.h>
 
 #include <cstdio>
 #include <filesystem>
