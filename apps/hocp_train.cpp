@@ -46,9 +46,10 @@ void declareFlags(hocp::cli::CommandLine& cl)
       .integer("N", "N", "IBS resolution (default 100)")
       .number("g", "G", "patch size (default 0.3333)")
       .integer("d", "D", "HoCP size (default 256)")
-      .text("window", "paper|fixed", "patch window (default fixed: w = g N)")
+      .text("window", hocp::choiceNames<hocp::WindowMode>("|"), "patch window (default fixed: w = g N)")
       .number("max-abs-weight", "T", "leave out control points with |w| > T (cells; fits IBS weights)")
-      .text("solver", "fast|exact", "weight solver when weights are needed (default fast: multilevel)")
+      .text("solver", hocp::choiceNames<hocp::WeightSolver>("|"),
+            "weight solver when weights are needed (default multilevel; fast and exact are the older names)")
       .section("forest")
       .integer("trees", "T", "trees (default 3)")
       .integer("tree-depth", "D", "maximum tree depth (default 25)")
@@ -109,6 +110,20 @@ private:
   int last_step_ = -1;
 };
 
+// A descriptor choice given by its name (the .ihf header's); `fallback` when not given.
+template <typename E>
+E choiceFlag(const hocp::cli::CommandLine& args, const char* flag, E fallback)
+{
+  if (!args.has(flag))
+    return fallback;
+  try {
+    return hocp::choiceNamed<E>(args.str(flag), flag);
+  }
+  catch (const hocp::Error& e) { // a usage error, as every other bad flag value
+    throw std::invalid_argument(e.what());
+  }
+}
+
 int train(int argc, char** argv)
 {
   using namespace hocp;
@@ -160,20 +175,10 @@ int train(int argc, char** argv)
     o.N = int(args.integer("--N", o.N));
     o.hocp.g = args.num("--g", o.hocp.g);
     o.hocp.d = int(args.integer("--d", o.hocp.d));
-    if (args.has("--window")) { // otherwise the library's default
-      const std::string window = args.str("--window", "");
-      if (window != "paper" && window != "fixed")
-        throw std::invalid_argument("--window must be paper or fixed");
-      o.hocp.window = window == "fixed" ? WindowMode::Fixed : WindowMode::PaperLiteral;
-    }
+    o.hocp.window = choiceFlag(args, "--window", o.hocp.window);
     if (args.has("--max-abs-weight"))
       o.hocp.max_abs_weight = float(args.num("--max-abs-weight", 0));
-    if (args.has("--solver")) {
-      const std::string solver = args.str("--solver");
-      if (solver != "fast" && solver != "exact")
-        throw std::invalid_argument("--solver must be fast or exact");
-      o.hocp.solver = solver == "exact" ? WeightSolver::LeastSquares : WeightSolver::Multilevel;
-    }
+    o.hocp.solver = choiceFlag(args, "--solver", o.hocp.solver);
     o.forest.trees = int(args.integer("--trees", o.forest.trees));
     o.forest.max_depth = int(args.integer("--tree-depth", o.forest.max_depth));
     o.forest.min_leaf = int(args.integer("--min-leaf", o.forest.min_leaf));

@@ -8,6 +8,8 @@
 #include <hocp/render/pcl_conversions.h>
 #include <hocp/render/rasterizer.h>
 
+#include "test_util.h"
+
 #include <pcl/common/point_tests.h> // pcl::isFinite
 #include <pcl/common/io.h>
 #include <pcl/io/pcd_io.h>
@@ -189,6 +191,29 @@ void checkImplicitSurface(const SurfaceCase& sc, Solver solver, const char* name
               percentile(dist, 0.5), percentile(dist, 0.95));
   EXPECT_LT(percentile(dist, 0.5), 0.2);
   EXPECT_LT(percentile(dist, 0.95), 0.6);
+}
+
+// One table names each descriptor choice for the .ihf header, hocp_train and setIhfOption():
+// every value's name reads back to it, the older solver names still read, and an unknown
+// name is refused with the names there are.
+TEST(HoCP, EveryChoiceNameReadsBackAndUnknownNamesListTheChoices)
+{
+  for (WindowMode v : {WindowMode::Fixed, WindowMode::PaperLiteral})
+    EXPECT_EQ(choiceNamed<WindowMode>(choiceName(v), "w"), v);
+  for (DepthRange v : {DepthRange::Cube, DepthRange::Column})
+    EXPECT_EQ(choiceNamed<DepthRange>(choiceName(v), "r"), v);
+  for (RMaxMode v : {RMaxMode::Fixed, RMaxMode::FarthestMember})
+    EXPECT_EQ(choiceNamed<RMaxMode>(choiceName(v), "m"), v);
+  for (HistogramWeighting v : {HistogramWeighting::Count, HistogramWeighting::AbsWeight})
+    EXPECT_EQ(choiceNamed<HistogramWeighting>(choiceName(v), "h"), v);
+  for (WeightSolver v : {WeightSolver::Multilevel, WeightSolver::LeastSquares})
+    EXPECT_EQ(choiceNamed<WeightSolver>(choiceName(v), "s"), v);
+  EXPECT_STREQ(choiceName(WeightSolver::LeastSquares), "least_squares") << "the header's name is written";
+  EXPECT_EQ(choiceNamed<WeightSolver>("exact", "s"), WeightSolver::LeastSquares);
+  EXPECT_EQ(choiceNamed<WeightSolver>("fast", "s"), WeightSolver::Multilevel);
+  EXPECT_EQ(choiceNames<WindowMode>("|"), "fixed|paper");
+  hocp::test::expectErrorMentioning([] { choiceNamed<DepthRange>("slab", "--depth-range"); },
+                                    {"--depth-range is 'slab'", "not one of cube, column"});
 }
 
 TEST(ImplicitSurface, SphereLeastSquares) { checkImplicitSurface(sphereCase(), Solver::LeastSquares, "sphere"); }

@@ -451,4 +451,94 @@ void HoCPComputer::computeStride(const PointsView& points, int stride)
   computePrepared(inputs_);
 }
 
+namespace {
+// Each choice's names, the one written first, older spellings after it (read, never written).
+template <typename E>
+struct ChoiceTable {
+  std::vector<std::pair<const char*, E>> names;
+  std::size_t written; // how many of names are written names (one per value)
+};
+template <typename E>
+const ChoiceTable<E>& choices();
+template <>
+const ChoiceTable<WindowMode>& choices()
+{
+  static const ChoiceTable<WindowMode> t{{{"fixed", WindowMode::Fixed}, {"paper", WindowMode::PaperLiteral}}, 2};
+  return t;
+}
+template <>
+const ChoiceTable<DepthRange>& choices()
+{
+  static const ChoiceTable<DepthRange> t{{{"cube", DepthRange::Cube}, {"column", DepthRange::Column}}, 2};
+  return t;
+}
+template <>
+const ChoiceTable<RMaxMode>& choices()
+{
+  static const ChoiceTable<RMaxMode> t{{{"fixed", RMaxMode::Fixed}, {"farthest", RMaxMode::FarthestMember}}, 2};
+  return t;
+}
+template <>
+const ChoiceTable<HistogramWeighting>& choices()
+{
+  static const ChoiceTable<HistogramWeighting> t{
+      {{"count", HistogramWeighting::Count}, {"abs_weight", HistogramWeighting::AbsWeight}}, 2};
+  return t;
+}
+template <>
+const ChoiceTable<WeightSolver>& choices()
+{
+  static const ChoiceTable<WeightSolver> t{{{"multilevel", WeightSolver::Multilevel},
+                                            {"least_squares", WeightSolver::LeastSquares},
+                                            {"fast", WeightSolver::Multilevel},
+                                            {"exact", WeightSolver::LeastSquares}},
+                                           2};
+  return t;
+}
+template <typename E>
+const char* nameOf(E v)
+{
+  const auto& t = choices<E>();
+  for (std::size_t i = 0; i < t.written; ++i)
+    if (t.names[i].second == v)
+      return t.names[i].first;
+  return "?"; // (an enum value outside the declared ones)
+}
+} // namespace
+
+const char* choiceName(WindowMode v) { return nameOf(v); }
+const char* choiceName(DepthRange v) { return nameOf(v); }
+const char* choiceName(RMaxMode v) { return nameOf(v); }
+const char* choiceName(HistogramWeighting v) { return nameOf(v); }
+const char* choiceName(WeightSolver v) { return nameOf(v); }
+
+template <typename E>
+E choiceNamed(const std::string& name, const std::string& what)
+{
+  for (const auto& [n, v] : choices<E>().names)
+    if (name == n)
+      return v;
+  throw Error(what + " is '" + name + "', not one of " + choiceNames<E>());
+}
+
+template <typename E>
+std::string choiceNames(const std::string& separator)
+{
+  std::string all;
+  for (const auto& n : choices<E>().names)
+    all += (all.empty() ? "" : separator) + std::string(n.first);
+  return all;
+}
+
+template WindowMode choiceNamed<WindowMode>(const std::string&, const std::string&);
+template DepthRange choiceNamed<DepthRange>(const std::string&, const std::string&);
+template RMaxMode choiceNamed<RMaxMode>(const std::string&, const std::string&);
+template HistogramWeighting choiceNamed<HistogramWeighting>(const std::string&, const std::string&);
+template WeightSolver choiceNamed<WeightSolver>(const std::string&, const std::string&);
+template std::string choiceNames<WindowMode>(const std::string&);
+template std::string choiceNames<DepthRange>(const std::string&);
+template std::string choiceNames<RMaxMode>(const std::string&);
+template std::string choiceNames<HistogramWeighting>(const std::string&);
+template std::string choiceNames<WeightSolver>(const std::string&);
+
 } // namespace hocp

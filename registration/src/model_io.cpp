@@ -64,11 +64,6 @@ Mesh meshFromBlob(const std::string& b, const std::string& path)
   return m;
 }
 
-const char* windowName(WindowMode w) { return w == WindowMode::Fixed ? "fixed" : "paper"; }
-const char* rangeName(DepthRange r) { return r == DepthRange::Column ? "column" : "cube"; }
-const char* rmaxName(RMaxMode r) { return r == RMaxMode::FarthestMember ? "farthest" : "fixed"; }
-const char* weightingName(HistogramWeighting w) { return w == HistogramWeighting::AbsWeight ? "abs_weight" : "count"; }
-
 // A forest trained from a point cloud says so in its format name: readers from before
 // point-cloud models refuse it ("not an iterative Hough forest") instead of loading a mesh
 // without faces and rendering nothing. Mesh forests keep "hocp-ihf", so old files load.
@@ -119,14 +114,14 @@ json toJson(const IhfModel& m)
       {"hocp",
        {{"g", o.hocp.g},
         {"d", o.hocp.d},
-        {"window", windowName(o.hocp.window)},
-        {"depth_range", rangeName(o.hocp.depth_range)},
-        {"r_max", rmaxName(o.hocp.r_max)},
-        {"weighting", weightingName(o.hocp.weighting)},
+        {"window", choiceName(o.hocp.window)},
+        {"depth_range", choiceName(o.hocp.depth_range)},
+        {"r_max", choiceName(o.hocp.r_max)},
+        {"weighting", choiceName(o.hocp.weighting)},
         // JSON has no infinity: a threshold is written only when there is one.
         {"max_abs_weight",
          o.hocp.needsWeights() && std::isfinite(o.hocp.max_abs_weight) ? json(o.hocp.max_abs_weight) : json(nullptr)},
-        {"solver", o.hocp.solver == WeightSolver::LeastSquares ? "least_squares" : "multilevel"}}},
+        {"solver", choiceName(o.hocp.solver)}}},
       {"grid", o.grid},
       {"forest", forest},
       {"seed", o.seed}};
@@ -176,21 +171,19 @@ T field(const json& j, const char* key, const std::string& path)
   }
 }
 
-/** A named choice: one of `names`, or an error naming the field, the value and the
- *  choices (a file from a newer build must not load as another descriptor). */
+/** A named choice (hocp/features/hocp.h's names), or an error naming the file, the field,
+ *  the value and the choices (a file from a newer build must not load as another
+ *  descriptor). */
 template <typename E>
-E choiceField(const json& j, const char* key, std::initializer_list<std::pair<const char*, E>> names,
-              const std::string& path)
+E choiceField(const json& j, const char* key, const std::string& path)
 {
   const std::string v = field<std::string>(j, key, path);
-  std::string known;
-  for (const auto& [name, value] : names) {
-    if (v == name)
-      return value;
-    known += std::string(known.empty() ? "" : ", ") + name;
+  try {
+    return choiceNamed<E>(v, "forest file '" + path + "': header field '" + key + "'");
   }
-  throw Error("forest file '" + path + "': header field '" + key + "' is '" + v + "', not one of " + known +
-              " (a file from a newer build?)");
+  catch (const Error& e) {
+    throw Error(std::string(e.what()) + " (a file from a newer build?)");
+  }
 }
 
 // Returns true for a point-cloud model (the blob then holds its points).
@@ -240,14 +233,10 @@ bool fromJson(const json& j, IhfModel& m, const std::string& path)
   const json& h = j.at("hocp");
   o.hocp.g = field<double>(h, "g", path);
   o.hocp.d = field<int>(h, "d", path);
-  o.hocp.window =
-      choiceField<WindowMode>(h, "window", {{"fixed", WindowMode::Fixed}, {"paper", WindowMode::PaperLiteral}}, path);
-  o.hocp.depth_range =
-      choiceField<DepthRange>(h, "depth_range", {{"column", DepthRange::Column}, {"cube", DepthRange::Cube}}, path);
-  o.hocp.r_max =
-      choiceField<RMaxMode>(h, "r_max", {{"farthest", RMaxMode::FarthestMember}, {"fixed", RMaxMode::Fixed}}, path);
-  o.hocp.weighting = choiceField<HistogramWeighting>(
-      h, "weighting", {{"abs_weight", HistogramWeighting::AbsWeight}, {"count", HistogramWeighting::Count}}, path);
+  o.hocp.window = choiceField<WindowMode>(h, "window", path);
+  o.hocp.depth_range = choiceField<DepthRange>(h, "depth_range", path);
+  o.hocp.r_max = choiceField<RMaxMode>(h, "r_max", path);
+  o.hocp.weighting = choiceField<HistogramWeighting>(h, "weighting", path);
   // Optional (files written before the weight options existed have neither).
   if (h.contains("max_abs_weight") && !h.at("max_abs_weight").is_null()) {
     o.hocp.max_abs_weight = field<float>(h, "max_abs_weight", path);
@@ -257,8 +246,7 @@ bool fromJson(const json& j, IhfModel& m, const std::string& path)
   // A build before the refusal trained such a file on another descriptor than it records.
   detail::refuseUnstorableDescriptor(o.hocp, "forest '" + path + "'");
   if (h.contains("solver"))
-    o.hocp.solver = choiceField<WeightSolver>(
-        h, "solver", {{"least_squares", WeightSolver::LeastSquares}, {"multilevel", WeightSolver::Multilevel}}, path);
+    o.hocp.solver = choiceField<WeightSolver>(h, "solver", path);
   o.grid = field<int>(j, "grid", path);
   const json& f = j.at("forest");
   o.forest.trees = field<int>(f, "trees", path);

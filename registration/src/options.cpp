@@ -104,21 +104,15 @@ const std::vector<Field>& fields()
       numberField<&IhfOptions::foreground_mask>("foreground_mask"),
       numberField<&IhfOptions::converge_fraction>("converge_fraction"),
       integerField<&IhfOptions::threads>("threads"),
-      // The solver's names: fast / exact, or the .ihf header's multilevel / least_squares.
+      // The solver: the .ihf header's names (hocp/features/hocp.h), or "trained".
       {"solver",
        [](IhfOptions& o, const std::string&, const std::string& v) {
          if (v == "trained")
            o.solver.reset();
-         else if (v == "fast" || v == "multilevel")
-           o.solver = WeightSolver::Multilevel;
-         else if (v == "exact" || v == "least_squares")
-           o.solver = WeightSolver::LeastSquares;
          else
-           throw Error("IHF option solver: '" + v + "' is not trained, fast (multilevel) or exact (least_squares)");
+           o.solver = choiceNamed<WeightSolver>(v, "IHF option solver");
        },
-       [](const IhfOptions& o) {
-         return std::string(!o.solver ? "trained" : *o.solver == WeightSolver::LeastSquares ? "exact" : "fast");
-       }},
+       [](const IhfOptions& o) { return std::string(o.solver ? choiceName(*o.solver) : "trained"); }},
   };
   return table;
 }

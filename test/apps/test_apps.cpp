@@ -1013,6 +1013,8 @@ TEST(Train, BadInputsGiveClearErrors)
           {with(ok, {{"--out", out.string()}}), {"--out '" + out.string() + "' is a folder"}},
           {with(ok, {{"--out", (out / "no/such/forest.ihf").string()}}), {"no folder '"}},
           {with(ok, {{"--radii", "800"}}), {"--radii are metres"}},
+          {with(ok, {{"--window", "adaptive"}}), {"--window is 'adaptive'", "not one of fixed, paper"}},
+          {with(ok, {{"--solver", "slow"}}), {"--solver is 'slow'", "multilevel, least_squares"}},
       },
       forest);
 }
@@ -1051,9 +1053,10 @@ TEST(Train, PresetsNameTheConfigurationsAndTrainingShowsItsProgress)
   // quick: the library's quick configuration at the first of --radii.
   const fs::path quick = out / "quick.ihf";
   r = run(kTrain, {"--model", data("object_mm.ply"), "--units", "mm", "--out", quick.string(), "--preset", "quick",
-                   "--radii", "0.8", "--level", "0", "--trees", "1", "--tree-depth", "6"});
+                   "--radii", "0.8", "--level", "0", "--trees", "1", "--tree-depth", "6", "--solver", "least_squares"});
   ASSERT_EQ(r.rc, 0) << r.out;
   model = IhfModel::load(quick.string());
+  EXPECT_EQ(model->options.hocp.solver, WeightSolver::LeastSquares) << "the flag takes the header's name";
   const IhfTrainingOptions q = IhfTrainingOptions::quick(0.8);
   EXPECT_EQ(model->options.N, q.N);
   EXPECT_EQ(model->options.hocp.d, q.hocp.d);

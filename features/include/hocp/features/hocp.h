@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <deque>
 #include <limits>
+#include <string>
 #include <vector>
 
 namespace hocp {
@@ -51,6 +52,28 @@ enum class WeightSolver {
   Multilevel,  ///< fitMultilevel(): fast, linear in the points (default)
   LeastSquares ///< fitLeastSquares(): the exact 3L + thin-plate fit, ~50x slower
 };
+
+/** \brief The name of a descriptor choice, as the .ihf header, hocp_train's flags and
+ *  setIhfOption() all spell it: window "fixed" / "paper", depth range "cube" / "column",
+ *  r_max "fixed" / "farthest", weighting "count" / "abs_weight", solver "multilevel" /
+ *  "least_squares". One table of names per choice, in hocp.cpp. */
+const char* choiceName(WindowMode v);
+/** \copydoc choiceName(WindowMode) */
+const char* choiceName(DepthRange v);
+/** \copydoc choiceName(WindowMode) */
+const char* choiceName(RMaxMode v);
+/** \copydoc choiceName(WindowMode) */
+const char* choiceName(HistogramWeighting v);
+/** \copydoc choiceName(WindowMode) */
+const char* choiceName(WeightSolver v);
+/** \brief The choice of type E (one of the enums above) that `name` names: its
+ *  choiceName(), or an older spelling ("fast" / "exact" for the solver).
+ *  \throws hocp::Error "<what> is '<name>', not one of <the names>". */
+template <typename E>
+E choiceNamed(const std::string& name, const std::string& what);
+/** \brief The names choiceNamed<E>() takes, older spellings last, joined by `separator`. */
+template <typename E>
+std::string choiceNames(const std::string& separator = ", ");
 
 /** \brief Options of the patches and the histogram. */
 struct HoCPOptions {
