@@ -47,6 +47,8 @@ void declareFlags(hocp::cli::CommandLine& cl)
       .number("g", "G", "patch size (default 0.3333)")
       .integer("d", "D", "HoCP size (default 256)")
       .text("window", hocp::choiceNames<hocp::WindowMode>("|"), "patch window (default fixed: w = g N)")
+      .text("r-max", hocp::choiceNames<hocp::RMaxMode>("|"),
+            "outer shell radius (default fixed: w / sqrt 2; farthest: each patch's farthest member, the paper's)")
       .number("max-abs-weight", "T", "leave out control points with |w| > T (cells; fits IBS weights)")
       .text("solver", hocp::choiceNames<hocp::WeightSolver>("|"),
             "weight solver when weights are needed (default multilevel; fast and exact are the older names)")
@@ -176,6 +178,7 @@ int train(int argc, char** argv)
     o.hocp.g = args.num("--g", o.hocp.g);
     o.hocp.d = int(args.integer("--d", o.hocp.d));
     o.hocp.window = choiceFlag(args, "--window", o.hocp.window);
+    o.hocp.r_max = choiceFlag(args, "--r-max", o.hocp.r_max);
     if (args.has("--max-abs-weight"))
       o.hocp.max_abs_weight = float(args.num("--max-abs-weight", 0));
     o.hocp.solver = choiceFlag(args, "--solver", o.hocp.solver);

@@ -331,6 +331,26 @@ if [ ! -f "$WORK/tune_g_window/summary.json" ]; then
       > "$WORK/tune_g_window.log" 2>&1
 fi
 
+# 5b''. The paper's farthest-member r_max (each patch's shells from its farthest member)
+# against the default fixed one, on the study objects, at the training defaults otherwise:
+# the tune run chooses, the check run reports.
+: > "$jobs_file"
+for obj in "${STUDY_OBJECTS[@]}"; do
+  echo "$WORK/forests_farthest/obj_$(printf %06d "$obj").ihf $obj --r-max farthest" >> "$jobs_file"
+done
+log "the farthest-member r_max forests"
+# shellcheck disable=SC2016
+xargs -P "$JOBS" -L 1 bash -c 'train_one "$@"' _ < "$jobs_file"
+for half in tune check; do
+  if [ ! -f "$WORK/${half}_farthest/summary.json" ]; then
+    log "the farthest-member r_max, $half frames"
+    "$BIN/hocp_bench" --dataset "$WORK/lmo_dev" --forests "$FORESTS" --frames "$half" --objects "$study_objs" \
+        --jobs 1 --time-reference ihf --out "$WORK/${half}_farthest" --overwrite \
+        --methods "ihf,ihf:forests=$WORK/forests_farthest,ihf+refine,ihf+refine:forests=$WORK/forests_farthest" \
+        > "$WORK/${half}_farthest.log" 2>&1
+  fi
+done
+
 # 5c. The headline, interleaved per target, JOBS targets at a time (each estimate on one
 # core), on the check frames. Every method is costly to run on every target (PPF takes up
 # to a minute a target), so: every method (with the cheaper baseline settings of earlier

@@ -256,6 +256,12 @@ def main():
               "The training defaults against the paper's, tune frames", blocks, out)
     run_block(work, "tune_g_window", "tune", ("ihf", paper),
               "g and the window one at a time, ape and driller, tune frames", blocks, out)
+    # The paper's farthest-member r_max against the fixed one (issue 17), ape and driller:
+    # chosen on the tune frames, reported on the check frames.
+    farthest = "ihf:forests=" + os.path.join(work, "forests_farthest")
+    for half in ("tune", "check"):
+        run_block(work, f"{half}_farthest", half, ("ihf", farthest),
+                  f"The farthest-member r_max, ape and driller, {half} frames", blocks, out)
     # The paper's configuration (its forests: g 1/2, the paper window; its inference) and our
     # additions one at a time, beside ihf on the default forests (check frames, one run).
     paper_forests = os.path.join(work, "check_paper_forests")

@@ -5,6 +5,7 @@
 #include <hocp/render/rasterizer.h>
 #include <hocp/render/synthetic.h>
 
+#include "../registration/src/patches_to_store.h" // the packer (as bench/bench_forest.cpp)
 #include "test_util.h"
 
 #include <gtest/gtest.h>
@@ -616,9 +617,11 @@ TEST(Ihf, ForestFileKeepsTheWeightOptions)
   EXPECT_EQ(back->options.hocp.solver, WeightSolver::LeastSquares);
 }
 
-// The forest's patch store bins a member by its offset and counts it: the farthest-member
-// r_max and the |w|-weighted histogram would be trained as another descriptor than the file
-// records. Training refuses them by name, and so does loading a file that records one.
+// The forest's patch store counts members: the |w|-weighted histogram would be trained as
+// another descriptor than the file records. Training refuses it by name, and so does loading
+// a file that records it. The farthest-member r_max is held (next test); a file that records
+// it without the store's marker was trained by a build that binned it with the fixed r_max,
+// and is refused.
 TEST(Ihf, ADescriptorThePatchStoreCannotHoldIsRefusedByName)
 {
   auto message = [](const auto& f) {
@@ -632,8 +635,7 @@ TEST(Ihf, ADescriptorThePatchStoreCannotHoldIsRefusedByName)
   };
   IhfTrainingOptions farthest = IhfTrainingOptions::quick(0.8);
   farthest.hocp.r_max = RMaxMode::FarthestMember;
-  EXPECT_NE(message([&] { farthest.validate(); }).find("r_max = farthest"), std::string::npos);
-  EXPECT_NE(message([&] { trainIhf(makeDemoObject(), farthest); }).find("r_max = farthest"), std::string::npos);
+  EXPECT_NO_THROW(farthest.validate());
   IhfTrainingOptions weighted = IhfTrainingOptions::quick(0.8);
   weighted.hocp.weighting = HistogramWeighting::AbsWeight;
   EXPECT_NE(message([&] { weighted.validate(); }).find("weighting = abs_weight"), std::string::npos);
@@ -641,13 +643,82 @@ TEST(Ihf, ADescriptorThePatchStoreCannotHoldIsRefusedByName)
   thresholded.hocp.max_abs_weight = 0.5f; // drops members only: the store holds it
   EXPECT_NO_THROW(thresholded.validate());
 
+  // A farthest-member file without the marker, as a build before this one wrote it.
   IhfModel m = *demoForest();
-  m.options.hocp.r_max = RMaxMode::FarthestMember; // as a build before the refusal wrote it
-  const std::string path = testing::TempDir() + "/farthest.ihf";
+  m.options.hocp.r_max = RMaxMode::FarthestMember;
+  const std::string path = testing::TempDir() + "/farthest.ihf", old = testing::TempDir() + "/farthest_old.ihf";
   m.save(path);
-  const std::string why = message([&] { IhfModel::load(path); });
+  EXPECT_NO_THROW(IhfModel::load(path)) << "this build's file has the marker";
+  ml::HoughForest forest;
+  std::string blob;
+  std::string header = ml::loadForest(path, forest, &blob);
+  const std::string marker = ",\"farthest_shells_per_patch\":true";
+  const std::size_t at = header.find(marker);
+  ASSERT_NE(at, std::string::npos) << header;
+  header.erase(at, marker.size());
+  ml::saveForest(old, forest, header, blob);
+  const std::string why = message([&] { IhfModel::load(old); });
   EXPECT_NE(why.find("r_max = farthest"), std::string::npos) << why;
-  EXPECT_NE(why.find(path), std::string::npos) << why;
+  EXPECT_NE(why.find("train it again"), std::string::npos) << why;
+  EXPECT_NE(why.find(old), std::string::npos) << why;
+}
+
+// The farthest-member r_max (the paper's rule) in the forest: every patch the store packs
+// has exactly the extractor's histogram (its own shells, not the fixed ones), the two rules
+// give other descriptors, and a forest trained with it registers the demo object.
+TEST(Ihf, ThePatchStoreHoldsTheFarthestMemberDescriptor)
+{
+  const Mesh object = makeDemoObject();
+  const Intrinsics K = Intrinsics::linemod();
+  Pose pose = Pose::Identity();
+  pose.translation() = Eigen::Vector3d(0.02, -0.01, 0.8);
+  pose.linear() = Eigen::AngleAxisd(0.6, Eigen::Vector3d(1, 2, 0.5).normalized()).toRotationMatrix();
+  const std::vector<Eigen::Vector3f> pts = depthToPoints(DepthRenderer(K).render(object, pose), K);
+  const PointsView view = PointsView::of(pts, K.width, K.height);
+  std::vector<std::vector<float>> histograms[2];
+  for (RMaxMode rule : {RMaxMode::Fixed, RMaxMode::FarthestMember}) {
+    HoCPComputer computer;
+    computer.normalization.N = 60;
+    computer.normalization.phi = object.diameter(); // the depth gate
+    computer.hocp.r_max = rule;
+    computer.computeStride(view, 6);
+    const PatchSet& patches = computer.patches();
+    ml::PatchStore store(patches.d, 8);
+    std::vector<int> ids;
+    detail::PatchPacker packer;
+    packer.add(patches, computer.extractor(), computer.normalization.N, store, ids);
+    std::size_t valid = 0;
+    for (std::size_t i = 0; i < patches.n; ++i) {
+      if (!patches.valid[i])
+        continue;
+      ++valid;
+      ASSERT_GE(ids[i], 0);
+      std::vector<float> h(patches.histogram(i), patches.histogram(i) + patches.d);
+      for (int k = 0; k < patches.d; ++k)
+        ASSERT_EQ(float(store.histogram(ids[i])[k]), h[std::size_t(k)]) << "patch " << i << " bin " << k;
+      histograms[rule == RMaxMode::FarthestMember].push_back(std::move(h));
+    }
+    ASSERT_GT(valid, 20u);
+  }
+  ASSERT_EQ(histograms[0].size(), histograms[1].size());
+  std::size_t differ = 0;
+  for (std::size_t i = 0; i < histograms[0].size(); ++i)
+    differ += histograms[0][i] != histograms[1][i];
+  EXPECT_GT(differ, histograms[0].size() / 2) << "the two r_max rules are two descriptors";
+
+  IhfTrainingOptions o = smallTraining();
+  o.hocp.r_max = RMaxMode::FarthestMember;
+  const std::shared_ptr<const IhfModel> model = trainIhf(object, o);
+  ClutteredSceneOptions so;
+  so.seed = 2;
+  so.table = false;
+  so.distractors = 0;
+  so.occluder = false;
+  const auto scene = makeClutteredScene(object, so);
+  const IhfResult r = IhfEstimator(model).estimate(scene->depth, scene->K, scene->object_box);
+  ASSERT_TRUE(r.ok) << r.error;
+  EXPECT_LT((r.pose.translation() - scene->object_pose.translation()).norm(), 0.016) << "0.1 of the diameter";
+  EXPECT_LT(rotationErrorDeg(r.pose, scene->object_pose), 15);
 }
 
 TEST(Ihf, TrainingDefaultsAreTheLmoWinnersAndQuickKeepsThePapersPatches)

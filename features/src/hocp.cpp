@@ -67,6 +67,7 @@ void BinTable::build(int half, int half_z, const HistogramSplit& split, bool ang
 {
   half_ = half;
   half_z_ = half_z;
+  split_ = split;
   const std::size_t n = std::size_t(2 * half + 1) * (2 * half + 1) * (2 * half_z + 1);
   bin_.resize(n);
   r2_.resize(angular_only ? n : 0);
@@ -98,6 +99,17 @@ void BinTable::build(int half, int half_z, const HistogramSplit& split, bool ang
           lo = z + 1;
         }
     }
+}
+
+FarthestShells::FarthestShells(std::int32_t max_r2, const HistogramSplit& split)
+    : h_r_(std::min(split.h_r, 16)), shell_stride_(split.h_theta * split.h_phi)
+{
+  const double r_max = std::sqrt(double(max_r2)), r_min = std::max(1.0, r_max / 16.0);
+  for (int q = 1; q < h_r_; ++q) {
+    const double rk =
+        r_max > r_min ? r_min * std::pow(r_max / r_min, double(q) / h_r_) : std::numeric_limits<double>::infinity();
+    t2_[q] = rk * rk;
+  }
 }
 
 float PatchSet::mass(std::size_t i) const
@@ -316,22 +328,9 @@ void HoCPExtractor::compute(const ActiveLattice& A, const std::vector<Eigen::Vec
       }
     }
     if (farthest && !pending_.empty()) {
-      // Shell k starts at r_k = r_min (r_max / r_min)^(k / h_r), r_min = max(1, r_max / 16).
-      const double r_max = std::sqrt(double(max_r2)), r_min = std::max(1.0, r_max / 16.0);
-      double t2[16];
-      const int hr = split_.h_r;
-      for (int q = 1; q < hr; ++q) {
-        const double rk =
-            r_max > r_min ? r_min * std::pow(r_max / r_min, double(q) / hr) : std::numeric_limits<double>::infinity();
-        t2[q] = rk * rk;
-      }
-      const int shell_stride = split_.h_theta * split_.h_phi;
-      for (const Pending& p : pending_) {
-        int tr = 0;
-        while (tr + 1 < hr && double(p.r2) >= t2[tr + 1])
-          ++tr;
-        hist[(p.r2 == 0 ? 0 : tr * shell_stride) + p.bin] += p.inc; // r = 0 stays in shell 0
-      }
+      const FarthestShells shells(max_r2, split_);
+      for (const Pending& p : pending_)
+        hist[shells.bin(p.r2, p.bin)] += p.inc;
     }
     out.member_count[i] = count;
   }

@@ -125,6 +125,9 @@ json toJson(const IhfModel& m)
       {"grid", o.grid},
       {"forest", forest},
       {"seed", o.seed}};
+  // The store bins a farthest-member patch with its own shells: files from before say nothing.
+  if (o.hocp.r_max == RMaxMode::FarthestMember)
+    header["hocp"]["farthest_shells_per_patch"] = true;
   // Absent: trained on the object alone (and files from before clutter training).
   if (o.clutteredViews()) {
     header["clutter"] = {
@@ -243,8 +246,13 @@ bool fromJson(const json& j, IhfModel& m, const std::string& path)
     if (!(o.hocp.max_abs_weight > 0))
       throw Error("forest '" + path + "': max_abs_weight must be > 0");
   }
-  // A build before the refusal trained such a file on another descriptor than it records.
+  // A build before the refusal trained such a file on another descriptor than it records;
+  // so did every build before the store took the farthest-member shells (no marker).
   detail::refuseUnstorableDescriptor(o.hocp, "forest '" + path + "'");
+  if (o.hocp.r_max == RMaxMode::FarthestMember && !h.contains("farthest_shells_per_patch"))
+    throw Error("forest '" + path +
+                "': r_max = farthest, trained by a build whose patch store binned every member "
+                "with the fixed r_max (another descriptor than the header records); train it again");
   if (h.contains("solver"))
     o.hocp.solver = choiceField<WeightSolver>(h, "solver", path);
   o.grid = field<int>(j, "grid", path);

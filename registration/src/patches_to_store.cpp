@@ -1,13 +1,11 @@
 #include "patches_to_store.h"
 
+#include <algorithm>
+
 namespace hocp::detail {
 
 void refuseUnstorableDescriptor(const HoCPOptions& hocp, const std::string& who)
 {
-  if (hocp.r_max == RMaxMode::FarthestMember)
-    throw Error(who + ": the farthest-member r_max (r_max = farthest) is not supported by the forest's patch store, "
-                      "which bins members with the fixed r_max; use r_max = fixed (pcl::HoCPEstimation computes "
-                      "farthest-member descriptors)");
   if (hocp.weighting == HistogramWeighting::AbsWeight)
     throw Error(who + ": the |w|-weighted histogram (weighting = abs_weight) is not supported by the forest's patch "
                       "store, which counts members; use weighting = count, with max_abs_weight to drop members "
@@ -37,6 +35,12 @@ void PatchPacker::add(const PatchSet& patches, std::size_t begin, std::size_t en
 {
   ids.assign(end - begin, -1);
   const int w = patches.window;
+  if (table.angularOnly()) { // the farthest-member r_max: every patch has its own shells
+    for (std::size_t i = begin; i < end; ++i)
+      if (patches.valid[i])
+        ids[i - begin] = addFarthest(patches, i, table, store);
+    return;
+  }
   const ml::PatchLayout& by_layout = layout(table, w, N, store.grid());
   for (std::size_t i = begin; i < end; ++i) {
     if (!patches.valid[i])
@@ -58,6 +62,35 @@ void PatchPacker::add(const PatchSet& patches, std::size_t begin, std::size_t en
       ids[i - begin] = store.addRuns(runs_.data(), runs_.size(), w);
     }
   }
+}
+
+int PatchPacker::addFarthest(const PatchSet& patches, std::size_t i, const BinTable& table, ml::PatchStore& store)
+{
+  // The patch's shells come from its farthest member; each member's bin is then its shell
+  // and the table's angular part, as HoCPExtractor bins it.
+  std::int32_t max_r2 = 0;
+  std::size_t members = 0;
+  for (std::uint32_t r = patches.run_begin[i]; r < patches.run_begin[i + 1]; ++r) {
+    const MemberRun& m = patches.runs[r];
+    const std::int32_t* r2 = table.r2(m.a, m.b) + m.z0;
+    for (int k = 0; k < m.len; ++k)
+      max_r2 = std::max(max_r2, r2[k]);
+    members += m.len;
+  }
+  const FarthestShells shells(max_r2, table.split());
+  bins_.resize(members); // (runs_ points into it: sized before the first pointer is taken)
+  runs_.clear();
+  std::size_t at = 0;
+  for (std::uint32_t r = patches.run_begin[i]; r < patches.run_begin[i + 1]; ++r) {
+    const MemberRun& m = patches.runs[r];
+    const std::uint16_t* angular = table.bins(m.a, m.b) + m.z0;
+    const std::int32_t* r2 = table.r2(m.a, m.b) + m.z0;
+    for (int k = 0; k < m.len; ++k)
+      bins_[at + std::size_t(k)] = std::uint16_t(shells.bin(r2[k], angular[k]));
+    runs_.push_back({m.a, m.b, m.z0, m.len, bins_.data() + at});
+    at += m.len;
+  }
+  return store.addRuns(runs_.data(), runs_.size(), patches.window);
 }
 
 } // namespace hocp::detail

@@ -1052,11 +1052,20 @@ TEST(Train, PresetsNameTheConfigurationsAndTrainingShowsItsProgress)
   EXPECT_TRUE(std::regex_search(r.out, std::regex(R"(trees (\d+)/\1 \(100%\).*ETA)"))) << r.out;
   // quick: the library's quick configuration at the first of --radii.
   const fs::path quick = out / "quick.ihf";
-  r = run(kTrain, {"--model", data("object_mm.ply"), "--units", "mm", "--out", quick.string(), "--preset", "quick",
-                   "--radii", "0.8", "--level", "0", "--trees", "1", "--tree-depth", "6", "--solver", "least_squares"});
+  r = run(kTrain, {"--model",      data("object_mm.ply"),
+                   "--units",      "mm",
+                   "--out",        quick.string(),
+                   "--preset",     "quick",
+                   "--radii",      "0.8",
+                   "--level",      "0",
+                   "--trees",      "1",
+                   "--tree-depth", "6",
+                   "--solver",     "least_squares",
+                   "--r-max",      "farthest"});
   ASSERT_EQ(r.rc, 0) << r.out;
   model = IhfModel::load(quick.string());
   EXPECT_EQ(model->options.hocp.solver, WeightSolver::LeastSquares) << "the flag takes the header's name";
+  EXPECT_EQ(model->options.hocp.r_max, RMaxMode::FarthestMember);
   const IhfTrainingOptions q = IhfTrainingOptions::quick(0.8);
   EXPECT_EQ(model->options.N, q.N);
   EXPECT_EQ(model->options.hocp.d, q.hocp.d);

@@ -126,6 +126,11 @@ public:
   int half() const { return half_; }
   /** \brief Half extent along depth. */
   int halfZ() const { return half_z_; }
+  /** \brief Built for the farthest-member r_max: bins() holds the angular part and r2()
+   *  the squared offsets; FarthestShells gives a member's full bin. */
+  bool angularOnly() const { return !r2_.empty(); }
+  /** \brief The histogram split the table was built for. */
+  const HistogramSplit& split() const { return split_; }
   /** \brief Pointer to the entries of column (a, b) at dz = 0 (index with dz in
    *  [-half_z, half_z]). */
   const std::uint16_t* bins(int a, int b) const { return &bin_[columnOffset(a, b)]; }
@@ -150,9 +155,35 @@ private:
     return (std::size_t(a + half_) * (2 * half_ + 1) + (b + half_)) * (2 * half_z_ + 1) + half_z_;
   }
   int half_ = 0, half_z_ = 0;
+  HistogramSplit split_;
   std::vector<std::uint16_t> bin_;
   std::vector<std::int32_t> r2_;
   std::vector<std::uint32_t> seg_at_;
+};
+
+/** \brief The log-polar shells of the farthest-member r_max (the paper's rule) for a patch
+ *  whose farthest member lies at squared offset max_r2 (lattice cells): r_max its distance,
+ *  r_min = max(1, r_max / 16), shell k from r_min (r_max / r_min)^(k / h_r). The one rule
+ *  for the descriptor (HoCPExtractor) and the forest's patch store (its packer). */
+class FarthestShells {
+public:
+  /** \brief The shells of a patch with farthest squared offset max_r2 under `split`. */
+  FarthestShells(std::int32_t max_r2, const HistogramSplit& split);
+  /** \brief The full bin of a member at squared offset r2 whose angular bin (a BinTable
+   *  built angular-only) is `angular`; r = 0 stays in shell 0. */
+  int bin(std::int32_t r2, int angular) const
+  {
+    if (r2 == 0)
+      return angular;
+    int tr = 0;
+    while (tr + 1 < h_r_ && double(r2) >= t2_[tr + 1])
+      ++tr;
+    return tr * shell_stride_ + angular;
+  }
+
+private:
+  double t2_[16] = {}; // squared radius where shell k starts, k = 1 .. h_r - 1
+  int h_r_ = 1, shell_stride_ = 1;
 };
 
 /** \brief A run of members of one window column: the vertices c0 + (a, b, z0 + k),
