@@ -14,6 +14,30 @@
 
 namespace {
 
+// The flags of the training options' field table whose header key starts with `prefix`
+// (or is it), with the library's default in their help.
+void declareTableFlags(hocp::cli::CommandLine& cl, const std::string& prefix)
+{
+  const hocp::IhfTrainingOptions defaults;
+  for (const auto& f : hocp::trainingOptionFields())
+    if (!f.flag.empty() && f.key.rfind(prefix, 0) == 0 && (prefix.back() == '/' || f.key == prefix))
+      cl.text(f.flag, f.value_name, f.help + " (default " + hocp::trainingOptionText(defaults, f.key) + ")");
+}
+
+// Sets every training option whose flag is given (after the preset).
+void applyTableFlags(const hocp::cli::CommandLine& args, hocp::IhfTrainingOptions& o)
+{
+  for (const auto& f : hocp::trainingOptionFields())
+    if (!f.flag.empty() && args.has("--" + f.flag)) {
+      try {
+        hocp::setTrainingOption(o, f.key, args.str("--" + f.flag), "--" + f.flag);
+      }
+      catch (const hocp::Error& e) { // a usage error, as every other bad flag value
+        throw std::invalid_argument(e.what());
+      }
+    }
+}
+
 void declareFlags(hocp::cli::CommandLine& cl)
 {
   cl.section("input and output")
@@ -32,53 +56,43 @@ void declareFlags(hocp::cli::CommandLine& cl)
             "defaults (g 1/3, fixed window, 679 views); paper: the defaults with the paper's g 1/2 and "
             "window")
       .section("views")
-      .integer("level", "L", "view-sphere subdivisions 0..3 (default 2: 162 directions)")
-      .numbers("elevation", "MIN,MAX", "degrees above the model's x-y plane (default -10,90)")
-      .numbers("rolls", "A,B,...", "in-plane rotations, degrees (default -45,-30,...,45)")
-      .numbers("radii", "R,...", "camera distances in metres (default 0.75)")
-      .numbers("view-cone", "X,Y,Z,DEG",
-               "only views within DEG degrees of the direction X,Y,Z (model frame, from the object to "
-               "the camera), e.g. the side a partial scan was taken from; widen --elevation if it "
-               "excludes them")
-      .section("descriptor")
-      .numbers("scales", "S,...", "scale-space factors s_i (default 1,1.19,1.41,1.68,2)")
-      .integer("patches", "N", "patches per view and scale (default 100)")
-      .integer("N", "N", "IBS resolution (default 100)")
-      .number("g", "G", "patch size (default 0.3333)")
-      .integer("d", "D", "HoCP size (default 256)")
-      .text("window", hocp::choiceNames<hocp::WindowMode>("|"), "patch window (default fixed: w = g N)")
-      .text("r-max", hocp::choiceNames<hocp::RMaxMode>("|"),
-            "outer shell radius (default fixed: w / sqrt 2; farthest: each patch's farthest member, the paper's)")
-      .number("max-abs-weight", "T", "leave out control points with |w| > T (cells; fits IBS weights)")
-      .text("solver", hocp::choiceNames<hocp::WeightSolver>("|"),
-            "weight solver when weights are needed (default multilevel; fast and exact are the older names)")
-      .section("forest")
-      .integer("trees", "T", "trees (default 3)")
-      .integer("tree-depth", "D", "maximum tree depth (default 25)")
+      .numbers("elevation", "MIN,MAX", "degrees above the model's x-y plane (default -10,90)");
+  declareTableFlags(cl, "views/");
+  cl.numbers("view-cone", "X,Y,Z,DEG",
+             "only views within DEG degrees of the direction X,Y,Z (model frame, from the object to "
+             "the camera), e.g. the side a partial scan was taken from; widen --elevation if it "
+             "excludes them")
+      .section("descriptor");
+  declareTableFlags(cl, "scales");
+  declareTableFlags(cl, "patches_per_view");
+  declareTableFlags(cl, "N");
+  declareTableFlags(cl, "hocp/");
+  cl.number("max-abs-weight", "T", "leave out control points with |w| > T (cells; fits IBS weights)").section("forest");
+  declareTableFlags(cl, "forest/");
+  declareTableFlags(cl, "seed");
+  cl.integer("threads", "T", "training threads (default 0: every core)")
       .renamed("depth", "--depth is a depth image in every tool; the tree depth is --tree-depth")
-      .integer("min-leaf", "M", "a node with at most M samples is a leaf (default 15)")
-      .integer("templates", "K", "template patches tried per split (default 20)")
-      .integer("thresholds", "T", "thresholds tried per template (default 15)")
-      .number("class-split", "P", "chance a node with both classes splits by class (default 0.5)")
-      .integer("seed", "S", "patch sampling and forest seed (same seed = same forest for any thread count)")
-      .integer("threads", "T", "training threads (default 0: every core)")
-      .section("clutter (issue 15)")
-      .number("occlusion", "F",
-              "also train on a cluttered copy of every view: on a table, beside solids, an occluder "
-              "hiding up to F (0..0.95) of the silhouette, Kinect noise, cropped by a coarse box "
-              "(default 0: the object alone)")
-      .integer("background-patches", "N",
-               "patches on clutter per cluttered view and scale, labelled "
-               "background: the forest learns a foreground probability (default 0)")
-      .numbers("clutter-scales", "S,...", "scales the cluttered copies are normalised at (default 1)")
-      .text("occluder-meshes", "A,B,...",
-            "other objects (same --units) that occlude half of the cluttered copies instead of the box");
+      .section("clutter (issue 15)");
+  declareTableFlags(cl, "clutter/");
+  cl.text("occluder-meshes", "A,B,...",
+          "other objects (same --units) that occlude half of the cluttered copies instead of the box");
 }
 
 hocp::IhfTrainingOptions presetOptions(const hocp::cli::CommandLine& args)
 {
+  double distance = 0.75; // quick's distance: the first of --radii
+  if (args.has("--radii")) {
+    hocp::IhfTrainingOptions given;
+    try {
+      hocp::setTrainingOption(given, "views/radii_m", args.str("--radii"), "--radii");
+    }
+    catch (const hocp::Error& e) {
+      throw std::invalid_argument(e.what());
+    }
+    distance = given.views.radii.front();
+  }
   try {
-    return hocp::IhfTrainingOptions::preset(args.str("preset", "default"), args.list("radii", {0.75}).front());
+    return hocp::IhfTrainingOptions::preset(args.str("preset", "default"), distance);
   }
   catch (const std::invalid_argument& e) {
     throw hocp::cli::UsageError(std::string("--") + e.what());
@@ -111,20 +125,6 @@ private:
   hocp::StageClock::time_point start_ = hocp::StageClock::now(), stage_start_ = start_;
   int last_step_ = -1;
 };
-
-// A descriptor choice given by its name (the .ihf header's); `fallback` when not given.
-template <typename E>
-E choiceFlag(const hocp::cli::CommandLine& args, const char* flag, E fallback)
-{
-  if (!args.has(flag))
-    return fallback;
-  try {
-    return hocp::choiceNamed<E>(args.str(flag), flag);
-  }
-  catch (const hocp::Error& e) { // a usage error, as every other bad flag value
-    throw std::invalid_argument(e.what());
-  }
-}
 
 int train(int argc, char** argv)
 {
@@ -164,36 +164,16 @@ int train(int argc, char** argv)
     apps::checkModelUnitsArg(from_cloud ? cloud.diameter() : mesh.diameter(), "model '" + model_path + "'");
 
     IhfTrainingOptions o = presetOptions(args);
-    o.views.level = int(args.integer("--level", o.views.level));
+    applyTableFlags(args, o);
     const auto elev = args.list("--elevation", {o.views.min_elevation_deg, o.views.max_elevation_deg});
     if (elev.size() != 2)
       throw std::invalid_argument("--elevation takes MIN,MAX");
     o.views.min_elevation_deg = elev[0];
     o.views.max_elevation_deg = elev[1];
-    o.views.rolls_deg = args.list("--rolls", o.views.rolls_deg);
-    o.views.radii = args.list("--radii", o.views.radii);
-    o.scales = args.list("--scales", o.scales);
-    o.patches_per_view = int(args.integer("--patches", o.patches_per_view));
-    o.N = int(args.integer("--N", o.N));
-    o.hocp.g = args.num("--g", o.hocp.g);
-    o.hocp.d = int(args.integer("--d", o.hocp.d));
-    o.hocp.window = choiceFlag(args, "--window", o.hocp.window);
-    o.hocp.r_max = choiceFlag(args, "--r-max", o.hocp.r_max);
     if (args.has("--max-abs-weight"))
       o.hocp.max_abs_weight = float(args.num("--max-abs-weight", 0));
-    o.hocp.solver = choiceFlag(args, "--solver", o.hocp.solver);
-    o.forest.trees = int(args.integer("--trees", o.forest.trees));
-    o.forest.max_depth = int(args.integer("--tree-depth", o.forest.max_depth));
-    o.forest.min_leaf = int(args.integer("--min-leaf", o.forest.min_leaf));
-    o.forest.templates = int(args.integer("--templates", o.forest.templates));
-    o.forest.thresholds = int(args.integer("--thresholds", o.forest.thresholds));
-    if (args.integer("--seed", 0) < 0 || args.integer("--threads", 0) < 0)
-      throw std::invalid_argument("--seed and --threads must be >= 0");
-    o.seed = std::uint64_t(args.integer("--seed", (long long)(o.seed)));
-    o.occlusion = args.num("--occlusion", o.occlusion);
-    o.background_patches = int(args.integer("--background-patches", o.background_patches));
-    o.forest.class_split_probability = args.num("--class-split", o.forest.class_split_probability);
-    o.clutter_scales = args.list("--clutter-scales", o.clutter_scales);
+    if (args.integer("--threads", 0) < 0)
+      throw std::invalid_argument("--threads must be >= 0");
     if (args.has("--occluder-meshes")) {
       for (const std::string& path : cli::splitList(args.str("--occluder-meshes"))) {
         o.occluder_meshes.push_back(loadMesh(path, unit));

@@ -15,6 +15,7 @@
 #include <fstream>
 #include <iterator>
 #include <limits>
+#include <set>
 #include <thread>
 
 using namespace hocp;
@@ -395,8 +396,8 @@ TEST(Ihf, AForestFileWithAnUnknownChoiceIsRefusedByName)
   }
   ASSERT_NE(header.find("adaptive"), std::string::npos) << header;
   ml::saveForest(changed, forest, header, blob);
-  hocp::test::expectErrorMentioning([&] { IhfModel::load(changed); },
-                                    {"choice_new.ihf", "'window' is 'adaptive'", "not one of fixed, paper"});
+  hocp::test::expectErrorMentioning([&] { IhfModel::load(changed); }, {"choice_new.ihf", "'hocp/window' is 'adaptive'",
+                                                                       "not one of fixed, paper", "newer build"});
 }
 
 TEST(Ihf, ForestFileRoundTripGivesTheSamePose)
@@ -719,6 +720,84 @@ TEST(Ihf, ThePatchStoreHoldsTheFarthestMemberDescriptor)
   ASSERT_TRUE(r.ok) << r.error;
   EXPECT_LT((r.pose.translation() - scene->object_pose.translation()).norm(), 0.016) << "0.1 of the diameter";
   EXPECT_LT(rotationErrorDeg(r.pose, scene->object_pose), 15);
+}
+
+// The training options are declared once (one field table): every key set away from its
+// default by text reads back as the same text, survives the .ihf file, and the table has
+// no key or flag twice; bad keys and values are refused by name.
+TEST(Ihf, TrainingOptionsDeclaredOnceReadBackThroughTextAndFile)
+{
+  const std::vector<std::pair<std::string, std::string>> changed = {
+      {"views/level", "1"},
+      {"views/min_elevation_deg", "-5.5"},
+      {"views/max_elevation_deg", "80"},
+      {"views/rolls_deg", "-20,0,20"},
+      {"views/radii_m", "0.7,0.9"},
+      {"camera/fx", "570.5"},
+      {"camera/fy", "571.25"},
+      {"camera/cx", "161.5"},
+      {"camera/cy", "120.75"},
+      {"camera/width", "320"},
+      {"camera/height", "240"},
+      {"camera/pixel_center", "0"},
+      {"scales", "1,1.5"},
+      {"patches_per_view", "40"},
+      {"N", "48"},
+      {"hocp/g", "0.4"},
+      {"hocp/d", "128"},
+      {"hocp/window", "paper"},
+      {"hocp/depth_range", "column"},
+      {"hocp/r_max", "farthest"},
+      {"hocp/weighting", "count"},
+      {"hocp/solver", "least_squares"},
+      {"grid", "8"},
+      {"forest/trees", "2"},
+      {"forest/max_depth", "12"},
+      {"forest/min_leaf", "9"},
+      {"forest/subset_fraction", "0.7"},
+      {"forest/templates", "11"},
+      {"forest/thresholds", "7"},
+      {"forest/max_split_samples", "900"},
+      {"forest/depth_eps_cells", "1.5"},
+      {"forest/seed", "77"},
+      {"forest/class_split_probability", "0.25"},
+      {"seed", "77"},
+      {"clutter/occlusion", "0.5"},
+      {"clutter/background_patches", "10"},
+      {"clutter/scales", "1,1.25"},
+  };
+  const auto& fields = trainingOptionFields();
+  ASSERT_EQ(fields.size(), changed.size()) << "a field without a value here";
+  std::set<std::string> keys, flags;
+  IhfTrainingOptions o;
+  for (std::size_t i = 0; i < fields.size(); ++i) {
+    ASSERT_EQ(fields[i].key, changed[i].first);
+    EXPECT_TRUE(keys.insert(fields[i].key).second) << fields[i].key;
+    if (!fields[i].flag.empty())
+      EXPECT_TRUE(flags.insert(fields[i].flag).second) << fields[i].flag;
+    // (All but two: the store cannot hold abs_weight, and the demo forest's trees fix grid.)
+    if (fields[i].key != "hocp/weighting" && fields[i].key != "grid")
+      EXPECT_NE(trainingOptionText(o, fields[i].key), changed[i].second) << fields[i].key << " is at its default";
+    setTrainingOption(o, changed[i].first, changed[i].second);
+    EXPECT_EQ(trainingOptionText(o, changed[i].first), changed[i].second);
+  }
+  EXPECT_EQ(o.hocp.r_max, RMaxMode::FarthestMember);
+  EXPECT_EQ(o.forest.templates, 11);
+  EXPECT_EQ(o.clutter_scales, (std::vector<double>{1, 1.25}));
+
+  IhfModel m = *demoForest(); // the options as the file records them
+  m.options = o;
+  const std::string path = testing::TempDir() + "/fields.ihf";
+  m.save(path);
+  const auto back = IhfModel::load(path);
+  for (const auto& [key, value] : changed)
+    EXPECT_EQ(trainingOptionText(back->options, key), value) << key;
+
+  expectErrorMentioning([&] { setTrainingOption(o, "hocp/gg", "1"); }, {"'hocp/gg'", "hocp/g", "forest/trees"});
+  expectErrorMentioning([&] { setTrainingOption(o, "forest/trees", "2.5", "--trees"); },
+                        {"--trees", "'2.5' is not a whole number"});
+  expectErrorMentioning([&] { setTrainingOption(o, "views/radii_m", "0.7,x"); }, {"views/radii_m", "'x'"});
+  expectErrorMentioning([&] { setTrainingOption(o, "hocp/window", "wide"); }, {"'wide'", "fixed, paper"});
 }
 
 TEST(Ihf, TrainingDefaultsAreTheLmoWinnersAndQuickKeepsThePapersPatches)

@@ -5,6 +5,7 @@
 #include <hocp/core/json_range.h>
 
 #include "patches_to_store.h"
+#include "training_fields.h"
 
 #include <nlohmann/json.hpp>
 
@@ -78,67 +79,26 @@ json toJson(const IhfModel& m)
                 {"centre_m", {m.info.centre.x(), m.info.centre.y(), m.info.centre.z()}}};
   if (m.fromCloud())
     model["point_spacing_m"] = m.cloud.spacing;
-  json views = {{"level", o.views.level},
-                {"min_elevation_deg", o.views.min_elevation_deg},
-                {"max_elevation_deg", o.views.max_elevation_deg},
-                {"rolls_deg", o.views.rolls_deg},
-                {"radii_m", o.views.radii}};
-  if (o.view_cone_deg < 180) { // absent: every view (and files from before the cone)
-    views["cone_axis"] = {o.view_cone_axis.x(), o.view_cone_axis.y(), o.view_cone_axis.z()};
-    views["cone_deg"] = o.view_cone_deg;
+  json header = {{"format", m.fromCloud() ? kFormatCloud : kFormatMesh}, {"model", model}};
+  detail::writeTrainingFields(o, header); // every plain option, at its key
+  if (o.view_cone_deg < 180) {            // absent: every view (and files from before the cone)
+    header["views"]["cone_axis"] = {o.view_cone_axis.x(), o.view_cone_axis.y(), o.view_cone_axis.z()};
+    header["views"]["cone_deg"] = o.view_cone_deg;
   }
-  json forest = {{"trees", o.forest.trees},
-                 {"max_depth", o.forest.max_depth},
-                 {"min_leaf", o.forest.min_leaf},
-                 {"subset_fraction", o.forest.subset_fraction},
-                 {"templates", o.forest.templates},
-                 {"thresholds", o.forest.thresholds},
-                 {"max_split_samples", o.forest.max_split_samples},
-                 {"depth_eps_cells", o.forest.depth_eps_cells},
-                 {"seed", o.forest.seed}};
-  json header = {
-      {"format", m.fromCloud() ? kFormatCloud : kFormatMesh},
-      {"model", model},
-      {"views", views},
-      {"camera",
-       {{"fx", o.camera.fx},
-        {"fy", o.camera.fy},
-        {"cx", o.camera.cx},
-        {"cy", o.camera.cy},
-        {"width", o.camera.width},
-        {"height", o.camera.height},
-        {"pixel_center", o.camera.pixel_center}}},
-      {"scales", o.scales},
-      {"patches_per_view", o.patches_per_view},
-      {"N", o.N},
-      {"hocp",
-       {{"g", o.hocp.g},
-        {"d", o.hocp.d},
-        {"window", choiceName(o.hocp.window)},
-        {"depth_range", choiceName(o.hocp.depth_range)},
-        {"r_max", choiceName(o.hocp.r_max)},
-        {"weighting", choiceName(o.hocp.weighting)},
-        // JSON has no infinity: a threshold is written only when there is one.
-        {"max_abs_weight",
-         o.hocp.needsWeights() && std::isfinite(o.hocp.max_abs_weight) ? json(o.hocp.max_abs_weight) : json(nullptr)},
-        {"solver", choiceName(o.hocp.solver)}}},
-      {"grid", o.grid},
-      {"forest", forest},
-      {"seed", o.seed}};
+  // JSON has no infinity: a threshold is written only when there is one.
+  header["hocp"]["max_abs_weight"] =
+      o.hocp.needsWeights() && std::isfinite(o.hocp.max_abs_weight) ? json(o.hocp.max_abs_weight) : json(nullptr);
   // The store bins a farthest-member patch with its own shells: files from before say nothing.
   if (o.hocp.r_max == RMaxMode::FarthestMember)
     header["hocp"]["farthest_shells_per_patch"] = true;
   // Absent: trained on the object alone (and files from before clutter training).
   if (o.clutteredViews()) {
-    header["clutter"] = {
-        {"occlusion", o.occlusion}, {"background_patches", o.background_patches}, {"scales", o.clutter_scales}};
     if (!o.occluder_meshes.empty()) {
       std::vector<std::string> names;
       for (const Mesh& mesh : o.occluder_meshes)
         names.push_back(mesh.name);
       header["clutter"]["occluder_meshes"] = names;
     }
-    header["forest"]["class_split_probability"] = o.forest.class_split_probability;
   }
   return header;
 }
@@ -174,21 +134,6 @@ T field(const json& j, const char* key, const std::string& path)
   }
 }
 
-/** A named choice (hocp/features/hocp.h's names), or an error naming the file, the field,
- *  the value and the choices (a file from a newer build must not load as another
- *  descriptor). */
-template <typename E>
-E choiceField(const json& j, const char* key, const std::string& path)
-{
-  const std::string v = field<std::string>(j, key, path);
-  try {
-    return choiceNamed<E>(v, "forest file '" + path + "': header field '" + key + "'");
-  }
-  catch (const Error& e) {
-    throw Error(std::string(e.what()) + " (a file from a newer build?)");
-  }
-}
-
 // Returns true for a point-cloud model (the blob then holds its points).
 bool fromJson(const json& j, IhfModel& m, const std::string& path)
 {
@@ -209,12 +154,8 @@ bool fromJson(const json& j, IhfModel& m, const std::string& path)
     throw Error("forest file '" + path + "': bad model centre or diameter");
   m.info.centre = Eigen::Vector3d(c[0], c[1], c[2]);
   auto& o = m.options;
+  detail::readTrainingFields(j, o, path); // every plain option, at its key
   const json& v = j.at("views");
-  o.views.level = field<int>(v, "level", path);
-  o.views.min_elevation_deg = field<double>(v, "min_elevation_deg", path);
-  o.views.max_elevation_deg = field<double>(v, "max_elevation_deg", path);
-  o.views.rolls_deg = field<std::vector<double>>(v, "rolls_deg", path);
-  o.views.radii = field<std::vector<double>>(v, "radii_m", path);
   if (v.contains("cone_deg")) {
     o.view_cone_deg = field<double>(v, "cone_deg", path);
     const auto a = field<std::vector<double>>(v, "cone_axis", path);
@@ -222,24 +163,7 @@ bool fromJson(const json& j, IhfModel& m, const std::string& path)
       throw Error("forest file '" + path + "': the view cone's axis needs 3 numbers");
     o.view_cone_axis = Eigen::Vector3d(a[0], a[1], a[2]);
   }
-  const json& cam = j.at("camera");
-  o.camera.fx = field<double>(cam, "fx", path);
-  o.camera.fy = field<double>(cam, "fy", path);
-  o.camera.cx = field<double>(cam, "cx", path);
-  o.camera.cy = field<double>(cam, "cy", path);
-  o.camera.width = field<int>(cam, "width", path);
-  o.camera.height = field<int>(cam, "height", path);
-  o.camera.pixel_center = field<double>(cam, "pixel_center", path);
-  o.scales = field<std::vector<double>>(j, "scales", path);
-  o.patches_per_view = field<int>(j, "patches_per_view", path);
-  o.N = field<int>(j, "N", path);
   const json& h = j.at("hocp");
-  o.hocp.g = field<double>(h, "g", path);
-  o.hocp.d = field<int>(h, "d", path);
-  o.hocp.window = choiceField<WindowMode>(h, "window", path);
-  o.hocp.depth_range = choiceField<DepthRange>(h, "depth_range", path);
-  o.hocp.r_max = choiceField<RMaxMode>(h, "r_max", path);
-  o.hocp.weighting = choiceField<HistogramWeighting>(h, "weighting", path);
   // Optional (files written before the weight options existed have neither).
   if (h.contains("max_abs_weight") && !h.at("max_abs_weight").is_null()) {
     o.hocp.max_abs_weight = field<float>(h, "max_abs_weight", path);
@@ -253,34 +177,17 @@ bool fromJson(const json& j, IhfModel& m, const std::string& path)
     throw Error("forest '" + path +
                 "': r_max = farthest, trained by a build whose patch store binned every member "
                 "with the fixed r_max (another descriptor than the header records); train it again");
-  if (h.contains("solver"))
-    o.hocp.solver = choiceField<WeightSolver>(h, "solver", path);
-  o.grid = field<int>(j, "grid", path);
-  const json& f = j.at("forest");
-  o.forest.trees = field<int>(f, "trees", path);
-  o.forest.max_depth = field<int>(f, "max_depth", path);
-  o.forest.min_leaf = field<int>(f, "min_leaf", path);
-  o.forest.subset_fraction = field<double>(f, "subset_fraction", path);
-  o.forest.templates = field<int>(f, "templates", path);
-  o.forest.thresholds = field<int>(f, "thresholds", path);
-  o.forest.max_split_samples = field<int>(f, "max_split_samples", path);
-  o.forest.depth_eps_cells = field<float>(f, "depth_eps_cells", path);
-  o.forest.seed = field<std::uint64_t>(f, "seed", path);
-  if (f.contains("class_split_probability"))
-    o.forest.class_split_probability = field<double>(f, "class_split_probability", path);
   if (j.contains("clutter")) {
     const json& c = j.at("clutter");
-    o.occlusion = field<double>(c, "occlusion", path);
-    o.background_patches = field<int>(c, "background_patches", path);
     // Absent in the first clutter forests, which normalised the cluttered views at every scale.
-    o.clutter_scales = c.contains("scales") ? field<std::vector<double>>(c, "scales", path) : o.scales;
+    if (!c.contains("scales"))
+      o.clutter_scales = o.scales;
     if (c.contains("occluder_meshes"))
       for (const std::string& name : field<std::vector<std::string>>(c, "occluder_meshes", path)) {
         o.occluder_meshes.emplace_back();
         o.occluder_meshes.back().name = name; // the geometry is not stored
       }
   }
-  o.seed = field<std::uint64_t>(j, "seed", path);
   try {
     o.validate();
   }

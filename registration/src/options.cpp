@@ -1,5 +1,7 @@
 #include <hocp/registration/ihf_options.h>
 
+#include "exact_text.h"
+
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -33,17 +35,7 @@ bool flag(const std::string& key, const std::string& value)
   throw Error("IHF option " + key + ": '" + value + "' is not 0/1");
 }
 
-// The shortest text that reads back as exactly v.
-std::string exactText(double v)
-{
-  char buf[40];
-  for (int digits : {6, 15, 17}) {
-    std::snprintf(buf, sizeof buf, "%.*g", digits, v);
-    if (std::strtod(buf, nullptr) == v)
-      break;
-  }
-  return buf;
-}
+using detail::exactText;
 
 // Every option settable by name, declared once: its key, how it is read from text and how
 // it is written back. setIhfOption(), ihfOptionKeys() and ihfOptionsString() all read this.

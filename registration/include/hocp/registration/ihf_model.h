@@ -75,6 +75,30 @@ struct IhfTrainingOptions {
   void validate() const;
 };
 
+/** \brief A training option by its names: where the .ihf header records it and the
+ *  hocp_train flag that sets it. */
+struct TrainingOptionField {
+  std::string key;        ///< its place in the header ("hocp/g" is header["hocp"]["g"])
+  std::string flag;       ///< hocp_train's flag without "--" ("g"); empty: none
+  std::string value_name; ///< the flag's value in --help ("G"; empty for a choice: its names)
+  std::string help;       ///< what it sets
+};
+
+/** \brief The training options declared once: every option the .ihf header records as a
+ *  plain value, in the order the header's writer and reader, hocp_train's flags and its
+ *  --help (with the defaults as trainingOptionText() of IhfTrainingOptions{}) read them. */
+const std::vector<TrainingOptionField>& trainingOptionFields();
+
+/** \brief Sets the option at `key` from text: a number, a comma-separated list, or a
+ *  choice's name (hocp::choiceName()). \throws hocp::Error naming `what` (default
+ *  "training option <key>") and the value, or an unknown key with the keys there are. */
+void setTrainingOption(IhfTrainingOptions& o, const std::string& key, const std::string& value,
+                       const std::string& what = "");
+
+/** \brief The option at `key` as text that setTrainingOption() reads back exactly.
+ *  \throws hocp::Error for an unknown key. */
+std::string trainingOptionText(const IhfTrainingOptions& o, const std::string& key);
+
 /** \brief What the forest knows of its object. */
 struct IhfModelInfo {
   std::string name;                                 ///< the object's (mesh) name
