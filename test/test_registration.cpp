@@ -797,6 +797,11 @@ TEST(Ihf, TrainingOptionsDeclaredOnceReadBackThroughTextAndFile)
   expectErrorMentioning([&] { setTrainingOption(o, "forest/trees", "2.5", "--trees"); },
                         {"--trees", "'2.5' is not a whole number"});
   expectErrorMentioning([&] { setTrainingOption(o, "views/radii_m", "0.7,x"); }, {"views/radii_m", "'x'"});
+  expectErrorMentioning([&] { setTrainingOption(o, "seed", "18446744073709551616"); }, {"seed", "not a whole number"});
+  expectErrorMentioning([&] { setTrainingOption(o, "seed", "-1"); }, {"seed", "not a whole number"});
+  setTrainingOption(o, "seed", "18446744073709551615"); // read exactly, not through a double
+  EXPECT_EQ(o.seed, std::numeric_limits<std::uint64_t>::max());
+  expectErrorMentioning([&] { setTrainingOption(o, "N", "2147483648"); }, {"N", "not a whole number"});
   expectErrorMentioning([&] { setTrainingOption(o, "hocp/window", "wide"); }, {"'wide'", "fixed, paper"});
 }
 

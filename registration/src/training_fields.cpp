@@ -5,6 +5,7 @@
 
 #include <hocp/core/json_range.h>
 
+#include <cerrno>
 #include <cmath>
 #include <cstdlib>
 #include <functional>
@@ -45,11 +46,26 @@ T fromText(const std::string& text, const std::string& what)
     if (text.empty() || *end != '\0' || !std::isfinite(v))
       throw Error(what + ": '" + text + "' is not a number");
     if constexpr (std::is_integral_v<T>) {
-      if (v != std::floor(v) || v < double(std::numeric_limits<T>::min()) || v > double(std::numeric_limits<T>::max()))
-        throw Error(what + ": '" + text + "' is not a whole number in " +
-                    std::to_string(std::numeric_limits<T>::min()) + ".." +
-                    std::to_string(std::numeric_limits<T>::max()));
-      return T(v);
+      // Read again as an integer, exactly (a double loses seeds above 2^53), in T's range.
+      const std::string range =
+          std::to_string(std::numeric_limits<T>::min()) + ".." + std::to_string(std::numeric_limits<T>::max());
+      errno = 0;
+      char* iend = nullptr;
+      bool ok = text.find_first_not_of("+-0123456789") == std::string::npos;
+      T out = 0;
+      if constexpr (std::is_unsigned_v<T>) {
+        const unsigned long long u = std::strtoull(text.c_str(), &iend, 10);
+        ok = ok && text[0] != '-' && u <= std::numeric_limits<T>::max();
+        out = T(u);
+      }
+      else {
+        const long long i = std::strtoll(text.c_str(), &iend, 10);
+        ok = ok && i >= std::numeric_limits<T>::min() && i <= std::numeric_limits<T>::max();
+        out = T(i);
+      }
+      if (!ok || errno == ERANGE || *iend != '\0')
+        throw Error(what + ": '" + text + "' is not a whole number in " + range);
+      return out;
     }
     else {
       if (std::abs(v) > double(std::numeric_limits<T>::max()))
