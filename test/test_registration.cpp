@@ -797,6 +797,9 @@ TEST(Ihf, TrainingOptionsDeclaredOnceReadBackThroughTextAndFile)
   expectErrorMentioning([&] { setTrainingOption(o, "forest/trees", "2.5", "--trees"); },
                         {"--trees", "'2.5' is not a whole number"});
   expectErrorMentioning([&] { setTrainingOption(o, "views/radii_m", "0.7,x"); }, {"views/radii_m", "'x'"});
+  setTrainingOption(o, "views/radii_m", "0.7,0.9,"); // empty items skipped, as the apps' lists do
+  EXPECT_EQ(o.views.radii, (std::vector<double>{0.7, 0.9}));
+  expectErrorMentioning([&] { setTrainingOption(o, "views/radii_m", ","); }, {"views/radii_m", "no number"});
   expectErrorMentioning([&] { setTrainingOption(o, "seed", "18446744073709551616"); }, {"seed", "not a whole number"});
   expectErrorMentioning([&] { setTrainingOption(o, "seed", "-1"); }, {"seed", "not a whole number"});
   setTrainingOption(o, "seed", "18446744073709551615"); // read exactly, not through a double

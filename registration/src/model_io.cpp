@@ -173,12 +173,17 @@ bool fromJson(const json& j, IhfModel& m, const std::string& path)
   // A build before the refusal trained such a file on another descriptor than it records;
   // so did every build before the store took the farthest-member shells (no marker).
   detail::refuseUnstorableDescriptor(o.hocp, "forest '" + path + "'");
-  if (o.hocp.r_max == RMaxMode::FarthestMember && !h.contains("farthest_shells_per_patch"))
+  if (o.hocp.r_max == RMaxMode::FarthestMember &&
+      !(h.contains("farthest_shells_per_patch") && h.at("farthest_shells_per_patch") == true))
     throw Error("forest '" + path +
                 "': r_max = farthest, trained by a build whose patch store binned every member "
                 "with the fixed r_max (another descriptor than the header records); train it again");
   if (j.contains("clutter")) {
     const json& c = j.at("clutter");
+    // A clutter block names what the copies were: the table reads them, but they must be there.
+    for (const char* key : {"occlusion", "background_patches"})
+      if (!c.is_object() || !c.contains(key))
+        throw Error("forest file '" + path + "': header has no 'clutter/" + key + "'");
     // Absent in the first clutter forests, which normalised the cluttered views at every scale.
     if (!c.contains("scales"))
       o.clutter_scales = o.scales;

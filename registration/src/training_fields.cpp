@@ -31,13 +31,17 @@ T fromText(const std::string& text, const std::string& what)
     return choiceNamed<T>(text, what);
   }
   else if constexpr (std::is_same_v<T, std::vector<double>>) {
+    // Empty items are skipped ("1,2," is 1, 2), as the apps' other lists do.
     std::vector<double> out;
     std::size_t at = 0;
     while (at <= text.size()) {
       const std::size_t end = std::min(text.find(',', at), text.size());
-      out.push_back(fromText<double>(text.substr(at, end - at), what));
+      if (end > at)
+        out.push_back(fromText<double>(text.substr(at, end - at), what));
       at = end + 1;
     }
+    if (out.empty())
+      throw Error(what + ": '" + text + "' has no number");
     return out;
   }
   else {

@@ -79,7 +79,7 @@ struct IhfOptions {
  *  silhouette_dilation, output_best (0|1), stride, depth_gate (0|1), translation_sigma,
  *  ray_correction (0|1), rotation_sigma_deg, top_k, verify (0|1), verify_rotations, verify_tolerance,
  *  pool_rotations, foreground_mask,
- *  converge_fraction, threads (0: every core), solver (trained|fast|exact). \throws hocp::Error naming an unknown key
+ *  converge_fraction, threads (0: every core), solver (trained|multilevel|least_squares, or the older fast|exact). \throws hocp::Error naming an unknown key
  *  or a value that is not of the key's type; ranges are IhfOptions::validate()'s, which
  *  setIhfOptions() and IhfEstimator::estimate() run. */
 void setIhfOption(IhfOptions& options, const std::string& key, const std::string& value);
