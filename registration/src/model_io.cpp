@@ -2,7 +2,6 @@
 // object, and the mesh (or the point-cloud model's points) as the blob.
 #include <hocp/ml/forest_io.h>
 #include <hocp/registration/ihf_model.h>
-#include <hocp/core/json_range.h>
 
 #include "patches_to_store.h"
 #include "training_fields.h"
@@ -13,8 +12,6 @@
 #include <initializer_list>
 #include <cstdint>
 #include <cstring>
-#include <limits>
-#include <type_traits>
 
 namespace hocp {
 
@@ -103,35 +100,12 @@ json toJson(const IhfModel& m)
   return header;
 }
 
-// json::get<int>() (and <float>, <std::uint64_t>) casts without a range check: undefined
-// behaviour for "N": 1e20 (found by fuzz/fuzz_forest_load). Numbers are range-checked here.
-template <typename T>
-void checkRange(const json& v, const char* key, const std::string& path)
-{
-  bool in_range = true;
-  if constexpr (std::is_integral_v<T> && !std::is_same_v<T, bool>) {
-    in_range = jsonIntegerFits<T>(v);
-  }
-  else if constexpr (std::is_same_v<T, float>) {
-    if (v.is_number_float())
-      in_range = std::abs(v.get<double>()) <= double(std::numeric_limits<float>::max());
-  }
-  if (!in_range)
-    throw Error("forest file '" + path + "': header field '" + key + "' is out of range (" + v.dump() + ")");
-}
-
 template <typename T>
 T field(const json& j, const char* key, const std::string& path)
 {
   if (!j.is_object() || !j.contains(key))
     throw Error("forest file '" + path + "': header has no '" + key + "'");
-  try {
-    checkRange<T>(j.at(key), key, path);
-    return j.at(key).get<T>();
-  }
-  catch (const json::exception&) {
-    throw Error("forest file '" + path + "': header field '" + key + "' has the wrong type");
-  }
+  return detail::headerValue<T>(j.at(key), "forest file '" + path + "': header field '" + key + "'");
 }
 
 // Returns true for a point-cloud model (the blob then holds its points).

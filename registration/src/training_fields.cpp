@@ -3,8 +3,6 @@
 #include "training_fields.h"
 #include "exact_text.h"
 
-#include <hocp/core/json_range.h>
-
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
@@ -99,38 +97,6 @@ std::string toText(const T& v)
   }
 }
 
-// json's get<int>() (and <float>, <std::uint64_t>) casts without a range check: undefined
-// behaviour for "N": 1e20 (found by fuzz/fuzz_forest_load). Numbers are range-checked here.
-template <typename T>
-T fromJson(const json& v, const std::string& what)
-{
-  if constexpr (IsChoice<T>::value) {
-    if (!v.is_string())
-      throw Error(what + " has the wrong type");
-    try {
-      return choiceNamed<T>(v.get<std::string>(), what);
-    }
-    catch (const Error& e) { // a file from a newer build must not load as another descriptor
-      throw Error(std::string(e.what()) + " (a file from a newer build?)");
-    }
-  }
-  else {
-    bool in_range = true;
-    if constexpr (std::is_integral_v<T>)
-      in_range = jsonIntegerFits<T>(v);
-    else if constexpr (std::is_same_v<T, float>)
-      in_range = !v.is_number_float() || std::abs(v.get<double>()) <= double(std::numeric_limits<float>::max());
-    if (!in_range)
-      throw Error(what + " is out of range (" + v.dump() + ")");
-    try {
-      return v.get<T>();
-    }
-    catch (const json::exception&) {
-      throw Error(what + " has the wrong type");
-    }
-  }
-}
-
 template <typename T>
 json toJson(const T& v)
 {
@@ -168,7 +134,9 @@ Field field(const char* key, const char* flag, const char* value_name, const cha
   f.written = written;
   // ref() only reads through the const overloads' cast: no field is written by them.
   f.to_json = [ref](const IhfTrainingOptions& o) { return toJson(ref(const_cast<IhfTrainingOptions&>(o))); };
-  f.from_json = [ref](IhfTrainingOptions& o, const json& v, const std::string& what) { ref(o) = fromJson<T>(v, what); };
+  f.from_json = [ref](IhfTrainingOptions& o, const json& v, const std::string& what) {
+    ref(o) = detail::headerValue<T>(v, what);
+  };
   f.from_text = [ref](IhfTrainingOptions& o, const std::string& text, const std::string& what) {
     ref(o) = fromText<T>(text, what);
   };
