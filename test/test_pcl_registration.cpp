@@ -114,7 +114,10 @@ TEST(PclRegistration, DropInForIcpAndChainsIcpAfterIt)
   const Eigen::Matrix4f T = ihf.getFinalTransformation();
   EXPECT_LT(translationError(T, scene->object_pose), 0.02);
   EXPECT_EQ(ihf.getResult().iterations.size(), std::size_t(ihf.getOptions().iterations + 1));
-  // Refined by default: the pool's best is the output, its members ranked by their score.
+  // Refined by default: the pool's best is the output, its members ranked by their score,
+  // and the pool has the depth seeds' hypotheses (they only pay when it is refined).
+  EXPECT_EQ(ihf.getOptions().depth_seeds, hocp::kRefinedDepthSeeds);
+  EXPECT_GT(ihf.getResult().seconds_seeds, 0);
   ASSERT_FALSE(ihf.getPool().empty());
   EXPECT_TRUE(ihf.getPool().front().pose.matrix().cast<float>() == T);
   EXPECT_EQ(ihf.getScore(), ihf.getPool().front().score.score);
@@ -162,11 +165,12 @@ TEST(PclRegistration, DropInForIcpAndChainsIcpAfterIt)
   }
   ihf.setRefinement(true);
   ihf.setIterations(hocp::IhfOptions{}.iterations);
-  // Without the refinement: the forest's own pose, no pool.
+  // Without the refinement: the forest's own pose, no pool, and no depth seeds voted.
   ihf.setRefinement(false);
   ihf.align(aligned);
   ASSERT_TRUE(ihf.hasConverged());
   EXPECT_TRUE(ihf.getPool().empty());
+  EXPECT_EQ(ihf.getResult().seconds_seeds, 0);
   EXPECT_TRUE(ihf.getFinalTransformation() == ihf.getResult().pose.matrix().cast<float>());
   ihf.setRefinement(true);
 

@@ -1,6 +1,7 @@
 // The iterative Hough forest end to end: a small forest trained on the generated demo
 // object recovers known poses in clean and in cluttered, occluded renders.
 #include <hocp/ml/forest_io.h>
+#include <hocp/refine/hypothesis_pool.h>
 #include <hocp/registration/ihf.h>
 #include <hocp/render/rasterizer.h>
 #include <hocp/render/synthetic.h>
@@ -856,7 +857,7 @@ TEST(Ihf, OptionsByName)
 TEST(Ihf, OptionsWrittenByNameReadBackExactly)
 {
   const std::vector<std::string> keys = ihfOptionKeys();
-  EXPECT_EQ(keys.size(), 21u);
+  EXPECT_EQ(keys.size(), 24u);
   std::string why;
   try {
     IhfOptions o;
@@ -872,7 +873,8 @@ TEST(Ihf, OptionsWrittenByNameReadBackExactly)
   setIhfOptions(changed, "iterations=3,psi1=0.951,psi2=1.0471,removal=fresh,silhouette_mask=1,"
                          "silhouette_dilation=4,output_best=0,stride=5,depth_gate=0,ray_correction=1,"
                          "translation_sigma=0.0812345678901234,rotation_sigma_deg=10.5,top_k=7,verify=0,"
-                         "verify_rotations=2,verify_tolerance=0.3,pool_rotations=4,foreground_mask=0.25,"
+                         "verify_rotations=2,verify_tolerance=0.3,pool_rotations=4,depth_seeds=2,seed_step=1.25,"
+                         "seed_hypotheses=4,foreground_mask=0.25,"
                          "converge_fraction=0.1,threads=2,solver=exact");
   const std::string text = ihfOptionsString(changed);
   IhfOptions back;
@@ -907,6 +909,10 @@ TEST(Ihf, OptionsOutOfRangeAreNamed)
   bad("converge_fraction=-0.5", {"converge_fraction"});
   bad("foreground_mask=1.5", {"foreground_mask"});
   bad("threads=300", {"threads"});
+  bad("depth_seeds=-1", {"depth_seeds = -1"});
+  bad("depth_seeds=17", {"depth_seeds = 17"});
+  bad("depth_seeds=1,seed_step=0", {"seed_step"});
+  bad("seed_hypotheses=0", {"seed_hypotheses = 0"});
   IhfOptions unverified; // a tolerance that is not used is not checked
   EXPECT_NO_THROW(setIhfOptions(unverified, "verify=0,verify_tolerance=0"));
   IhfOptions o;
@@ -1016,4 +1022,65 @@ TEST(Ihf, OneRegistrationOnSeveralThreadsIsTheOneThreadResult)
   EXPECT_THROW(setIhfOptions(bad, "threads=-1"), Error);
   setIhfOptions(bad, "threads=0");
   EXPECT_EQ(bad.threads, 0);
+}
+
+// A wide occluder about one diameter in front of the object hides its lower part and fills
+// most of the box, so the depth gate (centred on the box's median depth) keeps the occluder
+// and drops most of the object: no pool member comes near it. One depth seed, a diameter
+// behind the median, votes on the object alone, and the refined pool's best is then right
+// in several scenes. The seeds only add to the pool: the estimator's own pose is unchanged.
+TEST(Ihf, DepthSeedsBringTheObjectBehindAnOccluderIntoThePool)
+{
+  const Mesh object = makeDemoObject();
+  const auto samples = refinementSamples(*demoForest());
+  const double diameter = object.diameter();
+  const int n = 8;
+  int right_without = 0, right_with = 0;
+  for (int s = 1; s <= n; ++s) {
+    ClutteredSceneOptions so;
+    so.seed = std::uint64_t(s);
+    so.table = false;
+    so.distractors = 0;
+    so.occluder_gap = 0.12;
+    so.occluder_width = 0.22; // wider than the object
+    so.occluder_height = 0.3; // 15-45% of its height hidden
+    const auto scene = makeClutteredScene(object, so);
+    Box box = scene->object_box;
+    const int mx = box.width / 10, my = box.height / 10; // the benchmark's 10% margin
+    box = Box{box.x - mx, box.y - my, box.width + 2 * mx, box.height + 2 * my};
+    std::vector<float> z;
+    for (int y = box.y; y < box.y + box.height; ++y)
+      for (int x = box.x; x < box.x + box.width; ++x)
+        if (scene->depth(x, y) > 0)
+          z.push_back(scene->depth(x, y));
+    ASSERT_FALSE(z.empty());
+    std::nth_element(z.begin(), z.begin() + std::ptrdiff_t(z.size() / 2), z.end());
+    const double behind = (scene->object_pose.translation().z() - z[z.size() / 2]) / diameter;
+    ASSERT_GT(behind, 0.8) << "scene " << s << ": the box's median depth is the occluder's";
+
+    IhfResult without, with;
+    for (int seeds : {0, 1}) {
+      IhfOptions io;
+      io.depth_seeds = seeds;
+      IhfResult& r = seeds ? with : without;
+      r = IhfEstimator(demoForest(), io).estimate(scene->depth, scene->K, box);
+      ASSERT_TRUE(r.ok) << r.error;
+      std::vector<Pose> candidates;
+      for (const auto& h : r.pool)
+        candidates.push_back(h.pose);
+      const auto pool = refinePool(*samples, diameter, scene->depth, scene->K, box, candidates);
+      ASSERT_FALSE(pool.empty());
+      const double error = addFraction(pool.front().pose, scene->object_pose);
+      (seeds ? right_with : right_without) += error < 0.1;
+      std::printf("[ seeds ] scene %d (%.0f%% visible, %.1f d behind the median), %d seed(s): pool %zu, best "
+                  "%.3f d off\n",
+                  s, 100 * scene->visible_fraction, behind, seeds, r.pool.size(), error);
+    }
+    EXPECT_EQ(with.pose.matrix(), without.pose.matrix()) << "the seeds add to the pool, not to the iterations";
+    EXPECT_GT(with.pool.size(), without.pool.size());
+    EXPECT_EQ(without.seconds_seeds, 0);
+    EXPECT_GT(with.seconds_seeds, 0);
+  }
+  EXPECT_LE(right_without, 1) << "the gate keeps the occluder";
+  EXPECT_GE(right_with, 3) << "a seed behind it finds the object";
 }

@@ -38,7 +38,7 @@ namespace {
  *  the rest of the estimator's own time: the depth checks before the first iteration. */
 std::vector<eval::StageTime> ihfStages(const IhfResult& res)
 {
-  double features = 0, forest = 0, modes = 0, verify = 0, removal = 0, iterations = 0;
+  double features = 0, forest = 0, modes = 0, verify = 0, removal = 0, iterations = res.seconds_seeds;
   for (const auto& it : res.iterations) {
     features += it.seconds_features;
     forest += it.seconds_forest;
@@ -52,7 +52,8 @@ std::vector<eval::StageTime> ihfStages(const IhfResult& res)
           {"forest votes", forest},
           {"mean shift", modes},
           {"verification renders", verify},
-          {"clutter removal", removal}};
+          {"clutter removal", removal},
+          {"depth seeds", res.seconds_seeds}};
 }
 
 /** What follows the forest: nothing (ihf), PCL ICP on the kept pixels (ihf+icp), or the
@@ -157,6 +158,8 @@ void registerIhfMethods(std::shared_ptr<ForestSource> forests, const IhfOptions&
       const std::string dir = o.text("forests", "");
       const PoolOptions pool = refinement == IhfRefinement::Pool ? eval::poolOptionsFrom(o) : PoolOptions{};
       IhfOptions options = base;
+      if (refinement == IhfRefinement::Pool)
+        options.depth_seeds = kRefinedDepthSeeds; // the pool is refined: seeds pay (a setting overrides)
       for (const auto& [key, value] : o.takeUnread())
         setIhfOption(options, key, value); // names the key it does not know
       if (k0)

@@ -622,10 +622,46 @@ Removal removeClutterAfter(const Setting& s, int k, const std::vector<Eigen::Vec
   return Removal::Changed;
 }
 
+// Depth seeds (IhfOptions::depth_seeds): the box's points within a diameter of a depth
+// behind its median, for a target behind an occluder, voted on once each. \returns each
+// seed's best hypotheses (IhfOptions::seed_hypotheses), seed by seed.
+std::vector<IhfHypothesis> voteFromDepthSeeds(const Setting& s, Work& w, const std::vector<Eigen::Vector3f>& original,
+                                              double median_depth)
+{
+  std::vector<IhfHypothesis> out;
+  for (int j = 1; j <= s.o.depth_seeds; ++j) {
+    const double centre = median_depth + j * s.o.seed_step * s.phi;
+    std::vector<Eigen::Vector3f> seeded = original;
+    std::size_t kept = 0;
+    for (auto& p : seeded) {
+      if (std::isfinite(p.z()) && std::abs(double(p.z()) - centre) < s.phi)
+        ++kept;
+      else
+        p.setConstant(std::numeric_limits<float>::quiet_NaN());
+    }
+    if (kept < 0.01 * double(original.size()))
+      continue; // nothing there (the box's far end)
+    IhfIteration it;
+    std::vector<IhfHypothesis> extras;
+    IhfResult unused; // (the foreground map is iteration 0's)
+    try {
+      std::vector<IhfHypothesis> hyps = iterate(s, w, seeded, seeded, 1, it, extras, unused);
+      hyps.insert(hyps.end(), extras.begin(), extras.end());
+      hyps.resize(std::min(hyps.size(), std::size_t(s.o.seed_hypotheses)));
+      out.insert(out.end(), hyps.begin(), hyps.end());
+    }
+    catch (const NothingFound&) {
+      continue; // no vote from this depth
+    }
+  }
+  return out;
+}
+
 // The output: the best-scoring iteration (or the last, IhfOptions::output_best), its top-k,
 // and the pool of every iteration's hypotheses (not the converged repeats).
 void chooseOutput(const IhfOptions& o, const std::vector<std::vector<IhfHypothesis>>& tops,
-                  const std::vector<IhfHypothesis>& pool_extras, IhfResult& res)
+                  const std::vector<IhfHypothesis>& seeded, const std::vector<IhfHypothesis>& pool_extras,
+                  IhfResult& res)
 {
   if (res.iterations.empty())
     throw Error("no hypothesis");
@@ -641,6 +677,7 @@ void chooseOutput(const IhfOptions& o, const std::vector<std::vector<IhfHypothes
   res.score = res.iterations[out].score;
   res.top = tops[out];
   res.pool = tops[out];
+  res.pool.insert(res.pool.end(), seeded.begin(), seeded.end()); // before a refinement's cap cuts them
   for (std::size_t k = 0; k < tops.size(); ++k)
     if (k != out && (k == 0 || tops[k - 1].empty() || tops[k][0].pose.matrix() != tops[k - 1][0].pose.matrix()))
       res.pool.insert(res.pool.end(), tops[k].begin(), tops[k].end());
@@ -656,7 +693,8 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
   const IhfOptions& o = options_;
   try {
     o.validate();
-    res.warning = implausibleScale(*model_, checkCrop(crop, model_->info.diameter), box, K);
+    const double median_depth = checkCrop(crop, model_->info.diameter);
+    res.warning = implausibleScale(*model_, median_depth, box, K);
     const std::vector<Eigen::Vector3f> original = std::move(crop);
     std::vector<Eigen::Vector3f> current = original;
 
@@ -717,7 +755,13 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
         break;
       }
     }
-    chooseOutput(o, tops, pool_extras, res);
+    std::vector<IhfHypothesis> seeded;
+    if (o.depth_seeds > 0) {
+      const auto t_seeds = Clock::now();
+      seeded = voteFromDepthSeeds(setting, work, original, median_depth);
+      res.seconds_seeds = secondsSince(t_seeds);
+    }
+    chooseOutput(o, tops, seeded, pool_extras, res);
     res.kept = Image<std::uint8_t>(box.width, box.height, 0);
     for (std::size_t i = 0; i < current.size(); ++i)
       res.kept.data[i] = std::isfinite(current[i].z());

@@ -93,6 +93,9 @@ const std::vector<Field>& fields()
       integerField<&IhfOptions::verify_rotations>("verify_rotations"),
       numberField<&IhfOptions::verify_tolerance>("verify_tolerance"),
       integerField<&IhfOptions::pool_rotations>("pool_rotations"),
+      integerField<&IhfOptions::depth_seeds>("depth_seeds"),
+      numberField<&IhfOptions::seed_step>("seed_step"),
+      integerField<&IhfOptions::seed_hypotheses>("seed_hypotheses"),
       numberField<&IhfOptions::foreground_mask>("foreground_mask"),
       numberField<&IhfOptions::converge_fraction>("converge_fraction"),
       integerField<&IhfOptions::threads>("threads"),
@@ -158,6 +161,12 @@ void IhfOptions::validate() const
     refuse("foreground_mask = " + num(foreground_mask) + " must be a probability in [0, 1]");
   if (!(converge_fraction >= 0)) // (1 and above: any change counts as settled)
     refuse("converge_fraction = " + num(converge_fraction) + " must be >= 0");
+  if (depth_seeds < 0 || depth_seeds > 16)
+    refuse("depth_seeds = " + std::to_string(depth_seeds) + " must be 0 (off) .. 16");
+  if (depth_seeds > 0 && (!(seed_step > 0) || !std::isfinite(seed_step)))
+    refuse("seed_step = " + num(seed_step) + " must be > 0 with depth seeds on");
+  if (seed_hypotheses < 1)
+    refuse("seed_hypotheses = " + std::to_string(seed_hypotheses) + " must be >= 1");
   if (threads < 0 || threads > 256)
     refuse("threads = " + std::to_string(threads) + " must be 0 (every core) .. 256");
 }

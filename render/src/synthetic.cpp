@@ -82,10 +82,11 @@ std::unique_ptr<ClutteredScene> makeClutteredScene(const Mesh& object, const Clu
     if (occ) {
       // Between the camera and the object, tall enough to hide a lower part of it.
       ang = az + (uni(rng) - 0.5) * 0.4;
-      rad = r_obj + 0.03;
+      rad = r_obj + o.occluder_gap;
       const double obj_h = object.bounds().sizes().z();
       const double h = rad * std::tan(el) + (o.occluder_height - 0.15 + 0.3 * uni(rng)) * obj_h;
-      m = makeBox({0.03f, float(0.06 + 0.04 * uni(rng)), float(h)});
+      const double drawn_width = 0.06 + 0.04 * uni(rng); // drawn either way: the same seed, the same scene
+      m = makeBox({0.03f, float(o.occluder_width > 0 ? o.occluder_width : drawn_width), float(h)});
     }
     else {
       ang = 2 * M_PI * uni(rng);

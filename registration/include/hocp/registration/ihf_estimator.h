@@ -71,7 +71,8 @@ struct IhfResult {
   std::size_t output_iteration = 0;
   std::vector<IhfHypothesis> top; ///< top-k of the output iteration, best first
   /// Every hypothesis of every iteration: the output iteration's top first, then the other
-  /// iterations' tops, then each centre's further rotation modes (IhfOptions::pool_rotations).
+  /// iterations' tops, the depth seeds' hypotheses (IhfOptions::depth_seeds), then each
+  /// centre's further rotation modes (IhfOptions::pool_rotations).
   std::vector<IhfHypothesis> pool;
   Image<std::uint8_t> kept; ///< box-sized mask of the pixels left at the end
   /// Box-sized: at iteration 0, the mean over the trees of the foreground probability of
@@ -79,7 +80,8 @@ struct IhfResult {
   /// cells without a patch. A forest trained without background patches gives 1 wherever
   /// a patch is.
   Image<float> foreground;
-  double seconds = 0; ///< wall clock of estimate()
+  double seconds = 0;       ///< wall clock of estimate()
+  double seconds_seeds = 0; ///< of it, the depth seeds' votes (IhfOptions::depth_seeds)
   /// Why the crop looks implausible for this forest's object (implausibleScale()), else
   /// empty. The estimate still runs; the apps refuse such a crop unless told.
   std::string warning;

@@ -55,6 +55,17 @@ struct IhfOptions {
   /// found anyway.
   int pool_rotations = 3;
   double verify_tolerance = 0.2; ///< depth residual scale, fraction of the diameter
+  /// Not in the paper: depth seeds, for a target behind an occluder. The depth gate centres
+  /// on the box's median depth, which is the occluder's when it fills most of the box (on
+  /// the LM-O tune frames the targets below half visibility lie a median 1.3 diameters
+  /// behind it). Seed j = 1..depth_seeds votes once more on the box's points within a
+  /// diameter of the median + j x seed_step diameters; its best hypotheses join
+  /// IhfResult::pool, right after the output iteration's. Only a caller that refines the
+  /// pool gains from them, so 0 (off) here; the refining callers start at
+  /// kRefinedDepthSeeds (IterativeHoughForestRegistration, hocp_bench's ihf+refine).
+  int depth_seeds = 0;
+  double seed_step = 1.0;   ///< seed spacing, in diameters behind the box's median depth
+  int seed_hypotheses = 10; ///< hypotheses of each seed kept in the pool (its best first)
   /// With a forest trained on background patches (IhfTrainingOptions::background_patches):
   /// the clutter removal after iteration 0 also drops the pixels whose foreground
   /// probability (IhfResult::foreground) is below this. 0: off. A forest without background
@@ -74,11 +85,15 @@ struct IhfOptions {
   void validate() const;
 };
 
+/** \brief The depth seeds (IhfOptions::depth_seeds) of the callers that refine the pool,
+ *  chosen on the LM-O tune frames (doc/results.md, "Depth seeds"). */
+inline constexpr int kRefinedDepthSeeds = 1;
+
 /** \brief Sets one option by name, as the apps' --ihf-options key=value,... take it:
  *  iterations, psi1, psi2, removal (cumulative|fresh), silhouette_mask (0|1),
  *  silhouette_dilation, output_best (0|1), stride, depth_gate (0|1), translation_sigma,
  *  ray_correction (0|1), rotation_sigma_deg, top_k, verify (0|1), verify_rotations, verify_tolerance,
- *  pool_rotations, foreground_mask,
+ *  pool_rotations, depth_seeds, seed_step, seed_hypotheses, foreground_mask,
  *  converge_fraction, threads (0: every core), solver (trained|multilevel|least_squares, or the older fast|exact). \throws hocp::Error naming an unknown key
  *  or a value that is not of the key's type; ranges are IhfOptions::validate()'s, which
  *  setIhfOptions() and IhfEstimator::estimate() run. */

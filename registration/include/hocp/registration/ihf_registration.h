@@ -136,7 +136,9 @@ public:
     has_K_ = true;
   }
 
-  /** \brief Inference options (k, psi, stride, verification, ...). */
+  /** \brief Inference options (k, psi, stride, verification, ...). They replace every option:
+   *  this class starts at IhfOptions' defaults with depth_seeds = hocp::kRefinedDepthSeeds,
+   *  so change getOptions()'s copy to keep that. */
   void setOptions(const hocp::IhfOptions& o)
   {
     options_ = o;
@@ -163,8 +165,14 @@ public:
     estimator_.reset();
   }
 
-  /** \brief Whether the forest's hypotheses are refined and re-ranked (default true). */
-  void setRefinement(bool on) { refine_ = on; }
+  /** \brief Whether the forest's hypotheses are refined and re-ranked (default true).
+   *  Without refinement the estimator skips the depth seeds (IhfOptions::depth_seeds),
+   *  which only the refined pool uses. */
+  void setRefinement(bool on)
+  {
+    refine_ = on;
+    estimator_.reset();
+  }
   /** \brief Whether align() refines (setRefinement()). */
   bool getRefinement() const { return refine_; }
   /** \brief The pool's options (members, turns, the ICP and the score). */
@@ -202,13 +210,20 @@ protected:
 private:
   /// ICP's convergence state and hasConverged() from why the forest's iterations stopped.
   void setConvergence();
+  /// IhfOptions' defaults with the depth seeds of a refined pool.
+  static hocp::IhfOptions refiningDefaults()
+  {
+    hocp::IhfOptions o;
+    o.depth_seeds = hocp::kRefinedDepthSeeds;
+    return o;
+  }
 
   std::shared_ptr<const hocp::IhfModel> forest_;
   hocp::Box box_;
   bool has_box_ = false;
   hocp::Intrinsics K_;
   bool has_K_ = false;
-  hocp::IhfOptions options_;
+  hocp::IhfOptions options_ = refiningDefaults();
   /// Kept from one align() to the next while forest and options stay (its scratch memory
   /// pool serves the next target); made by the first align() after a change.
   std::shared_ptr<const hocp::IhfEstimator> estimator_;

@@ -23,6 +23,8 @@ struct ClutteredSceneOptions {
   int distractors = 5;              ///< solids on the table around the object
   bool occluder = true;             ///< one distractor between camera and object
   double occluder_height = 0.45;    ///< mean fraction of the object's height it hides (+/- 0.15)
+  double occluder_gap = 0.03;       ///< metres from the object's footprint to the occluder
+  double occluder_width = 0;        ///< metres across the line of sight (0: drawn in 0.06-0.10)
   bool table = true;                ///< false: the object floats alone (no table)
 };
 

@@ -57,8 +57,12 @@ void IterativeHoughForestRegistration<PointSource, PointTarget, Scalar>::compute
   if (this->max_iterations_ != options_.iterations) // set through pcl::Registration
     setIterations(this->max_iterations_);
   try {
-    if (!estimator_)
-      estimator_ = std::make_shared<const hocp::IhfEstimator>(forest_, options_);
+    if (!estimator_) {
+      hocp::IhfOptions o = options_;
+      if (!refine_ || !samples_)
+        o.depth_seeds = 0; // only the refined pool uses them
+      estimator_ = std::make_shared<const hocp::IhfEstimator>(forest_, o);
+    }
   }
   catch (const std::exception& e) { // a forest that does not fit the options
     return fail(e.what());
