@@ -314,6 +314,25 @@ def main():
     run_block(work, "check_ppf_ratio", "check", ("ihf",), "ihf against the fair PPF baselines' time (check frames)",
               blocks, out)
     run_block(work, "tune_speed", "tune", ("ihf", "ihf+refine"), "Options that trade time (tune frames)", blocks, out)
+    # Depth seeds (issue 14): chosen on the tune frames, reported on the check frames.
+    for name in ("tune_depth_seeds_count", "tune_depth_seeds", "tune_depth_seeds_cost"):
+        folder = os.path.join(work, name)
+        if os.path.exists(os.path.join(folder, "records.jsonl")):
+            _, by_method = br.load(folder)
+            blocks[name] = (run_line(folder) + "\n\n" + method_table(folder, "tune", pair_with=("ihf+refine",))
+                            + "\n\n" + low_visibility_table(folder, "tune", list(by_method)))
+            out += [f"## Depth seeds ({name}, tune frames)", "", blocks[name], ""]
+    seeds = os.path.join(work, "check_depth_seeds")
+    if os.path.exists(os.path.join(seeds, "records.jsonl")):
+        _, by_method = br.load(seeds)
+        blocks["check_depth_seeds"] = (run_line(seeds) + "\n\n" +
+                                       method_table(seeds, "check", pair_with=("ihf+refine:depth_seeds=0", "pcl-ppf+icp")))
+        blocks["check_depth_seeds_objects"] = object_table(seeds, "check")
+        blocks["check_depth_seeds_low_visibility"] = low_visibility_table(seeds, "check", list(by_method))
+        blocks["check_depth_seeds_stages"] = stage_table(seeds, "check")
+        out += ["## Depth seeds against PPF (check frames)", "", blocks["check_depth_seeds"], "",
+                blocks["check_depth_seeds_objects"], "", blocks["check_depth_seeds_low_visibility"], "",
+                blocks["check_depth_seeds_stages"], ""]
     speed_before, speed_after = os.path.join(work, "speed_base"), os.path.join(work, "speed_new")
     if all(os.path.exists(os.path.join(d, "records.jsonl")) for d in (speed_before, speed_after)):
         blocks["check_speed"] = (run_line(speed_before) + "\n\n" + run_line(speed_after) + "\n\n" +
