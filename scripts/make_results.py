@@ -330,6 +330,15 @@ def main():
         blocks["check_depth_seeds_objects"] = object_table(seeds, "check")
         blocks["check_depth_seeds_low_visibility"] = low_visibility_table(seeds, "check", list(by_method))
         blocks["check_depth_seeds_stages"] = stage_table(seeds, "check")
+        _, figure = headline(seeds)
+        figure(os.path.join(figs, "results_depth_seeds_check.png"))
+        quiet = os.path.join(work, "check_depth_seeds_quiet")  # the ihf methods alone, one job
+        if os.path.exists(os.path.join(quiet, "records.jsonl")):
+            blocks["check_depth_seeds_quiet"] = (run_line(quiet) + "\n\n" +
+                                                 method_table(quiet, "check", pair_with=("ihf+refine:depth_seeds=0",))
+                                                 + "\n\n" + stage_table(quiet, "check"))
+            out += ["## Depth seeds, the ihf methods on a quiet machine (check frames)", "",
+                    blocks["check_depth_seeds_quiet"], ""]
         out += ["## Depth seeds against PPF (check frames)", "", blocks["check_depth_seeds"], "",
                 blocks["check_depth_seeds_objects"], "", blocks["check_depth_seeds_low_visibility"], "",
                 blocks["check_depth_seeds_stages"], ""]
