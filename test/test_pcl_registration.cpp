@@ -117,7 +117,6 @@ TEST(PclRegistration, DropInForIcpAndChainsIcpAfterIt)
   // Refined by default: the pool's best is the output, its members ranked by their score,
   // and the pool has the depth seeds' hypotheses (they only pay when it is refined).
   EXPECT_EQ(ihf.getOptions().depth_seeds, hocp::kRefinedDepthSeeds);
-  EXPECT_GT(ihf.getResult().seconds_seeds, 0);
   ASSERT_FALSE(ihf.getPool().empty());
   EXPECT_TRUE(ihf.getPool().front().pose.matrix().cast<float>() == T);
   EXPECT_EQ(ihf.getScore(), ihf.getPool().front().score.score);
@@ -165,6 +164,13 @@ TEST(PclRegistration, DropInForIcpAndChainsIcpAfterIt)
   }
   ihf.setRefinement(true);
   ihf.setIterations(hocp::IhfOptions{}.iterations);
+  // Every pool scores below 1: with seed_below = 1 the refinement votes the seeds.
+  hocp::IhfOptions always_seed = ihf.getOptions();
+  always_seed.seed_below = 1.0;
+  ihf.setOptions(always_seed);
+  ihf.align(aligned);
+  ASSERT_TRUE(ihf.hasConverged());
+  EXPECT_GT(ihf.getResult().seconds_seeds, 0);
   // Without the refinement: the forest's own pose, no pool, and no depth seeds voted.
   ihf.setRefinement(false);
   ihf.align(aligned);

@@ -857,7 +857,7 @@ TEST(Ihf, OptionsByName)
 TEST(Ihf, OptionsWrittenByNameReadBackExactly)
 {
   const std::vector<std::string> keys = ihfOptionKeys();
-  EXPECT_EQ(keys.size(), 24u);
+  EXPECT_EQ(keys.size(), 25u);
   std::string why;
   try {
     IhfOptions o;
@@ -874,7 +874,7 @@ TEST(Ihf, OptionsWrittenByNameReadBackExactly)
                          "silhouette_dilation=4,output_best=0,stride=5,depth_gate=0,ray_correction=1,"
                          "translation_sigma=0.0812345678901234,rotation_sigma_deg=10.5,top_k=7,verify=0,"
                          "verify_rotations=2,verify_tolerance=0.3,pool_rotations=4,depth_seeds=2,seed_step=1.25,"
-                         "seed_hypotheses=4,foreground_mask=0.25,"
+                         "seed_hypotheses=4,seed_below=0.5,foreground_mask=0.25,"
                          "converge_fraction=0.1,threads=2,solver=exact");
   const std::string text = ihfOptionsString(changed);
   IhfOptions back;
@@ -913,6 +913,7 @@ TEST(Ihf, OptionsOutOfRangeAreNamed)
   bad("depth_seeds=17", {"depth_seeds = 17"});
   bad("depth_seeds=1,seed_step=0", {"seed_step"});
   bad("seed_hypotheses=0", {"seed_hypotheses = 0"});
+  bad("seed_below=1.5", {"seed_below"});
   IhfOptions unverified; // a tolerance that is not used is not checked
   EXPECT_NO_THROW(setIhfOptions(unverified, "verify=0,verify_tolerance=0"));
   IhfOptions o;
@@ -1028,14 +1029,21 @@ TEST(Ihf, OneRegistrationOnSeveralThreadsIsTheOneThreadResult)
 // most of the box, so the depth gate (centred on the box's median depth) keeps the occluder
 // and drops most of the object: no pool member comes near it. One depth seed, a diameter
 // behind the median, votes on the object alone, and the refined pool's best is then right
-// in several scenes. The seeds only add to the pool: the estimator's own pose is unchanged.
+// in several scenes. The seeds only add to the pool (the estimator's own pose is the same),
+// and held back (IhfOptions::seed_below) refine() votes them exactly when the pool without
+// them scores below the threshold, to the pool voted with them.
 TEST(Ihf, DepthSeedsBringTheObjectBehindAnOccluderIntoThePool)
 {
   const Mesh object = makeDemoObject();
   const auto samples = refinementSamples(*demoForest());
   const double diameter = object.diameter();
+  IhfOptions without_seeds, always, held_back;
+  always.depth_seeds = held_back.depth_seeds = 1;
+  always.seed_below = 0; // estimate() votes them
+  ASSERT_GT(held_back.seed_below, 0) << "held back by default";
+  const IhfEstimator est0(demoForest(), without_seeds), est1(demoForest(), always), est2(demoForest(), held_back);
   const int n = 8;
-  int right_without = 0, right_with = 0;
+  int right_without = 0, right_with = 0, seeded = 0;
   for (int s = 1; s <= n; ++s) {
     ClutteredSceneOptions so;
     so.seed = std::uint64_t(s);
@@ -1058,29 +1066,55 @@ TEST(Ihf, DepthSeedsBringTheObjectBehindAnOccluderIntoThePool)
     const double behind = (scene->object_pose.translation().z() - z[z.size() / 2]) / diameter;
     ASSERT_GT(behind, 0.8) << "scene " << s << ": the box's median depth is the occluder's";
 
-    IhfResult without, with;
-    for (int seeds : {0, 1}) {
-      IhfOptions io;
-      io.depth_seeds = seeds;
-      IhfResult& r = seeds ? with : without;
-      r = IhfEstimator(demoForest(), io).estimate(scene->depth, scene->K, box);
-      ASSERT_TRUE(r.ok) << r.error;
-      std::vector<Pose> candidates;
-      for (const auto& h : r.pool)
-        candidates.push_back(h.pose);
-      const auto pool = refinePool(*samples, diameter, scene->depth, scene->K, box, candidates);
-      ASSERT_FALSE(pool.empty());
-      const double error = addFraction(pool.front().pose, scene->object_pose);
-      (seeds ? right_with : right_without) += error < 0.1;
-      std::printf("[ seeds ] scene %d (%.0f%% visible, %.1f d behind the median), %d seed(s): pool %zu, best "
-                  "%.3f d off\n",
-                  s, 100 * scene->visible_fraction, behind, seeds, r.pool.size(), error);
-    }
-    EXPECT_EQ(with.pose.matrix(), without.pose.matrix()) << "the seeds add to the pool, not to the iterations";
-    EXPECT_GT(with.pool.size(), without.pool.size());
-    EXPECT_EQ(without.seconds_seeds, 0);
-    EXPECT_GT(with.seconds_seeds, 0);
+    IhfResult r0 = est0.estimate(scene->depth, scene->K, box), r1 = est1.estimate(scene->depth, scene->K, box);
+    IhfResult r2 = est2.estimate(scene->depth, scene->K, box);
+    ASSERT_TRUE(r0.ok && r1.ok && r2.ok) << r0.error << r1.error << r2.error;
+    EXPECT_EQ(r1.pose.matrix(), r0.pose.matrix()) << "the seeds add to the pool, not to the iterations";
+    EXPECT_GT(r1.pool.size(), r0.pool.size());
+    EXPECT_GT(r1.seconds_seeds, 0);
+    EXPECT_EQ(r2.pool.size(), r0.pool.size()) << "held back, estimate() votes no seed";
+    EXPECT_EQ(r2.seconds_seeds, 0);
+    const auto m0 = est0.refine(scene->depth, scene->K, box, *samples, diameter, {}, r0);
+    const auto m1 = est1.refine(scene->depth, scene->K, box, *samples, diameter, {}, r1);
+    const auto m2 = est2.refine(scene->depth, scene->K, box, *samples, diameter, {}, r2);
+    ASSERT_FALSE(m0.empty() || m1.empty() || m2.empty());
+    const bool low = m0.front().score.score < held_back.seed_below;
+    seeded += low;
+    EXPECT_EQ(r2.seconds_seeds > 0, low) << "seeds exactly when the unseeded pool scores low";
+    EXPECT_EQ(r2.pool.size(), (low ? r1 : r0).pool.size());
+    EXPECT_EQ(m2.front().pose.matrix(), (low ? m1 : m0).front().pose.matrix());
+    const double e0 = addFraction(m0.front().pose, scene->object_pose);
+    const double e1 = addFraction(m1.front().pose, scene->object_pose);
+    right_without += e0 < 0.1;
+    right_with += e1 < 0.1;
+    std::printf("[ seeds ] scene %d (%.0f%% visible, %.1f d behind the median): pool %zu -> %zu with a seed, best "
+                "%.3f -> %.3f d off (unseeded score %.3f)\n",
+                s, 100 * scene->visible_fraction, behind, r0.pool.size(), r1.pool.size(), e0, e1,
+                m0.front().score.score);
   }
   EXPECT_LE(right_without, 1) << "the gate keeps the occluder";
   EXPECT_GE(right_with, 3) << "a seed behind it finds the object";
+  EXPECT_GE(seeded, 3) << "behind an occluder the unseeded pool scores low";
+
+  // In full view the pool without seeds mostly scores high: then refine() votes none and
+  // returns that pool's best.
+  int skipped = 0;
+  for (int s = 1; s <= 3; ++s) {
+    ClutteredSceneOptions so;
+    so.seed = std::uint64_t(s);
+    so.occluder = false;
+    const auto scene = makeClutteredScene(object, so);
+    const Box box = scene->object_box;
+    IhfResult r0 = est0.estimate(scene->depth, scene->K, box), r2 = est2.estimate(scene->depth, scene->K, box);
+    ASSERT_TRUE(r0.ok && r2.ok);
+    const auto m0 = est0.refine(scene->depth, scene->K, box, *samples, diameter, {}, r0);
+    const auto m2 = est2.refine(scene->depth, scene->K, box, *samples, diameter, {}, r2);
+    ASSERT_FALSE(m0.empty() || m2.empty());
+    if (m0.front().score.score < held_back.seed_below)
+      continue;
+    ++skipped;
+    EXPECT_EQ(r2.seconds_seeds, 0);
+    EXPECT_EQ(m2.front().pose.matrix(), m0.front().pose.matrix());
+  }
+  EXPECT_GE(skipped, 1);
 }

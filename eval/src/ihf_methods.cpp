@@ -87,7 +87,10 @@ protected:
     eval::MethodResult r;
     if (!in.depth)
       throw Error(name_ + " needs the organized depth image");
-    const IhfResult res = estimators_.at(in.model->obj_id)->estimate(*in.depth, in.K, in.box);
+    const IhfEstimator& estimator = *estimators_.at(in.model->obj_id);
+    IhfResult res = estimator.estimate(*in.depth, in.K, in.box);
+    if (refinement_ == IhfRefinement::Pool && res.ok)
+      return refinePool(in, estimator, res);
     r.stages = ihfStages(res);
     if (!res.ok) {
       r.error = res.error;
@@ -98,16 +101,6 @@ protected:
     r.score = res.score;
     for (const auto& h : res.top)
       r.hypotheses.push_back({h.pose, h.score});
-    if (refinement_ == IhfRefinement::Pool) {
-      // The pool: the output iteration's hypotheses, best first, then every other
-      // iteration's and the further rotation modes (the right pose is often among them).
-      std::vector<Pose> candidates;
-      for (const auto& h : res.pool)
-        candidates.push_back(h.pose);
-      eval::MethodResult refined = eval::refineCandidates(in, *samples_.at(in.model->obj_id), candidates, pool_);
-      refined.stages.insert(refined.stages.begin(), r.stages.begin(), r.stages.end()); // the forest's first
-      return refined;
-    }
     if (refinement_ == IhfRefinement::Icp) {
       // ICP sees the pixels the forest kept (clutter removed), not the whole box.
       // res.kept is a mask over the box, as depthToPoints' points are.
@@ -131,6 +124,31 @@ protected:
   }
 
 private:
+  // The pool (IhfResult::pool: the output iteration's hypotheses, best first, then every
+  // other iteration's and the further rotation modes) refined and scored, with the depth
+  // seeds when the estimator's refine() calls for them.
+  eval::MethodResult refinePool(const eval::MethodInput& in, const IhfEstimator& estimator, IhfResult& res) const
+  {
+    const auto t_pool = StageClock::now();
+    const double seeds_before = res.seconds_seeds; // (estimate() votes them when not held back)
+    const std::vector<PoolMember> members =
+        estimator.refine(*in.depth, in.K, in.box, *samples_.at(in.model->obj_id), in.model->diameter, pool_, res);
+    const double seconds = secondsSince(t_pool) - (res.seconds_seeds - seeds_before); // seeds: their own stage
+    eval::MethodResult r;
+    r.stages = ihfStages(res);
+    r.stages.push_back({"pool refine + score", seconds});
+    if (members.empty()) {
+      r.error = "refine: no finite candidate pose";
+      return r;
+    }
+    for (const auto& m : members)
+      r.hypotheses.push_back({m.pose, m.score.score});
+    r.ok = true;
+    r.pose = members.front().pose;
+    r.score = members.front().score.score;
+    return r;
+  }
+
   std::string name_;
   IhfOptions options_;
   IhfRefinement refinement_;

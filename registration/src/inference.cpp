@@ -437,6 +437,26 @@ void configure(HoCPComputer& computer, const Setting& s)
     computer.hocp.solver = *s.o.solver;
 }
 
+// One call's working memory: the forest's HoCP settings, and a lane per thread it may use.
+void prepare(Work& w, const Setting& s)
+{
+  configure(w.computer, s);
+  const std::size_t most_lanes = std::size_t(detail::threadsFor(s.o.threads, std::size_t(-1)));
+  if (w.lanes.size() < most_lanes)
+    w.lanes.resize(most_lanes);
+}
+
+// Working memory taken from the estimator's pool for one call, given back on every exit.
+template <class Pool, class Scratch>
+struct Lease {
+  Pool& pool;
+  std::unique_ptr<Scratch> scratch;
+  explicit Lease(Pool& p) : pool(p), scratch(p.take()) {}
+  ~Lease() { pool.give(std::move(scratch)); }
+  Lease(const Lease&) = delete;
+  Lease& operator=(const Lease&) = delete;
+};
+
 // The forest pass over the described crop: the patches in contiguous ranges, one per
 // thread, their votes gathered in order (those of one thread). At iteration 0 it also
 // gives IhfResult::foreground. \throws NothingFound when no patch votes.
@@ -699,19 +719,11 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
     std::vector<Eigen::Vector3f> current = original;
 
     // Working memory from the pool, returned on every exit path.
-    std::unique_ptr<Scratch> scratch = pool_->take();
-    struct GiveBack {
-      ScratchPool& pool;
-      std::unique_ptr<Scratch>& s;
-      ~GiveBack() { pool.give(std::move(s)); }
-    } give_back{*pool_, scratch};
-    Work& work = *scratch;
+    const Lease<ScratchPool, Scratch> lease(*pool_);
+    Work& work = *lease.scratch;
     const std::unique_ptr<ObjectRenderer> renderer = model_->renderer(K);
     const Setting setting(*model_, o, K, box, *renderer);
-    configure(work.computer, setting);
-    const std::size_t most_lanes = std::size_t(detail::threadsFor(o.threads, std::size_t(-1)));
-    if (work.lanes.size() < most_lanes)
-      work.lanes.resize(most_lanes);
+    prepare(work, setting);
 
     DepthImage rendered; // the output hypothesis, whole image, for clutter removal
     LabelImage rendered_labels;
@@ -756,7 +768,7 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
       }
     }
     std::vector<IhfHypothesis> seeded;
-    if (o.depth_seeds > 0) {
+    if (o.depth_seeds > 0 && !(o.seed_below > 0)) { // (held back: refine() decides)
       const auto t_seeds = Clock::now();
       seeded = voteFromDepthSeeds(setting, work, original, median_depth);
       res.seconds_seeds = secondsSince(t_seeds);
@@ -774,6 +786,51 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
   }
   res.seconds = secondsSince(t_start);
   return res;
+}
+
+std::vector<PoolMember> IhfEstimator::refine(const DepthImage& depth, const Intrinsics& K, const Box& box_in,
+                                             const SurfaceSamples& samples, double diameter,
+                                             const PoolOptions& pool_options, IhfResult& res) const
+{
+  if (!res.ok || res.pool.empty())
+    return {};
+  auto refined = [&] {
+    std::vector<Pose> candidates;
+    for (const auto& h : res.pool)
+      candidates.push_back(h.pose);
+    return refinePool(samples, diameter, depth, K, box_in, candidates, pool_options);
+  };
+  std::vector<PoolMember> members = refined();
+  const IhfOptions& o = options_;
+  const bool held_back = o.depth_seeds > 0 && o.seed_below > 0;
+  if (!held_back || (!members.empty() && members.front().score.score >= o.seed_below))
+    return members;
+  const auto t_seeds = Clock::now();
+  try {
+    K.validate();
+    if (depth.width != K.width || depth.height != K.height)
+      return members;
+    const Box box = checkedBox(box_in, depth.width, depth.height);
+    const std::vector<Eigen::Vector3f> crop = depthToPoints(depth, K, box);
+    const double median_depth = checkCrop(crop, model_->info.diameter);
+    const Lease<ScratchPool, Scratch> lease(*pool_);
+    Work& work = *lease.scratch;
+    const std::unique_ptr<ObjectRenderer> renderer = model_->renderer(K);
+    const Setting setting(*model_, o, K, box, *renderer);
+    prepare(work, setting);
+    const std::vector<IhfHypothesis> seeded = voteFromDepthSeeds(setting, work, crop, median_depth);
+    // Where estimate() puts them: right after the output iteration's top.
+    res.pool.insert(res.pool.begin() + std::ptrdiff_t(std::min(res.top.size(), res.pool.size())), seeded.begin(),
+                    seeded.end());
+    res.seconds_seeds = secondsSince(t_seeds);
+    res.seconds += res.seconds_seeds;
+    if (seeded.empty())
+      return members;
+  }
+  catch (const std::exception&) { // a crop estimate() took cannot fail here; keep the pool
+    return members;
+  }
+  return refined();
 }
 
 } // namespace hocp

@@ -96,6 +96,7 @@ const std::vector<Field>& fields()
       integerField<&IhfOptions::depth_seeds>("depth_seeds"),
       numberField<&IhfOptions::seed_step>("seed_step"),
       integerField<&IhfOptions::seed_hypotheses>("seed_hypotheses"),
+      numberField<&IhfOptions::seed_below>("seed_below"),
       numberField<&IhfOptions::foreground_mask>("foreground_mask"),
       numberField<&IhfOptions::converge_fraction>("converge_fraction"),
       integerField<&IhfOptions::threads>("threads"),
@@ -165,6 +166,8 @@ void IhfOptions::validate() const
     refuse("depth_seeds = " + std::to_string(depth_seeds) + " must be 0 (off) .. 16");
   if (depth_seeds > 0 && (!(seed_step > 0) || !std::isfinite(seed_step)))
     refuse("seed_step = " + num(seed_step) + " must be > 0 with depth seeds on");
+  if (!(seed_below >= 0 && seed_below <= 1))
+    refuse("seed_below = " + num(seed_below) + " must be a score in [0, 1] (0: always seed)");
   if (seed_hypotheses < 1)
     refuse("seed_hypotheses = " + std::to_string(seed_hypotheses) + " must be >= 1");
   if (threads < 0 || threads > 256)

@@ -4,6 +4,7 @@
 // pcl::IterativeHoughForestRegistration wraps it. It pulls in no renderer.
 #include <hocp/registration/ihf_model.h>
 #include <hocp/registration/ihf_options.h>
+#include <hocp/refine/hypothesis_pool.h>
 #include <hocp/core/camera.h>
 
 #include <Eigen/Core>
@@ -80,7 +81,7 @@ struct IhfResult {
   /// cells without a patch. A forest trained without background patches gives 1 wherever
   /// a patch is.
   Image<float> foreground;
-  double seconds = 0;       ///< wall clock of estimate()
+  double seconds = 0;       ///< wall clock of estimate(), and of the seeds refine() votes
   double seconds_seeds = 0; ///< of it, the depth seeds' votes (IhfOptions::depth_seeds)
   /// Why the crop looks implausible for this forest's object (implausibleScale()), else
   /// empty. The estimate still runs; the apps refuse such a crop unless told.
@@ -119,6 +120,18 @@ public:
   /** \brief The same for an organized point image of K.width x K.height points (metres,
    *  NaN = no depth), e.g. a Kinect cloud: only the points inside `box` are used. */
   IhfResult estimate(const PointsView& organized, const Intrinsics& K, const Box& box) const;
+
+  /** \brief The pool of `result` (this estimator's estimate() on the same depth, K and
+   *  box) merged, refined and scored by hocp::refinePool(), best first. With depth seeds
+   *  held back (IhfOptions::seed_below > 0) and the best scoring below seed_below, it votes
+   *  the seeds, adds their hypotheses to result.pool where estimate() would have put them
+   *  (result.seconds_seeds says how long), and refines the pool again. Never throws: no
+   *  pool, or an empty one when nothing could be refined. `samples` and `diameter` are the
+   *  object's, as refinePool() takes them (e.g. hocp::refinementSamples(model()) and
+   *  model().info.diameter). Thread-safe, as estimate(). */
+  std::vector<PoolMember> refine(const DepthImage& depth, const Intrinsics& K, const Box& box,
+                                 const SurfaceSamples& samples, double diameter, const PoolOptions& pool,
+                                 IhfResult& result) const;
 
 private:
   /** crop: box-sized organized points (box already clipped and non-empty). */

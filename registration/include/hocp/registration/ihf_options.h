@@ -66,6 +66,12 @@ struct IhfOptions {
   int depth_seeds = 0;
   double seed_step = 1.0;   ///< seed spacing, in diameters behind the box's median depth
   int seed_hypotheses = 10; ///< hypotheses of each seed kept in the pool (its best first)
+  /// With this > 0, estimate() leaves the seeds out, and IhfEstimator::refine() votes them
+  /// only when the refined pool's best scores below this: a pose that fits well needs no
+  /// other depth. On the LM-O tune frames every target the seeds won scored below 0.57
+  /// without them, and 75% of the targets score above 0.6 (doc/results.md). 0: estimate()
+  /// votes them always.
+  double seed_below = 0.6;
   /// With a forest trained on background patches (IhfTrainingOptions::background_patches):
   /// the clutter removal after iteration 0 also drops the pixels whose foreground
   /// probability (IhfResult::foreground) is below this. 0: off. A forest without background
@@ -93,7 +99,7 @@ inline constexpr int kRefinedDepthSeeds = 1;
  *  iterations, psi1, psi2, removal (cumulative|fresh), silhouette_mask (0|1),
  *  silhouette_dilation, output_best (0|1), stride, depth_gate (0|1), translation_sigma,
  *  ray_correction (0|1), rotation_sigma_deg, top_k, verify (0|1), verify_rotations, verify_tolerance,
- *  pool_rotations, depth_seeds, seed_step, seed_hypotheses, foreground_mask,
+ *  pool_rotations, depth_seeds, seed_step, seed_hypotheses, seed_below, foreground_mask,
  *  converge_fraction, threads (0: every core), solver (trained|multilevel|least_squares, or the older fast|exact). \throws hocp::Error naming an unknown key
  *  or a value that is not of the key's type; ranges are IhfOptions::validate()'s, which
  *  setIhfOptions() and IhfEstimator::estimate() run. */

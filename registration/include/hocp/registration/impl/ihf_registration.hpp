@@ -84,14 +84,9 @@ void IterativeHoughForestRegistration<PointSource, PointTarget, Scalar>::compute
       this->update_visualizer_(posed, pcl::Indices{}, *this->target_, pcl::Indices{});
     }
   }
-  if (refine_ && samples_) {
-    std::vector<hocp::Pose> candidates;
-    for (const auto& h : result_.pool)
-      candidates.push_back(h.pose);
-    pool_ = hocp::refinePool(*samples_, forest_->info.diameter,
-                             hocp::pointsToDepth(pts, int(target.width), int(target.height)), K, box, candidates,
-                             pool_options_);
-  }
+  if (refine_ && samples_) // (with the depth seeds when the pool scores low: IhfOptions::seed_below)
+    pool_ = estimator_->refine(hocp::pointsToDepth(pts, int(target.width), int(target.height)), K, box, *samples_,
+                               forest_->info.diameter, pool_options_, result_);
   const hocp::Pose pose = pool_.empty() ? result_.pose : pool_.front().pose;
   this->final_transformation_ = pose.matrix().template cast<Scalar>();
   this->transformation_ = this->final_transformation_;
