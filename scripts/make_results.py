@@ -322,6 +322,23 @@ def main():
             blocks[name] = (run_line(folder) + "\n\n" + method_table(folder, "tune", pair_with=("ihf+refine",))
                             + "\n\n" + low_visibility_table(folder, "tune", list(by_method)))
             out += [f"## Depth seeds ({name}, tune frames)", "", blocks[name], ""]
+    # The seeds held back until the refined pool scores low (IhfOptions::seed_below).
+    below = os.path.join(work, "tune_seed_below")
+    if os.path.exists(os.path.join(below, "records.jsonl")):
+        blocks["tune_seed_below"] = (run_line(below) + "\n\n" +
+                                     method_table(below, "tune", pair_with=("ihf+refine:seed_below=0",)) + "\n\n" +
+                                     seeded_share_table(below))
+        out += ["## Depth seeds held back (tune frames)", "", blocks["tune_seed_below"], ""]
+    final = os.path.join(work, "check_seed_below")
+    if os.path.exists(os.path.join(final, "records.jsonl")):
+        blocks["check_seed_below"] = (run_line(final) + "\n\n" +
+                                      method_table(final, "check", pair_with=("ihf+refine:depth_seeds=0",)) + "\n\n" +
+                                      seeded_share_table(final) + "\n\n" + stage_table(final, "check"))
+        out += ["## Depth seeds held back (check frames)", "", blocks["check_seed_below"], ""]
+        versus = against_other_run(final, os.path.join(work, "check_depth_seeds"), "pcl-ppf+icp", "check")
+        if versus:
+            blocks["check_seed_below_vs_ppf"] = versus
+            out += ["## Depth seeds held back, against pcl-ppf+icp (check frames)", "", versus, ""]
     seeds = os.path.join(work, "check_depth_seeds")
     if os.path.exists(os.path.join(seeds, "records.jsonl")):
         _, by_method = br.load(seeds)
@@ -500,6 +517,20 @@ def stage_table(folder, half):
                      f"{fmt(sum(rest) / len(rest) / mean_total, 2)} |")
         lines.append(f"| {m} | **total** ({len(recs)} targets) | {fmt(br.percentile(totals, 50), 1)} | "
                      f"{fmt(mean_total, 1)} | 1.00 |")
+    return "\n".join(lines)
+
+
+def seeded_share_table(folder):
+    """Per method: on how many targets the depth seeds were voted (a "depth seeds" stage
+    above zero in the records), and the median per-target time against the pool without
+    seeds (the run's `ihf+refine:depth_seeds=0`) where it ran."""
+    _, by_method = br.load(folder)
+    base = by_method.get("ihf+refine:depth_seeds=0")
+    lines = ["| method | targets seeded | time / ihf+refine:depth_seeds=0 (median) |", "|---|---|---|"]
+    for m, recs in by_method.items():
+        seeded = sum(1 for r in recs if dict((st[0], st[1]) for st in r.get("stages") or []).get("depth seeds", 0) > 0)
+        ratio = fmt(br.time_ratio_median(recs, base), 2) if base else "-"
+        lines.append(f"| {m} | {seeded} of {len(recs)} | {ratio} |")
     return "\n".join(lines)
 
 
