@@ -556,9 +556,7 @@ int run(const Args& args)
   refuseToMix(args);
 
   // Methods first: an unknown name fails before any work.
-  IhfOptions ihf_options;
-  setIhfOptions(ihf_options, args.ihf_options);
-  eval::registerIhfMethods(std::make_shared<eval::ForestSource>(args.forests), ihf_options);
+  eval::registerIhfMethods(std::make_shared<eval::ForestSource>(args.forests), args.ihf_options);
   std::vector<std::unique_ptr<RegistrationMethod>> methods;
   for (const auto& n : args.methods)
     methods.push_back(createMethod(n));

@@ -189,8 +189,6 @@ int run(const cli::CommandLine& args)
       loadModel(args.str("--model"), apps::parseUnitsArg(args.str("--units", "auto")), args.has("--symmetric"));
 
   // Methods: unknown names fail here, before any training.
-  IhfOptions io;
-  setIhfOptions(io, args.str("--ihf-options"));
   auto forests = std::make_shared<eval::ForestSource>();
   if (has_forest) {
     const std::string fp = args.str("--forest");
@@ -203,7 +201,7 @@ int run(const cli::CommandLine& args)
                   forest->info.diameter * 1e3, model.diameter * 1e3);
     forests->add(model.obj_id, forest);
   }
-  eval::registerIhfMethods(forests, io);
+  eval::registerIhfMethods(forests, args.str("--ihf-options"));
   std::vector<std::unique_ptr<eval::RegistrationMethod>> instances;
   for (const auto& m : methods)
     instances.push_back(eval::createMethod(m));

@@ -212,9 +212,7 @@ int main(int argc, char** argv)
                      forest->info.diameter * 1e3, obj.diameter * 1e3);
       auto source = std::make_shared<eval::ForestSource>();
       source->add(0, forest);
-      IhfOptions io;
-      setIhfOptions(io, args.str("--ihf-options"));
-      eval::registerIhfMethods(source, io);
+      eval::registerIhfMethods(source, args.str("--ihf-options"));
     }
     // With pcl-ppf also run, pcl-ppf+icp is its pose refined by the ICP that method uses
     // (eval::refineWithIcp): PPF is deterministic, so this is what pcl-ppf+icp computes,

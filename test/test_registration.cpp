@@ -1081,7 +1081,12 @@ TEST(Ihf, DepthSeedsBringTheObjectBehindAnOccluderIntoThePool)
     const bool low = m0.front().score.score < held_back.seed_below;
     seeded += low;
     EXPECT_EQ(r2.seconds_seeds > 0, low) << "seeds exactly when the unseeded pool scores low";
-    EXPECT_EQ(r2.pool.size(), (low ? r1 : r0).pool.size());
+    ASSERT_EQ(r2.pool.size(), (low ? r1 : r0).pool.size());
+    for (std::size_t i = 0; i < r2.pool.size(); ++i) // the same pool, in the same order
+      EXPECT_EQ(r2.pool[i].pose.matrix(), (low ? r1 : r0).pool[i].pose.matrix()) << "scene " << s << ", member " << i;
+    const std::size_t before = r2.pool.size();
+    est2.refine(scene->depth, scene->K, box, *samples, diameter, {}, r2);
+    EXPECT_EQ(r2.pool.size(), before) << "the seeds are voted once per result";
     EXPECT_EQ(m2.front().pose.matrix(), (low ? m1 : m0).front().pose.matrix());
     const double e0 = addFraction(m0.front().pose, scene->object_pose);
     const double e1 = addFraction(m1.front().pose, scene->object_pose);

@@ -90,7 +90,7 @@ protected:
     const IhfEstimator& estimator = *estimators_.at(in.model->obj_id);
     IhfResult res = estimator.estimate(*in.depth, in.K, in.box);
     if (refinement_ == IhfRefinement::Pool && res.ok)
-      return refinePool(in, estimator, res);
+      return refinedPool(in, estimator, res);
     r.stages = ihfStages(res);
     if (!res.ok) {
       r.error = res.error;
@@ -124,10 +124,10 @@ protected:
   }
 
 private:
-  // The pool (IhfResult::pool: the output iteration's hypotheses, best first, then every
-  // other iteration's and the further rotation modes) refined and scored, with the depth
-  // seeds when the estimator's refine() calls for them.
-  eval::MethodResult refinePool(const eval::MethodInput& in, const IhfEstimator& estimator, IhfResult& res) const
+  // The pool (IhfResult::pool: the output iteration's hypotheses, best first, the depth
+  // seeds' when the estimator's refine() votes them, every other iteration's and the
+  // further rotation modes) refined and scored.
+  eval::MethodResult refinedPool(const eval::MethodInput& in, const IhfEstimator& estimator, IhfResult& res) const
   {
     const auto t_pool = StageClock::now();
     const double seeds_before = res.seconds_seeds; // (estimate() votes them when not held back)
@@ -160,8 +160,12 @@ private:
 
 } // namespace
 
-void registerIhfMethods(std::shared_ptr<ForestSource> forests, const IhfOptions& base)
+void registerIhfMethods(std::shared_ptr<ForestSource> forests, const std::string& ihf_options)
 {
+  IhfOptions base, pool_base; // (ihf+refine's pool is refined: its seeds pay)
+  pool_base.depth_seeds = kRefinedDepthSeeds;
+  setIhfOptions(base, ihf_options);
+  setIhfOptions(pool_base, ihf_options);
   // Settings after the name change the run's options for that method alone
   // ("ihf:verify=0:output_best=0"), and forests=DIR takes its forests from another folder,
   // so that configurations run side by side in one interleaved benchmark.
@@ -171,13 +175,11 @@ void registerIhfMethods(std::shared_ptr<ForestSource> forests, const IhfOptions&
     std::map<std::string, std::shared_ptr<ForestSource>> by_dir;
   };
   auto sources = std::make_shared<Sources>();
-  auto factory = [forests, base, sources](const std::string& name, bool k0, IhfRefinement refinement) {
+  auto factory = [forests, base, pool_base, sources](const std::string& name, bool k0, IhfRefinement refinement) {
     return eval::MethodFactory([=](eval::MethodOptions& o) -> std::unique_ptr<eval::RegistrationMethod> {
       const std::string dir = o.text("forests", "");
       const PoolOptions pool = refinement == IhfRefinement::Pool ? eval::poolOptionsFrom(o) : PoolOptions{};
-      IhfOptions options = base;
-      if (refinement == IhfRefinement::Pool)
-        options.depth_seeds = kRefinedDepthSeeds; // the pool is refined: seeds pay (a setting overrides)
+      IhfOptions options = refinement == IhfRefinement::Pool ? pool_base : base;
       for (const auto& [key, value] : o.takeUnread())
         setIhfOption(options, key, value); // names the key it does not know
       if (k0)

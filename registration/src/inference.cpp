@@ -802,7 +802,7 @@ std::vector<PoolMember> IhfEstimator::refine(const DepthImage& depth, const Intr
   };
   std::vector<PoolMember> members = refined();
   const IhfOptions& o = options_;
-  const bool held_back = o.depth_seeds > 0 && o.seed_below > 0;
+  const bool held_back = o.depth_seeds > 0 && o.seed_below > 0 && !(res.seconds_seeds > 0); // (once per result)
   if (!held_back || (!members.empty() && members.front().score.score >= o.seed_below))
     return members;
   const auto t_seeds = Clock::now();

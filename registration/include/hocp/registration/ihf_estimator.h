@@ -71,9 +71,10 @@ struct IhfResult {
   /// IhfOptions::output_best the best-scoring one, the last of equals; else the last).
   std::size_t output_iteration = 0;
   std::vector<IhfHypothesis> top; ///< top-k of the output iteration, best first
-  /// Every hypothesis of every iteration: the output iteration's top first, then the other
-  /// iterations' tops, the depth seeds' hypotheses (IhfOptions::depth_seeds), then each
-  /// centre's further rotation modes (IhfOptions::pool_rotations).
+  /// Every hypothesis of every iteration: the output iteration's top first, then the depth
+  /// seeds' hypotheses (IhfOptions::depth_seeds; voted by refine() when held back), then
+  /// the other iterations' tops, then each centre's further rotation modes
+  /// (IhfOptions::pool_rotations).
   std::vector<IhfHypothesis> pool;
   Image<std::uint8_t> kept; ///< box-sized mask of the pixels left at the end
   /// Box-sized: at iteration 0, the mean over the trees of the foreground probability of
@@ -126,7 +127,9 @@ public:
    *  held back (IhfOptions::seed_below > 0) and the best scoring below seed_below, it votes
    *  the seeds, adds their hypotheses to result.pool where estimate() would have put them
    *  (result.seconds_seeds says how long), and refines the pool again. Never throws: no
-   *  pool, or an empty one when nothing could be refined. `samples` and `diameter` are the
+   *  pool, or an empty one when nothing could be refined. The seeds are voted once per
+   *  result (a second call refines again but adds none), on the box's points back-projected
+   *  from `depth` through K. `samples` and `diameter` are the
    *  object's, as refinePool() takes them (e.g. hocp::refinementSamples(model()) and
    *  model().info.diameter). Thread-safe, as estimate(). */
   std::vector<PoolMember> refine(const DepthImage& depth, const Intrinsics& K, const Box& box,

@@ -63,6 +63,7 @@ struct IhfOptions {
   /// IhfResult::pool, right after the output iteration's. Only a caller that refines the
   /// pool gains from them, so 0 (off) here; the refining callers start at
   /// kRefinedDepthSeeds (IterativeHoughForestRegistration, hocp_bench's ihf+refine).
+  /// Held back (seed_below > 0, the default), only IhfEstimator::refine() votes them.
   int depth_seeds = 0;
   double seed_step = 1.0;   ///< seed spacing, in diameters behind the box's median depth
   int seed_hypotheses = 10; ///< hypotheses of each seed kept in the pool (its best first)
