@@ -435,6 +435,24 @@ if [ ! -f "$WORK/check_ppf_ratio/summary.json" ]; then
       --jobs 1 --time-reference ihf --methods ihf,pcl-ppf,cv-ppf --out "$WORK/check_ppf_ratio" --overwrite \
       > "$WORK/check_ppf_ratio.log" 2>&1
 fi
+# Depth seeds (issue 14): chosen on the tune frames, reported on the check frames. The
+# runs of doc/results.md were made before ihf+refine seeded by default, so there its plain
+# name is the pool without seeds; here the same configurations are named explicitly: U is
+# that pool, A the seeds voted always (seed_below=0), with 3 hypotheses a seed as then.
+U=ihf+refine:depth_seeds=0
+A=ihf+refine:seed_below=0
+S=$A:seed_hypotheses=10 # the seeded default, voted always
+speed_run tune_depth_seeds_count "$BIN/hocp_bench" tune \
+  "$U,$A:seed_hypotheses=3,$A:seed_hypotheses=3:iterations=1,$A:seed_hypotheses=3:iterations=0,$A:seed_hypotheses=6,$A:seed_hypotheses=3:seed_step=1.25,$A:depth_seeds=2:seed_hypotheses=6"
+speed_run tune_depth_seeds "$BIN/hocp_bench" tune \
+  "$U,$A:seed_hypotheses=6,$A:seed_hypotheses=6:seen_weight=0.35,$A:seed_hypotheses=6:seen_weight=0.25,$S,$A:seed_hypotheses=6:seed_step=1.25,$A:seed_hypotheses=6:pool=32"
+speed_run tune_depth_seeds_cost "$BIN/hocp_bench" tune \
+  "$U,$S,$S:verify=0,$S:pool_rotations=2,$S:top_k=3,$S:iterations=2,$S:converge_fraction=0.1,$S:pool=16"
+speed_run tune_seed_below "$BIN/hocp_bench" tune "$U,$A,ihf+refine,ihf+refine:seed_below=0.7,ihf+refine:seed_below=0.5"
+check_run "$WORK/check_depth_seeds" "$WORK/lmo_dev" "ihf,$A,$U,$A:verify=0,pcl-ppf+icp,pcl-ppf+icp:cap=400:rot=30"
+speed_run check_depth_seeds_quiet "$BIN/hocp_bench" check "ihf-k0,ihf,$A,$U,$A:iterations=0"
+speed_run check_seed_below "$BIN/hocp_bench" check "ihf-k0,ihf,ihf+refine,$A,$U,ihf+refine:iterations=0"
+
 # The plain scene (no distractors): the protocol variant of benchmark.md.
 if [ ! -f "$WORK/lmo_dev_plain/dataset_config.json" ]; then
   "$BIN/hocp_make_dataset" --src "$DATA/lmo" --out "$WORK/lmo_dev_plain" --distractors 0

@@ -319,14 +319,16 @@ def main():
         folder = os.path.join(work, name)
         if os.path.exists(os.path.join(folder, "records.jsonl")):
             _, by_method = br.load(folder)
-            blocks[name] = (run_line(folder) + "\n\n" + method_table(folder, "tune", pair_with=("ihf+refine",))
+            first = br.load(folder)[0]["methods"][0]  # the pool without seeds, whatever its name
+            blocks[name] = (run_line(folder) + "\n\n" + method_table(folder, "tune", pair_with=(first,))
                             + "\n\n" + low_visibility_table(folder, "tune", list(by_method)))
             out += [f"## Depth seeds ({name}, tune frames)", "", blocks[name], ""]
     # The seeds held back until the refined pool scores low (IhfOptions::seed_below).
     below = os.path.join(work, "tune_seed_below")
     if os.path.exists(os.path.join(below, "records.jsonl")):
         blocks["tune_seed_below"] = (run_line(below) + "\n\n" +
-                                     method_table(below, "tune", pair_with=("ihf+refine:seed_below=0",)) + "\n\n" +
+                                     method_table(below, "tune", pair_with=(br.load(below)[0]["methods"][1],)) +
+                                     "\n\n" +
                                      seeded_share_table(below))
         out += ["## Depth seeds held back (tune frames)", "", blocks["tune_seed_below"], ""]
     final = os.path.join(work, "check_seed_below")
