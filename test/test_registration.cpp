@@ -1122,4 +1122,21 @@ TEST(Ihf, DepthSeedsBringTheObjectBehindAnOccluderIntoThePool)
     EXPECT_EQ(m2.front().pose.matrix(), m0.front().pose.matrix());
   }
   EXPECT_GE(skipped, 1);
+
+  // Bad input never throws: a failed result has no pool to refine, and a depth image of
+  // another size scores nothing and votes no seed.
+  IhfResult failed;
+  EXPECT_TRUE(est2.refine(DepthImage(4, 4, 0.f), Intrinsics::linemod(), Box{0, 0, 2, 2}, *samples, diameter, {}, failed)
+                  .empty());
+  ClutteredSceneOptions so;
+  so.seed = 1;
+  const auto scene = makeClutteredScene(object, so);
+  IhfResult r = est2.estimate(scene->depth, scene->K, scene->object_box);
+  ASSERT_TRUE(r.ok);
+  const std::size_t before = r.pool.size();
+  const DepthImage small(scene->depth.width / 2, scene->depth.height / 2, 0.f);
+  std::vector<PoolMember> members;
+  EXPECT_NO_THROW(members = est2.refine(small, scene->K, scene->object_box, *samples, diameter, {}, r));
+  EXPECT_EQ(r.pool.size(), before);
+  EXPECT_EQ(r.seconds_seeds, 0);
 }

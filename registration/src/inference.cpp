@@ -313,15 +313,28 @@ std::string implausibleScale(const IhfModel& model, double median_depth, const B
   return {};
 }
 
+namespace {
+
+// The box's points of a depth image, the box clipped to it. \throws hocp::Error naming what
+// is wrong: the intrinsics, their size against the image's, or the box.
+std::vector<Eigen::Vector3f> depthCrop(const DepthImage& depth, const Intrinsics& K, const Box& box_in, Box& box)
+{
+  K.validate();
+  if (depth.width != K.width || depth.height != K.height)
+    throw Error("depth image is " + std::to_string(depth.width) + "x" + std::to_string(depth.height) +
+                " but the intrinsics say " + std::to_string(K.width) + "x" + std::to_string(K.height));
+  box = checkedBox(box_in, depth.width, depth.height);
+  return depthToPoints(depth, K, box);
+}
+
+} // namespace
+
 IhfResult IhfEstimator::estimate(const DepthImage& depth, const Intrinsics& K, const Box& box_in) const
 {
   try {
-    K.validate();
-    if (depth.width != K.width || depth.height != K.height)
-      throw Error("depth image is " + std::to_string(depth.width) + "x" + std::to_string(depth.height) +
-                  " but the intrinsics say " + std::to_string(K.width) + "x" + std::to_string(K.height));
-    const Box box = checkedBox(box_in, depth.width, depth.height);
-    return estimateCrop(depthToPoints(depth, K, box), K, box);
+    Box box;
+    std::vector<Eigen::Vector3f> crop = depthCrop(depth, K, box_in, box);
+    return estimateCrop(std::move(crop), K, box);
   }
   catch (const std::exception& e) {
     IhfResult res;
@@ -807,11 +820,8 @@ std::vector<PoolMember> IhfEstimator::refine(const DepthImage& depth, const Intr
     return members;
   const auto t_seeds = Clock::now();
   try {
-    K.validate();
-    if (depth.width != K.width || depth.height != K.height)
-      return members;
-    const Box box = checkedBox(box_in, depth.width, depth.height);
-    const std::vector<Eigen::Vector3f> crop = depthToPoints(depth, K, box);
+    Box box;
+    const std::vector<Eigen::Vector3f> crop = depthCrop(depth, K, box_in, box);
     const double median_depth = checkCrop(crop, model_->info.diameter);
     const Lease<ScratchPool, Scratch> lease(*pool_);
     Work& work = *lease.scratch;
