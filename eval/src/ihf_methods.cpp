@@ -47,13 +47,15 @@ std::vector<eval::StageTime> ihfStages(const IhfResult& res)
     removal += it.seconds_removal;
     iterations += it.seconds + it.seconds_removal;
   }
-  return {{"input checks", std::max(0.0, res.seconds - iterations)},
-          {"hocp features", features},
-          {"forest votes", forest},
-          {"mean shift", modes},
-          {"verification renders", verify},
-          {"clutter removal", removal},
-          {"depth seeds", res.seconds_seeds}};
+  std::vector<eval::StageTime> stages = {{"input checks", std::max(0.0, res.seconds - iterations)},
+                                         {"hocp features", features},
+                                         {"forest votes", forest},
+                                         {"mean shift", modes},
+                                         {"verification renders", verify},
+                                         {"clutter removal", removal}};
+  if (res.seconds_seeds > 0) // (only the targets whose seeds were voted)
+    stages.push_back({"depth seeds", res.seconds_seeds});
+  return stages;
 }
 
 /** What follows the forest: nothing (ihf), PCL ICP on the kept pixels (ihf+icp), or the
