@@ -139,15 +139,7 @@ private:
     eval::MethodResult r;
     r.stages = ihfStages(res);
     r.stages.push_back({"pool refine + score", seconds});
-    if (members.empty()) {
-      r.error = "refine: no finite candidate pose";
-      return r;
-    }
-    for (const auto& m : members)
-      r.hypotheses.push_back({m.pose, m.score.score});
-    r.ok = true;
-    r.pose = members.front().pose;
-    r.score = members.front().score.score;
+    eval::takePool(members, r);
     return r;
   }
 
@@ -164,8 +156,7 @@ private:
 
 void registerIhfMethods(std::shared_ptr<ForestSource> forests, const std::string& ihf_options)
 {
-  IhfOptions base, pool_base; // (ihf+refine's pool is refined: its seeds pay)
-  pool_base.depth_seeds = kRefinedDepthSeeds;
+  IhfOptions base, pool_base = refiningIhfOptions(); // (ihf+refine's pool is refined: its seeds pay)
   setIhfOptions(base, ihf_options);
   setIhfOptions(pool_base, ihf_options);
   // Settings after the name change the run's options for that method alone

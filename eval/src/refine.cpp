@@ -71,18 +71,22 @@ MethodResult refineCandidates(const MethodInput& in, const SurfaceSamples& sampl
     r.error = "refine: no candidate pose";
     return timed();
   }
-  const std::vector<PoolMember> pool =
-      refinePool(samples, in.model->diameter, *in.depth, in.K, in.box, candidates, options);
+  takePool(refinePool(samples, in.model->diameter, *in.depth, in.K, in.box, candidates, options), r);
+  return timed();
+}
+
+void takePool(const std::vector<PoolMember>& pool, MethodResult& r)
+{
   if (pool.empty()) {
+    r.ok = false;
     r.error = "refine: no finite candidate pose";
-    return timed();
+    return;
   }
   for (const auto& m : pool)
     r.hypotheses.push_back({m.pose, m.score.score});
   r.ok = true;
   r.pose = pool.front().pose;
   r.score = pool.front().score.score;
-  return timed();
 }
 
 } // namespace hocp::eval

@@ -27,6 +27,10 @@ SurfaceSamples surfaceSamples(const ObjectModel& model);
  *  \throws hocp::Error naming a bad value. */
 PoolOptions poolOptionsFrom(MethodOptions& options);
 
+/** \brief Fills `r` from a refined pool (best first): the pose and score are the best
+ *  member's, the hypotheses every member's; ok = false, with the reason, when it is empty. */
+void takePool(const std::vector<PoolMember>& pool, MethodResult& r);
+
 /** \brief A +refine method's result: `candidates` (best first, as the method ranked them)
  *  through refinePool() on the input's depth image and box. The pose is the best member's,
  *  the hypotheses are every member's, best first, and the scores are the occlusion-aware

@@ -96,6 +96,15 @@ struct IhfOptions {
  *  chosen on the LM-O tune frames (doc/results.md, "Depth seeds"). */
 inline constexpr int kRefinedDepthSeeds = 1;
 
+/** \brief IhfOptions' defaults for a caller that refines the pool (depth_seeds =
+ *  kRefinedDepthSeeds): where IterativeHoughForestRegistration and ihf+refine start. */
+inline IhfOptions refiningIhfOptions()
+{
+  IhfOptions o;
+  o.depth_seeds = kRefinedDepthSeeds;
+  return o;
+}
+
 /** \brief Sets one option by name, as the apps' --ihf-options key=value,... take it:
  *  iterations, psi1, psi2, removal (cumulative|fresh), silhouette_mask (0|1),
  *  silhouette_dilation, output_best (0|1), stride, depth_gate (0|1), translation_sigma,

@@ -137,8 +137,8 @@ public:
   }
 
   /** \brief Inference options (k, psi, stride, verification, ...). They replace every option:
-   *  this class starts at IhfOptions' defaults with depth_seeds = hocp::kRefinedDepthSeeds,
-   *  so change getOptions()'s copy to keep that. */
+   *  this class starts at hocp::refiningIhfOptions() (IhfOptions' defaults with
+   *  depth_seeds = hocp::kRefinedDepthSeeds), so change getOptions()'s copy to keep that. */
   void setOptions(const hocp::IhfOptions& o)
   {
     options_ = o;
@@ -210,20 +210,13 @@ protected:
 private:
   /// ICP's convergence state and hasConverged() from why the forest's iterations stopped.
   void setConvergence();
-  /// IhfOptions' defaults with the depth seeds of a refined pool.
-  static hocp::IhfOptions refiningDefaults()
-  {
-    hocp::IhfOptions o;
-    o.depth_seeds = hocp::kRefinedDepthSeeds;
-    return o;
-  }
 
   std::shared_ptr<const hocp::IhfModel> forest_;
   hocp::Box box_;
   bool has_box_ = false;
   hocp::Intrinsics K_;
   bool has_K_ = false;
-  hocp::IhfOptions options_ = refiningDefaults();
+  hocp::IhfOptions options_ = hocp::refiningIhfOptions();
   /// Kept from one align() to the next while forest and options stay (its scratch memory
   /// pool serves the next target); made by the first align() after a change.
   std::shared_ptr<const hocp::IhfEstimator> estimator_;
