@@ -113,10 +113,14 @@ TEST(PclRegistration, DropInForIcpAndChainsIcpAfterIt)
   EXPECT_EQ(aligned.size(), source->size());
   const Eigen::Matrix4f T = ihf.getFinalTransformation();
   EXPECT_LT(translationError(T, scene->object_pose), 0.02);
-  EXPECT_EQ(ihf.getResult().iterations.size(), std::size_t(ihf.getOptions().iterations + 1));
   // Refined by default: the pool's best is the output, its members ranked by their score,
-  // and the pool has the depth seeds' hypotheses (they only pay when it is refined).
+  // and the pool has the depth seeds' hypotheses (they only pay when it is refined). The
+  // refinement iterations are held back until iteration 0's refined pool scores low; in
+  // full view it fits, so they do not run.
   EXPECT_EQ(ihf.getOptions().depth_seeds, hocp::kRefinedDepthSeeds);
+  EXPECT_EQ(ihf.getOptions().iterate_below, hocp::kRefinedIterateBelow);
+  EXPECT_EQ(ihf.getResult().stop, hocp::IhfStop::HeldBack);
+  EXPECT_EQ(ihf.getResult().iterations.size(), 1u);
   ASSERT_FALSE(ihf.getPool().empty());
   EXPECT_TRUE(ihf.getPool().front().pose.matrix().cast<float>() == T);
   EXPECT_EQ(ihf.getScore(), ihf.getPool().front().score.score);
@@ -137,6 +141,12 @@ TEST(PclRegistration, DropInForIcpAndChainsIcpAfterIt)
   // The estimator is kept between calls (the same pose again) and follows a change of k.
   ihf.align(aligned);
   EXPECT_TRUE(ihf.getFinalTransformation() == T);
+  hocp::IhfOptions always_iterate = ihf.getOptions();
+  always_iterate.iterate_below = 1.0; // every pool scores below 1: the iterations run
+  ihf.setOptions(always_iterate);
+  ihf.align(aligned);
+  ASSERT_TRUE(ihf.hasConverged());
+  EXPECT_EQ(ihf.getResult().iterations.size(), std::size_t(ihf.getOptions().iterations + 1));
   ihf.setIterations(1);
   ihf.align(aligned);
   ASSERT_TRUE(ihf.hasConverged());

@@ -247,6 +247,42 @@ TEST(HypothesisPool, DeterministicAndTheRightPoseWins)
   }
 }
 
+// Members refined by an earlier call are reused by start pose: the pool of the same
+// candidates, reordered and extended, is member for member the one computed afresh.
+TEST(HypothesisPool, MembersRefinedBeforeAreReusedExactly)
+{
+  const auto s = makeScene(true, 3, 3);
+  std::mt19937 rng(12);
+  const Pose truth = s->scene->object_pose;
+  const std::vector<Pose> first = {perturbed(truth, 40, 0.3, s->model.diameter, rng),
+                                   perturbed(truth, 8, 0.04, s->model.diameter, rng)};
+  std::vector<Pose> second = {first[1], perturbed(truth, 60, 0.5, s->model.diameter, rng), first[0]};
+  const auto pool = [&](const std::vector<Pose>& c, const std::vector<PoolMember>* before) {
+    return refinePool(s->samples, s->model.diameter, s->scene->depth, s->scene->K, s->box, c, {}, before);
+  };
+  const std::vector<PoolMember> before = pool(first, nullptr);
+  const std::vector<PoolMember> fresh = pool(second, nullptr), reused = pool(second, &before);
+  ASSERT_EQ(reused.size(), fresh.size());
+  for (std::size_t i = 0; i < fresh.size(); ++i) {
+    EXPECT_TRUE(reused[i].start.matrix() == fresh[i].start.matrix()) << i;
+    EXPECT_TRUE(reused[i].pose.matrix() == fresh[i].pose.matrix()) << i;
+    EXPECT_EQ(reused[i].score.score, fresh[i].score.score) << i;
+    EXPECT_EQ(reused[i].icp.iterations, fresh[i].icp.iterations) << i;
+    EXPECT_EQ(reused[i].source, fresh[i].source) << i;
+    EXPECT_EQ(reused[i].turned, fresh[i].turned) << i;
+  }
+  // A start no earlier member had is refined: a member that only looks like one is not taken.
+  std::vector<PoolMember> decoy = before;
+  for (auto& m : decoy) {
+    m.pose = m.icp.pose = Pose::Identity();
+    m.start.translation().x() += 1e-9;
+  }
+  const std::vector<PoolMember> unfooled = pool(second, &decoy);
+  ASSERT_EQ(unfooled.size(), fresh.size());
+  for (std::size_t i = 0; i < fresh.size(); ++i)
+    EXPECT_TRUE(unfooled[i].pose.matrix() == fresh[i].pose.matrix()) << i;
+}
+
 // Bad input never throws: no samples, a depth image of another size, a non-finite start.
 TEST(ProjectiveIcp, BadInputReturnsTheStartUnconverged)
 {

@@ -857,7 +857,7 @@ TEST(Ihf, OptionsByName)
 TEST(Ihf, OptionsWrittenByNameReadBackExactly)
 {
   const std::vector<std::string> keys = ihfOptionKeys();
-  EXPECT_EQ(keys.size(), 25u);
+  EXPECT_EQ(keys.size(), 26u);
   std::string why;
   try {
     IhfOptions o;
@@ -870,7 +870,7 @@ TEST(Ihf, OptionsWrittenByNameReadBackExactly)
     EXPECT_NE(why.find(k), std::string::npos) << k << " is not in: " << why;
 
   IhfOptions changed; // every option away from its default
-  setIhfOptions(changed, "iterations=3,psi1=0.951,psi2=1.0471,removal=fresh,silhouette_mask=1,"
+  setIhfOptions(changed, "iterations=3,iterate_below=0.55,psi1=0.951,psi2=1.0471,removal=fresh,silhouette_mask=1,"
                          "silhouette_dilation=4,output_best=0,stride=5,depth_gate=0,ray_correction=1,"
                          "translation_sigma=0.0812345678901234,rotation_sigma_deg=10.5,top_k=7,verify=0,"
                          "verify_rotations=2,verify_tolerance=0.3,pool_rotations=4,depth_seeds=2,seed_step=1.25,"
@@ -914,6 +914,7 @@ TEST(Ihf, OptionsOutOfRangeAreNamed)
   bad("depth_seeds=1,seed_step=0", {"seed_step"});
   bad("seed_hypotheses=0", {"seed_hypotheses = 0"});
   bad("seed_below=1.5", {"seed_below"});
+  bad("iterate_below=-0.1", {"iterate_below"});
   IhfOptions unverified; // a tolerance that is not used is not checked
   EXPECT_NO_THROW(setIhfOptions(unverified, "verify=0,verify_tolerance=0"));
   IhfOptions o;
@@ -1023,6 +1024,76 @@ TEST(Ihf, OneRegistrationOnSeveralThreadsIsTheOneThreadResult)
   EXPECT_THROW(setIhfOptions(bad, "threads=-1"), Error);
   setIhfOptions(bad, "threads=0");
   EXPECT_EQ(bad.threads, 0);
+}
+
+// Held back (IhfOptions::iterate_below), estimate() runs iteration 0 alone, and refine()
+// runs the refinement iterations exactly when iteration 0's refined pool scores below
+// iterate_below. Then the result is the one estimate() gives with every iteration, member
+// for member; else it is iteration 0's.
+TEST(Ihf, HeldBackIterationsRunOnlyWhenIterationZeroScoresLow)
+{
+  const Mesh object = makeDemoObject();
+  const auto samples = refinementSamples(*demoForest());
+  const double diameter = object.diameter();
+  IhfOptions all, k0, held;
+  k0.iterations = 0;
+  held.iterate_below = 0.6;
+  const IhfEstimator est_all(demoForest(), all), est_k0(demoForest(), k0), est_held(demoForest(), held);
+  int iterated = 0, accepted = 0;
+  for (int s = 1; s <= 8; ++s) {
+    ClutteredSceneOptions so;
+    so.seed = std::uint64_t(s);
+    if (s % 2 == 0) { // behind an occluder: iteration 0 often fits it
+      so.table = false;
+      so.distractors = 0;
+      so.occluder_gap = 0.12;
+      so.occluder_width = 0.22;
+      so.occluder_height = 0.3;
+    }
+    const auto scene = makeClutteredScene(object, so);
+    const Box box = scene->object_box;
+    IhfResult ra = est_all.estimate(scene->depth, scene->K, box), r0 = est_k0.estimate(scene->depth, scene->K, box);
+    IhfResult rh = est_held.estimate(scene->depth, scene->K, box);
+    ASSERT_TRUE(ra.ok && r0.ok && rh.ok) << ra.error << r0.error << rh.error;
+    EXPECT_EQ(rh.stop, IhfStop::HeldBack);
+    ASSERT_EQ(rh.iterations.size(), 1u);
+    ASSERT_EQ(rh.pool.size(), r0.pool.size()) << "iteration 0's pool";
+    const auto m0 = est_k0.refine(scene->depth, scene->K, box, *samples, diameter, {}, r0);
+    const auto ma = est_all.refine(scene->depth, scene->K, box, *samples, diameter, {}, ra);
+    const auto mh = est_held.refine(scene->depth, scene->K, box, *samples, diameter, {}, rh);
+    ASSERT_FALSE(m0.empty() || ma.empty() || mh.empty());
+    const bool low = m0.front().score.score < held.iterate_below;
+    const IhfResult& want = low ? ra : r0;
+    const std::vector<PoolMember>& want_members = low ? ma : m0;
+    (low ? iterated : accepted) += 1;
+    EXPECT_EQ(rh.stop, low ? ra.stop : IhfStop::HeldBack) << "scene " << s;
+    ASSERT_EQ(rh.iterations.size(), want.iterations.size()) << "scene " << s;
+    for (std::size_t k = 0; k < want.iterations.size(); ++k)
+      EXPECT_EQ(rh.iterations[k].pose.matrix(), want.iterations[k].pose.matrix())
+          << "scene " << s << ", iteration " << k;
+    EXPECT_EQ(rh.pose.matrix(), want.pose.matrix());
+    EXPECT_EQ(rh.output_iteration, want.output_iteration);
+    EXPECT_EQ(rh.kept.data, want.kept.data) << "scene " << s << ": the pixels left at the end";
+    ASSERT_EQ(rh.pool.size(), want.pool.size()) << "scene " << s;
+    for (std::size_t i = 0; i < rh.pool.size(); ++i)
+      EXPECT_EQ(rh.pool[i].pose.matrix(), want.pool[i].pose.matrix()) << "scene " << s << ", member " << i;
+    ASSERT_EQ(mh.size(), want_members.size());
+    for (std::size_t i = 0; i < mh.size(); ++i) {
+      EXPECT_EQ(mh[i].pose.matrix(), want_members[i].pose.matrix()) << "scene " << s << ", refined member " << i;
+      EXPECT_EQ(mh[i].score.score, want_members[i].score.score);
+    }
+    const std::size_t iterations = rh.iterations.size();
+    est_held.refine(scene->depth, scene->K, box, *samples, diameter, {}, rh);
+    EXPECT_EQ(rh.iterations.size(), iterations) << "the iterations run once per result";
+    std::printf("[ held back ] scene %d (%.0f%% visible): iteration 0's pool scores %.3f: %s\n", s,
+                100 * scene->visible_fraction, m0.front().score.score, low ? "iterated" : "accepted");
+  }
+  EXPECT_GE(iterated, 1) << "some scene needs the iterations";
+  EXPECT_GE(accepted, 1) << "some scene does not";
+
+  // Off by default: estimate() alone runs every iteration.
+  EXPECT_EQ(IhfOptions{}.iterate_below, 0);
+  EXPECT_EQ(refiningIhfOptions().iterate_below, kRefinedIterateBelow);
 }
 
 // A wide occluder about one diameter in front of the object hides its lower part and fills

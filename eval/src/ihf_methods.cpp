@@ -128,14 +128,14 @@ protected:
 private:
   // The pool (IhfResult::pool: the output iteration's hypotheses, best first, the depth
   // seeds' when the estimator's refine() votes them, every other iteration's and the
-  // further rotation modes) refined and scored.
+  // further rotation modes) refined and scored; refine() runs the held-back iterations too.
   eval::MethodResult refinedPool(const eval::MethodInput& in, const IhfEstimator& estimator, IhfResult& res) const
   {
     const auto t_pool = StageClock::now();
-    const double seeds_before = res.seconds_seeds; // (estimate() votes them when not held back)
+    const double forest_before = res.seconds; // (refine() adds its iterations' and seeds' time)
     const std::vector<PoolMember> members =
         estimator.refine(*in.depth, in.K, in.box, *samples_.at(in.model->obj_id), in.model->diameter, pool_, res);
-    const double seconds = secondsSince(t_pool) - (res.seconds_seeds - seeds_before); // seeds: their own stage
+    const double seconds = secondsSince(t_pool) - (res.seconds - forest_before); // those have their own stages
     eval::MethodResult r;
     r.stages = ihfStages(res);
     r.stages.push_back({"pool refine + score", seconds});
@@ -156,7 +156,8 @@ private:
 
 void registerIhfMethods(std::shared_ptr<ForestSource> forests, const std::string& ihf_options)
 {
-  IhfOptions base, pool_base = refiningIhfOptions(); // (ihf+refine's pool is refined: its seeds pay)
+  IhfOptions base,
+      pool_base = refiningIhfOptions(); // (ihf+refine's pool is refined: it judges the iterations and seeds)
   setIhfOptions(base, ihf_options);
   setIhfOptions(pool_base, ihf_options);
   // Settings after the name change the run's options for that method alone

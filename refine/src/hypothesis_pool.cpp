@@ -21,7 +21,7 @@ double rotationAngleDeg(const Pose& a, const Pose& b)
 
 std::vector<PoolMember> refinePool(const SurfaceSamples& model, double diameter, const DepthImage& depth,
                                    const Intrinsics& K, const Box& box, const std::vector<Pose>& candidates,
-                                   const PoolOptions& o)
+                                   const PoolOptions& o, const std::vector<PoolMember>* refined_before)
 {
   // The starts: the candidates, then the best one's 180-degree turns about the model's
   // axes through its centre (the failures of LM-O: a driller seen from the back).
@@ -61,9 +61,20 @@ std::vector<PoolMember> refinePool(const SurfaceSamples& model, double diameter,
     m.start = kept[i].first;
     m.source = kept[i].second;
     m.turned = kept_turned[i];
-    m.icp = refineProjective(model, diameter, depth, K, box, m.start, o.icp);
+    const PoolMember* known = nullptr;
+    if (refined_before)
+      for (const PoolMember& b : *refined_before)
+        if (!known && b.start.matrix() == m.start.matrix())
+          known = &b;
+    if (known) {
+      m.icp = known->icp;
+      m.score = known->score;
+    }
+    else {
+      m.icp = refineProjective(model, diameter, depth, K, box, m.start, o.icp);
+      m.score = scoreOcclusionAware(model, diameter, depth, K, box, m.icp.pose, o.score);
+    }
     m.pose = m.icp.pose;
-    m.score = scoreOcclusionAware(model, diameter, depth, K, box, m.pose, o.score);
     pool.push_back(m);
   }
   std::stable_sort(pool.begin(), pool.end(),

@@ -282,6 +282,8 @@ const char* ihfStopName(IhfStop stop)
     return "converged";
   case IhfStop::Lost:
     return "lost";
+  case IhfStop::HeldBack:
+    return "held back";
   }
   return "?";
 }
@@ -655,6 +657,57 @@ Removal removeClutterAfter(const Setting& s, int k, const std::vector<Eigen::Vec
   return Removal::Changed;
 }
 
+// Iterations first..last (method.md section 6), each after the first on the crop that the
+// clutter removal with the one before leaves; their tops and further modes are appended.
+// Ends with res.stop set: Iterations after the k-th, HeldBack after an earlier `last`,
+// Converged when the crop settles (the rest are copies), Lost when an iteration finds
+// nothing or its hypothesis leaves the view. \throws NothingFound when iteration 0 does.
+void runIterations(const Setting& s, Work& w, const std::vector<Eigen::Vector3f>& original,
+                   std::vector<Eigen::Vector3f>& current, int first, int last,
+                   std::vector<std::vector<IhfHypothesis>>& tops, std::vector<IhfHypothesis>& pool_extras,
+                   IhfResult& res)
+{
+  DepthImage rendered; // the previous hypothesis, whole image, for clutter removal
+  LabelImage rendered_labels;
+  for (int k = first; k <= last; ++k) {
+    if (k > 0) {
+      const Removal removal = removeClutterAfter(s, k - 1, original, current, res.iterations.back(), res.foreground,
+                                                 rendered, rendered_labels);
+      if (removal == Removal::OutOfView) {
+        res.stop = IhfStop::Lost;
+        return;
+      }
+      // The same crop again gives the same (deterministic) hypothesis: the refinement has
+      // converged, so the remaining iterations repeat this one without recomputing it.
+      if (removal == Removal::Settled) {
+        while (int(res.iterations.size()) <= s.o.iterations) {
+          IhfIteration repeat = res.iterations.back();
+          repeat.seconds = repeat.seconds_features = repeat.seconds_forest = repeat.seconds_modes = 0;
+          repeat.seconds_verify = repeat.seconds_removal = 0;
+          res.iterations.push_back(repeat);
+          tops.push_back(tops.back());
+        }
+        res.stop = IhfStop::Converged;
+        return;
+      }
+    }
+    IhfIteration it;
+    std::vector<IhfHypothesis> extras;
+    try {
+      tops.push_back(iterate(s, w, original, current, k, it, extras, res));
+    }
+    catch (const NothingFound&) {
+      if (k == 0)
+        throw;                  // no pose at all
+      res.stop = IhfStop::Lost; // a refinement found nothing: keep the iterations before
+      return;
+    }
+    res.iterations.push_back(it);
+    pool_extras.insert(pool_extras.end(), extras.begin(), extras.end());
+  }
+  res.stop = last == s.o.iterations ? IhfStop::Iterations : IhfStop::HeldBack;
+}
+
 // Depth seeds (IhfOptions::depth_seeds): the box's points within a diameter of a depth
 // behind its median, for a target behind an occluder, voted on once each. \returns each
 // seed's best hypotheses (IhfOptions::seed_hypotheses), seed by seed.
@@ -711,6 +764,7 @@ void chooseOutput(const IhfOptions& o, const std::vector<std::vector<IhfHypothes
   res.top = tops[out];
   res.pool = tops[out];
   res.pool.insert(res.pool.end(), seeded.begin(), seeded.end()); // before a refinement's cap cuts them
+  res.seeded = seeded.size();
   for (std::size_t k = 0; k < tops.size(); ++k)
     if (k != out && (k == 0 || tops[k - 1].empty() || tops[k][0].pose.matrix() != tops[k - 1][0].pose.matrix()))
       res.pool.insert(res.pool.end(), tops[k].begin(), tops[k].end());
@@ -738,48 +792,10 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
     const Setting setting(*model_, o, K, box, *renderer);
     prepare(work, setting);
 
-    DepthImage rendered; // the output hypothesis, whole image, for clutter removal
-    LabelImage rendered_labels;
     std::vector<std::vector<IhfHypothesis>> tops;
-    std::vector<IhfHypothesis> pool_extras; // further rotation modes of every iteration
-    for (int k = 0; k <= o.iterations; ++k) {
-      IhfIteration it;
-      std::vector<IhfHypothesis> extras;
-      try {
-        tops.push_back(iterate(setting, work, original, current, k, it, extras, res));
-      }
-      catch (const NothingFound&) {
-        if (k == 0)
-          throw;                  // no pose at all
-        res.stop = IhfStop::Lost; // a refinement found nothing: keep the iterations before
-        break;
-      }
-      res.iterations.push_back(it);
-      pool_extras.insert(pool_extras.end(), extras.begin(), extras.end());
-      if (k == o.iterations) {
-        res.stop = IhfStop::Iterations;
-        break;
-      }
-      const Removal removal = removeClutterAfter(setting, k, original, current, res.iterations.back(), res.foreground,
-                                                 rendered, rendered_labels);
-      if (removal == Removal::OutOfView) {
-        res.stop = IhfStop::Lost;
-        break;
-      }
-      // The same crop again gives the same (deterministic) hypothesis: the refinement has
-      // converged, so the remaining iterations repeat this one without recomputing it.
-      if (removal == Removal::Settled) {
-        while (int(res.iterations.size()) <= o.iterations) {
-          IhfIteration repeat = res.iterations.back();
-          repeat.seconds = repeat.seconds_features = repeat.seconds_forest = repeat.seconds_modes = 0;
-          repeat.seconds_verify = repeat.seconds_removal = 0;
-          res.iterations.push_back(repeat);
-          tops.push_back(tops.back());
-        }
-        res.stop = IhfStop::Converged;
-        break;
-      }
-    }
+    std::vector<IhfHypothesis> pool_extras;                         // further rotation modes of every iteration
+    const bool hold_back = o.iterate_below > 0 && o.iterations > 0; // (refine() decides)
+    runIterations(setting, work, original, current, 0, hold_back ? 0 : o.iterations, tops, pool_extras, res);
     std::vector<IhfHypothesis> seeded;
     if (o.depth_seeds > 0 && !(o.seed_below > 0)) { // (held back: refine() decides)
       const auto t_seeds = Clock::now();
@@ -807,19 +823,23 @@ std::vector<PoolMember> IhfEstimator::refine(const DepthImage& depth, const Intr
 {
   if (!res.ok || res.pool.empty())
     return {};
-  auto refined = [&] {
+  std::vector<PoolMember> members;
+  auto refineAgain = [&] {
     std::vector<Pose> candidates;
     for (const auto& h : res.pool)
       candidates.push_back(h.pose);
-    return refinePool(samples, diameter, depth, K, box_in, candidates, pool_options);
+    const std::vector<PoolMember> before = std::move(members);
+    members = refinePool(samples, diameter, depth, K, box_in, candidates, pool_options, &before);
   };
-  std::vector<PoolMember> members = refined();
+  auto scoresBelow = [&](double threshold) { return members.empty() || members.front().score.score < threshold; };
+  refineAgain();
   const IhfOptions& o = options_;
-  const bool held_back = o.depth_seeds > 0 && o.seed_below > 0 && !(res.seconds_seeds > 0); // (once per result)
-  if (!held_back || (!members.empty() && members.front().score.score >= o.seed_below))
+  const bool iterate = res.stop == IhfStop::HeldBack && scoresBelow(o.iterate_below);
+  const bool seeds_held_back = o.depth_seeds > 0 && o.seed_below > 0 && !(res.seconds_seeds > 0); // (once per result)
+  if (!iterate && !(seeds_held_back && scoresBelow(o.seed_below)))
     return members;
-  const auto t_seeds = Clock::now();
   try {
+    const auto t_resumed = Clock::now();
     Box box;
     const std::vector<Eigen::Vector3f> crop = depthCrop(depth, K, box_in, box);
     const double median_depth = checkCrop(crop, model_->info.diameter);
@@ -828,19 +848,38 @@ std::vector<PoolMember> IhfEstimator::refine(const DepthImage& depth, const Intr
     const std::unique_ptr<ObjectRenderer> renderer = model_->renderer(K);
     const Setting setting(*model_, o, K, box, *renderer);
     prepare(work, setting);
-    const std::vector<IhfHypothesis> seeded = voteFromDepthSeeds(setting, work, crop, median_depth);
-    // Where estimate() puts them: right after the output iteration's top.
-    res.pool.insert(res.pool.begin() + std::ptrdiff_t(std::min(res.top.size(), res.pool.size())), seeded.begin(),
-                    seeded.end());
-    res.seconds_seeds = secondsSince(t_seeds);
-    res.seconds += res.seconds_seeds;
-    if (seeded.empty())
-      return members;
+    if (iterate) {
+      // Iterations 1..k from iteration 0's state, then the pool estimate() would give.
+      IhfResult next = res;
+      std::vector<std::vector<IhfHypothesis>> tops = {res.top};
+      const auto first_extra = res.pool.begin() + std::ptrdiff_t(res.top.size() + res.seeded);
+      const std::vector<IhfHypothesis> seeded(res.pool.begin() + std::ptrdiff_t(res.top.size()), first_extra);
+      std::vector<IhfHypothesis> pool_extras(first_extra, res.pool.end());
+      std::vector<Eigen::Vector3f> current = crop;
+      runIterations(setting, work, crop, current, 1, o.iterations, tops, pool_extras, next);
+      chooseOutput(o, tops, seeded, pool_extras, next);
+      for (std::size_t i = 0; i < current.size(); ++i)
+        next.kept.data[i] = std::isfinite(current[i].z());
+      next.seconds += secondsSince(t_resumed);
+      res = std::move(next);
+      refineAgain();
+    }
+    if (seeds_held_back && scoresBelow(o.seed_below)) {
+      const auto t_seeds = Clock::now();
+      const std::vector<IhfHypothesis> seeded = voteFromDepthSeeds(setting, work, crop, median_depth);
+      // Where estimate() puts them: right after the output iteration's top.
+      res.pool.insert(res.pool.begin() + std::ptrdiff_t(std::min(res.top.size(), res.pool.size())), seeded.begin(),
+                      seeded.end());
+      res.seeded = seeded.size();
+      res.seconds_seeds = secondsSince(t_seeds);
+      res.seconds += res.seconds_seeds;
+      if (!seeded.empty())
+        refineAgain();
+    }
   }
   catch (const std::exception&) { // a crop estimate() took cannot fail here; keep the pool
-    return members;
   }
-  return refined();
+  return members;
 }
 
 } // namespace hocp

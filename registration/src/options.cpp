@@ -68,6 +68,7 @@ const std::vector<Field>& fields()
 {
   static const std::vector<Field> table = {
       integerField<&IhfOptions::iterations>("iterations"),
+      numberField<&IhfOptions::iterate_below>("iterate_below"),
       numberField<&IhfOptions::psi1>("psi1"),
       numberField<&IhfOptions::psi2>("psi2"),
       {"removal",
@@ -166,6 +167,8 @@ void IhfOptions::validate() const
     refuse("depth_seeds = " + std::to_string(depth_seeds) + " must be 0 (off) .. 16");
   if (depth_seeds > 0 && (!(seed_step > 0) || !std::isfinite(seed_step)))
     refuse("seed_step = " + num(seed_step) + " must be > 0 with depth seeds on");
+  if (!(iterate_below >= 0 && iterate_below <= 1))
+    refuse("iterate_below = " + num(iterate_below) + " must be a score in [0, 1] (0: always iterate)");
   if (!(seed_below >= 0 && seed_below <= 1))
     refuse("seed_below = " + num(seed_below) + " must be a score in [0, 1] (0: always seed)");
   if (seed_hypotheses < 1)

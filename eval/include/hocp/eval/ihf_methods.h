@@ -36,8 +36,9 @@ private:
 /** \brief Registers ihf-k0, ihf, ihf+icp and ihf+refine in the method registry.
  *  `ihf_options` (key=value,... as hocp::setIhfOptions() takes them, the apps'
  *  --ihf-options) are the inference options they share, applied over IhfOptions' defaults,
- *  and for ihf+refine over those with depth_seeds = hocp::kRefinedDepthSeeds (its pool is
- *  refined, so its seeds pay), so that "depth_seeds=0" there turns them off too. ihf-k0
+ *  and for ihf+refine over hocp::refiningIhfOptions() (depth seeds, and the iterations held
+ *  back until the refined pool scores low: its pool is refined, so it can judge them), so
+ *  that "depth_seeds=0" or "iterate_below=0" there turns them off too. ihf-k0
  *  sets only its iteration count (0). Settings in a method's name change its own options
  *  ("ihf:verify=0:output_best=0", any key of hocp::setIhfOption) and "forests=DIR" gives
  *  it its own forest folder. \throws hocp::Error naming a bad option. */

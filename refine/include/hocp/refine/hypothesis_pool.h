@@ -30,9 +30,13 @@ struct PoolMember {
 };
 
 /** \brief Merges, refines and scores `candidates` (best first as the method ranked them);
- *  returns the members best score first (ties: the order given). Deterministic. */
+ *  returns the members best score first (ties: the order given). Deterministic.
+ *  \param refined_before members of an earlier call on the same model, depth, K, box and
+ *         options (or null): a start equal to one of theirs takes its refinement and score
+ *         instead of computing them again, which gives the same members. */
 std::vector<PoolMember> refinePool(const SurfaceSamples& model, double diameter, const DepthImage& depth,
                                    const Intrinsics& K, const Box& box, const std::vector<Pose>& candidates,
-                                   const PoolOptions& options = {});
+                                   const PoolOptions& options = {},
+                                   const std::vector<PoolMember>* refined_before = nullptr);
 
 } // namespace hocp

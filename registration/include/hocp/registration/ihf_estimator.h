@@ -52,10 +52,13 @@ enum class IhfStop {
   Converged,
   /// A refinement iteration found no hypothesis, or its hypothesis left the view: fewer
   /// than k + 1 iterations, the output is the best of those before.
-  Lost
+  Lost,
+  /// Iteration 0 alone (IhfOptions::iterate_below): IhfEstimator::refine() runs the rest
+  /// when the refined pool scores below iterate_below, and leaves this when it does not.
+  HeldBack
 };
 
-/** \brief "failed", "iterations", "converged" or "lost": the name the tools' JSON and the
+/** \brief "failed", "iterations", "converged", "lost" or "held back": the name the tools' JSON and the
  *  Python module give an IhfStop. */
 const char* ihfStopName(IhfStop stop);
 
@@ -76,13 +79,16 @@ struct IhfResult {
   /// the other iterations' tops, then each centre's further rotation modes
   /// (IhfOptions::pool_rotations).
   std::vector<IhfHypothesis> pool;
+  std::size_t seeded = 0;   ///< of pool, the depth seeds' hypotheses (right after top)
   Image<std::uint8_t> kept; ///< box-sized mask of the pixels left at the end
   /// Box-sized: at iteration 0, the mean over the trees of the foreground probability of
   /// the patches centred in the pixel's stride x stride cell (IhfOptions::stride); NaN in
   /// cells without a patch. A forest trained without background patches gives 1 wherever
   /// a patch is.
   Image<float> foreground;
-  double seconds = 0;       ///< wall clock of estimate(), and of the seeds refine() votes
+  /// Wall clock of estimate(), and of what refine() adds to it (the held-back iterations
+  /// and seeds)
+  double seconds = 0;
   double seconds_seeds = 0; ///< of it, the depth seeds' votes (IhfOptions::depth_seeds)
   /// Why the crop looks implausible for this forest's object (implausibleScale()), else
   /// empty. The estimate still runs; the apps refuse such a crop unless told.
@@ -123,13 +129,17 @@ public:
   IhfResult estimate(const PointsView& organized, const Intrinsics& K, const Box& box) const;
 
   /** \brief The pool of `result` (this estimator's estimate() on the same depth, K and
-   *  box) merged, refined and scored by hocp::refinePool(), best first. With depth seeds
-   *  held back (IhfOptions::seed_below > 0) and the best scoring below seed_below, it votes
-   *  the seeds, adds their hypotheses to result.pool where estimate() would have put them
-   *  (result.seconds_seeds says how long), and refines the pool again. Never throws: no
-   *  pool, or an empty one when nothing could be refined. The seeds are voted once per
-   *  result (a second call refines again but adds none), on the box's points back-projected
-   *  from `depth` through K. `samples` and `diameter` are the
+   *  box) merged, refined and scored by hocp::refinePool(), best first. What estimate()
+   *  held back it adds when the pool's best scores low, each at most once per result:
+   *  - the refinement iterations (result.stop is IhfStop::HeldBack) when it scores below
+   *    IhfOptions::iterate_below; result then holds all the iterations and the pool they
+   *    give, as estimate() would without holding them back;
+   *  - then the depth seeds (IhfOptions::seed_below) when it still scores below
+   *    seed_below; their hypotheses go into result.pool where estimate() would put them
+   *    (result.seconds_seeds says how long).
+   *  The pool is refined again after each; members refined before are not refined twice.
+   *  Both run on the box's points back-projected from `depth` through K. Never throws: no
+   *  pool, or an empty one when nothing could be refined. `samples` and `diameter` are the
    *  object's, as refinePool() takes them (e.g. hocp::refinementSamples(model()) and
    *  model().info.diameter). Thread-safe, as estimate(). */
   std::vector<PoolMember> refine(const DepthImage& depth, const Intrinsics& K, const Box& box,

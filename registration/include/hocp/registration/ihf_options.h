@@ -18,6 +18,15 @@ enum class ClutterRemoval {
 /** \brief Inference options (method.md section 6). */
 struct IhfOptions {
   int iterations = 5; ///< k: refinement iterations after the initial registration
+  /// Not in the paper: with this > 0, estimate() runs iteration 0 alone, and
+  /// IhfEstimator::refine() runs the k refinement iterations only when iteration 0's refined
+  /// pool scores below this: a pose that fits well needs no clutter removed. Then the pool
+  /// is exactly the one estimate() gives with all the iterations. On the LM-O tune frames
+  /// no target that iteration 0's pool scored at 0.5 or more was won by the iterations, and
+  /// 80% of them score 0.6 or more (doc/results.md, "Iterations held back"). Only a caller
+  /// that refines the pool can judge it, so 0 (off) here; the refining callers start at
+  /// kRefinedIterateBelow.
+  double iterate_below = 0;
   ///@{
   double psi1 = 0.97, psi2 = 1.03; ///< clutter removal keeps gamma psi1 < z < beta psi2 (eq. 10)
   ///@}
@@ -96,17 +105,23 @@ struct IhfOptions {
  *  chosen on the LM-O tune frames (doc/results.md, "Depth seeds"). */
 inline constexpr int kRefinedDepthSeeds = 1;
 
+/** \brief The IhfOptions::iterate_below of the callers that refine the pool, chosen on the
+ *  LM-O tune frames (doc/results.md, "Iterations held back"). */
+inline constexpr double kRefinedIterateBelow = 0.6;
+
 /** \brief IhfOptions' defaults for a caller that refines the pool (depth_seeds =
- *  kRefinedDepthSeeds): where IterativeHoughForestRegistration and ihf+refine start. */
+ *  kRefinedDepthSeeds, iterate_below = kRefinedIterateBelow): where
+ *  IterativeHoughForestRegistration and ihf+refine start. */
 inline IhfOptions refiningIhfOptions()
 {
   IhfOptions o;
   o.depth_seeds = kRefinedDepthSeeds;
+  o.iterate_below = kRefinedIterateBelow;
   return o;
 }
 
 /** \brief Sets one option by name, as the apps' --ihf-options key=value,... take it:
- *  iterations, psi1, psi2, removal (cumulative|fresh), silhouette_mask (0|1),
+ *  iterations, iterate_below, psi1, psi2, removal (cumulative|fresh), silhouette_mask (0|1),
  *  silhouette_dilation, output_best (0|1), stride, depth_gate (0|1), translation_sigma,
  *  ray_correction (0|1), rotation_sigma_deg, top_k, verify (0|1), verify_rotations, verify_tolerance,
  *  pool_rotations, depth_seeds, seed_step, seed_hypotheses, seed_below, foreground_mask,

@@ -137,8 +137,9 @@ public:
   }
 
   /** \brief Inference options (k, psi, stride, verification, ...). They replace every option:
-   *  this class starts at hocp::refiningIhfOptions() (IhfOptions' defaults with
-   *  depth_seeds = hocp::kRefinedDepthSeeds), so change getOptions()'s copy to keep that. */
+   *  this class starts at hocp::refiningIhfOptions() (IhfOptions' defaults with the depth
+   *  seeds, and the refinement iterations held back until iteration 0's refined pool scores
+   *  below hocp::kRefinedIterateBelow), so change getOptions()'s copy to keep that. */
   void setOptions(const hocp::IhfOptions& o)
   {
     options_ = o;
@@ -166,8 +167,9 @@ public:
   }
 
   /** \brief Whether the forest's hypotheses are refined and re-ranked (default true).
-   *  Without refinement the estimator skips the depth seeds (IhfOptions::depth_seeds),
-   *  which only the refined pool uses. */
+   *  Without refinement the estimator skips the depth seeds (IhfOptions::depth_seeds) and
+   *  runs every iteration (IhfOptions::iterate_below is not used): only the refined pool
+   *  can judge them. */
   void setRefinement(bool on)
   {
     refine_ = on;

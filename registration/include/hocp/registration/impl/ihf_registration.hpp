@@ -59,8 +59,10 @@ void IterativeHoughForestRegistration<PointSource, PointTarget, Scalar>::compute
   try {
     if (!estimator_) {
       hocp::IhfOptions o = options_;
-      if (!refine_ || !samples_)
-        o.depth_seeds = 0; // only the refined pool uses them
+      if (!refine_ || !samples_) { // only the refined pool uses them
+        o.depth_seeds = 0;
+        o.iterate_below = 0;
+      }
       estimator_ = std::make_shared<const hocp::IhfEstimator>(forest_, o);
     }
   }
@@ -74,6 +76,10 @@ void IterativeHoughForestRegistration<PointSource, PointTarget, Scalar>::compute
     PCL_WARN("[pcl::%s::computeTransformation] %s\n", this->getClassName().c_str(), result_.warning.c_str());
   if (!result_.ok)
     return fail(result_.error);
+  if (refine_ &&
+      samples_) // (with the iterations and depth seeds when the pool scores low: IhfOptions::iterate_below, seed_below)
+    pool_ = estimator_->refine(hocp::pointsToDepth(pts, int(target.width), int(target.height)), K, box, *samples_,
+                               forest_->info.diameter, pool_options_, result_);
   this->nr_iterations_ = int(result_.iterations.size()) - 1; // the refinement iterations
   // A visualiser registered as for ICP sees each iteration's hypothesis (no pairs: the
   // forest votes, it does not pair points).
@@ -84,9 +90,6 @@ void IterativeHoughForestRegistration<PointSource, PointTarget, Scalar>::compute
       this->update_visualizer_(posed, pcl::Indices{}, *this->target_, pcl::Indices{});
     }
   }
-  if (refine_ && samples_) // (with the depth seeds when the pool scores low: IhfOptions::seed_below)
-    pool_ = estimator_->refine(hocp::pointsToDepth(pts, int(target.width), int(target.height)), K, box, *samples_,
-                               forest_->info.diameter, pool_options_, result_);
   const hocp::Pose pose = pool_.empty() ? result_.pose : pool_.front().pose;
   this->final_transformation_ = pose.matrix().template cast<Scalar>();
   this->transformation_ = this->final_transformation_;
@@ -99,6 +102,7 @@ void IterativeHoughForestRegistration<PointSource, PointTarget, Scalar>::setConv
 {
   switch (result_.stop) {
   case hocp::IhfStop::Converged:
+  case hocp::IhfStop::HeldBack: // (iteration 0's refined pose fit: the iterations were not needed)
     convergence_state_ = ConvergenceState::CONVERGENCE_CRITERIA_TRANSFORM;
     break;
   case hocp::IhfStop::Iterations:
