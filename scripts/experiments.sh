@@ -397,11 +397,13 @@ build_at() { # commit -> prints the path of its hocp_bench
   ninja -C "$src/build" hocp_bench > /dev/null
   echo "$src/build/bin/hocp_bench"
 }
-speed_run() { # out binary frames methods
+speed_run() { # out binary frames methods [hocp_bench options...]
   [ -f "$WORK/$1/summary.json" ] && return 0
   log "speed: $1"
-  "$2" --dataset "$WORK/lmo_dev" --forests "$FORESTS" --frames "$3" --jobs 1 --methods "$4" \
-      --out "$WORK/$1" --overwrite > "$WORK/$1.log" 2>&1
+  local out=$1 bin=$2 frames=$3 methods=$4
+  shift 4
+  "$bin" --dataset "$WORK/lmo_dev" --forests "$FORESTS" --frames "$frames" --jobs 1 --methods "$methods" \
+      --out "$WORK/$out" --overwrite "$@" > "$WORK/$out.log" 2>&1
 }
 SPEED_METHODS=ihf-k0,ihf,ihf+refine,ihf:threads=2,ihf+refine:threads=2
 TUNE_SPEED_METHODS="ihf,ihf:converge_fraction=0.01,ihf:converge_fraction=0.03,ihf:converge_fraction=0.1,ihf:iterations=3,ihf:stride=8,ihf+refine,ihf+refine:converge_fraction=0.03,ihf+refine:iterations=3,ihf+refine:stride=8"
@@ -435,7 +437,9 @@ if [ ! -f "$WORK/check_ppf_ratio/summary.json" ]; then
       --jobs 1 --time-reference ihf --methods ihf,pcl-ppf,cv-ppf --out "$WORK/check_ppf_ratio" --overwrite \
       > "$WORK/check_ppf_ratio.log" 2>&1
 fi
-# Depth seeds (issue 14): chosen on the tune frames, reported on the check frames. The
+# Depth seeds (issue 14): chosen on the tune frames, reported on the check frames. They ran
+# before the iterations were held back (below), so they run with --ihf-options
+# iterate_below=0 (every iteration on every target, as then). The
 # runs of doc/results.md were made before ihf+refine seeded by default, so there its plain
 # name is the pool without seeds; here the same configurations are named explicitly: U is
 # that pool, A the seeds voted always (seed_below=0), with 3 hypotheses a seed as then.
@@ -443,15 +447,23 @@ U=ihf+refine:depth_seeds=0
 A=ihf+refine:seed_below=0
 S=$A:seed_hypotheses=10 # the seeded default, voted always
 speed_run tune_depth_seeds_count "$BIN/hocp_bench" tune \
-  "$U,$A:seed_hypotheses=3,$A:seed_hypotheses=3:iterations=1,$A:seed_hypotheses=3:iterations=0,$A:seed_hypotheses=6,$A:seed_hypotheses=3:seed_step=1.25,$A:depth_seeds=2:seed_hypotheses=6"
+  "$U,$A:seed_hypotheses=3,$A:seed_hypotheses=3:iterations=1,$A:seed_hypotheses=3:iterations=0,$A:seed_hypotheses=6,$A:seed_hypotheses=3:seed_step=1.25,$A:depth_seeds=2:seed_hypotheses=6" --ihf-options iterate_below=0
 speed_run tune_depth_seeds "$BIN/hocp_bench" tune \
-  "$U,$A:seed_hypotheses=6,$A:seed_hypotheses=6:seen_weight=0.35,$A:seed_hypotheses=6:seen_weight=0.25,$S,$A:seed_hypotheses=6:seed_step=1.25,$A:seed_hypotheses=6:pool=32"
+  "$U,$A:seed_hypotheses=6,$A:seed_hypotheses=6:seen_weight=0.35,$A:seed_hypotheses=6:seen_weight=0.25,$S,$A:seed_hypotheses=6:seed_step=1.25,$A:seed_hypotheses=6:pool=32" --ihf-options iterate_below=0
 speed_run tune_depth_seeds_cost "$BIN/hocp_bench" tune \
-  "$U,$S,$S:verify=0,$S:pool_rotations=2,$S:top_k=3,$S:iterations=2,$S:converge_fraction=0.1,$S:pool=16"
-speed_run tune_seed_below "$BIN/hocp_bench" tune "$U,$A,ihf+refine,ihf+refine:seed_below=0.7,ihf+refine:seed_below=0.5"
-check_run "$WORK/check_depth_seeds" "$WORK/lmo_dev" "ihf,$A,$U,$A:verify=0,pcl-ppf+icp,pcl-ppf+icp:cap=400:rot=30"
-speed_run check_depth_seeds_quiet "$BIN/hocp_bench" check "ihf-k0,ihf,$A,$U,$A:iterations=0"
-speed_run check_seed_below "$BIN/hocp_bench" check "ihf-k0,ihf,ihf+refine,$A,$U,ihf+refine:iterations=0"
+  "$U,$S,$S:verify=0,$S:pool_rotations=2,$S:top_k=3,$S:iterations=2,$S:converge_fraction=0.1,$S:pool=16" --ihf-options iterate_below=0
+speed_run tune_seed_below "$BIN/hocp_bench" tune "$U,$A,ihf+refine,ihf+refine:seed_below=0.7,ihf+refine:seed_below=0.5" --ihf-options iterate_below=0
+check_run "$WORK/check_depth_seeds" "$WORK/lmo_dev" "ihf,$A,$U,$A:verify=0,pcl-ppf+icp,pcl-ppf+icp:cap=400:rot=30" --ihf-options iterate_below=0
+speed_run check_depth_seeds_quiet "$BIN/hocp_bench" check "ihf-k0,ihf,$A,$U,$A:iterations=0" --ihf-options iterate_below=0
+speed_run check_seed_below "$BIN/hocp_bench" check "ihf-k0,ihf,ihf+refine,$A,$U,ihf+refine:iterations=0" --ihf-options iterate_below=0
+# The refinement iterations held back until iteration 0's refined pool scores low
+# (IhfOptions::iterate_below, issue 14): the threshold chosen on the tune frames, then the
+# check frames quiet (the ihf methods, one job) and against the fair PPF (2 jobs).
+I=ihf+refine:iterate_below=0 # every iteration on every target (the default before)
+speed_run tune_iterate_below "$BIN/hocp_bench" tune \
+  "$I,ihf+refine,ihf+refine:iterate_below=0.5,ihf+refine:iterate_below=0.7,ihf+refine:iterate_below=0.8,ihf+refine:iterations=0:depth_seeds=0"
+speed_run check_iterate_below_quiet "$BIN/hocp_bench" check "ihf-k0,ihf,ihf+refine,$I"
+check_run "$WORK/check_iterate_below" "$WORK/lmo_dev" "ihf,ihf+refine,$I,pcl-ppf+icp"
 
 # The plain scene (no distractors): the protocol variant of benchmark.md.
 if [ ! -f "$WORK/lmo_dev_plain/dataset_config.json" ]; then

@@ -361,6 +361,37 @@ def main():
         out += ["## Depth seeds against PPF (check frames)", "", blocks["check_depth_seeds"], "",
                 blocks["check_depth_seeds_objects"], "", blocks["check_depth_seeds_low_visibility"], "",
                 blocks["check_depth_seeds_stages"], ""]
+    # The refinement iterations held back until iteration 0's refined pool scores low
+    # (IhfOptions::iterate_below): chosen on the tune frames, reported on the check frames,
+    # quiet (the ihf methods, one job) and against the fair PPF (2 jobs).
+    held = os.path.join(work, "tune_iterate_below")
+    if os.path.exists(os.path.join(held, "records.jsonl")):
+        blocks["tune_iterate_below"] = (run_line(held) + "\n\n" +
+                                        method_table(held, "tune", pair_with=("ihf+refine:iterate_below=0",)) +
+                                        "\n\n" + iterated_share_table(held, "tune"))
+        out += ["## Iterations held back (tune frames)", "", blocks["tune_iterate_below"], ""]
+    quiet = os.path.join(work, "check_iterate_below_quiet")
+    if os.path.exists(os.path.join(quiet, "records.jsonl")):
+        blocks["check_iterate_below_quiet"] = (run_line(quiet) + "\n\n" +
+                                               method_table(quiet, "check", pair_with=("ihf+refine:iterate_below=0",)) +
+                                               "\n\n" + iterated_share_table(quiet, "check") + "\n\n" +
+                                               stage_table(quiet, "check"))
+        out += ["## Iterations held back, the ihf methods on a quiet machine (check frames)", "",
+                blocks["check_iterate_below_quiet"], ""]
+    versus = os.path.join(work, "check_iterate_below")
+    if os.path.exists(os.path.join(versus, "records.jsonl")):
+        _, by_method = br.load(versus)
+        blocks["check_iterate_below"] = (run_line(versus) + "\n\n" +
+                                         method_table(versus, "check",
+                                                      pair_with=("ihf+refine:iterate_below=0", "pcl-ppf+icp")))
+        blocks["check_iterate_below_objects"] = object_table(versus, "check")
+        blocks["check_iterate_below_low_visibility"] = low_visibility_table(versus, "check", list(by_method))
+        blocks["check_iterate_below_stages"] = stage_table(versus, "check")
+        _, figure = headline(versus)
+        figure(os.path.join(figs, "results_iterate_below_check.png"))
+        out += ["## Iterations held back, against PPF (check frames)", "", blocks["check_iterate_below"], "",
+                blocks["check_iterate_below_objects"], "", blocks["check_iterate_below_low_visibility"], "",
+                blocks["check_iterate_below_stages"], ""]
     speed_before, speed_after = os.path.join(work, "speed_base"), os.path.join(work, "speed_new")
     if all(os.path.exists(os.path.join(d, "records.jsonl")) for d in (speed_before, speed_after)):
         blocks["check_speed"] = (run_line(speed_before) + "\n\n" + run_line(speed_after) + "\n\n" +
@@ -533,6 +564,31 @@ def seeded_share_table(folder):
         seeded = sum(1 for r in recs if dict((st[0], st[1]) for st in r.get("stages") or []).get("depth seeds", 0) > 0)
         ratio = fmt(br.time_ratio_median(recs, base), 2) if base else "-"
         lines.append(f"| {m} | {seeded} of {len(recs)} | {ratio} |")
+    return "\n".join(lines)
+
+
+def iterated_share_table(folder, half, base="ihf+refine:iterate_below=0", gate="ihf+refine:iterations=0:depth_seeds=0"):
+    """Per method: on how many targets the refinement iterations ran (a "clutter removal"
+    stage above zero: it runs before every iteration after the first), the median per-target
+    time against `base` (every iteration on every target), and the poses equal to `base`'s
+    bit for bit. With the run's `gate` method (iteration 0's refined pool, no seeds), also how
+    many targets its score puts below 0.5 / 0.6 / 0.7 / 0.8."""
+    _, by_method = br.load(folder)
+    ref = br.frames(by_method.get(base, []), half)
+    ref_pose = {r["index"]: r["pose"] for r in ref}
+    lines = [f"| method | targets iterated | time / {base} (median) | poses equal to {base}'s |", "|---|---|---|---|"]
+    for m, v in by_method.items():
+        recs = br.frames(v, half)
+        iterated = sum(1 for r in recs
+                       if dict((st[0], st[1]) for st in r.get("stages") or []).get("clutter removal", 0) > 0)
+        ratio = fmt(br.time_ratio_median(recs, ref), 2) if ref else "-"
+        same = sum(1 for r in recs if ref_pose.get(r["index"]) == r["pose"])
+        lines.append(f"| {m} | {iterated} of {len(recs)} | {ratio} | {same} of {len(recs)} |")
+    scores = [r["score"] if r["ok"] else 0.0 for r in br.frames(by_method.get(gate, []), half)]
+    if scores:
+        lines += ["", f"| {gate}: score below | 0.5 | 0.6 | 0.7 | 0.8 |", "|---|---|---|---|---|",
+                  f"| targets (of {len(scores)}) | " + " | ".join(str(sum(x < t for x in scores))
+                                                           for t in (0.5, 0.6, 0.7, 0.8)) + " |"]
     return "\n".join(lines)
 
 

@@ -160,6 +160,7 @@ void registerIhfMethods(std::shared_ptr<ForestSource> forests, const std::string
       pool_base = refiningIhfOptions(); // (ihf+refine's pool is refined: it judges the iterations and seeds)
   setIhfOptions(base, ihf_options);
   setIhfOptions(pool_base, ihf_options);
+  base.iterate_below = 0; // (only a refined pool can judge the held-back iterations)
   // Settings after the name change the run's options for that method alone
   // ("ihf:verify=0:output_best=0"), and forests=DIR takes its forests from another folder,
   // so that configurations run side by side in one interleaved benchmark.
@@ -176,6 +177,9 @@ void registerIhfMethods(std::shared_ptr<ForestSource> forests, const std::string
       IhfOptions options = refinement == IhfRefinement::Pool ? pool_base : base;
       for (const auto& [key, value] : o.takeUnread())
         setIhfOption(options, key, value); // names the key it does not know
+      if (refinement != IhfRefinement::Pool && options.iterate_below > 0)
+        throw Error(name + ": iterate_below holds the iterations back until the refined pool scores low; only "
+                           "ihf+refine refines it");
       if (k0)
         options.iterations = 0; // ihf-k0 is the initial registration whatever is asked
       options.validate();       // a value out of range fails here, not on every target

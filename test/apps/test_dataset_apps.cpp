@@ -664,6 +664,11 @@ TEST(BenchApp, FramesDepthRangeShardAndReferenceArgumentsAreChecked)
     EXPECT_NE(r.rc, 0) << bad[0] << " " << bad[1];
     EXPECT_NE(r.out.find(bad[0] == "--methods" ? "nope" : bad[0]), std::string::npos) << r.out;
   }
+  // Held-back iterations need a refined pool to judge them: ihf refuses them by name.
+  r = run(kBench, {"--dataset", data.string(), "--out", out.string(), "--methods", "ihf:iterate_below=0.5"});
+  EXPECT_NE(r.rc, 0);
+  EXPECT_NE(r.out.find("iterate_below"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("ihf+refine"), std::string::npos) << r.out;
   EXPECT_FALSE(fs::exists(out));
   // The tune frames are the fixture's two.
   r = run(kBench, {"--dataset", data.string(), "--out", out.string(), "--methods", "icp", "--frames", "tune"});

@@ -38,7 +38,8 @@ private:
  *  --ihf-options) are the inference options they share, applied over IhfOptions' defaults,
  *  and for ihf+refine over hocp::refiningIhfOptions() (depth seeds, and the iterations held
  *  back until the refined pool scores low: its pool is refined, so it can judge them), so
- *  that "depth_seeds=0" or "iterate_below=0" there turns them off too. ihf-k0
+ *  that "depth_seeds=0" or "iterate_below=0" there turns them off too (the methods that
+ *  do not refine take no iterate_below from `ihf_options`, and refuse one in their name). ihf-k0
  *  sets only its iteration count (0). Settings in a method's name change its own options
  *  ("ihf:verify=0:output_best=0", any key of hocp::setIhfOption) and "forests=DIR" gives
  *  it its own forest folder. \throws hocp::Error naming a bad option. */
