@@ -462,6 +462,9 @@ speed_run check_seed_below "$BIN/hocp_bench" check "ihf-k0,ihf,ihf+refine,$A,$U,
 I=ihf+refine:iterate_below=0 # every iteration on every target (the default before)
 speed_run tune_iterate_below "$BIN/hocp_bench" tune \
   "$I,ihf+refine,ihf+refine:iterate_below=0.5,ihf+refine:iterate_below=0.7,ihf+refine:iterate_below=0.8,ihf+refine:iterations=0:depth_seeds=0"
+# With the iterations held back, more seeds cost only the low-scoring targets' time: tried.
+speed_run tune_more_seeds "$BIN/hocp_bench" tune \
+  "ihf+refine,ihf+refine:depth_seeds=2,ihf+refine:depth_seeds=3:seed_step=0.5,ihf+refine:depth_seeds=3:seed_step=0.5:pool=40,ihf+refine:depth_seeds=4:seed_step=0.5:seed_hypotheses=6:pool=40,ihf+refine:depth_seeds=2:seed_step=0.75:pool=32"
 speed_run check_iterate_below_quiet "$BIN/hocp_bench" check "ihf-k0,ihf,ihf+refine,$I"
 check_run "$WORK/check_iterate_below" "$WORK/lmo_dev" "ihf,ihf+refine,$I,pcl-ppf+icp"
 

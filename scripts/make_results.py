@@ -370,6 +370,12 @@ def main():
                                         method_table(held, "tune", pair_with=("ihf+refine:iterate_below=0",)) +
                                         "\n\n" + iterated_share_table(held, "tune"))
         out += ["## Iterations held back (tune frames)", "", blocks["tune_iterate_below"], ""]
+    more = os.path.join(work, "tune_more_seeds")  # more seeds for the low-scoring targets
+    if os.path.exists(os.path.join(more, "records.jsonl")):
+        _, by_method = br.load(more)
+        blocks["tune_more_seeds"] = (run_line(more) + "\n\n" + method_table(more, "tune", pair_with=("ihf+refine",)) +
+                                     "\n\n" + low_visibility_table(more, "tune", list(by_method)))
+        out += ["## More depth seeds, held back (tune frames)", "", blocks["tune_more_seeds"], ""]
     quiet = os.path.join(work, "check_iterate_below_quiet")
     if os.path.exists(os.path.join(quiet, "records.jsonl")):
         blocks["check_iterate_below_quiet"] = (run_line(quiet) + "\n\n" +

@@ -461,15 +461,28 @@ void prepare(Work& w, const Setting& s)
     w.lanes.resize(most_lanes);
 }
 
-// Working memory taken from the estimator's pool for one call, given back on every exit.
+// One call's session: working memory taken from the estimator's pool (given back on every
+// exit), the renderer for the call's intrinsics, and the Setting every stage reads.
 template <class Pool, class Scratch>
-struct Lease {
-  Pool& pool;
-  std::unique_ptr<Scratch> scratch;
-  explicit Lease(Pool& p) : pool(p), scratch(p.take()) {}
-  ~Lease() { pool.give(std::move(scratch)); }
-  Lease(const Lease&) = delete;
-  Lease& operator=(const Lease&) = delete;
+class Session {
+public:
+  Session(Pool& pool, const IhfModel& model, const IhfOptions& o, const Intrinsics& K, const Box& box)
+      : pool_(pool), scratch_(pool.take()), renderer_(model.renderer(K)), setting(model, o, K, box, *renderer_)
+  {
+    prepare(*scratch_, setting);
+  }
+  ~Session() { pool_.give(std::move(scratch_)); }
+  Session(const Session&) = delete;
+  Session& operator=(const Session&) = delete;
+  Work& work() { return *scratch_; }
+
+private:
+  Pool& pool_;
+  std::unique_ptr<Scratch> scratch_;
+  std::unique_ptr<ObjectRenderer> renderer_;
+
+public:
+  const Setting setting;
 };
 
 // The forest pass over the described crop: the patches in contiguous ranges, one per
@@ -785,12 +798,9 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
     const std::vector<Eigen::Vector3f> original = std::move(crop);
     std::vector<Eigen::Vector3f> current = original;
 
-    // Working memory from the pool, returned on every exit path.
-    const Lease<ScratchPool, Scratch> lease(*pool_);
-    Work& work = *lease.scratch;
-    const std::unique_ptr<ObjectRenderer> renderer = model_->renderer(K);
-    const Setting setting(*model_, o, K, box, *renderer);
-    prepare(work, setting);
+    Session<ScratchPool, Scratch> session(*pool_, *model_, o, K, box);
+    const Setting& setting = session.setting;
+    Work& work = session.work();
 
     std::vector<std::vector<IhfHypothesis>> tops;
     std::vector<IhfHypothesis> pool_extras;                         // further rotation modes of every iteration
@@ -843,11 +853,9 @@ std::vector<PoolMember> IhfEstimator::refine(const DepthImage& depth, const Intr
     Box box;
     const std::vector<Eigen::Vector3f> crop = depthCrop(depth, K, box_in, box);
     const double median_depth = checkCrop(crop, model_->info.diameter);
-    const Lease<ScratchPool, Scratch> lease(*pool_);
-    Work& work = *lease.scratch;
-    const std::unique_ptr<ObjectRenderer> renderer = model_->renderer(K);
-    const Setting setting(*model_, o, K, box, *renderer);
-    prepare(work, setting);
+    Session<ScratchPool, Scratch> session(*pool_, *model_, o, K, box);
+    const Setting& setting = session.setting;
+    Work& work = session.work();
     if (iterate) {
       // Iterations 1..k from iteration 0's state, then the pool estimate() would give.
       IhfResult next = res;
