@@ -60,6 +60,11 @@ int main(int argc, char** argv)
     pcl::IterativeHoughForestRegistration<pcl::PointXYZ, pcl::PointXYZ> ihf;
     ihf.loadForest(forest_path); // throws hocp::Error for a missing or damaged file
     const hocp::IhfModel& forest = *ihf.getForest();
+    // ICP below reads the pixels that clutter removal kept: run every iteration (by
+    // default they wait until the refined pose fits badly, and a fitting one keeps the box).
+    hocp::IhfOptions every_iteration = ihf.getOptions();
+    every_iteration.iterate_below = 0;
+    ihf.setOptions(every_iteration);
     // The source: the object's points in the model frame: 4000 surface samples of a mesh
     // forest, or the scan's points of a forest trained from a point cloud.
     const hocp::eval::ObjectModel object = forest.fromCloud()

@@ -308,6 +308,13 @@ TEST_F(DetectTest, RefusesAForestItCannotUse)
         Detector bad(o);
       },
       {"suppression_overlap"});
+  test::expectErrorMentioning( // it refines its own pool: nothing would resume held-back iterations
+      [] {
+        DetectorOptions o;
+        o.ihf.iterate_below = 0.6;
+        Detector bad(o);
+      },
+      {"iterate_below"});
 }
 
 // ---- calibration ---------------------------------------------------------------------

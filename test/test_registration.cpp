@@ -1035,65 +1035,91 @@ TEST(Ihf, HeldBackIterationsRunOnlyWhenIterationZeroScoresLow)
   const Mesh object = makeDemoObject();
   const auto samples = refinementSamples(*demoForest());
   const double diameter = object.diameter();
-  IhfOptions all, k0, held;
-  k0.iterations = 0;
-  held.iterate_below = 0.6;
-  const IhfEstimator est_all(demoForest(), all), est_k0(demoForest(), k0), est_held(demoForest(), held);
-  int iterated = 0, accepted = 0;
-  for (int s = 1; s <= 8; ++s) {
-    ClutteredSceneOptions so;
-    so.seed = std::uint64_t(s);
-    if (s % 2 == 0) { // behind an occluder: iteration 0 often fits it
-      so.table = false;
-      so.distractors = 0;
-      so.occluder_gap = 0.12;
-      so.occluder_width = 0.22;
-      so.occluder_height = 0.3;
+  // Without seeds, with the seeds held back (the refining default) and with them voted by
+  // estimate() (seed_below = 0): the held-back pool keeps its seeds in place.
+  IhfOptions no_seeds, seeded_always = refiningIhfOptions();
+  seeded_always.seed_below = 0;
+  for (const IhfOptions& base : {no_seeds, refiningIhfOptions(), seeded_always}) {
+    IhfOptions all = base, k0 = base, held = base;
+    all.iterate_below = k0.iterate_below = 0;
+    k0.iterations = 0;
+    held.iterate_below = 0.6;
+    const IhfEstimator est_all(demoForest(), all), est_k0(demoForest(), k0), est_held(demoForest(), held);
+    int iterated = 0, accepted = 0;
+    for (int s = 1; s <= 8; ++s) {
+      ClutteredSceneOptions so;
+      so.seed = std::uint64_t(s);
+      if (s % 2 == 0) { // behind an occluder: iteration 0 often fits it
+        so.table = false;
+        so.distractors = 0;
+        so.occluder_gap = 0.12;
+        so.occluder_width = 0.22;
+        so.occluder_height = 0.3;
+      }
+      const auto scene = makeClutteredScene(object, so);
+      const Box box = scene->object_box;
+      IhfResult ra = est_all.estimate(scene->depth, scene->K, box), r0 = est_k0.estimate(scene->depth, scene->K, box);
+      IhfResult rh = est_held.estimate(scene->depth, scene->K, box);
+      ASSERT_TRUE(ra.ok && r0.ok && rh.ok) << ra.error << r0.error << rh.error;
+      EXPECT_EQ(rh.stop, IhfStop::HeldBack);
+      ASSERT_EQ(rh.iterations.size(), 1u);
+      ASSERT_EQ(rh.pool.size(), r0.pool.size()) << "iteration 0's pool";
+      EXPECT_EQ(rh.seeded, r0.seeded);
+      const auto m0 = est_k0.refine(scene->depth, scene->K, box, *samples, diameter, {}, r0);
+      const auto ma = est_all.refine(scene->depth, scene->K, box, *samples, diameter, {}, ra);
+      const auto mh = est_held.refine(scene->depth, scene->K, box, *samples, diameter, {}, rh);
+      ASSERT_FALSE(m0.empty() || ma.empty() || mh.empty());
+      // (With seeds held back, k0's refine() may have voted them: its first pass decides.)
+      const bool low = (r0.seconds_seeds > 0 && base.seed_below > 0) || m0.front().score.score < held.iterate_below;
+      const IhfResult& want = low ? ra : r0;
+      const std::vector<PoolMember>& want_members = low ? ma : m0;
+      (low ? iterated : accepted) += 1;
+      const std::string where = "seeds " + std::to_string(base.depth_seeds) + ", seed_below " +
+                                std::to_string(base.seed_below) + ", scene " + std::to_string(s);
+      EXPECT_EQ(rh.stop, low ? ra.stop : IhfStop::HeldBack) << where;
+      ASSERT_EQ(rh.iterations.size(), want.iterations.size()) << where;
+      for (std::size_t k = 0; k < want.iterations.size(); ++k)
+        EXPECT_EQ(rh.iterations[k].pose.matrix(), want.iterations[k].pose.matrix()) << where << ", iteration " << k;
+      EXPECT_EQ(rh.pose.matrix(), want.pose.matrix()) << where;
+      EXPECT_EQ(rh.output_iteration, want.output_iteration) << where;
+      EXPECT_EQ(rh.kept.data, want.kept.data) << where << ": the pixels left at the end";
+      EXPECT_EQ(rh.seeded, want.seeded) << where;
+      ASSERT_EQ(rh.pool.size(), want.pool.size()) << where;
+      for (std::size_t i = 0; i < rh.pool.size(); ++i)
+        EXPECT_EQ(rh.pool[i].pose.matrix(), want.pool[i].pose.matrix()) << where << ", member " << i;
+      ASSERT_EQ(mh.size(), want_members.size()) << where;
+      for (std::size_t i = 0; i < mh.size(); ++i) {
+        EXPECT_EQ(mh[i].pose.matrix(), want_members[i].pose.matrix()) << where << ", refined member " << i;
+        EXPECT_EQ(mh[i].score.score, want_members[i].score.score) << where;
+      }
+      const std::size_t iterations = rh.iterations.size();
+      est_held.refine(scene->depth, scene->K, box, *samples, diameter, {}, rh);
+      EXPECT_EQ(rh.iterations.size(), iterations) << "the iterations run once per result";
+      std::printf("[ held back ] %s (%.0f%% visible): iteration 0's refined pool (its seeds too) scores %.3f: %s\n",
+                  where.c_str(), 100 * scene->visible_fraction, m0.front().score.score, low ? "iterated" : "accepted");
     }
-    const auto scene = makeClutteredScene(object, so);
-    const Box box = scene->object_box;
-    IhfResult ra = est_all.estimate(scene->depth, scene->K, box), r0 = est_k0.estimate(scene->depth, scene->K, box);
-    IhfResult rh = est_held.estimate(scene->depth, scene->K, box);
-    ASSERT_TRUE(ra.ok && r0.ok && rh.ok) << ra.error << r0.error << rh.error;
-    EXPECT_EQ(rh.stop, IhfStop::HeldBack);
-    ASSERT_EQ(rh.iterations.size(), 1u);
-    ASSERT_EQ(rh.pool.size(), r0.pool.size()) << "iteration 0's pool";
-    const auto m0 = est_k0.refine(scene->depth, scene->K, box, *samples, diameter, {}, r0);
-    const auto ma = est_all.refine(scene->depth, scene->K, box, *samples, diameter, {}, ra);
-    const auto mh = est_held.refine(scene->depth, scene->K, box, *samples, diameter, {}, rh);
-    ASSERT_FALSE(m0.empty() || ma.empty() || mh.empty());
-    const bool low = m0.front().score.score < held.iterate_below;
-    const IhfResult& want = low ? ra : r0;
-    const std::vector<PoolMember>& want_members = low ? ma : m0;
-    (low ? iterated : accepted) += 1;
-    EXPECT_EQ(rh.stop, low ? ra.stop : IhfStop::HeldBack) << "scene " << s;
-    ASSERT_EQ(rh.iterations.size(), want.iterations.size()) << "scene " << s;
-    for (std::size_t k = 0; k < want.iterations.size(); ++k)
-      EXPECT_EQ(rh.iterations[k].pose.matrix(), want.iterations[k].pose.matrix())
-          << "scene " << s << ", iteration " << k;
-    EXPECT_EQ(rh.pose.matrix(), want.pose.matrix());
-    EXPECT_EQ(rh.output_iteration, want.output_iteration);
-    EXPECT_EQ(rh.kept.data, want.kept.data) << "scene " << s << ": the pixels left at the end";
-    ASSERT_EQ(rh.pool.size(), want.pool.size()) << "scene " << s;
-    for (std::size_t i = 0; i < rh.pool.size(); ++i)
-      EXPECT_EQ(rh.pool[i].pose.matrix(), want.pool[i].pose.matrix()) << "scene " << s << ", member " << i;
-    ASSERT_EQ(mh.size(), want_members.size());
-    for (std::size_t i = 0; i < mh.size(); ++i) {
-      EXPECT_EQ(mh[i].pose.matrix(), want_members[i].pose.matrix()) << "scene " << s << ", refined member " << i;
-      EXPECT_EQ(mh[i].score.score, want_members[i].score.score);
-    }
-    const std::size_t iterations = rh.iterations.size();
-    est_held.refine(scene->depth, scene->K, box, *samples, diameter, {}, rh);
-    EXPECT_EQ(rh.iterations.size(), iterations) << "the iterations run once per result";
-    std::printf("[ held back ] scene %d (%.0f%% visible): iteration 0's pool scores %.3f: %s\n", s,
-                100 * scene->visible_fraction, m0.front().score.score, low ? "iterated" : "accepted");
+    EXPECT_GE(iterated, 1) << "some scene needs the iterations";
+    EXPECT_GE(accepted, 1) << "some scene does not";
   }
-  EXPECT_GE(iterated, 1) << "some scene needs the iterations";
-  EXPECT_GE(accepted, 1) << "some scene does not";
 
   // Off by default: estimate() alone runs every iteration.
   EXPECT_EQ(IhfOptions{}.iterate_below, 0);
   EXPECT_EQ(refiningIhfOptions().iterate_below, kRefinedIterateBelow);
+
+  // A result refine() cannot resume (not held back as estimate() leaves it: a trimmed pool)
+  // is refined as it is, without reading past its pool.
+  IhfOptions held = refiningIhfOptions();
+  const IhfEstimator est(demoForest(), held);
+  ClutteredSceneOptions so;
+  so.seed = 2;
+  const auto scene = makeClutteredScene(object, so);
+  IhfResult r = est.estimate(scene->depth, scene->K, scene->object_box);
+  ASSERT_TRUE(r.ok);
+  ASSERT_EQ(r.stop, IhfStop::HeldBack);
+  r.pool.resize(1);
+  r.seeded = 5; // more than the pool holds after the top
+  EXPECT_NO_THROW(est.refine(scene->depth, scene->K, scene->object_box, *samples, diameter, {}, r));
+  EXPECT_EQ(r.iterations.size(), 1u);
 }
 
 // A wide occluder about one diameter in front of the object hides its lower part and fills

@@ -119,6 +119,8 @@ def test_bad_input_is_an_exception_that_names_it(scene, forest):
         hocp.Forest.load("/no_such.ihf")
     with pytest.raises(RuntimeError, match="nonsense"):
         forest.register(scene["depth"], scene["K"], scene["box"], "nonsense=1")
+    with pytest.raises(RuntimeError, match="iterate_below"):  # register() does not refine the pool
+        forest.register(scene["depth"], scene["K"], scene["box"], "iterate_below=0.6")
     with pytest.raises(ValueError, match="preset"):
         hocp.train(preset="fast")
     # Depth of nothing: no pose and a reason, not an exception.

@@ -329,6 +329,28 @@ std::vector<Eigen::Vector3f> depthCrop(const DepthImage& depth, const Intrinsics
   return depthToPoints(depth, K, box);
 }
 
+// The box's points of an organized point image, the box clipped to it (NaN where no
+// point). \throws hocp::Error for a cloud that is not organized at the intrinsics' size.
+std::vector<Eigen::Vector3f> organizedCrop(const PointsView& organized, const Intrinsics& K, const Box& box_in,
+                                           Box& box)
+{
+  K.validate();
+  if (!organized.organized() || organized.width != K.width || organized.height != K.height)
+    throw Error("the cloud must be organized with the intrinsics' size " + std::to_string(K.width) + "x" +
+                std::to_string(K.height) + " (got " + std::to_string(organized.width) + "x" +
+                std::to_string(organized.height) + ", " + std::to_string(organized.count) + " points)");
+  box = checkedBox(box_in, K.width, K.height);
+  std::vector<Eigen::Vector3f> crop(std::size_t(box.width) * box.height,
+                                    Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN()));
+  for (int y = 0; y < box.height; ++y)
+    for (int x = 0; x < box.width; ++x) {
+      const std::size_t i = std::size_t(box.y + y) * K.width + box.x + x;
+      if (organized.valid(i))
+        crop[std::size_t(y) * box.width + x] = organized[i];
+    }
+  return crop;
+}
+
 } // namespace
 
 IhfResult IhfEstimator::estimate(const DepthImage& depth, const Intrinsics& K, const Box& box_in) const
@@ -348,20 +370,8 @@ IhfResult IhfEstimator::estimate(const DepthImage& depth, const Intrinsics& K, c
 IhfResult IhfEstimator::estimate(const PointsView& organized, const Intrinsics& K, const Box& box_in) const
 {
   try {
-    K.validate();
-    if (!organized.organized() || organized.width != K.width || organized.height != K.height)
-      throw Error("the cloud must be organized with the intrinsics' size " + std::to_string(K.width) + "x" +
-                  std::to_string(K.height) + " (got " + std::to_string(organized.width) + "x" +
-                  std::to_string(organized.height) + ", " + std::to_string(organized.count) + " points)");
-    const Box box = checkedBox(box_in, K.width, K.height);
-    std::vector<Eigen::Vector3f> crop(std::size_t(box.width) * box.height,
-                                      Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN()));
-    for (int y = 0; y < box.height; ++y)
-      for (int x = 0; x < box.width; ++x) {
-        const std::size_t i = std::size_t(box.y + y) * K.width + box.x + x;
-        if (organized.valid(i))
-          crop[std::size_t(y) * box.width + x] = organized[i];
-      }
+    Box box;
+    std::vector<Eigen::Vector3f> crop = organizedCrop(organized, K, box_in, box);
     return estimateCrop(std::move(crop), K, box);
   }
   catch (const std::exception& e) {
@@ -829,29 +839,34 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
 
 std::vector<PoolMember> IhfEstimator::refine(const DepthImage& depth, const Intrinsics& K, const Box& box_in,
                                              const SurfaceSamples& samples, double diameter,
-                                             const PoolOptions& pool_options, IhfResult& res) const
+                                             const PoolOptions& pool_options, IhfResult& res,
+                                             const PointsView* organized) const
 {
   if (!res.ok || res.pool.empty())
     return {};
   std::vector<PoolMember> members;
-  auto refineAgain = [&] {
+  auto refineAgain = [&] { // (members stay as they were if it throws)
     std::vector<Pose> candidates;
     for (const auto& h : res.pool)
       candidates.push_back(h.pose);
-    const std::vector<PoolMember> before = std::move(members);
-    members = refinePool(samples, diameter, depth, K, box_in, candidates, pool_options, &before);
+    std::vector<PoolMember> fresh = refinePool(samples, diameter, depth, K, box_in, candidates, pool_options, &members);
+    members.swap(fresh);
   };
   auto scoresBelow = [&](double threshold) { return members.empty() || members.front().score.score < threshold; };
   refineAgain();
   const IhfOptions& o = options_;
-  const bool iterate = res.stop == IhfStop::HeldBack && scoresBelow(o.iterate_below);
+  // A held-back result as estimate() leaves it: iteration 0 alone, its pool whole.
+  const bool resumable =
+      res.stop == IhfStop::HeldBack && res.iterations.size() == 1 && res.top.size() + res.seeded <= res.pool.size();
+  const bool iterate = resumable && scoresBelow(o.iterate_below);
   const bool seeds_held_back = o.depth_seeds > 0 && o.seed_below > 0 && !(res.seconds_seeds > 0); // (once per result)
   if (!iterate && !(seeds_held_back && scoresBelow(o.seed_below)))
     return members;
   try {
     const auto t_resumed = Clock::now();
-    Box box;
-    const std::vector<Eigen::Vector3f> crop = depthCrop(depth, K, box_in, box);
+    Box box; // the crop as estimate() took it: from the same points when it was given them
+    const std::vector<Eigen::Vector3f> crop =
+        organized ? organizedCrop(*organized, K, box_in, box) : depthCrop(depth, K, box_in, box);
     const double median_depth = checkCrop(crop, model_->info.diameter);
     Session<ScratchPool, Scratch> session(*pool_, *model_, o, K, box);
     const Setting& setting = session.setting;
@@ -866,6 +881,7 @@ std::vector<PoolMember> IhfEstimator::refine(const DepthImage& depth, const Intr
       std::vector<Eigen::Vector3f> current = crop;
       runIterations(setting, work, crop, current, 1, o.iterations, tops, pool_extras, next);
       chooseOutput(o, tops, seeded, pool_extras, next);
+      next.kept = Image<std::uint8_t>(box.width, box.height, 0);
       for (std::size_t i = 0; i < current.size(); ++i)
         next.kept.data[i] = std::isfinite(current[i].z());
       next.seconds += secondsSince(t_resumed);
@@ -885,7 +901,9 @@ std::vector<PoolMember> IhfEstimator::refine(const DepthImage& depth, const Intr
         refineAgain();
     }
   }
-  catch (const std::exception&) { // a crop estimate() took cannot fail here; keep the pool
+  catch (const std::exception&) {
+    // A crop estimate() took does not fail here; an error in the later iterations (which
+    // estimate() would report) keeps iteration 0's result and pool.
   }
   return members;
 }

@@ -667,6 +667,7 @@ TEST(Register, BadInputsGiveClearErrors)
            {data("depth_m_as_mm.png") + "'", "nearer than 5 cm", "depth scale"}},
           {with(ok, {{"--depth-scale", "1000"}}), {data("depth.png") + "'", "--depth-scale 1000", "more than 20 m"}},
           {with(ok, {{"--depth-scale", "0"}}), {"--depth-scale must be a positive number"}},
+          {with(ok, {{"--ihf-options", "iterate_below=0.6"}}), {"iterate_below", "does not refine"}},
           {with(ok, {{"--depth", data("foreign.pcd")}}), {data("foreign.pcd")}},
           {with(ok, {{"--depth", data("depth_one_point.png")}}), {"no pose", "at one point"}},
           {with(ok, {{"--depth", data("depth_line.png")}}), {"no pose", "on a line"}},

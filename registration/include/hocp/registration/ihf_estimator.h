@@ -138,13 +138,16 @@ public:
    *    seed_below; their hypotheses go into result.pool where estimate() would put them
    *    (result.seconds_seeds says how long).
    *  The pool is refined again after each; members refined before are not refined twice.
-   *  Both run on the box's points back-projected from `depth` through K. Never throws: no
-   *  pool, or an empty one when nothing could be refined. `samples` and `diameter` are the
-   *  object's, as refinePool() takes them (e.g. hocp::refinementSamples(model()) and
-   *  model().info.diameter). Thread-safe, as estimate(). */
+   *  Both run on the box's points of `organized` when it is given (the points estimate()
+   *  took), else on those back-projected from `depth` through K. Should the later
+   *  iterations fail (where estimate() would report an error), result keeps iteration 0.
+   *  Never throws: no pool, or an empty one when nothing could be refined. `samples` and
+   *  `diameter` are the object's, as refinePool() takes them (e.g.
+   *  hocp::refinementSamples(model()) and model().info.diameter). Thread-safe, as
+   *  estimate(). */
   std::vector<PoolMember> refine(const DepthImage& depth, const Intrinsics& K, const Box& box,
                                  const SurfaceSamples& samples, double diameter, const PoolOptions& pool,
-                                 IhfResult& result) const;
+                                 IhfResult& result, const PointsView* organized = nullptr) const;
 
 private:
   /** crop: box-sized organized points (box already clipped and non-empty). */

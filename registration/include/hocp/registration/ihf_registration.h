@@ -53,10 +53,11 @@ namespace pcl {
  * Convergence is ICP's (pcl::registration::DefaultConvergenceCriteria): the k iterations
  * (getMaximumIterations()) ran (CONVERGENCE_CRITERIA_ITERATIONS; a failure instead with
  * setFailureAfterMaximumIterations(true)), or clutter removal stopped changing the crop, so
- * the pose stopped changing (CONVERGENCE_CRITERIA_TRANSFORM). A refinement iteration that
- * finds no hypothesis, or whose hypothesis leaves the view, ends the iterations
- * unconverged (CONVERGENCE_CRITERIA_NO_CORRESPONDENCES), as ICP ends without
- * correspondences. In both unconverged cases the forest has found a pose
+ * the pose stopped changing (CONVERGENCE_CRITERIA_TRANSFORM; also when iteration 0's refined
+ * pose fit and the held-back iterations were not needed, hocp::IhfStop::HeldBack). A
+ * refinement iteration that finds no hypothesis, or whose hypothesis leaves the view, ends
+ * the iterations unconverged (CONVERGENCE_CRITERIA_NO_CORRESPONDENCES), as ICP ends
+ * without correspondences. In both unconverged cases the forest has found a pose
  * (hasFoundPose()): getFinalTransformation() is it, as ICP leaves its last estimate.
  *
  * By default the forest's hypotheses then go through the refine module's pool

@@ -69,17 +69,19 @@ void IterativeHoughForestRegistration<PointSource, PointTarget, Scalar>::compute
   catch (const std::exception& e) { // a forest that does not fit the options
     return fail(e.what());
   }
-  result_ = estimator_->estimate(hocp::PointsView::of(pts, int(target.width), int(target.height)), K, box);
+  const hocp::PointsView view = hocp::PointsView::of(pts, int(target.width), int(target.height));
+  result_ = estimator_->estimate(view, K, box);
   // (A box over the whole target is no coarse box: only its depth can be judged.)
   const bool whole_target = box.width == int(target.width) && box.height == int(target.height);
   if (!result_.warning.empty() && !(whole_target && result_.warning.rfind("the box", 0) == 0))
     PCL_WARN("[pcl::%s::computeTransformation] %s\n", this->getClassName().c_str(), result_.warning.c_str());
   if (!result_.ok)
     return fail(result_.error);
-  if (refine_ &&
-      samples_) // (with the iterations and depth seeds when the pool scores low: IhfOptions::iterate_below, seed_below)
+  // With the refinement, the held-back iterations and seeds run when the pool scores low
+  // (IhfOptions::iterate_below, seed_below), on the same points.
+  if (refine_ && samples_)
     pool_ = estimator_->refine(hocp::pointsToDepth(pts, int(target.width), int(target.height)), K, box, *samples_,
-                               forest_->info.diameter, pool_options_, result_);
+                               forest_->info.diameter, pool_options_, result_, &view);
   this->nr_iterations_ = int(result_.iterations.size()) - 1; // the refinement iterations
   // A visualiser registered as for ICP sees each iteration's hypothesis (no pairs: the
   // forest votes, it does not pair points).
