@@ -31,6 +31,13 @@ struct PoolMember {
 
 /** \brief Merges, refines and scores `candidates` (best first as the method ranked them);
  *  returns the members best score first (ties: the order given). Deterministic.
+ *  \param model the object's surface samples (refinementSamples())
+ *  \param diameter the object's diameter (metres)
+ *  \param depth the depth image the members are refined on and scored against
+ *  \param K its intrinsics
+ *  \param box the part of it that holds the object
+ *  \param candidates the starting poses, model to camera
+ *  \param options merging, the cap, the refinement and the score
  *  \param refined_before members of an earlier call on the same model, depth, K, box and
  *         options (or null): a start equal to one of theirs takes its refinement and score
  *         instead of computing them again, which gives the same members. */
