@@ -766,6 +766,15 @@ std::vector<IhfHypothesis> voteFromDepthSeeds(const Setting& s, Work& w, const s
   return out;
 }
 
+// IhfResult::kept: the box's pixels the last crop still holds.
+Image<std::uint8_t> keptMask(const std::vector<Eigen::Vector3f>& current, const Box& box)
+{
+  Image<std::uint8_t> kept(box.width, box.height, 0);
+  for (std::size_t i = 0; i < current.size() && i < kept.data.size(); ++i)
+    kept.data[i] = std::isfinite(current[i].z());
+  return kept;
+}
+
 // The output: the best-scoring iteration (or the last, IhfOptions::output_best), its top-k,
 // and the pool of every iteration's hypotheses (not the converged repeats).
 void chooseOutput(const IhfOptions& o, const std::vector<std::vector<IhfHypothesis>>& tops,
@@ -823,9 +832,7 @@ IhfResult IhfEstimator::estimateCrop(std::vector<Eigen::Vector3f> crop, const In
       res.seconds_seeds = secondsSince(t_seeds);
     }
     chooseOutput(o, tops, seeded, pool_extras, res);
-    res.kept = Image<std::uint8_t>(box.width, box.height, 0);
-    for (std::size_t i = 0; i < current.size(); ++i)
-      res.kept.data[i] = std::isfinite(current[i].z());
+    res.kept = keptMask(current, box);
     res.ok = true;
   }
   catch (const std::exception& e) {
@@ -881,9 +888,7 @@ std::vector<PoolMember> IhfEstimator::refine(const DepthImage& depth, const Intr
       std::vector<Eigen::Vector3f> current = crop;
       runIterations(setting, work, crop, current, 1, o.iterations, tops, pool_extras, next);
       chooseOutput(o, tops, seeded, pool_extras, next);
-      next.kept = Image<std::uint8_t>(box.width, box.height, 0);
-      for (std::size_t i = 0; i < current.size(); ++i)
-        next.kept.data[i] = std::isfinite(current[i].z());
+      next.kept = keptMask(current, box);
       next.seconds += secondsSince(t_resumed);
       res = std::move(next);
       refineAgain();
