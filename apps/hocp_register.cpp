@@ -83,9 +83,7 @@ int registerObject(const cli::CommandLine& args)
 {
   IhfOptions io;
   setIhfOptions(io, args.str("--ihf-options"));
-  if (io.iterate_below > 0) // (estimate() would stop after iteration 0, and nothing here resumes it)
-    throw std::invalid_argument("--ihf-options iterate_below holds the iterations back until a refined pool scores "
-                                "low; hocp_register does not refine the pool (hocp_bench's ihf+refine does)");
+  refuseHeldBackIterations(io, "hocp_register");
   io.iterations = int(args.integer("--iterations", io.iterations));
   if (io.iterations < 0)
     throw std::invalid_argument("--iterations must be >= 0");

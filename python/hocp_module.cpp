@@ -165,9 +165,7 @@ private:
     if (!e) {
       IhfOptions o;
       setIhfOptions(o, options); // throws for an unknown key, naming it
-      if (o.iterate_below > 0)   // (register() does not refine the pool that would resume them)
-        throw Error("iterate_below holds the iterations back until a refined pool scores low; register() does "
-                    "not refine the pool");
+      refuseHeldBackIterations(o, "register()");
       e = std::make_shared<const IhfEstimator>(model, o);
     }
     return e;

@@ -33,9 +33,7 @@ IhfOptions DetectorOptions::defaultInference()
 Detector::Detector(const DetectorOptions& options) : options_(options)
 {
   options_.ihf.validate();
-  if (options_.ihf.iterate_below > 0) // (the detector refines its own pool: nothing would resume them)
-    throw Error("detector: iterate_below holds the iterations back for IhfEstimator::refine(), which the detector "
-                "does not use");
+  refuseHeldBackIterations(options_.ihf, "the detector"); // (it refines its own pool)
   if (!(options_.min_box_ratio > 0 && options_.max_box_ratio >= options_.min_box_ratio))
     throw Error("detector: min_box_ratio must be > 0 and at most max_box_ratio");
   if (!(options_.suppression_overlap >= 0 && options_.suppression_overlap <= 1))

@@ -177,9 +177,8 @@ void registerIhfMethods(std::shared_ptr<ForestSource> forests, const std::string
       IhfOptions options = refinement == IhfRefinement::Pool ? pool_base : base;
       for (const auto& [key, value] : o.takeUnread())
         setIhfOption(options, key, value); // names the key it does not know
-      if (refinement != IhfRefinement::Pool && options.iterate_below > 0)
-        throw Error(name + ": iterate_below holds the iterations back until the refined pool scores low; only "
-                           "ihf+refine refines it");
+      if (refinement != IhfRefinement::Pool)
+        refuseHeldBackIterations(options, name);
       if (k0)
         options.iterations = 0; // ihf-k0 is the initial registration whatever is asked
       options.validate();       // a value out of range fails here, not on every target

@@ -143,6 +143,14 @@ std::string ihfOptionsString(const IhfOptions& o)
   return out;
 }
 
+void refuseHeldBackIterations(const IhfOptions& o, const std::string& who)
+{
+  if (o.iterate_below > 0)
+    throw Error("iterate_below = " + std::to_string(o.iterate_below) +
+                " holds the iterations back until a refined pool scores low, and " + who +
+                " does not refine the pool (ihf+refine and pcl::IterativeHoughForestRegistration do)");
+}
+
 void IhfOptions::validate() const
 {
   auto refuse = [](const std::string& what) { throw Error("IHF options: " + what); };

@@ -120,6 +120,11 @@ inline IhfOptions refiningIhfOptions()
   return o;
 }
 
+/** \brief For a caller that does not refine the pool with IhfEstimator::refine() (which
+ *  alone resumes held-back iterations): \throws hocp::Error naming IhfOptions::iterate_below
+ *  when it is above 0, and `who`, the caller, in the reason. */
+void refuseHeldBackIterations(const IhfOptions& options, const std::string& who);
+
 /** \brief Sets one option by name, as the apps' --ihf-options key=value,... take it:
  *  iterations, iterate_below, psi1, psi2, removal (cumulative|fresh), silhouette_mask (0|1),
  *  silhouette_dilation, output_best (0|1), stride, depth_gate (0|1), translation_sigma,
