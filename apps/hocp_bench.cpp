@@ -73,6 +73,10 @@ void declareFlags(cli::CommandLine& cl)
       .text("ihf-options", "k=v,...",
             "inference options of the ihf methods, e.g. stride=6,psi1=0.95 (keys below; ihf-k0 always uses "
             "iterations=0)")
+      .number("box-margin", "M",
+              "what the methods that score a pool (the +refine ones) are told of the boxes: the object's whole "
+              "projection enlarged by M of its size on each side (default: the margin the boxes are made with, "
+              "0.1); -1 tells them nothing of the object's extent")
       .section("the run")
       .integer("jobs", "N",
                "targets in parallel on N threads (default 1); each estimate still runs on one thread, and methods "
@@ -135,6 +139,7 @@ struct Args {
   std::string depth_range;    ///< as given
   std::string time_reference; ///< empty: ihf if it runs
   int pr_top_k = 1;
+  double box_margin = TargetOptions{}.enlarge; ///< what the methods are told of the boxes (MethodInput)
   int jobs = 1;
   int shard_index = 0, shard_count = 1;
   std::size_t overlays = 0; ///< targets per method drawn under out/overlays
@@ -218,6 +223,9 @@ std::optional<Args> parseArgs(int argc, char** argv)
   }
   a.forests = cl.str("forests");
   a.ihf_options = cl.str("ihf-options");
+  a.box_margin = cl.num("box-margin", a.box_margin);
+  if (!(a.box_margin == -1 || (a.box_margin >= 0 && a.box_margin <= 10)))
+    throw BadArgs("--box-margin: expected -1 (nothing) or a fraction in [0, 10], got " + std::to_string(a.box_margin));
   a.overlays = std::size_t(positive("overlays", 0, 0));
   a.overwrite = cl.has("overwrite");
   a.resume = cl.has("resume");
@@ -270,7 +278,7 @@ std::string selectionOf(const Args& a)
   os << ", depth " << (a.depth_range.empty() ? "any" : a.depth_range + " mm") << ", max targets "
      << a.targets.max_targets << ", seed " << a.targets.seed << ", models " << a.models << ", models_eval "
      << a.models_eval << ", forests " << (a.forests.empty() ? "-" : a.forests) << ", ihf options "
-     << (a.ihf_options.empty() ? "-" : a.ihf_options);
+     << (a.ihf_options.empty() ? "-" : a.ihf_options) << ", box margin " << a.box_margin;
   return os.str();
 }
 
@@ -791,6 +799,7 @@ int run(const Args& args)
         in.depth = &depth;
         in.K = f.K;
         in.box = t.box;
+        in.box_margin = args.box_margin;
         in.crop = depthToCloud(depth, f.K, t.box);
         in.model = &od.model;
         std::string line;

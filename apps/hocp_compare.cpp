@@ -35,6 +35,10 @@ void declareFlags(cli::CommandLine& cl)
   cl.section("the scene");
   apps::declareSceneFlags(cl);
   cl.numbers("box", "x,y,w,h", "coarse 2D box of the object in the image (pixels)")
+      .number("box-margin", "M",
+              "the box is the object's whole projection enlarged by M of its size on each side: the +refine "
+              "methods' score then also weighs how a pose fills it (default -1: the box says nothing of the "
+              "object's extent; hocp_bench's boxes are made with 0.1)")
       .section("the object")
       .text("model", "M", "mesh (PLY, OBJ, STL) or point cloud (PCD, or a PLY without faces)")
       .text("units", "mm|m|auto", "lengths in the model file (default auto: more than 10 across = mm)")
@@ -184,6 +188,9 @@ int run(const cli::CommandLine& args)
 
   const apps::SceneInput scene = apps::readSceneArgs(args);
   const Box box = parseBox(args, scene.K);
+  const double box_margin = args.num("--box-margin", -1);
+  if (!(box_margin == -1 || (box_margin >= 0 && box_margin <= 10)))
+    throw Error("--box-margin: expected -1 (nothing) or a fraction in [0, 10], got " + std::to_string(box_margin));
   const std::optional<Pose> gt = args.has("--gt") ? std::optional<Pose>(parseGroundTruth(args)) : std::nullopt;
   const eval::ObjectModel model =
       loadModel(args.str("--model"), apps::parseUnitsArg(args.str("--units", "auto")), args.has("--symmetric"));
@@ -263,6 +270,7 @@ int run(const cli::CommandLine& args)
       in.depth = &scene.depth;
       in.K = scene.K;
       in.box = box;
+      in.box_margin = box_margin;
       in.crop = crop;
       in.model = &model;
       row.r = instances[i]->estimate(in);

@@ -125,6 +125,7 @@ int main(int argc, char** argv)
       in.depth = &scene->depth;
       in.K = scene->K;
       in.box = box;
+      in.box_margin = eval::TargetOptions{}.enlarge; // (the box is made as the benchmark's)
       in.crop = crop;
       in.model = &model;
       const eval::MethodResult r = method->estimate(in);

@@ -437,6 +437,9 @@ if [ ! -f "$WORK/check_ppf_ratio/summary.json" ]; then
       --jobs 1 --time-reference ihf --methods ihf,pcl-ppf,cv-ppf --out "$WORK/check_ppf_ratio" --overwrite \
       > "$WORK/check_ppf_ratio.log" 2>&1
 fi
+# The runs of issue 14 below were made before the pool's score used the box's extent
+# (OcclusionScoreOptions::box_margin, the section after them): they keep to that.
+NO_BOX=(--box-margin -1)
 # Depth seeds (issue 14): chosen on the tune frames, reported on the check frames. They ran
 # before the iterations were held back (below), so they run with --ihf-options
 # iterate_below=0 (every iteration on every target, as then). The
@@ -447,26 +450,26 @@ U=ihf+refine:depth_seeds=0
 A=ihf+refine:seed_below=0
 S=$A:seed_hypotheses=10 # the seeded default, voted always
 speed_run tune_depth_seeds_count "$BIN/hocp_bench" tune \
-  "$U,$A:seed_hypotheses=3,$A:seed_hypotheses=3:iterations=1,$A:seed_hypotheses=3:iterations=0,$A:seed_hypotheses=6,$A:seed_hypotheses=3:seed_step=1.25,$A:depth_seeds=2:seed_hypotheses=6" --ihf-options iterate_below=0
+  "$U,$A:seed_hypotheses=3,$A:seed_hypotheses=3:iterations=1,$A:seed_hypotheses=3:iterations=0,$A:seed_hypotheses=6,$A:seed_hypotheses=3:seed_step=1.25,$A:depth_seeds=2:seed_hypotheses=6" --ihf-options iterate_below=0 "${NO_BOX[@]}"
 speed_run tune_depth_seeds "$BIN/hocp_bench" tune \
-  "$U,$A:seed_hypotheses=6,$A:seed_hypotheses=6:seen_weight=0.35,$A:seed_hypotheses=6:seen_weight=0.25,$S,$A:seed_hypotheses=6:seed_step=1.25,$A:seed_hypotheses=6:pool=32" --ihf-options iterate_below=0
+  "$U,$A:seed_hypotheses=6,$A:seed_hypotheses=6:seen_weight=0.35,$A:seed_hypotheses=6:seen_weight=0.25,$S,$A:seed_hypotheses=6:seed_step=1.25,$A:seed_hypotheses=6:pool=32" --ihf-options iterate_below=0 "${NO_BOX[@]}"
 speed_run tune_depth_seeds_cost "$BIN/hocp_bench" tune \
-  "$U,$S,$S:verify=0,$S:pool_rotations=2,$S:top_k=3,$S:iterations=2,$S:converge_fraction=0.1,$S:pool=16" --ihf-options iterate_below=0
-speed_run tune_seed_below "$BIN/hocp_bench" tune "$U,$A,ihf+refine,ihf+refine:seed_below=0.7,ihf+refine:seed_below=0.5" --ihf-options iterate_below=0
-check_run "$WORK/check_depth_seeds" "$WORK/lmo_dev" "ihf,$A,$U,$A:verify=0,pcl-ppf+icp,pcl-ppf+icp:cap=400:rot=30" --ihf-options iterate_below=0
-speed_run check_depth_seeds_quiet "$BIN/hocp_bench" check "ihf-k0,ihf,$A,$U,$A:iterations=0" --ihf-options iterate_below=0
-speed_run check_seed_below "$BIN/hocp_bench" check "ihf-k0,ihf,ihf+refine,$A,$U,ihf+refine:iterations=0" --ihf-options iterate_below=0
+  "$U,$S,$S:verify=0,$S:pool_rotations=2,$S:top_k=3,$S:iterations=2,$S:converge_fraction=0.1,$S:pool=16" --ihf-options iterate_below=0 "${NO_BOX[@]}"
+speed_run tune_seed_below "$BIN/hocp_bench" tune "$U,$A,ihf+refine,ihf+refine:seed_below=0.7,ihf+refine:seed_below=0.5" --ihf-options iterate_below=0 "${NO_BOX[@]}"
+check_run "$WORK/check_depth_seeds" "$WORK/lmo_dev" "ihf,$A,$U,$A:verify=0,pcl-ppf+icp,pcl-ppf+icp:cap=400:rot=30" --ihf-options iterate_below=0 "${NO_BOX[@]}"
+speed_run check_depth_seeds_quiet "$BIN/hocp_bench" check "ihf-k0,ihf,$A,$U,$A:iterations=0" --ihf-options iterate_below=0 "${NO_BOX[@]}"
+speed_run check_seed_below "$BIN/hocp_bench" check "ihf-k0,ihf,ihf+refine,$A,$U,ihf+refine:iterations=0" --ihf-options iterate_below=0 "${NO_BOX[@]}"
 # The refinement iterations held back until iteration 0's refined pool scores low
 # (IhfOptions::iterate_below, issue 14): the threshold chosen on the tune frames, then the
 # check frames quiet (the ihf methods, one job) and against the fair PPF (2 jobs).
 I=ihf+refine:iterate_below=0 # every iteration on every target (the default before)
 speed_run tune_iterate_below "$BIN/hocp_bench" tune \
-  "$I,ihf+refine,ihf+refine:iterate_below=0.5,ihf+refine:iterate_below=0.7,ihf+refine:iterate_below=0.8,ihf+refine:iterations=0:depth_seeds=0"
+  "$I,ihf+refine,ihf+refine:iterate_below=0.5,ihf+refine:iterate_below=0.7,ihf+refine:iterate_below=0.8,ihf+refine:iterations=0:depth_seeds=0" "${NO_BOX[@]}"
 # With the iterations held back, more seeds cost only the low-scoring targets' time: tried.
 speed_run tune_more_seeds "$BIN/hocp_bench" tune \
-  "ihf+refine,ihf+refine:depth_seeds=2,ihf+refine:depth_seeds=3:seed_step=0.5,ihf+refine:depth_seeds=3:seed_step=0.5:pool=40,ihf+refine:depth_seeds=4:seed_step=0.5:seed_hypotheses=6:pool=40,ihf+refine:depth_seeds=2:seed_step=0.75:pool=32"
-speed_run check_iterate_below_quiet "$BIN/hocp_bench" check "ihf-k0,ihf,ihf+refine,$I"
-check_run "$WORK/check_iterate_below" "$WORK/lmo_dev" "ihf,ihf+refine,$I,pcl-ppf+icp"
+  "ihf+refine,ihf+refine:depth_seeds=2,ihf+refine:depth_seeds=3:seed_step=0.5,ihf+refine:depth_seeds=3:seed_step=0.5:pool=40,ihf+refine:depth_seeds=4:seed_step=0.5:seed_hypotheses=6:pool=40,ihf+refine:depth_seeds=2:seed_step=0.75:pool=32" "${NO_BOX[@]}"
+speed_run check_iterate_below_quiet "$BIN/hocp_bench" check "ihf-k0,ihf,ihf+refine,$I" "${NO_BOX[@]}"
+check_run "$WORK/check_iterate_below" "$WORK/lmo_dev" "ihf,ihf+refine,$I,pcl-ppf+icp" "${NO_BOX[@]}"
 
 # The plain scene (no distractors): the protocol variant of benchmark.md.
 if [ ! -f "$WORK/lmo_dev_plain/dataset_config.json" ]; then

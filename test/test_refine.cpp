@@ -329,3 +329,52 @@ TEST(OcclusionScore, NegativeDepthIsNeitherSupportNorConflict)
   EXPECT_GT(z.conflicts, before.conflicts + before.visible / 5); // no depth where the model is seen: conflicts
   EXPECT_GT(m.score, z.score);
 }
+
+// With OcclusionScoreOptions::box_margin, the box is the object's whole projection plus the
+// margin: box_fit is the overlap of the posed model's projected bounds with it. Known
+// answers: the right pose fills it; the pose brought to 1/s of its distance projects s times
+// larger about nearly the same centre (IoU 1 / s^2); moved sideways by half the box's core
+// width, IoU 1 / 3. Off (the default), the score is what it was.
+TEST(OcclusionScore, TheBoxExtentMeasuresHowThePoseFillsTheBox)
+{
+  const auto s = makeScene(true, 3, 3);
+  const Pose& truth = s->scene->object_pose;
+  OcclusionScoreOptions on;
+  on.box_margin = 0.1; // makeScene()'s box: the silhouette's bounds plus a tenth on each side
+  auto score = [&](const Pose& p, const OcclusionScoreOptions& o) {
+    return scoreOcclusionAware(s->samples, s->model.diameter, s->scene->depth, s->scene->K, s->box, p, o);
+  };
+  const OcclusionScore off = score(truth, {}), right = score(truth, on);
+  EXPECT_EQ(off.box_fit, 1.0);
+  EXPECT_GT(right.box_fit, 0.85) << "the right pose fills the box's core (up to whole-pixel rounding)";
+  EXPECT_NEAR(right.score, off.score * std::sqrt(right.box_fit), 1e-12);
+
+  const double s_closer = 1.4;
+  Pose closer = truth;
+  closer.translation() /= s_closer;
+  const double closer_fit = score(closer, on).box_fit;
+  EXPECT_NEAR(closer_fit, right.box_fit / (s_closer * s_closer), 0.05);
+
+  Pose aside = truth;
+  const double core_width = s->box.width / 1.2;
+  aside.translation().x() += 0.5 * core_width * truth.translation().z() / s->scene->K.fx;
+  EXPECT_NEAR(score(aside, on).box_fit, right.box_fit / 3.0, 0.05);
+
+  // The box clipped by the image's border (the principal point moved so that the object's
+  // centre projects onto column 0): the right pose still fills what is left of it.
+  Intrinsics K_edge = s->scene->K;
+  const int shift = s->box.x + s->box.width / 2;
+  K_edge.cx -= shift;
+  const Box clipped = Box{s->box.x - shift, s->box.y, s->box.width, s->box.height}.clipped(K_edge.width, K_edge.height);
+  ASSERT_EQ(clipped.x, 0);
+  const double edge_fit =
+      scoreOcclusionAware(s->samples, s->model.diameter, s->scene->depth, K_edge, clipped, truth, on).box_fit;
+  EXPECT_GT(edge_fit, 0.8); // (the far side's inset is taken from the clipped width: too little)
+
+  Pose behind = truth;
+  behind.translation().z() = -1;
+  EXPECT_EQ(score(behind, on).score, 0.0);
+  std::printf("[ score  ] box fit: right %.3f (%.3f in a box the image's border clipped), at 1/%.1f of its "
+              "distance %.3f, half a box aside %.3f\n",
+              right.box_fit, edge_fit, s_closer, closer_fit, score(aside, on).box_fit);
+}

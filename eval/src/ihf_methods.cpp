@@ -133,8 +133,8 @@ private:
   {
     const auto t_pool = StageClock::now();
     const double forest_before = res.seconds; // (refine() adds its iterations' and seeds' time)
-    const std::vector<PoolMember> members =
-        estimator.refine(*in.depth, in.K, in.box, *samples_.at(in.model->obj_id), in.model->diameter, pool_, res);
+    const std::vector<PoolMember> members = estimator.refine(*in.depth, in.K, in.box, *samples_.at(in.model->obj_id),
+                                                             in.model->diameter, eval::poolOptionsFor(pool_, in), res);
     const double seconds = secondsSince(t_pool) - (res.seconds - forest_before); // those have their own stages
     eval::MethodResult r;
     r.stages = ihfStages(res);

@@ -41,6 +41,8 @@ PoolOptions poolOptionsFrom(MethodOptions& o)
   const double turns = o.number("turns", p.add_turns ? 1 : 0);
   p.score.tolerance = o.number("score_tol", p.score.tolerance);
   p.score.seen_weight = o.number("seen_weight", p.score.seen_weight);
+  p.score.box_margin = o.number("box_margin", kBoxMarginOfInput);
+  p.score.box_weight = o.number("box_weight", p.score.box_weight);
   if (!(pool >= 1 && pool <= 1000 && pool == std::floor(pool)))
     throw Error("refine: pool must be a whole number in [1, 1000], got " + std::to_string(pool));
   if (turns != 0 && turns != 1)
@@ -49,8 +51,20 @@ PoolOptions poolOptionsFrom(MethodOptions& o)
     throw Error("refine: score_tol must be in (0, 1] diameters, got " + std::to_string(p.score.tolerance));
   if (!(p.score.seen_weight >= 0 && p.score.seen_weight <= 4))
     throw Error("refine: seen_weight must be in [0, 4], got " + std::to_string(p.score.seen_weight));
+  if (!std::isnan(p.score.box_margin) && !(p.score.box_margin >= -1 && p.score.box_margin <= 10))
+    throw Error("refine: box_margin must be in [-1, 10] (negative: off), got " + std::to_string(p.score.box_margin));
+  if (!(p.score.box_weight >= 0 && p.score.box_weight <= 4))
+    throw Error("refine: box_weight must be in [0, 4], got " + std::to_string(p.score.box_weight));
   p.max_candidates = int(pool);
   p.add_turns = turns == 1;
+  return p;
+}
+
+PoolOptions poolOptionsFor(const PoolOptions& options, const MethodInput& input)
+{
+  PoolOptions p = options;
+  if (std::isnan(p.score.box_margin))
+    p.score.box_margin = input.box_margin;
   return p;
 }
 
@@ -71,7 +85,8 @@ MethodResult refineCandidates(const MethodInput& in, const SurfaceSamples& sampl
     r.error = "refine: no candidate pose";
     return timed();
   }
-  takePool(refinePool(samples, in.model->diameter, *in.depth, in.K, in.box, candidates, options), r);
+  takePool(refinePool(samples, in.model->diameter, *in.depth, in.K, in.box, candidates, poolOptionsFor(options, in)),
+           r);
   return timed();
 }
 

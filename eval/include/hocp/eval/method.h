@@ -55,6 +55,11 @@ struct MethodInput {
   pcl::PointCloud<pcl::PointXYZ>::ConstPtr crop; ///< valid points inside box (metres)
   const ObjectModel* model = nullptr;            ///< the object to find
   const Pose* initial_guess = nullptr;           ///< optional; methods may ignore it
+  /// How the box was made: the object's whole projection, occluded parts included,
+  /// enlarged by this fraction of its size on each side (hocp_bench's targets:
+  /// TargetOptions::enlarge). Negative: the box says nothing of the object's extent. The
+  /// pool's score uses it (OcclusionScoreOptions::box_margin, poolOptionsFor()).
+  double box_margin = -1;
 };
 
 /** \brief One pose hypothesis with its score. */

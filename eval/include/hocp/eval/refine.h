@@ -5,6 +5,8 @@
 #include <hocp/eval/method.h>
 #include <hocp/refine/hypothesis_pool.h>
 
+#include <limits>
+
 namespace hocp::eval {
 
 /** \brief The outcome of refineWithIcp(). */
@@ -21,11 +23,21 @@ IcpRefinement refineWithIcp(const ObjectModel& model, const pcl::PointCloud<pcl:
 /** \brief The model's surface samples (ObjectModel::cloud) as the refine module takes them. */
 SurfaceSamples surfaceSamples(const ObjectModel& model);
 
+/** \brief The OcclusionScoreOptions::box_margin poolOptionsFrom() leaves when the name sets
+ *  none: poolOptionsFor() then takes the input's MethodInput::box_margin. */
+inline constexpr double kBoxMarginOfInput = std::numeric_limits<double>::quiet_NaN();
+
 /** \brief The pool settings of a +refine method's name (doc/eval.md): pool (members
  *  refined, 24), turns (0|1: the best candidate's 180-degree turns, 1), score_tol (inlier
- *  depth tolerance, 0.03 diameters), seen_weight (0.5).
+ *  depth tolerance, 0.03 diameters), seen_weight (0.5), box_margin (what the box says of
+ *  the object's extent, OcclusionScoreOptions::box_margin; -1: nothing; by default the
+ *  input's, kBoxMarginOfInput), box_weight (0.5).
  *  \throws hocp::Error naming a bad value. */
 PoolOptions poolOptionsFrom(MethodOptions& options);
+
+/** \brief `options` with the input's MethodInput::box_margin where they leave it to the
+ *  input (kBoxMarginOfInput). */
+PoolOptions poolOptionsFor(const PoolOptions& options, const MethodInput& input);
 
 /** \brief Fills `r` from a refined pool (best first): the pose and score are the best
  *  member's, the hypotheses every member's; ok = false, with the reason, when it is empty. */

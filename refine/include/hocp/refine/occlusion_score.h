@@ -10,13 +10,26 @@ namespace hocp {
 struct OcclusionScoreOptions {
   double tolerance = 0.03;  ///< |scene - model| depth within this: an inlier
   double seen_weight = 0.5; ///< score = inlier fraction x seen fraction ^ seen_weight
+  /// What the box says of the object's extent. Negative (the default): nothing, the box
+  /// only bounds the pixels looked at. 0 or more: the box is the object's whole projection,
+  /// occluded parts included, enlarged by this fraction of its size on each side (the coarse
+  /// box of the paper and of the benchmark: 0.1). The score is then also multiplied by
+  /// box_fit ^ box_weight, so that a pose fitted to an occluder in front of the object
+  /// (larger, elsewhere in the box) loses to the object's pose behind it.
+  double box_margin = -1;
+  double box_weight = 0.5; ///< exponent of box_fit in the score (with box_margin >= 0)
 };
 
 /** \brief How the posed model's visible samples meet the depth image. */
 struct OcclusionScore {
-  double score = 0;           ///< inlier_fraction * seen_fraction ^ seen_weight, in [0, 1]
+  double score = 0;           ///< inlier_fraction * seen_fraction ^ seen_weight (* box_fit ^ box_weight), in [0, 1]
   double inlier_fraction = 0; ///< inliers / (inliers + conflicts): of the model pixels not occluded
   double seen_fraction = 0;   ///< (inliers + conflicts) / visible: how much of the model is seen
+  /// Intersection over union of the posed model's projected bounding box (every sample,
+  /// hidden or not) and the box with its margin taken off, except on a side where the box
+  /// meets the image's border (it was clipped there); both inside the image. 1 when
+  /// box_margin < 0 or no sample is seen.
+  double box_fit = 1;
   ///@{
   int visible = 0, inliers = 0, occluded = 0, conflicts = 0; ///< sample counts
   ///@}
