@@ -316,7 +316,7 @@ struct PyDetector {
 /** One benchmark method (eval's registry, as hocp_bench runs it) on one target. */
 py::dict runMethod(const std::string& name, const FloatArray& depth, const std::vector<double>& K,
                    const std::vector<int>& box, const std::string& mesh_path, const std::string& units,
-                   const Forest* forest)
+                   const Forest* forest, double box_margin)
 {
   static const auto forests = [] {
     auto f = std::make_shared<eval::ForestSource>();
@@ -328,6 +328,9 @@ py::dict runMethod(const std::string& name, const FloatArray& depth, const std::
   const Box b = boxOf(box).clipped(d.width, d.height);
   if (b.empty())
     throw std::invalid_argument("the box lies outside the image");
+  if (!(box_margin == -1 || (box_margin >= 0 && box_margin <= 10)))
+    throw std::invalid_argument("box_margin: expected -1 (nothing) or a fraction in [0, 10], got " +
+                                std::to_string(box_margin));
   Mesh mesh = mesh_path.empty() ? makeDemoObject() : loadMesh(mesh_path, unitOf(units));
   const double diameter = mesh.diameter();
   const eval::ObjectModel model = eval::makeObjectModel(1, std::move(mesh), diameter);
@@ -342,6 +345,7 @@ py::dict runMethod(const std::string& name, const FloatArray& depth, const std::
     input.depth = &d;
     input.K = in;
     input.box = b;
+    input.box_margin = box_margin;
     input.crop = depthToCloud(d, in, b);
     input.model = &model;
     r = method->estimate(input);
@@ -425,9 +429,12 @@ PYBIND11_MODULE(hocp, m)
       [](const std::string& path, const FloatArray& depth) { bop::writeDepthPng(path, depthOf(depth)); },
       py::arg("path"), py::arg("depth"), "Writes H x W metres as a 16-bit millimetre PNG (BOP).");
   m.def("run_method", &runMethod, py::arg("name"), py::arg("depth"), py::arg("K"), py::arg("box"), py::arg("mesh") = "",
-        py::arg("units") = "auto", py::arg("forest") = nullptr,
+        py::arg("units") = "auto", py::arg("forest") = nullptr, py::arg("box_margin") = -1.0,
         "Runs one of the benchmark's methods (hocp_bench's names: icp, pcl-ppf+icp, ihf, ...) on one target: "
-        "the object's mesh file ('' = the demo object) and, for the ihf methods, its forest.");
+        "the object's mesh file ('' = the demo object) and, for the ihf methods, its forest. box_margin: the box "
+        "is the object's whole projection enlarged by this fraction of its size on each side, which the +refine "
+        "methods' score weighs (0.1: made as hocp_bench's and demo_scene()'s boxes, as hocp_bench runs them); -1 "
+        "(the default): the box says nothing of the object's extent.");
   m.def("method_names", [] {
     auto names = eval::methodNames();
     names.insert(names.end(), {"ihf-k0", "ihf", "ihf+icp", "ihf+refine"});

@@ -470,6 +470,17 @@ speed_run tune_more_seeds "$BIN/hocp_bench" tune \
   "ihf+refine,ihf+refine:depth_seeds=2,ihf+refine:depth_seeds=3:seed_step=0.5,ihf+refine:depth_seeds=3:seed_step=0.5:pool=40,ihf+refine:depth_seeds=4:seed_step=0.5:seed_hypotheses=6:pool=40,ihf+refine:depth_seeds=2:seed_step=0.75:pool=32" "${NO_BOX[@]}"
 speed_run check_iterate_below_quiet "$BIN/hocp_bench" check "ihf-k0,ihf,ihf+refine,$I" "${NO_BOX[@]}"
 check_run "$WORK/check_iterate_below" "$WORK/lmo_dev" "ihf,ihf+refine,$I,pcl-ppf+icp" "${NO_BOX[@]}"
+# What the box says of the object's extent, in the pool's score (OcclusionScoreOptions::
+# box_margin, issue 14): hocp_bench tells the +refine methods how its boxes are made
+# (--box-margin, by default the 0.1 they are made with); box_margin=-1 is the score before.
+# Its weight chosen on the tune frames, then more seeds and thresholds with it; reported on
+# the check frames against the score before and the fair PPF (2 jobs).
+speed_run tune_box_fit "$BIN/hocp_bench" tune \
+  "ihf+refine:box_margin=-1,ihf+refine,ihf+refine:box_weight=1,ihf+refine:box_weight=0.25"
+speed_run tune_box_fit_seeds "$BIN/hocp_bench" tune \
+  "ihf+refine,ihf+refine:depth_seeds=3:seed_step=0.5:pool=40,ihf+refine:depth_seeds=2:pool=32,ihf+refine:seed_below=0.7:iterate_below=0.7"
+speed_run check_box_fit_quiet "$BIN/hocp_bench" check "ihf-k0,ihf,ihf+refine,ihf+refine:box_margin=-1"
+check_run "$WORK/check_box_fit" "$WORK/lmo_dev" "ihf,ihf+refine,ihf+refine:box_margin=-1,pcl-ppf+icp"
 
 # The plain scene (no distractors): the protocol variant of benchmark.md.
 if [ ! -f "$WORK/lmo_dev_plain/dataset_config.json" ]; then

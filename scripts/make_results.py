@@ -398,6 +398,41 @@ def main():
         out += ["## Iterations held back, against PPF (check frames)", "", blocks["check_iterate_below"], "",
                 blocks["check_iterate_below_objects"], "", blocks["check_iterate_below_low_visibility"], "",
                 blocks["check_iterate_below_stages"], ""]
+    # What the box says of the object's extent, in the pool's score
+    # (OcclusionScoreOptions::box_margin): chosen on the tune frames against the score before
+    # (box_margin=-1), reported on the check frames against it and the fair PPF.
+    box_tune = os.path.join(work, "tune_box_fit")
+    if os.path.exists(os.path.join(box_tune, "records.jsonl")):
+        _, by_method = br.load(box_tune)
+        blocks["tune_box_fit"] = (run_line(box_tune) + "\n\n" +
+                                  method_table(box_tune, "tune", pair_with=("ihf+refine:box_margin=-1",)) + "\n\n" +
+                                  low_visibility_table(box_tune, "tune", list(by_method)))
+        out += ["## The box's extent in the score (tune frames)", "", blocks["tune_box_fit"], ""]
+    box_seeds = os.path.join(work, "tune_box_fit_seeds")  # with it, more seeds or thresholds
+    if os.path.exists(os.path.join(box_seeds, "records.jsonl")):
+        blocks["tune_box_fit_seeds"] = (run_line(box_seeds) + "\n\n" +
+                                        method_table(box_seeds, "tune", pair_with=("ihf+refine",)))
+        out += ["## The box's extent in the score, with more seeds (tune frames)", "", blocks["tune_box_fit_seeds"], ""]
+    box_quiet = os.path.join(work, "check_box_fit_quiet")  # the ihf methods, one job
+    if os.path.exists(os.path.join(box_quiet, "records.jsonl")):
+        blocks["check_box_fit_quiet"] = (run_line(box_quiet) + "\n\n" +
+                                         method_table(box_quiet, "check", pair_with=("ihf+refine:box_margin=-1",)))
+        out += ["## The box's extent in the score, the ihf methods on a quiet machine (check frames)", "",
+                blocks["check_box_fit_quiet"], ""]
+    box_check = os.path.join(work, "check_box_fit")
+    if os.path.exists(os.path.join(box_check, "records.jsonl")):
+        _, by_method = br.load(box_check)
+        blocks["check_box_fit"] = (run_line(box_check) + "\n\n" +
+                                   method_table(box_check, "check",
+                                                pair_with=("ihf+refine:box_margin=-1", "pcl-ppf+icp")))
+        blocks["check_box_fit_objects"] = object_table(box_check, "check")
+        blocks["check_box_fit_low_visibility"] = low_visibility_table(box_check, "check", list(by_method))
+        blocks["check_box_fit_stages"] = stage_table(box_check, "check")
+        _, figure = headline(box_check)
+        figure(os.path.join(figs, "results_box_fit_check.png"))
+        out += ["## The box's extent in the score, against PPF (check frames)", "", blocks["check_box_fit"], "",
+                blocks["check_box_fit_objects"], "", blocks["check_box_fit_low_visibility"], "",
+                blocks["check_box_fit_stages"], ""]
     speed_before, speed_after = os.path.join(work, "speed_base"), os.path.join(work, "speed_new")
     if all(os.path.exists(os.path.join(d, "records.jsonl")) for d in (speed_before, speed_after)):
         blocks["check_speed"] = (run_line(speed_before) + "\n\n" + run_line(speed_after) + "\n\n" +

@@ -3,6 +3,7 @@
 #include <hocp/eval/method.h>
 #include <hocp/eval/metrics.h>
 #include <hocp/eval/progress.h>
+#include <hocp/eval/refine.h>
 #include <hocp/eval/report.h>
 #include <hocp/eval/targets.h>
 #include <hocp/render/pcl_conversions.h>
@@ -896,4 +897,31 @@ TEST(Targets, TuneAndCheckFramesAndTheDepthRange)
   o.min_depth = 0.79; // depths 0.503, 0.799, 0.8, 1.111
   o.max_depth = 0.81;
   EXPECT_EQ(ids(o), (std::vector<int>{299, 300}));
+}
+
+// The +refine methods' score is told the box's margin by the input (hocp_bench: as its boxes
+// are made) unless the name sets one; a margin out of range is refused by name.
+TEST(RefineSettings, TheBoxMarginComesFromTheInputUnlessTheNameSetsIt)
+{
+  std::string name;
+  MethodOptions none = MethodOptions::parse("ihf+refine", &name);
+  const PoolOptions left = poolOptionsFrom(none);
+  MethodInput told, blind;
+  told.box_margin = 0.1;
+  EXPECT_EQ(poolOptionsFor(left, told).score.box_margin, 0.1);
+  EXPECT_LT(poolOptionsFor(left, blind).score.box_margin, 0) << "an input that says nothing: off";
+  MethodOptions off = MethodOptions::parse("ihf+refine:box_margin=-1:box_weight=1", &name);
+  const PoolOptions pinned = poolOptionsFrom(off);
+  EXPECT_EQ(poolOptionsFor(pinned, told).score.box_margin, -1);
+  EXPECT_EQ(pinned.score.box_weight, 1);
+  for (const char* bad : {"ihf+refine:box_margin=11", "ihf+refine:box_margin=-2", "ihf+refine:box_weight=-1"}) {
+    MethodOptions o = MethodOptions::parse(bad, &name);
+    try {
+      poolOptionsFrom(o);
+      ADD_FAILURE() << bad << " was taken";
+    }
+    catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(std::string(bad).substr(11, 10)), std::string::npos) << e.what();
+    }
+  }
 }

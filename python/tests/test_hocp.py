@@ -105,6 +105,14 @@ def test_the_benchmark_methods_on_one_target(scene, forest):
     np.testing.assert_allclose(ihf["pose"], direct["pose"], atol=1e-12)
     assert "forest votes" in ihf["stages"]
     assert "ihf" in hocp.method_names() and "pcl-ppf+icp" in hocp.method_names()
+    # Told that the box is made as the benchmark's, the refined pool's score also weighs how
+    # the pose fills it: a factor of at most 1 on the same pose, and the pose is still right.
+    told = hocp.run_method("ihf+refine", scene["depth"], scene["K"], scene["box"], forest=forest, box_margin=0.1)
+    blind = hocp.run_method("ihf+refine", scene["depth"], scene["K"], scene["box"], forest=forest)
+    assert told["ok"] and blind["ok"], (told["error"], blind["error"])
+    assert np.linalg.norm(told["pose"][:3, 3] - scene["pose"][:3, 3]) < 0.01
+    if np.allclose(told["pose"], blind["pose"], atol=1e-12):
+        assert 0.8 * blind["score"] < told["score"] <= blind["score"]
 
 
 def test_bad_input_is_an_exception_that_names_it(scene, forest):
@@ -121,6 +129,8 @@ def test_bad_input_is_an_exception_that_names_it(scene, forest):
         forest.register(scene["depth"], scene["K"], scene["box"], "nonsense=1")
     with pytest.raises(RuntimeError, match="iterate_below"):  # register() does not refine the pool
         forest.register(scene["depth"], scene["K"], scene["box"], "iterate_below=0.6")
+    with pytest.raises(ValueError, match="box_margin"):
+        hocp.run_method("ihf+refine", scene["depth"], scene["K"], scene["box"], forest=forest, box_margin=-0.5)
     with pytest.raises(ValueError, match="preset"):
         hocp.train(preset="fast")
     # Depth of nothing: no pose and a reason, not an exception.

@@ -654,6 +654,7 @@ TEST(BenchApp, FramesDepthRangeShardAndReferenceArgumentsAreChecked)
                                               {"--depth-range", "800,700"},
                                               {"--time-reference", "ihf"},
                                               {"--jobs", "0"},
+                                              {"--box-margin", "11"},
                                               {"--methods", "pcl-ppf:nope=1"},
                                               {"--methods", "ihf:nope=1"}}) {
     std::vector<std::string> a{"--dataset", data.string(), "--out", out.string()};
