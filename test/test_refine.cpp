@@ -378,3 +378,53 @@ TEST(OcclusionScore, TheBoxExtentMeasuresHowThePoseFillsTheBox)
               "distance %.3f, half a box aside %.3f\n",
               right.box_fit, edge_fit, s_closer, closer_fit, score(aside, on).box_fit);
 }
+
+// Starts 40 to 80 degrees off about the camera's x or y axis, many of them beyond the
+// refinement's basin: in the clear scene the tilted starts of the pool's best member
+// (addTiltedMembers()) bring the right pose back for about half of those (8 of 15 today), as a
+// member marked tilted. In both scenes they never lower the best score, are deterministic,
+// and a pool that fits well gets none.
+TEST(HypothesisPool, TiltedStartsBringBackRotationsBeyondTheBasin)
+{
+  for (const bool occluder : {false, true}) {
+    const auto s = makeScene(occluder, 3, 3);
+    const Pose& truth = s->scene->object_pose;
+    PoolOptions o;
+    o.add_turns = false;
+    auto tilts = [&](std::vector<PoolMember>& m) {
+      return addTiltedMembers(s->samples, s->model.diameter, s->scene->depth, s->scene->K, s->box, o, m);
+    };
+    int wrong = 0, back = 0;
+    for (const int deg : {40, 50, 60, 70, 80})
+      for (const int axis : {0, 1})
+        for (const double sign : {-1.0, 1.0}) {
+          Pose start = truth;
+          start.linear() = Eigen::AngleAxisd(sign * deg * M_PI / 180, Eigen::Vector3d::Unit(axis)) * truth.linear();
+          std::vector<PoolMember> members =
+              refinePool(s->samples, s->model.diameter, s->scene->depth, s->scene->K, s->box, {start}, o);
+          ASSERT_EQ(members.size(), 1u);
+          const std::vector<PoolMember> alone = members;
+          const std::size_t added = tilts(members);
+          EXPECT_GE(members.front().score.score, alone.front().score.score);
+          EXPECT_EQ(added, alone.front().score.score < o.tilt_below ? 4u : 0u);
+          if (errorDiam(*s, alone.front().pose) < 0.1)
+            continue;
+          ++wrong;
+          if (errorDiam(*s, members.front().pose) < 0.05) {
+            ++back;
+            EXPECT_TRUE(members.front().tilted);
+          }
+          std::vector<PoolMember> again = alone; // deterministic
+          tilts(again);
+          ASSERT_EQ(again.size(), members.size());
+          for (std::size_t i = 0; i < members.size(); ++i)
+            EXPECT_TRUE(again[i].pose.matrix() == members[i].pose.matrix());
+        }
+    std::printf("[ tilts  ] %s: %d of 20 starts end wrong alone; the tilts bring %d of them back\n",
+                occluder ? "occluded" : "clear", wrong, back);
+    EXPECT_GE(wrong, 8);
+    if (!occluder) { // (behind the occluder these starts drift off too far for a tilt: 0 of 16 came back)
+      EXPECT_GE(3 * back, wrong);
+    }
+  }
+}

@@ -43,6 +43,9 @@ PoolOptions poolOptionsFrom(MethodOptions& o)
   p.score.seen_weight = o.number("seen_weight", p.score.seen_weight);
   p.score.box_margin = o.number("box_margin", kBoxMarginOfInput);
   p.score.box_weight = o.number("box_weight", p.score.box_weight);
+  p.tilt_below = o.number("tilt_below", p.tilt_below);
+  const double tilt_members = o.number("tilt_members", p.tilt_members);
+  p.tilt_deg = o.number("tilt_deg", p.tilt_deg);
   if (!(pool >= 1 && pool <= 1000 && pool == std::floor(pool)))
     throw Error("refine: pool must be a whole number in [1, 1000], got " + std::to_string(pool));
   if (turns != 0 && turns != 1)
@@ -55,6 +58,13 @@ PoolOptions poolOptionsFrom(MethodOptions& o)
     throw Error("refine: box_margin must be in [-1, 10] (negative: off), got " + std::to_string(p.score.box_margin));
   if (!(p.score.box_weight >= 0 && p.score.box_weight <= 4))
     throw Error("refine: box_weight must be in [0, 4], got " + std::to_string(p.score.box_weight));
+  if (!(p.tilt_below >= 0 && p.tilt_below <= 1))
+    throw Error("refine: tilt_below must be in [0, 1] (0: off), got " + std::to_string(p.tilt_below));
+  if (!(tilt_members >= 0 && tilt_members <= 100 && tilt_members == std::floor(tilt_members)))
+    throw Error("refine: tilt_members must be a whole number in [0, 100], got " + std::to_string(tilt_members));
+  if (!(p.tilt_deg > 0 && p.tilt_deg <= 180))
+    throw Error("refine: tilt_deg must be in (0, 180] degrees, got " + std::to_string(p.tilt_deg));
+  p.tilt_members = int(tilt_members);
   p.max_candidates = int(pool);
   p.add_turns = turns == 1;
   return p;
@@ -85,8 +95,11 @@ MethodResult refineCandidates(const MethodInput& in, const SurfaceSamples& sampl
     r.error = "refine: no candidate pose";
     return timed();
   }
-  takePool(refinePool(samples, in.model->diameter, *in.depth, in.K, in.box, candidates, poolOptionsFor(options, in)),
-           r);
+  const PoolOptions pool_options = poolOptionsFor(options, in);
+  std::vector<PoolMember> members =
+      refinePool(samples, in.model->diameter, *in.depth, in.K, in.box, candidates, pool_options);
+  addTiltedMembers(samples, in.model->diameter, *in.depth, in.K, in.box, pool_options, members);
+  takePool(members, r);
   return timed();
 }
 

@@ -11,6 +11,21 @@ namespace hocp {
 
 namespace {
 
+/** m's refinement from m.start, its score, and its pose. */
+void refineMember(const SurfaceSamples& model, double diameter, const DepthImage& depth, const Intrinsics& K,
+                  const Box& box, const PoolOptions& o, PoolMember& m)
+{
+  m.icp = refineProjective(model, diameter, depth, K, box, m.start, o.icp);
+  m.score = scoreOcclusionAware(model, diameter, depth, K, box, m.icp.pose, o.score);
+  m.pose = m.icp.pose;
+}
+
+void sortBestFirst(std::vector<PoolMember>& pool)
+{
+  std::stable_sort(pool.begin(), pool.end(),
+                   [](const PoolMember& a, const PoolMember& b) { return a.score.score > b.score.score; });
+}
+
 double rotationAngleDeg(const Pose& a, const Pose& b)
 {
   const Eigen::Matrix3d d = a.linear().transpose() * b.linear();
@@ -69,17 +84,39 @@ std::vector<PoolMember> refinePool(const SurfaceSamples& model, double diameter,
     if (known) {
       m.icp = known->icp;
       m.score = known->score;
+      m.pose = m.icp.pose;
     }
-    else {
-      m.icp = refineProjective(model, diameter, depth, K, box, m.start, o.icp);
-      m.score = scoreOcclusionAware(model, diameter, depth, K, box, m.icp.pose, o.score);
-    }
-    m.pose = m.icp.pose;
+    else
+      refineMember(model, diameter, depth, K, box, o, m);
     pool.push_back(m);
   }
-  std::stable_sort(pool.begin(), pool.end(),
-                   [](const PoolMember& a, const PoolMember& b) { return a.score.score > b.score.score; });
+  sortBestFirst(pool);
   return pool;
+}
+
+std::size_t addTiltedMembers(const SurfaceSamples& model, double diameter, const DepthImage& depth, const Intrinsics& K,
+                             const Box& box, const PoolOptions& o, std::vector<PoolMember>& members)
+{
+  if (!(o.tilt_below > 0) || members.empty() || !(members.front().score.score < o.tilt_below))
+    return 0;
+  std::vector<PoolMember> tilted;
+  const std::size_t n = std::min(members.size(), std::size_t(std::max(0, o.tilt_members)));
+  for (std::size_t i = 0; i < n; ++i)
+    for (int axis = 0; axis < 2; ++axis)
+      for (const double sign : {-1.0, 1.0}) {
+        const Pose& p = members[i].pose;
+        PoolMember m;
+        m.start = p;
+        m.start.linear() =
+            Eigen::AngleAxisd(sign * o.tilt_deg * M_PI / 180.0, Eigen::Vector3d::Unit(axis)) * p.linear();
+        m.source = members[i].source;
+        m.tilted = true;
+        refineMember(model, diameter, depth, K, box, o, m);
+        tilted.push_back(m);
+      }
+  members.insert(members.end(), tilted.begin(), tilted.end());
+  sortBestFirst(members);
+  return tilted.size();
 }
 
 } // namespace hocp

@@ -867,8 +867,19 @@ std::vector<PoolMember> IhfEstimator::refine(const DepthImage& depth, const Intr
       res.stop == IhfStop::HeldBack && res.iterations.size() == 1 && res.top.size() + res.seeded <= res.pool.size();
   const bool iterate = resumable && scoresBelow(o.iterate_below);
   const bool seeds_held_back = o.depth_seeds > 0 && o.seed_below > 0 && !(res.seconds_seeds > 0); // (once per result)
-  if (!iterate && !(seeds_held_back && scoresBelow(o.seed_below)))
-    return members;
+  if (iterate || (seeds_held_back && scoresBelow(o.seed_below)))
+    resumeHeldBack(depth, K, box_in, organized, iterate, seeds_held_back, res, scoresBelow, refineAgain);
+  // The last resort of a pool that still fits badly: its best members tilted.
+  addTiltedMembers(samples, diameter, depth, K, box_in, pool_options, members);
+  return members;
+}
+
+void IhfEstimator::resumeHeldBack(const DepthImage& depth, const Intrinsics& K, const Box& box_in,
+                                  const PointsView* organized, bool iterate, bool seeds_held_back, IhfResult& res,
+                                  const std::function<bool(double)>& scoresBelow,
+                                  const std::function<void()>& refineAgain) const
+{
+  const IhfOptions& o = options_;
   try {
     const auto t_resumed = Clock::now();
     Box box; // the crop as estimate() took it: from the same points when it was given them
@@ -910,7 +921,6 @@ std::vector<PoolMember> IhfEstimator::refine(const DepthImage& depth, const Intr
     // A crop estimate() took does not fail here; an error in the later iterations (which
     // estimate() would report) keeps iteration 0's result and pool.
   }
-  return members;
 }
 
 } // namespace hocp

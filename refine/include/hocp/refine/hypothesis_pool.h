@@ -17,6 +17,14 @@ struct PoolOptions {
   double merge_rotation_deg = 10;  ///< ... and this are one (the first given is kept)
   ProjectiveIcpOptions icp;        ///< the refinement
   OcclusionScoreOptions score;     ///< the ranking
+  /// Tilted starts (addTiltedMembers(), not in the paper): when the best member scores
+  /// below this, the best tilt_members members start again tilted by +/- tilt_deg about the
+  /// camera's x and y axes through their centre. On a view from above the forest's
+  /// rotation is often that far off, beyond the refinement's basin (about 15 degrees);
+  /// chosen on the LM-O tune frames (doc/results.md, "Tilted starts"). 0: off.
+  double tilt_below = 0.6;
+  int tilt_members = 2; ///< best members tilted
+  double tilt_deg = 40; ///< tilt, degrees
 };
 
 /** \brief One refined member of the pool. */
@@ -25,8 +33,9 @@ struct PoolMember {
   Pose pose = Pose::Identity();  ///< refined
   OcclusionScore score;          ///< of the refined pose
   ProjectiveIcpResult icp;       ///< how the refinement went
-  int source = 0;                ///< index of the candidate it came from (turns: the turned one's)
+  int source = 0;                ///< index of the candidate it came from (turns, tilts: the turned one's)
   bool turned = false;           ///< a 180-degree turn of a candidate
+  bool tilted = false;           ///< a tilted start of a member (addTiltedMembers())
 };
 
 /** \brief Merges, refines and scores `candidates` (best first as the method ranked them);
@@ -45,5 +54,15 @@ std::vector<PoolMember> refinePool(const SurfaceSamples& model, double diameter,
                                    const Intrinsics& K, const Box& box, const std::vector<Pose>& candidates,
                                    const PoolOptions& options = {},
                                    const std::vector<PoolMember>* refined_before = nullptr);
+
+/** \brief The last resort of a pool that fits badly: when the best of `members` (best first,
+ *  as refinePool() returns them) scores below options.tilt_below, the best
+ *  options.tilt_members members' refined poses are tilted by +/- options.tilt_deg about the
+ *  camera's x and y axes through the model's origin (four starts each), refined and scored
+ *  as refinePool() does, and join `members`, which come back best first (ties: the members
+ *  before the tilts). Returns the number added (0 when the best scores well enough, or
+ *  tilt_below is 0). Deterministic. The other parameters are refinePool()'s. */
+std::size_t addTiltedMembers(const SurfaceSamples& model, double diameter, const DepthImage& depth, const Intrinsics& K,
+                             const Box& box, const PoolOptions& options, std::vector<PoolMember>& members);
 
 } // namespace hocp

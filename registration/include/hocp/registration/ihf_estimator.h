@@ -9,6 +9,7 @@
 
 #include <Eigen/Core>
 
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -152,6 +153,12 @@ public:
 private:
   /** crop: box-sized organized points (box already clipped and non-empty). */
   IhfResult estimateCrop(std::vector<Eigen::Vector3f> crop, const Intrinsics& K, const Box& box) const;
+  /** refine()'s held-back stages on the crop estimate() took: the iterations 1..k when
+   *  `iterate`, then the depth seeds when `seeds_held_back` and the pool scores below
+   *  seed_below (`scoresBelow`), each followed by `refineAgain` (the pool refined anew). */
+  void resumeHeldBack(const DepthImage& depth, const Intrinsics& K, const Box& box, const PointsView* organized,
+                      bool iterate, bool seeds_held_back, IhfResult& res,
+                      const std::function<bool(double)>& scoresBelow, const std::function<void()>& refineAgain) const;
 
   std::shared_ptr<const IhfModel> model_;
   IhfOptions options_;
