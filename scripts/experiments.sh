@@ -479,8 +479,17 @@ speed_run tune_box_fit "$BIN/hocp_bench" tune \
   "ihf+refine:box_margin=-1,ihf+refine,ihf+refine:box_weight=1,ihf+refine:box_weight=0.25"
 speed_run tune_box_fit_seeds "$BIN/hocp_bench" tune \
   "ihf+refine,ihf+refine:depth_seeds=3:seed_step=0.5:pool=40,ihf+refine:depth_seeds=2:pool=32,ihf+refine:seed_below=0.7:iterate_below=0.7"
+# (These four ran before the tilted starts below; run again, their ihf+refine rows include
+# them, which changes only targets whose pool scores below 0.6.)
 speed_run check_box_fit_quiet "$BIN/hocp_bench" check "ihf-k0,ihf,ihf+refine,ihf+refine:box_margin=-1"
 check_run "$WORK/check_box_fit" "$WORK/lmo_dev" "ihf,ihf+refine,ihf+refine:box_margin=-1,pcl-ppf+icp"
+# Tilted starts for a pool that still fits badly (PoolOptions::tilt_below, issue 14): chosen
+# on the tune frames, reported on the check frames against the pool without them, the
+# default before the box's extent, and the fair PPF (2 jobs).
+speed_run tune_tilts "$BIN/hocp_bench" tune \
+  "ihf+refine:tilt_below=0,ihf+refine,ihf+refine:tilt_deg=30,ihf+refine:tilt_members=3,ihf+refine:tilt_below=0.5"
+speed_run check_tilts_quiet "$BIN/hocp_bench" check "ihf-k0,ihf,ihf+refine,ihf+refine:tilt_below=0"
+check_run "$WORK/check_tilts" "$WORK/lmo_dev" "ihf,ihf+refine,ihf+refine:tilt_below=0,ihf+refine:tilt_below=0:box_margin=-1,pcl-ppf+icp"
 
 # The plain scene (no distractors): the protocol variant of benchmark.md.
 if [ ! -f "$WORK/lmo_dev_plain/dataset_config.json" ]; then

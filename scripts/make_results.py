@@ -384,20 +384,8 @@ def main():
                                                stage_table(quiet, "check"))
         out += ["## Iterations held back, the ihf methods on a quiet machine (check frames)", "",
                 blocks["check_iterate_below_quiet"], ""]
-    versus = os.path.join(work, "check_iterate_below")
-    if os.path.exists(os.path.join(versus, "records.jsonl")):
-        _, by_method = br.load(versus)
-        blocks["check_iterate_below"] = (run_line(versus) + "\n\n" +
-                                         method_table(versus, "check",
-                                                      pair_with=("ihf+refine:iterate_below=0", "pcl-ppf+icp")))
-        blocks["check_iterate_below_objects"] = object_table(versus, "check")
-        blocks["check_iterate_below_low_visibility"] = low_visibility_table(versus, "check", list(by_method))
-        blocks["check_iterate_below_stages"] = stage_table(versus, "check")
-        _, figure = headline(versus)
-        figure(os.path.join(figs, "results_iterate_below_check.png"))
-        out += ["## Iterations held back, against PPF (check frames)", "", blocks["check_iterate_below"], "",
-                blocks["check_iterate_below_objects"], "", blocks["check_iterate_below_low_visibility"], "",
-                blocks["check_iterate_below_stages"], ""]
+    versus_ppf_block(work, "check_iterate_below", ("ihf+refine:iterate_below=0", "pcl-ppf+icp"),
+                     "Iterations held back, against PPF (check frames)", figs, blocks, out)
     # What the box says of the object's extent, in the pool's score
     # (OcclusionScoreOptions::box_margin): chosen on the tune frames against the score before
     # (box_margin=-1), reported on the check frames against it and the fair PPF.
@@ -408,31 +396,25 @@ def main():
                                   method_table(box_tune, "tune", pair_with=("ihf+refine:box_margin=-1",)) + "\n\n" +
                                   low_visibility_table(box_tune, "tune", list(by_method)))
         out += ["## The box's extent in the score (tune frames)", "", blocks["tune_box_fit"], ""]
-    box_seeds = os.path.join(work, "tune_box_fit_seeds")  # with it, more seeds or thresholds
-    if os.path.exists(os.path.join(box_seeds, "records.jsonl")):
-        blocks["tune_box_fit_seeds"] = (run_line(box_seeds) + "\n\n" +
-                                        method_table(box_seeds, "tune", pair_with=("ihf+refine",)))
-        out += ["## The box's extent in the score, with more seeds (tune frames)", "", blocks["tune_box_fit_seeds"], ""]
-    box_quiet = os.path.join(work, "check_box_fit_quiet")  # the ihf methods, one job
-    if os.path.exists(os.path.join(box_quiet, "records.jsonl")):
-        blocks["check_box_fit_quiet"] = (run_line(box_quiet) + "\n\n" +
-                                         method_table(box_quiet, "check", pair_with=("ihf+refine:box_margin=-1",)))
-        out += ["## The box's extent in the score, the ihf methods on a quiet machine (check frames)", "",
-                blocks["check_box_fit_quiet"], ""]
-    box_check = os.path.join(work, "check_box_fit")
-    if os.path.exists(os.path.join(box_check, "records.jsonl")):
-        _, by_method = br.load(box_check)
-        blocks["check_box_fit"] = (run_line(box_check) + "\n\n" +
-                                   method_table(box_check, "check",
-                                                pair_with=("ihf+refine:box_margin=-1", "pcl-ppf+icp")))
-        blocks["check_box_fit_objects"] = object_table(box_check, "check")
-        blocks["check_box_fit_low_visibility"] = low_visibility_table(box_check, "check", list(by_method))
-        blocks["check_box_fit_stages"] = stage_table(box_check, "check")
-        _, figure = headline(box_check)
-        figure(os.path.join(figs, "results_box_fit_check.png"))
-        out += ["## The box's extent in the score, against PPF (check frames)", "", blocks["check_box_fit"], "",
-                blocks["check_box_fit_objects"], "", blocks["check_box_fit_low_visibility"], "",
-                blocks["check_box_fit_stages"], ""]
+    run_block(work, "tune_box_fit_seeds", "tune", ("ihf+refine",),  # with it, more seeds or thresholds
+              "The box's extent in the score, with more seeds (tune frames)", blocks, out)
+    run_block(work, "check_box_fit_quiet", "check", ("ihf+refine:box_margin=-1",),  # the ihf methods, one job
+              "The box's extent in the score, the ihf methods on a quiet machine (check frames)", blocks, out)
+    versus_ppf_block(work, "check_box_fit", ("ihf+refine:box_margin=-1", "pcl-ppf+icp"),
+                     "The box's extent in the score, against PPF (check frames)", figs, blocks, out)
+    # Tilted starts for a pool that still fits badly (PoolOptions::tilt_below): chosen on the
+    # tune frames against tilt_below=0, reported on the check frames against it, the
+    # default before the box's extent and the fair PPF.
+    tilt_tune = os.path.join(work, "tune_tilts")
+    if os.path.exists(os.path.join(tilt_tune, "records.jsonl")):
+        blocks["tune_tilts"] = (run_line(tilt_tune) + "\n\n" +
+                                method_table(tilt_tune, "tune", pair_with=("ihf+refine:tilt_below=0",)) + "\n\n" +
+                                object_table(tilt_tune, "tune"))
+        out += ["## Tilted starts (tune frames)", "", blocks["tune_tilts"], ""]
+    run_block(work, "check_tilts_quiet", "check", ("ihf+refine:tilt_below=0",),  # the ihf methods, one job
+              "Tilted starts, the ihf methods on a quiet machine (check frames)", blocks, out)
+    versus_ppf_block(work, "check_tilts", ("ihf+refine:tilt_below=0:box_margin=-1", "pcl-ppf+icp"),
+                     "Tilted starts, against PPF (check frames)", figs, blocks, out)
     speed_before, speed_after = os.path.join(work, "speed_base"), os.path.join(work, "speed_new")
     if all(os.path.exists(os.path.join(d, "records.jsonl")) for d in (speed_before, speed_after)):
         blocks["check_speed"] = (run_line(speed_before) + "\n\n" + run_line(speed_after) + "\n\n" +
@@ -519,6 +501,26 @@ def run_block(work, name, half, pair_with, title, blocks, out):
     if os.path.exists(os.path.join(folder, "records.jsonl")):
         blocks[name] = run_line(folder) + "\n\n" + method_table(folder, half, pair_with=pair_with)
         out += [f"## {title}", "", blocks[name], ""]
+
+
+def versus_ppf_block(work, name, pair_with, title, figs, blocks, out):
+    """The check-frame run WORK/name against the fair PPF, if it ran: how it ran and its method
+    table (paired with `pair_with`) as block `name`, its per-object, below-half-visibility
+    and stage tables as `name`_objects, _low_visibility and _stages, and its PR curves as
+    FIGS/results_`name`.png (the name without its check_ prefix)."""
+    folder = os.path.join(work, name)
+    if not os.path.exists(os.path.join(folder, "records.jsonl")):
+        return
+    _, by_method = br.load(folder)
+    blocks[name] = run_line(folder) + "\n\n" + method_table(folder, "check", pair_with=pair_with)
+    blocks[name + "_objects"] = object_table(folder, "check")
+    blocks[name + "_low_visibility"] = low_visibility_table(folder, "check", list(by_method))
+    blocks[name + "_stages"] = stage_table(folder, "check")
+    _, figure = headline(folder)
+    stem = name[len("check_"):] if name.startswith("check_") else name
+    figure(os.path.join(figs, f"results_{stem}_check.png"))
+    out += [f"## {title}", ""] + [x for part in ("", "_objects", "_low_visibility", "_stages")
+                                  for x in (blocks[name + part], "")]
 
 
 def run_line(folder):
