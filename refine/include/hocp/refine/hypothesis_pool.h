@@ -19,7 +19,7 @@ struct PoolOptions {
   OcclusionScoreOptions score;     ///< the ranking
   /// Tilted starts (addTiltedMembers(), not in the paper): when the best member scores
   /// below this, the best tilt_members members start again tilted by +/- tilt_deg about the
-  /// camera's x and y axes through their centre. On a view from above the forest's
+  /// camera's x and y axes through the model's origin. On a view from above the forest's
   /// rotation is often that far off, beyond the refinement's basin (about 15 degrees);
   /// chosen on the LM-O tune frames (doc/results.md, "Tilted starts"). 0: off.
   double tilt_below = 0.6;
