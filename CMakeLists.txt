@@ -70,8 +70,8 @@ add_subdirectory(refine)
 add_subdirectory(features)
 add_subdirectory(ml)
 add_subdirectory(registration)
-add_subdirectory(eval) # after registration: it holds the forest's benchmark methods
 add_subdirectory(detection) # after registration and refine: detection without a box
+add_subdirectory(eval) # after registration and detection: it holds the forest's benchmark methods
 
 if(HOCP_BUILD_APPS)
   add_subdirectory(apps)

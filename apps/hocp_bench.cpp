@@ -16,6 +16,7 @@
 #include "cli.h"
 #include "overlay.h"
 
+#include <hocp/eval/detect_method.h>
 #include <hocp/eval/ihf_methods.h>
 
 #include <algorithm>
@@ -53,9 +54,13 @@ void declareFlags(cli::CommandLine& cl)
   std::string methods = "methods (a method's settings follow its name: pcl-ppf+icp:rot=20:cap=400; doc/eval.md):";
   for (const auto& n : methodNames())
     methods += ' ' + n;
-  methods += " ihf-k0 ihf ihf+icp ihf+refine";
+  methods += " ihf-k0 ihf ihf+icp ihf+refine detect";
   cl.section("the targets")
       .text("dataset", "DIR", "the BOP dataset (hocp_make_dataset)")
+      .text("task", "registration|localization",
+            "registration (default): each method gets the target's coarse box; localization: the whole image and "
+            "the object to find, as BOP's localization task (only the methods that need no box: detect and the "
+            "PPF, FPFH baselines)")
       .text("models", "DIR", "meshes in mm (default DATASET/models); models_info.json is read from it")
       .text("models-eval", "DIR", "meshes for ADD/ADI (default DATASET/models_eval)")
       .text("split", "NAME", "BOP split folder (default test)")
@@ -132,7 +137,8 @@ std::vector<int> parseIntList(const std::string& flag, const std::string& v)
 
 struct Args {
   std::string dataset, out, models, models_eval, split = "test", forests, ihf_options;
-  std::string command_line; ///< as given, saved beside the results
+  std::string command_line;  ///< as given, saved beside the results
+  bool localization = false; ///< --task localization: the whole image instead of the box
   std::vector<std::string> methods;
   TargetOptions targets;
   std::string frames = "all"; ///< as given (the selection's description)
@@ -223,9 +229,17 @@ std::optional<Args> parseArgs(int argc, char** argv)
   }
   a.forests = cl.str("forests");
   a.ihf_options = cl.str("ihf-options");
+  const std::string task = cl.str("task", "registration");
+  if (task != "registration" && task != "localization")
+    throw BadArgs("--task: expected registration or localization, got '" + task + "'");
+  a.localization = task == "localization";
+  if (a.localization && cl.has("box-margin"))
+    throw BadArgs("--box-margin: the localization task gives the methods no box");
+  if (a.localization)
+    a.box_margin = -1; // the whole image says nothing of the object's extent
   a.box_margin = cl.num("box-margin", a.box_margin);
-  if (!(a.box_margin == -1 || (a.box_margin >= 0 && a.box_margin <= 10)))
-    throw BadArgs("--box-margin: expected -1 (nothing) or a fraction in [0, 10], got " + std::to_string(a.box_margin));
+  if (const std::string problem = boxMarginProblem(a.box_margin); !problem.empty())
+    throw BadArgs("--box-margin: " + problem);
   a.overlays = std::size_t(positive("overlays", 0, 0));
   a.overwrite = cl.has("overwrite");
   a.resume = cl.has("resume");
@@ -279,6 +293,8 @@ std::string selectionOf(const Args& a)
      << a.targets.max_targets << ", seed " << a.targets.seed << ", models " << a.models << ", models_eval "
      << a.models_eval << ", forests " << (a.forests.empty() ? "-" : a.forests) << ", ihf options "
      << (a.ihf_options.empty() ? "-" : a.ihf_options) << ", box margin " << a.box_margin;
+  if (a.localization) // (not said for registration: the selections of earlier runs stay the same)
+    os << ", task localization (the whole image, no box)";
   return os.str();
 }
 
@@ -311,7 +327,7 @@ struct ObjectData {
 bool isMethodSpelling(const std::string& s)
 {
   std::vector<std::string> names = methodNames();
-  for (const char* m : {"ihf-k0", "ihf", "ihf+icp", "ihf+refine"})
+  for (const char* m : {"ihf-k0", "ihf", "ihf+icp", "ihf+refine", "detect"})
     names.push_back(m);
   for (const auto& m : names)
     if (s == m || s.rfind(m + ":", 0) == 0)
@@ -565,9 +581,15 @@ int run(const Args& args)
 
   // Methods first: an unknown name fails before any work.
   eval::registerIhfMethods(std::make_shared<eval::ForestSource>(args.forests), args.ihf_options);
+  eval::registerDetectMethod(std::make_shared<eval::ForestSource>(args.forests));
   std::vector<std::unique_ptr<RegistrationMethod>> methods;
-  for (const auto& n : args.methods)
+  for (const auto& n : args.methods) {
     methods.push_back(createMethod(n));
+    if (args.localization && !methods.back()->findsWithoutBox())
+      throw BadArgs("--methods: " + n +
+                    " needs the target's box, which the localization task does not give (detect "
+                    "is the forest without one)");
+  }
 
   const std::string info_path = args.models + "/models_info.json";
   const auto info = bop::readModelsInfo(info_path);
@@ -589,6 +611,11 @@ int run(const Args& args)
       if (std::tie(all_targets[j].scene_id, all_targets[j].im_id, all_targets[j].obj_id) ==
           std::tie(all_targets[i].scene_id, all_targets[i].im_id, all_targets[i].obj_id))
         second_instance[i] = true;
+  for (std::size_t i = 0; i < all_targets.size(); ++i)
+    if (args.localization && second_instance[i]) // (LM-O has one instance of each object per image)
+      throw Error("--task localization: scene " + std::to_string(all_targets[i].scene_id) + " image " +
+                  std::to_string(all_targets[i].im_id) + " holds more than one instance of object " +
+                  std::to_string(all_targets[i].obj_id) + "; this task asks for one instance of each object per image");
   // This shard's targets, with their places in the whole list.
   std::vector<std::size_t> mine;
   for (std::size_t i = 0; i < all_targets.size(); ++i)
@@ -798,9 +825,9 @@ int run(const Args& args)
         MethodInput in;
         in.depth = &depth;
         in.K = f.K;
-        in.box = t.box;
+        in.box = args.localization ? Box{0, 0, f.K.width, f.K.height} : t.box;
         in.box_margin = args.box_margin;
-        in.crop = depthToCloud(depth, f.K, t.box);
+        in.crop = depthToCloud(depth, f.K, in.box);
         in.model = &od.model;
         std::string line;
         for (std::size_t j = 0; j < methods.size(); ++j) {

@@ -189,8 +189,8 @@ int run(const cli::CommandLine& args)
   const apps::SceneInput scene = apps::readSceneArgs(args);
   const Box box = parseBox(args, scene.K);
   const double box_margin = args.num("--box-margin", -1);
-  if (!(box_margin == -1 || (box_margin >= 0 && box_margin <= 10)))
-    throw Error("--box-margin: expected -1 (nothing) or a fraction in [0, 10], got " + std::to_string(box_margin));
+  if (const std::string problem = eval::boxMarginProblem(box_margin); !problem.empty())
+    throw Error("--box-margin: " + problem);
   const std::optional<Pose> gt = args.has("--gt") ? std::optional<Pose>(parseGroundTruth(args)) : std::nullopt;
   const eval::ObjectModel model =
       loadModel(args.str("--model"), apps::parseUnitsArg(args.str("--units", "auto")), args.has("--symmetric"));

@@ -328,9 +328,8 @@ py::dict runMethod(const std::string& name, const FloatArray& depth, const std::
   const Box b = boxOf(box).clipped(d.width, d.height);
   if (b.empty())
     throw std::invalid_argument("the box lies outside the image");
-  if (!(box_margin == -1 || (box_margin >= 0 && box_margin <= 10)))
-    throw std::invalid_argument("box_margin: expected -1 (nothing) or a fraction in [0, 10], got " +
-                                std::to_string(box_margin));
+  if (const std::string problem = eval::boxMarginProblem(box_margin); !problem.empty())
+    throw std::invalid_argument("box_margin: " + problem);
   Mesh mesh = mesh_path.empty() ? makeDemoObject() : loadMesh(mesh_path, unitOf(units));
   const double diameter = mesh.diameter();
   const eval::ObjectModel model = eval::makeObjectModel(1, std::move(mesh), diameter);

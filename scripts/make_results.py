@@ -460,6 +460,15 @@ def main():
         blocks["training_cost"] = cost
         out += ["## Training cost per object", "", cost, ""]
 
+    # The localization task (issue 19): doc/detection.md's blocks.
+    folder = os.path.join(work, "check_localization")
+    if os.path.exists(os.path.join(folder, "records.jsonl")):
+        blocks["check_localization"] = (run_line(folder) + "\n\n" +
+                                        method_table(folder, "check", pair_with=("detect",), reference="detect"))
+        blocks["check_localization_objects"] = object_table(folder, "check")
+        out += ["## The localization task, check frames", "", blocks["check_localization"], "",
+                blocks["check_localization_objects"], ""]
+
     milk = os.path.join(work, "milk", "milk_results.md")
     if os.path.exists(milk):
         blocks["milk"] = open(milk).read().strip()
@@ -507,7 +516,7 @@ def versus_ppf_block(work, name, pair_with, title, figs, blocks, out):
     """The check-frame run WORK/name against the fair PPF, if it ran: how it ran and its method
     table (paired with `pair_with`) as block `name`, its per-object, below-half-visibility
     and stage tables as `name`_objects, _low_visibility and _stages, and its PR curves as
-    FIGS/results_`name`.png (the name without its check_ prefix)."""
+    FIGS/results_<stem>_check.png, the stem being the name without its check_ prefix."""
     folder = os.path.join(work, name)
     if not os.path.exists(os.path.join(folder, "records.jsonl")):
         return
@@ -539,16 +548,17 @@ def run_line(folder):
             + f" Command: `{run_info['command']}`")
 
 
-def method_table(folder, half, pair_with=("ihf", "pcl-ppf+icp"), keep=None):
+def method_table(folder, half, pair_with=("ihf", "pcl-ppf+icp"), keep=None, reference=None):
     """One row per method of an interleaved run: recall, F1, times and the median per-target
-    time ratio against the run's reference, recall per visibility bin, and paired right /
-    wrong counts against the `pair_with` methods."""
+    time ratio against the run's reference (or `reference`), recall per visibility bin, and
+    paired right / wrong counts against the `pair_with` methods."""
     run_info, by_method = br.load(folder)
     recs = {m: br.frames(v, half) for m, v in by_method.items() if keep is None or keep(v)}
-    ref = recs.get(run_info["time_reference"]) if run_info["time_reference"] else None
+    reference = reference or run_info["time_reference"]
+    ref = recs.get(reference) if reference else None
     pairs = [m for m in (pair_with or []) if m in recs]
     head = ("| method | targets | recall_0.10 | recall_0.08 | F1_0.08 | ms median | ms p90 | "
-            + (f"time / {run_info['time_reference']} (median) | " if ref else "")
+            + (f"time / {reference} (median) | " if ref else "")
             + "recall_0.10 visib <0.5 | 0.5-0.8 | >=0.8 |"
             + "".join(f" vs {m}: right / wrong |" for m in pairs))
     lines = [head, "|" + "---|" * (head.count("|") - 1)]

@@ -7,6 +7,7 @@
 #include <hocp/detection/evaluation.h>
 #include <hocp/detection/hough_forest_detection.h>
 #include <hocp/render/pcl_conversions.h>
+#include <hocp/eval/detect_method.h>
 #include <hocp/eval/metrics.h>
 #include <hocp/registration/ihf_training.h>
 #include <hocp/render/sensor_model.h>
@@ -230,6 +231,46 @@ TEST_F(DetectTest, TwoInstancesOfOneObjectAreBothFound)
   EXPECT_EQ(r.instances.size(), 2u);
   for (const double e : matchErrors(s, r))
     EXPECT_LT(e, 0.1);
+}
+
+// hocp_bench's localization task: "detect" is the detector over the target's object alone,
+// given the whole image; it needs no box, while the forest's registration does.
+TEST_F(DetectTest, TheDetectMethodFindsEachObjectInTheWholeImage)
+{
+  const TableScene s = makeTableScene(*objects_, {{0, -0.12, 0.0, 30}, {1, 0.12, 0.02, 80}});
+  auto forests = std::make_shared<eval::ForestSource>();
+  forests->add(1, (*forests_)[0]);
+  forests->add(2, (*forests_)[1]);
+  eval::registerDetectMethod(forests);
+  eval::registerIhfMethods(forests);
+  auto detect = eval::createMethod("detect");
+  EXPECT_TRUE(detect->findsWithoutBox());
+  EXPECT_TRUE(eval::createMethod("pcl-ppf+icp")->findsWithoutBox());
+  EXPECT_FALSE(eval::createMethod("ihf+refine")->findsWithoutBox());
+  EXPECT_THROW(eval::createMethod("detect:nope=1"), Error);
+  eval::MethodInput in;
+  in.depth = &s.depth;
+  in.K = s.K;
+  in.box = Box{0, 0, s.K.width, s.K.height};
+  in.crop = depthToCloud(s.depth, s.K, in.box);
+  for (int k : {0, 1}) {
+    const Mesh& mesh = (*objects_)[std::size_t(k)];
+    const eval::ObjectModel model = eval::makeObjectModel(k + 1, mesh, mesh.diameter());
+    detect->prepare(model);
+    in.model = &model;
+    const eval::MethodResult r = detect->estimate(in);
+    ASSERT_TRUE(r.ok) << r.error;
+    EXPECT_LT(addError(s, std::size_t(k), r.pose), 0.1) << mesh.name;
+    // The best instance of the detector over that object alone, keeping every instance.
+    DetectorOptions all;
+    all.min_confidence = -1;
+    const DetectionResult alone = detectorFor({k}, all).detect(s.depth, s.K);
+    ASSERT_FALSE(alone.instances.empty());
+    EXPECT_TRUE(r.pose.isApprox(alone.instances.front().pose, 1e-12));
+    EXPECT_DOUBLE_EQ(r.score, alone.instances.front().confidence);
+    ASSERT_FALSE(r.stages.empty());
+    EXPECT_EQ(r.stages.front().name, "proposals");
+  }
 }
 
 TEST_F(DetectTest, TouchingInstancesAreFoundInWindowsOfTheirSize)

@@ -92,6 +92,8 @@ public:
   // Only PPF3DDetector::match() writes shared state (the detector's members); it runs
   // under the model's mutex, whose wait is not timed.
   bool concurrentEstimates() const override { return true; }
+  // Global: the model is matched against the whole crop, which may be the whole image.
+  bool findsWithoutBox() const override { return true; }
 
 protected:
   void train(const ObjectModel& model) override

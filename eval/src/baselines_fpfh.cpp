@@ -51,6 +51,8 @@ public:
   std::string name() const override { return "fpfh-sac+icp"; }
   // Not concurrent: the sampler draws from std::rand(), whose one global sequence is
   // seeded per call so that runs repeat.
+  // Global: the model is matched against the whole crop, which may be the whole image.
+  bool findsWithoutBox() const override { return true; }
 
 protected:
   void train(const ObjectModel& model) override

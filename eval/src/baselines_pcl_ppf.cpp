@@ -94,6 +94,8 @@ public:
   }
   // One PPFRegistration per call; the trained hash map is only read.
   bool concurrentEstimates() const override { return true; }
+  // Global: the model is matched against the whole crop, which may be the whole image.
+  bool findsWithoutBox() const override { return true; }
 
 protected:
   void train(const ObjectModel& model) override

@@ -15,6 +15,13 @@
 
 namespace hocp::eval {
 
+std::string boxMarginProblem(double margin)
+{
+  if (margin == -1 || (margin >= 0 && margin <= 10))
+    return {};
+  return "expected -1 (nothing) or a fraction in [0, 10], got " + std::to_string(margin);
+}
+
 ObjectModel makeObjectModel(int obj_id, Mesh mesh, double diameter, bool symmetric, int num_samples, unsigned seed)
 {
   if (mesh.triangles.empty())

@@ -54,8 +54,8 @@ PoolOptions poolOptionsFrom(MethodOptions& o)
     throw Error("refine: score_tol must be in (0, 1] diameters, got " + std::to_string(p.score.tolerance));
   if (!(p.score.seen_weight >= 0 && p.score.seen_weight <= 4))
     throw Error("refine: seen_weight must be in [0, 4], got " + std::to_string(p.score.seen_weight));
-  if (!std::isnan(p.score.box_margin) && !(p.score.box_margin >= -1 && p.score.box_margin <= 10))
-    throw Error("refine: box_margin must be in [-1, 10] (negative: off), got " + std::to_string(p.score.box_margin));
+  if (!std::isnan(p.score.box_margin) && !boxMarginProblem(p.score.box_margin).empty())
+    throw Error("refine: box_margin: " + boxMarginProblem(p.score.box_margin));
   if (!(p.score.box_weight >= 0 && p.score.box_weight <= 4))
     throw Error("refine: box_weight must be in [0, 4], got " + std::to_string(p.score.box_weight));
   if (!(p.tilt_below >= 0 && p.tilt_below <= 1))

@@ -15,6 +15,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <map>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -675,6 +676,64 @@ TEST(BenchApp, FramesDepthRangeShardAndReferenceArgumentsAreChecked)
   r = run(kBench, {"--dataset", data.string(), "--out", out.string(), "--methods", "icp", "--frames", "tune"});
   ASSERT_EQ(r.rc, 0) << r.out;
   EXPECT_NE(r.out.find("2 targets"), std::string::npos) << r.out;
+}
+
+// --task localization: the methods that need no box get the whole image; "detect" is
+// hocp_detect's detector over the target's object (the same best instance), and the
+// methods that need the box are refused by name.
+TEST(BenchApp, TheLocalizationTaskGivesTheWholeImageToTheMethodsThatNeedNoBox)
+{
+  const fs::path data = kData / "bop";
+  const fs::path out = scratch("bench_localization");
+  const std::string forests = (kData / "forests").string();
+  fs::create_directories(forests);
+  fs::copy_file(kData / "forest.ihf", kData / "forests/obj_000001.ihf", fs::copy_options::overwrite_existing);
+  const std::vector<std::string> base{"--dataset", data.string(), "--out", out.string(), "--forests", forests};
+  const auto with = [&](std::vector<std::string> extra) {
+    extra.insert(extra.begin(), base.begin(), base.end());
+    return extra;
+  };
+  AppRun r = run(kBench, with({"--methods", "detect", "--task", "nope"}));
+  EXPECT_NE(r.rc, 0);
+  EXPECT_NE(r.out.find("--task"), std::string::npos) << r.out;
+  r = run(kBench, with({"--methods", "detect", "--task", "localization", "--box-margin", "0.1"}));
+  EXPECT_NE(r.rc, 0);
+  EXPECT_NE(r.out.find("--box-margin"), std::string::npos) << r.out;
+  r = run(kBench, with({"--methods", "detect,ihf+refine", "--task", "localization"}));
+  EXPECT_NE(r.rc, 0);
+  EXPECT_NE(r.out.find("ihf+refine needs the target's box"), std::string::npos) << r.out;
+  EXPECT_FALSE(fs::exists(out));
+
+  r = run(kBench, with({"--methods", "detect,pcl-ppf+icp:cap=400", "--task", "localization"}));
+  ASSERT_EQ(r.rc, 0) << r.out;
+  EXPECT_NE(readFile(out / "run.json").find("task localization (the whole image, no box)"), std::string::npos);
+  const fs::path detected = scratch("bench_localization_detect");
+  r = run(HOCP_DETECT_EXE, {"--forest", (kData / "forest.ihf").string(), "--dataset", data.string(), "--frames", "all",
+                            "--out", detected.string()});
+  ASSERT_EQ(r.rc, 0) << r.out;
+  std::map<int, nlohmann::json> best; // image -> hocp_detect's most confident estimate
+  std::istringstream images(readFile(detected / "records.jsonl"));
+  for (std::string line; std::getline(images, line);) {
+    const auto j = nlohmann::json::parse(line);
+    for (const auto& e : j.at("estimates"))
+      if (!best.count(j.at("im_id")) || e.at("confidence") > best[j.at("im_id")].at("confidence"))
+        best[j.at("im_id").get<int>()] = e;
+  }
+  std::istringstream records(readFile(out / "records.jsonl"));
+  int compared = 0;
+  for (std::string line; std::getline(records, line);) {
+    const auto rec = nlohmann::json::parse(line);
+    if (rec.at("method") != "detect")
+      continue;
+    const int im = rec.at("im_id").get<int>();
+    ASSERT_EQ(rec.at("ok").get<bool>(), best.count(im) == 1) << line;
+    if (!best.count(im))
+      continue;
+    for (int i = 0; i < 16; ++i)
+      EXPECT_NEAR(rec.at("pose")[i].get<double>(), best[im].at("pose")[i / 4][i % 4].get<double>(), 1e-9) << im;
+    ++compared;
+  }
+  EXPECT_EQ(compared, int(best.size()));
 }
 
 // hocp_detect --dataset on the two-frame dataset: a record per image with the ground truth

@@ -62,6 +62,11 @@ struct MethodInput {
   double box_margin = -1;
 };
 
+/** \brief Empty if `margin` is a MethodInput::box_margin a caller may give: -1 (the box
+ *  says nothing of the object's extent) or a fraction in [0, 10]; else what is wrong with
+ *  it ("expected ..., got ..."), for the caller's refusal (--box-margin, box_margin=). */
+std::string boxMarginProblem(double margin);
+
 /** \brief One pose hypothesis with its score. */
 struct Hypothesis {
   Pose pose = Pose::Identity(); ///< model to camera
@@ -98,6 +103,10 @@ public:
    *  with results that do not depend on what runs beside it. hocp_bench runs the others
    *  one at a time (outside their timing). */
   virtual bool concurrentEstimates() const { return false; }
+  /** \brief Whether the method can find the object in the whole image, without a box
+   *  around it (the whole-scene PPF baselines, the detector): what hocp_bench's localization
+   *  task runs. The others need the box (the forest's unit cube is the box's). */
+  virtual bool findsWithoutBox() const { return false; }
 
   /** \brief Per-object training, done once per obj_id (later calls return 0). Calls for
    *  different objects may run in parallel threads (hocp_bench --jobs).
