@@ -491,6 +491,27 @@ speed_run tune_tilts "$BIN/hocp_bench" tune \
 speed_run check_tilts_quiet "$BIN/hocp_bench" check "ihf-k0,ihf,ihf+refine,ihf+refine:tilt_below=0"
 check_run "$WORK/check_tilts" "$WORK/lmo_dev" "ihf,ihf+refine,ihf+refine:tilt_below=0,ihf+refine:tilt_below=0:box_margin=-1,pcl-ppf+icp"
 
+# Without a box (issue 19): the localization task against whole-scene PPF (doc/detection.md;
+# 20 check targets: whole-scene PPF takes 40 s median per target), and the detector's false
+# instances on scenes rendered with the ape alone, beside distractors and on the plain table.
+if [ ! -f "$WORK/check_localization/summary.json" ]; then
+  log "the localization task: detect against whole-scene PPF"
+  "$BIN/hocp_bench" --dataset "$WORK/lmo_dev" --forests "$FORESTS" --frames check --max-targets 20 \
+      --task localization --jobs "$JOBS" --time-reference detect --methods detect,pcl-ppf+icp,cv-ppf \
+      --out "$WORK/check_localization" --overwrite > "$WORK/check_localization.log" 2>&1
+fi
+[ -f "$WORK/calibration.json" ] || # the confidence's calibration, fitted on the tune frames
+  "$BIN/hocp_detect" --forests "$FORESTS" --dataset "$WORK/lmo_dev" --frames tune --out "$WORK/detect_tune" \
+      --fit-calibration "$WORK/calibration.json" > "$WORK/detect_tune.log" 2>&1
+for v in "lmo_ape_only 6" "lmo_ape_only_plain 0"; do
+  set -- $v
+  [ -f "$WORK/$1/dataset_config.json" ] ||
+    "$BIN/hocp_make_dataset" --src "$DATA/lmo" --out "$WORK/$1" --objects 1 --distractors "$2" --quiet
+  [ -f "$WORK/detect_$1/summary.json" ] ||
+    "$BIN/hocp_detect" --forests "$FORESTS" --dataset "$WORK/$1" --frames check --out "$WORK/detect_$1" \
+        --calibration "$WORK/calibration.json" > "$WORK/detect_$1.log" 2>&1
+done
+
 # The plain scene (no distractors): the protocol variant of benchmark.md.
 if [ ! -f "$WORK/lmo_dev_plain/dataset_config.json" ]; then
   "$BIN/hocp_make_dataset" --src "$DATA/lmo" --out "$WORK/lmo_dev_plain" --distractors 0
@@ -507,4 +528,6 @@ fi
 log "tables and figures"
 PY=python3; [ -x /usr/bin/python3 ] && PY=/usr/bin/python3 # Debian's, with matplotlib
 "$PY" scripts/make_results.py "$WORK" --forests "$FORESTS" --figures doc/figures --report doc/results.md
+"$PY" scripts/make_results.py "$WORK" --forests "$FORESTS" --figures doc/figures --report doc/detection.md \
+    --only check_localization,check_localization_objects
 log "done: $WORK/results_tables.md"

@@ -78,6 +78,15 @@ TEST(Bop, SceneRoundTrip)
       EXPECT_DOUBLE_EQ(g.info[k].visib_fract, f.info[k].visib_fract);
     }
   }
+  // A frame without instances (the object out of view) reads back empty, beside the others.
+  const int emptied = src.frames.begin()->first, kept = std::next(src.frames.begin())->first;
+  copy.frames.at(emptied).gt.clear();
+  copy.frames.at(emptied).info.clear();
+  bop::writeScene(copy);
+  const auto with_empty = bop::readScene(copy.dir);
+  EXPECT_TRUE(with_empty.frames.at(emptied).gt.empty());
+  ASSERT_FALSE(src.frames.at(kept).info.empty());
+  EXPECT_EQ(with_empty.frames.at(kept).info.size(), src.frames.at(kept).info.size());
 }
 
 TEST(Bop, DepthPngRoundTripInMillimetres)

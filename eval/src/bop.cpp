@@ -276,8 +276,11 @@ void writeScene(const Scene& scene)
       list.push_back({{"cam_R_m2c", R}, {"cam_t_m2c", t}, {"obj_id", g.obj_id}});
     }
     gt[key] = list;
-    if (!f.info.empty()) {
-      has_info = true;
+    // Every frame whose instances all have their info, a frame without instances too (an
+    // empty list: a dataset rendered with some of the objects leaves frames empty, and a
+    // reader wants an entry for each frame of scene_gt.json).
+    if (f.info.size() == f.gt.size()) {
+      has_info = has_info || !f.info.empty();
       json il = json::array();
       for (const auto& i : f.info)
         il.push_back({{"bbox_obj", {i.bbox_obj.x, i.bbox_obj.y, i.bbox_obj.width, i.bbox_obj.height}},
