@@ -70,8 +70,8 @@ void registerDetectMethod(std::shared_ptr<ForestSource> forests)
                      setIhfOption(options.ihf, key, value); // names the key it does not know
                    options.ihf.validate();
                    Detector check(options); // options out of range fail here, not on every target
-                   return std::make_unique<DetectMethod>(
-                       options, dir.empty() ? forests : std::make_shared<ForestSource>(dir));
+                   return std::make_unique<DetectMethod>(options,
+                                                         dir.empty() ? forests : std::make_shared<ForestSource>(dir));
                  }));
 }
 
