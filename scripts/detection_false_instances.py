@@ -2,7 +2,9 @@
 """False instances of hocp_detect --dataset runs, from their records: per folder, the
 instances at or above a confidence whose object is not in the image at all (an absent
 object: a scene rendered without it), those of a present object that match none of its
-annotated instances (ADD/ADI > 0.1 of the diameter), and the right ones.
+annotated instances (ADD/ADI > 0.1 of the diameter), and the right ones. (A second
+estimate of one annotated instance counts as right here; hocp_detect's summary, which
+matches one to one, gives the detection task's false count.)
 
     /usr/bin/python3 scripts/detection_false_instances.py THRESHOLD DETECT_OUT [DETECT_OUT ...]
 """
