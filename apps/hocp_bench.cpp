@@ -580,8 +580,9 @@ int run(const Args& args)
   refuseToMix(args);
 
   // Methods first: an unknown name fails before any work.
-  eval::registerIhfMethods(std::make_shared<eval::ForestSource>(args.forests), args.ihf_options);
-  eval::registerDetectMethod(std::make_shared<eval::ForestSource>(args.forests));
+  const auto forests = std::make_shared<eval::ForestSource>(args.forests); // each forest loaded once
+  eval::registerIhfMethods(forests, args.ihf_options);
+  eval::registerDetectMethod(forests);
   std::vector<std::unique_ptr<RegistrationMethod>> methods;
   for (const auto& n : args.methods) {
     methods.push_back(createMethod(n));

@@ -68,8 +68,7 @@ void registerDetectMethod(std::shared_ptr<ForestSource> forests)
                    options.min_confidence = -1; // localization: the best instance, whatever its confidence
                    for (const auto& [key, value] : o.takeUnread())
                      setIhfOption(options.ihf, key, value); // names the key it does not know
-                   options.ihf.validate();
-                   Detector check(options); // options out of range fail here, not on every target
+                   Detector check(options);                 // options out of range fail here, not on every target
                    return std::make_unique<DetectMethod>(options,
                                                          dir.empty() ? forests : std::make_shared<ForestSource>(dir));
                  }));

@@ -54,8 +54,9 @@ PoolOptions poolOptionsFrom(MethodOptions& o)
     throw Error("refine: score_tol must be in (0, 1] diameters, got " + std::to_string(p.score.tolerance));
   if (!(p.score.seen_weight >= 0 && p.score.seen_weight <= 4))
     throw Error("refine: seen_weight must be in [0, 4], got " + std::to_string(p.score.seen_weight));
-  if (!std::isnan(p.score.box_margin) && !boxMarginProblem(p.score.box_margin).empty())
-    throw Error("refine: box_margin: " + boxMarginProblem(p.score.box_margin));
+  if (const std::string problem = std::isnan(p.score.box_margin) ? "" : boxMarginProblem(p.score.box_margin);
+      !problem.empty())
+    throw Error("refine: box_margin: " + problem);
   if (!(p.score.box_weight >= 0 && p.score.box_weight <= 4))
     throw Error("refine: box_weight must be in [0, 4], got " + std::to_string(p.score.box_weight));
   if (!(p.tilt_below >= 0 && p.tilt_below <= 1))

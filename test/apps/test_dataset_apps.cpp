@@ -480,6 +480,15 @@ std::string recordsWithoutTimes(const fs::path& p)
   return out;
 }
 
+/** The fixture's forest as a --forests folder (obj_000001.ihf: the dataset's object). */
+fs::path forestsFolder()
+{
+  const fs::path dir = kData / "forests";
+  fs::create_directories(dir);
+  fs::copy_file(kData / "forest.ihf", dir / "obj_000001.ihf", fs::copy_options::overwrite_existing);
+  return dir;
+}
+
 } // namespace
 
 // Two shards of the fixture's two targets, merged, give the files one run writes: the records
@@ -493,9 +502,7 @@ TEST(BenchApp, MergedShardsEqualOneRunWithTwoJobs)
   // which trains in a second: what is checked is that the records do not change).
   const std::string methods =
       "icp,ihf,ihf:verify=0:output_best=0,pcl-ppf+icp:cap=400,fpfh-sac+icp,cv-ppf:step=0.2,cv-ppf+pcl-icp:step=0.2";
-  const std::string forests = (kData / "forests").string();
-  fs::create_directories(forests);
-  fs::copy_file(kData / "forest.ihf", kData / "forests/obj_000001.ihf", fs::copy_options::overwrite_existing);
+  const std::string forests = forestsFolder().string();
   const fs::path one = scratch("bench_one"), s0 = scratch("bench_shard0"), s1 = scratch("bench_shard1"),
                  merged = scratch("bench_merged");
   AppRun r = run(kBench, {"--dataset", data.string(), "--out", one.string(), "--methods", methods, "--forests", forests,
@@ -685,9 +692,7 @@ TEST(BenchApp, TheLocalizationTaskGivesTheWholeImageToTheMethodsThatNeedNoBox)
 {
   const fs::path data = kData / "bop";
   const fs::path out = scratch("bench_localization");
-  const std::string forests = (kData / "forests").string();
-  fs::create_directories(forests);
-  fs::copy_file(kData / "forest.ihf", kData / "forests/obj_000001.ihf", fs::copy_options::overwrite_existing);
+  const std::string forests = forestsFolder().string();
   const std::vector<std::string> base{"--dataset", data.string(), "--out", out.string(), "--forests", forests};
   const auto with = [&](std::vector<std::string> extra) {
     extra.insert(extra.begin(), base.begin(), base.end());
