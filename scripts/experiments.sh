@@ -490,6 +490,13 @@ speed_run tune_tilts "$BIN/hocp_bench" tune \
   "ihf+refine:tilt_below=0,ihf+refine,ihf+refine:tilt_deg=30,ihf+refine:tilt_members=3,ihf+refine:tilt_below=0.5"
 speed_run check_tilts_quiet "$BIN/hocp_bench" check "ihf-k0,ihf,ihf+refine,ihf+refine:tilt_below=0"
 check_run "$WORK/check_tilts" "$WORK/lmo_dev" "ihf,ihf+refine,ihf+refine:tilt_below=0,ihf+refine:tilt_below=0:box_margin=-1,pcl-ppf+icp"
+# Box-fitted starts for a pool that still fits badly (PoolOptions::box_below, issue 14): the
+# rotations of its members and their turns, started where the box says the object is.
+# Chosen on the tune frames, reported on the check frames against the pool without them
+# and the fair PPF (2 jobs).
+speed_run tune_box_starts "$BIN/hocp_bench" tune \
+  "ihf+refine:box_below=0,ihf+refine,ihf+refine:box_members=8,ihf+refine:box_members=16,ihf+refine:box_members=32,ihf+refine:box_below=0.7,ihf+refine:tilt_below=0"
+check_run "$WORK/check_box_starts" "$WORK/lmo_dev" "ihf,ihf+refine,ihf+refine:box_below=0,pcl-ppf+icp"
 
 # Without a box (issue 19): the localization task against whole-scene PPF (doc/detection.md;
 # 20 check targets: whole-scene PPF takes 40 s median per target), and the detector's false

@@ -415,6 +415,19 @@ def main():
               "Tilted starts, the ihf methods on a quiet machine (check frames)", blocks, out)
     versus_ppf_block(work, "check_tilts", ("ihf+refine:tilt_below=0:box_margin=-1", "pcl-ppf+icp"),
                      "Tilted starts, against PPF (check frames)", figs, blocks, out)
+    # Box-fitted starts for a pool that still fits badly (PoolOptions::box_below): chosen on
+    # the tune frames against box_below=0, reported on the check frames against it and the
+    # fair PPF.
+    box_starts_tune = os.path.join(work, "tune_box_starts")
+    if os.path.exists(os.path.join(box_starts_tune, "records.jsonl")):
+        _, by_method = br.load(box_starts_tune)
+        blocks["tune_box_starts"] = (run_line(box_starts_tune) + "\n\n" +
+                                     method_table(box_starts_tune, "tune", pair_with=("ihf+refine:box_below=0",)) +
+                                     "\n\n" + low_visibility_table(box_starts_tune, "tune", list(by_method)) +
+                                     "\n\n" + object_table(box_starts_tune, "tune"))
+        out += ["## Box-fitted starts (tune frames)", "", blocks["tune_box_starts"], ""]
+    versus_ppf_block(work, "check_box_starts", ("ihf+refine:box_below=0", "pcl-ppf+icp"),
+                     "Box-fitted starts, against PPF (check frames)", figs, blocks, out)
     speed_before, speed_after = os.path.join(work, "speed_base"), os.path.join(work, "speed_new")
     if all(os.path.exists(os.path.join(d, "records.jsonl")) for d in (speed_before, speed_after)):
         blocks["check_speed"] = (run_line(speed_before) + "\n\n" + run_line(speed_after) + "\n\n" +

@@ -428,3 +428,105 @@ TEST(HypothesisPool, TiltedStartsBringBackRotationsBeyondTheBasin)
     }
   }
 }
+
+// boxFittedPose(): with the right rotation the box alone gives the translation, occluder
+// or not, and in a box clipped by the image's border: sideways to a fraction of the
+// diameter, and the distance to the box's precision (one pixel in a box of a hundred is
+// 1%). A box that says nothing of the distance gives none.
+TEST(BoxFittedPose, TheRightRotationInTheBoxGivesTheTranslation)
+{
+  const auto s = makeScene(true, 3, 3);
+  const Pose& truth = s->scene->object_pose;
+  const Intrinsics& K = s->scene->K;
+  const Eigen::Vector3d ray = truth.translation().normalized();
+  auto along = [&](const std::optional<Pose>& p) { // distance error, fraction of the distance
+    return p ? std::abs(ray.dot(p->translation() - truth.translation())) / truth.translation().norm() : HUGE_VAL;
+  };
+  auto sideways = [&](const std::optional<Pose>& p) { // error across the line of sight, diameters
+    if (!p)
+      return HUGE_VAL;
+    const Eigen::Vector3d e = p->translation() - truth.translation();
+    return (e - ray.dot(e) * ray).norm() / s->model.diameter;
+  };
+  // The box of the samples' own projection (whole pixels), grown by the margin.
+  const Box exact = projectedBox(s->samples.points, truth, K, 0.1);
+  const std::optional<Pose> own = boxFittedPose(s->samples, truth.linear(), K, exact, 0.1, K.width, K.height);
+  ASSERT_TRUE(own.has_value());
+  EXPECT_TRUE(own->linear() == truth.linear());
+  EXPECT_LT(sideways(own), 0.01);
+  EXPECT_LT(along(own), 0.015);
+  // The scene's box: the rendered silhouette's bounds.
+  const std::optional<Pose> fitted = boxFittedPose(s->samples, truth.linear(), K, s->box, 0.1, K.width, K.height);
+  EXPECT_LT(sideways(fitted), 0.02);
+  EXPECT_LT(along(fitted), 0.03);
+
+  // Clipped on the left (the principal point moved so that the centre projects onto column 0).
+  Intrinsics K_edge = K;
+  const int shift = s->box.x + s->box.width / 2;
+  K_edge.cx -= shift;
+  const Box clipped = Box{s->box.x - shift, s->box.y, s->box.width, s->box.height}.clipped(K.width, K.height);
+  ASSERT_EQ(clipped.x, 0);
+  const std::optional<Pose> edge = boxFittedPose(s->samples, truth.linear(), K_edge, clipped, 0.1, K.width, K.height);
+  EXPECT_LT(sideways(edge), 0.08); // (the free side's margin is taken from the clipped width: too little)
+  EXPECT_LT(along(edge), 0.03);
+
+  // The whole image: every side on the border, no size to read the distance from.
+  EXPECT_FALSE(boxFittedPose(s->samples, truth.linear(), K, Box{0, 0, K.width, K.height}, 0.1, K.width, K.height));
+  EXPECT_FALSE(boxFittedPose(s->samples, truth.linear(), K, s->box, -1, K.width, K.height));
+  EXPECT_FALSE(boxFittedPose(s->samples, truth.linear(), K, Box{}, 0.1, K.width, K.height));
+  std::printf("[ box    ] translation from the box: %.3f d sideways, distance %.1f%% off (the samples' own box: "
+              "%.3f d, %.1f%%; clipped on one side: %.3f d, %.1f%%)\n",
+              sideways(fitted), 100 * along(fitted), sideways(own), 100 * along(own), sideways(edge),
+              100 * along(edge));
+}
+
+// A start on the occluder in front of the object (where the forest's centre votes land when
+// an occluder hides most of it) with a rotation near the right one, or near a 180-degree
+// turn of it: alone it stays wrong; addBoxFittedMembers() starts its rotation and the
+// rotation's three turns where the box says the object is, and the refined pose is right.
+// Off (no margin, or box_below 0) it adds nothing.
+TEST(HypothesisPool, BoxFittedStartsBringBackAPoseOnTheOccluder)
+{
+  const auto s = makeScene(true, 3, 3);
+  const Pose& truth = s->scene->object_pose;
+  PoolOptions o;
+  o.add_turns = false;
+  o.score.box_margin = 0.1;
+  std::mt19937 rng(11);
+  int wrong = 0, back = 0;
+  for (int i = 0; i < 8; ++i) {
+    Pose start = perturbed(truth, 8, 0.05, s->model.diameter, rng);
+    if (i >= 4) // turned about a model axis
+      start.linear() = start.linear() * Eigen::AngleAxisd(M_PI, Eigen::Vector3d::Unit(i % 3)).toRotationMatrix();
+    start.translation() *= 1.0 - 1.5 * s->model.diameter / truth.translation().norm(); // 1.5 d nearer
+    std::vector<PoolMember> members =
+        refinePool(s->samples, s->model.diameter, s->scene->depth, s->scene->K, s->box, {start}, o);
+    if (errorDiam(*s, members.front().pose) < 0.1)
+      continue;
+    ++wrong;
+    const std::vector<PoolMember> alone = members;
+    ASSERT_LT(alone.front().score.score, o.box_below);
+    EXPECT_EQ(addBoxFittedMembers(s->samples, s->model.diameter, s->scene->depth, s->scene->K, s->box, o, members), 4u);
+    EXPECT_GE(members.front().score.score, alone.front().score.score);
+    if (errorDiam(*s, members.front().pose) < 0.1) {
+      ++back;
+      EXPECT_TRUE(members.front().box_fitted);
+    }
+    std::vector<PoolMember> again = alone; // deterministic
+    addBoxFittedMembers(s->samples, s->model.diameter, s->scene->depth, s->scene->K, s->box, o, again);
+    ASSERT_EQ(again.size(), members.size());
+    for (std::size_t k = 0; k < members.size(); ++k)
+      EXPECT_TRUE(again[k].pose.matrix() == members[k].pose.matrix());
+    for (const double margin : {-1.0, 0.1}) { // off
+      PoolOptions off = o;
+      off.score.box_margin = margin;
+      off.box_below = margin < 0 ? o.box_below : 0;
+      std::vector<PoolMember> unchanged = alone;
+      EXPECT_EQ(
+          addBoxFittedMembers(s->samples, s->model.diameter, s->scene->depth, s->scene->K, s->box, off, unchanged), 0u);
+    }
+  }
+  std::printf("[ box    ] %d of 8 starts on the occluder end wrong alone; the box brings %d back\n", wrong, back);
+  EXPECT_GE(wrong, 6);
+  EXPECT_GE(back, wrong - 1);
+}

@@ -46,6 +46,8 @@ PoolOptions poolOptionsFrom(MethodOptions& o)
   p.tilt_below = o.number("tilt_below", p.tilt_below);
   const double tilt_members = o.number("tilt_members", p.tilt_members);
   p.tilt_deg = o.number("tilt_deg", p.tilt_deg);
+  p.box_below = o.number("box_below", p.box_below);
+  const double box_members = o.number("box_members", p.box_members);
   if (!(pool >= 1 && pool <= 1000 && pool == std::floor(pool)))
     throw Error("refine: pool must be a whole number in [1, 1000], got " + std::to_string(pool));
   if (turns != 0 && turns != 1)
@@ -65,7 +67,12 @@ PoolOptions poolOptionsFrom(MethodOptions& o)
     throw Error("refine: tilt_members must be a whole number in [0, 100], got " + std::to_string(tilt_members));
   if (!(p.tilt_deg > 0 && p.tilt_deg <= 180))
     throw Error("refine: tilt_deg must be in (0, 180] degrees, got " + std::to_string(p.tilt_deg));
+  if (!(p.box_below >= 0 && p.box_below <= 1))
+    throw Error("refine: box_below must be in [0, 1] (0: off), got " + std::to_string(p.box_below));
+  if (!(box_members >= 0 && box_members <= 100 && box_members == std::floor(box_members)))
+    throw Error("refine: box_members must be a whole number in [0, 100], got " + std::to_string(box_members));
   p.tilt_members = int(tilt_members);
+  p.box_members = int(box_members);
   p.max_candidates = int(pool);
   p.add_turns = turns == 1;
   return p;
@@ -99,6 +106,7 @@ MethodResult refineCandidates(const MethodInput& in, const SurfaceSamples& sampl
   const PoolOptions pool_options = poolOptionsFor(options, in);
   std::vector<PoolMember> members =
       refinePool(samples, in.model->diameter, *in.depth, in.K, in.box, candidates, pool_options);
+  addBoxFittedMembers(samples, in.model->diameter, *in.depth, in.K, in.box, pool_options, members);
   addTiltedMembers(samples, in.model->diameter, *in.depth, in.K, in.box, pool_options, members);
   takePool(members, r);
   return timed();

@@ -26,10 +26,62 @@ void sortBestFirst(std::vector<PoolMember>& pool)
                    [](const PoolMember& a, const PoolMember& b) { return a.score.score > b.score.score; });
 }
 
+/** `added` joins `members`, best first again (ties: the members before); its size. */
+std::size_t joinBestFirst(std::vector<PoolMember>& members, const std::vector<PoolMember>& added)
+{
+  members.insert(members.end(), added.begin(), added.end());
+  sortBestFirst(members);
+  return added.size();
+}
+
 double rotationAngleDeg(const Pose& a, const Pose& b)
 {
   const Eigen::Matrix3d d = a.linear().transpose() * b.linear();
   return std::acos(std::clamp((d.trace() - 1.0) / 2.0, -1.0, 1.0)) * 180.0 / M_PI;
+}
+
+/** `pose` moved along its line of sight by the depth difference that most of its visible
+ *  samples in `box` share with the scene, among those within half a diameter (bins of the
+ *  score's tolerance, each with its neighbours): the box gives the distance to a few per
+ *  cent, the object's visible surface exactly, and an occluder further in front or the
+ *  table behind stays out. The pose as it was when fewer than 10 samples agree. */
+Pose slidToTheScene(const SurfaceSamples& model, double diameter, const DepthImage& depth, const Intrinsics& K,
+                    const Box& box_in, const Pose& pose, double tolerance)
+{
+  std::vector<detail::VisibleSample> visible;
+  std::vector<float> grid;
+  detail::visibleSamples(model, pose, K, diameter, visible, grid);
+  const Box b = box_in.clipped(depth.width, depth.height);
+  const double reach = 0.5 * diameter, bin = std::max(tolerance, 0.01) * diameter;
+  const int bins = 2 * int(std::ceil(reach / bin)) + 1;
+  std::vector<int> count(bins, 0);
+  std::vector<double> sum(bins, 0.0);
+  for (const auto& v : visible) {
+    if (v.x < b.x || v.y < b.y || v.x >= b.x + b.width || v.y >= b.y + b.height)
+      continue;
+    const float z = depth(v.x, v.y);
+    const double dz = double(z) - v.point.z();
+    if (!(z > 0) || !std::isfinite(z) || std::abs(dz) > reach)
+      continue;
+    const int k = std::clamp(int(std::floor(dz / bin)) + bins / 2, 0, bins - 1);
+    ++count[k], sum[k] += dz;
+  }
+  int best = -1, best_count = 0;
+  for (int k = 0; k < bins; ++k) {
+    const int c = count[k] + (k > 0 ? count[k - 1] : 0) + (k + 1 < bins ? count[k + 1] : 0);
+    if (c > best_count)
+      best = k, best_count = c;
+  }
+  if (best_count < 10)
+    return pose;
+  double dz = 0;
+  for (int k = std::max(0, best - 1); k <= std::min(bins - 1, best + 1); ++k)
+    dz += sum[k];
+  dz /= best_count;
+  Pose slid = pose;
+  const Eigen::Vector3d ray = pose.translation().normalized();
+  slid.translation() += ray * (dz / ray.z());
+  return slid;
 }
 
 } // namespace
@@ -114,9 +166,44 @@ std::size_t addTiltedMembers(const SurfaceSamples& model, double diameter, const
         refineMember(model, diameter, depth, K, box, o, m);
         tilted.push_back(m);
       }
-  members.insert(members.end(), tilted.begin(), tilted.end());
-  sortBestFirst(members);
-  return tilted.size();
+  return joinBestFirst(members, tilted);
+}
+
+std::size_t addBoxFittedMembers(const SurfaceSamples& model, double diameter, const DepthImage& depth,
+                                const Intrinsics& K, const Box& box, const PoolOptions& o,
+                                std::vector<PoolMember>& members)
+{
+  if (!(o.box_below > 0) || !(o.score.box_margin >= 0) || members.empty() ||
+      !(members.front().score.score < o.box_below))
+    return 0;
+  // The rotations: the best members', and their 180-degree turns about the model's axes
+  // (behind an occluder the best members are often such a turn of the right pose).
+  std::vector<std::pair<Eigen::Matrix3d, int>> rotations; // with the member it came from
+  const std::size_t n = std::min(members.size(), std::size_t(std::max(0, o.box_members)));
+  for (std::size_t i = 0; i < n; ++i)
+    for (int turn = -1; turn < 3; ++turn) { // (-1: as it is)
+      Eigen::Matrix3d R = members[i].pose.linear();
+      if (turn >= 0)
+        R = R * Eigen::AngleAxisd(M_PI, Eigen::Vector3d::Unit(turn)).toRotationMatrix();
+      bool duplicate = false;
+      for (const auto& r : rotations)
+        duplicate |= rotationAngleDeg(Pose(r.first), Pose(R)) < o.merge_rotation_deg;
+      if (!duplicate)
+        rotations.emplace_back(R, members[i].source);
+    }
+  std::vector<PoolMember> fitted;
+  for (const auto& [R, source] : rotations) {
+    const std::optional<Pose> start = boxFittedPose(model, R, K, box, o.score.box_margin, depth.width, depth.height);
+    if (!start)
+      continue;
+    PoolMember m;
+    m.start = slidToTheScene(model, diameter, depth, K, box, *start, o.score.tolerance);
+    m.source = source;
+    m.box_fitted = true;
+    refineMember(model, diameter, depth, K, box, o, m);
+    fitted.push_back(m);
+  }
+  return joinBestFirst(members, fitted);
 }
 
 } // namespace hocp

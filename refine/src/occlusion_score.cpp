@@ -9,39 +9,62 @@ namespace hocp {
 
 namespace {
 
-/** The intersection over union of the bounding box of every sample of `model` projected
- *  at `pose` and the core of `box` (pixel edges: pixel i covers [i, i + 1)), both inside the
- *  w x h image. The core is the box with each side moved in by its margin, except a side on
- *  the image's border: the box was clipped there, and the object may go on beyond it.
- *  0 when a sample is at or behind the camera. */
-double boxFit(const SurfaceSamples& model, const Pose& pose, const Intrinsics& K, const Box& box, double margin, int w,
-              int h)
+/** The core of `box` in a w x h image (pixel edges: pixel i covers [i, i + 1)): the box with
+ *  each side moved in by its margin, except a side on the image's border: the box was
+ *  clipped there, and the object may go on beyond it (that side is not `free`). */
+struct BoxCore {
+  Eigen::Vector2d lo, hi;
+  bool free_lo[2], free_hi[2];
+};
+
+BoxCore boxCore(const Box& box, double margin, int w, int h)
 {
-  if (model.points.empty() || box.empty())
-    return 0;
-  const Eigen::Matrix3d R = pose.linear();
-  const Eigen::Vector3d t = pose.translation();
+  const Eigen::Vector2d image(w, h);
+  const Eigen::Vector2d b0(box.x, box.y), b1(box.x + box.width, box.y + box.height);
+  const Eigen::Vector2d inset = (b1 - b0) * (margin / (1.0 + 2.0 * margin));
+  BoxCore c;
+  for (int a = 0; a < 2; ++a) {
+    c.free_lo[a] = b0[a] > 0;
+    c.free_hi[a] = b1[a] < image[a];
+    c.lo[a] = c.free_lo[a] ? b0[a] + inset[a] : 0.0;
+    c.hi[a] = c.free_hi[a] ? b1[a] - inset[a] : image[a];
+  }
+  return c;
+}
+
+/** The pixel-edge bounds of the samples of `model` projected with R, t (every one: a subset
+ *  of them bounds the object a few per cent inside); false when one is at or behind the
+ *  camera. */
+bool projectedBounds(const SurfaceSamples& model, const Eigen::Matrix3d& R, const Eigen::Vector3d& t,
+                     const Intrinsics& K, Eigen::Vector2d& lo, Eigen::Vector2d& hi)
+{
   const Eigen::Vector2d to_edges = Eigen::Vector2d::Constant(0.5 - K.pixel_center);
-  Eigen::Vector2d lo = Eigen::Vector2d::Constant(HUGE_VAL), hi = -lo;
+  lo = Eigen::Vector2d::Constant(HUGE_VAL), hi = -lo;
   for (const Eigen::Vector3f& p : model.points) {
     const Eigen::Vector3d c = R * p.cast<double>() + t;
     if (!(c.z() > 0))
-      return 0;
+      return false;
     const Eigen::Vector2d e = K.project(c) + to_edges;
     lo = lo.cwiseMin(e), hi = hi.cwiseMax(e);
   }
+  return !model.points.empty();
+}
+
+/** The intersection over union of the bounding box of every sample of `model` projected
+ *  at `pose` and the core of `box` (boxCore()), both inside the w x h image. 0 when a
+ *  sample is at or behind the camera. */
+double boxFit(const SurfaceSamples& model, const Pose& pose, const Intrinsics& K, const Box& box, double margin, int w,
+              int h)
+{
+  Eigen::Vector2d lo, hi;
+  if (box.empty() || !projectedBounds(model, pose.linear(), pose.translation(), K, lo, hi))
+    return 0;
   const Eigen::Vector2d image(w, h);
   lo = lo.cwiseMax(0.0), hi = hi.cwiseMin(image);
-  const Eigen::Vector2d b0(box.x, box.y), b1(box.x + box.width, box.y + box.height);
-  const Eigen::Vector2d inset = (b1 - b0) * (margin / (1.0 + 2.0 * margin));
-  Eigen::Vector2d c0, c1;
-  for (int a = 0; a < 2; ++a) {
-    c0[a] = b0[a] <= 0 ? 0.0 : b0[a] + inset[a];
-    c1[a] = b1[a] >= image[a] ? image[a] : b1[a] - inset[a];
-  }
-  const Eigen::Vector2d overlap = (hi.cwiseMin(c1) - lo.cwiseMax(c0)).cwiseMax(0.0);
+  const BoxCore c = boxCore(box, margin, w, h);
+  const Eigen::Vector2d overlap = (hi.cwiseMin(c.hi) - lo.cwiseMax(c.lo)).cwiseMax(0.0);
   const double inter = overlap.prod();
-  const double uni = (hi - lo).cwiseMax(0.0).prod() + (c1 - c0).prod() - inter;
+  const double uni = (hi - lo).cwiseMax(0.0).prod() + (c.hi - c.lo).prod() - inter;
   return uni > 0 ? inter / uni : 0;
 }
 
@@ -87,6 +110,62 @@ OcclusionScore scoreOcclusionAware(const SurfaceSamples& model, double diameter,
     s.score *= std::pow(s.box_fit, o.box_weight);
   }
   return s;
+}
+
+std::optional<Pose> boxFittedPose(const SurfaceSamples& model, const Eigen::Matrix3d& rotation, const Intrinsics& K,
+                                  const Box& box_in, double margin, int width, int height)
+{
+  const Box box = box_in.clipped(width, height);
+  if (model.points.empty() || box.empty() || !(margin >= 0) || !rotation.allFinite())
+    return std::nullopt;
+  const BoxCore c = boxCore(box, margin, width, height);
+  const Eigen::Vector2d f(K.fx, K.fy), size = c.hi - c.lo;
+  bool sized = false; // an axis with both sides free tells the distance
+  for (int a = 0; a < 2; ++a)
+    sized |= c.free_lo[a] && c.free_hi[a] && size[a] > 0;
+  if (!sized)
+    return std::nullopt;
+  // Start on the ray through the core's middle, at the distance where the model's extent
+  // (its samples' spread, a diameter at most) spans the core; then alternate: the distance
+  // from the projected size, the sideways shift from the free sides.
+  double extent = 0;
+  for (const Eigen::Vector3f& p : model.points)
+    extent = std::max(extent, double(p.norm()));
+  const Eigen::Vector2d mid = 0.5 * (c.lo + c.hi) - Eigen::Vector2d::Constant(0.5 - K.pixel_center);
+  double z = 2 * extent * f.maxCoeff() / size.maxCoeff();
+  Eigen::Vector3d t(z * (mid.x() - K.cx) / K.fx, z * (mid.y() - K.cy) / K.fy, z);
+  for (int iteration = 0; iteration < 20; ++iteration) {
+    Eigen::Vector2d lo, hi;
+    if (!projectedBounds(model, rotation, t, K, lo, hi))
+      return std::nullopt;
+    double ratio = 0;
+    int axes = 0;
+    for (int a = 0; a < 2; ++a)
+      if (c.free_lo[a] && c.free_hi[a] && size[a] > 0)
+        ratio += (hi[a] - lo[a]) / size[a], ++axes;
+    ratio /= axes;
+    // Farther by the ratio: the projection shrinks about the origin's image, o.
+    const Eigen::Vector2d o = K.project(t) + Eigen::Vector2d::Constant(0.5 - K.pixel_center);
+    lo = o + (lo - o) / ratio, hi = o + (hi - o) / ratio;
+    t *= ratio;
+    Eigen::Vector2d shift = Eigen::Vector2d::Zero();
+    for (int a = 0; a < 2; ++a) {
+      if (c.free_lo[a] && c.free_hi[a])
+        shift[a] = 0.5 * ((c.lo[a] + c.hi[a]) - (lo[a] + hi[a]));
+      else if (c.free_lo[a])
+        shift[a] = c.lo[a] - lo[a];
+      else if (c.free_hi[a])
+        shift[a] = c.hi[a] - hi[a];
+    }
+    t.x() += shift.x() * t.z() / K.fx;
+    t.y() += shift.y() * t.z() / K.fy;
+    if (std::abs(ratio - 1) < 1e-5 && shift.norm() < 1e-3)
+      break;
+  }
+  Pose pose = Pose::Identity();
+  pose.linear() = rotation;
+  pose.translation() = t;
+  return pose;
 }
 
 } // namespace hocp

@@ -869,7 +869,9 @@ std::vector<PoolMember> IhfEstimator::refine(const DepthImage& depth, const Intr
   const bool seeds_held_back = o.depth_seeds > 0 && o.seed_below > 0 && !(res.seconds_seeds > 0); // (once per result)
   if (iterate || (seeds_held_back && scoresBelow(o.seed_below)))
     resumeHeldBack(depth, K, box_in, organized, iterate, seeds_held_back, res, scoresBelow, refineAgain);
-  // The last resort of a pool that still fits badly: its best members tilted.
+  // The last resorts of a pool that still fits badly: its best members' rotations where
+  // the box says the object is, then its best members tilted.
+  addBoxFittedMembers(samples, diameter, depth, K, box_in, pool_options, members);
   addTiltedMembers(samples, diameter, depth, K, box_in, pool_options, members);
   return members;
 }

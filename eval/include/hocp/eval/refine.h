@@ -32,7 +32,7 @@ inline constexpr double kBoxMarginOfInput = std::numeric_limits<double>::quiet_N
  *  depth tolerance, 0.03 diameters), seen_weight (0.5), box_margin (what the box says of
  *  the object's extent, OcclusionScoreOptions::box_margin; -1: nothing; by default the
  *  input's, kBoxMarginOfInput), box_weight (0.5), tilt_below (0.6; 0: no tilted starts),
- *  tilt_members (2), tilt_deg (40).
+ *  tilt_members (2), tilt_deg (40), box_below (0.6; 0: no box-fitted starts), box_members (24).
  *  \throws hocp::Error naming a bad value. */
 PoolOptions poolOptionsFrom(MethodOptions& options);
 
@@ -45,7 +45,8 @@ PoolOptions poolOptionsFor(const PoolOptions& options, const MethodInput& input)
 void takePool(const std::vector<PoolMember>& pool, MethodResult& r);
 
 /** \brief A +refine method's result: `candidates` (best first, as the method ranked them)
- *  through refinePool() and addTiltedMembers() on the input's depth image and box. The pose is the best member's,
+ *  through refinePool(), addBoxFittedMembers() and addTiltedMembers() on the input's depth
+ *  image and box. The pose is the best member's,
  *  the hypotheses are every member's, best first, and the scores are the occlusion-aware
  *  scores. ok = false, with the reason, without a depth image or candidates. `stages`
  *  holds one, "pool refine + score", with its time (also when ok is false).

@@ -25,6 +25,15 @@ struct PoolOptions {
   double tilt_below = 0.6;
   int tilt_members = 2; ///< best members tilted
   double tilt_deg = 40; ///< tilt, degrees
+  /// Box-fitted starts (addBoxFittedMembers(), not in the paper): with score.box_margin >= 0
+  /// (the box is the object's whole projection) and the best member scoring below this,
+  /// the rotations of the best box_members members and their 180-degree turns start again
+  /// at the translation that fills the box (boxFittedPose()). Behind an occluder the
+  /// forest's centre votes land on the occluder, 1-2 diameters in front of the object; the
+  /// box still says where it is. Chosen on the LM-O tune frames (doc/results.md,
+  /// "Box-fitted starts"). 0: off.
+  double box_below = 0.6;
+  int box_members = 24; ///< best members whose rotations (and turns) start again in the box
 };
 
 /** \brief One refined member of the pool. */
@@ -36,6 +45,7 @@ struct PoolMember {
   int source = 0;                ///< index of the candidate it came from (turns, tilts: the turned one's)
   bool turned = false;           ///< a 180-degree turn of a candidate
   bool tilted = false;           ///< a tilted start of a member (addTiltedMembers())
+  bool box_fitted = false;       ///< a member's rotation started in the box (addBoxFittedMembers())
 };
 
 /** \brief Merges, refines and scores `candidates` (best first as the method ranked them);
@@ -64,5 +74,18 @@ std::vector<PoolMember> refinePool(const SurfaceSamples& model, double diameter,
  *  tilt_below is 0). Deterministic. The other parameters are refinePool()'s. */
 std::size_t addTiltedMembers(const SurfaceSamples& model, double diameter, const DepthImage& depth, const Intrinsics& K,
                              const Box& box, const PoolOptions& options, std::vector<PoolMember>& members);
+
+/** \brief Starts a pool that fits badly again where the box says the object is: when
+ *  options.score.box_margin >= 0 and the best of `members` (best first, as refinePool()
+ *  returns them) scores below options.box_below, the refined rotations of the best
+ *  options.box_members members and their 180-degree turns about the model's axes
+ *  (near-duplicate rotations once) start at boxFittedPose(), moved along the line of sight
+ *  onto the depth that most of their visible samples share with the scene, and are refined
+ *  and scored as refinePool() does. They join `members`, which come back best first (ties:
+ *  the members before). Returns the number added. Deterministic. The other parameters are
+ *  refinePool()'s. */
+std::size_t addBoxFittedMembers(const SurfaceSamples& model, double diameter, const DepthImage& depth,
+                                const Intrinsics& K, const Box& box, const PoolOptions& options,
+                                std::vector<PoolMember>& members);
 
 } // namespace hocp

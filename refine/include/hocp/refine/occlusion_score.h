@@ -4,6 +4,8 @@
 // (neutral); scene behind it, or no depth where the model should be seen, is a conflict.
 #include <hocp/refine/projective_icp.h>
 
+#include <optional>
+
 namespace hocp {
 
 /** \brief Options of scoreOcclusionAware(); the tolerance is a fraction of the diameter. */
@@ -43,5 +45,15 @@ struct OcclusionScore {
 OcclusionScore scoreOcclusionAware(const SurfaceSamples& model, double diameter, const DepthImage& depth,
                                    const Intrinsics& K, const Box& box, const Pose& pose,
                                    const OcclusionScoreOptions& options = {});
+
+/** \brief The pose with `rotation` whose projected samples' bounds fill the core of `box`
+ *  (the box with its `margin` taken off each side, as in OcclusionScoreOptions::box_margin;
+ *  a side on the image's border is left out: the box was clipped there): the same middle
+ *  on the free sides, the same size on the axes with both sides free. This is where the box
+ *  says the object is even when an occluder hides most of it. Empty when no axis of the box
+ *  has both sides free (its size then says nothing of the distance), or for an empty box,
+ *  a negative margin or a non-finite rotation. Deterministic. */
+std::optional<Pose> boxFittedPose(const SurfaceSamples& model, const Eigen::Matrix3d& rotation, const Intrinsics& K,
+                                  const Box& box, double margin, int width, int height);
 
 } // namespace hocp
