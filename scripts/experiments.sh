@@ -496,6 +496,7 @@ check_run "$WORK/check_tilts" "$WORK/lmo_dev" "ihf,ihf+refine,ihf+refine:tilt_be
 # and the fair PPF (2 jobs).
 speed_run tune_box_starts "$BIN/hocp_bench" tune \
   "ihf+refine:box_below=0,ihf+refine,ihf+refine:box_members=8,ihf+refine:box_members=16,ihf+refine:box_members=32,ihf+refine:box_below=0.7,ihf+refine:tilt_below=0"
+speed_run check_box_starts_quiet "$BIN/hocp_bench" check "ihf-k0,ihf,ihf+refine,ihf+refine:box_below=0"
 check_run "$WORK/check_box_starts" "$WORK/lmo_dev" "ihf,ihf+refine,ihf+refine:box_below=0,pcl-ppf+icp"
 
 # Without a box (issue 19): the localization task against whole-scene PPF (doc/detection.md;

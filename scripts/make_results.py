@@ -426,6 +426,8 @@ def main():
                                      "\n\n" + low_visibility_table(box_starts_tune, "tune", list(by_method)) +
                                      "\n\n" + object_table(box_starts_tune, "tune"))
         out += ["## Box-fitted starts (tune frames)", "", blocks["tune_box_starts"], ""]
+    run_block(work, "check_box_starts_quiet", "check", ("ihf+refine:box_below=0",),  # the ihf methods, one job
+              "Box-fitted starts, the ihf methods on a quiet machine (check frames)", blocks, out)
     versus_ppf_block(work, "check_box_starts", ("ihf+refine:box_below=0", "pcl-ppf+icp"),
                      "Box-fitted starts, against PPF (check frames)", figs, blocks, out)
     speed_before, speed_after = os.path.join(work, "speed_base"), os.path.join(work, "speed_new")
