@@ -498,6 +498,8 @@ speed_run tune_box_starts "$BIN/hocp_bench" tune \
   "ihf+refine:box_below=0,ihf+refine,ihf+refine:box_members=8,ihf+refine:box_members=16,ihf+refine:box_members=32,ihf+refine:box_below=0.7,ihf+refine:tilt_below=0"
 speed_run check_box_starts_quiet "$BIN/hocp_bench" check "ihf-k0,ihf,ihf+refine,ihf+refine:box_below=0"
 check_run "$WORK/check_box_starts" "$WORK/lmo_dev" "ihf,ihf+refine,ihf+refine:box_below=0,pcl-ppf+icp"
+# Every method at today's defaults in one interleaved run (issue 14's "done when").
+check_run "$WORK/check_box_starts_all" "$WORK/lmo_dev" "ihf-k0,ihf,ihf+icp,ihf+refine,icp,pcl-ppf+icp,pcl-ppf+refine"
 
 # Without a box (issue 19): the localization task against whole-scene PPF (doc/detection.md;
 # 20 check targets: whole-scene PPF takes 40 s median per target), and the detector's false

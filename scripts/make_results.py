@@ -430,6 +430,9 @@ def main():
               "Box-fitted starts, the ihf methods on a quiet machine (check frames)", blocks, out)
     versus_ppf_block(work, "check_box_starts", ("ihf+refine:box_below=0", "pcl-ppf+icp"),
                      "Box-fitted starts, against PPF (check frames)", figs, blocks, out)
+    # Every method at today's defaults in one interleaved run (issue 14's "done when").
+    versus_ppf_block(work, "check_box_starts_all", ("ihf+refine", "pcl-ppf+icp"),
+                     "Every method at today's defaults (check frames)", figs, blocks, out)
     speed_before, speed_after = os.path.join(work, "speed_base"), os.path.join(work, "speed_new")
     if all(os.path.exists(os.path.join(d, "records.jsonl")) for d in (speed_before, speed_after)):
         blocks["check_speed"] = (run_line(speed_before) + "\n\n" + run_line(speed_after) + "\n\n" +

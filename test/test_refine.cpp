@@ -12,6 +12,7 @@
 
 #include <Eigen/Geometry>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -474,6 +475,9 @@ TEST(BoxFittedPose, TheRightRotationInTheBoxGivesTheTranslation)
   EXPECT_FALSE(boxFittedPose(s->samples, truth.linear(), K, Box{0, 0, K.width, K.height}, 0.1, K.width, K.height));
   EXPECT_FALSE(boxFittedPose(s->samples, truth.linear(), K, s->box, -1, K.width, K.height));
   EXPECT_FALSE(boxFittedPose(s->samples, truth.linear(), K, Box{}, 0.1, K.width, K.height));
+  EXPECT_FALSE(boxFittedPose(s->samples, truth.linear(), K, Box{K.width + 5, 10, 40, 40}, 0.1, K.width, K.height));
+  EXPECT_FALSE(boxFittedPose(s->samples, Eigen::Matrix3d::Constant(NAN), K, s->box, 0.1, K.width, K.height));
+  EXPECT_FALSE(boxFittedPose(SurfaceSamples{}, truth.linear(), K, s->box, 0.1, K.width, K.height));
   std::printf("[ box    ] translation from the box: %.3f d sideways, distance %.1f%% off (the samples' own box: "
               "%.3f d, %.1f%%; clipped on one side: %.3f d, %.1f%%)\n",
               sideways(fitted), 100 * along(fitted), sideways(own), 100 * along(own), sideways(edge),
@@ -507,7 +511,15 @@ TEST(HypothesisPool, BoxFittedStartsBringBackAPoseOnTheOccluder)
     const std::vector<PoolMember> alone = members;
     ASSERT_LT(alone.front().score.score, o.box_below);
     EXPECT_EQ(addBoxFittedMembers(s->samples, s->model.diameter, s->scene->depth, s->scene->K, s->box, o, members), 4u);
-    EXPECT_GE(members.front().score.score, alone.front().score.score);
+    // Unturned, the start of the member's own rotation lies on the object's visible surface:
+    // the box gave its distance to about 1%, the scene's depth the rest.
+    const auto own = std::find_if(members.begin(), members.end(), [&](const PoolMember& m) {
+      return m.box_fitted && m.start.linear() == alone.front().pose.linear();
+    });
+    ASSERT_NE(own, members.end());
+    if (i < 4) {
+      EXPECT_LT((own->start.translation() - truth.translation()).norm(), 0.05 * s->model.diameter);
+    }
     if (errorDiam(*s, members.front().pose) < 0.1) {
       ++back;
       EXPECT_TRUE(members.front().box_fitted);
@@ -526,6 +538,15 @@ TEST(HypothesisPool, BoxFittedStartsBringBackAPoseOnTheOccluder)
           addBoxFittedMembers(s->samples, s->model.diameter, s->scene->depth, s->scene->K, s->box, off, unchanged), 0u);
     }
   }
+  // Bad input adds nothing and never throws: no diameter, a box off the image.
+  std::vector<PoolMember> members =
+      refinePool(s->samples, s->model.diameter, s->scene->depth, s->scene->K, s->box, {truth}, o);
+  members.front().score.score = 0; // (as a pool that fits badly)
+  for (const double diameter : {0.0, double(NAN)})
+    EXPECT_EQ(addBoxFittedMembers(s->samples, diameter, s->scene->depth, s->scene->K, s->box, o, members), 0u);
+  const Box off{s->scene->K.width + 5, 10, 40, 40};
+  EXPECT_EQ(addBoxFittedMembers(s->samples, s->model.diameter, s->scene->depth, s->scene->K, off, o, members), 0u);
+  EXPECT_EQ(members.size(), 1u);
   std::printf("[ box    ] %d of 8 starts on the occluder end wrong alone; the box brings %d back\n", wrong, back);
   EXPECT_GE(wrong, 6);
   EXPECT_GE(back, wrong - 1);

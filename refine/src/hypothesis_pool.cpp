@@ -34,17 +34,21 @@ std::size_t joinBestFirst(std::vector<PoolMember>& members, const std::vector<Po
   return added.size();
 }
 
-double rotationAngleDeg(const Pose& a, const Pose& b)
+double rotationAngleDeg(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b)
 {
-  const Eigen::Matrix3d d = a.linear().transpose() * b.linear();
+  const Eigen::Matrix3d d = a.transpose() * b;
   return std::acos(std::clamp((d.trace() - 1.0) / 2.0, -1.0, 1.0)) * 180.0 / M_PI;
 }
+
+double rotationAngleDeg(const Pose& a, const Pose& b) { return rotationAngleDeg(a.linear(), b.linear()); }
 
 /** `pose` moved along its line of sight by the depth difference that most of its visible
  *  samples in `box` share with the scene, among those within half a diameter (bins of the
  *  score's tolerance, each with its neighbours): the box gives the distance to a few per
  *  cent, the object's visible surface exactly, and an occluder further in front or the
- *  table behind stays out. The pose as it was when fewer than 10 samples agree. */
+ *  table behind stays out (an occluder less than half a diameter in front that covers more
+ *  of the samples than the object does wins). The pose as it was when fewer than 10
+ *  samples agree: too few to say where the surface is. */
 Pose slidToTheScene(const SurfaceSamples& model, double diameter, const DepthImage& depth, const Intrinsics& K,
                     const Box& box_in, const Pose& pose, double tolerance)
 {
@@ -53,6 +57,8 @@ Pose slidToTheScene(const SurfaceSamples& model, double diameter, const DepthIma
   detail::visibleSamples(model, pose, K, diameter, visible, grid);
   const Box b = box_in.clipped(depth.width, depth.height);
   const double reach = 0.5 * diameter, bin = std::max(tolerance, 0.01) * diameter;
+  if (!(bin > 0) || !std::isfinite(bin) || !(pose.translation().z() > 0))
+    return pose;
   const int bins = 2 * int(std::ceil(reach / bin)) + 1;
   std::vector<int> count(bins, 0);
   std::vector<double> sum(bins, 0.0);
@@ -78,9 +84,8 @@ Pose slidToTheScene(const SurfaceSamples& model, double diameter, const DepthIma
   for (int k = std::max(0, best - 1); k <= std::min(bins - 1, best + 1); ++k)
     dz += sum[k];
   dz /= best_count;
-  Pose slid = pose;
-  const Eigen::Vector3d ray = pose.translation().normalized();
-  slid.translation() += ray * (dz / ray.z());
+  Pose slid = pose; // along the ray through the model's origin, dz deeper
+  slid.translation() *= 1 + dz / pose.translation().z();
   return slid;
 }
 
@@ -173,8 +178,8 @@ std::size_t addBoxFittedMembers(const SurfaceSamples& model, double diameter, co
                                 const Intrinsics& K, const Box& box, const PoolOptions& o,
                                 std::vector<PoolMember>& members)
 {
-  if (!(o.box_below > 0) || !(o.score.box_margin >= 0) || members.empty() ||
-      !(members.front().score.score < o.box_below))
+  if (!(o.box_below > 0) || !(o.score.box_margin >= 0) || !(diameter > 0) || !std::isfinite(diameter) ||
+      members.empty() || !(members.front().score.score < o.box_below))
     return 0;
   // The rotations: the best members', and their 180-degree turns about the model's axes
   // (behind an occluder the best members are often such a turn of the right pose).
@@ -187,7 +192,7 @@ std::size_t addBoxFittedMembers(const SurfaceSamples& model, double diameter, co
         R = R * Eigen::AngleAxisd(M_PI, Eigen::Vector3d::Unit(turn)).toRotationMatrix();
       bool duplicate = false;
       for (const auto& r : rotations)
-        duplicate |= rotationAngleDeg(Pose(r.first), Pose(R)) < o.merge_rotation_deg;
+        duplicate |= rotationAngleDeg(r.first, R) < o.merge_rotation_deg;
       if (!duplicate)
         rotations.emplace_back(R, members[i].source);
     }
@@ -198,6 +203,8 @@ std::size_t addBoxFittedMembers(const SurfaceSamples& model, double diameter, co
       continue;
     PoolMember m;
     m.start = slidToTheScene(model, diameter, depth, K, box, *start, o.score.tolerance);
+    if (!m.start.matrix().allFinite())
+      continue;
     m.source = source;
     m.box_fitted = true;
     refineMember(model, diameter, depth, K, box, o, m);

@@ -32,13 +32,16 @@ BoxCore boxCore(const Box& box, double margin, int w, int h)
   return c;
 }
 
+/** What takes a projected point (K.project()) to pixel edges, where pixel i covers [i, i + 1). */
+Eigen::Vector2d toPixelEdges(const Intrinsics& K) { return Eigen::Vector2d::Constant(0.5 - K.pixel_center); }
+
 /** The pixel-edge bounds of the samples of `model` projected with R, t (every one: a subset
  *  of them bounds the object a few per cent inside); false when one is at or behind the
  *  camera. */
 bool projectedBounds(const SurfaceSamples& model, const Eigen::Matrix3d& R, const Eigen::Vector3d& t,
                      const Intrinsics& K, Eigen::Vector2d& lo, Eigen::Vector2d& hi)
 {
-  const Eigen::Vector2d to_edges = Eigen::Vector2d::Constant(0.5 - K.pixel_center);
+  const Eigen::Vector2d to_edges = toPixelEdges(K);
   lo = Eigen::Vector2d::Constant(HUGE_VAL), hi = -lo;
   for (const Eigen::Vector3f& p : model.points) {
     const Eigen::Vector3d c = R * p.cast<double>() + t;
@@ -120,19 +123,22 @@ std::optional<Pose> boxFittedPose(const SurfaceSamples& model, const Eigen::Matr
     return std::nullopt;
   const BoxCore c = boxCore(box, margin, width, height);
   const Eigen::Vector2d f(K.fx, K.fy), size = c.hi - c.lo;
-  bool sized = false; // an axis with both sides free tells the distance
+  auto sized = [&](int a) { return c.free_lo[a] && c.free_hi[a] && size[a] > 0; }; // tells the distance
+  double sized_extent = 0;
   for (int a = 0; a < 2; ++a)
-    sized |= c.free_lo[a] && c.free_hi[a] && size[a] > 0;
-  if (!sized)
+    if (sized(a))
+      sized_extent = std::max(sized_extent, size[a]);
+  if (!(sized_extent > 0))
     return std::nullopt;
-  // Start on the ray through the core's middle, at the distance where the model's extent
-  // (its samples' spread, a diameter at most) spans the core; then alternate: the distance
-  // from the projected size, the sideways shift from the free sides.
-  double extent = 0;
+  // Start on the ray through the core's middle, at the distance where twice the samples'
+  // farthest reach from the model's origin spans the core (and not nearer than that
+  // reach); then alternate: the distance from the projected size, the sideways shift from
+  // the free sides.
+  double reach = 0;
   for (const Eigen::Vector3f& p : model.points)
-    extent = std::max(extent, double(p.norm()));
-  const Eigen::Vector2d mid = 0.5 * (c.lo + c.hi) - Eigen::Vector2d::Constant(0.5 - K.pixel_center);
-  double z = 2 * extent * f.maxCoeff() / size.maxCoeff();
+    reach = std::max(reach, double(p.norm()));
+  const Eigen::Vector2d mid = 0.5 * (c.lo + c.hi) - toPixelEdges(K);
+  double z = std::max(2 * reach * f.maxCoeff() / sized_extent, 1.5 * reach);
   Eigen::Vector3d t(z * (mid.x() - K.cx) / K.fx, z * (mid.y() - K.cy) / K.fy, z);
   for (int iteration = 0; iteration < 20; ++iteration) {
     Eigen::Vector2d lo, hi;
@@ -141,11 +147,13 @@ std::optional<Pose> boxFittedPose(const SurfaceSamples& model, const Eigen::Matr
     double ratio = 0;
     int axes = 0;
     for (int a = 0; a < 2; ++a)
-      if (c.free_lo[a] && c.free_hi[a] && size[a] > 0)
+      if (sized(a))
         ratio += (hi[a] - lo[a]) / size[a], ++axes;
     ratio /= axes;
+    if (!(ratio > 0) || !std::isfinite(ratio))
+      return std::nullopt; // the samples project to a point: no size to compare
     // Farther by the ratio: the projection shrinks about the origin's image, o.
-    const Eigen::Vector2d o = K.project(t) + Eigen::Vector2d::Constant(0.5 - K.pixel_center);
+    const Eigen::Vector2d o = K.project(t) + toPixelEdges(K);
     lo = o + (lo - o) / ratio, hi = o + (hi - o) / ratio;
     t *= ratio;
     Eigen::Vector2d shift = Eigen::Vector2d::Zero();
@@ -162,6 +170,8 @@ std::optional<Pose> boxFittedPose(const SurfaceSamples& model, const Eigen::Matr
     if (std::abs(ratio - 1) < 1e-5 && shift.norm() < 1e-3)
       break;
   }
+  if (!t.allFinite() || !(t.z() > 0))
+    return std::nullopt;
   Pose pose = Pose::Identity();
   pose.linear() = rotation;
   pose.translation() = t;

@@ -42,10 +42,10 @@ struct PoolMember {
   Pose pose = Pose::Identity();  ///< refined
   OcclusionScore score;          ///< of the refined pose
   ProjectiveIcpResult icp;       ///< how the refinement went
-  int source = 0;                ///< index of the candidate it came from (turns, tilts: the turned one's)
-  bool turned = false;           ///< a 180-degree turn of a candidate
-  bool tilted = false;           ///< a tilted start of a member (addTiltedMembers())
-  bool box_fitted = false;       ///< a member's rotation started in the box (addBoxFittedMembers())
+  int source = 0;          ///< index of the candidate it came from (turns, tilts, box-fitted starts: their member's)
+  bool turned = false;     ///< a 180-degree turn of a candidate
+  bool tilted = false;     ///< a tilted start of a member (addTiltedMembers())
+  bool box_fitted = false; ///< a member's rotation started in the box (addBoxFittedMembers())
 };
 
 /** \brief Merges, refines and scores `candidates` (best first as the method ranked them);

@@ -49,10 +49,12 @@ OcclusionScore scoreOcclusionAware(const SurfaceSamples& model, double diameter,
 /** \brief The pose with `rotation` whose projected samples' bounds fill the core of `box`
  *  (the box with its `margin` taken off each side, as in OcclusionScoreOptions::box_margin;
  *  a side on the image's border is left out: the box was clipped there): the same middle
- *  on the free sides, the same size on the axes with both sides free. This is where the box
- *  says the object is even when an occluder hides most of it. Empty when no axis of the box
- *  has both sides free (its size then says nothing of the distance), or for an empty box,
- *  a negative margin or a non-finite rotation. Deterministic. */
+ *  on the free sides, and on the axes with both sides free the same size (their mean
+ *  ratio 1). This is where the box says the object is even when an occluder hides most of
+ *  it. A fixed-point iteration, 20 steps at most (the last one's pose if it has not settled
+ *  by then). Empty when no axis of the box has both sides free (its size then says nothing
+ *  of the distance), for an empty box, a negative margin or a non-finite rotation, and when
+ *  a sample would lie at or behind the camera. Deterministic. */
 std::optional<Pose> boxFittedPose(const SurfaceSamples& model, const Eigen::Matrix3d& rotation, const Intrinsics& K,
                                   const Box& box, double margin, int width, int height);
 
