@@ -389,13 +389,8 @@ def main():
     # What the box says of the object's extent, in the pool's score
     # (OcclusionScoreOptions::box_margin): chosen on the tune frames against the score before
     # (box_margin=-1), reported on the check frames against it and the fair PPF.
-    box_tune = os.path.join(work, "tune_box_fit")
-    if os.path.exists(os.path.join(box_tune, "records.jsonl")):
-        _, by_method = br.load(box_tune)
-        blocks["tune_box_fit"] = (run_line(box_tune) + "\n\n" +
-                                  method_table(box_tune, "tune", pair_with=("ihf+refine:box_margin=-1",)) + "\n\n" +
-                                  low_visibility_table(box_tune, "tune", list(by_method)))
-        out += ["## The box's extent in the score (tune frames)", "", blocks["tune_box_fit"], ""]
+    run_block(work, "tune_box_fit", "tune", ("ihf+refine:box_margin=-1",),
+              "The box's extent in the score (tune frames)", blocks, out, low_visibility=True)
     run_block(work, "tune_box_fit_seeds", "tune", ("ihf+refine",),  # with it, more seeds or thresholds
               "The box's extent in the score, with more seeds (tune frames)", blocks, out)
     run_block(work, "check_box_fit_quiet", "check", ("ihf+refine:box_margin=-1",),  # the ihf methods, one job
@@ -405,12 +400,8 @@ def main():
     # Tilted starts for a pool that still fits badly (PoolOptions::tilt_below): chosen on the
     # tune frames against tilt_below=0, reported on the check frames against it, the
     # default before the box's extent and the fair PPF.
-    tilt_tune = os.path.join(work, "tune_tilts")
-    if os.path.exists(os.path.join(tilt_tune, "records.jsonl")):
-        blocks["tune_tilts"] = (run_line(tilt_tune) + "\n\n" +
-                                method_table(tilt_tune, "tune", pair_with=("ihf+refine:tilt_below=0",)) + "\n\n" +
-                                object_table(tilt_tune, "tune"))
-        out += ["## Tilted starts (tune frames)", "", blocks["tune_tilts"], ""]
+    run_block(work, "tune_tilts", "tune", ("ihf+refine:tilt_below=0",), "Tilted starts (tune frames)", blocks, out,
+              objects=True)
     run_block(work, "check_tilts_quiet", "check", ("ihf+refine:tilt_below=0",),  # the ihf methods, one job
               "Tilted starts, the ihf methods on a quiet machine (check frames)", blocks, out)
     versus_ppf_block(work, "check_tilts", ("ihf+refine:tilt_below=0:box_margin=-1", "pcl-ppf+icp"),
@@ -418,14 +409,8 @@ def main():
     # Box-fitted starts for a pool that still fits badly (PoolOptions::box_below): chosen on
     # the tune frames against box_below=0, reported on the check frames against it and the
     # fair PPF.
-    box_starts_tune = os.path.join(work, "tune_box_starts")
-    if os.path.exists(os.path.join(box_starts_tune, "records.jsonl")):
-        _, by_method = br.load(box_starts_tune)
-        blocks["tune_box_starts"] = (run_line(box_starts_tune) + "\n\n" +
-                                     method_table(box_starts_tune, "tune", pair_with=("ihf+refine:box_below=0",)) +
-                                     "\n\n" + low_visibility_table(box_starts_tune, "tune", list(by_method)) +
-                                     "\n\n" + object_table(box_starts_tune, "tune"))
-        out += ["## Box-fitted starts (tune frames)", "", blocks["tune_box_starts"], ""]
+    run_block(work, "tune_box_starts", "tune", ("ihf+refine:box_below=0",), "Box-fitted starts (tune frames)", blocks,
+              out, low_visibility=True, objects=True)
     run_block(work, "check_box_starts_quiet", "check", ("ihf+refine:box_below=0",),  # the ihf methods, one job
               "Box-fitted starts, the ihf methods on a quiet machine (check frames)", blocks, out)
     versus_ppf_block(work, "check_box_starts", ("ihf+refine:box_below=0", "pcl-ppf+icp"),
@@ -521,12 +506,18 @@ def is_paper_row(method):
             and set(options) == set(PAPER_INFERENCE) | {"forests"})
 
 
-def run_block(work, name, half, pair_with, title, blocks, out):
+def run_block(work, name, half, pair_with, title, blocks, out, low_visibility=False, objects=False):
     """The run WORK/name, if it ran: how it ran and its method table (paired with
-    `pair_with`), as the report's block `name` and a section `title` of the tables file."""
+    `pair_with`), then, if asked, its below-half-visibility and per-object tables, as the
+    report's block `name` and a section `title` of the tables file."""
     folder = os.path.join(work, name)
     if os.path.exists(os.path.join(folder, "records.jsonl")):
-        blocks[name] = run_line(folder) + "\n\n" + method_table(folder, half, pair_with=pair_with)
+        parts = [run_line(folder), method_table(folder, half, pair_with=pair_with)]
+        if low_visibility:
+            parts.append(low_visibility_table(folder, half, list(br.load(folder)[1])))
+        if objects:
+            parts.append(object_table(folder, half))
+        blocks[name] = "\n\n".join(parts)
         out += [f"## {title}", "", blocks[name], ""]
 
 
